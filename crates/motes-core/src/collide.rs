@@ -1,0 +1,214 @@
+//! Colliders: act between steps, where a velocity jump belongs.
+//!
+//! Collision handling stays outside the ODE, as in Witkin's notes: after an
+//! integrator step, each collider finds the particles that are within ε of
+//! it *and* heading in, and changes their velocity (and projects their
+//! position back to the surface when they went through it).
+
+use motes_ode::Real;
+
+use crate::MotesError;
+use crate::math::{check_at_least, check_dim, check_vector, dot, norm};
+
+/// Something particles bounce off.
+pub trait Collider<T: Real>: Send {
+    /// A short name for messages (`"Plane"`).
+    fn name(&self) -> String;
+
+    /// Checks the collider against the dimension of the system it is added to.
+    fn bind(&mut self, dim: usize) -> Result<(), MotesError>;
+
+    /// Resolves contacts after a step of `dt` (s). `x` (m) and `v` (m/s) are
+    /// `n × dim`; `w` (1/kg) the inverse masses (0 = pinned, left alone); `f`
+    /// (N) the forces of the last evaluation, which tell pressing contact
+    /// from impact. Returns how many particles it changed.
+    fn resolve(&self, x: &mut [T], v: &mut [T], w: &[T], f: &[T], dim: usize, dt: T) -> usize;
+}
+
+/// A plane through `point` P with unit `normal` N; the side N points to is
+/// outside.
+///
+/// After every step, a particle with `(x − P)·N < ε` and `N·v < 0` responds
+/// with `v' = v_T − k_r v_N` (Witkin). Three refinements make it behave:
+///
+/// * **No tunnelling**: a particle found behind the plane is projected back
+///   onto it, so no particle ends a step on the wrong side. The speed it
+///   gained from the pressing forces while behind the plane is taken back
+///   with it (`|v_N|² − 2 a p` at depth `p`), so the bounce starts from the
+///   speed the particle had when it crossed the plane.
+/// * **Resting contact**: when the approach speed is no more than what the
+///   applied forces pressing the particle into the plane give in three steps
+///   (`−v_N ≤ 2 dt · max(0, −(f·N)/m)`), the particle is in contact, not
+///   bouncing: `v_N` is set to zero instead of reflected. A particle resting
+///   on the plane therefore stays exactly on it, without jitter and without
+///   sinking.
+/// * **Friction** (Coulomb, as an impulse): the normal velocity change
+///   `Δv_N` buys a tangential slow-down of at most `μ Δv_N`, never past zero,
+///   so friction slows a sliding particle but never reverses it. Under
+///   gravity `g` in resting contact this is the deceleration `μ g`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlaneCollider<T> {
+    point: Vec<T>,
+    normal: Vec<T>,
+    restitution: T,
+    friction: T,
+    epsilon: T,
+}
+
+impl<T: Real> PlaneCollider<T> {
+    /// Default contact distance ε (m).
+    pub const DEFAULT_EPSILON: f64 = 1e-9;
+
+    /// A plane through `point` (m) with `normal` (normalised here),
+    /// restitution `k_r ∈ [0, 1]` and friction coefficient `μ ≥ 0`.
+    pub fn new(point: &[T], normal: &[T], restitution: T, friction: T) -> Result<Self, MotesError> {
+        check_vector("Plane point", point)?;
+        check_vector("Plane normal", normal)?;
+        if point.len() != normal.len() {
+            return Err(MotesError::Shape {
+                what: "Plane normal".into(),
+                expected: format!("({},) like the point", point.len()),
+                got: format!("({},)", normal.len()),
+            });
+        }
+        let len = norm(normal);
+        if !(len > T::zero()) {
+            return Err(MotesError::parameter(
+                "Plane normal",
+                "must have non-zero length",
+                format!("{normal:?}"),
+            ));
+        }
+        if !(restitution >= T::zero() && restitution <= T::one()) {
+            return Err(MotesError::parameter(
+                "Plane restitution",
+                "must be in [0, 1]",
+                restitution,
+            ));
+        }
+        check_at_least("Plane friction", friction, 0.0)?;
+        Ok(Self {
+            point: point.to_vec(),
+            normal: normal.iter().map(|&c| c / len).collect(),
+            restitution,
+            friction,
+            epsilon: T::lit(Self::DEFAULT_EPSILON),
+        })
+    }
+
+    /// Sets the contact distance ε (m, ≥ 0).
+    pub fn with_epsilon(mut self, epsilon: T) -> Result<Self, MotesError> {
+        check_at_least("Plane epsilon", epsilon, 0.0)?;
+        self.epsilon = epsilon;
+        Ok(self)
+    }
+
+    /// A point on the plane (m).
+    pub fn point(&self) -> &[T] {
+        &self.point
+    }
+    /// The unit normal.
+    pub fn normal(&self) -> &[T] {
+        &self.normal
+    }
+    /// Restitution `k_r`.
+    pub fn restitution(&self) -> T {
+        self.restitution
+    }
+    /// Friction coefficient `μ`.
+    pub fn friction(&self) -> T {
+        self.friction
+    }
+    /// Contact distance ε (m).
+    pub fn epsilon(&self) -> T {
+        self.epsilon
+    }
+
+    /// Signed distance (m) of `x` from the plane; negative behind it.
+    pub fn distance(&self, x: &[T]) -> T {
+        x.iter()
+            .zip(&self.point)
+            .zip(&self.normal)
+            .fold(T::zero(), |s, ((&x, &p), &n)| s + (x - p) * n)
+    }
+}
+
+impl<T: Real> Collider<T> for PlaneCollider<T> {
+    fn name(&self) -> String {
+        "Plane".into()
+    }
+
+    fn bind(&mut self, dim: usize) -> Result<(), MotesError> {
+        check_dim("Plane point", self.point.len(), dim)
+    }
+
+    fn resolve(&self, x: &mut [T], v: &mut [T], w: &[T], f: &[T], dim: usize, dt: T) -> usize {
+        let n = &self.normal[..];
+        // three steps' worth of pressing acceleration: explicit Euler's bounce
+        // sequence settles at an impact speed of 2 g dt for k_r = 1/2
+        let rest_dt = T::lit(3.0) * dt;
+        let mut touched = 0;
+        for (i, &wi) in w.iter().enumerate() {
+            if wi == T::zero() {
+                continue;
+            }
+            let r = i * dim..(i + 1) * dim;
+            let (xi, vi) = (&mut x[r.clone()], &mut v[r.clone()]);
+
+            // detect: within ε of the plane
+            let d = self.distance(xi);
+            if !(d < self.epsilon) {
+                continue;
+            }
+            let mut changed = false;
+
+            // respond: heading in
+            let vn = dot(vi, n);
+            if vn < T::zero() {
+                // normal acceleration pressing in (≥ 0), from the applied forces
+                let press = (-wi * dot(&f[r], n)).max(T::zero());
+                // approach speed where the particle crossed the plane: a
+                // particle found at depth p = −d has gained √(2·press·p)
+                // since, which the projection below takes back
+                let depth = (-d).max(T::zero());
+                let approach = (vn * vn - T::lit(2.0) * press * depth)
+                    .max(T::zero())
+                    .sqrt();
+                let resting = approach <= rest_dt * press;
+                let vn_new = if resting {
+                    T::zero()
+                } else {
+                    self.restitution * approach
+                };
+                let dvn = vn_new - vn;
+                // tangential part, slowed by Coulomb friction, never reversed
+                let mut vt_len2 = T::zero();
+                for c in 0..dim {
+                    let vt = vi[c] - vn * n[c];
+                    vt_len2 += vt * vt;
+                }
+                let vt_len = vt_len2.sqrt();
+                let keep = if vt_len > T::zero() {
+                    (T::one() - self.friction * dvn / vt_len).max(T::zero())
+                } else {
+                    T::zero()
+                };
+                for c in 0..dim {
+                    let vt = vi[c] - vn * n[c];
+                    vi[c] = keep * vt + vn_new * n[c];
+                }
+                changed = true;
+            }
+
+            // never end a step behind the plane
+            if d < T::zero() {
+                for c in 0..dim {
+                    xi[c] -= d * n[c];
+                }
+                changed = true;
+            }
+            touched += changed as usize;
+        }
+        touched
+    }
+}

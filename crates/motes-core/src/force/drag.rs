@@ -1,0 +1,35 @@
+//! Viscous drag, `f = −k v`.
+
+use motes_ode::Real;
+
+use crate::math::check_at_least;
+use crate::{Force, MotesError, ParticleView};
+
+/// Viscous drag: `f = −k v` on every particle (the lecture's `p->f -= F->k * p->v`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Drag<T> {
+    /// Drag coefficient `k` (kg/s), `k ≥ 0`.
+    pub k: T,
+}
+
+impl<T: Real> Drag<T> {
+    /// Drag with coefficient `k` (kg/s).
+    pub fn new(k: T) -> Result<Self, MotesError> {
+        check_at_least("Drag k", k, 0.0)?;
+        Ok(Self { k })
+    }
+}
+
+impl<T: Real> Force<T> for Drag<T> {
+    fn name(&self) -> String {
+        "Drag".into()
+    }
+
+    fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
+        let k = self.k;
+        for (f, &v) in f.iter_mut().zip(p.v) {
+            *f -= k * v;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,196 @@
+//! Force fields of position: a radial attractor and a vortex.
+//!
+//! Both have the same magnitude law in the distance `d` from their centre
+//! (or axis): `|f| = strength · (d² + s²)^(−p/2)` with falloff exponent
+//! `p ≥ 0` and softening length `s ≥ 0` (m). `p = 0` gives a constant
+//! magnitude, `p = 2` a softened inverse square. A particle exactly at the
+//! centre (or on the axis) feels nothing: the direction is undefined.
+
+use motes_ode::Real;
+
+use crate::math::{check_at_least, check_dim, check_vector, dot, norm};
+use crate::{Force, MotesError, ParticleView};
+
+/// Common magnitude law of the fields.
+#[derive(Debug, Clone, PartialEq)]
+struct Falloff<T> {
+    strength: T,
+    falloff: T,
+    softening: T,
+}
+
+impl<T: Real> Falloff<T> {
+    fn new(kind: &str, strength: T, falloff: T, softening: T) -> Result<Self, MotesError> {
+        if !strength.is_finite() {
+            return Err(MotesError::parameter(
+                format!("{kind} strength"),
+                "must be finite",
+                strength,
+            ));
+        }
+        check_at_least(&format!("{kind} falloff"), falloff, 0.0)?;
+        check_at_least(&format!("{kind} softening"), softening, 0.0)?;
+        Ok(Self {
+            strength,
+            falloff,
+            softening,
+        })
+    }
+
+    /// `strength · (d² + s²)^(−p/2)`.
+    #[inline]
+    fn magnitude(&self, d: T) -> T {
+        if self.falloff == T::zero() {
+            self.strength
+        } else {
+            let r2 = d * d + self.softening * self.softening;
+            self.strength * r2.powf(-T::lit(0.5) * self.falloff)
+        }
+    }
+}
+
+/// A radial field: pulls particles toward `center` (strength > 0) or pushes
+/// them away (strength < 0), `f = |f|(d) · (c − x)/d`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Attractor<T> {
+    center: Vec<T>,
+    law: Falloff<T>,
+}
+
+impl<T: Real> Attractor<T> {
+    /// An attractor at `center` (m) of `strength` (N at unit distance when
+    /// `s = 0`), falloff exponent `falloff` and softening length `softening` (m).
+    pub fn new(center: &[T], strength: T, falloff: T, softening: T) -> Result<Self, MotesError> {
+        check_vector("Attractor center", center)?;
+        Ok(Self {
+            center: center.to_vec(),
+            law: Falloff::new("Attractor", strength, falloff, softening)?,
+        })
+    }
+}
+
+impl<T: Real> Force<T> for Attractor<T> {
+    fn name(&self) -> String {
+        "Attractor".into()
+    }
+
+    fn bind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
+        check_dim("Attractor center", self.center.len(), p.dim)
+    }
+
+    fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
+        let d = p.dim;
+        let mut r = [T::zero(); 3];
+        for (x, f) in p.x.chunks_exact(d).zip(f.chunks_exact_mut(d)) {
+            for c in 0..d {
+                r[c] = self.center[c] - x[c];
+            }
+            let dist = norm(&r[..d]);
+            if dist == T::zero() {
+                continue;
+            }
+            let s = self.law.magnitude(dist) / dist;
+            for c in 0..d {
+                f[c] += s * r[c];
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A vortex: pushes particles around an axis through `center`, tangentially,
+/// right-handed about `axis` for strength > 0. In 2-D the axis is the
+/// out-of-plane z axis (counter-clockwise for strength > 0).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Vortex<T> {
+    center: Vec<T>,
+    /// Unit axis direction (3-D only).
+    axis: [T; 3],
+    law: Falloff<T>,
+}
+
+impl<T: Real> Vortex<T> {
+    /// A vortex about the line through `center` (m) along `axis` (normalised
+    /// here; ignored in 2-D, pass `None`), of `strength` (N), falloff
+    /// exponent and softening length (m).
+    pub fn new(
+        center: &[T],
+        axis: Option<&[T]>,
+        strength: T,
+        falloff: T,
+        softening: T,
+    ) -> Result<Self, MotesError> {
+        check_vector("Vortex center", center)?;
+        let axis = match axis {
+            None => [T::zero(), T::zero(), T::one()],
+            Some(a) => {
+                check_vector("Vortex axis", a)?;
+                if a.len() != 3 {
+                    return Err(MotesError::Shape {
+                        what: "Vortex axis".into(),
+                        expected: "(3,) (a 2-D vortex turns about z and takes no axis)".into(),
+                        got: format!("({},)", a.len()),
+                    });
+                }
+                let len = norm(a);
+                if !(len > T::zero()) {
+                    return Err(MotesError::parameter(
+                        "Vortex axis",
+                        "must have non-zero length",
+                        format!("{a:?}"),
+                    ));
+                }
+                [a[0] / len, a[1] / len, a[2] / len]
+            }
+        };
+        Ok(Self {
+            center: center.to_vec(),
+            axis,
+            law: Falloff::new("Vortex", strength, falloff, softening)?,
+        })
+    }
+}
+
+impl<T: Real> Force<T> for Vortex<T> {
+    fn name(&self) -> String {
+        "Vortex".into()
+    }
+
+    fn bind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
+        check_dim("Vortex center", self.center.len(), p.dim)
+    }
+
+    fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
+        let d = p.dim;
+        let a = self.axis;
+        for (x, f) in p.x.chunks_exact(d).zip(f.chunks_exact_mut(d)) {
+            // r⊥ = r − (r·a) a; tangent = a × r⊥ (2-D: a = z, so (−r_y, r_x))
+            let t = if d == 2 {
+                [-(x[1] - self.center[1]), x[0] - self.center[0], T::zero()]
+            } else {
+                let r = [
+                    x[0] - self.center[0],
+                    x[1] - self.center[1],
+                    x[2] - self.center[2],
+                ];
+                let ra = dot(&r, &a);
+                let rp = [r[0] - ra * a[0], r[1] - ra * a[1], r[2] - ra * a[2]];
+                [
+                    a[1] * rp[2] - a[2] * rp[1],
+                    a[2] * rp[0] - a[0] * rp[2],
+                    a[0] * rp[1] - a[1] * rp[0],
+                ]
+            };
+            // |a × r⊥| = |r⊥| = the distance from the axis
+            let dist = norm(&t[..d]);
+            if dist == T::zero() {
+                continue;
+            }
+            let s = self.law.magnitude(dist) / dist;
+            for c in 0..d {
+                f[c] += s * t[c];
+            }
+        }
+        Ok(())
+    }
+}

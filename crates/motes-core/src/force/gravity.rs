@@ -1,0 +1,49 @@
+//! Uniform gravity, `f = m g`.
+
+use motes_ode::Real;
+
+use crate::math::{check_dim, check_vector, dot};
+use crate::{Force, MotesError, ParticleView};
+
+/// Uniform gravity: every particle feels `f = m g`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gravity<T> {
+    /// Acceleration of gravity `g` (m/s²), 2 or 3 components.
+    pub g: Vec<T>,
+}
+
+impl<T: Real> Gravity<T> {
+    /// Gravity of acceleration `g` (m/s²), e.g. `[0, -9.81, 0]`.
+    pub fn new(g: &[T]) -> Result<Self, MotesError> {
+        check_vector("Gravity g", g)?;
+        Ok(Self { g: g.to_vec() })
+    }
+}
+
+impl<T: Real> Force<T> for Gravity<T> {
+    fn name(&self) -> String {
+        "Gravity".into()
+    }
+
+    fn bind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
+        check_dim("Gravity g", self.g.len(), p.dim)
+    }
+
+    fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
+        for (f, &m) in f.chunks_exact_mut(p.dim).zip(p.m) {
+            for (f, &g) in f.iter_mut().zip(&self.g) {
+                *f += m * g;
+            }
+        }
+        Ok(())
+    }
+
+    /// `U = −Σ m g·x` (J), zero at the origin. Pinned particles count too,
+    /// though they never move.
+    fn potential_energy(&self, p: &ParticleView<'_, T>) -> T {
+        p.x.chunks_exact(p.dim)
+            .zip(p.m)
+            .map(|(x, &m)| -m * dot(&self.g, x))
+            .sum()
+    }
+}

@@ -1,0 +1,210 @@
+//! Damped springs between particle pairs (the lecture's n-ary force).
+
+use motes_ode::Real;
+
+use crate::math::{dot, norm};
+use crate::{Force, MotesError, ParticleView};
+
+/// Damped springs between pairs of particles. For a spring joining `a` and
+/// `b` with `Δx = x_a − x_b`, `Δv = v_a − v_b`, rest length `r`, stiffness
+/// `k_s` and damping `k_d` (Witkin's formula):
+///
+/// `f_a = −[k_s (|Δx| − r) + k_d (Δv·Δx)/|Δx|] Δx/|Δx|`, `f_b = −f_a`.
+///
+/// A spring whose ends coincide (`|Δx| = 0`) has no direction and adds
+/// nothing. Forces come in equal and opposite pairs, so springs conserve
+/// momentum.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DampedSprings<T> {
+    pairs: Vec<[usize; 2]>,
+    /// Stiffness `k_s` (N/m) per spring.
+    stiffness: Vec<T>,
+    /// Damping `k_d` (N·s/m) per spring.
+    damping: Vec<T>,
+    /// Rest length `r` (m) per spring; filled from the positions on
+    /// [`bind`](Force::bind) when not given.
+    rest_lengths: Option<Vec<T>>,
+    /// The largest index as given (checked on bind).
+    raw_pairs: Vec<[i64; 2]>,
+}
+
+/// One value per spring, or one for all.
+fn per_spring<T: Real>(what: &str, values: &[T], m: usize, min: f64) -> Result<Vec<T>, MotesError> {
+    let out = match values.len() {
+        1 => vec![values[0]; m],
+        n if n == m => values.to_vec(),
+        n => {
+            return Err(MotesError::Shape {
+                what: format!("Springs {what}"),
+                expected: format!("({m},) or a scalar"),
+                got: format!("({n},)"),
+            });
+        }
+    };
+    if let Some(i) = out
+        .iter()
+        .position(|x| !(x.is_finite() && x.to_f64_lossy() >= min))
+    {
+        return Err(MotesError::parameter(
+            format!("Springs {what}[{i}]"),
+            format!("must be finite and >= {min}"),
+            out[i],
+        ));
+    }
+    Ok(out)
+}
+
+impl<T: Real> DampedSprings<T> {
+    /// Springs joining `pairs` of particle indices, with stiffness (N/m) and
+    /// damping (N·s/m) given per spring or as one value for all (a slice of
+    /// length 1), and optional rest lengths (m; default: the distance at the
+    /// moment the springs are added to a system).
+    pub fn new(
+        pairs: &[[i64; 2]],
+        stiffness: &[T],
+        damping: &[T],
+        rest_lengths: Option<&[T]>,
+    ) -> Result<Self, MotesError> {
+        let m = pairs.len();
+        for (s, &[a, b]) in pairs.iter().enumerate() {
+            if a < 0 || b < 0 {
+                return Err(MotesError::IndexOutOfRange {
+                    what: format!("spring {s}"),
+                    index: a.min(b),
+                    len: 0,
+                });
+            }
+            if a == b {
+                return Err(MotesError::parameter(
+                    format!("spring {s}"),
+                    "must join two different particles",
+                    format!("[{a}, {b}]"),
+                ));
+            }
+        }
+        Ok(Self {
+            pairs: Vec::new(),
+            stiffness: per_spring("stiffness", stiffness, m, 0.0)?,
+            damping: per_spring("damping", damping, m, 0.0)?,
+            rest_lengths: rest_lengths
+                .map(|r| per_spring("rest_lengths", r, m, 0.0))
+                .transpose()?,
+            raw_pairs: pairs.to_vec(),
+        })
+    }
+
+    /// Number of springs.
+    pub fn len(&self) -> usize {
+        self.raw_pairs.len()
+    }
+    /// Whether there are no springs.
+    pub fn is_empty(&self) -> bool {
+        self.raw_pairs.is_empty()
+    }
+    /// The particle pairs, as given.
+    pub fn pairs(&self) -> &[[i64; 2]] {
+        &self.raw_pairs
+    }
+    /// Stiffness per spring (N/m).
+    pub fn stiffness(&self) -> &[T] {
+        &self.stiffness
+    }
+    /// Damping per spring (N·s/m).
+    pub fn damping(&self) -> &[T] {
+        &self.damping
+    }
+    /// Rest lengths (m), once known.
+    pub fn rest_lengths(&self) -> Option<&[T]> {
+        self.rest_lengths.as_deref()
+    }
+}
+
+impl<T: Real> Force<T> for DampedSprings<T> {
+    fn name(&self) -> String {
+        "Springs".into()
+    }
+
+    fn bind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
+        let n = p.len();
+        let mut pairs = Vec::with_capacity(self.raw_pairs.len());
+        for (s, &[a, b]) in self.raw_pairs.iter().enumerate() {
+            for i in [a, b] {
+                if i as u64 >= n as u64 {
+                    return Err(MotesError::IndexOutOfRange {
+                        what: format!("spring {s} [{a}, {b}]"),
+                        index: i,
+                        len: n,
+                    });
+                }
+            }
+            pairs.push([a as usize, b as usize]);
+        }
+        let d = p.dim;
+        if self.rest_lengths.is_none() {
+            let rest = pairs
+                .iter()
+                .map(|&[a, b]| {
+                    let (xa, xb) = (&p.x[a * d..a * d + d], &p.x[b * d..b * d + d]);
+                    let dx: Vec<T> = xa.iter().zip(xb).map(|(&a, &b)| a - b).collect();
+                    norm(&dx)
+                })
+                .collect();
+            self.rest_lengths = Some(rest);
+        }
+        self.pairs = pairs;
+        Ok(())
+    }
+
+    fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
+        match p.dim {
+            2 => self.apply_dim::<2>(p, f),
+            _ => self.apply_dim::<3>(p, f),
+        }
+        Ok(())
+    }
+
+    /// `U = Σ ½ k_s (|Δx| − r)²` (J).
+    fn potential_energy(&self, p: &ParticleView<'_, T>) -> T {
+        let Some(rest) = &self.rest_lengths else {
+            return T::zero();
+        };
+        let d = p.dim;
+        let half = T::lit(0.5);
+        self.pairs
+            .iter()
+            .zip(&self.stiffness)
+            .zip(rest)
+            .map(|((&[a, b], &ks), &r)| {
+                let dx: Vec<T> = (0..d).map(|c| p.x[a * d + c] - p.x[b * d + c]).collect();
+                let stretch = norm(&dx) - r;
+                half * ks * stretch * stretch
+            })
+            .sum()
+    }
+}
+
+impl<T: Real> DampedSprings<T> {
+    fn apply_dim<const D: usize>(&self, p: &ParticleView<'_, T>, f: &mut [T]) {
+        let rest = self.rest_lengths.as_deref().unwrap_or(&[]);
+        for (s, &[a, b]) in self.pairs.iter().enumerate() {
+            let mut dx = [T::zero(); D];
+            let mut dv = [T::zero(); D];
+            for c in 0..D {
+                dx[c] = p.x[a * D + c] - p.x[b * D + c];
+                dv[c] = p.v[a * D + c] - p.v[b * D + c];
+            }
+            let len = norm(&dx);
+            if len == T::zero() {
+                continue;
+            }
+            let inv = T::one() / len;
+            let scale =
+                (self.stiffness[s] * (len - rest[s]) + self.damping[s] * dot(&dv, &dx) * inv) * inv;
+            for c in 0..D {
+                let fa = -scale * dx[c];
+                f[a * D + c] += fa;
+                f[b * D + c] -= fa;
+            }
+        }
+    }
+}

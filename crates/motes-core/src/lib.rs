@@ -1,0 +1,60 @@
+//! The motes engine: Witkin's particle system, its force objects and its
+//! colliders, advanced by any integrator of [`motes_ode`].
+//!
+//! The layers, as data flows through one [`World::step`]:
+//!
+//! 1. **Integrate.** The [`World`] hands the integrator a view of its
+//!    [`ParticleSystem`] and force objects as an [`motes_ode::OdeSystem`]
+//!    (state `[x, v]`) or [`motes_ode::SecondOrderSystem`]. Each derivative
+//!    evaluation is the lecture's derivEval loop: clear the force
+//!    accumulators, let every [`Force`] add its part over whole arrays,
+//!    gather `[v, f/m]`.
+//! 2. **Collide.** Between steps, where a velocity jump belongs, every
+//!    [`Collider`] detects particles within ε of it and heading in, and
+//!    responds (`v' = v_T − k_r v_N`, resting contact, friction).
+//! 3. **Check.** A non-finite position or velocity stops the run with an
+//!    error that names the particle.
+//!
+//! Everything is generic over [`Real`] (`f64` by default, `f32` for large
+//! runs).
+//!
+//! # Example
+//! ```
+//! use motes_core::prelude::*;
+//!
+//! // a ball dropped from 1 m onto a ground plane
+//! let mut ps = ParticleSystem::<f64>::new(3).unwrap();
+//! ps.add_particles(&[0.0, 1.0, 0.0], None, Masses::Uniform(1.0)).unwrap();
+//! let mut world = World::new(ps);
+//! world.add_force(Box::new(Gravity::new(&[0.0, -9.81, 0.0]).unwrap())).unwrap();
+//! world
+//!     .add_collider(Box::new(PlaneCollider::new(&[0.0; 3], &[0.0, 1.0, 0.0], 0.5, 0.0).unwrap()))
+//!     .unwrap();
+//! world.step(1e-3, IntegratorKind::SymplecticEuler, 2000).unwrap();
+//! assert!(world.particles.positions()[1] >= -1e-12);
+//! ```
+
+mod collide;
+mod error;
+mod flow;
+mod force;
+mod math;
+mod particles;
+mod world;
+
+pub use collide::{Collider, PlaneCollider};
+pub use error::MotesError;
+pub use flow::{FlowField, FlowSystem, RotationFlow, UniformFlow};
+pub use force::{Attractor, DampedSprings, Drag, Force, Gravity, Vortex};
+pub use motes_ode::{AdaptiveStats, IntegratorKind, Real};
+pub use particles::{Masses, ParticleSystem, ParticleView};
+pub use world::{Stage, World};
+
+/// The names most programs need.
+pub mod prelude {
+    pub use crate::{
+        Attractor, Collider, DampedSprings, Drag, FlowField, FlowSystem, Force, Gravity,
+        IntegratorKind, Masses, MotesError, ParticleSystem, PlaneCollider, Real, RotationFlow,
+        UniformFlow, Vortex, World,
+    };
+}

@@ -1,0 +1,349 @@
+//! The particle state: positions, velocities, masses, force accumulators.
+
+use std::ops::Range;
+
+use motes_ode::Real;
+
+use crate::MotesError;
+use crate::math::check_finite;
+
+/// Masses for [`ParticleSystem::add_particles`]: one for all, or one each.
+#[derive(Clone, Copy, Debug)]
+pub enum Masses<'a, T> {
+    /// The same mass (kg) for every new particle.
+    Uniform(T),
+    /// One mass (kg) per new particle.
+    PerParticle(&'a [T]),
+}
+
+/// `n` point masses in 2-D or 3-D, stored as whole arrays (structure of
+/// arrays). Vector quantities are `n × dim` row-major: particle `i` owns
+/// `[i*dim, (i+1)*dim)`.
+///
+/// A pinned particle has inverse mass `w = 0`: no force moves it, and its
+/// velocity is held at zero.
+#[derive(Debug, Clone)]
+pub struct ParticleSystem<T: Real> {
+    dim: usize,
+    /// Positions `x` (m), `n × dim`.
+    x: Vec<T>,
+    /// Velocities `v` (m/s), `n × dim`.
+    v: Vec<T>,
+    /// Force accumulators `f` (N), `n × dim`; hold the forces of the last
+    /// derivative evaluation.
+    f: Vec<T>,
+    /// Masses `m` (kg), `n`.
+    m: Vec<T>,
+    /// Inverse masses `w = 1/m` (1/kg), `n`; 0 for pinned particles.
+    w: Vec<T>,
+    /// Simulation time `t` (s).
+    t: T,
+}
+
+/// A read-only view of the particle state that force objects see.
+#[derive(Debug, Clone, Copy)]
+pub struct ParticleView<'a, T> {
+    /// Spatial dimension, 2 or 3.
+    pub dim: usize,
+    /// Positions (m), `n × dim`.
+    pub x: &'a [T],
+    /// Velocities (m/s), `n × dim`.
+    pub v: &'a [T],
+    /// Masses (kg), `n`.
+    pub m: &'a [T],
+    /// Inverse masses (1/kg), `n`; 0 for pinned particles.
+    pub w: &'a [T],
+}
+
+impl<T> ParticleView<'_, T> {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.m.len()
+    }
+    /// Whether there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.m.is_empty()
+    }
+}
+
+impl<T: Real> ParticleSystem<T> {
+    /// An empty system in `dim` = 2 or 3 dimensions, at t = 0.
+    pub fn new(dim: usize) -> Result<Self, MotesError> {
+        if dim != 2 && dim != 3 {
+            return Err(MotesError::InvalidDimension { dim });
+        }
+        Ok(Self {
+            dim,
+            x: Vec::new(),
+            v: Vec::new(),
+            f: Vec::new(),
+            m: Vec::new(),
+            w: Vec::new(),
+            t: T::zero(),
+        })
+    }
+
+    /// Spatial dimension, 2 or 3.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.m.len()
+    }
+    /// Whether the system has no particles.
+    pub fn is_empty(&self) -> bool {
+        self.m.is_empty()
+    }
+    /// Simulation time (s).
+    pub fn time(&self) -> T {
+        self.t
+    }
+    /// Sets the simulation time (s).
+    pub fn set_time(&mut self, t: T) {
+        self.t = t;
+    }
+    /// Positions (m), `n × dim`.
+    pub fn positions(&self) -> &[T] {
+        &self.x
+    }
+    /// Velocities (m/s), `n × dim`.
+    pub fn velocities(&self) -> &[T] {
+        &self.v
+    }
+    /// Force accumulators (N) of the last derivative evaluation, `n × dim`.
+    pub fn forces(&self) -> &[T] {
+        &self.f
+    }
+    /// Masses (kg), `n`.
+    pub fn masses(&self) -> &[T] {
+        &self.m
+    }
+    /// Inverse masses (1/kg), `n`; 0 for pinned particles.
+    pub fn inv_masses(&self) -> &[T] {
+        &self.w
+    }
+    /// Whether particle `i` is pinned.
+    pub fn is_pinned(&self, i: usize) -> bool {
+        self.w[i] == T::zero()
+    }
+
+    /// The read-only view force objects see.
+    pub fn view(&self) -> ParticleView<'_, T> {
+        ParticleView {
+            dim: self.dim,
+            x: &self.x,
+            v: &self.v,
+            m: &self.m,
+            w: &self.w,
+        }
+    }
+
+    /// The view plus the force accumulators, for summing forces.
+    pub(crate) fn view_and_forces(&mut self) -> (ParticleView<'_, T>, &mut [T]) {
+        (
+            ParticleView {
+                dim: self.dim,
+                x: &self.x,
+                v: &self.v,
+                m: &self.m,
+                w: &self.w,
+            },
+            &mut self.f,
+        )
+    }
+
+    /// Positions, velocities and inverse masses, writable, for integrators
+    /// and colliders.
+    pub(crate) fn state_mut(&mut self) -> (&mut [T], &mut [T], &[T], &[T]) {
+        (&mut self.x, &mut self.v, &self.w, &self.f)
+    }
+
+    fn check_rows(&self, what: &str, a: &[T], rows: Option<usize>) -> Result<usize, MotesError> {
+        let d = self.dim;
+        let ok = a.len().is_multiple_of(d) && rows.is_none_or(|r| a.len() == r * d);
+        if !ok {
+            let expected = match rows {
+                Some(r) => format!("({r}, {d})"),
+                None => format!("(n, {d})"),
+            };
+            return Err(MotesError::Shape {
+                what: what.to_owned(),
+                expected,
+                got: format!("{} values", a.len()),
+            });
+        }
+        check_finite(what, a, d)?;
+        Ok(a.len() / d)
+    }
+
+    /// Adds particles at positions `x` (m, `k × dim`) with velocities `v`
+    /// (m/s, `k × dim`, zero when `None`) and masses (kg). Returns the new
+    /// particles' indices. Nothing is added when anything is invalid.
+    pub fn add_particles(
+        &mut self,
+        x: &[T],
+        v: Option<&[T]>,
+        masses: Masses<'_, T>,
+    ) -> Result<Range<usize>, MotesError> {
+        let k = self.check_rows("positions", x, None)?;
+        if let Some(v) = v {
+            self.check_rows("velocities", v, Some(k))?;
+        }
+        let bad_mass = |i: usize, m: T| MotesError::NonPositiveMass {
+            index: i,
+            value: m.to_f64_lossy(),
+        };
+        match masses {
+            Masses::Uniform(m) => {
+                if !(m > T::zero() && m.is_finite()) {
+                    return Err(bad_mass(0, m));
+                }
+            }
+            Masses::PerParticle(ms) => {
+                if ms.len() != k {
+                    return Err(MotesError::Shape {
+                        what: "masses".into(),
+                        expected: format!("({k},) or a scalar"),
+                        got: format!("({},)", ms.len()),
+                    });
+                }
+                if let Some(i) = ms.iter().position(|&m| !(m > T::zero() && m.is_finite())) {
+                    return Err(bad_mass(i, ms[i]));
+                }
+            }
+        }
+        // all checked: append
+        let start = self.len();
+        self.x.extend_from_slice(x);
+        match v {
+            Some(v) => self.v.extend_from_slice(v),
+            None => self.v.resize(self.x.len(), T::zero()),
+        }
+        self.f.resize(self.x.len(), T::zero());
+        match masses {
+            Masses::Uniform(m) => self.m.resize(start + k, m),
+            Masses::PerParticle(ms) => self.m.extend_from_slice(ms),
+        }
+        self.w.extend(self.m[start..].iter().map(|&m| T::one() / m));
+        Ok(start..start + k)
+    }
+
+    fn check_index(&self, what: &str, i: i64) -> Result<usize, MotesError> {
+        if i >= 0 && (i as u64) < self.len() as u64 {
+            Ok(i as usize)
+        } else {
+            Err(MotesError::IndexOutOfRange {
+                what: what.to_owned(),
+                index: i,
+                len: self.len(),
+            })
+        }
+    }
+
+    /// Pins particles: infinite mass, zero velocity, never moved by any force.
+    pub fn pin(&mut self, indices: &[i64]) -> Result<(), MotesError> {
+        let idx = indices
+            .iter()
+            .map(|&i| self.check_index("pin", i))
+            .collect::<Result<Vec<_>, _>>()?;
+        let d = self.dim;
+        for i in idx {
+            self.w[i] = T::zero();
+            self.v[i * d..(i + 1) * d].fill(T::zero());
+        }
+        Ok(())
+    }
+
+    /// Unpins particles: they get their mass back.
+    pub fn unpin(&mut self, indices: &[i64]) -> Result<(), MotesError> {
+        let idx = indices
+            .iter()
+            .map(|&i| self.check_index("unpin", i))
+            .collect::<Result<Vec<_>, _>>()?;
+        for i in idx {
+            self.w[i] = T::one() / self.m[i];
+        }
+        Ok(())
+    }
+
+    /// Replaces all positions (m, `n × dim`).
+    pub fn set_positions(&mut self, x: &[T]) -> Result<(), MotesError> {
+        self.check_rows("positions", x, Some(self.len()))?;
+        self.x.copy_from_slice(x);
+        Ok(())
+    }
+
+    /// Replaces all velocities (m/s, `n × dim`); pinned particles keep zero.
+    pub fn set_velocities(&mut self, v: &[T]) -> Result<(), MotesError> {
+        self.check_rows("velocities", v, Some(self.len()))?;
+        self.v.copy_from_slice(v);
+        self.zero_pinned_velocities();
+        Ok(())
+    }
+
+    fn zero_pinned_velocities(&mut self) {
+        let d = self.dim;
+        for (v, &w) in self.v.chunks_exact_mut(d).zip(&self.w) {
+            if w == T::zero() {
+                v.fill(T::zero());
+            }
+        }
+    }
+
+    /// Replaces all masses (kg, `n`); pinned particles stay pinned.
+    pub fn set_masses(&mut self, m: &[T]) -> Result<(), MotesError> {
+        if m.len() != self.len() {
+            return Err(MotesError::Shape {
+                what: "masses".into(),
+                expected: format!("({},)", self.len()),
+                got: format!("({},)", m.len()),
+            });
+        }
+        if let Some(i) = m.iter().position(|&m| !(m > T::zero() && m.is_finite())) {
+            return Err(MotesError::NonPositiveMass {
+                index: i,
+                value: m[i].to_f64_lossy(),
+            });
+        }
+        for ((dst, w), &m) in self.m.iter_mut().zip(self.w.iter_mut()).zip(m) {
+            *dst = m;
+            if *w != T::zero() {
+                *w = T::one() / m;
+            }
+        }
+        Ok(())
+    }
+
+    /// Kinetic energy `Σ ½ m |v|²` (J).
+    pub fn kinetic_energy(&self) -> T {
+        let d = self.dim;
+        let half = T::lit(0.5);
+        self.v
+            .chunks_exact(d)
+            .zip(&self.m)
+            .map(|(v, &m)| half * m * crate::math::dot(v, v))
+            .sum()
+    }
+
+    /// Total momentum `Σ m v` (kg·m/s), `dim` components.
+    pub fn momentum(&self) -> Vec<T> {
+        let d = self.dim;
+        let mut p = vec![T::zero(); d];
+        for (v, &m) in self.v.chunks_exact(d).zip(&self.m) {
+            for (p, &v) in p.iter_mut().zip(v) {
+                *p += m * v;
+            }
+        }
+        p
+    }
+
+    /// The first particle whose position or velocity is not finite.
+    pub(crate) fn first_non_finite(&self) -> Option<usize> {
+        let d = self.dim;
+        self.x
+            .chunks_exact(d)
+            .zip(self.v.chunks_exact(d))
+            .position(|(x, v)| x.iter().chain(v).any(|c| !c.is_finite()))
+    }
+}

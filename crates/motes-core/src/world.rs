@@ -1,0 +1,358 @@
+//! The world: a particle system, its force objects and colliders, stepped
+//! through named stages.
+
+use motes_ode::{
+    AdaptiveStats, DerivativeError, IntegratorKind, OdeError, OdeSystem, Real, SecondOrderSystem,
+    Stepper,
+};
+
+use crate::{Collider, Force, MotesError, ParticleSystem};
+
+/// The stages of [`World::step`], in the order they run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// The integrator advances `[x, v]` by `dt`; every derivative evaluation
+    /// clears the force accumulators, sums every force object, and gathers
+    /// `[v, f/m]`.
+    Integrate,
+    /// Colliders resolve contacts: velocity jumps, projection, friction.
+    Collide,
+    /// Positions and velocities are checked to be finite.
+    Check,
+}
+
+/// A particle system with its force objects and colliders: what a scene
+/// builds and what [`World::step`] advances.
+pub struct World<T: Real> {
+    /// The particle state.
+    pub particles: ParticleSystem<T>,
+    forces: Vec<Box<dyn Force<T>>>,
+    colliders: Vec<Box<dyn Collider<T>>>,
+    stepper: Stepper<T>,
+    evaluations: u64,
+}
+
+/// The particle system seen through the solver interface: state
+/// `y = [x, v]` (positions of all particles, then velocities), derivative
+/// `[v, f/m]`.
+struct Dynamics<'a, T: Real> {
+    p: &'a mut ParticleSystem<T>,
+    forces: &'a mut [Box<dyn Force<T>>],
+    evaluations: &'a mut u64,
+}
+
+impl<T: Real> Dynamics<'_, T> {
+    /// derivEval steps 1 and 2: clear the accumulators, sum every force.
+    fn accumulate(&mut self) -> Result<(), DerivativeError> {
+        *self.evaluations += 1;
+        let t = self.p.time();
+        let (view, f) = self.p.view_and_forces();
+        f.fill(T::zero());
+        for force in self.forces.iter_mut() {
+            if let Err(e) = force.apply(&view, t, f) {
+                let e = match e {
+                    e @ MotesError::Force { .. } => e,
+                    other => MotesError::Force {
+                        force: force.name(),
+                        t: t.to_f64_lossy(),
+                        source: Box::new(other),
+                    },
+                };
+                return Err(Box::new(e));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<T: Real> OdeSystem<T> for Dynamics<'_, T> {
+    fn dim(&self) -> usize {
+        2 * self.p.positions().len()
+    }
+    fn get_state(&self, y: &mut [T]) {
+        let (yx, yv) = y.split_at_mut(self.p.positions().len());
+        yx.copy_from_slice(self.p.positions());
+        yv.copy_from_slice(self.p.velocities());
+    }
+    fn set_state(&mut self, y: &[T]) {
+        let (x, v, _, _) = self.p.state_mut();
+        let (yx, yv) = y.split_at(x.len());
+        x.copy_from_slice(yx);
+        v.copy_from_slice(yv);
+    }
+    fn derivative(&mut self, dydt: &mut [T]) -> Result<(), DerivativeError> {
+        self.accumulate()?;
+        // derivEval step 3: gather [v, f/m]
+        let d = self.p.dim();
+        let (dx, dv) = dydt.split_at_mut(self.p.positions().len());
+        dx.copy_from_slice(self.p.velocities());
+        let (f, w) = (self.p.forces(), self.p.inv_masses());
+        for ((a, f), &w) in dv.chunks_exact_mut(d).zip(f.chunks_exact(d)).zip(w) {
+            for (a, &f) in a.iter_mut().zip(f) {
+                *a = f * w;
+            }
+        }
+        Ok(())
+    }
+    fn time(&self) -> T {
+        self.p.time()
+    }
+    fn set_time(&mut self, t: T) {
+        self.p.set_time(t);
+    }
+}
+
+impl<T: Real> SecondOrderSystem<T> for Dynamics<'_, T> {
+    fn split_state_mut(&mut self) -> (&mut [T], &mut [T]) {
+        let (x, v, _, _) = self.p.state_mut();
+        (x, v)
+    }
+    fn acceleration(&mut self, a: &mut [T]) -> Result<(), DerivativeError> {
+        self.accumulate()?;
+        let d = self.p.dim();
+        let (f, w) = (self.p.forces(), self.p.inv_masses());
+        for ((a, f), &w) in a.chunks_exact_mut(d).zip(f.chunks_exact(d)).zip(w) {
+            for (a, &f) in a.iter_mut().zip(f) {
+                *a = f * w;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<T: Real> World<T> {
+    /// A world with the given particles and no forces or colliders.
+    pub fn new(particles: ParticleSystem<T>) -> Self {
+        Self {
+            particles,
+            forces: Vec::new(),
+            colliders: Vec::new(),
+            stepper: Stepper::default(),
+            evaluations: 0,
+        }
+    }
+
+    /// Adds a force object after checking it against the particles (and
+    /// completing what it takes from the current state, such as spring rest
+    /// lengths). Returns its index.
+    pub fn add_force(&mut self, mut force: Box<dyn Force<T>>) -> Result<usize, MotesError> {
+        force.bind(&self.particles.view())?;
+        self.forces.push(force);
+        Ok(self.forces.len() - 1)
+    }
+
+    /// Adds a collider after checking its dimension. Returns its index.
+    pub fn add_collider(
+        &mut self,
+        mut collider: Box<dyn Collider<T>>,
+    ) -> Result<usize, MotesError> {
+        collider.bind(self.particles.dim())?;
+        self.colliders.push(collider);
+        Ok(self.colliders.len() - 1)
+    }
+
+    /// The force objects, in the order they were added.
+    pub fn forces(&self) -> &[Box<dyn Force<T>>] {
+        &self.forces
+    }
+
+    /// The colliders, in the order they were added.
+    pub fn colliders(&self) -> &[Box<dyn Collider<T>>] {
+        &self.colliders
+    }
+
+    /// Derivative evaluations so far (each sums every force once).
+    pub fn evaluations(&self) -> u64 {
+        self.evaluations
+    }
+
+    /// Sets the tolerances of rk45 (relative, and absolute in m and m/s).
+    pub fn set_tolerances(&mut self, rtol: T, atol: T) -> Result<(), MotesError> {
+        self.stepper
+            .rk45
+            .set_tolerances(rtol, atol)
+            .map_err(MotesError::Ode)
+    }
+
+    /// Kinetic energy (J).
+    pub fn kinetic_energy(&self) -> T {
+        self.particles.kinetic_energy()
+    }
+
+    /// Potential energy (J) of the conservative forces (gravity, springs).
+    pub fn potential_energy(&self) -> T {
+        let view = self.particles.view();
+        self.forces.iter().map(|f| f.potential_energy(&view)).sum()
+    }
+
+    /// Total momentum (kg·m/s).
+    pub fn momentum(&self) -> Vec<T> {
+        self.particles.momentum()
+    }
+
+    /// Sums the forces at the current state into the accumulators, without
+    /// stepping (the forces of [`ParticleSystem::forces`]).
+    pub fn compute_forces(&mut self) -> Result<(), MotesError> {
+        self.dynamics()
+            .accumulate()
+            .map_err(|e| MotesError::from(OdeError::Derivative { t: 0.0, source: e }))
+    }
+
+    fn dynamics(&mut self) -> Dynamics<'_, T> {
+        Dynamics {
+            p: &mut self.particles,
+            forces: &mut self.forces,
+            evaluations: &mut self.evaluations,
+        }
+    }
+
+    /// Advances the world by `steps` steps of `dt` (s) with `kind`.
+    ///
+    /// Each step runs the [`Stage`]s in order: **Integrate** (rk45 covers
+    /// `dt` with as many internal steps as its tolerance needs, and colliders
+    /// act after each of them), **Collide**, **Check**. On an error the step
+    /// in flight is undone where the integrator can (a failing force), or
+    /// the state is left as the failing step made it (non-finite values,
+    /// reported with the particle).
+    pub fn step(&mut self, dt: T, kind: IntegratorKind, steps: u64) -> Result<(), MotesError> {
+        if !(dt > T::zero() && dt.is_finite()) {
+            return Err(MotesError::Ode(OdeError::InvalidStepSize {
+                dt: dt.to_f64_lossy(),
+            }));
+        }
+        // the state may have been edited since the last call
+        self.stepper.rk45.invalidate();
+        for _ in 0..steps {
+            self.step_once(dt, kind)?;
+        }
+        Ok(())
+    }
+
+    fn step_once(&mut self, dt: T, kind: IntegratorKind) -> Result<(), MotesError> {
+        // Integrate and Collide
+        if kind == IntegratorKind::Rk45 {
+            let t_end = self.particles.time() + dt;
+            self.adaptive_to(t_end)?;
+        } else {
+            let mut sys = Dynamics {
+                p: &mut self.particles,
+                forces: &mut self.forces,
+                evaluations: &mut self.evaluations,
+            };
+            self.stepper.step_second_order(kind, &mut sys, dt)?;
+            self.collide(dt);
+        }
+        // Check
+        self.check()
+    }
+
+    /// Adaptive rk45 steps up to `t_end`, colliders after each.
+    fn adaptive_to(&mut self, t_end: T) -> Result<(), MotesError> {
+        let mut taken = 0u64;
+        loop {
+            let t = self.particles.time();
+            let left = t_end - t;
+            if !(left > T::zero()) || t + left == t {
+                return Ok(());
+            }
+            if taken >= self.stepper.rk45.max_steps {
+                return Err(MotesError::Ode(OdeError::TooManySteps {
+                    max_steps: self.stepper.rk45.max_steps,
+                    t: t.to_f64_lossy(),
+                    t_end: t_end.to_f64_lossy(),
+                }));
+            }
+            let mut sys = Dynamics {
+                p: &mut self.particles,
+                forces: &mut self.forces,
+                evaluations: &mut self.evaluations,
+            };
+            let h = self.stepper.rk45.try_step(&mut sys, left)?;
+            if h == left {
+                self.particles.set_time(t_end);
+            }
+            taken += 1;
+            if self.collide(h) > 0 {
+                self.stepper.rk45.invalidate();
+            }
+            self.check()?;
+        }
+    }
+
+    /// The Collide stage; returns how many particles the colliders changed.
+    fn collide(&mut self, dt: T) -> usize {
+        let d = self.particles.dim();
+        let (x, v, w, f) = self.particles.state_mut();
+        self.colliders
+            .iter()
+            .map(|c| c.resolve(x, v, w, f, d, dt))
+            .sum()
+    }
+
+    /// The Check stage.
+    fn check(&self) -> Result<(), MotesError> {
+        match self.particles.first_non_finite() {
+            None => Ok(()),
+            Some(particle) => Err(MotesError::NonFiniteState {
+                particle,
+                t: self.particles.time().to_f64_lossy(),
+            }),
+        }
+    }
+
+    /// Advances the world by `duration` (s). rk45 chooses its own steps
+    /// (`dt` is ignored); fixed-step kinds take `⌈duration/dt⌉` equal steps
+    /// of at most `dt`, landing on the end time exactly. Returns the counts.
+    pub fn advance(
+        &mut self,
+        duration: T,
+        kind: IntegratorKind,
+        dt: Option<T>,
+    ) -> Result<AdaptiveStats, MotesError> {
+        if !(duration >= T::zero() && duration.is_finite()) {
+            return Err(MotesError::parameter(
+                "duration",
+                "must be finite and >= 0",
+                duration,
+            ));
+        }
+        let before = (self.stepper.rk45.stats(), self.evaluations);
+        let t_end = self.particles.time() + duration;
+        if kind == IntegratorKind::Rk45 {
+            self.stepper.rk45.invalidate();
+            self.adaptive_to(t_end)?;
+            let now = self.stepper.rk45.stats();
+            return Ok(AdaptiveStats {
+                steps_accepted: now.steps_accepted - before.0.steps_accepted,
+                steps_rejected: now.steps_rejected - before.0.steps_rejected,
+                evaluations: self.evaluations - before.1,
+            });
+        }
+        let dt = dt.ok_or_else(|| {
+            MotesError::parameter(
+                "dt",
+                format!(
+                    "is needed by the fixed-step integrator {kind} (only rk45 picks its own steps)"
+                ),
+                "None",
+            )
+        })?;
+        if !(dt > T::zero() && dt.is_finite()) {
+            return Err(MotesError::Ode(OdeError::InvalidStepSize {
+                dt: dt.to_f64_lossy(),
+            }));
+        }
+        if duration == T::zero() {
+            return Ok(AdaptiveStats::default());
+        }
+        let n = (duration / dt).ceil().to_f64_lossy().max(1.0) as u64;
+        let h = duration / T::lit(n as f64);
+        self.step(h, kind, n)?;
+        self.particles.set_time(t_end);
+        Ok(AdaptiveStats {
+            steps_accepted: n,
+            steps_rejected: 0,
+            evaluations: self.evaluations - before.1,
+        })
+    }
+}

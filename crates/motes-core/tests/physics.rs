@@ -1,0 +1,389 @@
+//! The engine against closed forms and conservation laws.
+
+use motes_core::prelude::*;
+
+const G: f64 = 9.81;
+
+fn world(dim: usize, x: &[f64], v: &[f64], m: f64) -> World<f64> {
+    let mut ps = ParticleSystem::new(dim).unwrap();
+    ps.add_particles(x, Some(v), Masses::Uniform(m)).unwrap();
+    World::new(ps)
+}
+
+fn ground(restitution: f64, friction: f64) -> Box<PlaneCollider<f64>> {
+    Box::new(PlaneCollider::new(&[0.0, 0.0, 0.0], &[0.0, 1.0, 0.0], restitution, friction).unwrap())
+}
+
+fn gravity() -> Box<Gravity<f64>> {
+    Box::new(Gravity::new(&[0.0, -G, 0.0]).unwrap())
+}
+
+#[test]
+fn projectile_with_linear_drag_follows_the_closed_form() {
+    // m x'' = m g − k x'  ⇒  v(t) = v∞ + (v0 − v∞) e^{−t/τ}, τ = m/k, v∞ = g τ
+    let (m, k) = (2.0, 0.5);
+    let tau = m / k;
+    let v0 = [3.0, 4.0, -1.0];
+    let mut w = world(3, &[0.0; 3], &v0, m);
+    w.add_force(gravity()).unwrap();
+    w.add_force(Box::new(Drag::new(k).unwrap())).unwrap();
+    let t = 2.0;
+    w.step(1e-3, IntegratorKind::Rk4, 2000).unwrap();
+    let g = [0.0, -G, 0.0];
+    for c in 0..3 {
+        let vinf = g[c] * tau;
+        let e = (-t / tau).exp();
+        let x = vinf * t + (v0[c] - vinf) * tau * (1.0 - e);
+        let v = vinf + (v0[c] - vinf) * e;
+        assert!((w.particles.positions()[c] - x).abs() < 1e-10, "x[{c}]");
+        assert!((w.particles.velocities()[c] - v).abs() < 1e-10, "v[{c}]");
+    }
+    assert!((w.particles.time() - t).abs() < 1e-12);
+}
+
+#[test]
+fn spring_oscillator_has_frequency_sqrt_k_over_m() {
+    // anchor pinned at the origin, bob at rest length + 0.1 along x
+    let (k, m, r) = (40.0, 0.25, 1.0);
+    let mut ps = ParticleSystem::new(3).unwrap();
+    ps.add_particles(&[0.0, 0.0, 0.0, r, 0.0, 0.0], None, Masses::Uniform(m))
+        .unwrap();
+    ps.pin(&[0]).unwrap();
+    let mut w = World::new(ps);
+    let springs = DampedSprings::new(&[[0, 1]], &[k], &[0.0], None).unwrap();
+    w.add_force(Box::new(springs)).unwrap();
+    let mut x = w.particles.positions().to_vec();
+    x[3] = r + 0.1;
+    w.particles.set_positions(&x).unwrap();
+    let omega = (k / m as f64).sqrt();
+    w.step(1e-4, IntegratorKind::Rk4, 10_000).unwrap();
+    let expected = r + 0.1 * (omega * 1.0).cos();
+    assert!((w.particles.positions()[3] - expected).abs() < 1e-9);
+    assert_eq!(
+        &w.particles.positions()[..3],
+        &[0.0, 0.0, 0.0],
+        "pinned anchor never moves"
+    );
+}
+
+#[test]
+fn springs_conserve_momentum_and_damping_dissipates_energy() {
+    // a free triangle of springs, kicked: no external force
+    let x = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.3, 0.9, 0.1, 0.5, 0.4, 0.8];
+    let v = [1.0, 0.0, 0.0, 0.0, -2.0, 0.5, 0.0, 0.0, 3.0, -1.0, 1.0, 1.0];
+    let mut ps = ParticleSystem::new(3).unwrap();
+    ps.add_particles(&x, Some(&v), Masses::PerParticle(&[1.0, 2.0, 0.5, 1.5]))
+        .unwrap();
+    let mut w = World::new(ps);
+    let pairs = [[0, 1], [1, 2], [2, 0], [0, 3], [1, 3], [2, 3]];
+    w.add_force(Box::new(
+        DampedSprings::new(&pairs, &[50.0], &[0.2], Some(&[0.8])).unwrap(),
+    ))
+    .unwrap();
+    let p0: Vec<f64> = w.momentum();
+    let mut e_prev = w.kinetic_energy() + w.potential_energy();
+    for _ in 0..200 {
+        w.step(1e-3, IntegratorKind::Rk4, 10).unwrap();
+        let e = w.kinetic_energy() + w.potential_energy();
+        assert!(e <= e_prev + 1e-9, "damped springs never gain energy");
+        e_prev = e;
+    }
+    let p1 = w.momentum();
+    for c in 0..3 {
+        assert!(
+            (p1[c] - p0[c]).abs() < 1e-12,
+            "momentum[{c}]: {} vs {}",
+            p1[c],
+            p0[c]
+        );
+    }
+}
+
+/// Drops a ball from `h` and returns the apex heights of the first bounces.
+fn apexes(restitution: f64, h: f64, dt: f64, kind: IntegratorKind) -> Vec<f64> {
+    let mut w = world(3, &[0.0, h, 0.0], &[0.0; 3], 1.0);
+    w.add_force(gravity()).unwrap();
+    w.add_collider(ground(restitution, 0.0)).unwrap();
+    let mut apexes = Vec::new();
+    let mut prev_vy = 0.0;
+    let mut steps = 0;
+    while apexes.len() < 3 && steps < 2_000_000 {
+        w.step(dt, kind, 1).unwrap();
+        let vy = w.particles.velocities()[1];
+        if prev_vy > 0.0 && vy <= 0.0 {
+            apexes.push(w.particles.positions()[1]);
+        }
+        prev_vy = vy;
+        steps += 1;
+    }
+    apexes
+}
+
+#[test]
+fn bounce_heights_scale_with_restitution_squared() {
+    // a bounce at speed u leaves at k_r u: apex k_r² of the drop height
+    for kind in [
+        IntegratorKind::SymplecticEuler,
+        IntegratorKind::Rk4,
+        IntegratorKind::Verlet,
+    ] {
+        for kr in [0.3, 0.5, 0.9] {
+            let a = apexes(kr, 1.0, 1e-5, kind);
+            assert_eq!(a.len(), 3);
+            for (i, &apex) in a.iter().enumerate() {
+                let expected = kr.powi(2 * (i as i32 + 1));
+                assert!(
+                    (apex - expected).abs() < 1e-3,
+                    "{kind} k_r={kr} bounce {i}: {apex} vs {expected}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn rk45_bounces_too() {
+    let mut w = world(3, &[0.0, 1.0, 0.0], &[0.0; 3], 1.0);
+    w.add_force(gravity()).unwrap();
+    w.add_collider(ground(0.5, 0.0)).unwrap();
+    w.set_tolerances(1e-9, 1e-12).unwrap();
+    let mut top: f64 = 0.0;
+    let mut bounced = false;
+    for _ in 0..1000 {
+        w.step(1e-3, IntegratorKind::Rk45, 1).unwrap();
+        let (y, vy) = (w.particles.positions()[1], w.particles.velocities()[1]);
+        assert!(y >= -1e-9);
+        if vy > 0.0 {
+            bounced = true;
+        }
+        if bounced {
+            top = top.max(y);
+        }
+    }
+    // the impact is detected only at the end of an adaptive step: a looser
+    // bound than for fixed small steps
+    assert!(bounced);
+    assert!((top - 0.25).abs() < 0.02, "apex {top}");
+}
+
+#[test]
+fn resting_contact_neither_jitters_nor_sinks() {
+    use IntegratorKind::*;
+    let cases = [
+        (SymplecticEuler, 0.5),
+        (Euler, 0.5),
+        (Rk4, 0.5),
+        (Verlet, 0.5),
+        (Midpoint, 0.5),
+        (SymplecticEuler, 0.9),
+        (Rk4, 0.9),
+        (Rk45, 0.5),
+    ];
+    for (kind, kr) in cases {
+        let mut w = world(3, &[0.0, 0.5, 0.0], &[0.0; 3], 1.0);
+        w.add_force(gravity()).unwrap();
+        w.add_collider(ground(kr, 0.0)).unwrap();
+        w.step(1e-3, kind, 20_000).unwrap(); // settles
+        for _ in 0..2000 {
+            w.step(1e-3, kind, 1).unwrap();
+            let y = w.particles.positions()[1];
+            let vy = w.particles.velocities()[1];
+            assert!(y.abs() < 1e-12, "{kind}: resting particle at y = {y}");
+            assert!(vy.abs() < 1e-12, "{kind}: resting particle moving at {vy}");
+        }
+    }
+}
+
+#[test]
+fn friction_stops_a_slider_at_the_coulomb_distance_without_reversing() {
+    // sliding on the ground at u with friction μ: decelerates at μ g,
+    // stops after u² / (2 μ g)
+    let (u, mu) = (2.0, 0.4);
+    let mut w = world(3, &[0.0, 0.0, 0.0], &[u, 0.0, 0.0], 1.0);
+    w.add_force(gravity()).unwrap();
+    w.add_collider(ground(0.0, mu)).unwrap();
+    let dt = 1e-4;
+    let mut prev = u;
+    for _ in 0..20_000 {
+        w.step(dt, IntegratorKind::SymplecticEuler, 1).unwrap();
+        let vx = w.particles.velocities()[0];
+        assert!(vx >= 0.0, "friction reversed the slider: {vx}");
+        assert!(vx <= prev, "friction sped the slider up");
+        prev = vx;
+    }
+    assert_eq!(w.particles.velocities()[0], 0.0);
+    let stop = u * u / (2.0 * mu * G);
+    let x = w.particles.positions()[0];
+    assert!(
+        (x - stop).abs() < 2e-3,
+        "stopped at {x}, closed form {stop}"
+    );
+}
+
+#[test]
+fn no_particle_ends_a_step_behind_a_plane() {
+    // a dense spray at a tilted plane, stepped coarsely
+    let n = 500;
+    let mut x = Vec::new();
+    let mut v = Vec::new();
+    let mut s: u64 = 12345;
+    let mut rnd = || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for _ in 0..n {
+        x.extend([rnd() - 0.5, rnd() + 0.1, rnd() - 0.5]);
+        v.extend([4.0 * rnd() - 2.0, -10.0 * rnd(), 4.0 * rnd() - 2.0]);
+    }
+    let mut w = world(3, &x, &v, 1.0);
+    w.add_force(gravity()).unwrap();
+    let normal = [0.2, 1.0, -0.1];
+    let plane = PlaneCollider::new(&[0.0, 0.0, 0.0], &normal, 0.7, 0.3).unwrap();
+    let probe = plane.clone();
+    w.add_collider(Box::new(plane)).unwrap();
+    for _ in 0..300 {
+        w.step(5e-3, IntegratorKind::SymplecticEuler, 1).unwrap();
+        for p in w.particles.positions().chunks_exact(3) {
+            assert!(probe.distance(p) >= -probe.epsilon());
+        }
+    }
+}
+
+#[test]
+fn fields_push_as_their_formulas_say() {
+    // attractor with softened inverse square at distance 2 along x
+    let mut w = world(3, &[2.0, 0.0, 0.0, 0.0, 0.0, 3.0], &[0.0; 6], 1.0);
+    w.add_force(Box::new(Attractor::new(&[0.0; 3], 5.0, 2.0, 1.0).unwrap()))
+        .unwrap();
+    // vortex about y through the origin, constant magnitude
+    w.add_force(Box::new(
+        Vortex::new(&[0.0; 3], Some(&[0.0, 2.0, 0.0]), 1.5, 0.0, 0.0).unwrap(),
+    ))
+    .unwrap();
+    w.compute_forces().unwrap();
+    let f = w.particles.forces();
+    // particle 0 at (2,0,0): attraction −5/(4+1) x̂; vortex ŷ × x̂ = −ẑ
+    let want0 = [-1.0, 0.0, -1.5];
+    // particle 1 at (0,0,3): attraction −5/(9+1) ẑ; vortex ŷ × ẑ = +x̂
+    let want1 = [1.5, 0.0, -0.5];
+    for c in 0..3 {
+        assert!((f[c] - want0[c]).abs() < 1e-14, "f0[{c}] = {}", f[c]);
+        assert!(
+            (f[3 + c] - want1[c]).abs() < 1e-14,
+            "f1[{c}] = {}",
+            f[3 + c]
+        );
+    }
+}
+
+#[test]
+fn flow_particles_trace_their_integral_curves() {
+    // rotation about the origin at ω: circles, x(t) = R(ωt) x0
+    let omega: f64 = 1.3;
+    let field = RotationFlow::new(&[0.0, 0.0], &[omega]).unwrap();
+    let mut fs = FlowSystem::new(2, &[1.0, 0.0, 0.0, 2.0], Box::new(field)).unwrap();
+    fs.step(1e-3, IntegratorKind::Rk4, 5000).unwrap();
+    let th = omega * 5.0;
+    let want = [th.cos(), th.sin(), -2.0 * th.sin(), 2.0 * th.cos()];
+    for (a, b) in fs.positions().iter().zip(want) {
+        assert!((a - b).abs() < 1e-10);
+    }
+    assert!(fs.step(1e-3, IntegratorKind::SymplecticEuler, 1).is_err());
+}
+
+#[test]
+fn the_same_run_twice_is_bitwise_identical() {
+    let run = || {
+        let mut ps = ParticleSystem::new(3).unwrap();
+        let x: Vec<f64> = (0..300)
+            .map(|i| ((i * 7919) % 1000) as f64 / 1000.0 + 0.1)
+            .collect();
+        let v: Vec<f64> = (0..300)
+            .map(|i| ((i * 104729) % 997) as f64 / 997.0 - 0.5)
+            .collect();
+        ps.add_particles(&x, Some(&v), Masses::Uniform(0.1))
+            .unwrap();
+        let mut w = World::new(ps);
+        w.add_force(gravity()).unwrap();
+        w.add_force(Box::new(Drag::new(0.05).unwrap())).unwrap();
+        let pairs: Vec<[i64; 2]> = (0..99).map(|i| [i, i + 1]).collect();
+        w.add_force(Box::new(
+            DampedSprings::new(&pairs, &[30.0], &[0.1], None).unwrap(),
+        ))
+        .unwrap();
+        w.add_collider(ground(0.5, 0.2)).unwrap();
+        w.step(1e-3, IntegratorKind::SymplecticEuler, 500).unwrap();
+        w.step(1e-3, IntegratorKind::Rk45, 100).unwrap();
+        let bits: Vec<u64> = w
+            .particles
+            .positions()
+            .iter()
+            .chain(w.particles.velocities())
+            .map(|x| x.to_bits())
+            .collect();
+        bits
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn a_blowing_up_step_is_reported_with_the_particle() {
+    // a very stiff spring with a huge step diverges under explicit Euler
+    let mut ps = ParticleSystem::new(2).unwrap();
+    ps.add_particles(&[0.0, 0.0, 1.1, 0.0], None, Masses::Uniform(1e-3))
+        .unwrap();
+    let mut w = World::new(ps);
+    w.add_force(Box::new(
+        DampedSprings::new(&[[0, 1]], &[1e9], &[0.0], Some(&[1.0])).unwrap(),
+    ))
+    .unwrap();
+    let err = w.step(0.1, IntegratorKind::Euler, 10_000).unwrap_err();
+    assert!(matches!(err, MotesError::NonFiniteState { .. }), "{err}");
+    assert!(err.to_string().contains("particle"));
+}
+
+#[test]
+fn bad_input_is_refused_with_the_place_named() {
+    assert!(matches!(
+        ParticleSystem::<f64>::new(4),
+        Err(MotesError::InvalidDimension { dim: 4 })
+    ));
+    let mut ps = ParticleSystem::<f64>::new(3).unwrap();
+    let e = ps
+        .add_particles(&[0.0; 4], None, Masses::Uniform(1.0))
+        .unwrap_err();
+    assert!(e.to_string().contains("positions"), "{e}");
+    let e = ps
+        .add_particles(&[0.0; 6], None, Masses::PerParticle(&[1.0, -2.0]))
+        .unwrap_err();
+    assert!(e.to_string().contains("masses[1]"), "{e}");
+    let e = ps
+        .add_particles(&[0.0, f64::NAN, 0.0], None, Masses::Uniform(1.0))
+        .unwrap_err();
+    assert!(e.to_string().contains("positions[0]"), "{e}");
+    assert_eq!(ps.len(), 0, "nothing added on error");
+    ps.add_particles(&[0.0; 6], None, Masses::Uniform(1.0))
+        .unwrap();
+    let mut w = World::new(ps);
+    let e = w
+        .add_force(Box::new(
+            DampedSprings::new(&[[0, 1], [1, 2]], &[1.0], &[0.0], None).unwrap(),
+        ))
+        .unwrap_err();
+    assert!(e.to_string().contains("spring 1"), "{e}");
+    assert!(PlaneCollider::new(&[0.0; 3], &[0.0; 3], 0.5, 0.0).is_err());
+    assert!(PlaneCollider::new(&[0.0; 3], &[0.0, 1.0, 0.0], 1.5, 0.0).is_err());
+    assert!(PlaneCollider::new(&[0.0; 3], &[0.0, 1.0, 0.0], 0.5, -1.0).is_err());
+    let e = w
+        .add_collider(Box::new(
+            PlaneCollider::new(&[0.0; 2], &[0.0, 1.0], 0.5, 0.0).unwrap(),
+        ))
+        .unwrap_err();
+    assert!(e.to_string().contains("3-D"), "{e}");
+    assert!(w.step(0.0, IntegratorKind::Rk4, 1).is_err());
+    assert!(w.step(-1.0, IntegratorKind::Rk4, 1).is_err());
+    assert!(Drag::new(-0.1).is_err());
+    assert!(Gravity::new(&[0.0, f64::INFINITY]).is_err());
+}

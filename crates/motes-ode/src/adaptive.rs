@@ -1,0 +1,406 @@
+//! The adaptive Dormand–Prince 5(4) pair with error control.
+//!
+//! Tableau from Dormand & Prince (1980), as in Hairer, Nørsett & Wanner,
+//! *Solving ODEs I*, §II.5. The fifth-order solution is propagated (local
+//! extrapolation); the embedded fourth-order one only estimates the error.
+//! The last stage is evaluated at the new state, so it is the first stage
+//! of the next step ("first same as last") unless the caller changed the
+//! state between steps and said so with [`DormandPrince45::invalidate`].
+//!
+//! Error norm (Hairer's): `err = sqrt(mean((eᵢ / (atol + rtol·max(|y₀ᵢ|, |y₁ᵢ|)))²))`;
+//! a step is accepted when `err ≤ 1`. The next step is
+//! `h · clamp(0.9 · err^(-1/5), 0.2, 5)`, never growing right after a
+//! rejection.
+
+use crate::explicit::axpy;
+use crate::{Integrator, OdeError, OdeSystem, Real, check_dt, ensure_len};
+
+// Nodes c, coupling a, fifth-order weights b (= row 7 of a), and
+// e = b − b* (fifth minus fourth order) for the error estimate.
+const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
+const A: [[f64; 6]; 7] = [
+    [0.0; 6],
+    [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
+];
+const E: [f64; 7] = [
+    71.0 / 57600.0,
+    0.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
+
+/// Counters of an adaptive integration.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct AdaptiveStats {
+    /// Steps whose error estimate met the tolerance.
+    pub steps_accepted: u64,
+    /// Steps tried and thrown away because the error was too large.
+    pub steps_rejected: u64,
+    /// Derivative evaluations, including the start-up ones.
+    pub evaluations: u64,
+}
+
+/// Adaptive Dormand–Prince 5(4) integrator with relative and absolute
+/// tolerances. Counts accepted and rejected steps in [`AdaptiveStats`].
+#[derive(Debug, Clone)]
+pub struct DormandPrince45<T: Real> {
+    rtol: T,
+    atol: T,
+    /// Most steps one [`advance`](Self::advance) may take.
+    pub max_steps: u64,
+    k: [Vec<T>; 7],
+    y0: Vec<T>,
+    y1: Vec<T>,
+    /// `k[0]` holds f(y, t) at the system's current state.
+    fsal: bool,
+    /// Step size to try next (s), from the last accepted step.
+    h_next: Option<T>,
+    stats: AdaptiveStats,
+}
+
+impl<T: Real> DormandPrince45<T> {
+    /// Makes an integrator with relative tolerance `rtol` and absolute
+    /// tolerance `atol` (in the units of each state component).
+    pub fn new(rtol: T, atol: T) -> Result<Self, OdeError> {
+        let ok = |x: T| x.is_finite() && x >= T::zero();
+        if !ok(rtol) || !ok(atol) || (rtol == T::zero() && atol == T::zero()) {
+            return Err(OdeError::InvalidTolerance {
+                rtol: rtol.to_f64_lossy(),
+                atol: atol.to_f64_lossy(),
+            });
+        }
+        Ok(Self {
+            rtol,
+            atol,
+            max_steps: 10_000_000,
+            k: Default::default(),
+            y0: Vec::new(),
+            y1: Vec::new(),
+            fsal: false,
+            h_next: None,
+            stats: AdaptiveStats::default(),
+        })
+    }
+
+    /// Relative and absolute tolerance.
+    pub fn tolerances(&self) -> (T, T) {
+        (self.rtol, self.atol)
+    }
+
+    /// Changes the tolerances; keeps the step size and counters.
+    pub fn set_tolerances(&mut self, rtol: T, atol: T) -> Result<(), OdeError> {
+        let fresh = Self::new(rtol, atol)?;
+        self.rtol = fresh.rtol;
+        self.atol = fresh.atol;
+        Ok(())
+    }
+
+    /// Counters since creation (or the last [`reset_stats`](Self::reset_stats)).
+    pub fn stats(&self) -> AdaptiveStats {
+        self.stats
+    }
+
+    /// Zeroes the counters.
+    pub fn reset_stats(&mut self) {
+        self.stats = AdaptiveStats::default();
+    }
+
+    /// The step size the next step will try first (s), if known.
+    pub fn next_step_size(&self) -> Option<T> {
+        self.h_next
+    }
+
+    /// Tells the integrator that the system's state was changed from outside
+    /// (a collision, a user edit) so that the cached derivative is stale.
+    pub fn invalidate(&mut self) {
+        self.fsal = false;
+    }
+
+    /// Forgets the step size too, as for a new problem.
+    pub fn reset(&mut self) {
+        self.fsal = false;
+        self.h_next = None;
+    }
+
+    fn ensure_buffers(&mut self, n: usize) {
+        if self.y0.len() != n {
+            self.reset();
+        }
+        for k in &mut self.k {
+            ensure_len(k, n);
+        }
+        ensure_len(&mut self.y0, n);
+        ensure_len(&mut self.y1, n);
+    }
+
+    fn eval(
+        &mut self,
+        sys: &mut dyn OdeSystem<T>,
+        stage: usize,
+    ) -> Result<(), crate::DerivativeError> {
+        self.stats.evaluations += 1;
+        sys.derivative(&mut self.k[stage])
+    }
+
+    /// Hairer's starting step: an explicit Euler step of size h₀ with
+    /// ‖h₀ f‖ ≈ 0.01 ‖y‖, corrected by the second derivative it reveals.
+    fn initial_step(
+        &mut self,
+        sys: &mut dyn OdeSystem<T>,
+        h_max: T,
+    ) -> Result<T, crate::DerivativeError> {
+        let t0 = sys.time();
+        let (k0, rest) = self.k.split_at_mut(1);
+        let f0 = &k0[0];
+        let y0 = &self.y0;
+        // borrow-friendly copies of the norms
+        let scale = |i: usize| self.atol + self.rtol * y0[i].abs();
+        let n = T::lit(y0.len().max(1) as f64);
+        let mut d0 = T::zero();
+        let mut d1 = T::zero();
+        for i in 0..y0.len() {
+            let s = scale(i);
+            d0 += (y0[i] / s) * (y0[i] / s);
+            d1 += (f0[i] / s) * (f0[i] / s);
+        }
+        let (d0, d1) = ((d0 / n).sqrt(), (d1 / n).sqrt());
+        let tiny = T::lit(1e-5);
+        let mut h0 = if d0 < tiny || d1 < tiny {
+            T::lit(1e-6)
+        } else {
+            T::lit(0.01) * d0 / d1
+        };
+        h0 = h0.min(h_max);
+        // one Euler step and the derivative there
+        axpy(&mut self.y1, y0, h0, f0);
+        sys.set_state(&self.y1);
+        sys.set_time(t0 + h0);
+        self.stats.evaluations += 1;
+        let res = sys.derivative(&mut rest[0]);
+        sys.set_state(&self.y0);
+        sys.set_time(t0);
+        res?;
+        let f1 = &rest[0];
+        let mut d2 = T::zero();
+        for i in 0..y0.len() {
+            let r = (f1[i] - f0[i]) / scale(i);
+            d2 += r * r;
+        }
+        let d2 = (d2 / n).sqrt() / h0;
+        let h1 = if d1.max(d2) <= T::lit(1e-15) {
+            (h0 * T::lit(1e-3)).max(T::lit(1e-6))
+        } else {
+            (T::lit(0.01) / d1.max(d2)).powf(T::lit(0.2))
+        };
+        Ok((T::lit(100.0) * h0).min(h1).min(h_max))
+    }
+
+    /// Takes one accepted step of at most `h_max` (s), retrying smaller steps
+    /// as needed. Returns the size of the step taken. On error the system is
+    /// left at the state and time it had before the call.
+    pub fn try_step(&mut self, sys: &mut dyn OdeSystem<T>, h_max: T) -> Result<T, OdeError> {
+        check_dt(h_max)?;
+        let n = sys.dim();
+        self.ensure_buffers(n);
+        let t0 = sys.time();
+        sys.get_state(&mut self.y0);
+        let fail = |sys: &mut dyn OdeSystem<T>, y0: &[T], e| {
+            sys.set_state(y0);
+            sys.set_time(t0);
+            OdeError::Derivative {
+                t: t0.to_f64_lossy(),
+                source: e,
+            }
+        };
+
+        // first stage, unless carried over from the last step
+        if !self.fsal {
+            if let Err(e) = self.eval(sys, 0) {
+                return Err(fail(sys, &self.y0, e));
+            }
+            self.fsal = true;
+        }
+        let mut h = match self.h_next {
+            Some(h) => h.min(h_max),
+            None => match self.initial_step(sys, h_max) {
+                Ok(h) => h,
+                Err(e) => return Err(fail(sys, &self.y0, e)),
+            },
+        };
+        let mut rejected_before = false;
+        loop {
+            // the clock cannot resolve a step this small
+            if !(h > T::zero()) || t0 + h == t0 || !h.is_finite() {
+                sys.set_state(&self.y0);
+                sys.set_time(t0);
+                self.fsal = false;
+                return Err(OdeError::StepSizeUnderflow {
+                    t: t0.to_f64_lossy(),
+                    h: h.to_f64_lossy(),
+                });
+            }
+
+            // stages 2..7
+            for s in 1..7 {
+                self.y1.copy_from_slice(&self.y0);
+                for (j, &a) in A[s].iter().enumerate().take(s) {
+                    if a != 0.0 {
+                        let ha = h * T::lit(a);
+                        for (y, &k) in self.y1.iter_mut().zip(&self.k[j]) {
+                            *y += ha * k;
+                        }
+                    }
+                }
+                sys.set_state(&self.y1);
+                sys.set_time(if s == 6 {
+                    t0 + h
+                } else {
+                    t0 + h * T::lit(C[s])
+                });
+                if let Err(e) = self.eval(sys, s) {
+                    self.fsal = true; // k[0] still belongs to y0
+                    return Err(fail(sys, &self.y0, e));
+                }
+            }
+            // y1 (stage 7's input) is the fifth-order solution; error estimate
+            // into y0's scale, computed without another buffer
+            let mut sum = T::zero();
+            for i in 0..n {
+                let mut e = T::zero();
+                for (j, &ej) in E.iter().enumerate() {
+                    if ej != 0.0 {
+                        e += T::lit(ej) * self.k[j][i];
+                    }
+                }
+                let e = h * e;
+                let scale = self.atol + self.rtol * self.y0[i].abs().max(self.y1[i].abs());
+                let r = e / scale;
+                sum += r * r;
+            }
+            let err = (sum / T::lit(n.max(1) as f64)).sqrt();
+
+            if err <= T::one() {
+                // accept: stage 7 is f at the new state
+                self.stats.steps_accepted += 1;
+                self.k.swap(0, 6);
+                let grow = if err == T::zero() {
+                    T::lit(5.0)
+                } else {
+                    (T::lit(0.9) * err.powf(T::lit(-0.2))).min(T::lit(5.0))
+                };
+                let grow = if rejected_before {
+                    grow.min(T::one())
+                } else {
+                    grow
+                };
+                let grow = grow.max(T::lit(0.2));
+                // keep the unclamped suggestion when the step was cut to h_max
+                self.h_next = Some(match self.h_next {
+                    Some(prev) if h == h_max && prev > h => prev.max(h * grow),
+                    _ => h * grow,
+                });
+                sys.set_time(t0 + h);
+                return Ok(h);
+            }
+            // reject: shrink and retry from y0
+            self.stats.steps_rejected += 1;
+            rejected_before = true;
+            let shrink = if err.is_finite() {
+                (T::lit(0.9) * err.powf(T::lit(-0.2))).max(T::lit(0.2))
+            } else {
+                T::lit(0.1)
+            };
+            h *= shrink.min(T::lit(0.9));
+        }
+    }
+
+    /// Advances `sys` to time `t_end` (s) with as many accepted steps as the
+    /// tolerance needs, landing on `t_end` exactly.
+    pub fn advance(
+        &mut self,
+        sys: &mut dyn OdeSystem<T>,
+        t_end: T,
+    ) -> Result<AdaptiveStats, OdeError> {
+        self.advance_with(sys, t_end, |_| false)
+    }
+
+    /// Like [`advance`](Self::advance), calling `after_step(sys)` after every
+    /// accepted step; it returns whether it changed the state (which
+    /// invalidates the cached derivative).
+    pub fn advance_with(
+        &mut self,
+        sys: &mut dyn OdeSystem<T>,
+        t_end: T,
+        mut after_step: impl FnMut(&mut dyn OdeSystem<T>) -> bool,
+    ) -> Result<AdaptiveStats, OdeError> {
+        let before = self.stats;
+        let mut taken = 0u64;
+        loop {
+            let t = sys.time();
+            let left = t_end - t;
+            if !(left > T::zero()) || t + left == t {
+                break;
+            }
+            if taken >= self.max_steps {
+                return Err(OdeError::TooManySteps {
+                    max_steps: self.max_steps,
+                    t: t.to_f64_lossy(),
+                    t_end: t_end.to_f64_lossy(),
+                });
+            }
+            let h = self.try_step(sys, left)?;
+            if h == left {
+                sys.set_time(t_end);
+            }
+            taken += 1;
+            if after_step(sys) {
+                self.invalidate();
+            }
+        }
+        let now = self.stats;
+        Ok(AdaptiveStats {
+            steps_accepted: now.steps_accepted - before.steps_accepted,
+            steps_rejected: now.steps_rejected - before.steps_rejected,
+            evaluations: now.evaluations - before.evaluations,
+        })
+    }
+}
+
+impl<T: Real> Integrator<T> for DormandPrince45<T> {
+    /// Advances by exactly `dt` (s), with as many internal steps as the
+    /// tolerance needs.
+    fn step(&mut self, sys: &mut dyn OdeSystem<T>, dt: T) -> Result<(), OdeError> {
+        check_dt(dt)?;
+        let t_end = sys.time() + dt;
+        self.advance(sys, t_end).map(|_| ())
+    }
+}
