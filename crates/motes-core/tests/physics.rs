@@ -44,7 +44,7 @@ fn projectile_with_linear_drag_follows_the_closed_form() {
 #[test]
 fn spring_oscillator_has_frequency_sqrt_k_over_m() {
     // anchor pinned at the origin, bob at rest length + 0.1 along x
-    let (k, m, r) = (40.0, 0.25, 1.0);
+    let (k, m, r): (f64, f64, f64) = (40.0, 0.25, 1.0);
     let mut ps = ParticleSystem::new(3).unwrap();
     ps.add_particles(&[0.0, 0.0, 0.0, r, 0.0, 0.0], None, Masses::Uniform(m))
         .unwrap();
@@ -55,7 +55,7 @@ fn spring_oscillator_has_frequency_sqrt_k_over_m() {
     let mut x = w.particles.positions().to_vec();
     x[3] = r + 0.1;
     w.particles.set_positions(&x).unwrap();
-    let omega = (k / m as f64).sqrt();
+    let omega = (k / m).sqrt();
     w.step(1e-4, IntegratorKind::Rk4, 10_000).unwrap();
     let expected = r + 0.1 * (omega * 1.0).cos();
     assert!((w.particles.positions()[3] - expected).abs() < 1e-9);
