@@ -11,7 +11,7 @@ use crate::MotesError;
 use crate::math::{check_at_least, check_dim, check_vector, dot, norm};
 
 /// Something particles bounce off.
-pub trait Collider<T: Real>: Send {
+pub trait Collider<T: Real>: Send + Sync {
     /// A short name for messages (`"Plane"`).
     fn name(&self) -> String;
 

@@ -5,13 +5,13 @@
 //! as everything else, through the same solver interface; the symplectic
 //! ones need a velocity state and are refused.
 
-use motes_ode::{DerivativeError, IntegratorKind, OdeError, OdeSystem, Real, Stepper};
+use motes_ode::{AdaptiveStats, DerivativeError, IntegratorKind, OdeError, OdeSystem, Real, Stepper};
 
 use crate::MotesError;
 use crate::math::{check_dim, check_finite, check_vector};
 
 /// A velocity field `g(x, t)` (m/s) evaluated over whole arrays.
-pub trait FlowField<T: Real>: Send {
+pub trait FlowField<T: Real>: Send + Sync {
     /// A short name for messages.
     fn name(&self) -> String;
     /// Checks the field against the dimension of the system.
@@ -222,6 +222,60 @@ impl<T: Real> FlowSystem<T> {
             .map_err(MotesError::Ode)
     }
 
+    /// Advances by `duration` (s): rk45 picks its steps; fixed-step kinds
+    /// take `⌈duration/dt⌉` equal steps of at most `dt`. Returns the counts.
+    pub fn advance(&mut self, duration: T, kind: IntegratorKind, dt: Option<T>) -> Result<AdaptiveStats, MotesError> {
+        if !(duration >= T::zero() && duration.is_finite()) {
+            return Err(MotesError::parameter("duration", "must be finite and >= 0", duration));
+        }
+        if kind.needs_second_order() {
+            return Err(MotesError::Ode(OdeError::NeedsSecondOrder { name: kind.name() }));
+        }
+        let t_end = self.state.t + duration;
+        if kind == IntegratorKind::Rk45 {
+            self.stepper.rk45.invalidate();
+            let stats = self.stepper.rk45.advance(&mut self.state, t_end)?;
+            self.check()?;
+            return Ok(stats);
+        }
+        let dt = dt.ok_or_else(|| {
+            MotesError::parameter(
+                "dt",
+                format!("is needed by the fixed-step integrator {kind} (only rk45 picks its own steps)"),
+                "None",
+            )
+        })?;
+        if !(dt > T::zero() && dt.is_finite()) {
+            return Err(MotesError::Ode(OdeError::InvalidStepSize { dt: dt.to_f64_lossy() }));
+        }
+        if duration == T::zero() {
+            return Ok(AdaptiveStats::default());
+        }
+        let n = (duration / dt).ceil().to_f64_lossy().max(1.0) as u64;
+        self.step(duration / T::lit(n as f64), kind, n)?;
+        self.state.t = t_end;
+        let per_step = match kind {
+            IntegratorKind::Euler => 1,
+            IntegratorKind::Midpoint => 2,
+            _ => 4,
+        };
+        Ok(AdaptiveStats {
+            steps_accepted: n,
+            steps_rejected: 0,
+            evaluations: n * per_step,
+        })
+    }
+
+    fn check(&self) -> Result<(), MotesError> {
+        match self.state.x.iter().position(|c| !c.is_finite()) {
+            None => Ok(()),
+            Some(i) => Err(MotesError::NonFiniteState {
+                particle: i / self.state.dim,
+                t: self.state.t.to_f64_lossy(),
+            }),
+        }
+    }
+
     /// Advances by `steps` steps of `dt` (s).
     pub fn step(&mut self, dt: T, kind: IntegratorKind, steps: u64) -> Result<(), MotesError> {
         if !(dt > T::zero() && dt.is_finite()) {
@@ -237,12 +291,7 @@ impl<T: Real> FlowSystem<T> {
         self.stepper.rk45.invalidate();
         for _ in 0..steps {
             self.stepper.step(kind, &mut self.state, dt)?;
-        }
-        if let Some(i) = self.state.x.iter().position(|c| !c.is_finite()) {
-            return Err(MotesError::NonFiniteState {
-                particle: i / self.state.dim,
-                t: self.state.t.to_f64_lossy(),
-            });
+            self.check()?;
         }
         Ok(())
     }

@@ -67,7 +67,7 @@ impl fmt::Display for IntegratorKind {
 
 /// An integrator name that is not one of [`IntegratorKind::ALL`].
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("unknown integrator {name:?}; valid integrators are: {valid}")]
+#[error("unknown integrator '{name}'; valid integrators are: {valid}")]
 pub struct UnknownIntegrator {
     /// What was asked for.
     pub name: String,

@@ -1,1 +1,36 @@
-//! placeholder
+//! Python bindings of motes: conversions between numpy and the engine, and
+//! one exception tree. No physics lives here: every rule about what is
+//! valid and every formula is in `motes-core` and `motes-ode`.
+
+mod convert;
+mod errors;
+mod flow;
+mod forces;
+mod integrate;
+mod system;
+
+use pyo3::prelude::*;
+
+/// The compiled core of the `motes` package (private: import `motes`).
+#[pymodule]
+fn _motes(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add(
+        "INTEGRATORS",
+        motes_core::IntegratorKind::ALL.map(|k| k.name()).to_vec(),
+    )?;
+    m.add_class::<system::PyParticleSystem>()?;
+    m.add_class::<system::PyStats>()?;
+    m.add_class::<forces::PyGravity>()?;
+    m.add_class::<forces::PyDrag>()?;
+    m.add_class::<forces::PySprings>()?;
+    m.add_class::<forces::PyForceField>()?;
+    m.add_class::<forces::PyAttractor>()?;
+    m.add_class::<forces::PyVortex>()?;
+    m.add_class::<forces::PyPlane>()?;
+    m.add_class::<flow::PyFlowSystem>()?;
+    m.add_class::<flow::PyUniformFlow>()?;
+    m.add_class::<flow::PyRotationFlow>()?;
+    m.add_function(wrap_pyfunction!(integrate::integrate, m)?)?;
+    Ok(())
+}

@@ -18,6 +18,15 @@ impl<T: Real> Gravity<T> {
         check_vector("Gravity g", g)?;
         Ok(Self { g: g.to_vec() })
     }
+
+    /// Standard gravity, 9.80665 m/s² along −y, in `dim` = 2 or 3 dimensions.
+    pub fn earth(dim: usize) -> Result<Self, MotesError> {
+        match dim {
+            2 => Self::new(&[T::zero(), T::lit(-9.80665)]),
+            3 => Self::new(&[T::zero(), T::lit(-9.80665), T::zero()]),
+            _ => Err(MotesError::InvalidDimension { dim }),
+        }
+    }
 }
 
 impl<T: Real> Force<T> for Gravity<T> {

@@ -20,7 +20,7 @@ use motes_ode::Real;
 use crate::{MotesError, ParticleView};
 
 /// A force object (Witkin's "black box").
-pub trait Force<T: Real>: Send {
+pub trait Force<T: Real>: Send + Sync {
     /// A short name for messages, as the user would spell the force
     /// (`"Springs"`).
     fn name(&self) -> String;

@@ -1,0 +1,141 @@
+//! numpy in and out: array-likes to contiguous `f64`/`i64` buffers with
+//! shape messages that name the argument, and engine buffers to new arrays.
+
+use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::PyDict;
+
+static NUMPY: PyOnceLock<Py<PyModule>> = PyOnceLock::new();
+
+fn numpy(py: Python<'_>) -> PyResult<&Bound<'_, PyModule>> {
+    Ok(NUMPY
+        .get_or_try_init(py, || PyModule::import(py, "numpy").map(Bound::unbind))?
+        .bind(py))
+}
+
+/// A C-contiguous float64 copy or view of `obj`, with its shape.
+pub fn floats(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<f64>, Vec<usize>)> {
+    let py = obj.py();
+    if obj.is_none() {
+        return Err(PyTypeError::new_err(format!("{what} must be an array of real numbers, got None")));
+    }
+    let kwargs = PyDict::new(py);
+    kwargs.set_item("dtype", "float64")?;
+    kwargs.set_item("order", "C")?;
+    let arr = numpy(py)?
+        .call_method("asarray", (obj,), Some(&kwargs))
+        .map_err(|e| {
+            PyTypeError::new_err(format!(
+                "{what} must be an array of real numbers, got {}: {e}",
+                type_name(obj)
+            ))
+        })?;
+    let arr = arr.cast_into::<PyArrayDyn<f64>>().map_err(|_| {
+        PyTypeError::new_err(format!("{what} must be an array of real numbers"))
+    })?;
+    let shape = arr.shape().to_vec();
+    let ro = arr.readonly();
+    let data = ro
+        .as_slice()
+        .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))?
+        .to_vec();
+    Ok((data, shape))
+}
+
+/// The Python type name of `obj`, for messages.
+pub fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "object".into())
+}
+
+/// Shape as Python prints it: `(4, 2)`, `(3,)`, `()`.
+pub fn shape_str(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        s => format!("({})", s.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ")),
+    }
+}
+
+fn shape_error(what: &str, expected: &str, got: &[usize]) -> PyErr {
+    PyValueError::new_err(format!("{what} must have shape {expected}, got {}", shape_str(got)))
+}
+
+/// An `(n, dim)` float array, as a flat row-major buffer and `n`.
+pub fn rows(obj: &Bound<'_, PyAny>, what: &str, dim: usize, n: Option<usize>) -> PyResult<(Vec<f64>, usize)> {
+    let (data, shape) = floats(obj, what)?;
+    let expected = match n {
+        Some(n) => format!("({n}, {dim})"),
+        None => format!("(n, {dim})"),
+    };
+    match shape[..] {
+        [rows, d] if d == dim && n.is_none_or(|n| n == rows) => Ok((data, rows)),
+        _ => Err(shape_error(what, &expected, &shape)),
+    }
+}
+
+/// A vector of 2 or 3 components (the engine checks which fits).
+pub fn vector(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
+    let (data, shape) = floats(obj, what)?;
+    match shape[..] {
+        [_] => Ok(data),
+        _ => Err(shape_error(what, "(2,) or (3,)", &shape)),
+    }
+}
+
+/// A scalar, or one value per item (`n` of them): returns the values, of
+/// length 1 for a scalar.
+pub fn scalar_or_vec(obj: &Bound<'_, PyAny>, what: &str, n: usize) -> PyResult<Vec<f64>> {
+    let (data, shape) = floats(obj, what)?;
+    match shape[..] {
+        [] => Ok(data),
+        [k] if k == n => Ok(data),
+        _ => Err(shape_error(what, &format!("({n},) or a scalar"), &shape)),
+    }
+}
+
+/// Integer indices: a scalar or a 1-D array of integers.
+pub fn indices(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<i64>> {
+    let arr = numpy(obj.py())?.call_method1("asarray", (obj,))?;
+    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
+    if kind != "i" && kind != "u" {
+        return Err(PyTypeError::new_err(format!(
+            "{what} must be integers, got an array of {}",
+            arr.getattr("dtype")?.str()?
+        )));
+    }
+    let kwargs = PyDict::new(obj.py());
+    kwargs.set_item("dtype", "int64")?;
+    kwargs.set_item("order", "C")?;
+    let arr = numpy(obj.py())?
+        .call_method("asarray", (arr,), Some(&kwargs))?
+        .call_method0("ravel")?
+        .cast_into::<PyArray1<i64>>()
+        .map_err(|_| PyTypeError::new_err(format!("{what} must be integers")))?;
+    Ok(arr.readonly().as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?.to_vec())
+}
+
+/// Integer pairs, shape `(m, 2)`.
+pub fn pairs(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[i64; 2]>> {
+    let arr = numpy(obj.py())?.call_method1("asarray", (obj,))?;
+    let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
+    let ok = matches!(shape[..], [_, 2]) || matches!(shape[..], [0]);
+    if !ok {
+        return Err(shape_error(what, "(m, 2)", &shape));
+    }
+    let flat = indices(&arr, what)?;
+    Ok(flat.chunks_exact(2).map(|p| [p[0], p[1]]).collect())
+}
+
+/// A new `(n, dim)` float64 array holding a copy of `data`.
+pub fn to_rows<'py>(py: Python<'py>, data: &[f64], dim: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    PyArray1::from_slice(py, data).reshape([data.len() / dim.max(1), dim])
+}
+
+/// A new 1-D float64 array holding a copy of `data`.
+pub fn to_vec<'py>(py: Python<'py>, data: &[f64]) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, data)
+}

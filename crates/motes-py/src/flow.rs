@@ -1,0 +1,252 @@
+//! `motes.FlowSystem`: massless particles carried by a velocity field.
+
+use motes_core::{FlowField, FlowSystem, MotesError, RotationFlow, UniformFlow};
+use numpy::PyArray2;
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+
+use crate::convert::{floats, rows, shape_str, to_rows, type_name, vector};
+use crate::errors::{IntoPy, guard};
+use crate::forces::callable_name;
+use crate::system::{PyStats, kind};
+
+/// A uniform flow of velocity `velocity` (m/s).
+#[pyclass(name = "UniformFlow", module = "motes", frozen, from_py_object)]
+#[derive(Clone)]
+pub struct PyUniformFlow {
+    inner: UniformFlow<f64>,
+}
+
+#[pymethods]
+impl PyUniformFlow {
+    #[new]
+    fn new(py: Python<'_>, velocity: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self {
+            inner: UniformFlow::new(&vector(velocity, "UniformFlow velocity")?).py_err(py)?,
+        })
+    }
+}
+
+/// Rigid rotation about `center` with `angular_velocity` (rad/s: a number
+/// in 2-D, a 3-vector in 3-D).
+#[pyclass(name = "RotationFlow", module = "motes", frozen, from_py_object)]
+#[derive(Clone)]
+pub struct PyRotationFlow {
+    inner: RotationFlow<f64>,
+}
+
+#[pymethods]
+impl PyRotationFlow {
+    #[new]
+    #[pyo3(signature = (center, angular_velocity=None))]
+    fn new(py: Python<'_>, center: &Bound<'_, PyAny>, angular_velocity: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let c = vector(center, "RotationFlow center")?;
+        // default: 1 rad/s, counter-clockwise in 2-D, about +y in 3-D
+        let w = match angular_velocity {
+            Some(w) => floats(w, "RotationFlow angular_velocity")?.0,
+            None if c.len() == 2 => vec![1.0],
+            None => vec![0.0, 1.0, 0.0],
+        };
+        Ok(Self {
+            inner: RotationFlow::new(&c, &w).py_err(py)?,
+        })
+    }
+}
+
+/// The engine's side of a Python velocity field `fn(positions, t) -> velocities`.
+struct CallableFlow {
+    func: Py<PyAny>,
+    name: String,
+}
+
+impl FlowField<f64> for CallableFlow {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+    fn bind(&mut self, _dim: usize) -> Result<(), MotesError> {
+        Ok(())
+    }
+    fn velocity(&mut self, x: &[f64], dim: usize, t: f64, g: &mut [f64]) -> Result<(), MotesError> {
+        Python::attach(|py| {
+            let wrap = |e: PyErr| MotesError::Force {
+                force: self.name.clone(),
+                t,
+                source: Box::new(e),
+            };
+            let arr = to_rows(py, x, dim).map_err(wrap)?;
+            let out = self.func.bind(py).call1((arr, t)).map_err(wrap)?;
+            let (v, shape) = floats(&out, &format!("the result of {}", self.name)).map_err(wrap)?;
+            let n = x.len() / dim;
+            if shape != [n, dim] {
+                return Err(MotesError::Force {
+                    force: self.name.clone(),
+                    t,
+                    source: format!(
+                        "it returned shape {}, expected ({n}, {dim}) (one velocity per particle)",
+                        shape_str(&shape)
+                    )
+                    .into(),
+                });
+            }
+            g.copy_from_slice(&v);
+            Ok(())
+        })
+    }
+}
+
+/// Particles in a flow field: x' = g(x, t).
+#[pyclass(name = "FlowSystem", module = "motes")]
+pub struct PyFlowSystem {
+    inner: FlowSystem<f64>,
+    has_callback: bool,
+}
+
+impl PyFlowSystem {
+    fn run<T: Send>(
+        &mut self,
+        py: Python<'_>,
+        f: impl FnOnce(&mut FlowSystem<f64>) -> Result<T, MotesError> + Send,
+    ) -> PyResult<T> {
+        let inner = &mut self.inner;
+        let r = guard(py, || {
+            if self.has_callback {
+                Ok(f(inner))
+            } else {
+                Ok(py.detach(|| f(inner)))
+            }
+        })?;
+        r.py_err(py)
+    }
+}
+
+#[pymethods]
+impl PyFlowSystem {
+    #[new]
+    #[pyo3(signature = (positions, field, *, time=0.0))]
+    fn new(py: Python<'_>, positions: &Bound<'_, PyAny>, field: &Bound<'_, PyAny>, time: f64) -> PyResult<Self> {
+        let (_, shape) = floats(positions, "positions")?;
+        let dim = match shape[..] {
+            [_, d] if d == 2 || d == 3 => d,
+            _ => {
+                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    "positions must have shape (n, 2) or (n, 3), got {}",
+                    shape_str(&shape)
+                )));
+            }
+        };
+        let (x, _) = rows(positions, "positions", dim, None)?;
+        let mut has_callback = false;
+        let boxed: Box<dyn FlowField<f64>> = if let Ok(u) = field.extract::<PyUniformFlow>() {
+            Box::new(u.inner)
+        } else if let Ok(r) = field.extract::<PyRotationFlow>() {
+            Box::new(r.inner)
+        } else if field.is_callable() {
+            has_callback = true;
+            Box::new(CallableFlow {
+                func: field.clone().unbind(),
+                name: callable_name("flow field", field),
+            })
+        } else {
+            return Err(PyTypeError::new_err(format!(
+                "field must be UniformFlow, RotationFlow or a callable fn(positions, t) -> velocities, got {}",
+                type_name(field)
+            )));
+        };
+        if !time.is_finite() {
+            return Err(crate::errors::raise(py, "InputError", format!("time must be finite, got {time}")));
+        }
+        let mut inner = FlowSystem::new(dim, &x, boxed).py_err(py)?;
+        inner.set_time(time);
+        Ok(Self { inner, has_callback })
+    }
+
+    /// Spatial dimension.
+    #[getter]
+    fn dim(&self) -> usize {
+        self.inner.dim()
+    }
+
+    /// Number of particles.
+    #[getter]
+    fn n(&self) -> usize {
+        self.inner.len()
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// Positions (m), a new (n, dim) array.
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        to_rows(py, self.inner.positions(), self.inner.dim())
+    }
+
+    #[setter]
+    fn set_positions(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let (x, _) = rows(value, "positions", self.inner.dim(), Some(self.inner.len()))?;
+        self.inner.set_positions(&x).py_err(py)
+    }
+
+    /// Time (s).
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time()
+    }
+
+    #[setter]
+    fn set_time(&mut self, py: Python<'_>, t: f64) -> PyResult<()> {
+        if !t.is_finite() {
+            return Err(crate::errors::raise(py, "InputError", format!("time must be finite, got {t}")));
+        }
+        self.inner.set_time(t);
+        Ok(())
+    }
+
+    /// Advances by `steps` steps of `dt` (s).
+    #[pyo3(signature = (dt, integrator="rk4", steps=1, *, rtol=None, atol=None))]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        dt: f64,
+        integrator: &str,
+        steps: i64,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+    ) -> PyResult<()> {
+        let kind = kind(py, integrator)?;
+        if steps < 0 {
+            return Err(crate::errors::raise(py, "InputError", format!("steps must be >= 0, got {steps}")));
+        }
+        if rtol.is_some() || atol.is_some() {
+            self.inner
+                .set_tolerances(rtol.unwrap_or(1e-6), atol.unwrap_or(1e-9))
+                .py_err(py)?;
+        }
+        self.run(py, |f| f.step(dt, kind, steps as u64))
+    }
+
+    /// Advances by `duration` (s); rk45 picks its own steps.
+    #[pyo3(signature = (duration, integrator="rk45", *, dt=None, rtol=None, atol=None))]
+    fn advance(
+        &mut self,
+        py: Python<'_>,
+        duration: f64,
+        integrator: &str,
+        dt: Option<f64>,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+    ) -> PyResult<PyStats> {
+        let kind = kind(py, integrator)?;
+        if rtol.is_some() || atol.is_some() {
+            self.inner
+                .set_tolerances(rtol.unwrap_or(1e-6), atol.unwrap_or(1e-9))
+                .py_err(py)?;
+        }
+        self.run(py, |f| f.advance(duration, kind, dt)).map(PyStats::from)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("FlowSystem(dim={}, n={}, time={})", self.inner.dim(), self.inner.len(), self.inner.time())
+    }
+}

@@ -1,0 +1,60 @@
+"""motes: a physically based particle-system engine.
+
+Witkin's particle system ("Particle System Dynamics", SIGGRAPH '97 course
+notes) as a Rust core with a Python front: particles with mass, position and
+velocity; force objects that act on whole arrays; a solver interface that
+lets any integrator advance any system; collisions with planes.
+
+Example::
+
+    import numpy as np, motes
+    ps = motes.ParticleSystem(dim=3)
+    ps.add_particles(np.array([[0.0, 1.0, 0.0]]))
+    ps.add_force(motes.Gravity(g=(0, -9.81, 0)))
+    ps.add_collider(motes.Plane(point=(0, 0, 0), normal=(0, 1, 0), restitution=0.5))
+    ps.step(1e-3, integrator="symplectic_euler", steps=1000)
+
+Units are SI throughout: metres, seconds, kilograms, newtons.
+"""
+
+from motes._errors import ForceError, InputError, MotesError, ParticleIndexError, SolverError
+from motes._motes import (
+    INTEGRATORS,
+    Attractor,
+    Drag,
+    FlowSystem,
+    ForceField,
+    Gravity,
+    ParticleSystem,
+    Plane,
+    RotationFlow,
+    Springs,
+    Stats,
+    UniformFlow,
+    Vortex,
+    __version__,
+    integrate,
+)
+
+__all__ = [
+    "INTEGRATORS",
+    "Attractor",
+    "Drag",
+    "FlowSystem",
+    "ForceError",
+    "ForceField",
+    "Gravity",
+    "InputError",
+    "MotesError",
+    "ParticleIndexError",
+    "ParticleSystem",
+    "Plane",
+    "RotationFlow",
+    "SolverError",
+    "Springs",
+    "Stats",
+    "UniformFlow",
+    "Vortex",
+    "__version__",
+    "integrate",
+]

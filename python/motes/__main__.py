@@ -1,0 +1,7 @@
+"""``python -m motes`` runs the command-line tool."""
+
+import sys
+
+from motes.cli import main
+
+sys.exit(main())

@@ -1,0 +1,42 @@
+"""The exception tree of motes.
+
+Every error motes raises on purpose is a :class:`MotesError`. Where a
+built-in exception fits, the motes class derives from it too, so
+``except ValueError`` keeps working:
+
+- :class:`InputError` (also ``ValueError``): a bad argument — wrong dimension,
+  array shape, non-positive mass, non-finite value, parameter out of range,
+  unknown integrator name, ``dt <= 0``.
+- :class:`ParticleIndexError` (also ``IndexError``): an index that names no
+  particle (a spring end, a pin).
+- :class:`ForceError`: a force object or a user callback failed during a step,
+  or returned the wrong shape. A callback's own exception is its ``__cause__``.
+- :class:`SolverError`: the integration could not go on — a particle's state
+  became non-finite, or the adaptive step size underflowed.
+
+Wrong argument *types* (a string where a number belongs) raise the built-in
+``TypeError``.
+"""
+
+
+class MotesError(Exception):
+    """Base class of every error motes raises on purpose."""
+
+
+class InputError(MotesError, ValueError):
+    """An argument with a wrong shape, range or value."""
+
+
+class ParticleIndexError(MotesError, IndexError):
+    """An index that names no particle."""
+
+
+class ForceError(MotesError):
+    """A force object or user callback failed during a step."""
+
+
+class SolverError(MotesError):
+    """The integration could not go on (non-finite state, step underflow)."""
+
+
+__all__ = ["MotesError", "InputError", "ParticleIndexError", "ForceError", "SolverError"]

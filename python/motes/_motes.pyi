@@ -1,0 +1,351 @@
+"""Type stubs and reference documentation of the compiled core.
+
+Units are SI throughout: m, s, kg, N. Arrays are numpy float64; vector
+quantities of n particles have shape ``(n, dim)``. Properties that return
+arrays return new copies: changing them changes nothing until assigned back.
+"""
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+INTEGRATORS: list[str]
+"""Valid integrator names: euler, midpoint, rk4, rk45, symplectic_euler, verlet."""
+
+ArrayLike = npt.ArrayLike
+Vector = Sequence[float] | npt.NDArray[np.float64]
+Forces = npt.NDArray[np.float64]
+
+class Stats:
+    """Counts of an ``advance`` or ``integrate`` call."""
+
+    steps_accepted: int
+    """Steps taken (rk45: steps whose error met the tolerance)."""
+    steps_rejected: int
+    """Steps rk45 threw away and retried smaller (0 for fixed-step integrators)."""
+    evaluations: int
+    """Derivative evaluations (each sums every force once)."""
+
+class Gravity:
+    """Uniform gravity: every particle feels ``f = m g``.
+
+    Args:
+        g: acceleration of gravity (m/s²), 2 or 3 components matching the
+            system. Default: standard gravity, 9.80665 m/s² along −y.
+    """
+
+    def __init__(self, g: Vector | None = None) -> None: ...
+    @property
+    def g(self) -> list[float] | None: ...
+
+class Drag:
+    """Viscous drag ``f = −k v`` on every particle.
+
+    Args:
+        k: drag coefficient (kg/s), ``k >= 0``.
+    """
+
+    def __init__(self, k: float = 0.1) -> None: ...
+    @property
+    def k(self) -> float: ...
+
+class Springs:
+    """Damped springs between particle pairs, with Witkin's formula.
+
+    For a spring from ``a`` to ``b``, ``Δx = x_a − x_b``, ``Δv = v_a − v_b``:
+    ``f_a = −[k_s (|Δx| − r) + k_d (Δv·Δx)/|Δx|] Δx/|Δx|`` and ``f_b = −f_a``.
+
+    Args:
+        pairs: particle indices, integer array of shape (m, 2). Checked
+            against the system when the springs are added.
+        stiffness: ``k_s`` (N/m), a scalar or one per spring (default 100).
+        damping: ``k_d`` (N·s/m), a scalar or one per spring (default 0).
+        rest_lengths: ``r`` (m), a scalar or one per spring; default: the
+            distance between the particles when the springs are added.
+    """
+
+    def __init__(
+        self,
+        pairs: ArrayLike,
+        stiffness: float | ArrayLike | None = None,
+        damping: float | ArrayLike | None = None,
+        rest_lengths: float | ArrayLike | None = None,
+    ) -> None: ...
+    def __len__(self) -> int: ...
+    @property
+    def pairs(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def stiffness(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def damping(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def rest_lengths(self) -> npt.NDArray[np.float64] | None: ...
+
+class ForceField:
+    """A force given by a Python callable, evaluated on whole arrays.
+
+    Args:
+        func: ``func(positions, velocities, t) -> forces``; positions (m) and
+            velocities (m/s) are fresh (n, dim) arrays, t the time (s); it
+            returns forces (N) of shape (n, dim). Called once per derivative
+            evaluation (four times per rk4 step). If it raises, the step is
+            undone and ``ForceError`` is raised with its exception as cause.
+    """
+
+    def __init__(self, func: Callable[[Forces, Forces, float], ArrayLike]) -> None: ...
+    @property
+    def func(self) -> Callable[..., Any]: ...
+
+class Attractor:
+    """A radial field: ``|f| = strength · (d² + s²)^(−falloff/2)`` toward ``center``.
+
+    Args:
+        center: the centre (m).
+        strength: N at unit distance without softening; negative repels.
+        falloff: exponent ``p >= 0`` (0: constant, 2: inverse square).
+        softening: length ``s >= 0`` (m) that keeps the force finite near the centre.
+    """
+
+    def __init__(
+        self, center: Vector, strength: float = 1.0, falloff: float = 2.0, softening: float = 0.01
+    ) -> None: ...
+
+class Vortex:
+    """A swirl about an axis: tangential force of ``|f| = strength · (d² + s²)^(−falloff/2)``.
+
+    Args:
+        center: a point on the axis (m).
+        axis: axis direction (3-D only; default +y). Right-handed for
+            strength > 0; in 2-D counter-clockwise.
+        strength: N at unit distance without softening.
+        falloff: exponent ``p >= 0``.
+        softening: length ``s >= 0`` (m).
+    """
+
+    def __init__(
+        self,
+        center: Vector,
+        axis: Vector | None = None,
+        strength: float = 1.0,
+        falloff: float = 1.0,
+        softening: float = 0.01,
+    ) -> None: ...
+
+class Plane:
+    """A collision plane through ``point`` with ``normal`` (outside is where it points).
+
+    After every step, particles with ``(x − P)·N < ε`` heading in (``N·v < 0``)
+    respond with ``v' = v_T − k_r v_N``; particles behind the plane are
+    projected onto it; slow approaches become resting contact; Coulomb
+    friction slows sliding particles without reversing them.
+
+    Args:
+        point: a point on the plane (m), 2 or 3 components.
+        normal: the normal (normalised here; must not be zero).
+        restitution: ``k_r`` in [0, 1].
+        friction: Coulomb coefficient ``μ >= 0``.
+        epsilon: contact distance ε (m).
+    """
+
+    def __init__(
+        self,
+        point: Vector,
+        normal: Vector,
+        restitution: float = 0.5,
+        friction: float = 0.0,
+        epsilon: float = 1e-9,
+    ) -> None: ...
+    @property
+    def point(self) -> list[float]: ...
+    @property
+    def normal(self) -> list[float]: ...
+    @property
+    def restitution(self) -> float: ...
+    @property
+    def friction(self) -> float: ...
+    @property
+    def epsilon(self) -> float: ...
+    def distance(self, points: ArrayLike) -> npt.NDArray[np.float64]:
+        """Signed distance (m) of (n, dim) points from the plane; negative behind it."""
+
+Force = Gravity | Drag | Springs | ForceField | Attractor | Vortex
+
+class ParticleSystem:
+    """Particles with mass, position and velocity, their forces and colliders.
+
+    Args:
+        dim: 2 or 3.
+    """
+
+    def __init__(self, dim: int = 3) -> None: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def n(self) -> int:
+        """Number of particles."""
+    def __len__(self) -> int: ...
+    @property
+    def n_springs(self) -> int:
+        """Number of springs added."""
+    def add_particles(
+        self,
+        positions: ArrayLike,
+        velocities: ArrayLike | None = None,
+        masses: float | ArrayLike | None = None,
+    ) -> npt.NDArray[np.int64]:
+        """Adds particles and returns their indices.
+
+        Args:
+            positions: (k, dim) positions (m).
+            velocities: (k, dim) velocities (m/s); default zero.
+            masses: kg, a scalar or (k,); default 1. Must be positive.
+        """
+    def pin(self, indices: int | ArrayLike) -> None:
+        """Pins particles: infinite mass, zero velocity; they never move."""
+    def unpin(self, indices: int | ArrayLike) -> None:
+        """Gives pinned particles their mass back."""
+    positions: npt.NDArray[np.float64]
+    """(n, dim) positions (m); a copy; assign a whole array to change them."""
+    velocities: npt.NDArray[np.float64]
+    """(n, dim) velocities (m/s); a copy. Pinned particles keep zero."""
+    masses: npt.NDArray[np.float64]
+    """(n,) masses (kg); a copy."""
+    @property
+    def pinned(self) -> npt.NDArray[np.bool_]:
+        """(n,) whether each particle is pinned."""
+    time: float
+    """Simulation time (s)."""
+    def add_force(self, force: Force | Callable[[Forces, Forces, float], ArrayLike]) -> int:
+        """Adds a force object (or a callable, wrapped as ``ForceField``); returns its index."""
+    def add_collider(self, collider: Plane) -> int:
+        """Adds a collider; returns its index."""
+    def step(
+        self,
+        dt: float,
+        integrator: str = "symplectic_euler",
+        steps: int = 1,
+        *,
+        rtol: float | None = None,
+        atol: float | None = None,
+    ) -> None:
+        """Advances by ``steps`` steps of ``dt`` (s).
+
+        Colliders act after every step (for rk45, after every internal
+        step). The GIL is released unless a Python force is present.
+
+        Args:
+            dt: time step (s), > 0.
+            integrator: one of ``INTEGRATORS``.
+            steps: number of steps, >= 0.
+            rtol, atol: rk45 tolerances (default 1e-6 and 1e-9).
+
+        Raises:
+            InputError: a bad name, dt or tolerance.
+            ForceError: a force failed; the step in flight is undone.
+            SolverError: a particle became non-finite (named in the message).
+        """
+    def advance(
+        self,
+        duration: float,
+        integrator: str = "rk45",
+        *,
+        dt: float | None = None,
+        rtol: float | None = None,
+        atol: float | None = None,
+    ) -> Stats:
+        """Advances by ``duration`` (s), landing on the end time exactly.
+
+        rk45 picks its own steps; fixed-step integrators take
+        ``ceil(duration / dt)`` equal steps of at most ``dt``.
+        """
+    def compute_forces(self) -> npt.NDArray[np.float64]:
+        """Total force (N) on each particle at the current state, (n, dim)."""
+    def kinetic_energy(self) -> float:
+        """Σ ½ m |v|² (J)."""
+    def potential_energy(self) -> float:
+        """Potential energy (J) of gravity (−Σ m g·x) and springs (Σ ½ k_s (|Δx| − r)²)."""
+    def energy(self) -> float:
+        """Kinetic plus potential energy (J)."""
+    def momentum(self) -> npt.NDArray[np.float64]:
+        """Σ m v (kg·m/s), shape (dim,)."""
+
+class UniformFlow:
+    """The same velocity everywhere (m/s)."""
+
+    def __init__(self, velocity: Vector) -> None: ...
+
+class RotationFlow:
+    """Rigid rotation ``g = ω × (x − c)``.
+
+    Args:
+        center: the centre (m).
+        angular_velocity: rad/s; a number in 2-D (counter-clockwise
+            positive), a 3-vector in 3-D. Default 1 rad/s (about +y in 3-D).
+    """
+
+    def __init__(self, center: Vector, angular_velocity: float | Vector | None = None) -> None: ...
+
+class FlowSystem:
+    """Massless particles carried by a velocity field: ``x' = g(x, t)``.
+
+    Args:
+        positions: (n, 2) or (n, 3) starting positions (m).
+        field: ``UniformFlow``, ``RotationFlow`` or a callable
+            ``field(positions, t) -> velocities`` on whole (n, dim) arrays.
+        time: starting time (s).
+    """
+
+    def __init__(
+        self,
+        positions: ArrayLike,
+        field: UniformFlow | RotationFlow | Callable[[Forces, float], ArrayLike],
+        *,
+        time: float = 0.0,
+    ) -> None: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def n(self) -> int: ...
+    def __len__(self) -> int: ...
+    positions: npt.NDArray[np.float64]
+    time: float
+    def step(
+        self,
+        dt: float,
+        integrator: str = "rk4",
+        steps: int = 1,
+        *,
+        rtol: float | None = None,
+        atol: float | None = None,
+    ) -> None:
+        """Advances by ``steps`` steps of ``dt`` (s); euler, midpoint, rk4 or rk45."""
+    def advance(
+        self,
+        duration: float,
+        integrator: str = "rk45",
+        *,
+        dt: float | None = None,
+        rtol: float | None = None,
+        atol: float | None = None,
+    ) -> Stats: ...
+
+def integrate(
+    system: Any,
+    dt: float,
+    steps: int = 1,
+    integrator: str = "rk4",
+    *,
+    rtol: float = 1e-6,
+    atol: float = 1e-9,
+) -> Stats:
+    """Advances any object that follows Witkin's solver interface.
+
+    The object provides ``dim() -> int``, ``get_state() -> array (dim,)``,
+    ``set_state(y)``, ``derivative() -> array (dim,)`` (at the current state
+    and time) and a read-write ``time`` attribute. First-order integrators
+    only (euler, midpoint, rk4, rk45). If ``derivative`` raises, the step is
+    undone and its exception propagates.
+    """

@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# The whole test suite, exactly as CI runs it (.ci/run calls this script).
+# Needs the virtual environment made by the README's set-up command.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if [ ! -x .venv/bin/python ]; then
+    echo "scripts/test.sh: no .venv here; run the README's set-up command first:" >&2
+    echo "  python3 -m venv .venv && .venv/bin/pip install -e \".[test]\" && .venv/bin/motes run" >&2
+    exit 2
+fi
+
+step() { printf '\n== %s\n' "$*"; }
+
+step "Rust: format, lints, tests"
+cargo fmt --all --check
+cargo clippy --workspace --all-targets --locked -- -D warnings
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
+cargo test --locked
+
+step "Python: rebuild the extension from this tree"
+.venv/bin/pip install --quiet --editable ".[test]"
+
+step "Python: lints"
+.venv/bin/ruff check .
+.venv/bin/ruff format --check .
+
+step "Python: tests"
+.venv/bin/python -m pytest
