@@ -5,7 +5,9 @@
 //! as everything else, through the same solver interface; the symplectic
 //! ones need a velocity state and are refused.
 
-use motes_ode::{AdaptiveStats, DerivativeError, IntegratorKind, OdeError, OdeSystem, Real, Stepper};
+use motes_ode::{
+    AdaptiveStats, DerivativeError, IntegratorKind, OdeError, OdeSystem, Real, Stepper,
+};
 
 use crate::MotesError;
 use crate::math::{check_dim, check_finite, check_vector};
@@ -224,12 +226,23 @@ impl<T: Real> FlowSystem<T> {
 
     /// Advances by `duration` (s): rk45 picks its steps; fixed-step kinds
     /// take `⌈duration/dt⌉` equal steps of at most `dt`. Returns the counts.
-    pub fn advance(&mut self, duration: T, kind: IntegratorKind, dt: Option<T>) -> Result<AdaptiveStats, MotesError> {
+    pub fn advance(
+        &mut self,
+        duration: T,
+        kind: IntegratorKind,
+        dt: Option<T>,
+    ) -> Result<AdaptiveStats, MotesError> {
         if !(duration >= T::zero() && duration.is_finite()) {
-            return Err(MotesError::parameter("duration", "must be finite and >= 0", duration));
+            return Err(MotesError::parameter(
+                "duration",
+                "must be finite and >= 0",
+                duration,
+            ));
         }
         if kind.needs_second_order() {
-            return Err(MotesError::Ode(OdeError::NeedsSecondOrder { name: kind.name() }));
+            return Err(MotesError::Ode(OdeError::NeedsSecondOrder {
+                name: kind.name(),
+            }));
         }
         let t_end = self.state.t + duration;
         if kind == IntegratorKind::Rk45 {
@@ -241,12 +254,16 @@ impl<T: Real> FlowSystem<T> {
         let dt = dt.ok_or_else(|| {
             MotesError::parameter(
                 "dt",
-                format!("is needed by the fixed-step integrator {kind} (only rk45 picks its own steps)"),
+                format!(
+                    "is needed by the fixed-step integrator {kind} (only rk45 picks its own steps)"
+                ),
                 "None",
             )
         })?;
         if !(dt > T::zero() && dt.is_finite()) {
-            return Err(MotesError::Ode(OdeError::InvalidStepSize { dt: dt.to_f64_lossy() }));
+            return Err(MotesError::Ode(OdeError::InvalidStepSize {
+                dt: dt.to_f64_lossy(),
+            }));
         }
         if duration == T::zero() {
             return Ok(AdaptiveStats::default());

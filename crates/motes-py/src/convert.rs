@@ -19,7 +19,9 @@ fn numpy(py: Python<'_>) -> PyResult<&Bound<'_, PyModule>> {
 pub fn floats(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<f64>, Vec<usize>)> {
     let py = obj.py();
     if obj.is_none() {
-        return Err(PyTypeError::new_err(format!("{what} must be an array of real numbers, got None")));
+        return Err(PyTypeError::new_err(format!(
+            "{what} must be an array of real numbers, got None"
+        )));
     }
     let kwargs = PyDict::new(py);
     kwargs.set_item("dtype", "float64")?;
@@ -32,9 +34,9 @@ pub fn floats(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<f64>, Vec<usi
                 type_name(obj)
             ))
         })?;
-    let arr = arr.cast_into::<PyArrayDyn<f64>>().map_err(|_| {
-        PyTypeError::new_err(format!("{what} must be an array of real numbers"))
-    })?;
+    let arr = arr
+        .cast_into::<PyArrayDyn<f64>>()
+        .map_err(|_| PyTypeError::new_err(format!("{what} must be an array of real numbers")))?;
     let shape = arr.shape().to_vec();
     let ro = arr.readonly();
     let data = ro
@@ -56,16 +58,30 @@ pub fn type_name(obj: &Bound<'_, PyAny>) -> String {
 pub fn shape_str(shape: &[usize]) -> String {
     match shape {
         [n] => format!("({n},)"),
-        s => format!("({})", s.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ")),
+        s => format!(
+            "({})",
+            s.iter()
+                .map(|n| n.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     }
 }
 
 fn shape_error(what: &str, expected: &str, got: &[usize]) -> PyErr {
-    PyValueError::new_err(format!("{what} must have shape {expected}, got {}", shape_str(got)))
+    PyValueError::new_err(format!(
+        "{what} must have shape {expected}, got {}",
+        shape_str(got)
+    ))
 }
 
 /// An `(n, dim)` float array, as a flat row-major buffer and `n`.
-pub fn rows(obj: &Bound<'_, PyAny>, what: &str, dim: usize, n: Option<usize>) -> PyResult<(Vec<f64>, usize)> {
+pub fn rows(
+    obj: &Bound<'_, PyAny>,
+    what: &str,
+    dim: usize,
+    n: Option<usize>,
+) -> PyResult<(Vec<f64>, usize)> {
     let (data, shape) = floats(obj, what)?;
     let expected = match n {
         Some(n) => format!("({n}, {dim})"),
@@ -115,7 +131,11 @@ pub fn indices(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<i64>> {
         .call_method0("ravel")?
         .cast_into::<PyArray1<i64>>()
         .map_err(|_| PyTypeError::new_err(format!("{what} must be integers")))?;
-    Ok(arr.readonly().as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?.to_vec())
+    Ok(arr
+        .readonly()
+        .as_slice()
+        .map_err(|e| PyValueError::new_err(e.to_string()))?
+        .to_vec())
 }
 
 /// Integer pairs, shape `(m, 2)`.
@@ -131,7 +151,11 @@ pub fn pairs(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[i64; 2]>> {
 }
 
 /// A new `(n, dim)` float64 array holding a copy of `data`.
-pub fn to_rows<'py>(py: Python<'py>, data: &[f64], dim: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+pub fn to_rows<'py>(
+    py: Python<'py>,
+    data: &[f64],
+    dim: usize,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
     PyArray1::from_slice(py, data).reshape([data.len() / dim.max(1), dim])
 }
 

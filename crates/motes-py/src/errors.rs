@@ -20,7 +20,9 @@ static ERRORS: PyOnceLock<Py<PyModule>> = PyOnceLock::new();
 
 /// The exception class `name` of `motes._errors`.
 pub fn class<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyType>> {
-    let module = ERRORS.get_or_try_init(py, || PyModule::import(py, "motes._errors").map(Bound::unbind))?;
+    let module = ERRORS.get_or_try_init(py, || {
+        PyModule::import(py, "motes._errors").map(Bound::unbind)
+    })?;
     Ok(module.bind(py).getattr(name)?.cast_into::<PyType>()?)
 }
 
@@ -86,7 +88,9 @@ pub fn guard<T>(py: Python<'_>, f: impl FnOnce() -> PyResult<T>) -> PyResult<T> 
             Err(raise(
                 py,
                 "MotesError",
-                format!("internal error in motes ({what}); the state may be inconsistent, please report this"),
+                format!(
+                    "internal error in motes ({what}); the state may be inconsistent, please report this"
+                ),
             ))
         }
     }

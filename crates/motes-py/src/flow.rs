@@ -39,7 +39,11 @@ pub struct PyRotationFlow {
 impl PyRotationFlow {
     #[new]
     #[pyo3(signature = (center, angular_velocity=None))]
-    fn new(py: Python<'_>, center: &Bound<'_, PyAny>, angular_velocity: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        center: &Bound<'_, PyAny>,
+        angular_velocity: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
         let c = vector(center, "RotationFlow center")?;
         // default: 1 rad/s, counter-clockwise in 2-D, about +y in 3-D
         let w = match angular_velocity {
@@ -123,7 +127,12 @@ impl PyFlowSystem {
 impl PyFlowSystem {
     #[new]
     #[pyo3(signature = (positions, field, *, time=0.0))]
-    fn new(py: Python<'_>, positions: &Bound<'_, PyAny>, field: &Bound<'_, PyAny>, time: f64) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        positions: &Bound<'_, PyAny>,
+        field: &Bound<'_, PyAny>,
+        time: f64,
+    ) -> PyResult<Self> {
         let (_, shape) = floats(positions, "positions")?;
         let dim = match shape[..] {
             [_, d] if d == 2 || d == 3 => d,
@@ -153,11 +162,18 @@ impl PyFlowSystem {
             )));
         };
         if !time.is_finite() {
-            return Err(crate::errors::raise(py, "InputError", format!("time must be finite, got {time}")));
+            return Err(crate::errors::raise(
+                py,
+                "InputError",
+                format!("time must be finite, got {time}"),
+            ));
         }
         let mut inner = FlowSystem::new(dim, &x, boxed).py_err(py)?;
         inner.set_time(time);
-        Ok(Self { inner, has_callback })
+        Ok(Self {
+            inner,
+            has_callback,
+        })
     }
 
     /// Spatial dimension.
@@ -197,7 +213,11 @@ impl PyFlowSystem {
     #[setter]
     fn set_time(&mut self, py: Python<'_>, t: f64) -> PyResult<()> {
         if !t.is_finite() {
-            return Err(crate::errors::raise(py, "InputError", format!("time must be finite, got {t}")));
+            return Err(crate::errors::raise(
+                py,
+                "InputError",
+                format!("time must be finite, got {t}"),
+            ));
         }
         self.inner.set_time(t);
         Ok(())
@@ -216,7 +236,11 @@ impl PyFlowSystem {
     ) -> PyResult<()> {
         let kind = kind(py, integrator)?;
         if steps < 0 {
-            return Err(crate::errors::raise(py, "InputError", format!("steps must be >= 0, got {steps}")));
+            return Err(crate::errors::raise(
+                py,
+                "InputError",
+                format!("steps must be >= 0, got {steps}"),
+            ));
         }
         if rtol.is_some() || atol.is_some() {
             self.inner
@@ -243,10 +267,16 @@ impl PyFlowSystem {
                 .set_tolerances(rtol.unwrap_or(1e-6), atol.unwrap_or(1e-9))
                 .py_err(py)?;
         }
-        self.run(py, |f| f.advance(duration, kind, dt)).map(PyStats::from)
+        self.run(py, |f| f.advance(duration, kind, dt))
+            .map(PyStats::from)
     }
 
     fn __repr__(&self) -> String {
-        format!("FlowSystem(dim={}, n={}, time={})", self.inner.dim(), self.inner.len(), self.inner.time())
+        format!(
+            "FlowSystem(dim={}, n={}, time={})",
+            self.inner.dim(),
+            self.inner.len(),
+            self.inner.time()
+        )
     }
 }

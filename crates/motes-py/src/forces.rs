@@ -2,7 +2,9 @@
 //! the engine's own object, built (and so validated) when the Python object
 //! is made; `ParticleSystem.add_force` hands a copy to the engine.
 
-use motes_core::{Attractor, DampedSprings, Drag, Force, Gravity, MotesError, ParticleView, PlaneCollider, Vortex};
+use motes_core::{
+    Attractor, DampedSprings, Drag, Force, Gravity, MotesError, ParticleView, PlaneCollider, Vortex,
+};
 use numpy::PyArrayMethods;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -118,7 +120,9 @@ impl PySprings {
     #[getter]
     fn pairs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let flat: Vec<i64> = self.inner.pairs().iter().flatten().copied().collect();
-        Ok(numpy::PyArray1::from_vec(py, flat).reshape([self.inner.len(), 2])?.into_any())
+        Ok(numpy::PyArray1::from_vec(py, flat)
+            .reshape([self.inner.len(), 2])?
+            .into_any())
     }
 
     /// Stiffness per spring (N/m).
@@ -136,7 +140,9 @@ impl PySprings {
     /// Rest lengths (m), or None until the springs are added to a system.
     #[getter]
     fn rest_lengths<'py>(&self, py: Python<'py>) -> Option<Bound<'py, numpy::PyArray1<f64>>> {
-        self.inner.rest_lengths().map(|r| crate::convert::to_vec(py, r))
+        self.inner
+            .rest_lengths()
+            .map(|r| crate::convert::to_vec(py, r))
     }
 
     fn __repr__(&self) -> String {
@@ -199,7 +205,12 @@ impl Force<f64> for CallableForce {
         self.name.clone()
     }
 
-    fn apply(&mut self, p: &ParticleView<'_, f64>, t: f64, f: &mut [f64]) -> Result<(), MotesError> {
+    fn apply(
+        &mut self,
+        p: &ParticleView<'_, f64>,
+        t: f64,
+        f: &mut [f64],
+    ) -> Result<(), MotesError> {
         Python::attach(|py| {
             let wrap = |e: PyErr| MotesError::Force {
                 force: self.name.clone(),
@@ -209,7 +220,8 @@ impl Force<f64> for CallableForce {
             let x = to_rows(py, p.x, p.dim).map_err(wrap)?;
             let v = to_rows(py, p.v, p.dim).map_err(wrap)?;
             let out = self.func.bind(py).call1((x, v, t)).map_err(wrap)?;
-            let (forces, shape) = floats(&out, &format!("the result of {}", self.name)).map_err(wrap)?;
+            let (forces, shape) =
+                floats(&out, &format!("the result of {}", self.name)).map_err(wrap)?;
             if shape != [p.len(), p.dim] {
                 return Err(MotesError::Force {
                     force: self.name.clone(),
@@ -227,7 +239,8 @@ impl Force<f64> for CallableForce {
                 return Err(MotesError::Force {
                     force: self.name.clone(),
                     t,
-                    source: format!("it returned a non-finite force for particle {}", i / p.dim).into(),
+                    source: format!("it returned a non-finite force for particle {}", i / p.dim)
+                        .into(),
                 });
             }
             for (f, g) in f.iter_mut().zip(&forces) {
@@ -249,7 +262,13 @@ pub struct PyAttractor {
 impl PyAttractor {
     #[new]
     #[pyo3(signature = (center, strength=1.0, falloff=2.0, softening=0.01))]
-    fn new(py: Python<'_>, center: &Bound<'_, PyAny>, strength: f64, falloff: f64, softening: f64) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        center: &Bound<'_, PyAny>,
+        strength: f64,
+        falloff: f64,
+        softening: f64,
+    ) -> PyResult<Self> {
         let c = vector(center, "Attractor center")?;
         Ok(Self {
             inner: Attractor::new(&c, strength, falloff, softening).py_err(py)?,
@@ -343,7 +362,11 @@ impl PyPlane {
     }
 
     /// Signed distance (m) of points from the plane, shape (n,).
-    fn distance<'py>(&self, py: Python<'py>, points: &Bound<'_, PyAny>) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+    fn distance<'py>(
+        &self,
+        py: Python<'py>,
+        points: &Bound<'_, PyAny>,
+    ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
         let d = self.inner.point().len();
         let (x, _) = crate::convert::rows(points, "points", d, None)?;
         let out: Vec<f64> = x.chunks_exact(d).map(|p| self.inner.distance(p)).collect();

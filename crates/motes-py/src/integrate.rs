@@ -107,14 +107,22 @@ pub fn integrate(
         )));
     }
     if steps < 0 {
-        return Err(raise(py, "InputError", format!("steps must be >= 0, got {steps}")));
+        return Err(raise(
+            py,
+            "InputError",
+            format!("steps must be >= 0, got {steps}"),
+        ));
     }
     let dim: i64 = system
         .call_method0("dim")?
         .extract()
         .map_err(|_| PyTypeError::new_err("dim() must return an integer"))?;
     if dim < 0 {
-        return Err(raise(py, "InputError", format!("dim() must be >= 0, got {dim}")));
+        return Err(raise(
+            py,
+            "InputError",
+            format!("dim() must be >= 0, got {dim}"),
+        ));
     }
     let mut stepper = Stepper::<f64>::default();
     stepper
@@ -153,7 +161,11 @@ pub fn integrate(
         }
         let s = stepper.rk45.stats();
         Ok(PyStats {
-            steps_accepted: if kind.is_adaptive() { s.steps_accepted } else { steps as u64 },
+            steps_accepted: if kind.is_adaptive() {
+                s.steps_accepted
+            } else {
+                steps as u64
+            },
             steps_rejected: s.steps_rejected,
             evaluations,
         })

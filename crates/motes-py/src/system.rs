@@ -46,7 +46,8 @@ impl From<motes_core::AdaptiveStats> for PyStats {
 
 /// Parses an integrator name (the engine's error lists the valid ones).
 pub fn kind(py: Python<'_>, name: &str) -> PyResult<IntegratorKind> {
-    name.parse::<IntegratorKind>().map_err(|e| to_py(py, e.into()))
+    name.parse::<IntegratorKind>()
+        .map_err(|e| to_py(py, e.into()))
 }
 
 /// A particle system with its forces and colliders.
@@ -137,13 +138,19 @@ impl PyParticleSystem {
     ) -> PyResult<Bound<'py, PyArray1<i64>>> {
         let d = self.dim();
         let (x, n) = rows(positions, "positions", d, None)?;
-        let v = velocities.map(|v| rows(v, "velocities", d, Some(n))).transpose()?;
+        let v = velocities
+            .map(|v| rows(v, "velocities", d, Some(n)))
+            .transpose()?;
         let m = match masses {
             None => vec![1.0],
             Some(m) => scalar_or_vec(m, "masses", n)?,
         };
         // a scalar gives one value; (n,) gives n (the same thing when n = 1)
-        let masses = if m.len() == n { Masses::PerParticle(&m) } else { Masses::Uniform(m[0]) };
+        let masses = if m.len() == n {
+            Masses::PerParticle(&m)
+        } else {
+            Masses::Uniform(m[0])
+        };
         let range = self
             .world
             .particles
@@ -220,7 +227,11 @@ impl PyParticleSystem {
     #[setter]
     fn set_time(&mut self, py: Python<'_>, t: f64) -> PyResult<()> {
         if !t.is_finite() {
-            return Err(crate::errors::raise(py, "InputError", format!("time must be finite, got {t}")));
+            return Err(crate::errors::raise(
+                py,
+                "InputError",
+                format!("time must be finite, got {t}"),
+            ));
         }
         self.world.particles.set_time(t);
         Ok(())
@@ -275,7 +286,10 @@ impl PyParticleSystem {
     /// Adds a collider (Plane). Returns its index.
     fn add_collider(&mut self, py: Python<'_>, collider: &Bound<'_, PyAny>) -> PyResult<usize> {
         let plane = collider.extract::<PyPlane>().map_err(|_| {
-            PyTypeError::new_err(format!("add_collider takes a Plane, got {}", type_name(collider)))
+            PyTypeError::new_err(format!(
+                "add_collider takes a Plane, got {}",
+                type_name(collider)
+            ))
         })?;
         self.world.add_collider(Box::new(plane.inner)).py_err(py)
     }
@@ -293,7 +307,11 @@ impl PyParticleSystem {
     ) -> PyResult<()> {
         let kind = kind(py, integrator)?;
         if steps < 0 {
-            return Err(crate::errors::raise(py, "InputError", format!("steps must be >= 0, got {steps}")));
+            return Err(crate::errors::raise(
+                py,
+                "InputError",
+                format!("steps must be >= 0, got {steps}"),
+            ));
         }
         self.tolerances(py, rtol, atol)?;
         self.run(py, |w| w.step(dt, kind, steps as u64))
@@ -313,7 +331,8 @@ impl PyParticleSystem {
     ) -> PyResult<PyStats> {
         let kind = kind(py, integrator)?;
         self.tolerances(py, rtol, atol)?;
-        self.run(py, |w| w.advance(duration, kind, dt)).map(PyStats::from)
+        self.run(py, |w| w.advance(duration, kind, dt))
+            .map(PyStats::from)
     }
 
     /// Sum of all forces (N) at the current state, a new (n, dim) array.
