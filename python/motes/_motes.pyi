@@ -100,7 +100,10 @@ class ForceField:
     def func(self) -> Callable[..., Any]: ...
 
 class Attractor:
-    """A radial field: ``|f| = strength · (d² + s²)^(−falloff/2)`` toward ``center``.
+    """A radial field toward ``center``: ``|f| = strength · d / (d² + s²)^((falloff+1)/2)``.
+
+    Far from the centre this is ``strength / d^falloff``; the softening makes
+    it fall smoothly to zero at the centre.
 
     Args:
         center: the centre (m).
@@ -114,7 +117,9 @@ class Attractor:
     ) -> None: ...
 
 class Vortex:
-    """A swirl about an axis: tangential force of ``|f| = strength · (d² + s²)^(−falloff/2)``.
+    """A swirl about an axis: tangential ``|f| = strength · d / (d² + s²)^((falloff+1)/2)``.
+
+    ``d`` is the distance from the axis.
 
     Args:
         center: a point on the axis (m).

@@ -264,10 +264,11 @@ fn fields_push_as_their_formulas_say() {
     .unwrap();
     w.compute_forces().unwrap();
     let f = w.particles.forces();
-    // particle 0 at (2,0,0): attraction −5/(4+1) x̂; vortex ŷ × x̂ = −ẑ
-    let want0 = [-1.0, 0.0, -1.5];
-    // particle 1 at (0,0,3): attraction −5/(9+1) ẑ; vortex ŷ × ẑ = +x̂
-    let want1 = [1.5, 0.0, -0.5];
+    // |f| = 5 d / (d² + 1)^(3/2), toward the centre; vortex 1.5 about ŷ
+    // particle 0 at (2,0,0): attraction −(10/5^1.5) x̂; vortex ŷ × x̂ = −ẑ
+    let want0 = [-10.0 / 5f64.powf(1.5), 0.0, -1.5];
+    // particle 1 at (0,0,3): attraction −(15/10^1.5) ẑ; vortex ŷ × ẑ = +x̂
+    let want1 = [1.5, 0.0, -15.0 / 10f64.powf(1.5)];
     for c in 0..3 {
         assert!((f[c] - want0[c]).abs() < 1e-14, "f0[{c}] = {}", f[c]);
         assert!(

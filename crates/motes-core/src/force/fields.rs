@@ -1,10 +1,17 @@
 //! Force fields of position: a radial attractor and a vortex.
 //!
 //! Both have the same magnitude law in the distance `d` from their centre
-//! (or axis): `|f| = strength · (d² + s²)^(−p/2)` with falloff exponent
-//! `p ≥ 0` and softening length `s ≥ 0` (m). `p = 0` gives a constant
-//! magnitude, `p = 2` a softened inverse square. A particle exactly at the
-//! centre (or on the axis) feels nothing: the direction is undefined.
+//! (or axis), Plummer-softened:
+//!
+//! `|f| = strength · d / (d² + s²)^((p+1)/2)`
+//!
+//! with falloff exponent `p ≥ 0` and softening length `s ≥ 0` (m). Far from
+//! the centre (`d ≫ s`) this is `strength · d^(−p)`: `p = 0` a constant
+//! magnitude, `p = 2` an inverse square. Near it the force goes smoothly to
+//! zero, linearly in `d`, so a particle can pass through the centre without
+//! the direction flipping discontinuously (which would force adaptive
+//! integrators into tiny steps). With `s = 0` the law is exact `d^(−p)` and a
+//! particle exactly at the centre (or on the axis) feels nothing.
 
 use motes_ode::Real;
 
@@ -37,15 +44,12 @@ impl<T: Real> Falloff<T> {
         })
     }
 
-    /// `strength · (d² + s²)^(−p/2)`.
+    /// `|f| / d = strength · (d² + s²)^(−(p+1)/2)`: the factor that turns
+    /// the offset vector (of length `d`) into the force.
     #[inline]
-    fn magnitude(&self, d: T) -> T {
-        if self.falloff == T::zero() {
-            self.strength
-        } else {
-            let r2 = d * d + self.softening * self.softening;
-            self.strength * r2.powf(-T::lit(0.5) * self.falloff)
-        }
+    fn per_distance(&self, d: T) -> T {
+        let r2 = d * d + self.softening * self.softening;
+        self.strength * r2.powf(-T::lit(0.5) * (self.falloff + T::one()))
     }
 }
 
@@ -89,7 +93,7 @@ impl<T: Real> Force<T> for Attractor<T> {
             if dist == T::zero() {
                 continue;
             }
-            let s = self.law.magnitude(dist) / dist;
+            let s = self.law.per_distance(dist);
             for c in 0..d {
                 f[c] += s * r[c];
             }
@@ -186,7 +190,7 @@ impl<T: Real> Force<T> for Vortex<T> {
             if dist == T::zero() {
                 continue;
             }
-            let s = self.law.magnitude(dist) / dist;
+            let s = self.law.per_distance(dist);
             for c in 0..d {
                 f[c] += s * t[c];
             }

@@ -1,0 +1,102 @@
+//! Nothing on the hot path allocates: after a warm-up step, stepping with
+//! every integrator and every built-in force and collider makes no heap
+//! allocation (checked with a counting global allocator).
+
+#![allow(unsafe_code)] // the GlobalAlloc impl below; it only forwards to System
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use motes_core::prelude::*;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|a| a.set(a.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|a| a.set(a.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(|a| a.get())
+}
+
+fn busy_world(dim: usize) -> World<f64> {
+    let n = 64;
+    let x: Vec<f64> = (0..n * dim).map(|i| (i % 7) as f64 * 0.1 + 0.05).collect();
+    let v: Vec<f64> = (0..n * dim).map(|i| ((i % 5) as f64 - 2.0) * 0.3).collect();
+    let mut ps = ParticleSystem::new(dim).unwrap();
+    ps.add_particles(&x, Some(&v), Masses::Uniform(0.1))
+        .unwrap();
+    ps.pin(&[0]).unwrap();
+    let mut w = World::new(ps);
+    let zero = vec![0.0; dim];
+    let mut g = zero.clone();
+    g[1] = -9.81;
+    let mut up = zero.clone();
+    up[1] = 1.0;
+    let pairs: Vec<[i64; 2]> = (0..n as i64 - 1).map(|i| [i, i + 1]).collect();
+    w.add_force(Box::new(Gravity::new(&g).unwrap())).unwrap();
+    w.add_force(Box::new(Drag::new(0.01).unwrap())).unwrap();
+    w.add_force(Box::new(
+        DampedSprings::new(&pairs, &[50.0], &[0.1], None).unwrap(),
+    ))
+    .unwrap();
+    w.add_force(Box::new(Attractor::new(&zero, 0.5, 2.0, 0.1).unwrap()))
+        .unwrap();
+    let axis = if dim == 3 { Some(&up[..]) } else { None };
+    w.add_force(Box::new(Vortex::new(&zero, axis, 0.3, 1.0, 0.1).unwrap()))
+        .unwrap();
+    w.add_collider(Box::new(PlaneCollider::new(&zero, &up, 0.5, 0.2).unwrap()))
+        .unwrap();
+    w
+}
+
+#[test]
+fn stepping_allocates_nothing_after_warm_up() {
+    for dim in [2, 3] {
+        for kind in IntegratorKind::ALL {
+            let mut w = busy_world(dim);
+            w.step(1e-3, kind, 2).unwrap(); // warm-up: scratch buffers sized here
+            let before = allocations();
+            w.step(1e-3, kind, 200).unwrap();
+            let made = allocations() - before;
+            assert_eq!(
+                made, 0,
+                "{kind} in {dim}-D allocated {made} times in 200 steps"
+            );
+        }
+    }
+}
+
+#[test]
+fn flow_stepping_allocates_nothing_after_warm_up() {
+    let field = RotationFlow::new(&[0.0, 0.0], &[1.0]).unwrap();
+    let mut fs = FlowSystem::new(2, &[1.0, 0.0, 0.0, 2.0], Box::new(field)).unwrap();
+    for kind in [
+        IntegratorKind::Euler,
+        IntegratorKind::Midpoint,
+        IntegratorKind::Rk4,
+        IntegratorKind::Rk45,
+    ] {
+        fs.step(1e-3, kind, 2).unwrap();
+        let before = allocations();
+        fs.step(1e-3, kind, 200).unwrap();
+        assert_eq!(allocations() - before, 0, "{kind}");
+    }
+}
