@@ -21,9 +21,10 @@ cargo test --locked
 step "Python: rebuild the extension from this tree"
 .venv/bin/pip install --quiet --editable ".[test]"
 
-step "Python: lints"
+step "Python: lints, and the stubs against the compiled module"
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
+.venv/bin/python -m mypy.stubtest motes._motes --ignore-disjoint-bases
 
 step "Python: tests"
 .venv/bin/python -m pytest

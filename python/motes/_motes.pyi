@@ -6,19 +6,38 @@ arrays return new copies: changing them changes nothing until assigned back.
 """
 
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, Self, final
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = [
+    "__version__",
+    "INTEGRATORS",
+    "ParticleSystem",
+    "Stats",
+    "Gravity",
+    "Drag",
+    "Springs",
+    "ForceField",
+    "Attractor",
+    "Vortex",
+    "Plane",
+    "FlowSystem",
+    "UniformFlow",
+    "RotationFlow",
+    "integrate",
+]
 
 __version__: str
 INTEGRATORS: list[str]
 """Valid integrator names: euler, midpoint, rk4, rk45, symplectic_euler, verlet."""
 
-ArrayLike = npt.ArrayLike
-Vector = Sequence[float] | npt.NDArray[np.float64]
-Forces = npt.NDArray[np.float64]
+_ArrayLike = npt.ArrayLike
+_Vector = Sequence[float] | npt.NDArray[np.float64]
+_Forces = npt.NDArray[np.float64]
 
+@final
 class Stats:
     """Counts of an ``advance`` or ``integrate`` call."""
 
@@ -29,6 +48,7 @@ class Stats:
     evaluations: int
     """Derivative evaluations (each sums every force once)."""
 
+@final
 class Gravity:
     """Uniform gravity: every particle feels ``f = m g``.
 
@@ -37,10 +57,11 @@ class Gravity:
             system. Default: standard gravity, 9.80665 m/s² along −y.
     """
 
-    def __init__(self, g: Vector | None = None) -> None: ...
+    def __new__(cls, g: _Vector | None = None) -> Self: ...
     @property
     def g(self) -> list[float] | None: ...
 
+@final
 class Drag:
     """Viscous drag ``f = −k v`` on every particle.
 
@@ -48,10 +69,11 @@ class Drag:
         k: drag coefficient (kg/s), ``k >= 0``.
     """
 
-    def __init__(self, k: float = 0.1) -> None: ...
+    def __new__(cls, k: float = 0.1) -> Self: ...
     @property
     def k(self) -> float: ...
 
+@final
 class Springs:
     """Damped springs between particle pairs, with Witkin's formula.
 
@@ -67,13 +89,13 @@ class Springs:
             distance between the particles when the springs are added.
     """
 
-    def __init__(
-        self,
-        pairs: ArrayLike,
-        stiffness: float | ArrayLike | None = None,
-        damping: float | ArrayLike | None = None,
-        rest_lengths: float | ArrayLike | None = None,
-    ) -> None: ...
+    def __new__(
+        cls,
+        pairs: _ArrayLike,
+        stiffness: float | _ArrayLike | None = None,
+        damping: float | _ArrayLike | None = None,
+        rest_lengths: float | _ArrayLike | None = None,
+    ) -> Self: ...
     def __len__(self) -> int: ...
     @property
     def pairs(self) -> npt.NDArray[np.int64]: ...
@@ -84,6 +106,7 @@ class Springs:
     @property
     def rest_lengths(self) -> npt.NDArray[np.float64] | None: ...
 
+@final
 class ForceField:
     """A force given by a Python callable, evaluated on whole arrays.
 
@@ -95,10 +118,11 @@ class ForceField:
             undone and ``ForceError`` is raised with its exception as cause.
     """
 
-    def __init__(self, func: Callable[[Forces, Forces, float], ArrayLike]) -> None: ...
+    def __new__(cls, func: Callable[[_Forces, _Forces, float], _ArrayLike]) -> Self: ...
     @property
     def func(self) -> Callable[..., Any]: ...
 
+@final
 class Attractor:
     """A radial field toward ``center``: ``|f| = strength · d / (d² + s²)^((falloff+1)/2)``.
 
@@ -112,10 +136,11 @@ class Attractor:
         softening: length ``s >= 0`` (m) that keeps the force finite near the centre.
     """
 
-    def __init__(
-        self, center: Vector, strength: float = 1.0, falloff: float = 2.0, softening: float = 0.01
-    ) -> None: ...
+    def __new__(
+        cls, center: _Vector, strength: float = 1.0, falloff: float = 2.0, softening: float = 0.01
+    ) -> Self: ...
 
+@final
 class Vortex:
     """A swirl about an axis: tangential ``|f| = strength · d / (d² + s²)^((falloff+1)/2)``.
 
@@ -130,15 +155,16 @@ class Vortex:
         softening: length ``s >= 0`` (m).
     """
 
-    def __init__(
-        self,
-        center: Vector,
-        axis: Vector | None = None,
+    def __new__(
+        cls,
+        center: _Vector,
+        axis: _Vector | None = None,
         strength: float = 1.0,
         falloff: float = 1.0,
         softening: float = 0.01,
-    ) -> None: ...
+    ) -> Self: ...
 
+@final
 class Plane:
     """A collision plane through ``point`` with ``normal`` (outside is where it points).
 
@@ -155,14 +181,14 @@ class Plane:
         epsilon: contact distance ε (m).
     """
 
-    def __init__(
-        self,
-        point: Vector,
-        normal: Vector,
+    def __new__(
+        cls,
+        point: _Vector,
+        normal: _Vector,
         restitution: float = 0.5,
         friction: float = 0.0,
         epsilon: float = 1e-9,
-    ) -> None: ...
+    ) -> Self: ...
     @property
     def point(self) -> list[float]: ...
     @property
@@ -173,11 +199,12 @@ class Plane:
     def friction(self) -> float: ...
     @property
     def epsilon(self) -> float: ...
-    def distance(self, points: ArrayLike) -> npt.NDArray[np.float64]:
+    def distance(self, points: _ArrayLike) -> npt.NDArray[np.float64]:
         """Signed distance (m) of (n, dim) points from the plane; negative behind it."""
 
-Force = Gravity | Drag | Springs | ForceField | Attractor | Vortex
+_Force = Gravity | Drag | Springs | ForceField | Attractor | Vortex
 
+@final
 class ParticleSystem:
     """Particles with mass, position and velocity, their forces and colliders.
 
@@ -185,7 +212,7 @@ class ParticleSystem:
         dim: 2 or 3.
     """
 
-    def __init__(self, dim: int = 3) -> None: ...
+    def __new__(cls, dim: int = 3) -> Self: ...
     @property
     def dim(self) -> int: ...
     @property
@@ -197,9 +224,9 @@ class ParticleSystem:
         """Number of springs added."""
     def add_particles(
         self,
-        positions: ArrayLike,
-        velocities: ArrayLike | None = None,
-        masses: float | ArrayLike | None = None,
+        positions: _ArrayLike,
+        velocities: _ArrayLike | None = None,
+        masses: float | _ArrayLike | None = None,
     ) -> npt.NDArray[np.int64]:
         """Adds particles and returns their indices.
 
@@ -208,9 +235,9 @@ class ParticleSystem:
             velocities: (k, dim) velocities (m/s); default zero.
             masses: kg, a scalar or (k,); default 1. Must be positive.
         """
-    def pin(self, indices: int | ArrayLike) -> None:
+    def pin(self, indices: int | _ArrayLike) -> None:
         """Pins particles: infinite mass, zero velocity; they never move."""
-    def unpin(self, indices: int | ArrayLike) -> None:
+    def unpin(self, indices: int | _ArrayLike) -> None:
         """Gives pinned particles their mass back."""
     positions: npt.NDArray[np.float64]
     """(n, dim) positions (m); a copy; assign a whole array to change them."""
@@ -223,7 +250,7 @@ class ParticleSystem:
         """(n,) whether each particle is pinned."""
     time: float
     """Simulation time (s)."""
-    def add_force(self, force: Force | Callable[[Forces, Forces, float], ArrayLike]) -> int:
+    def add_force(self, force: _Force | Callable[[_Forces, _Forces, float], _ArrayLike]) -> int:
         """Adds a force object (or a callable, wrapped as ``ForceField``); returns its index."""
     def add_collider(self, collider: Plane) -> int:
         """Adds a collider; returns its index."""
@@ -277,11 +304,13 @@ class ParticleSystem:
     def momentum(self) -> npt.NDArray[np.float64]:
         """Σ m v (kg·m/s), shape (dim,)."""
 
+@final
 class UniformFlow:
     """The same velocity everywhere (m/s)."""
 
-    def __init__(self, velocity: Vector) -> None: ...
+    def __new__(cls, velocity: _Vector) -> Self: ...
 
+@final
 class RotationFlow:
     """Rigid rotation ``g = ω × (x − c)``.
 
@@ -291,8 +320,9 @@ class RotationFlow:
             positive), a 3-vector in 3-D. Default 1 rad/s (about +y in 3-D).
     """
 
-    def __init__(self, center: Vector, angular_velocity: float | Vector | None = None) -> None: ...
+    def __new__(cls, center: _Vector, angular_velocity: float | _Vector | None = None) -> Self: ...
 
+@final
 class FlowSystem:
     """Massless particles carried by a velocity field: ``x' = g(x, t)``.
 
@@ -303,13 +333,13 @@ class FlowSystem:
         time: starting time (s).
     """
 
-    def __init__(
-        self,
-        positions: ArrayLike,
-        field: UniformFlow | RotationFlow | Callable[[Forces, float], ArrayLike],
+    def __new__(
+        cls,
+        positions: _ArrayLike,
+        field: UniformFlow | RotationFlow | Callable[[_Forces, float], _ArrayLike],
         *,
         time: float = 0.0,
-    ) -> None: ...
+    ) -> Self: ...
     @property
     def dim(self) -> int: ...
     @property

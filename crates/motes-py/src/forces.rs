@@ -318,7 +318,8 @@ pub struct PyPlane {
 #[pymethods]
 impl PyPlane {
     #[new]
-    #[pyo3(signature = (point, normal, restitution=0.5, friction=0.0, epsilon=PlaneCollider::<f64>::DEFAULT_EPSILON))]
+    // epsilon: PlaneCollider::DEFAULT_EPSILON, written out so Python shows it
+    #[pyo3(signature = (point, normal, restitution=0.5, friction=0.0, epsilon=1e-9))]
     fn new(
         py: Python<'_>,
         point: &Bound<'_, PyAny>,
