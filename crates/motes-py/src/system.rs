@@ -64,16 +64,21 @@ impl PyParticleSystem {
         self.world.particles.dim()
     }
 
-    /// Runs `f` on the world with the GIL released unless a Python force
-    /// needs it, and with panics turned into exceptions.
+    /// Runs `f` on the world with panics turned into exceptions, releasing
+    /// the GIL for the duration unless a Python force needs it or the work
+    /// (`particle_steps`, an estimate) is too small to be worth the hand-off.
     fn run<T: Send>(
         &mut self,
         py: Python<'_>,
+        particle_steps: u64,
         f: impl FnOnce(&mut World<f64>) -> Result<T, motes_core::MotesError> + Send,
     ) -> PyResult<T> {
+        // releasing and re-taking the GIL costs about as much as stepping a
+        // few thousand particles once
+        const WORTH_RELEASING: u64 = 4096;
         let world = &mut self.world;
         let result = guard(py, || {
-            if self.has_callbacks {
+            if self.has_callbacks || particle_steps < WORTH_RELEASING {
                 Ok(f(world))
             } else {
                 Ok(py.detach(|| f(world)))
@@ -314,7 +319,8 @@ impl PyParticleSystem {
             ));
         }
         self.tolerances(py, rtol, atol)?;
-        self.run(py, |w| w.step(dt, kind, steps as u64))
+        let work = (self.n() as u64).saturating_mul(steps as u64);
+        self.run(py, work, |w| w.step(dt, kind, steps as u64))
     }
 
     /// Advances by `duration` (s); rk45 picks its own steps, fixed-step
@@ -331,13 +337,13 @@ impl PyParticleSystem {
     ) -> PyResult<PyStats> {
         let kind = kind(py, integrator)?;
         self.tolerances(py, rtol, atol)?;
-        self.run(py, |w| w.advance(duration, kind, dt))
+        self.run(py, u64::MAX, |w| w.advance(duration, kind, dt))
             .map(PyStats::from)
     }
 
     /// Sum of all forces (N) at the current state, a new (n, dim) array.
     fn compute_forces<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        self.run(py, |w| w.compute_forces())?;
+        self.run(py, self.n() as u64, |w| w.compute_forces())?;
         to_rows(py, self.world.particles.forces(), self.dim())
     }
 

@@ -139,17 +139,8 @@ impl<T: Real> Force<T> for DampedSprings<T> {
             }
             pairs.push([a as usize, b as usize]);
         }
-        let d = p.dim;
         if self.rest_lengths.is_none() {
-            let rest = pairs
-                .iter()
-                .map(|&[a, b]| {
-                    let (xa, xb) = (&p.x[a * d..a * d + d], &p.x[b * d..b * d + d]);
-                    let dx: Vec<T> = xa.iter().zip(xb).map(|(&a, &b)| a - b).collect();
-                    norm(&dx)
-                })
-                .collect();
-            self.rest_lengths = Some(rest);
+            self.rest_lengths = Some(pairs.iter().map(|&[a, b]| distance(p, a, b)).collect());
         }
         self.pairs = pairs;
         Ok(())
@@ -168,19 +159,27 @@ impl<T: Real> Force<T> for DampedSprings<T> {
         let Some(rest) = &self.rest_lengths else {
             return T::zero();
         };
-        let d = p.dim;
         let half = T::lit(0.5);
         self.pairs
             .iter()
             .zip(&self.stiffness)
             .zip(rest)
             .map(|((&[a, b], &ks), &r)| {
-                let dx: Vec<T> = (0..d).map(|c| p.x[a * d + c] - p.x[b * d + c]).collect();
-                let stretch = norm(&dx) - r;
+                let stretch = distance(p, a, b) - r;
                 half * ks * stretch * stretch
             })
             .sum()
     }
+}
+
+/// `|x_a − x_b|` (m).
+fn distance<T: Real>(p: &ParticleView<'_, T>, a: usize, b: usize) -> T {
+    let d = p.dim;
+    let (xa, xb) = (&p.x[a * d..a * d + d], &p.x[b * d..b * d + d]);
+    xa.iter()
+        .zip(xb)
+        .fold(T::zero(), |s, (&a, &b)| s + (a - b) * (a - b))
+        .sqrt()
 }
 
 impl<T: Real> DampedSprings<T> {
