@@ -10,7 +10,7 @@ use motes_ode::{
 };
 
 use crate::MotesError;
-use crate::math::{check_dim, check_finite, check_vector};
+use crate::math::{check_dim, check_duration, check_finite, check_vector, fixed_steps};
 
 /// A velocity field `g(x, t)` (m/s) evaluated over whole arrays.
 pub trait FlowField<T: Real>: Send + Sync {
@@ -232,13 +232,6 @@ impl<T: Real> FlowSystem<T> {
         kind: IntegratorKind,
         dt: Option<T>,
     ) -> Result<AdaptiveStats, MotesError> {
-        if !(duration >= T::zero() && duration.is_finite()) {
-            return Err(MotesError::parameter(
-                "duration",
-                "must be finite and >= 0",
-                duration,
-            ));
-        }
         if kind.needs_second_order() {
             return Err(MotesError::Ode(OdeError::NeedsSecondOrder {
                 name: kind.name(),
@@ -246,40 +239,21 @@ impl<T: Real> FlowSystem<T> {
         }
         let t_end = self.state.t + duration;
         if kind == IntegratorKind::Rk45 {
+            check_duration(duration)?;
             self.stepper.rk45.invalidate();
             let stats = self.stepper.rk45.advance(&mut self.state, t_end)?;
             self.check()?;
             return Ok(stats);
         }
-        let dt = dt.ok_or_else(|| {
-            MotesError::parameter(
-                "dt",
-                format!(
-                    "is needed by the fixed-step integrator {kind} (only rk45 picks its own steps)"
-                ),
-                "None",
-            )
-        })?;
-        if !(dt > T::zero() && dt.is_finite()) {
-            return Err(MotesError::Ode(OdeError::InvalidStepSize {
-                dt: dt.to_f64_lossy(),
-            }));
+        let (n, h) = fixed_steps(duration, kind, dt)?;
+        if n > 0 {
+            self.step(h, kind, n)?;
+            self.state.t = t_end;
         }
-        if duration == T::zero() {
-            return Ok(AdaptiveStats::default());
-        }
-        let n = (duration / dt).ceil().to_f64_lossy().max(1.0) as u64;
-        self.step(duration / T::lit(n as f64), kind, n)?;
-        self.state.t = t_end;
-        let per_step = match kind {
-            IntegratorKind::Euler => 1,
-            IntegratorKind::Midpoint => 2,
-            _ => 4,
-        };
         Ok(AdaptiveStats {
             steps_accepted: n,
             steps_rejected: 0,
-            evaluations: n * per_step,
+            evaluations: n * kind.evaluations_per_step().unwrap_or(0),
         })
     }
 

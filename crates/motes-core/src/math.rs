@@ -74,3 +74,49 @@ pub(crate) fn check_at_least<T: Real>(what: &str, x: T, min: f64) -> Result<(), 
         ))
     }
 }
+
+/// Equal steps covering `duration` (s) for a fixed-step integrator: `(n, h)`
+/// with `n = ⌈duration/dt⌉` steps of `h = duration/n ≤ dt`; `n = 0` for a
+/// zero duration. Refuses a missing or non-positive `dt` and a negative or
+/// non-finite duration.
+pub(crate) fn fixed_steps<T: Real>(
+    duration: T,
+    kind: motes_ode::IntegratorKind,
+    dt: Option<T>,
+) -> Result<(u64, T), crate::MotesError> {
+    check_duration(duration)?;
+    let dt = dt.ok_or_else(|| {
+        crate::MotesError::parameter(
+            "dt",
+            format!(
+                "is needed by the fixed-step integrator {kind} (only rk45 picks its own steps)"
+            ),
+            "None",
+        )
+    })?;
+    if !(dt > T::zero() && dt.is_finite()) {
+        return Err(crate::MotesError::Ode(
+            motes_ode::OdeError::InvalidStepSize {
+                dt: dt.to_f64_lossy(),
+            },
+        ));
+    }
+    if duration == T::zero() {
+        return Ok((0, dt));
+    }
+    let n = (duration / dt).ceil().to_f64_lossy().max(1.0) as u64;
+    Ok((n, duration / T::lit(n as f64)))
+}
+
+/// Checks a duration (s): finite and non-negative.
+pub(crate) fn check_duration<T: Real>(duration: T) -> Result<(), crate::MotesError> {
+    if duration >= T::zero() && duration.is_finite() {
+        Ok(())
+    } else {
+        Err(crate::MotesError::parameter(
+            "duration",
+            "must be finite and >= 0",
+            duration,
+        ))
+    }
+}

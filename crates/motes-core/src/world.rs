@@ -6,6 +6,7 @@ use motes_ode::{
     Stepper,
 };
 
+use crate::math::{check_duration, fixed_steps};
 use crate::{Collider, Force, MotesError, ParticleSystem};
 
 /// The stages of [`World::step`], in the order they run.
@@ -309,50 +310,28 @@ impl<T: Real> World<T> {
         kind: IntegratorKind,
         dt: Option<T>,
     ) -> Result<AdaptiveStats, MotesError> {
-        if !(duration >= T::zero() && duration.is_finite()) {
-            return Err(MotesError::parameter(
-                "duration",
-                "must be finite and >= 0",
-                duration,
-            ));
-        }
-        let before = (self.stepper.rk45.stats(), self.evaluations);
+        let (before, evaluations) = (self.stepper.rk45.stats(), self.evaluations);
         let t_end = self.particles.time() + duration;
         if kind == IntegratorKind::Rk45 {
+            check_duration(duration)?;
             self.stepper.rk45.invalidate();
             self.adaptive_to(t_end)?;
             let now = self.stepper.rk45.stats();
             return Ok(AdaptiveStats {
-                steps_accepted: now.steps_accepted - before.0.steps_accepted,
-                steps_rejected: now.steps_rejected - before.0.steps_rejected,
-                evaluations: self.evaluations - before.1,
+                steps_accepted: now.steps_accepted - before.steps_accepted,
+                steps_rejected: now.steps_rejected - before.steps_rejected,
+                evaluations: self.evaluations - evaluations,
             });
         }
-        let dt = dt.ok_or_else(|| {
-            MotesError::parameter(
-                "dt",
-                format!(
-                    "is needed by the fixed-step integrator {kind} (only rk45 picks its own steps)"
-                ),
-                "None",
-            )
-        })?;
-        if !(dt > T::zero() && dt.is_finite()) {
-            return Err(MotesError::Ode(OdeError::InvalidStepSize {
-                dt: dt.to_f64_lossy(),
-            }));
+        let (n, h) = fixed_steps(duration, kind, dt)?;
+        if n > 0 {
+            self.step(h, kind, n)?;
+            self.particles.set_time(t_end);
         }
-        if duration == T::zero() {
-            return Ok(AdaptiveStats::default());
-        }
-        let n = (duration / dt).ceil().to_f64_lossy().max(1.0) as u64;
-        let h = duration / T::lit(n as f64);
-        self.step(h, kind, n)?;
-        self.particles.set_time(t_end);
         Ok(AdaptiveStats {
             steps_accepted: n,
             steps_rejected: 0,
-            evaluations: self.evaluations - before.1,
+            evaluations: self.evaluations - evaluations,
         })
     }
 }

@@ -48,6 +48,17 @@ impl IntegratorKind {
         matches!(self, Self::SymplecticEuler | Self::Verlet)
     }
 
+    /// Derivative evaluations one step takes; `None` for rk45, whose count
+    /// depends on how many steps it rejects.
+    pub fn evaluations_per_step(self) -> Option<u64> {
+        match self {
+            Self::Euler | Self::SymplecticEuler => Some(1),
+            Self::Midpoint | Self::Verlet => Some(2),
+            Self::Rk4 => Some(4),
+            Self::Rk45 => None,
+        }
+    }
+
     /// Whether the integrator picks its own step size.
     pub fn is_adaptive(self) -> bool {
         matches!(self, Self::Rk45)

@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use crate::convert::{floats, rows, shape_str, to_rows, type_name, vector};
 use crate::errors::{IntoPy, guard};
 use crate::forces::callable_name;
-use crate::system::{PyStats, kind};
+use crate::system::{PyStats, kind, step_count, tolerances};
 
 /// A uniform flow of velocity `velocity` (m/s).
 #[pyclass(name = "UniformFlow", module = "motes", frozen, from_py_object)]
@@ -235,19 +235,11 @@ impl PyFlowSystem {
         atol: Option<f64>,
     ) -> PyResult<()> {
         let kind = kind(py, integrator)?;
-        if steps < 0 {
-            return Err(crate::errors::raise(
-                py,
-                "InputError",
-                format!("steps must be >= 0, got {steps}"),
-            ));
+        let steps = step_count(py, steps)?;
+        if let Some((rtol, atol)) = tolerances(rtol, atol) {
+            self.inner.set_tolerances(rtol, atol).py_err(py)?;
         }
-        if rtol.is_some() || atol.is_some() {
-            self.inner
-                .set_tolerances(rtol.unwrap_or(1e-6), atol.unwrap_or(1e-9))
-                .py_err(py)?;
-        }
-        self.run(py, |f| f.step(dt, kind, steps as u64))
+        self.run(py, |f| f.step(dt, kind, steps))
     }
 
     /// Advances by `duration` (s); rk45 picks its own steps.
@@ -262,10 +254,8 @@ impl PyFlowSystem {
         atol: Option<f64>,
     ) -> PyResult<PyStats> {
         let kind = kind(py, integrator)?;
-        if rtol.is_some() || atol.is_some() {
-            self.inner
-                .set_tolerances(rtol.unwrap_or(1e-6), atol.unwrap_or(1e-9))
-                .py_err(py)?;
+        if let Some((rtol, atol)) = tolerances(rtol, atol) {
+            self.inner.set_tolerances(rtol, atol).py_err(py)?;
         }
         self.run(py, |f| f.advance(duration, kind, dt))
             .map(PyStats::from)

@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 
 use crate::convert::{floats, shape_str, type_name};
 use crate::errors::{guard, raise, to_py};
-use crate::system::{PyStats, kind};
+use crate::system::{PyStats, kind, step_count};
 
 /// A Python object with `dim()`, `get_state()`, `set_state(y)`,
 /// `derivative()` and a `time` attribute, seen as an [`OdeSystem`].
@@ -106,13 +106,7 @@ pub fn integrate(
             missing.join(", ")
         )));
     }
-    if steps < 0 {
-        return Err(raise(
-            py,
-            "InputError",
-            format!("steps must be >= 0, got {steps}"),
-        ));
-    }
+    let steps = step_count(py, steps)?;
     let dim: i64 = system
         .call_method0("dim")?
         .extract()
@@ -164,7 +158,7 @@ pub fn integrate(
             steps_accepted: if kind.is_adaptive() {
                 s.steps_accepted
             } else {
-                steps as u64
+                steps
             },
             steps_rejected: s.steps_rejected,
             evaluations,

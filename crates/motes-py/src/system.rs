@@ -44,6 +44,19 @@ impl From<motes_core::AdaptiveStats> for PyStats {
     }
 }
 
+/// The rk45 tolerances asked for, with the defaults (1e-6, 1e-9) filled in
+/// for the one not given; `None` when neither was given.
+pub fn tolerances(rtol: Option<f64>, atol: Option<f64>) -> Option<(f64, f64)> {
+    (rtol.is_some() || atol.is_some()).then(|| (rtol.unwrap_or(1e-6), atol.unwrap_or(1e-9)))
+}
+
+/// Checks a step count.
+pub fn step_count(py: Python<'_>, steps: i64) -> PyResult<u64> {
+    u64::try_from(steps).map_err(|_| {
+        crate::errors::raise(py, "InputError", format!("steps must be >= 0, got {steps}"))
+    })
+}
+
 /// Parses an integrator name (the engine's error lists the valid ones).
 pub fn kind(py: Python<'_>, name: &str) -> PyResult<IntegratorKind> {
     name.parse::<IntegratorKind>()
@@ -85,15 +98,6 @@ impl PyParticleSystem {
             }
         })?;
         result.py_err(py)
-    }
-
-    fn tolerances(&mut self, py: Python<'_>, rtol: Option<f64>, atol: Option<f64>) -> PyResult<()> {
-        if rtol.is_some() || atol.is_some() {
-            self.world
-                .set_tolerances(rtol.unwrap_or(1e-6), atol.unwrap_or(1e-9))
-                .py_err(py)?;
-        }
-        Ok(())
     }
 }
 
@@ -311,16 +315,12 @@ impl PyParticleSystem {
         atol: Option<f64>,
     ) -> PyResult<()> {
         let kind = kind(py, integrator)?;
-        if steps < 0 {
-            return Err(crate::errors::raise(
-                py,
-                "InputError",
-                format!("steps must be >= 0, got {steps}"),
-            ));
+        let steps = step_count(py, steps)?;
+        if let Some((rtol, atol)) = tolerances(rtol, atol) {
+            self.world.set_tolerances(rtol, atol).py_err(py)?;
         }
-        self.tolerances(py, rtol, atol)?;
-        let work = (self.n() as u64).saturating_mul(steps as u64);
-        self.run(py, work, |w| w.step(dt, kind, steps as u64))
+        let work = (self.n() as u64).saturating_mul(steps);
+        self.run(py, work, |w| w.step(dt, kind, steps))
     }
 
     /// Advances by `duration` (s); rk45 picks its own steps, fixed-step
@@ -336,7 +336,9 @@ impl PyParticleSystem {
         atol: Option<f64>,
     ) -> PyResult<PyStats> {
         let kind = kind(py, integrator)?;
-        self.tolerances(py, rtol, atol)?;
+        if let Some((rtol, atol)) = tolerances(rtol, atol) {
+            self.world.set_tolerances(rtol, atol).py_err(py)?;
+        }
         self.run(py, u64::MAX, |w| w.advance(duration, kind, dt))
             .map(PyStats::from)
     }
