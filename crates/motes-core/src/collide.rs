@@ -22,6 +22,9 @@ pub trait Collider<T: Real>: Send + Sync {
     /// `n × dim`; `w` (1/kg) the inverse masses (0 = pinned, left alone); `f`
     /// (N) the forces of the last evaluation, which tell pressing contact
     /// from impact. Returns how many particles it changed.
+    ///
+    /// Must act on each particle independently of the others: the engine
+    /// calls it on blocks of particles, from several threads.
     fn resolve(&self, x: &mut [T], v: &mut [T], w: &[T], f: &[T], dim: usize, dt: T) -> usize;
 }
 
@@ -143,30 +146,49 @@ impl<T: Real> Collider<T> for PlaneCollider<T> {
     }
 
     fn resolve(&self, x: &mut [T], v: &mut [T], w: &[T], f: &[T], dim: usize, dt: T) -> usize {
-        let n = &self.normal[..];
+        match dim {
+            2 => self.resolve_dim::<2>(x, v, w, f, dt),
+            _ => self.resolve_dim::<3>(x, v, w, f, dt),
+        }
+    }
+}
+
+impl<T: Real> PlaneCollider<T> {
+    fn resolve_dim<const D: usize>(
+        &self,
+        x: &mut [T],
+        v: &mut [T],
+        w: &[T],
+        f: &[T],
+        dt: T,
+    ) -> usize {
+        let n: [T; D] = std::array::from_fn(|c| self.normal[c]);
+        let p: [T; D] = std::array::from_fn(|c| self.point[c]);
         // three steps' worth of pressing acceleration: explicit Euler's bounce
         // sequence settles at an impact speed of 2 g dt for k_r = 1/2
         let rest_dt = T::lit(3.0) * dt;
         let mut touched = 0;
-        for (i, &wi) in w.iter().enumerate() {
-            if wi == T::zero() {
-                continue;
+        for (((xi, vi), fi), &wi) in x
+            .chunks_exact_mut(D)
+            .zip(v.chunks_exact_mut(D))
+            .zip(f.chunks_exact(D))
+            .zip(w)
+        {
+            // detect: within ε of the plane (the same sum as `distance`)
+            let mut d = T::zero();
+            for c in 0..D {
+                d += (xi[c] - p[c]) * n[c];
             }
-            let r = i * dim..(i + 1) * dim;
-            let (xi, vi) = (&mut x[r.clone()], &mut v[r.clone()]);
-
-            // detect: within ε of the plane
-            let d = self.distance(xi);
-            if !(d < self.epsilon) {
+            if !(d < self.epsilon) || wi == T::zero() {
                 continue;
             }
             let mut changed = false;
 
             // respond: heading in
-            let vn = dot(vi, n);
+            let vn = dot(vi, &n);
             if vn < T::zero() {
                 // normal acceleration pressing in (≥ 0), from the applied forces
-                let press = (-wi * dot(&f[r], n)).max(T::zero());
+                let press = (-wi * dot(fi, &n)).max(T::zero());
                 // approach speed where the particle crossed the plane: a
                 // particle found at depth p = −d has gained √(2·press·p)
                 // since, which the projection below takes back
@@ -183,7 +205,7 @@ impl<T: Real> Collider<T> for PlaneCollider<T> {
                 let dvn = vn_new - vn;
                 // tangential part, slowed by Coulomb friction, never reversed
                 let mut vt_len2 = T::zero();
-                for c in 0..dim {
+                for c in 0..D {
                     let vt = vi[c] - vn * n[c];
                     vt_len2 += vt * vt;
                 }
@@ -193,7 +215,7 @@ impl<T: Real> Collider<T> for PlaneCollider<T> {
                 } else {
                     T::zero()
                 };
-                for c in 0..dim {
+                for c in 0..D {
                     let vt = vi[c] - vn * n[c];
                     vi[c] = keep * vt + vn_new * n[c];
                 }
@@ -202,7 +224,7 @@ impl<T: Real> Collider<T> for PlaneCollider<T> {
 
             // never end a step behind the plane
             if d < T::zero() {
-                for c in 0..dim {
+                for c in 0..D {
                     xi[c] -= d * n[c];
                 }
                 changed = true;

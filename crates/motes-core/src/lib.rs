@@ -38,15 +38,18 @@ mod collide;
 mod error;
 mod flow;
 mod force;
+mod fused;
 mod math;
+mod parallel;
 mod particles;
 mod world;
 
 pub use collide::{Collider, PlaneCollider};
 pub use error::MotesError;
 pub use flow::{FlowField, FlowSystem, RotationFlow, UniformFlow};
-pub use force::{Attractor, DampedSprings, Drag, Force, Gravity, Vortex};
+pub use force::{Attractor, DampedSprings, Drag, Force, Gravity, LocalForce, Vortex};
 pub use motes_ode::{AdaptiveStats, IntegratorKind, Real};
+pub use parallel::{num_threads, set_num_threads};
 pub use particles::{Masses, ParticleSystem, ParticleView};
 pub use world::{Stage, World};
 

@@ -55,7 +55,19 @@ pub struct ParticleView<'a, T> {
     pub w: &'a [T],
 }
 
-impl<T> ParticleView<'_, T> {
+impl<'a, T> ParticleView<'a, T> {
+    /// The particles `start..end` as a view of their own.
+    pub fn slice(&self, start: usize, end: usize) -> ParticleView<'a, T> {
+        let d = self.dim;
+        ParticleView {
+            dim: d,
+            x: &self.x[start * d..end * d],
+            v: &self.v[start * d..end * d],
+            m: &self.m[start..end],
+            w: &self.w[start..end],
+        }
+    }
+
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.m.len()
@@ -157,6 +169,11 @@ impl<T: Real> ParticleSystem<T> {
     /// and colliders.
     pub(crate) fn state_mut(&mut self) -> (&mut [T], &mut [T], &[T], &[T]) {
         (&mut self.x, &mut self.v, &self.w, &self.f)
+    }
+
+    /// Every array at once: `(x, v, m, w)`, positions and velocities writable.
+    pub(crate) fn arrays_mut(&mut self) -> (&mut [T], &mut [T], &[T], &[T]) {
+        (&mut self.x, &mut self.v, &self.m, &self.w)
     }
 
     fn check_rows(&self, what: &str, a: &[T], rows: Option<usize>) -> Result<usize, MotesError> {

@@ -31,6 +31,7 @@ pub struct World<T: Real> {
     colliders: Vec<Box<dyn Collider<T>>>,
     stepper: Stepper<T>,
     evaluations: u64,
+    fused: bool,
 }
 
 /// The particle system seen through the solver interface: state
@@ -130,6 +131,7 @@ impl<T: Real> World<T> {
             colliders: Vec::new(),
             stepper: Stepper::default(),
             evaluations: 0,
+            fused: true,
         }
     }
 
@@ -223,10 +225,47 @@ impl<T: Real> World<T> {
         }
         // the state may have been edited since the last call
         self.stepper.rk45.invalidate();
+        if kind == IntegratorKind::SymplecticEuler && self.fusable() {
+            return self.step_fused(dt, steps);
+        }
         for _ in 0..steps {
             self.step_once(dt, kind)?;
         }
         Ok(())
+    }
+
+    /// Whether every force is local, so that symplectic Euler steps can run
+    /// fused (see the `fused` module).
+    fn fusable(&self) -> bool {
+        self.fused && self.forces.iter().all(|f| f.as_local().is_some())
+    }
+
+    /// Turns the fused kernel on (the default) or off. Both give bitwise the
+    /// same result; off is for testing and profiling.
+    pub fn set_fused(&mut self, on: bool) {
+        self.fused = on;
+    }
+
+    fn step_fused(&mut self, dt: T, steps: u64) -> Result<(), MotesError> {
+        let d = self.particles.dim();
+        let t0 = self.particles.time();
+        let (x, v, m, w) = self.particles.arrays_mut();
+        let bad = crate::fused::run(d, x, v, m, w, t0, dt, steps, &self.forces, &self.colliders);
+        self.evaluations += steps;
+        // the clock of the last completed step, by repeated addition
+        let done = bad.map_or(steps, |(s, _)| s + 1);
+        let mut t = t0;
+        for _ in 0..done {
+            t += dt;
+        }
+        self.particles.set_time(t);
+        match bad {
+            None => Ok(()),
+            Some((_, particle)) => Err(MotesError::NonFiniteState {
+                particle,
+                t: t.to_f64_lossy(),
+            }),
+        }
     }
 
     fn step_once(&mut self, dt: T, kind: IntegratorKind) -> Result<(), MotesError> {
@@ -281,13 +320,33 @@ impl<T: Real> World<T> {
     }
 
     /// The Collide stage; returns how many particles the colliders changed.
+    /// Colliders act per particle, so large systems resolve in parallel
+    /// chunks.
     fn collide(&mut self, dt: T) -> usize {
+        use rayon::prelude::*;
+        if self.colliders.is_empty() {
+            return 0;
+        }
         let d = self.particles.dim();
+        let n = self.particles.len();
+        let colliders = &self.colliders;
         let (x, v, w, f) = self.particles.state_mut();
-        self.colliders
-            .iter()
-            .map(|c| c.resolve(x, v, w, f, d, dt))
-            .sum()
+        let resolve = |x: &mut [T], v: &mut [T], w: &[T], f: &[T]| -> usize {
+            colliders.iter().map(|c| c.resolve(x, v, w, f, d, dt)).sum()
+        };
+        crate::parallel::run(n, |split| {
+            if split {
+                let ch = crate::parallel::CHUNK;
+                x.par_chunks_mut(ch * d)
+                    .zip(v.par_chunks_mut(ch * d))
+                    .zip(w.par_chunks(ch))
+                    .zip(f.par_chunks(ch * d))
+                    .map(|(((x, v), w), f)| resolve(x, v, w, f))
+                    .sum()
+            } else {
+                resolve(x, v, w, f)
+            }
+        })
     }
 
     /// The Check stage.

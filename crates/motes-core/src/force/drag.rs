@@ -2,6 +2,7 @@
 
 use motes_ode::Real;
 
+use crate::force::{LocalForce, local_force};
 use crate::math::check_at_least;
 use crate::{Force, MotesError, ParticleView};
 
@@ -25,11 +26,14 @@ impl<T: Real> Force<T> for Drag<T> {
         "Drag".into()
     }
 
-    fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
+    local_force!();
+}
+
+impl<T: Real> LocalForce<T> for Drag<T> {
+    fn apply_local(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
         let k = self.k;
         for (f, &v) in f.iter_mut().zip(p.v) {
             *f -= k * v;
         }
-        Ok(())
     }
 }

@@ -15,6 +15,7 @@
 
 use motes_ode::Real;
 
+use crate::force::{LocalForce, local_force};
 use crate::math::{check_at_least, check_dim, check_vector, dot, norm};
 use crate::{Force, MotesError, ParticleView};
 
@@ -82,7 +83,11 @@ impl<T: Real> Force<T> for Attractor<T> {
         check_dim("Attractor center", self.center.len(), p.dim)
     }
 
-    fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
+    local_force!();
+}
+
+impl<T: Real> LocalForce<T> for Attractor<T> {
+    fn apply_local(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
         let d = p.dim;
         let mut r = [T::zero(); 3];
         for (x, f) in p.x.chunks_exact(d).zip(f.chunks_exact_mut(d)) {
@@ -98,7 +103,6 @@ impl<T: Real> Force<T> for Attractor<T> {
                 f[c] += s * r[c];
             }
         }
-        Ok(())
     }
 }
 
@@ -164,7 +168,11 @@ impl<T: Real> Force<T> for Vortex<T> {
         check_dim("Vortex center", self.center.len(), p.dim)
     }
 
-    fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
+    local_force!();
+}
+
+impl<T: Real> LocalForce<T> for Vortex<T> {
+    fn apply_local(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
         let d = p.dim;
         let a = self.axis;
         for (x, f) in p.x.chunks_exact(d).zip(f.chunks_exact_mut(d)) {
@@ -195,6 +203,5 @@ impl<T: Real> Force<T> for Vortex<T> {
                 f[c] += s * t[c];
             }
         }
-        Ok(())
     }
 }

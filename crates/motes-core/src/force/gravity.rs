@@ -2,6 +2,7 @@
 
 use motes_ode::Real;
 
+use crate::force::{LocalForce, local_force};
 use crate::math::{check_dim, check_vector, dot};
 use crate::{Force, MotesError, ParticleView};
 
@@ -38,14 +39,7 @@ impl<T: Real> Force<T> for Gravity<T> {
         check_dim("Gravity g", self.g.len(), p.dim)
     }
 
-    fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
-        for (f, &m) in f.chunks_exact_mut(p.dim).zip(p.m) {
-            for (f, &g) in f.iter_mut().zip(&self.g) {
-                *f += m * g;
-            }
-        }
-        Ok(())
-    }
+    local_force!();
 
     /// `U = −Σ m g·x` (J), zero at the origin. Pinned particles count too,
     /// though they never move.
@@ -54,5 +48,22 @@ impl<T: Real> Force<T> for Gravity<T> {
             .zip(p.m)
             .map(|(x, &m)| -m * dot(&self.g, x))
             .sum()
+    }
+}
+
+impl<T: Real> LocalForce<T> for Gravity<T> {
+    fn apply_local(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
+        fn kernel<T: Real, const D: usize>(g: &[T], m: &[T], f: &mut [T]) {
+            let g: [T; D] = std::array::from_fn(|c| g[c]);
+            for (f, &m) in f.chunks_exact_mut(D).zip(m) {
+                for c in 0..D {
+                    f[c] += m * g[c];
+                }
+            }
+        }
+        match p.dim {
+            2 => kernel::<T, 2>(&self.g, p.m, f),
+            _ => kernel::<T, 3>(&self.g, p.m, f),
+        }
     }
 }

@@ -42,4 +42,60 @@ pub trait Force<T: Real>: Send + Sync {
         let _ = p;
         T::zero()
     }
+
+    /// The force as a [`LocalForce`], when its value at a particle depends
+    /// only on that particle's own state (gravity, drag, fields). The engine
+    /// then evaluates it block by block, fused with the integrator update
+    /// and the colliders, and in parallel.
+    fn as_local(&self) -> Option<&dyn LocalForce<T>> {
+        None
+    }
+}
+
+/// A force whose value at each particle depends only on that particle's
+/// position, velocity, mass and the time.
+///
+/// [`apply_local`](LocalForce::apply_local) may be called on any contiguous
+/// block of particles, from any thread; for the same particle it must add
+/// exactly what [`Force::apply`] adds, so that fused, blocked and parallel
+/// evaluation give bitwise the same result as the plain one.
+pub trait LocalForce<T: Real>: Sync {
+    /// Adds the force on the particles of `p` (a block) into `f` (N).
+    fn apply_local(&self, p: &ParticleView<'_, T>, t: T, f: &mut [T]);
+}
+
+/// Implements [`Force::apply`] and [`Force::as_local`] of a local force in
+/// terms of its [`LocalForce::apply_local`].
+macro_rules! local_force {
+    () => {
+        fn apply(&mut self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) -> Result<(), MotesError> {
+            crate::force::apply_local_parallel(self, p, t, f);
+            Ok(())
+        }
+        fn as_local(&self) -> Option<&dyn crate::force::LocalForce<T>> {
+            Some(self)
+        }
+    };
+}
+pub(crate) use local_force;
+
+/// Applies a local force over all particles, in parallel chunks when large.
+pub(crate) fn apply_local_parallel<T: Real, F: LocalForce<T> + ?Sized>(
+    force: &F,
+    p: &ParticleView<'_, T>,
+    t: T,
+    f: &mut [T],
+) {
+    use rayon::prelude::*;
+    let d = p.dim;
+    crate::parallel::run(p.len(), |split| {
+        if split {
+            let ch = crate::parallel::CHUNK;
+            f.par_chunks_mut(ch * d).enumerate().for_each(|(k, f)| {
+                force.apply_local(&p.slice(k * ch, k * ch + f.len() / d), t, f);
+            });
+        } else {
+            force.apply_local(p, t, f);
+        }
+    });
 }

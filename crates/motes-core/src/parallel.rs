@@ -1,0 +1,100 @@
+//! The engine's threads: one rayon pool, sized by [`set_num_threads`] or the
+//! `MOTES_NUM_THREADS` environment variable (default: every core).
+//!
+//! Determinism does not depend on the pool: work is split into chunks of a
+//! fixed number of particles (or springs), never by thread count, and every
+//! value is computed by exactly one thread in a fixed order. Sums over
+//! particles, such as spring forces meeting at one particle, are gathered
+//! per particle in a fixed order, never with floating-point atomics. So any
+//! thread count gives bitwise the same state.
+
+use std::sync::{Arc, RwLock};
+
+use rayon::{ThreadPool, ThreadPoolBuilder};
+
+use crate::MotesError;
+
+/// Particles per chunk of parallel work (a multiple of [`BLOCK`]).
+pub(crate) const CHUNK: usize = 4096;
+/// Particles per cache block of the fused kernels.
+pub(crate) const BLOCK: usize = 256;
+/// Fewer particles than this run serially: waking the pool costs more.
+pub(crate) const PARALLEL_MIN: usize = 2 * CHUNK;
+
+struct Pool {
+    threads: usize,
+    pool: Option<Arc<ThreadPool>>,
+}
+
+static POOL: RwLock<Option<Pool>> = RwLock::new(None);
+
+fn default_threads() -> Result<usize, MotesError> {
+    match std::env::var("MOTES_NUM_THREADS") {
+        Ok(s) => match s.trim().parse::<usize>() {
+            Ok(n) if n >= 1 => Ok(n),
+            _ => Err(MotesError::parameter(
+                "MOTES_NUM_THREADS",
+                "must be a whole number >= 1",
+                format!("{s:?}"),
+            )),
+        },
+        Err(_) => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+    }
+}
+
+fn build(threads: usize) -> Result<Pool, MotesError> {
+    let pool = if threads > 1 {
+        let p = ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("motes-{i}"))
+            .build()
+            .map_err(|e| {
+                MotesError::parameter("threads", format!("could not be started ({e})"), threads)
+            })?;
+        Some(Arc::new(p))
+    } else {
+        None
+    };
+    Ok(Pool { threads, pool })
+}
+
+/// Sets how many threads the engine uses (≥ 1). Results do not depend on it.
+pub fn set_num_threads(threads: usize) -> Result<(), MotesError> {
+    if threads == 0 {
+        return Err(MotesError::parameter("threads", "must be >= 1", threads));
+    }
+    let pool = build(threads)?;
+    *POOL.write().unwrap_or_else(|e| e.into_inner()) = Some(pool);
+    Ok(())
+}
+
+/// How many threads the engine uses.
+pub fn num_threads() -> Result<usize, MotesError> {
+    Ok(current()?.0)
+}
+
+/// The thread count and pool (none for one thread), made on first use.
+fn current() -> Result<(usize, Option<Arc<ThreadPool>>), MotesError> {
+    if let Some(p) = POOL.read().unwrap_or_else(|e| e.into_inner()).as_ref() {
+        return Ok((p.threads, p.pool.clone()));
+    }
+    let mut guard = POOL.write().unwrap_or_else(|e| e.into_inner());
+    if guard.is_none() {
+        *guard = Some(build(default_threads()?)?);
+    }
+    let p = guard.as_ref().expect("just set");
+    Ok((p.threads, p.pool.clone()))
+}
+
+/// Runs `f` inside the engine's pool when `items` is large enough to be
+/// worth it and more than one thread is allowed; otherwise serially on the
+/// caller's thread. `f` gets whether it may split its work.
+pub(crate) fn run<R: Send>(items: usize, f: impl FnOnce(bool) -> R + Send) -> R {
+    if items < PARALLEL_MIN {
+        return f(false);
+    }
+    match current() {
+        Ok((_, Some(pool))) => pool.install(|| f(true)),
+        _ => f(false),
+    }
+}

@@ -1,0 +1,127 @@
+//! Bitwise determinism: the same inputs give the same bits whatever the
+//! thread count, whether the fused kernel runs or not, and however the steps
+//! are split into calls.
+
+use motes_core::prelude::*;
+use motes_core::set_num_threads;
+
+/// A counter-based uniform in [0, 1): the same numbers on every machine.
+fn uniform(i: u64) -> f64 {
+    let mut z = i.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+fn rain(n: usize, dim: usize) -> World<f64> {
+    let x: Vec<f64> = (0..n * dim).map(|i| uniform(i as u64)).collect();
+    let v: Vec<f64> = (0..n * dim)
+        .map(|i| 0.2 * uniform(1 << 40 | i as u64) - 0.1)
+        .collect();
+    let m: Vec<f64> = (0..n).map(|i| 0.5 + uniform(1 << 41 | i as u64)).collect();
+    let mut ps = ParticleSystem::new(dim).unwrap();
+    ps.add_particles(&x, Some(&v), Masses::PerParticle(&m))
+        .unwrap();
+    ps.pin(&[3, 17]).unwrap();
+    let mut w = World::new(ps);
+    let mut g = vec![0.0; dim];
+    g[1] = -9.81;
+    let mut up = vec![0.0; dim];
+    up[1] = 1.0;
+    let mut c = vec![0.5; dim];
+    c[1] = 0.2;
+    w.add_force(Box::new(Gravity::new(&g).unwrap())).unwrap();
+    w.add_force(Box::new(Drag::new(0.1).unwrap())).unwrap();
+    w.add_force(Box::new(Attractor::new(&c, 0.3, 2.0, 0.05).unwrap()))
+        .unwrap();
+    let axis = (dim == 3).then_some(&up[..]);
+    w.add_force(Box::new(Vortex::new(&c, axis, 0.2, 1.0, 0.05).unwrap()))
+        .unwrap();
+    w.add_collider(Box::new(
+        PlaneCollider::new(&vec![0.0; dim], &up, 0.5, 0.1).unwrap(),
+    ))
+    .unwrap();
+    let mut tilted = up.clone();
+    tilted[0] = -1.0;
+    let wall = PlaneCollider::new(
+        &{
+            let mut p = vec![0.0; dim];
+            p[0] = 1.0;
+            p
+        },
+        &tilted,
+        0.8,
+        0.0,
+    )
+    .unwrap();
+    w.add_collider(Box::new(wall)).unwrap();
+    w
+}
+
+fn bits(w: &World<f64>) -> Vec<u64> {
+    let p = &w.particles;
+    p.positions()
+        .iter()
+        .chain(p.velocities())
+        .map(|x| x.to_bits())
+        .chain([p.time().to_bits()])
+        .collect()
+}
+
+#[test]
+fn rain_is_bitwise_identical_across_threads_fusion_and_call_splits() {
+    for dim in [2, 3] {
+        let n = 40_000; // above the parallel threshold
+        let run = |threads: usize, fused: bool, calls: u64| {
+            set_num_threads(threads).unwrap();
+            let mut w = rain(n, dim);
+            w.set_fused(fused);
+            for _ in 0..calls {
+                w.step(2e-3, IntegratorKind::SymplecticEuler, 120 / calls)
+                    .unwrap();
+            }
+            bits(&w)
+        };
+        let reference = run(1, false, 120);
+        assert_eq!(run(2, false, 120), reference, "{dim}-D plain, 2 threads");
+        assert_eq!(
+            run(1, true, 1),
+            reference,
+            "{dim}-D fused, 1 thread, one call"
+        );
+        assert_eq!(
+            run(2, true, 1),
+            reference,
+            "{dim}-D fused, 2 threads, one call"
+        );
+        assert_eq!(
+            run(2, true, 120),
+            reference,
+            "{dim}-D fused, 2 threads, step by step"
+        );
+        assert_eq!(
+            run(3, true, 4),
+            reference,
+            "{dim}-D fused, 3 threads, four calls"
+        );
+    }
+}
+
+#[test]
+fn every_integrator_is_bitwise_identical_across_thread_counts() {
+    for kind in IntegratorKind::ALL {
+        let run = |threads: usize| {
+            set_num_threads(threads).unwrap();
+            let mut w = rain(20_000, 3);
+            let pairs: Vec<[i64; 2]> = (0..19_999).map(|i| [i, i + 1]).collect();
+            w.add_force(Box::new(
+                DampedSprings::new(&pairs, &[20.0], &[0.01], None).unwrap(),
+            ))
+            .unwrap();
+            w.step(1e-3, kind, 5).unwrap();
+            bits(&w)
+        };
+        assert_eq!(run(1), run(2), "{kind}");
+    }
+}
