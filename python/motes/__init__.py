@@ -33,8 +33,33 @@ from motes._motes import (
     UniformFlow,
     Vortex,
     __version__,
+    get_num_threads,
     integrate,
+    set_num_threads,
 )
+
+
+def _check_thread_variable() -> None:
+    """Warns once, at import, when MOTES_NUM_THREADS is not a thread count."""
+    import os
+    import warnings
+
+    value = os.environ.get("MOTES_NUM_THREADS")
+    if value is None:
+        return
+    try:
+        ok = int(value.strip()) >= 1
+    except ValueError:
+        ok = False
+    if not ok:
+        warnings.warn(
+            f"MOTES_NUM_THREADS={value!r} is not a whole number >= 1; motes uses one thread",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+
+
+_check_thread_variable()
 
 __all__ = [
     "INTEGRATORS",
@@ -56,5 +81,7 @@ __all__ = [
     "UniformFlow",
     "Vortex",
     "__version__",
+    "get_num_threads",
     "integrate",
+    "set_num_threads",
 ]

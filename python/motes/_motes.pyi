@@ -27,6 +27,8 @@ __all__ = [
     "UniformFlow",
     "RotationFlow",
     "integrate",
+    "set_num_threads",
+    "get_num_threads",
 ]
 
 __version__: str
@@ -383,4 +385,19 @@ def integrate(
     and time) and a read-write ``time`` attribute. First-order integrators
     only (euler, midpoint, rk4, rk45). If ``derivative`` raises, the step is
     undone and its exception propagates.
+    """
+
+def set_num_threads(threads: int) -> None:
+    """Sets how many threads motes uses (>= 1).
+
+    Results are bitwise the same for any count; large systems (thousands of
+    particles and up) run faster on more. Systems below the parallel
+    threshold always run on the calling thread.
+    """
+
+def get_num_threads() -> int:
+    """How many threads motes uses.
+
+    ``set_num_threads`` if it was called, else the ``MOTES_NUM_THREADS``
+    environment variable, else every core.
     """

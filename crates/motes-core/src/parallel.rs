@@ -28,7 +28,10 @@ struct Pool {
 
 static POOL: RwLock<Option<Pool>> = RwLock::new(None);
 
-fn default_threads() -> Result<usize, MotesError> {
+/// The thread count from `MOTES_NUM_THREADS`, or every core when it is
+/// unset; an invalid value is an error here (callers that cannot fail fall
+/// back to one thread).
+pub fn threads_from_env() -> Result<usize, MotesError> {
     match std::env::var("MOTES_NUM_THREADS") {
         Ok(s) => match s.trim().parse::<usize>() {
             Ok(n) if n >= 1 => Ok(n),
@@ -69,21 +72,27 @@ pub fn set_num_threads(threads: usize) -> Result<(), MotesError> {
 }
 
 /// How many threads the engine uses.
-pub fn num_threads() -> Result<usize, MotesError> {
-    Ok(current()?.0)
+pub fn num_threads() -> usize {
+    current().0
 }
 
-/// The thread count and pool (none for one thread), made on first use.
-fn current() -> Result<(usize, Option<Arc<ThreadPool>>), MotesError> {
+/// The thread count and pool (none for one thread), made on first use from
+/// `MOTES_NUM_THREADS` (one thread if that is invalid or the pool cannot
+/// start).
+fn current() -> (usize, Option<Arc<ThreadPool>>) {
     if let Some(p) = POOL.read().unwrap_or_else(|e| e.into_inner()).as_ref() {
-        return Ok((p.threads, p.pool.clone()));
+        return (p.threads, p.pool.clone());
     }
     let mut guard = POOL.write().unwrap_or_else(|e| e.into_inner());
     if guard.is_none() {
-        *guard = Some(build(default_threads()?)?);
+        let threads = threads_from_env().unwrap_or(1);
+        *guard = Some(build(threads).unwrap_or(Pool {
+            threads: 1,
+            pool: None,
+        }));
     }
     let p = guard.as_ref().expect("just set");
-    Ok((p.threads, p.pool.clone()))
+    (p.threads, p.pool.clone())
 }
 
 /// Runs `f` inside the engine's pool when `items` is large enough to be
@@ -94,7 +103,7 @@ pub(crate) fn run<R: Send>(items: usize, f: impl FnOnce(bool) -> R + Send) -> R 
         return f(false);
     }
     match current() {
-        Ok((_, Some(pool))) => pool.install(|| f(true)),
+        (_, Some(pool)) => pool.install(|| f(true)),
         _ => f(false),
     }
 }

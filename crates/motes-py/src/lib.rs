@@ -32,5 +32,22 @@ fn _motes(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<flow::PyUniformFlow>()?;
     m.add_class::<flow::PyRotationFlow>()?;
     m.add_function(wrap_pyfunction!(integrate::integrate, m)?)?;
+    m.add_function(wrap_pyfunction!(set_num_threads, m)?)?;
+    m.add_function(wrap_pyfunction!(get_num_threads, m)?)?;
     Ok(())
+}
+
+/// Sets how many threads motes uses (>= 1). Results are bitwise the same for
+/// any count; large systems run faster on more.
+#[pyfunction]
+fn set_num_threads(py: Python<'_>, threads: i64) -> PyResult<()> {
+    let threads = usize::try_from(threads).unwrap_or(0);
+    motes_core::set_num_threads(threads).map_err(|e| errors::to_py(py, e))
+}
+
+/// How many threads motes uses: `set_num_threads`, else the
+/// `MOTES_NUM_THREADS` environment variable, else every core.
+#[pyfunction]
+fn get_num_threads() -> usize {
+    motes_core::num_threads()
 }

@@ -24,8 +24,13 @@ pub struct DampedSprings<T> {
     /// Rest length `r` (m) per spring; filled from the positions on
     /// [`bind`](Force::bind) when not given.
     rest_lengths: Option<Vec<T>>,
-    /// The largest index as given (checked on bind).
+    /// The pairs as given (checked on bind).
     raw_pairs: Vec<[i64; 2]>,
+    /// For parallel evaluation: the springs touching each chunk of
+    /// [`CHUNK`](crate::parallel::CHUNK) particles are
+    /// `chunk_springs[chunk_starts[k]..chunk_starts[k + 1]]`, in spring order.
+    chunk_starts: Vec<usize>,
+    chunk_springs: Vec<u32>,
 }
 
 /// One value per spring, or one for all.
@@ -90,6 +95,8 @@ impl<T: Real> DampedSprings<T> {
                 .map(|r| per_spring("rest_lengths", r, m, 0.0))
                 .transpose()?,
             raw_pairs: pairs.to_vec(),
+            chunk_starts: Vec::new(),
+            chunk_springs: Vec::new(),
         })
     }
 
@@ -142,6 +149,32 @@ impl<T: Real> Force<T> for DampedSprings<T> {
         if self.rest_lengths.is_none() {
             self.rest_lengths = Some(pairs.iter().map(|&[a, b]| distance(p, a, b)).collect());
         }
+        // springs by chunk of particles, in spring order (a counting sort); a
+        // spring whose ends lie in two chunks is listed in both
+        let ch = crate::parallel::CHUNK;
+        let chunks = n.div_ceil(ch);
+        let mut starts = vec![0usize; chunks + 1];
+        for &[a, b] in &pairs {
+            starts[a / ch + 1] += 1;
+            if b / ch != a / ch {
+                starts[b / ch + 1] += 1;
+            }
+        }
+        for k in 0..chunks {
+            starts[k + 1] += starts[k];
+        }
+        let mut fill = starts.clone();
+        let mut list = vec![0u32; starts[chunks]];
+        for (s, &[a, b]) in pairs.iter().enumerate() {
+            list[fill[a / ch]] = s as u32;
+            fill[a / ch] += 1;
+            if b / ch != a / ch {
+                list[fill[b / ch]] = s as u32;
+                fill[b / ch] += 1;
+            }
+        }
+        self.chunk_starts = starts;
+        self.chunk_springs = list;
         self.pairs = pairs;
         Ok(())
     }
@@ -183,26 +216,82 @@ fn distance<T: Real>(p: &ParticleView<'_, T>, a: usize, b: usize) -> T {
 }
 
 impl<T: Real> DampedSprings<T> {
-    fn apply_dim<const D: usize>(&self, p: &ParticleView<'_, T>, f: &mut [T]) {
+    /// Force on the first particle of spring `s` (N), Witkin's formula. A
+    /// spring whose ends coincide has no direction: `1/|Δx|` is taken as 0,
+    /// which makes its force zero (branch-free, so that every path computes
+    /// exactly the same bits).
+    #[inline(always)]
+    fn spring_force<const D: usize>(
+        &self,
+        p: &ParticleView<'_, T>,
+        s: usize,
+        rest: &[T],
+    ) -> [T; D] {
+        let [a, b] = self.pairs[s];
+        let mut dx = [T::zero(); D];
+        let mut dv = [T::zero(); D];
+        for c in 0..D {
+            dx[c] = p.x[a * D + c] - p.x[b * D + c];
+            dv[c] = p.v[a * D + c] - p.v[b * D + c];
+        }
+        let len = norm(&dx);
+        let inv = if len > T::zero() {
+            T::one() / len
+        } else {
+            T::zero()
+        };
+        let scale =
+            (self.stiffness[s] * (len - rest[s]) + self.damping[s] * dot(&dv, &dx) * inv) * inv;
+        std::array::from_fn(|c| -scale * dx[c])
+    }
+
+    /// Each spring adds `f_a` to its first particle and subtracts it from
+    /// its second, in spring order. In parallel, each chunk of particles
+    /// takes the springs that touch it, in spring order, and adds only to its
+    /// own particles (a spring between two chunks is computed by both): each
+    /// particle receives the same values in the same order as serially, so
+    /// the same bits, with no atomics and no shared writes.
+    fn apply_dim<const D: usize>(&mut self, p: &ParticleView<'_, T>, f: &mut [T]) {
+        use rayon::prelude::*;
         let rest = self.rest_lengths.as_deref().unwrap_or(&[]);
-        for (s, &[a, b]) in self.pairs.iter().enumerate() {
-            let mut dx = [T::zero(); D];
-            let mut dv = [T::zero(); D];
-            for c in 0..D {
-                dx[c] = p.x[a * D + c] - p.x[b * D + c];
-                dv[c] = p.v[a * D + c] - p.v[b * D + c];
+        let m = self.pairs.len();
+        crate::parallel::run(m, |split| {
+            if !split {
+                self.accumulate::<D>(p, rest, 0..m, f, 0);
+                return;
             }
-            let len = norm(&dx);
-            if len == T::zero() {
-                continue;
+            let ch = crate::parallel::CHUNK;
+            f.par_chunks_mut(ch * D).enumerate().for_each(|(k, fc)| {
+                let list = &self.chunk_springs[self.chunk_starts[k]..self.chunk_starts[k + 1]];
+                self.accumulate::<D>(p, rest, list.iter().map(|&s| s as usize), fc, k * ch);
+            });
+        });
+    }
+
+    /// Adds the forces of `springs` (in that order) to the particles that `f`
+    /// holds, particles `first..first + f.len()/D`; ends outside are skipped.
+    #[inline(always)]
+    fn accumulate<const D: usize>(
+        &self,
+        p: &ParticleView<'_, T>,
+        rest: &[T],
+        springs: impl Iterator<Item = usize>,
+        f: &mut [T],
+        first: usize,
+    ) {
+        let end = first + f.len() / D;
+        for s in springs {
+            let fa = self.spring_force::<D>(p, s, rest);
+            let [a, b] = self.pairs[s];
+            if (first..end).contains(&a) {
+                for c in 0..D {
+                    f[(a - first) * D + c] += fa[c];
+                }
             }
-            let inv = T::one() / len;
-            let scale =
-                (self.stiffness[s] * (len - rest[s]) + self.damping[s] * dot(&dv, &dx) * inv) * inv;
-            for c in 0..D {
-                let fa = -scale * dx[c];
-                f[a * D + c] += fa;
-                f[b * D + c] -= fa;
+            if (first..end).contains(&b) {
+                for c in 0..D {
+                    f[(b - first) * D + c] -= fa[c];
+                }
             }
         }
     }
