@@ -106,6 +106,18 @@ impl<T: Real> PlaneCollider<T> {
         Ok(self)
     }
 
+    /// The same plane in another float type (checked again there).
+    pub fn cast<U: Real>(&self) -> Result<PlaneCollider<U>, MotesError> {
+        use crate::math::{cast, cast_all};
+        PlaneCollider::new(
+            &cast_all(&self.point),
+            &cast_all(&self.normal),
+            cast(self.restitution),
+            cast(self.friction),
+        )?
+        .with_epsilon(cast(self.epsilon))
+    }
+
     /// A point on the plane (m).
     pub fn point(&self) -> &[T] {
         &self.point

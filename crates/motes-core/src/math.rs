@@ -120,3 +120,13 @@ pub(crate) fn check_duration<T: Real>(duration: T) -> Result<(), crate::MotesErr
         ))
     }
 }
+
+/// Converts values to another float type (rounding to nearest for `f32`).
+pub(crate) fn cast_all<T: Real, U: Real>(x: &[T]) -> Vec<U> {
+    x.iter().map(|&v| U::lit(v.to_f64_lossy())).collect()
+}
+
+/// Converts one value to another float type.
+pub(crate) fn cast<T: Real, U: Real>(x: T) -> U {
+    U::lit(x.to_f64_lossy())
+}

@@ -9,14 +9,34 @@ use pyo3::types::PyDict;
 
 static NUMPY: PyOnceLock<Py<PyModule>> = PyOnceLock::new();
 
-fn numpy(py: Python<'_>) -> PyResult<&Bound<'_, PyModule>> {
+/// The float types the binding offers: the engine's [`motes_core::Real`]
+/// that numpy also knows.
+pub trait Float: motes_core::Real + numpy::Element {
+    /// numpy's name for it.
+    const DTYPE: &'static str;
+}
+
+impl Float for f64 {
+    const DTYPE: &'static str = "float64";
+}
+
+impl Float for f32 {
+    const DTYPE: &'static str = "float32";
+}
+
+pub fn numpy(py: Python<'_>) -> PyResult<&Bound<'_, PyModule>> {
     Ok(NUMPY
         .get_or_try_init(py, || PyModule::import(py, "numpy").map(Bound::unbind))?
         .bind(py))
 }
 
-/// A C-contiguous float64 copy or view of `obj`, with its shape.
+/// A C-contiguous float64 copy of `obj`, with its shape.
 pub fn floats(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<f64>, Vec<usize>)> {
+    floats_as::<f64>(obj, what)
+}
+
+/// A C-contiguous copy of `obj` as `T`, with its shape.
+pub fn floats_as<T: Float>(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<T>, Vec<usize>)> {
     let py = obj.py();
     if obj.is_none() {
         return Err(PyTypeError::new_err(format!(
@@ -24,7 +44,7 @@ pub fn floats(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<f64>, Vec<usi
         )));
     }
     let kwargs = PyDict::new(py);
-    kwargs.set_item("dtype", "float64")?;
+    kwargs.set_item("dtype", T::DTYPE)?;
     kwargs.set_item("order", "C")?;
     let arr = numpy(py)?
         .call_method("asarray", (obj,), Some(&kwargs))
@@ -35,7 +55,7 @@ pub fn floats(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<f64>, Vec<usi
             ))
         })?;
     let arr = arr
-        .cast_into::<PyArrayDyn<f64>>()
+        .cast_into::<PyArrayDyn<T>>()
         .map_err(|_| PyTypeError::new_err(format!("{what} must be an array of real numbers")))?;
     let shape = arr.shape().to_vec();
     let ro = arr.readonly();
@@ -82,7 +102,17 @@ pub fn rows(
     dim: usize,
     n: Option<usize>,
 ) -> PyResult<(Vec<f64>, usize)> {
-    let (data, shape) = floats(obj, what)?;
+    rows_as::<f64>(obj, what, dim, n)
+}
+
+/// An `(n, dim)` array as `T`, as a flat row-major buffer and `n`.
+pub fn rows_as<T: Float>(
+    obj: &Bound<'_, PyAny>,
+    what: &str,
+    dim: usize,
+    n: Option<usize>,
+) -> PyResult<(Vec<T>, usize)> {
+    let (data, shape) = floats_as::<T>(obj, what)?;
     let expected = match n {
         Some(n) => format!("({n}, {dim})"),
         None => format!("(n, {dim})"),
@@ -105,7 +135,16 @@ pub fn vector(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
 /// A scalar, or one value per item (`n` of them): returns the values, of
 /// length 1 for a scalar.
 pub fn scalar_or_vec(obj: &Bound<'_, PyAny>, what: &str, n: usize) -> PyResult<Vec<f64>> {
-    let (data, shape) = floats(obj, what)?;
+    scalar_or_vec_as::<f64>(obj, what, n)
+}
+
+/// [`scalar_or_vec`] as `T`.
+pub fn scalar_or_vec_as<T: Float>(
+    obj: &Bound<'_, PyAny>,
+    what: &str,
+    n: usize,
+) -> PyResult<Vec<T>> {
+    let (data, shape) = floats_as::<T>(obj, what)?;
     match shape[..] {
         [] => Ok(data),
         [k] if k == n => Ok(data),
@@ -150,16 +189,16 @@ pub fn pairs(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[i64; 2]>> {
     Ok(flat.chunks_exact(2).map(|p| [p[0], p[1]]).collect())
 }
 
-/// A new `(n, dim)` float64 array holding a copy of `data`.
-pub fn to_rows<'py>(
+/// A new `(n, dim)` array holding a copy of `data`.
+pub fn to_rows<'py, T: Float>(
     py: Python<'py>,
-    data: &[f64],
+    data: &[T],
     dim: usize,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
+) -> PyResult<Bound<'py, PyArray2<T>>> {
     PyArray1::from_slice(py, data).reshape([data.len() / dim.max(1), dim])
 }
 
-/// A new 1-D float64 array holding a copy of `data`.
-pub fn to_vec<'py>(py: Python<'py>, data: &[f64]) -> Bound<'py, PyArray1<f64>> {
+/// A new 1-D array holding a copy of `data`.
+pub fn to_vec<'py, T: Float>(py: Python<'py>, data: &[T]) -> Bound<'py, PyArray1<T>> {
     PyArray1::from_slice(py, data)
 }

@@ -3,13 +3,14 @@
 //! is made; `ParticleSystem.add_force` hands a copy to the engine.
 
 use motes_core::{
-    Attractor, DampedSprings, Drag, Force, Gravity, MotesError, ParticleView, PlaneCollider, Vortex,
+    Attractor, Collider, DampedSprings, Drag, Force, Gravity, MotesError, ParticleView,
+    PlaneCollider, Vortex,
 };
 use numpy::PyArrayMethods;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
-use crate::convert::{floats, scalar_or_vec, shape_str, to_rows, type_name, vector};
+use crate::convert::{Float, floats_as, scalar_or_vec, shape_str, to_rows, type_name, vector};
 use crate::errors::IntoPy;
 
 /// Uniform gravity `f = m g` (g in m/s²; default 9.80665 m/s² along −y).
@@ -194,38 +195,35 @@ impl PyForceField {
 }
 
 /// The engine's side of a Python force: calls the function on fresh numpy
-/// copies of the state and adds what it returns.
+/// copies of the state (arrays of the system's float type) and adds what it
+/// returns.
 pub struct CallableForce {
     pub func: Py<PyAny>,
     pub name: String,
 }
 
-impl Force<f64> for CallableForce {
+impl<T: Float> Force<T> for CallableForce {
     fn name(&self) -> String {
         self.name.clone()
     }
 
-    fn apply(
-        &mut self,
-        p: &ParticleView<'_, f64>,
-        t: f64,
-        f: &mut [f64],
-    ) -> Result<(), MotesError> {
+    fn apply(&mut self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) -> Result<(), MotesError> {
+        let t64 = t.to_f64_lossy();
         Python::attach(|py| {
             let wrap = |e: PyErr| MotesError::Force {
                 force: self.name.clone(),
-                t,
+                t: t64,
                 source: Box::new(e),
             };
             let x = to_rows(py, p.x, p.dim).map_err(wrap)?;
             let v = to_rows(py, p.v, p.dim).map_err(wrap)?;
-            let out = self.func.bind(py).call1((x, v, t)).map_err(wrap)?;
+            let out = self.func.bind(py).call1((x, v, t64)).map_err(wrap)?;
             let (forces, shape) =
-                floats(&out, &format!("the result of {}", self.name)).map_err(wrap)?;
+                floats_as::<T>(&out, &format!("the result of {}", self.name)).map_err(wrap)?;
             if shape != [p.len(), p.dim] {
                 return Err(MotesError::Force {
                     force: self.name.clone(),
-                    t,
+                    t: t64,
                     source: format!(
                         "it returned shape {}, expected ({}, {}) (one force per particle)",
                         shape_str(&shape),
@@ -238,17 +236,93 @@ impl Force<f64> for CallableForce {
             if let Some(i) = forces.iter().position(|c| !c.is_finite()) {
                 return Err(MotesError::Force {
                     force: self.name.clone(),
-                    t,
+                    t: t64,
                     source: format!("it returned a non-finite force for particle {}", i / p.dim)
                         .into(),
                 });
             }
-            for (f, g) in f.iter_mut().zip(&forces) {
+            for (f, &g) in f.iter_mut().zip(&forces) {
                 *f += g;
             }
             Ok(())
         })
     }
+}
+
+/// A force object ready for a system of float type `T`.
+pub struct Built<T: Float> {
+    pub force: Box<dyn Force<T>>,
+    /// Springs it adds (0 unless it is `Springs`).
+    pub springs: u64,
+    /// Whether it calls back into Python.
+    pub callback: bool,
+}
+
+/// Turns a Python force object (or a bare callable) into the engine's,
+/// converted to `T`.
+pub fn build_force<T: Float>(
+    py: Python<'_>,
+    force: &Bound<'_, PyAny>,
+    dim: usize,
+) -> PyResult<Built<T>> {
+    let plain = |force: Box<dyn Force<T>>| Built {
+        force,
+        springs: 0,
+        callback: false,
+    };
+    Ok(if let Ok(g) = force.extract::<PyGravity>() {
+        plain(Box::new(match g.inner {
+            Some(g) => g.cast::<T>().py_err(py)?,
+            None => Gravity::<T>::earth(dim).py_err(py)?,
+        }))
+    } else if let Ok(d) = force.extract::<PyDrag>() {
+        plain(Box::new(d.inner.cast::<T>().py_err(py)?))
+    } else if let Ok(s) = force.extract::<PySprings>() {
+        Built {
+            springs: s.inner.len() as u64,
+            ..plain(Box::new(s.inner.cast::<T>().py_err(py)?))
+        }
+    } else if let Ok(a) = force.extract::<PyAttractor>() {
+        plain(Box::new(a.inner.cast::<T>().py_err(py)?))
+    } else if let Ok(v) = force.extract::<PyVortex>() {
+        plain(Box::new(v.inner.cast::<T>().py_err(py)?))
+    } else if let Ok(f) = force.cast::<PyForceField>() {
+        let f = f.get();
+        Built {
+            callback: true,
+            ..plain(Box::new(CallableForce {
+                func: f.func.clone_ref(py),
+                name: f.name.clone(),
+            }))
+        }
+    } else if force.is_callable() {
+        Built {
+            callback: true,
+            ..plain(Box::new(CallableForce {
+                func: force.clone().unbind(),
+                name: callable_name("ForceField", force),
+            }))
+        }
+    } else {
+        return Err(PyTypeError::new_err(format!(
+            "add_force takes Gravity, Drag, Springs, ForceField, Attractor, Vortex or a callable, got {}",
+            type_name(force)
+        )));
+    })
+}
+
+/// Turns a Python collider into the engine's, converted to `T`.
+pub fn build_collider<T: Float>(
+    py: Python<'_>,
+    collider: &Bound<'_, PyAny>,
+) -> PyResult<Box<dyn Collider<T>>> {
+    let plane = collider.extract::<PyPlane>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "add_collider takes a Plane, got {}",
+            type_name(collider)
+        ))
+    })?;
+    Ok(Box::new(plane.inner.cast::<T>().py_err(py)?))
 }
 
 /// A radial attractor (strength > 0) or repulsor (strength < 0).

@@ -1,16 +1,12 @@
 //! `motes.ParticleSystem`: the engine's `World` seen from Python.
 
-use motes_core::{Force, IntegratorKind, Masses, ParticleSystem, World};
-use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::PyTypeError;
+use motes_core::{IntegratorKind, Masses, MotesError, ParticleSystem, Real, World};
+use numpy::PyArray1;
 use pyo3::prelude::*;
 
-use crate::convert::{rows, scalar_or_vec, to_rows, to_vec, type_name};
-use crate::errors::{IntoPy, guard, to_py};
-use crate::forces::{
-    CallableForce, PyAttractor, PyDrag, PyForceField, PyGravity, PyPlane, PySprings, PyVortex,
-    callable_name,
-};
+use crate::convert::{Float, rows_as, scalar_or_vec_as, to_rows, to_vec};
+use crate::errors::{IntoPy, guard, raise, to_py};
+use crate::forces::{build_collider, build_force};
 
 /// Counts of an `advance` or `integrate` call.
 #[pyclass(name = "Stats", module = "motes", frozen, get_all)]
@@ -63,52 +59,144 @@ pub fn kind(py: Python<'_>, name: &str) -> PyResult<IntegratorKind> {
         .map_err(|e| to_py(py, e.into()))
 }
 
+/// The engine's world in the float type the user chose.
+enum AnyWorld {
+    F64(World<f64>),
+    F32(World<f32>),
+}
+
+/// Runs `$body` with `$w` bound to the world, whatever its float type.
+macro_rules! with_world {
+    ($self:expr, $w:ident => $body:expr) => {
+        match &$self.world {
+            AnyWorld::F64($w) => $body,
+            AnyWorld::F32($w) => $body,
+        }
+    };
+    (mut $self:expr, $w:ident => $body:expr) => {
+        match &mut $self.world {
+            AnyWorld::F64($w) => $body,
+            AnyWorld::F32($w) => $body,
+        }
+    };
+}
+
 /// A particle system with its forces and colliders.
 #[pyclass(name = "ParticleSystem", module = "motes")]
 pub struct PyParticleSystem {
-    world: World<f64>,
+    world: AnyWorld,
     /// Whether a Python callback is among the forces: then steps keep the GIL.
     has_callbacks: bool,
     springs: u64,
 }
 
+/// Runs `f` on `world` with panics turned into exceptions, releasing the GIL
+/// unless a Python force needs it or the work (`particle_steps`, an
+/// estimate) is too small to be worth the hand-off.
+fn run<W: Send, R: Send>(
+    py: Python<'_>,
+    world: &mut W,
+    keep_gil: bool,
+    particle_steps: u64,
+    f: impl FnOnce(&mut W) -> Result<R, MotesError> + Send,
+) -> PyResult<R> {
+    // releasing and re-taking the GIL costs about as much as stepping a few
+    // thousand particles once
+    const WORTH_RELEASING: u64 = 4096;
+    let result = guard(py, || {
+        if keep_gil || particle_steps < WORTH_RELEASING {
+            Ok(f(world))
+        } else {
+            Ok(py.detach(|| f(world)))
+        }
+    })?;
+    result.py_err(py)
+}
+
+/// Adds particles to a world of float type `T`; returns the range added.
+fn add_particles<T: Float>(
+    py: Python<'_>,
+    w: &mut World<T>,
+    positions: &Bound<'_, PyAny>,
+    velocities: Option<&Bound<'_, PyAny>>,
+    masses: Option<&Bound<'_, PyAny>>,
+) -> PyResult<std::ops::Range<usize>> {
+    let d = w.particles.dim();
+    let (x, n) = rows_as::<T>(positions, "positions", d, None)?;
+    let v = velocities
+        .map(|v| rows_as::<T>(v, "velocities", d, Some(n)))
+        .transpose()?;
+    let m = match masses {
+        None => vec![T::one()],
+        Some(m) => scalar_or_vec_as::<T>(m, "masses", n)?,
+    };
+    // a scalar gives one value; (n,) gives n (the same thing when n = 1)
+    let masses = if m.len() == n {
+        Masses::PerParticle(&m)
+    } else {
+        Masses::Uniform(m[0])
+    };
+    w.particles
+        .add_particles(&x, v.as_ref().map(|(v, _)| v.as_slice()), masses)
+        .py_err(py)
+}
+
+/// The (rtol, atol) to set, if any were given.
+fn set_tolerances<T: Float>(
+    py: Python<'_>,
+    w: &mut World<T>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+) -> PyResult<()> {
+    if let Some((r, a)) = tolerances(rtol, atol) {
+        w.set_tolerances(T::lit(r), T::lit(a)).py_err(py)?;
+    }
+    Ok(())
+}
+
 impl PyParticleSystem {
     fn dim(&self) -> usize {
-        self.world.particles.dim()
+        with_world!(self, w => w.particles.dim())
     }
 
-    /// Runs `f` on the world with panics turned into exceptions, releasing
-    /// the GIL for the duration unless a Python force needs it or the work
-    /// (`particle_steps`, an estimate) is too small to be worth the hand-off.
-    fn run<T: Send>(
-        &mut self,
-        py: Python<'_>,
-        particle_steps: u64,
-        f: impl FnOnce(&mut World<f64>) -> Result<T, motes_core::MotesError> + Send,
-    ) -> PyResult<T> {
-        // releasing and re-taking the GIL costs about as much as stepping a
-        // few thousand particles once
-        const WORTH_RELEASING: u64 = 4096;
-        let world = &mut self.world;
-        let result = guard(py, || {
-            if self.has_callbacks || particle_steps < WORTH_RELEASING {
-                Ok(f(world))
-            } else {
-                Ok(py.detach(|| f(world)))
-            }
-        })?;
-        result.py_err(py)
+    fn len(&self) -> usize {
+        with_world!(self, w => w.particles.len())
     }
 }
 
 #[pymethods]
 impl PyParticleSystem {
     #[new]
-    #[pyo3(signature = (dim=3))]
-    fn new(py: Python<'_>, dim: i64) -> PyResult<Self> {
+    #[pyo3(signature = (dim=3, dtype=None))]
+    fn new(py: Python<'_>, dim: i64, dtype: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
         let dim = usize::try_from(dim).unwrap_or(usize::MAX);
+        let name = match dtype {
+            None => "float64".to_owned(),
+            Some(d) => crate::convert::numpy(py)?
+                .getattr("dtype")?
+                .call1((d,))
+                .and_then(|d| d.getattr("name")?.extract::<String>())
+                .map_err(|_| {
+                    raise(
+                        py,
+                        "InputError",
+                        format!("dtype must be float32 or float64, got {d}"),
+                    )
+                })?,
+        };
+        let world = match name.as_str() {
+            "float64" => AnyWorld::F64(World::new(ParticleSystem::new(dim).py_err(py)?)),
+            "float32" => AnyWorld::F32(World::new(ParticleSystem::new(dim).py_err(py)?)),
+            other => {
+                return Err(raise(
+                    py,
+                    "InputError",
+                    format!("dtype must be float32 or float64, got {other}"),
+                ));
+            }
+        };
         Ok(Self {
-            world: World::new(ParticleSystem::new(dim).py_err(py)?),
+            world,
             has_callbacks: false,
             springs: 0,
         })
@@ -120,14 +208,24 @@ impl PyParticleSystem {
         self.dim()
     }
 
+    /// The float type of the state: a numpy dtype, float64 or float32.
+    #[getter]
+    fn dtype<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let name = match self.world {
+            AnyWorld::F64(_) => f64::DTYPE,
+            AnyWorld::F32(_) => f32::DTYPE,
+        };
+        crate::convert::numpy(py)?.getattr("dtype")?.call1((name,))
+    }
+
     /// Number of particles.
     #[getter]
     fn n(&self) -> usize {
-        self.world.particles.len()
+        self.len()
     }
 
     fn __len__(&self) -> usize {
-        self.world.particles.len()
+        self.len()
     }
 
     /// Number of springs added.
@@ -145,104 +243,94 @@ impl PyParticleSystem {
         velocities: Option<&Bound<'py, PyAny>>,
         masses: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<i64>>> {
-        let d = self.dim();
-        let (x, n) = rows(positions, "positions", d, None)?;
-        let v = velocities
-            .map(|v| rows(v, "velocities", d, Some(n)))
-            .transpose()?;
-        let m = match masses {
-            None => vec![1.0],
-            Some(m) => scalar_or_vec(m, "masses", n)?,
-        };
-        // a scalar gives one value; (n,) gives n (the same thing when n = 1)
-        let masses = if m.len() == n {
-            Masses::PerParticle(&m)
-        } else {
-            Masses::Uniform(m[0])
-        };
-        let range = self
-            .world
-            .particles
-            .add_particles(&x, v.as_ref().map(|(v, _)| v.as_slice()), masses)
-            .py_err(py)?;
+        let range =
+            with_world!(mut self, w => add_particles(py, w, positions, velocities, masses))?;
         Ok(PyArray1::from_vec(py, range.map(|i| i as i64).collect()))
     }
 
     /// Pins particles: they never move (infinite mass, zero velocity).
     fn pin(&mut self, py: Python<'_>, indices: &Bound<'_, PyAny>) -> PyResult<()> {
         let idx = crate::convert::indices(indices, "pin indices")?;
-        self.world.particles.pin(&idx).py_err(py)
+        with_world!(mut self, w => w.particles.pin(&idx).py_err(py))
     }
 
     /// Unpins particles: they get their mass back.
     fn unpin(&mut self, py: Python<'_>, indices: &Bound<'_, PyAny>) -> PyResult<()> {
         let idx = crate::convert::indices(indices, "unpin indices")?;
-        self.world.particles.unpin(&idx).py_err(py)
+        with_world!(mut self, w => w.particles.unpin(&idx).py_err(py))
     }
 
     /// Positions (m), a new (n, dim) array.
     #[getter]
-    fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        to_rows(py, self.world.particles.positions(), self.dim())
+    fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_world!(self, w => Ok(to_rows(py, w.particles.positions(), w.particles.dim())?.into_any()))
     }
 
     #[setter]
     fn set_positions(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let (x, _) = rows(value, "positions", self.dim(), Some(self.n()))?;
-        self.world.particles.set_positions(&x).py_err(py)
+        let (d, n) = (self.dim(), self.len());
+        with_world!(mut self, w => {
+            let (x, _) = rows_as(value, "positions", d, Some(n))?;
+            w.particles.set_positions(&x).py_err(py)
+        })
     }
 
     /// Velocities (m/s), a new (n, dim) array.
     #[getter]
-    fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        to_rows(py, self.world.particles.velocities(), self.dim())
+    fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_world!(self, w => Ok(to_rows(py, w.particles.velocities(), w.particles.dim())?.into_any()))
     }
 
     #[setter]
     fn set_velocities(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let (v, _) = rows(value, "velocities", self.dim(), Some(self.n()))?;
-        self.world.particles.set_velocities(&v).py_err(py)
+        let (d, n) = (self.dim(), self.len());
+        with_world!(mut self, w => {
+            let (v, _) = rows_as(value, "velocities", d, Some(n))?;
+            w.particles.set_velocities(&v).py_err(py)
+        })
     }
 
     /// Masses (kg), a new (n,) array.
     #[getter]
-    fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_vec(py, self.world.particles.masses())
+    fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        with_world!(self, w => to_vec(py, w.particles.masses()).into_any())
     }
 
     #[setter]
     fn set_masses(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let n = self.n();
-        let mut m = scalar_or_vec(value, "masses", n)?;
-        if m.len() == 1 && n != 1 {
-            m = vec![m[0]; n];
-        }
-        self.world.particles.set_masses(&m).py_err(py)
+        let n = self.len();
+        with_world!(mut self, w => {
+            let mut m = scalar_or_vec_as(value, "masses", n)?;
+            if m.len() == 1 && n != 1 {
+                m = vec![m[0]; n];
+            }
+            w.particles.set_masses(&m).py_err(py)
+        })
     }
 
     /// Which particles are pinned, a new (n,) bool array.
     #[getter]
     fn pinned<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
-        let p = &self.world.particles;
-        PyArray1::from_vec(py, (0..p.len()).map(|i| p.is_pinned(i)).collect())
+        let flags = with_world!(self, w => (0..w.particles.len()).map(|i| w.particles.is_pinned(i)).collect());
+        PyArray1::from_vec(py, flags)
     }
 
     /// Simulation time (s).
     #[getter]
     fn time(&self) -> f64 {
-        self.world.particles.time()
+        with_world!(self, w => w.particles.time().to_f64_lossy())
     }
 
     #[setter]
     fn set_time(&mut self, py: Python<'_>, t: f64) -> PyResult<()> {
         if !t.is_finite() {
-            return Err(crate::errors::raise(
+            return Err(raise(
                 py,
                 "InputError",
                 format!("time must be finite, got {t}"),
             ));
         }
-        self.world.particles.set_time(t);
+        with_world!(mut self, w => w.particles.set_time(Real::lit(t)));
         Ok(())
     }
 
@@ -251,42 +339,11 @@ impl PyParticleSystem {
     /// Returns its index.
     fn add_force(&mut self, py: Python<'_>, force: &Bound<'_, PyAny>) -> PyResult<usize> {
         let d = self.dim();
-        let mut springs = 0;
-        let mut callback = false;
-        let boxed: Box<dyn Force<f64>> = if let Ok(g) = force.extract::<PyGravity>() {
-            match g.inner {
-                Some(g) => Box::new(g),
-                None => Box::new(motes_core::Gravity::earth(d).py_err(py)?),
-            }
-        } else if let Ok(f) = force.extract::<PyDrag>() {
-            Box::new(f.inner)
-        } else if let Ok(s) = force.extract::<PySprings>() {
-            springs = s.inner.len() as u64;
-            Box::new(s.inner)
-        } else if let Ok(a) = force.extract::<PyAttractor>() {
-            Box::new(a.inner)
-        } else if let Ok(v) = force.extract::<PyVortex>() {
-            Box::new(v.inner)
-        } else if let Ok(f) = force.cast::<PyForceField>() {
-            callback = true;
-            let f = f.get();
-            Box::new(CallableForce {
-                func: f.func.clone_ref(py),
-                name: f.name.clone(),
-            })
-        } else if force.is_callable() {
-            callback = true;
-            Box::new(CallableForce {
-                func: force.clone().unbind(),
-                name: callable_name("ForceField", force),
-            })
-        } else {
-            return Err(PyTypeError::new_err(format!(
-                "add_force takes Gravity, Drag, Springs, ForceField, Attractor, Vortex or a callable, got {}",
-                type_name(force)
-            )));
-        };
-        let index = self.world.add_force(boxed).py_err(py)?;
+        let (index, springs, callback) = with_world!(mut self, w => {
+            let built = build_force(py, force, d)?;
+            let (springs, callback) = (built.springs, built.callback);
+            (w.add_force(built.force).py_err(py)?, springs, callback)
+        });
         self.springs += springs;
         self.has_callbacks |= callback;
         Ok(index)
@@ -294,13 +351,10 @@ impl PyParticleSystem {
 
     /// Adds a collider (Plane). Returns its index.
     fn add_collider(&mut self, py: Python<'_>, collider: &Bound<'_, PyAny>) -> PyResult<usize> {
-        let plane = collider.extract::<PyPlane>().map_err(|_| {
-            PyTypeError::new_err(format!(
-                "add_collider takes a Plane, got {}",
-                type_name(collider)
-            ))
-        })?;
-        self.world.add_collider(Box::new(plane.inner)).py_err(py)
+        with_world!(mut self, w => {
+            let c = build_collider(py, collider)?;
+            w.add_collider(c).py_err(py)
+        })
     }
 
     /// Advances by `steps` steps of `dt` (s) with the named integrator.
@@ -316,11 +370,12 @@ impl PyParticleSystem {
     ) -> PyResult<()> {
         let kind = kind(py, integrator)?;
         let steps = step_count(py, steps)?;
-        if let Some((rtol, atol)) = tolerances(rtol, atol) {
-            self.world.set_tolerances(rtol, atol).py_err(py)?;
-        }
-        let work = (self.n() as u64).saturating_mul(steps);
-        self.run(py, work, |w| w.step(dt, kind, steps))
+        let work = (self.len() as u64).saturating_mul(steps);
+        let keep = self.has_callbacks;
+        with_world!(mut self, w => {
+            set_tolerances(py, w, rtol, atol)?;
+            run(py, w, keep, work, |w| w.step(Real::lit(dt), kind, steps))
+        })
     }
 
     /// Advances by `duration` (s); rk45 picks its own steps, fixed-step
@@ -336,46 +391,53 @@ impl PyParticleSystem {
         atol: Option<f64>,
     ) -> PyResult<PyStats> {
         let kind = kind(py, integrator)?;
-        if let Some((rtol, atol)) = tolerances(rtol, atol) {
-            self.world.set_tolerances(rtol, atol).py_err(py)?;
-        }
-        self.run(py, u64::MAX, |w| w.advance(duration, kind, dt))
-            .map(PyStats::from)
+        let keep = self.has_callbacks;
+        with_world!(mut self, w => {
+            set_tolerances(py, w, rtol, atol)?;
+            run(py, w, keep, u64::MAX, |w| w.advance(Real::lit(duration), kind, dt.map(Real::lit)))
+                .map(PyStats::from)
+        })
     }
 
     /// Sum of all forces (N) at the current state, a new (n, dim) array.
-    fn compute_forces<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        self.run(py, self.n() as u64, |w| w.compute_forces())?;
-        to_rows(py, self.world.particles.forces(), self.dim())
+    fn compute_forces<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let (keep, n) = (self.has_callbacks, self.len() as u64);
+        with_world!(mut self, w => {
+            run(py, w, keep, n, |w| w.compute_forces())?;
+            Ok(to_rows(py, w.particles.forces(), w.particles.dim())?.into_any())
+        })
     }
 
     /// Kinetic energy Σ ½ m |v|² (J).
     fn kinetic_energy(&self) -> f64 {
-        self.world.kinetic_energy()
+        with_world!(self, w => w.kinetic_energy().to_f64_lossy())
     }
 
     /// Potential energy (J) of gravity and springs (other forces have none).
     fn potential_energy(&self) -> f64 {
-        self.world.potential_energy()
+        with_world!(self, w => w.potential_energy().to_f64_lossy())
     }
 
     /// Kinetic plus potential energy (J).
     fn energy(&self) -> f64 {
-        self.world.kinetic_energy() + self.world.potential_energy()
+        self.kinetic_energy() + self.potential_energy()
     }
 
     /// Total momentum Σ m v (kg·m/s), a new (dim,) array.
-    fn momentum<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_vec(py, &self.world.momentum())
+    fn momentum<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        with_world!(self, w => to_vec(py, &w.momentum()).into_any())
     }
 
     fn __repr__(&self) -> String {
+        let (forces, colliders) = with_world!(self, w => (w.forces().len(), w.colliders().len()));
+        let dtype = match self.world {
+            AnyWorld::F64(_) => "",
+            AnyWorld::F32(_) => ", dtype=float32",
+        };
         format!(
-            "ParticleSystem(dim={}, n={}, forces={}, colliders={}, time={})",
+            "ParticleSystem(dim={}{dtype}, n={}, forces={forces}, colliders={colliders}, time={})",
             self.dim(),
-            self.n(),
-            self.world.forces().len(),
-            self.world.colliders().len(),
+            self.len(),
             self.time()
         )
     }

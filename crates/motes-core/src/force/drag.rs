@@ -19,6 +19,11 @@ impl<T: Real> Drag<T> {
         check_at_least("Drag k", k, 0.0)?;
         Ok(Self { k })
     }
+
+    /// The same force in another float type (checked again there).
+    pub fn cast<U: Real>(&self) -> Result<Drag<U>, MotesError> {
+        Drag::new(crate::math::cast(self.k))
+    }
 }
 
 impl<T: Real> Force<T> for Drag<T> {

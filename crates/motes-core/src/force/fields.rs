@@ -74,6 +74,23 @@ impl<T: Real> Attractor<T> {
     }
 }
 
+impl<T: Real> Attractor<T> {
+    /// The centre (m).
+    pub fn center(&self) -> &[T] {
+        &self.center
+    }
+    /// Strength (N), falloff exponent, softening length (m).
+    pub fn law(&self) -> (T, T, T) {
+        (self.law.strength, self.law.falloff, self.law.softening)
+    }
+    /// The same field in another float type (checked again there).
+    pub fn cast<U: Real>(&self) -> Result<Attractor<U>, MotesError> {
+        use crate::math::{cast, cast_all};
+        let (s, p, e) = self.law();
+        Attractor::new(&cast_all(&self.center), cast(s), cast(p), cast(e))
+    }
+}
+
 impl<T: Real> Force<T> for Attractor<T> {
     fn name(&self) -> String {
         "Attractor".into()
@@ -156,6 +173,29 @@ impl<T: Real> Vortex<T> {
             axis,
             law: Falloff::new("Vortex", strength, falloff, softening)?,
         })
+    }
+}
+
+impl<T: Real> Vortex<T> {
+    /// A point on the axis (m).
+    pub fn center(&self) -> &[T] {
+        &self.center
+    }
+    /// The unit axis (z in 2-D).
+    pub fn axis(&self) -> [T; 3] {
+        self.axis
+    }
+    /// Strength (N), falloff exponent, softening length (m).
+    pub fn law(&self) -> (T, T, T) {
+        (self.law.strength, self.law.falloff, self.law.softening)
+    }
+    /// The same field in another float type (checked again there).
+    pub fn cast<U: Real>(&self) -> Result<Vortex<U>, MotesError> {
+        use crate::math::{cast, cast_all};
+        let (s, p, e) = self.law();
+        let axis: Vec<U> = cast_all(&self.axis);
+        let axis = (self.center.len() == 3).then_some(&axis[..]);
+        Vortex::new(&cast_all(&self.center), axis, cast(s), cast(p), cast(e))
     }
 }
 

@@ -20,6 +20,11 @@ impl<T: Real> Gravity<T> {
         Ok(Self { g: g.to_vec() })
     }
 
+    /// The same force in another float type (checked again there).
+    pub fn cast<U: Real>(&self) -> Result<Gravity<U>, MotesError> {
+        Gravity::new(&crate::math::cast_all(&self.g))
+    }
+
     /// Standard gravity, 9.80665 m/s² along −y, in `dim` = 2 or 3 dimensions.
     pub fn earth(dim: usize) -> Result<Self, MotesError> {
         match dim {

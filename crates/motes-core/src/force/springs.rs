@@ -100,6 +100,19 @@ impl<T: Real> DampedSprings<T> {
         })
     }
 
+    /// The same springs in another float type (checked again there; not
+    /// yet bound to a system).
+    pub fn cast<U: Real>(&self) -> Result<DampedSprings<U>, MotesError> {
+        use crate::math::cast_all;
+        let rest = self.rest_lengths.as_deref().map(cast_all::<T, U>);
+        DampedSprings::new(
+            &self.raw_pairs,
+            &cast_all(&self.stiffness),
+            &cast_all(&self.damping),
+            rest.as_deref(),
+        )
+    }
+
     /// Number of springs.
     pub fn len(&self) -> usize {
         self.raw_pairs.len()
