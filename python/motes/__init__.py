@@ -35,6 +35,7 @@ from motes._motes import (
     __version__,
     get_num_threads,
     integrate,
+    memory_bandwidth,
     set_num_threads,
 )
 
@@ -83,5 +84,6 @@ __all__ = [
     "__version__",
     "get_num_threads",
     "integrate",
+    "memory_bandwidth",
     "set_num_threads",
 ]

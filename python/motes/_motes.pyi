@@ -29,6 +29,7 @@ __all__ = [
     "integrate",
     "set_num_threads",
     "get_num_threads",
+    "memory_bandwidth",
 ]
 
 __version__: str
@@ -212,11 +213,18 @@ class ParticleSystem:
 
     Args:
         dim: 2 or 3.
+        dtype: the float type of the state, ``"float64"`` (default) or
+            ``"float32"`` (half the memory and bandwidth for large runs).
+            Arrays in and out are of this type; force parameters are
+            converted to it.
     """
 
-    def __new__(cls, dim: int = 3) -> Self: ...
+    def __new__(cls, dim: int = 3, dtype: npt.DTypeLike | None = None) -> Self: ...
     @property
     def dim(self) -> int: ...
+    @property
+    def dtype(self) -> np.dtype[Any]:
+        """The float type of the state, float64 or float32."""
     @property
     def n(self) -> int:
         """Number of particles."""
@@ -400,4 +408,11 @@ def get_num_threads() -> int:
 
     ``set_num_threads`` if it was called, else the ``MOTES_NUM_THREADS``
     environment variable, else every core.
+    """
+
+def memory_bandwidth(n: int = 20_000_000, repeats: int = 5) -> float:
+    """Measured memory bandwidth (bytes/s).
+
+    The STREAM triad ``a = b + 3 c`` over three arrays of ``n`` float64 on
+    motes' threads, best of ``repeats``, counting 24 bytes per element.
     """

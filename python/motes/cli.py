@@ -42,7 +42,39 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=0, help="random seed of the spray (0)")
     run.add_argument("--no-progress", action="store_true", help="do not show a progress bar")
     run.set_defaults(func=_run)
+
+    from motes import bench
+
+    b = sub.add_parser(
+        "bench",
+        help="benchmark the standard scenes against numpy, Warp and Taichi",
+        description=bench.__doc__.split("\n\n")[0].replace("``", "`"),
+    )
+    b.add_argument(
+        "--scenes",
+        default=",".join(bench.SCENES),
+        help=f"comma-separated: {', '.join(bench.SCENES)}",
+    )
+    b.add_argument(
+        "--peers", default=",".join(bench.PEERS), help=f"comma-separated: {', '.join(bench.PEERS)}"
+    )
+    b.add_argument("--repeats", type=int, default=5, help="timed runs per implementation (5)")
+    b.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
+    b.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    b.set_defaults(func=_bench)
     return parser
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from motes import bench
+
+    return bench.run(
+        [s for s in args.scenes.split(",") if s],
+        [p for p in args.peers.split(",") if p],
+        args.repeats,
+        args.quick,
+        args.json,
+    )
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -49,7 +49,7 @@ pub use error::MotesError;
 pub use flow::{FlowField, FlowSystem, RotationFlow, UniformFlow};
 pub use force::{Attractor, DampedSprings, Drag, Force, Gravity, LocalForce, Vortex};
 pub use motes_ode::{AdaptiveStats, IntegratorKind, Real};
-pub use parallel::{num_threads, set_num_threads, threads_from_env};
+pub use parallel::{num_threads, set_num_threads, threads_from_env, triad_bandwidth};
 pub use particles::{Masses, ParticleSystem, ParticleView};
 pub use world::{Stage, World};
 

@@ -107,3 +107,37 @@ pub(crate) fn run<R: Send>(items: usize, f: impl FnOnce(bool) -> R + Send) -> R 
         _ => f(false),
     }
 }
+
+/// Measures the memory bandwidth (bytes/s) with the STREAM triad
+/// `a = b + 3 c` over three arrays of `n` f64 on the engine's threads, the
+/// best of `repeats` runs; counts 24 bytes per element, as STREAM does.
+pub fn triad_bandwidth(n: usize, repeats: usize) -> f64 {
+    use rayon::prelude::*;
+    let n = n.max(1);
+    let mut a = vec![0.0f64; n];
+    let b = vec![1.0f64; n];
+    let c = vec![2.0f64; n];
+    let triad = |a: &mut [f64], b: &[f64], c: &[f64]| {
+        for ((a, &b), &c) in a.iter_mut().zip(b).zip(c) {
+            *a = b + 3.0 * c;
+        }
+    };
+    let mut best = f64::INFINITY;
+    for _ in 0..repeats.max(1) {
+        let start = std::time::Instant::now();
+        run(n, |split| {
+            if split {
+                let ch = 1 << 16;
+                a.par_chunks_mut(ch)
+                    .zip(b.par_chunks(ch))
+                    .zip(c.par_chunks(ch))
+                    .for_each(|((a, b), c)| triad(a, b, c));
+            } else {
+                triad(&mut a, &b, &c);
+            }
+        });
+        best = best.min(start.elapsed().as_secs_f64());
+        std::hint::black_box(&a);
+    }
+    24.0 * n as f64 / best
+}

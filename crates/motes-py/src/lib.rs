@@ -34,6 +34,7 @@ fn _motes(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(integrate::integrate, m)?)?;
     m.add_function(wrap_pyfunction!(set_num_threads, m)?)?;
     m.add_function(wrap_pyfunction!(get_num_threads, m)?)?;
+    m.add_function(wrap_pyfunction!(memory_bandwidth, m)?)?;
     Ok(())
 }
 
@@ -50,4 +51,12 @@ fn set_num_threads(py: Python<'_>, threads: i64) -> PyResult<()> {
 #[pyfunction]
 fn get_num_threads() -> usize {
     motes_core::num_threads()
+}
+
+/// Measured memory bandwidth (bytes/s): the STREAM triad over three arrays
+/// of `n` float64 on motes' threads, best of `repeats`.
+#[pyfunction]
+#[pyo3(signature = (n=20_000_000, repeats=5))]
+fn memory_bandwidth(py: Python<'_>, n: usize, repeats: usize) -> f64 {
+    py.detach(|| motes_core::triad_bandwidth(n, repeats))
 }

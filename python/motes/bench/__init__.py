@@ -1,0 +1,370 @@
+"""``motes bench``: the standard scenes in motes and its peers, side by side.
+
+Peers (numpy, NVIDIA Warp on its CPU device, Taichi on ``ti.cpu``) come
+from the optional ``bench`` extra (``pip install .[bench]``); a missing
+peer is skipped with a note. For each scene every available implementation
+is built and warmed up first (compilation and JIT time are reported apart),
+then all run in turn, repeat after repeat, so that they see the same
+machine conditions; the figure is the median. Every scene then checks that
+all implementations ended in the same state.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from motes.bench import peer_motes, peer_numpy, peer_taichi, peer_warp, scenes
+
+PEERS = {m.name: m for m in (peer_motes, peer_numpy, peer_warp, peer_taichi)}
+SCENES = ("rain", "cloth", "chain_rk4", "rk45_vs_scipy", "scaling")
+
+
+@dataclass
+class Row:
+    """One scene × precision: throughput per implementation."""
+
+    scene: str
+    precision: str
+    unit: str
+    results: dict = field(default_factory=dict)  # peer -> {median, runs, warmup_s}
+    notes: list = field(default_factory=list)
+    check: str = ""
+    extra: dict = field(default_factory=dict)
+
+    def ratio(self):
+        """motes / best peer, or None."""
+        mine = self.results.get("motes", {}).get("median")
+        others = [r["median"] for k, r in self.results.items() if k != "motes" and "median" in r]
+        if mine is None or not others:
+            return None
+        return mine / max(others)
+
+
+def cases(scene: str, quick: bool):
+    """The cases of a scene; ``quick`` shrinks them for tests."""
+    if scene == "rain":
+        n, steps = (20_000, 20) if quick else (1_000_000, 200)
+        return [scenes.rain(d, n, steps) for d in ("float32", "float64")]
+    if scene == "cloth":
+        side, steps = (32, 20) if quick else (256, 200)
+        return [scenes.cloth(d, side, steps) for d in ("float32", "float64")]
+    if scene == "chain_rk4":
+        return [scenes.chain(64, 500 if quick else 20_000)]
+    return []
+
+
+def compare(case, final: dict) -> str:
+    """Checks that every implementation ended where motes did."""
+    ref = final.get("motes")
+    if ref is None:
+        return "no reference"
+    bad = []
+    for name, x in final.items():
+        if name == "motes":
+            continue
+        err = np.linalg.norm(x - ref, axis=1)
+        # threshold decisions (rest or bounce, one step earlier) may go the
+        # other way for a handful of particles in float arithmetic
+        if np.quantile(err, 0.999) > case.tolerance or not np.all(np.isfinite(x)):
+            bad.append(f"{name} differs by {np.quantile(err, 0.999):.2e} m")
+    return "same state" if not bad else "; ".join(bad)
+
+
+def bench_case(case, peers, repeats, log) -> Row:
+    row = Row(case.scene, "f32" if case.dtype == "float32" else "f64", case.unit)
+    runners = {}
+    for name in peers:
+        mod = PEERS[name]
+        ok, note = mod.available()
+        if not ok:
+            row.notes.append(f"{name}: {note}")
+            continue
+        if not mod.supports(case):
+            continue
+        start = time.perf_counter()
+        try:
+            # peers that print while compiling must not mix into the table or JSON
+            with contextlib.redirect_stdout(sys.stderr):
+                runners[name] = mod.Runner(case)
+        except Exception as e:  # a peer that fails to build is reported, not fatal
+            row.notes.append(f"{name}: failed to set up ({type(e).__name__}: {e})")
+            continue
+        row.results[name] = {"warmup_s": time.perf_counter() - start, "runs": []}
+    for r in range(repeats):
+        for name, runner in runners.items():
+            runner.reset()
+            with contextlib.redirect_stdout(sys.stderr):
+                start = time.perf_counter()
+                runner.run()
+                elapsed = time.perf_counter() - start
+            row.results[name]["runs"].append(case.work / elapsed)
+        log(f"  {case.label}: repeat {r + 1}/{repeats}")
+    final = {name: runner.positions() for name, runner in runners.items()}
+    for res in row.results.values():
+        res["median"] = statistics.median(res["runs"])
+    row.check = compare(case, final)
+    if case.scene == "cloth" and "motes" in row.results:
+        m = len(case.arrays["pairs"])
+        row.extra["spring evaluations/s (motes)"] = row.results["motes"]["median"] * m
+    return row
+
+
+def rk45_vs_scipy(quick: bool, log) -> Row:
+    """motes' rk45 against scipy.integrate.solve_ivp(RK45) at equal final error."""
+    row = Row("rk45_vs_scipy", "f64", "s (wall) at equal error")
+    try:
+        import scipy
+        from scipy.integrate import solve_ivp
+    except ImportError:
+        row.notes.append("scipy: not installed (pip install .[bench])")
+        return row
+    import motes
+
+    case = scenes.chain(64, 1)
+    p, a = case.params, case.arrays
+    t_end = 0.2 if quick else 2.0
+    n = case.n
+
+    def build():
+        ps = motes.ParticleSystem(dim=3)
+        ps.add_particles(a["x"], a["v"], masses=p["mass"])
+        ps.pin(a["pinned"])
+        ps.add_force(
+            motes.Springs(a["pairs"], stiffness=p["ks"], damping=p["kd"], rest_lengths=p["rest"])
+        )
+        ps.add_force(motes.Gravity(g=p["g"]))
+        return ps
+
+    ref = build()
+    ref.step(t_end / 40_000, integrator="rk4", steps=40_000)
+    x_ref = ref.positions
+
+    w = np.full((n, 1), 1.0 / p["mass"])
+    w[a["pinned"]] = 0
+    rest = np.full(len(a["pairs"]), p["rest"])
+    g = np.asarray(p["g"])
+
+    def rhs(t, y):
+        x, v = y[: 3 * n].reshape(n, 3), y[3 * n :].reshape(n, 3)
+        f = peer_numpy.spring_forces(x, v, a["pairs"], rest, p["ks"], p["kd"], n) + p["mass"] * g
+        return np.concatenate([v.ravel(), (f * w).ravel()])
+
+    y0 = np.concatenate([a["x"].ravel(), a["v"].ravel()])
+    runs = []
+    for rtol in (1e-4, 1e-6, 1e-8):
+        ps = build()
+        start = time.perf_counter()
+        stats = ps.advance(t_end, integrator="rk45", rtol=rtol, atol=rtol * 1e-3)
+        t_motes = time.perf_counter() - start
+        e_motes = float(np.abs(ps.positions - x_ref).max())
+        start = time.perf_counter()
+        sol = solve_ivp(rhs, (0, t_end), y0, method="RK45", rtol=rtol, atol=rtol * 1e-3)
+        t_scipy = time.perf_counter() - start
+        e_scipy = float(np.abs(sol.y[: 3 * n, -1].reshape(n, 3) - x_ref).max())
+        runs.append(
+            dict(
+                rtol=rtol,
+                motes_s=t_motes,
+                motes_error=e_motes,
+                motes_steps=stats.steps_accepted,
+                scipy_s=t_scipy,
+                scipy_error=e_scipy,
+                scipy_steps=int(sol.t.size - 1),
+            )
+        )
+        log(f"  rk45 vs scipy: rtol {rtol:g}")
+    # equal error: for each motes run, the cheapest scipy run at least as accurate
+    ratios = []
+    for m in runs:
+        ok = [s for s in runs if s["scipy_error"] <= m["motes_error"] * 1.5]
+        if ok:
+            ratios.append(min(s["scipy_s"] for s in ok) / m["motes_s"])
+    row.extra["runs"] = runs
+    row.extra["scipy_version"] = scipy.__version__
+    if ratios:
+        row.extra["speedup at equal error (median)"] = statistics.median(ratios)
+    row.check = "errors against an rk4 reference with dt = t/40000"
+    return row
+
+
+def scaling(quick: bool, repeats: int, log) -> Row:
+    """rain from 1e4 to 1e7 particles in motes: throughput and peak memory."""
+    import subprocess
+
+    row = Row("scaling", "f64", "particle-steps/s")
+    sizes = (10_000, 100_000) if quick else (10_000, 100_000, 1_000_000, 10_000_000)
+    for n in sizes:
+        steps = max(20, min(200, int(2e8 // n))) if not quick else 20
+        code = (
+            "import resource, time, numpy as np, motes\n"
+            "from motes.bench import scenes, peer_motes\n"
+            f"c = scenes.rain('float64', {n}, {steps})\n"
+            "base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+            "r = peer_motes.Runner(c); del c.arrays['x'], c.arrays['v']\n"
+            "best = []\n"
+            f"for _ in range({repeats}):\n"
+            "    r.reset() if False else None\n"
+            "    t = time.perf_counter(); r.run(); best.append(c.work / (time.perf_counter() - t))\n"
+            "peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+            "import statistics; print(statistics.median(best), (peak - base) * 1024)\n"
+        )
+        out = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=False
+        )
+        if out.returncode != 0:
+            row.notes.append(f"n={n}: failed: {out.stderr.strip().splitlines()[-1:]}")
+            continue
+        rate, grown = map(float, out.stdout.split())
+        row.results[f"n={n:.0e}"] = {"median": rate, "bytes_per_particle": grown / n}
+        log(f"  scaling: n = {n:.0e}")
+    row.check = "state: 48 bytes/particle (x, v) + 40 (forces, masses)"
+    return row
+
+
+def machine() -> dict:
+    import motes
+
+    info = {
+        "cpu": platform.processor() or platform.machine(),
+        "cores": os.cpu_count(),
+        "motes threads": motes.get_num_threads(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "motes": motes.__version__,
+        "triad bandwidth GB/s": motes.memory_bandwidth() / 1e9,
+    }
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    info["cpu"] = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    for name, mod in PEERS.items():
+        if name != "motes" and mod.available()[0]:
+            info[name] = mod.version()
+    return info
+
+
+def fmt(x: float) -> str:
+    return f"{x:.3g}" if x < 1e4 else f"{x:.2e}"
+
+
+def table(rows, info) -> str:
+    peers = [p for p in PEERS if any(p in r.results for r in rows)]
+    lines = [
+        "machine: "
+        + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in info.items())
+    ]
+    head = (
+        f"{'scene':<14}{'prec':<6}{'unit':<19}"
+        + "".join(f"{p:>11}" for p in peers)
+        + f"{'motes/best':>12}  check"
+    )
+    lines += [head, "-" * len(head)]
+    for r in rows:
+        if r.scene in ("rk45_vs_scipy", "scaling"):
+            continue
+        cells = "".join(
+            f"{fmt(r.results[p]['median']) if p in r.results else '-':>11}" for p in peers
+        )
+        ratio = r.ratio()
+        lines.append(
+            f"{r.scene:<14}{r.precision:<6}{r.unit:<19}{cells}{(f'{ratio:.2f}x' if ratio else '-'):>12}  {r.check}"
+        )
+    for r in rows:
+        warm = {k: v.get("warmup_s") for k, v in r.results.items() if "warmup_s" in v}
+        if warm:
+            lines.append(
+                f"  warm-up/JIT {r.scene} {r.precision}: "
+                + ", ".join(f"{k} {v:.2f} s" for k, v in warm.items())
+            )
+        for k, v in r.extra.items():
+            if k != "runs":
+                lines.append(f"  {r.scene}: {k}: {fmt(v) if isinstance(v, float) else v}")
+        for note in r.notes:
+            lines.append(f"  {r.scene} {r.precision}: skipped {note}")
+        if r.scene == "rk45_vs_scipy":
+            for run in r.extra.get("runs", []):
+                lines.append(
+                    "  rk45 rtol {rtol:g}: motes {motes_s:.4f} s (error {motes_error:.1e} m, {motes_steps} steps), "
+                    "scipy {scipy_s:.3f} s (error {scipy_error:.1e} m, {scipy_steps} steps)".format(
+                        **run
+                    )
+                )
+        if r.scene == "scaling":
+            for k, v in r.results.items():
+                lines.append(
+                    f"  scaling {k}: {fmt(v['median'])} particle-steps/s, {v['bytes_per_particle']:.0f} bytes/particle peak"
+                )
+    if "rain" in {r.scene for r in rows}:
+        bw = info["triad bandwidth GB/s"] * 1e9
+        lines.append(
+            f"  rain ceiling (one pass, unblocked): f64 {fmt(bw / 48)}, f32 {fmt(bw / 24)} particle-steps/s"
+        )
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="motes bench", description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--scenes", default=",".join(SCENES), help=f"comma-separated, from {', '.join(SCENES)}"
+    )
+    parser.add_argument(
+        "--peers", default=",".join(PEERS), help=f"comma-separated, from {', '.join(PEERS)}"
+    )
+    parser.add_argument("--repeats", type=int, default=5, help="timed runs per implementation (5)")
+    parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
+    parser.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    args = parser.parse_args(argv)
+    return run(args.scenes.split(","), args.peers.split(","), args.repeats, args.quick, args.json)
+
+
+def run(scene_names, peer_names, repeats, quick, as_json) -> int:
+    from motes._errors import InputError
+
+    unknown = [s for s in scene_names if s not in SCENES] + [
+        p for p in peer_names if p not in PEERS
+    ]
+    if unknown:
+        raise InputError(
+            f"unknown scene or peer {', '.join(unknown)}; scenes: {', '.join(SCENES)}; peers: {', '.join(PEERS)}"
+        )
+    if repeats < 1:
+        raise InputError(f"--repeats must be >= 1, got {repeats}")
+    if "motes" not in peer_names:
+        peer_names = ["motes", *peer_names]
+
+    def log(msg):
+        print(msg, file=sys.stderr, flush=True)
+
+    with contextlib.redirect_stdout(sys.stderr):  # taichi prints a banner on import
+        info = machine()
+    rows = []
+    for scene in scene_names:
+        if scene == "rk45_vs_scipy":
+            rows.append(rk45_vs_scipy(quick, log))
+        elif scene == "scaling":
+            rows.append(scaling(quick, repeats, log))
+        else:
+            for case in cases(scene, quick):
+                rows.append(bench_case(case, peer_names, repeats, log))
+    if as_json:
+        out = {"machine": info, "rows": [r.__dict__ | {"ratio": r.ratio()} for r in rows]}
+        print(json.dumps(out, indent=2))
+    else:
+        print(table(rows, info))
+    failed = [r for r in rows if r.check and ("differs" in r.check)]
+    return 1 if failed else 0

@@ -1,0 +1,100 @@
+"""Vectorised numpy: whole-array expressions, the way numpy is meant to be used."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from motes.bench.scenes import ground_response
+
+name = "numpy"
+
+
+def available() -> tuple[bool, str]:
+    return True, ""
+
+
+def version() -> str:
+    return np.__version__
+
+
+def supports(case) -> bool:
+    return case.scene in ("rain", "cloth", "chain_rk4")
+
+
+def spring_forces(x, v, pairs, rest, ks, kd, n):
+    """Witkin's damped springs, summed per particle with bincount."""
+    a, b = pairs[:, 0], pairs[:, 1]
+    dx = x[a] - x[b]
+    dv = v[a] - v[b]
+    length = np.sqrt(np.einsum("ij,ij->i", dx, dx))
+    inv = np.where(length > 0, 1.0 / np.where(length > 0, length, 1.0), 0.0)
+    scale = (ks * (length - rest) + kd * np.einsum("ij,ij->i", dv, dx) * inv) * inv
+    fa = -scale[:, None] * dx
+    f = np.empty_like(x)
+    for c in range(3):
+        f[:, c] = np.bincount(a, fa[:, c], minlength=n) - np.bincount(b, fa[:, c], minlength=n)
+    return f.astype(x.dtype, copy=False)
+
+
+class Runner:
+    def __init__(self, case):
+        self.case = case
+        self.dtype = np.dtype(case.dtype)
+        self.reset()
+        self.run(steps=1)
+        self.reset()
+
+    def reset(self):
+        a = self.case.arrays
+        self.x = a["x"].astype(self.dtype)
+        self.v = a["v"].astype(self.dtype)
+
+    def run(self, steps=None):
+        c, p, a = self.case, self.case.params, self.case.arrays
+        steps = c.steps if steps is None else steps
+        t = self.dtype.type
+        dt, g = t(c.dt), np.asarray(p["g"], dtype=self.dtype)
+        x, v = self.x, self.v
+        if c.scene == "rain":
+            k, m, kr = t(p["k"]), t(p["mass"]), t(p["restitution"])
+            w = t(1) / m
+            for _ in range(steps):
+                f = m * g - k * v
+                v += dt * (f * w)
+                x += dt * v
+                ground_response(x, v, f * w, dt, kr)
+        elif c.scene == "cloth":
+            n = c.n
+            pairs, rest = a["pairs"], a["rest"].astype(self.dtype)
+            m = t(p["mass"])
+            w = np.full((n, 1), t(1) / m, dtype=self.dtype)
+            w[a["pinned"]] = 0
+            ks, kd, k = t(p["ks"]), t(p["kd"]), t(p["k"])
+            for _ in range(steps):
+                f = spring_forces(x, v, pairs, rest, ks, kd, n) + m * g - k * v
+                v += dt * (f * w)
+                x += dt * v
+        elif c.scene == "chain_rk4":
+            n = c.n
+            pairs = a["pairs"]
+            rest = np.full(len(pairs), p["rest"])
+            m = p["mass"]
+            w = np.full((n, 1), 1.0 / m)
+            w[a["pinned"]] = 0
+            ks, kd = p["ks"], p["kd"]
+
+            def deriv(x, v):
+                f = spring_forces(x, v, pairs, rest, ks, kd, n) + m * g
+                return v, f * w
+
+            for _ in range(steps):
+                k1x, k1v = deriv(x, v)
+                k2x, k2v = deriv(x + 0.5 * dt * k1x, v + 0.5 * dt * k1v)
+                k3x, k3v = deriv(x + 0.5 * dt * k2x, v + 0.5 * dt * k2v)
+                k4x, k4v = deriv(x + dt * k3x, v + dt * k3v)
+                x = x + dt / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
+                v = v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            self.x, self.v = x, v
+
+    def positions(self) -> np.ndarray:
+        return self.x.astype(np.float64)
