@@ -3,10 +3,10 @@
 Peers (numpy, NVIDIA Warp on its CPU device, Taichi on ``ti.cpu``) come
 from the optional ``bench`` extra (``pip install .[bench]``); a missing
 peer is skipped with a note. For each scene every available implementation
-is built and warmed up first (compilation and JIT time are reported apart),
-then all run in turn, repeat after repeat, so that they see the same
-machine conditions; the figure is the median. Every scene then checks that
-all implementations ended in the same state.
+is built and warmed up first, each in a process of its own (compilation and
+JIT time are reported apart), then all run in turn, repeat after repeat, so
+that they see the same machine conditions; the figure is the median. Every
+scene then checks that all implementations ended in the same state.
 """
 
 from __future__ import annotations
@@ -79,9 +79,44 @@ def compare(case, final: dict) -> str:
     return "same state" if not bad else "; ".join(bad)
 
 
+def _worker(peer_name: str, case, conn) -> None:
+    """One implementation in a process of its own: builds, then runs on demand.
+
+    Each peer gets its own process so that none inherits another's heap,
+    JIT or worker threads (Taichi, for one, leaves the process measurably
+    slower for whatever runs next); the parent still interleaves the runs.
+    """
+    import contextlib as _cl
+
+    try:
+        with _cl.redirect_stdout(sys.stderr):
+            mod = PEERS[peer_name]
+            start = time.perf_counter()
+            runner = mod.Runner(case)
+            conn.send(("ready", time.perf_counter() - start))
+        while True:
+            cmd = conn.recv()
+            if cmd == "run":
+                runner.reset()
+                with _cl.redirect_stdout(sys.stderr):
+                    start = time.perf_counter()
+                    runner.run()
+                    elapsed = time.perf_counter() - start
+                conn.send(("time", elapsed))
+            elif cmd == "positions":
+                conn.send(("positions", runner.positions()))
+            else:
+                return
+    except Exception as e:  # reported by the parent, not fatal to the bench
+        conn.send(("error", f"{type(e).__name__}: {e}"))
+
+
 def bench_case(case, peers, repeats, log) -> Row:
+    import multiprocessing as mp
+
     row = Row(case.scene, "f32" if case.dtype == "float32" else "f64", case.unit)
-    runners = {}
+    ctx = mp.get_context("spawn")
+    workers = {}
     for name in peers:
         mod = PEERS[name]
         ok, note = mod.available()
@@ -90,25 +125,36 @@ def bench_case(case, peers, repeats, log) -> Row:
             continue
         if not mod.supports(case):
             continue
-        start = time.perf_counter()
-        try:
-            # peers that print while compiling must not mix into the table or JSON
-            with contextlib.redirect_stdout(sys.stderr):
-                runners[name] = mod.Runner(case)
-        except Exception as e:  # a peer that fails to build is reported, not fatal
-            row.notes.append(f"{name}: failed to set up ({type(e).__name__}: {e})")
+        parent, child = ctx.Pipe()
+        proc = ctx.Process(target=_worker, args=(name, case, child), daemon=True)
+        proc.start()
+        kind, value = parent.recv()
+        if kind == "error":
+            row.notes.append(f"{name}: failed to set up ({value})")
+            proc.join(timeout=10)
             continue
-        row.results[name] = {"warmup_s": time.perf_counter() - start, "runs": []}
-    for r in range(repeats):
-        for name, runner in runners.items():
-            runner.reset()
-            with contextlib.redirect_stdout(sys.stderr):
-                start = time.perf_counter()
-                runner.run()
-                elapsed = time.perf_counter() - start
-            row.results[name]["runs"].append(case.work / elapsed)
-        log(f"  {case.label}: repeat {r + 1}/{repeats}")
-    final = {name: runner.positions() for name, runner in runners.items()}
+        workers[name] = (proc, parent)
+        row.results[name] = {"warmup_s": value, "runs": []}
+    try:
+        for r in range(repeats):
+            for name, (_proc, conn) in list(workers.items()):
+                conn.send("run")
+                kind, value = conn.recv()
+                if kind == "error":
+                    row.notes.append(f"{name}: failed ({value})")
+                    del workers[name], row.results[name]
+                    continue
+                row.results[name]["runs"].append(case.work / value)
+            log(f"  {case.label}: repeat {r + 1}/{repeats}")
+        final = {}
+        for name, (_proc, conn) in workers.items():
+            conn.send("positions")
+            final[name] = conn.recv()[1]
+    finally:
+        for proc, conn in workers.values():
+            with contextlib.suppress(OSError, BrokenPipeError):
+                conn.send("stop")
+            proc.join(timeout=30)
     for res in row.results.values():
         res["median"] = statistics.median(res["runs"])
     row.check = compare(case, final)

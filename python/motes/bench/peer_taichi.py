@@ -207,8 +207,8 @@ class Runner:
 
     def reset(self):
         c, a, p = self.case, self.case.arrays, self.case.params
-        self.x = np.ascontiguousarray(a["x"], dtype=self.np)
-        self.v = np.ascontiguousarray(a["v"], dtype=self.np)
+        self.x = np.array(a["x"], dtype=self.np, order="C")  # a copy: kernels write into it
+        self.v = np.array(a["v"], dtype=self.np, order="C")
         if c.scene in ("cloth", "chain_rk4"):
             w = np.full(c.n, 1.0 / p["mass"], dtype=self.np)
             w[a["pinned"]] = 0
