@@ -17,7 +17,7 @@
 use motes_ode::Real;
 use rayon::prelude::*;
 
-use crate::parallel::{BLOCK, CHUNK};
+use crate::parallel::{BLOCK, FUSED_CHUNK as CHUNK};
 use crate::{Collider, Force, ParticleView};
 
 /// The first non-finite particle found: `(step within the call, index)`.
@@ -46,7 +46,7 @@ pub(crate) fn run<T: Real>(
     colliders: &[Box<dyn Collider<T>>],
 ) -> Bad {
     let n = w.len();
-    crate::parallel::run(n, |split| {
+    crate::parallel::run_above(2 * CHUNK, n, |split| {
         let chunk = |k: usize, x: &mut [T], v: &mut [T], m: &[T], w: &[T]| match dim {
             2 => run_chunk::<T, 2>(k * CHUNK, x, v, m, w, t0, dt, steps, forces, colliders),
             _ => run_chunk::<T, 3>(k * CHUNK, x, v, m, w, t0, dt, steps, forces, colliders),

@@ -14,8 +14,11 @@ use rayon::{ThreadPool, ThreadPoolBuilder};
 
 use crate::MotesError;
 
-/// Particles per chunk of parallel work (a multiple of [`BLOCK`]).
+/// Particles (or springs) per chunk of parallel work.
 pub(crate) const CHUNK: usize = 4096;
+/// Particles per chunk of the fused kernel (a multiple of [`BLOCK`]): its
+/// chunks run many steps each, so smaller ones balance better.
+pub(crate) const FUSED_CHUNK: usize = 1024;
 /// Particles per cache block of the fused kernels.
 pub(crate) const BLOCK: usize = 256;
 /// Fewer particles than this run serially: waking the pool costs more.
@@ -99,7 +102,12 @@ fn current() -> (usize, Option<Arc<ThreadPool>>) {
 /// worth it and more than one thread is allowed; otherwise serially on the
 /// caller's thread. `f` gets whether it may split its work.
 pub(crate) fn run<R: Send>(items: usize, f: impl FnOnce(bool) -> R + Send) -> R {
-    if items < PARALLEL_MIN {
+    run_above(PARALLEL_MIN, items, f)
+}
+
+/// [`run`] with its own threshold: `f` may split when `items >= min`.
+pub(crate) fn run_above<R: Send>(min: usize, items: usize, f: impl FnOnce(bool) -> R + Send) -> R {
+    if items < min {
         return f(false);
     }
     match current() {

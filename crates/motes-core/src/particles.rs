@@ -30,7 +30,8 @@ pub struct ParticleSystem<T: Real> {
     /// Velocities `v` (m/s), `n × dim`.
     v: Vec<T>,
     /// Force accumulators `f` (N), `n × dim`; hold the forces of the last
-    /// derivative evaluation.
+    /// derivative evaluation. Allocated on first use: the fused kernel keeps
+    /// its accumulators on the stack and never needs them.
     f: Vec<T>,
     /// Masses `m` (kg), `n`.
     m: Vec<T>,
@@ -123,7 +124,8 @@ impl<T: Real> ParticleSystem<T> {
     pub fn velocities(&self) -> &[T] {
         &self.v
     }
-    /// Force accumulators (N) of the last derivative evaluation, `n × dim`.
+    /// Force accumulators (N) of the last derivative evaluation, `n × dim`
+    /// (empty before the first one; the fused kernel does not update them).
     pub fn forces(&self) -> &[T] {
         &self.f
     }
@@ -151,8 +153,18 @@ impl<T: Real> ParticleSystem<T> {
         }
     }
 
+    /// Sizes the force accumulators to the particles (allocates only when
+    /// the count changed since the last evaluation).
+    fn ensure_forces(&mut self) {
+        if self.f.len() != self.x.len() {
+            self.f.clear();
+            self.f.resize(self.x.len(), T::zero());
+        }
+    }
+
     /// The view plus the force accumulators, for summing forces.
     pub(crate) fn view_and_forces(&mut self) -> (ParticleView<'_, T>, &mut [T]) {
+        self.ensure_forces();
         (
             ParticleView {
                 dim: self.dim,
@@ -168,6 +180,7 @@ impl<T: Real> ParticleSystem<T> {
     /// Positions, velocities and inverse masses, writable, for integrators
     /// and colliders.
     pub(crate) fn state_mut(&mut self) -> (&mut [T], &mut [T], &[T], &[T]) {
+        self.ensure_forces();
         (&mut self.x, &mut self.v, &self.w, &self.f)
     }
 
@@ -237,7 +250,6 @@ impl<T: Real> ParticleSystem<T> {
             Some(v) => self.v.extend_from_slice(v),
             None => self.v.resize(self.x.len(), T::zero()),
         }
-        self.f.resize(self.x.len(), T::zero());
         match masses {
             Masses::Uniform(m) => self.m.resize(start + k, m),
             Masses::PerParticle(ms) => self.m.extend_from_slice(ms),

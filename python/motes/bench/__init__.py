@@ -242,37 +242,59 @@ def rk45_vs_scipy(quick: bool, log) -> Row:
     return row
 
 
+_SCALING = """
+import os, resource, statistics, sys, time
+import numpy as np, motes
+from motes.bench import scenes
+n, steps, repeats = map(int, sys.argv[1:4])
+
+def rss():
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+before = rss()
+ps = motes.ParticleSystem(dim=3)
+rng = np.random.default_rng(scenes.SEED)
+for k in range(0, n, 100_000):  # small input chunks: what remains is motes' own
+    m = min(100_000, n - k)
+    ps.add_particles(rng.uniform(0, 1, (m, 3)), rng.normal(0, 0.1, (m, 3)))
+ps.add_force(motes.Gravity(g=(0, -9.81, 0)))
+ps.add_force(motes.Drag(k=0.1))
+ps.add_collider(motes.Plane(point=(0, 0, 0), normal=(0, 1, 0), restitution=0.5))
+held = rss() - before
+x0, v0 = ps.positions, ps.velocities  # every run starts from the same state
+rates = []
+for r in range(repeats + 1):  # the first run warms threads, caches and pages
+    ps.positions, ps.velocities, ps.time = x0, v0, 0.0
+    t = time.perf_counter()
+    ps.step(1e-3, steps=steps)
+    if r:
+        rates.append(n * steps / (time.perf_counter() - t))
+print(statistics.median(rates), held)
+"""
+
+
 def scaling(quick: bool, repeats: int, log) -> Row:
-    """rain from 1e4 to 1e7 particles in motes: throughput and peak memory."""
+    """rain from 1e4 to 1e7 particles in motes: throughput and memory held."""
     import subprocess
 
     row = Row("scaling", "f64", "particle-steps/s")
     sizes = (10_000, 100_000) if quick else (10_000, 100_000, 1_000_000, 10_000_000)
     for n in sizes:
-        steps = max(20, min(200, int(2e8 // n))) if not quick else 20
-        code = (
-            "import resource, time, numpy as np, motes\n"
-            "from motes.bench import scenes, peer_motes\n"
-            f"c = scenes.rain('float64', {n}, {steps})\n"
-            "base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
-            "r = peer_motes.Runner(c); del c.arrays['x'], c.arrays['v']\n"
-            "best = []\n"
-            f"for _ in range({repeats}):\n"
-            "    r.reset() if False else None\n"
-            "    t = time.perf_counter(); r.run(); best.append(c.work / (time.perf_counter() - t))\n"
-            "peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
-            "import statistics; print(statistics.median(best), (peak - base) * 1024)\n"
-        )
+        steps = 20 if quick else 200
         out = subprocess.run(
-            [sys.executable, "-c", code], capture_output=True, text=True, check=False
+            [sys.executable, "-c", _SCALING, str(n), str(steps), str(repeats)],
+            capture_output=True,
+            text=True,
+            check=False,
         )
         if out.returncode != 0:
             row.notes.append(f"n={n}: failed: {out.stderr.strip().splitlines()[-1:]}")
             continue
-        rate, grown = map(float, out.stdout.split())
-        row.results[f"n={n:.0e}"] = {"median": rate, "bytes_per_particle": grown / n}
+        rate, held = map(float, out.stdout.split())
+        row.results[f"n={n:.0e}"] = {"median": rate, "bytes_per_particle": held / n}
         log(f"  scaling: n = {n:.0e}")
-    row.check = "state: 48 bytes/particle (x, v) + 40 (forces, masses)"
+    row.check = "memory: resident bytes motes holds per particle; the state x, v is 48"
     return row
 
 
@@ -351,7 +373,7 @@ def table(rows, info) -> str:
         if r.scene == "scaling":
             for k, v in r.results.items():
                 lines.append(
-                    f"  scaling {k}: {fmt(v['median'])} particle-steps/s, {v['bytes_per_particle']:.0f} bytes/particle peak"
+                    f"  scaling {k}: {fmt(v['median'])} particle-steps/s, {v['bytes_per_particle']:.0f} bytes/particle held"
                 )
     if "rain" in {r.scene for r in rows}:
         bw = info["triad bandwidth GB/s"] * 1e9

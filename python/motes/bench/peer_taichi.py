@@ -14,12 +14,19 @@ _ti = None
 _kernels: dict = {}
 
 
-def _taichi():
+def _taichi(dtype: str = "float32"):
+    """Taichi, initialised for ``dtype``: its default float type is what
+    untyped temporaries (vector norms, literals) compute in, so a float64
+    case needs ``default_fp=ti.f64``. The bench runs each case in a process
+    of its own, so the first call decides. Fast math is off: with Taichi's
+    default approximations the 20,000-step chain ends 0.2 m away from motes,
+    numpy and Warp, which agree to 1e-6 m; without them it agrees exactly."""
     global _ti
     if _ti is None:
         import taichi as ti
 
-        ti.init(arch=ti.cpu, log_level=ti.ERROR)
+        fp = ti.f64 if dtype == "float64" else ti.f32
+        ti.init(arch=ti.cpu, log_level=ti.ERROR, default_fp=fp, fast_math=False)
         _ti = ti
     return _ti
 
@@ -196,7 +203,7 @@ def kernels(real):
 
 class Runner:
     def __init__(self, case):
-        ti = _taichi()
+        ti = _taichi(case.dtype)
         self.case = case
         self.real = ti.f64 if case.dtype == "float64" else ti.f32
         self.np = np.float64 if case.dtype == "float64" else np.float32
