@@ -180,68 +180,84 @@ impl<T: Real> PlaneCollider<T> {
         // sequence settles at an impact speed of 2 g dt for k_r = 1/2
         let rest_dt = T::lit(3.0) * dt;
         let mut touched = 0;
-        for (((xi, vi), fi), &wi) in x
-            .chunks_exact_mut(D)
-            .zip(v.chunks_exact_mut(D))
-            .zip(f.chunks_exact(D))
-            .zip(w)
+        // detect in groups: first every distance of the group, without a
+        // branch (the compiler vectorises this), then the rare contacts
+        const GROUP: usize = 64;
+        let mut dist = [T::zero(); GROUP];
+        for (((xg, vg), fg), wg) in x
+            .chunks_mut(GROUP * D)
+            .zip(v.chunks_mut(GROUP * D))
+            .zip(f.chunks(GROUP * D))
+            .zip(w.chunks(GROUP))
         {
-            // detect: within ε of the plane (the same sum as `distance`)
-            let mut d = T::zero();
-            for c in 0..D {
-                d += (xi[c] - p[c]) * n[c];
+            let mut near = 0u64; // bit k: particle k of the group is within ε
+            for (k, (d, xi)) in dist.iter_mut().zip(xg.chunks_exact(D)).enumerate() {
+                // the same sum as `distance`
+                let mut s = T::zero();
+                for c in 0..D {
+                    s += (xi[c] - p[c]) * n[c];
+                }
+                *d = s;
+                near |= ((s < self.epsilon) as u64) << k;
             }
-            if !(d < self.epsilon) || wi == T::zero() {
-                continue;
-            }
-            let mut changed = false;
+            while near != 0 {
+                let k = near.trailing_zeros() as usize;
+                near &= near - 1;
+                let (d, wi) = (dist[k], wg[k]);
+                if wi == T::zero() {
+                    continue;
+                }
+                let r = k * D..(k + 1) * D;
+                let (xi, vi, fi) = (&mut xg[r.clone()], &mut vg[r.clone()], &fg[r]);
+                let mut changed = false;
 
-            // respond: heading in
-            let vn = dot(vi, &n);
-            if vn < T::zero() {
-                // normal acceleration pressing in (≥ 0), from the applied forces
-                let press = (-wi * dot(fi, &n)).max(T::zero());
-                // approach speed where the particle crossed the plane: a
-                // particle found at depth p = −d has gained √(2·press·p)
-                // since, which the projection below takes back
-                let depth = (-d).max(T::zero());
-                let approach = (vn * vn - T::lit(2.0) * press * depth)
-                    .max(T::zero())
-                    .sqrt();
-                let resting = approach <= rest_dt * press;
-                let vn_new = if resting {
-                    T::zero()
-                } else {
-                    self.restitution * approach
-                };
-                let dvn = vn_new - vn;
-                // tangential part, slowed by Coulomb friction, never reversed
-                let mut vt_len2 = T::zero();
-                for c in 0..D {
-                    let vt = vi[c] - vn * n[c];
-                    vt_len2 += vt * vt;
+                // respond: heading in
+                let vn = dot(vi, &n);
+                if vn < T::zero() {
+                    // normal acceleration pressing in (≥ 0), from the applied forces
+                    let press = (-wi * dot(fi, &n)).max(T::zero());
+                    // approach speed where the particle crossed the plane: a
+                    // particle found at depth p = −d has gained √(2·press·p)
+                    // since, which the projection below takes back
+                    let depth = (-d).max(T::zero());
+                    let approach = (vn * vn - T::lit(2.0) * press * depth)
+                        .max(T::zero())
+                        .sqrt();
+                    let resting = approach <= rest_dt * press;
+                    let vn_new = if resting {
+                        T::zero()
+                    } else {
+                        self.restitution * approach
+                    };
+                    let dvn = vn_new - vn;
+                    // tangential part, slowed by Coulomb friction, never reversed
+                    let mut vt_len2 = T::zero();
+                    for c in 0..D {
+                        let vt = vi[c] - vn * n[c];
+                        vt_len2 += vt * vt;
+                    }
+                    let vt_len = vt_len2.sqrt();
+                    let keep = if vt_len > T::zero() {
+                        (T::one() - self.friction * dvn / vt_len).max(T::zero())
+                    } else {
+                        T::zero()
+                    };
+                    for c in 0..D {
+                        let vt = vi[c] - vn * n[c];
+                        vi[c] = keep * vt + vn_new * n[c];
+                    }
+                    changed = true;
                 }
-                let vt_len = vt_len2.sqrt();
-                let keep = if vt_len > T::zero() {
-                    (T::one() - self.friction * dvn / vt_len).max(T::zero())
-                } else {
-                    T::zero()
-                };
-                for c in 0..D {
-                    let vt = vi[c] - vn * n[c];
-                    vi[c] = keep * vt + vn_new * n[c];
-                }
-                changed = true;
-            }
 
-            // never end a step behind the plane
-            if d < T::zero() {
-                for c in 0..D {
-                    xi[c] -= d * n[c];
+                // never end a step behind the plane
+                if d < T::zero() {
+                    for c in 0..D {
+                        xi[c] -= d * n[c];
+                    }
+                    changed = true;
                 }
-                changed = true;
+                touched += changed as usize;
             }
-            touched += changed as usize;
         }
         touched
     }
