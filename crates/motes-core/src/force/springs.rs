@@ -31,6 +31,11 @@ pub struct DampedSprings<T> {
     /// `chunk_springs[chunk_starts[k]..chunk_starts[k + 1]]`, in spring order.
     chunk_starts: Vec<usize>,
     chunk_springs: Vec<u32>,
+    /// Particle count the springs were bound to (their indices are below it).
+    bound_n: usize,
+    /// Per-spring force on the first particle (N), `m × dim`: the first pass
+    /// writes it, the second adds it to the particles.
+    per_spring: Vec<T>,
 }
 
 /// One value per spring, or one for all.
@@ -97,6 +102,8 @@ impl<T: Real> DampedSprings<T> {
             raw_pairs: pairs.to_vec(),
             chunk_starts: Vec::new(),
             chunk_springs: Vec::new(),
+            bound_n: 0,
+            per_spring: Vec::new(),
         })
     }
 
@@ -188,11 +195,21 @@ impl<T: Real> Force<T> for DampedSprings<T> {
         }
         self.chunk_starts = starts;
         self.chunk_springs = list;
+        self.bound_n = n;
         self.pairs = pairs;
         Ok(())
     }
 
     fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
+        // the indices were checked against this many particles on bind; the
+        // unchecked reads below rely on it
+        if p.len() != self.bound_n || p.x.len() != p.len() * p.dim || p.v.len() != p.x.len() {
+            return Err(MotesError::parameter(
+                "Springs",
+                format!("were added to a system of {} particles", self.bound_n),
+                format!("a system of {}", p.len()),
+            ));
+        }
         match p.dim {
             2 => self.apply_dim::<2>(p, f),
             _ => self.apply_dim::<3>(p, f),
@@ -229,72 +246,104 @@ fn distance<T: Real>(p: &ParticleView<'_, T>, a: usize, b: usize) -> T {
 }
 
 impl<T: Real> DampedSprings<T> {
-    /// Force on the first particle of spring `s` (N), Witkin's formula. A
-    /// spring whose ends coincide has no direction: `1/|Δx|` is taken as 0,
-    /// which makes its force zero (branch-free, so that every path computes
-    /// exactly the same bits).
-    #[inline(always)]
-    fn spring_force<const D: usize>(
-        &self,
-        p: &ParticleView<'_, T>,
-        s: usize,
-        rest: &[T],
-    ) -> [T; D] {
-        let [a, b] = self.pairs[s];
-        let mut dx = [T::zero(); D];
-        let mut dv = [T::zero(); D];
-        for c in 0..D {
-            dx[c] = p.x[a * D + c] - p.x[b * D + c];
-            dv[c] = p.v[a * D + c] - p.v[b * D + c];
-        }
-        let len = norm(&dx);
-        let inv = if len > T::zero() {
-            T::one() / len
-        } else {
-            T::zero()
-        };
-        let scale =
-            (self.stiffness[s] * (len - rest[s]) + self.damping[s] * dot(&dv, &dx) * inv) * inv;
-        std::array::from_fn(|c| -scale * dx[c])
-    }
-
-    /// Each spring adds `f_a` to its first particle and subtracts it from
-    /// its second, in spring order. In parallel, each chunk of particles
-    /// takes the springs that touch it, in spring order, and adds only to its
-    /// own particles (a spring between two chunks is computed by both): each
-    /// particle receives the same values in the same order as serially, so
-    /// the same bits, with no atomics and no shared writes.
+    /// Two passes. First every spring's `f_a` goes into a buffer, in chunks
+    /// of springs that the compiler vectorises (a spring reads only its two
+    /// particles). Then each spring adds `f_a` to its first particle and
+    /// subtracts it from its second, in spring order; in parallel, each chunk
+    /// of particles takes the springs that touch it, in spring order, and
+    /// adds only to its own particles. Every particle receives the same
+    /// values in the same order either way, so the same bits, with no
+    /// atomics and no shared writes.
     fn apply_dim<const D: usize>(&mut self, p: &ParticleView<'_, T>, f: &mut [T]) {
         use rayon::prelude::*;
-        let rest = self.rest_lengths.as_deref().unwrap_or(&[]);
         let m = self.pairs.len();
+        if self.per_spring.len() != m * D {
+            self.per_spring.clear();
+            self.per_spring.resize(m * D, T::zero());
+        }
+        let mut buffer = std::mem::take(&mut self.per_spring);
+        let this = &*self;
         crate::parallel::run(m, |split| {
+            let ch = crate::parallel::CHUNK;
+            if split {
+                buffer
+                    .par_chunks_mut(ch * D)
+                    .enumerate()
+                    .for_each(|(k, out)| this.spring_forces::<D>(p, k * ch, out));
+            } else {
+                this.spring_forces::<D>(p, 0, &mut buffer);
+            }
+            let buffer = &buffer;
             if !split {
-                self.accumulate::<D>(p, rest, 0..m, f, 0);
+                this.scatter::<D>(buffer, 0..m, f, 0);
                 return;
             }
-            let ch = crate::parallel::CHUNK;
             f.par_chunks_mut(ch * D).enumerate().for_each(|(k, fc)| {
-                let list = &self.chunk_springs[self.chunk_starts[k]..self.chunk_starts[k + 1]];
-                self.accumulate::<D>(p, rest, list.iter().map(|&s| s as usize), fc, k * ch);
+                let list = &this.chunk_springs[this.chunk_starts[k]..this.chunk_starts[k + 1]];
+                this.scatter::<D>(buffer, list.iter().map(|&s| s as usize), fc, k * ch);
             });
         });
+        self.per_spring = buffer;
     }
 
-    /// Adds the forces of `springs` (in that order) to the particles that `f`
-    /// holds, particles `first..first + f.len()/D`; ends outside are skipped.
+    /// `f_a` of springs `first..first + out.len()/D` into `out` (N), Witkin's
+    /// formula. A spring whose ends coincide has no direction: `1/|Δx|` is
+    /// taken as 0, which makes its force zero (branch-free, so the loop
+    /// vectorises).
+    #[allow(unsafe_code)]
+    fn spring_forces<const D: usize>(&self, p: &ParticleView<'_, T>, first: usize, out: &mut [T]) {
+        let rest = self.rest_lengths.as_deref().unwrap_or(&[]);
+        let count = out.len() / D;
+        let pairs = &self.pairs[first..first + count];
+        let (ks, kd, r) = (
+            &self.stiffness[first..first + count],
+            &self.damping[first..first + count],
+            &rest[first..first + count],
+        );
+        for ((((&[a, b], &ks), &kd), &r), out) in pairs
+            .iter()
+            .zip(ks)
+            .zip(kd)
+            .zip(r)
+            .zip(out.chunks_exact_mut(D))
+        {
+            let mut dx = [T::zero(); D];
+            let mut dv = [T::zero(); D];
+            for c in 0..D {
+                // SAFETY: `bind` checked a, b < bound_n, and `apply` checked
+                // that x and v hold bound_n × D values.
+                unsafe {
+                    dx[c] = *p.x.get_unchecked(a * D + c) - *p.x.get_unchecked(b * D + c);
+                    dv[c] = *p.v.get_unchecked(a * D + c) - *p.v.get_unchecked(b * D + c);
+                }
+            }
+            let len = norm(&dx);
+            let inv = if len > T::zero() {
+                T::one() / len
+            } else {
+                T::zero()
+            };
+            let scale = (ks * (len - r) + kd * dot(&dv, &dx) * inv) * inv;
+            for c in 0..D {
+                out[c] = -scale * dx[c];
+            }
+        }
+    }
+
+    /// Adds the buffered forces of `springs` (in that order) to the
+    /// particles that `f` holds, particles `first..first + f.len()/D`; ends
+    /// outside are skipped.
     #[inline(always)]
-    fn accumulate<const D: usize>(
+    fn scatter<const D: usize>(
         &self,
-        p: &ParticleView<'_, T>,
-        rest: &[T],
+        buffer: &[T],
         springs: impl Iterator<Item = usize>,
         f: &mut [T],
         first: usize,
     ) {
         let end = first + f.len() / D;
         for s in springs {
-            let fa = self.spring_force::<D>(p, s, rest);
+            let fa = &buffer[s * D..s * D + D];
             let [a, b] = self.pairs[s];
             if (first..end).contains(&a) {
                 for c in 0..D {
