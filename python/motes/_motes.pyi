@@ -22,6 +22,7 @@ __all__ = [
     "ForceField",
     "Attractor",
     "Vortex",
+    "NBodyGravity",
     "Plane",
     "FlowSystem",
     "UniformFlow",
@@ -168,6 +169,23 @@ class Vortex:
     ) -> Self: ...
 
 @final
+class NBodyGravity:
+    """Mutual gravity: ``f_i = Σ_j G m_i m_j (x_j − x_i) / (|x_j − x_i|² + ε²)^{3/2}``.
+
+    Args:
+        G: gravitational constant (m³/(kg·s²)), >= 0.
+        softening: ``ε`` (m), >= 0; keeps close encounters finite.
+        method: ``"all_pairs"`` (exact, cost n²) or ``"barnes_hut"``
+            (a tree of cells; far cells act as point masses; cost n log n).
+        theta: Barnes–Hut opening angle: a cell of size s at distance d acts
+            whole when s < θ d (0 gives the exact sum).
+    """
+
+    def __new__(
+        cls, G: float = 1.0, softening: float = 0.01, method: str = "all_pairs", theta: float = 0.5
+    ) -> Self: ...
+
+@final
 class Plane:
     """A collision plane through ``point`` with ``normal`` (outside is where it points).
 
@@ -205,7 +223,7 @@ class Plane:
     def distance(self, points: _ArrayLike) -> npt.NDArray[np.float64]:
         """Signed distance (m) of (n, dim) points from the plane; negative behind it."""
 
-_Force = Gravity | Drag | Springs | ForceField | Attractor | Vortex
+_Force = Gravity | Drag | Springs | ForceField | Attractor | Vortex | NBodyGravity
 
 @final
 class ParticleSystem:

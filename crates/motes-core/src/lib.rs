@@ -47,7 +47,9 @@ mod world;
 pub use collide::{Collider, PlaneCollider};
 pub use error::MotesError;
 pub use flow::{FlowField, FlowSystem, RotationFlow, UniformFlow};
-pub use force::{Attractor, DampedSprings, Drag, Force, Gravity, LocalForce, Vortex};
+pub use force::{
+    Attractor, DampedSprings, Drag, Force, Gravity, LocalForce, NBodyGravity, NBodyMethod, Vortex,
+};
 pub use motes_ode::{AdaptiveStats, IntegratorKind, Real};
 pub use parallel::{num_threads, set_num_threads, threads_from_env, triad_bandwidth};
 pub use particles::{Masses, ParticleSystem, ParticleView};

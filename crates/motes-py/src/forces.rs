@@ -3,8 +3,8 @@
 //! is made; `ParticleSystem.add_force` hands a copy to the engine.
 
 use motes_core::{
-    Attractor, Collider, DampedSprings, Drag, Force, Gravity, MotesError, ParticleView,
-    PlaneCollider, Vortex,
+    Attractor, Collider, DampedSprings, Drag, Force, Gravity, MotesError, NBodyGravity,
+    NBodyMethod, ParticleView, PlaneCollider, Vortex,
 };
 use numpy::PyArrayMethods;
 use pyo3::exceptions::PyTypeError;
@@ -286,6 +286,8 @@ pub fn build_force<T: Float>(
         plain(Box::new(a.inner.cast::<T>().py_err(py)?))
     } else if let Ok(v) = force.extract::<PyVortex>() {
         plain(Box::new(v.inner.cast::<T>().py_err(py)?))
+    } else if let Ok(nb) = force.extract::<PyNBodyGravity>() {
+        plain(Box::new(nb.inner.cast::<T>().py_err(py)?))
     } else if let Ok(f) = force.cast::<PyForceField>() {
         let f = f.get();
         Built {
@@ -305,7 +307,7 @@ pub fn build_force<T: Float>(
         }
     } else {
         return Err(PyTypeError::new_err(format!(
-            "add_force takes Gravity, Drag, Springs, ForceField, Attractor, Vortex or a callable, got {}",
+            "add_force takes Gravity, Drag, Springs, ForceField, Attractor, Vortex, NBodyGravity or a callable, got {}",
             type_name(force)
         )));
     })
@@ -379,6 +381,50 @@ impl PyVortex {
         Ok(Self {
             inner: Vortex::new(&c, a.as_deref(), strength, falloff, softening).py_err(py)?,
         })
+    }
+}
+
+/// Mutual gravity between all particles, all-pairs or Barnes–Hut.
+#[pyclass(name = "NBodyGravity", module = "motes", frozen, from_py_object)]
+#[derive(Clone)]
+pub struct PyNBodyGravity {
+    pub inner: NBodyGravity<f64>,
+}
+
+#[pymethods]
+impl PyNBodyGravity {
+    #[new]
+    #[pyo3(signature = (G=1.0, softening=0.01, method="all_pairs", theta=0.5))]
+    #[allow(non_snake_case)]
+    fn new(py: Python<'_>, G: f64, softening: f64, method: &str, theta: f64) -> PyResult<Self> {
+        let method = match method {
+            "all_pairs" => NBodyMethod::AllPairs,
+            "barnes_hut" => NBodyMethod::BarnesHut { theta },
+            other => {
+                return Err(crate::errors::raise(
+                    py,
+                    "InputError",
+                    format!(
+                        "NBodyGravity method must be 'all_pairs' or 'barnes_hut', got {other:?}"
+                    ),
+                ));
+            }
+        };
+        Ok(Self {
+            inner: NBodyGravity::new(G, softening, method).py_err(py)?,
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        let (g, eps, method) = self.inner.parameters();
+        match method {
+            NBodyMethod::AllPairs => {
+                format!("NBodyGravity(G={g}, softening={eps}, method='all_pairs')")
+            }
+            NBodyMethod::BarnesHut { theta } => {
+                format!("NBodyGravity(G={g}, softening={eps}, method='barnes_hut', theta={theta})")
+            }
+        }
     }
 }
 

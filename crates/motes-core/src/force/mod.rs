@@ -8,11 +8,13 @@
 mod drag;
 mod fields;
 mod gravity;
+mod nbody;
 mod springs;
 
 pub use drag::Drag;
 pub use fields::{Attractor, Vortex};
 pub use gravity::Gravity;
+pub use nbody::{NBodyGravity, NBodyMethod};
 pub use springs::DampedSprings;
 
 use motes_ode::Real;

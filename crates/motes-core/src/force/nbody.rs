@@ -1,0 +1,397 @@
+//! Mutual gravity between all particles: all-pairs and Barnes–Hut.
+//!
+//! The force on particle `i` is `f_i = Σ_j G m_i m_j (x_j − x_i) / (|x_j − x_i|² + ε²)^{3/2}`
+//! with gravitational constant `G` and softening length `ε` (m).
+//!
+//! **All pairs** sums every source for every target, in source order, eight
+//! targets at a time so that the compiler vectorises over targets (a sum
+//! over sources would need reassociation, which changes bits). Cost `n²`.
+//!
+//! **Barnes–Hut** sorts the particles into a tree of cells (quadtree in 2-D,
+//! octree in 3-D), each holding its mass and centre of mass, and replaces a
+//! far cell — one whose size `s` and distance `d` from the target satisfy
+//! `s < θ d` — by a point mass at its centre. Cost `n log n`; `θ = 0` opens
+//! every cell and gives the exact sum. The tree is built in particle order
+//! and traversed in child order, so the result does not depend on threads.
+//!
+//! Both parallelise over targets: each target's force is one thread's sum in
+//! a fixed order, so any thread count gives the same bits.
+
+// index loops over the D components read as the formulas do
+#![allow(clippy::needless_range_loop)]
+
+use motes_ode::Real;
+use rayon::prelude::*;
+
+use crate::math::check_at_least;
+use crate::{Force, MotesError, ParticleView};
+
+/// How the n-body sum is computed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NBodyMethod<T> {
+    /// Every pair, exactly.
+    AllPairs,
+    /// Barnes–Hut with opening angle `theta` (≥ 0; 0.5 is usual).
+    BarnesHut {
+        /// Opening angle θ: a cell of size s at distance d is used whole when s < θ d.
+        theta: T,
+    },
+}
+
+/// One cell of the Barnes–Hut tree.
+#[derive(Debug, Clone, Copy)]
+struct Cell<T> {
+    /// Centre of mass (m) and total mass (kg).
+    com: [T; 3],
+    mass: T,
+    /// Geometric centre (m) and half the side length (m).
+    center: [T; 3],
+    half: T,
+    /// First child cell, or 0 for a leaf; children are `first..first + 2^D`.
+    first: u32,
+    /// Leaf: first particle of its list (u32::MAX if empty).
+    head: u32,
+}
+
+/// Mutual gravity between all particles of the system.
+#[derive(Debug, Clone)]
+pub struct NBodyGravity<T> {
+    g: T,
+    softening: T,
+    method: NBodyMethod<T>,
+    cells: Vec<Cell<T>>,
+    /// Leaf particle lists: `next[i]` follows particle `i`.
+    next: Vec<u32>,
+}
+
+const MAX_DEPTH: usize = 40;
+const NONE: u32 = u32::MAX;
+
+impl<T: Real> NBodyGravity<T> {
+    /// Gravity with constant `g` (m³/(kg·s²), ≥ 0), softening length
+    /// `softening` (m, ≥ 0), summed by `method`.
+    pub fn new(g: T, softening: T, method: NBodyMethod<T>) -> Result<Self, MotesError> {
+        check_at_least("NBodyGravity G", g, 0.0)?;
+        check_at_least("NBodyGravity softening", softening, 0.0)?;
+        if let NBodyMethod::BarnesHut { theta } = method {
+            check_at_least("NBodyGravity theta", theta, 0.0)?;
+        }
+        Ok(Self {
+            g,
+            softening,
+            method,
+            cells: Vec::new(),
+            next: Vec::new(),
+        })
+    }
+
+    /// Gravitational constant, softening length, method.
+    pub fn parameters(&self) -> (T, T, NBodyMethod<T>) {
+        (self.g, self.softening, self.method)
+    }
+
+    /// The same force in another float type.
+    pub fn cast<U: Real>(&self) -> Result<NBodyGravity<U>, MotesError> {
+        use crate::math::cast;
+        let method = match self.method {
+            NBodyMethod::AllPairs => NBodyMethod::AllPairs,
+            NBodyMethod::BarnesHut { theta } => NBodyMethod::BarnesHut { theta: cast(theta) },
+        };
+        NBodyGravity::new(cast(self.g), cast(self.softening), method)
+    }
+
+    /// `G m_s (x_s − x) / (r² + ε²)^{3/2}` added into `acc` (no `m_i` yet);
+    /// zero for coincident points without softening.
+    #[inline(always)]
+    fn pull<const D: usize>(&self, x: &[T; D], xs: &[T; D], ms: T, acc: &mut [T; D]) {
+        let mut d = [T::zero(); D];
+        let mut r2 = self.softening * self.softening;
+        for c in 0..D {
+            d[c] = xs[c] - x[c];
+            r2 += d[c] * d[c];
+        }
+        let inv = if r2 > T::zero() {
+            T::one() / (r2 * r2.sqrt())
+        } else {
+            T::zero()
+        };
+        let s = self.g * ms * inv;
+        for c in 0..D {
+            acc[c] += s * d[c];
+        }
+    }
+
+    fn all_pairs<const D: usize>(&self, p: &ParticleView<'_, T>, f: &mut [T]) {
+        const LANES: usize = 8;
+        let n = p.len();
+        let (x, m) = (p.x, p.m);
+        let targets = |first: usize, f: &mut [T]| {
+            for (g, fg) in f.chunks_mut(LANES * D).enumerate() {
+                let t0 = first + g * LANES;
+                let count = fg.len() / D;
+                let mut xt = [[T::zero(); D]; LANES];
+                for (k, xt) in xt.iter_mut().enumerate().take(count) {
+                    xt.copy_from_slice(&x[(t0 + k) * D..(t0 + k + 1) * D]);
+                }
+                let mut acc = [[T::zero(); D]; LANES];
+                for j in 0..n {
+                    let xs: [T; D] = std::array::from_fn(|c| x[j * D + c]);
+                    let ms = m[j];
+                    for k in 0..LANES {
+                        self.pull::<D>(&xt[k], &xs, ms, &mut acc[k]);
+                    }
+                }
+                for k in 0..count {
+                    let mi = m[t0 + k];
+                    for c in 0..D {
+                        fg[k * D + c] += mi * acc[k][c];
+                    }
+                }
+            }
+        };
+        crate::parallel::run(n, |split| {
+            if split {
+                let ch = 256; // targets per task: the work is n per target
+                f.par_chunks_mut(ch * D)
+                    .enumerate()
+                    .for_each(|(k, fc)| targets(k * ch, fc));
+            } else {
+                targets(0, f);
+            }
+        });
+    }
+
+    /// Builds the tree of the current positions (reusing its storage).
+    fn build<const D: usize>(&mut self, p: &ParticleView<'_, T>) {
+        let n = p.len();
+        self.cells.clear();
+        self.next.clear();
+        self.next.resize(n, NONE);
+        if n == 0 {
+            return;
+        }
+        // the bounding cube
+        let mut lo = [T::infinity(); 3];
+        let mut hi = [T::neg_infinity(); 3];
+        for xi in p.x.chunks_exact(D) {
+            for c in 0..D {
+                lo[c] = lo[c].min(xi[c]);
+                hi[c] = hi[c].max(xi[c]);
+            }
+        }
+        let mut center = [T::zero(); 3];
+        let mut half = T::zero();
+        for c in 0..D {
+            center[c] = T::lit(0.5) * (lo[c] + hi[c]);
+            half = half.max(T::lit(0.5) * (hi[c] - lo[c]));
+        }
+        let half = half * T::lit(1.0001) + T::lit(1e-12);
+        self.cells.push(Cell {
+            com: [T::zero(); 3],
+            mass: T::zero(),
+            center,
+            half,
+            first: 0,
+            head: NONE,
+        });
+        // insert in particle order
+        for i in 0..n {
+            let xi: [T; D] = std::array::from_fn(|c| p.x[i * D + c]);
+            let mut cell = 0usize;
+            let mut depth = 0;
+            loop {
+                if self.cells[cell].first != 0 {
+                    cell = self.child_of::<D>(cell, &xi);
+                    depth += 1;
+                    continue;
+                }
+                let head = self.cells[cell].head;
+                if head == NONE || depth >= MAX_DEPTH {
+                    // empty leaf, or as deep as it goes: join its list
+                    self.next[i] = head;
+                    self.cells[cell].head = i as u32;
+                    break;
+                }
+                // split the leaf and push its particles one level down
+                self.split::<D>(cell);
+                let mut j = head;
+                while j != NONE {
+                    let after = self.next[j as usize];
+                    let xj: [T; D] = std::array::from_fn(|c| p.x[j as usize * D + c]);
+                    let child = self.child_of::<D>(cell, &xj);
+                    self.next[j as usize] = self.cells[child].head;
+                    self.cells[child].head = j;
+                    j = after;
+                }
+                self.cells[cell].head = NONE;
+            }
+        }
+        // masses and centres of mass, children before parents
+        for c in (0..self.cells.len()).rev() {
+            let cell = self.cells[c];
+            let mut mass = T::zero();
+            let mut moment = [T::zero(); 3];
+            if cell.first == 0 {
+                let mut j = cell.head;
+                while j != NONE {
+                    let mj = p.m[j as usize];
+                    mass += mj;
+                    for k in 0..D {
+                        moment[k] += mj * p.x[j as usize * D + k];
+                    }
+                    j = self.next[j as usize];
+                }
+            } else {
+                for ch in cell.first as usize..cell.first as usize + (1 << D) {
+                    let child = &self.cells[ch];
+                    mass += child.mass;
+                    for k in 0..D {
+                        moment[k] += child.mass * child.com[k];
+                    }
+                }
+            }
+            let cell = &mut self.cells[c];
+            cell.mass = mass;
+            if mass > T::zero() {
+                for k in 0..D {
+                    cell.com[k] = moment[k] / mass;
+                }
+            }
+        }
+    }
+
+    fn child_of<const D: usize>(&self, cell: usize, x: &[T; D]) -> usize {
+        let c = &self.cells[cell];
+        let mut octant = 0;
+        for k in 0..D {
+            if x[k] >= c.center[k] {
+                octant |= 1 << k;
+            }
+        }
+        c.first as usize + octant
+    }
+
+    fn split<const D: usize>(&mut self, cell: usize) {
+        let parent = self.cells[cell];
+        let first = self.cells.len() as u32;
+        let half = T::lit(0.5) * parent.half;
+        for octant in 0..(1 << D) {
+            let mut center = parent.center;
+            for (k, ck) in center.iter_mut().enumerate().take(D) {
+                *ck = if octant & (1 << k) != 0 {
+                    *ck + half
+                } else {
+                    *ck - half
+                };
+            }
+            self.cells.push(Cell {
+                com: [T::zero(); 3],
+                mass: T::zero(),
+                center,
+                half,
+                first: 0,
+                head: NONE,
+            });
+        }
+        self.cells[cell].first = first;
+    }
+
+    fn barnes_hut<const D: usize>(&mut self, p: &ParticleView<'_, T>, f: &mut [T], theta: T) {
+        self.build::<D>(p);
+        let this = &*self;
+        let theta2 = theta * theta;
+        let target = |i: usize, fi: &mut [T]| {
+            let xi: [T; D] = std::array::from_fn(|c| p.x[i * D + c]);
+            let mut acc = [T::zero(); D];
+            let mut stack = [0u32; 8 * MAX_DEPTH + 8];
+            let mut top = 1;
+            while top > 0 {
+                top -= 1;
+                let cell = &this.cells[stack[top] as usize];
+                if cell.mass == T::zero() {
+                    continue;
+                }
+                if cell.first == 0 {
+                    let mut j = cell.head;
+                    while j != NONE {
+                        if j as usize != i {
+                            let xj: [T; D] = std::array::from_fn(|c| p.x[j as usize * D + c]);
+                            this.pull::<D>(&xi, &xj, p.m[j as usize], &mut acc);
+                        }
+                        j = this.next[j as usize];
+                    }
+                    continue;
+                }
+                let com: [T; D] = std::array::from_fn(|c| cell.com[c]);
+                let mut r2 = T::zero();
+                for c in 0..D {
+                    r2 += (com[c] - xi[c]) * (com[c] - xi[c]);
+                }
+                let size = T::lit(2.0) * cell.half;
+                if size * size < theta2 * r2 {
+                    this.pull::<D>(&xi, &com, cell.mass, &mut acc);
+                } else {
+                    // children pushed last-first, so they are visited in order
+                    for ch in (cell.first..cell.first + (1 << D)).rev() {
+                        stack[top] = ch;
+                        top += 1;
+                    }
+                }
+            }
+            let mi = p.m[i];
+            for c in 0..D {
+                fi[c] += mi * acc[c];
+            }
+        };
+        let n = p.len();
+        crate::parallel::run(n, |split| {
+            if split {
+                let ch = 512;
+                f.par_chunks_mut(ch * D).enumerate().for_each(|(k, fc)| {
+                    for (j, fi) in fc.chunks_exact_mut(D).enumerate() {
+                        target(k * ch + j, fi);
+                    }
+                });
+            } else {
+                for (i, fi) in f.chunks_exact_mut(D).enumerate() {
+                    target(i, fi);
+                }
+            }
+        });
+    }
+}
+
+impl<T: Real> Force<T> for NBodyGravity<T> {
+    fn name(&self) -> String {
+        "NBodyGravity".into()
+    }
+
+    fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
+        match (self.method, p.dim) {
+            (NBodyMethod::AllPairs, 2) => self.all_pairs::<2>(p, f),
+            (NBodyMethod::AllPairs, _) => self.all_pairs::<3>(p, f),
+            (NBodyMethod::BarnesHut { theta }, 2) => self.barnes_hut::<2>(p, f, theta),
+            (NBodyMethod::BarnesHut { theta }, _) => self.barnes_hut::<3>(p, f, theta),
+        }
+        Ok(())
+    }
+
+    /// `U = −Σ_{i<j} G m_i m_j / √(r² + ε²)` (J), summed exactly (n²).
+    fn potential_energy(&self, p: &ParticleView<'_, T>) -> T {
+        let d = p.dim;
+        let mut u = T::zero();
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                let mut r2 = self.softening * self.softening;
+                for c in 0..d {
+                    let dx = p.x[j * d + c] - p.x[i * d + c];
+                    r2 += dx * dx;
+                }
+                if r2 > T::zero() {
+                    u -= self.g * p.m[i] * p.m[j] / r2.sqrt();
+                }
+            }
+        }
+        u
+    }
+}
