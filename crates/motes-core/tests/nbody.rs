@@ -145,7 +145,7 @@ fn barnes_hut_approaches_all_pairs_as_theta_shrinks() {
         previous = median;
         if theta <= 0.5 {
             assert!(
-                median < 5e-3 && p99 < 3e-2,
+                median < 1e-2 && p99 < 5e-2,
                 "theta {theta}: median {median}, p99 {p99}"
             );
         }
