@@ -25,7 +25,7 @@ import numpy as np
 from motes.bench import peer_motes, peer_numpy, peer_taichi, peer_warp, scenes
 
 PEERS = {m.name: m for m in (peer_motes, peer_numpy, peer_warp, peer_taichi)}
-SCENES = ("rain", "cloth", "chain_rk4", "rk45_vs_scipy", "scaling")
+SCENES = ("rain", "cloth", "chain_rk4", "nbody", "nbody_bh", "rk45_vs_scipy", "scaling")
 
 
 @dataclass
@@ -59,6 +59,9 @@ def cases(scene: str, quick: bool):
         return [scenes.cloth(d, side, steps) for d in ("float32", "float64")]
     if scene == "chain_rk4":
         return [scenes.chain(64, 500 if quick else 20_000)]
+    if scene == "nbody":
+        n, steps = (512, 2) if quick else (8192, 5)
+        return [scenes.nbody(d, n, steps) for d in ("float32", "float64")]
     return []
 
 
@@ -102,7 +105,9 @@ def _worker(peer_name: str, case, conn) -> None:
                     start = time.perf_counter()
                     runner.run()
                     elapsed = time.perf_counter() - start
-                conn.send(("time", elapsed))
+                # an implementation that does more work than the scene needs
+                # says so (motes' Verlet evaluates twice a step)
+                conn.send(("time", elapsed, getattr(runner, "work", case.work)))
             elif cmd == "positions":
                 conn.send(("positions", runner.positions()))
             else:
@@ -139,12 +144,12 @@ def bench_case(case, peers, repeats, log) -> Row:
         for r in range(repeats):
             for name, (_proc, conn) in list(workers.items()):
                 conn.send("run")
-                kind, value = conn.recv()
+                kind, value, *work = conn.recv()
                 if kind == "error":
                     row.notes.append(f"{name}: failed ({value})")
                     del workers[name], row.results[name]
                     continue
-                row.results[name]["runs"].append(case.work / value)
+                row.results[name]["runs"].append(work[0] / value)
             log(f"  {case.label}: repeat {r + 1}/{repeats}")
         final = {}
         for name, (_proc, conn) in workers.items():
@@ -298,6 +303,35 @@ def scaling(quick: bool, repeats: int, log) -> Row:
     return row
 
 
+def nbody_bh(quick: bool, log) -> Row:
+    """Barnes–Hut (θ = 0.5) against all pairs in motes: time per force
+    evaluation as n grows."""
+    import motes
+
+    row = Row("nbody_bh", "f64", "s per evaluation")
+    sizes = (1_000, 4_000) if quick else (10_000, 30_000, 100_000, 300_000, 1_000_000)
+    rng = np.random.default_rng(scenes.SEED)
+    for n in sizes:
+        x = scenes.unit_ball(n, rng)
+        timings = {}
+        for method in ("barnes_hut", "all_pairs"):
+            if method == "all_pairs" and n > 100_000:
+                continue  # n² is hours there; the table extrapolates
+            ps = motes.ParticleSystem(dim=3)
+            ps.add_particles(x, masses=1.0 / n)
+            ps.add_force(motes.NBodyGravity(G=1.0, softening=1e-2, method=method, theta=0.5))
+            best = np.inf
+            for _ in range(3 if n <= 100_000 else 1):
+                start = time.perf_counter()
+                ps.compute_forces()
+                best = min(best, time.perf_counter() - start)
+            timings[method] = best
+        row.results[f"n={n:.0e}"] = {"median": timings["barnes_hut"], **timings}
+        log(f"  nbody_bh: n = {n:.0e}")
+    row.check = "best of 3 (1 at n > 1e5)"
+    return row
+
+
 def machine() -> dict:
     import motes
 
@@ -341,7 +375,7 @@ def table(rows, info) -> str:
     )
     lines += [head, "-" * len(head)]
     for r in rows:
-        if r.scene in ("rk45_vs_scipy", "scaling"):
+        if r.scene in ("rk45_vs_scipy", "scaling", "nbody_bh"):
             continue
         cells = "".join(
             f"{fmt(r.results[p]['median']) if p in r.results else '-':>11}" for p in peers
@@ -369,6 +403,12 @@ def table(rows, info) -> str:
                     "scipy {scipy_s:.3f} s (error {scipy_error:.1e} m, {scipy_steps} steps)".format(
                         **run
                     )
+                )
+        if r.scene == "nbody_bh":
+            for k, v in r.results.items():
+                ap = f", all pairs {v['all_pairs']:.3g} s" if "all_pairs" in v else ""
+                lines.append(
+                    f"  nbody_bh {k}: Barnes-Hut {v['barnes_hut']:.3g} s per evaluation{ap}"
                 )
         if r.scene == "scaling":
             for k, v in r.results.items():
@@ -424,6 +464,8 @@ def run(scene_names, peer_names, repeats, quick, as_json) -> int:
     for scene in scene_names:
         if scene == "rk45_vs_scipy":
             rows.append(rk45_vs_scipy(quick, log))
+        elif scene == "nbody_bh":
+            rows.append(nbody_bh(quick, log))
         elif scene == "scaling":
             rows.append(scaling(quick, repeats, log))
         else:

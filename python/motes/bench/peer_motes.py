@@ -18,7 +18,7 @@ def version() -> str:
 
 
 def supports(case) -> bool:
-    return case.scene in ("rain", "cloth", "chain_rk4")
+    return case.scene in ("rain", "cloth", "chain_rk4", "nbody")
 
 
 class Runner:
@@ -48,6 +48,11 @@ class Runner:
             )
             ps.add_force(motes.Gravity(g=p["g"]))
             ps.add_force(motes.Drag(k=p["k"]))
+        elif c.scene == "nbody":
+            ps.add_force(motes.NBodyGravity(G=p["G"], softening=p["softening"]))
+            # velocity Verlet evaluates twice a step (it does not carry the
+            # acceleration over), so it does more work than leapfrog
+            self.work = float(c.n) ** 2 * 2 * c.steps
         elif c.scene == "chain_rk4":
             ps.pin(a["pinned"])
             ps.add_force(
@@ -60,7 +65,7 @@ class Runner:
 
     def run(self, steps=None):
         c = self.case
-        integrator = "rk4" if c.scene == "chain_rk4" else "symplectic_euler"
+        integrator = {"chain_rk4": "rk4", "nbody": "verlet"}.get(c.scene, "symplectic_euler")
         self.ps.step(c.dt, integrator=integrator, steps=c.steps if steps is None else steps)
 
     def positions(self) -> np.ndarray:

@@ -18,7 +18,18 @@ def version() -> str:
 
 
 def supports(case) -> bool:
-    return case.scene in ("rain", "cloth", "chain_rk4")
+    return case.scene in ("rain", "cloth", "chain_rk4", "nbody")
+
+
+def nbody_accelerations(x, m, G, eps, block=256):
+    """All-pairs gravity, in blocks of targets to bound the memory."""
+    a = np.empty_like(x)
+    for s in range(0, len(x), block):
+        d = x[None, :, :] - x[s : s + block, None, :]
+        r2 = np.einsum("ijk,ijk->ij", d, d) + eps * eps
+        inv = r2**-1.5
+        a[s : s + block] = G * np.einsum("ij,ijk->ik", m[None, :] * inv, d)
+    return a
 
 
 def spring_forces(x, v, pairs, rest, ks, kd, n):
@@ -74,6 +85,16 @@ class Runner:
                 f = spring_forces(x, v, pairs, rest, ks, kd, n) + m * g - k * v
                 v += dt * (f * w)
                 x += dt * v
+        elif c.scene == "nbody":
+            m = np.full(c.n, p["mass"], dtype=self.dtype)
+            G, eps = t(p["G"]), t(p["softening"])
+            half = t(0.5) * dt
+            acc = nbody_accelerations(x, m, G, eps)
+            for _ in range(steps):
+                v += half * acc
+                x += dt * v
+                acc = nbody_accelerations(x, m, G, eps)
+                v += half * acc
         elif c.scene == "chain_rk4":
             n = c.n
             pairs = a["pairs"]

@@ -46,7 +46,7 @@ def version() -> str:
 
 
 def supports(case) -> bool:
-    return case.scene in ("rain", "cloth", "chain_rk4")
+    return case.scene in ("rain", "cloth", "chain_rk4", "nbody")
 
 
 def kernels(real):
@@ -195,8 +195,41 @@ def kernels(real):
                 x[i, c] = x0[i, c] + dt / real(6.0) * ax[i, c]
                 v[i, c] = v0[i, c] + dt / real(6.0) * av[i, c]
 
+    @ti.kernel
+    def nbody_accel(x: ti.types.ndarray(), m: real, G: real, eps2: real, a: ti.types.ndarray()):
+        for i in range(x.shape[0]):
+            xi = ti.Vector([x[i, c] for c in ti.static(range(3))])
+            acc = ti.Vector([real(0.0), real(0.0), real(0.0)])
+            for j in range(x.shape[0]):
+                d = ti.Vector([x[j, c] for c in ti.static(range(3))]) - xi
+                r2 = d.dot(d) + eps2
+                acc += (G * m / (r2 * ti.sqrt(r2))) * d
+            for c in ti.static(range(3)):
+                a[i, c] = acc[c]
+
+    @ti.kernel
+    def kick_drift(
+        x: ti.types.ndarray(), v: ti.types.ndarray(), a: ti.types.ndarray(), half: real, dt: real
+    ):
+        for i in range(x.shape[0]):
+            for c in ti.static(range(3)):
+                v[i, c] += half * a[i, c]
+                x[i, c] += dt * v[i, c]
+
+    @ti.kernel
+    def kick(v: ti.types.ndarray(), a: ti.types.ndarray(), half: real):
+        for i in range(v.shape[0]):
+            for c in ti.static(range(3)):
+                v[i, c] += half * a[i, c]
+
     _kernels[real] = dict(
-        rain_step=rain_step, springs=springs, integrate=integrate, rk4_step=rk4_step
+        nbody_accel=nbody_accel,
+        kick_drift=kick_drift,
+        kick=kick,
+        rain_step=rain_step,
+        springs=springs,
+        integrate=integrate,
+        rk4_step=rk4_step,
     )
     return _kernels[real]
 
@@ -239,6 +272,14 @@ class Runner:
             for _ in range(steps):
                 k["springs"](self.x, self.v, self.pairs, self.rest, p["ks"], p["kd"], self.f)
                 k["integrate"](self.x, self.v, self.f, self.w, gy, p["mass"], p["k"], c.dt)
+        elif c.scene == "nbody":
+            a = np.zeros_like(self.x)
+            m, G, eps2, half = p["mass"], p["G"], p["softening"] ** 2, 0.5 * c.dt
+            k["nbody_accel"](self.x, m, G, eps2, a)
+            for _ in range(steps):
+                k["kick_drift"](self.x, self.v, a, half, c.dt)
+                k["nbody_accel"](self.x, m, G, eps2, a)
+                k["kick"](self.v, a, half)
         elif c.scene == "chain_rk4":
             for _ in range(steps):
                 k["rk4_step"](

@@ -43,7 +43,7 @@ def version() -> str:
 
 
 def supports(case) -> bool:
-    return case.scene in ("rain", "cloth", "chain_rk4")
+    return case.scene in ("rain", "cloth", "chain_rk4", "nbody")
 
 
 K = {}
@@ -164,7 +164,35 @@ def _define(wp):
         i = wp.tid()
         y[i] = y[i] + h6 * (k1[i] + two * k2[i] + two * k3[i] + k4[i])
 
+    @wp.kernel
+    def nbody_accel(x: wp.array(dtype=Any), m: Any, G: Any, eps2: Any, a: wp.array(dtype=Any)):
+        i = wp.tid()
+        xi = x[i]
+        acc = xi - xi
+        for j in range(x.shape[0]):
+            d = x[j] - xi
+            r2 = wp.dot(d, d) + eps2
+            acc = acc + (G * m / (r2 * wp.sqrt(r2))) * d
+        a[i] = acc
+
+    @wp.kernel
+    def kick_drift(
+        x: wp.array(dtype=Any), v: wp.array(dtype=Any), a: wp.array(dtype=Any), half: Any, dt: Any
+    ):
+        i = wp.tid()
+        vi = v[i] + half * a[i]
+        v[i] = vi
+        x[i] = x[i] + dt * vi
+
+    @wp.kernel
+    def kick(v: wp.array(dtype=Any), a: wp.array(dtype=Any), half: Any):
+        i = wp.tid()
+        v[i] = v[i] + half * a[i]
+
     K.update(
+        nbody_accel=nbody_accel,
+        kick_drift=kick_drift,
+        kick=kick,
         rain_step=rain_step,
         springs=springs,
         integrate=integrate,
@@ -259,6 +287,17 @@ class Runner:
                     inputs=[self.x, self.v, self.f, self.w, g, R(p["mass"]), R(p["k"]), dt],
                     device="cpu",
                 )
+        elif c.scene == "nbody":
+            a = wp.zeros(n, dtype=V, device="cpu")
+            m, G, eps2 = R(p["mass"]), R(p["G"]), R(p["softening"] ** 2)
+            half = R(0.5 * c.dt)
+            wp.launch(K["nbody_accel"], dim=n, inputs=[self.x, m, G, eps2, a], device="cpu")
+            for _ in range(steps):
+                wp.launch(
+                    K["kick_drift"], dim=n, inputs=[self.x, self.v, a, half, dt], device="cpu"
+                )
+                wp.launch(K["nbody_accel"], dim=n, inputs=[self.x, m, G, eps2, a], device="cpu")
+                wp.launch(K["kick"], dim=n, inputs=[self.v, a, half], device="cpu")
         elif c.scene == "chain_rk4":
             cmds = self._rk4_commands(dt, g)
             for _ in range(steps):

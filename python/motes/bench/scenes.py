@@ -150,3 +150,36 @@ def ground_response(x, v, f_over_m, dt, restitution):
     vn_new = np.where(rest, 0.0, restitution * approach)
     v[:, 1] = np.where(hit, vn_new, vn)
     x[:, 1] = np.where(d < 0, 0.0, d)
+
+
+def unit_ball(n: int, rng) -> np.ndarray:
+    """``n`` points uniform in the unit ball (rejection from the cube)."""
+    out = np.empty((0, 3))
+    while len(out) < n:
+        x = rng.uniform(-1.0, 1.0, (2 * n, 3))
+        out = np.concatenate([out, x[np.einsum("ij,ij->i", x, x) <= 1.0]])
+    return out[:n]
+
+
+def nbody(dtype: str, n: int = 8192, steps: int = 5) -> Case:
+    """Self-gravitating particles, all pairs.
+
+    ``n`` particles uniform in the unit ball, at rest, masses 1/n; G = 1,
+    softening 1e-2 m; leapfrog (kick-drift-kick, velocity Verlet),
+    dt = 1e-3 s. Throughput counts pair interactions: n² per evaluation of
+    the forces, as many evaluations as each implementation makes.
+    """
+    rng = np.random.default_rng(SEED)
+    x = unit_ball(n, rng)
+    return Case(
+        "nbody",
+        dtype,
+        n,
+        steps,
+        1e-3,
+        params=dict(G=1.0, softening=1e-2, mass=1.0 / n, g=(0.0, 0.0, 0.0)),
+        arrays=dict(x=x, v=np.zeros_like(x)),
+        unit="interactions/s",
+        work=float(n) * n * (steps + 1),  # leapfrog: one evaluation per step, plus the first
+        tolerance=1e-5 if dtype == "float32" else 1e-10,
+    )
