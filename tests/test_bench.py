@@ -82,13 +82,14 @@ def test_numpy_reference_springs_match_motes():
     np.testing.assert_allclose(ps.compute_forces(), ref, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("scene", ["rain", "cloth", "chain_rk4"])
+@pytest.mark.parametrize("scene", ["rain", "cloth", "chain_rk4", "nbody"])
 def test_every_scene_is_bitwise_identical_for_one_and_two_threads(scene):
     """Big enough to take the parallel paths, short enough for a test."""
     small = {
         "rain": lambda: scenes.rain("float64", n=60_000, steps=30),
         "cloth": lambda: scenes.cloth("float32", side=128, steps=20),
         "chain_rk4": lambda: scenes.chain(64, 200),
+        "nbody": lambda: scenes.nbody("float64", n=3000, steps=2),
     }[scene]
     before = motes.get_num_threads()
     try:
@@ -104,6 +105,6 @@ def test_every_scene_is_bitwise_identical_for_one_and_two_threads(scene):
 
 
 def test_quick_cases_are_small():
-    for scene in ("rain", "cloth", "chain_rk4"):
+    for scene in ("rain", "cloth", "chain_rk4", "nbody"):
         for case in cases(scene, quick=True):
             assert case.n * case.steps <= 2_000_000

@@ -1,4 +1,4 @@
-//! Profiling helper: the cloth scene in Rust.
+//! The cloth scene in Rust, for profiling (`cargo run --release --example cloth`).
 use motes_core::prelude::*;
 fn main() {
     let g = 256usize;

@@ -149,9 +149,10 @@ impl<T: Real> NBodyGravity<T> {
                 }
             }
         };
-        crate::parallel::run(n, |split| {
+        // each target costs n pairs: worth splitting from a few hundred
+        crate::parallel::run_above(512, n, |split| {
             if split {
-                let ch = 256; // targets per task: the work is n per target
+                let ch = 256; // targets per task
                 f.par_chunks_mut(ch * D)
                     .enumerate()
                     .for_each(|(k, fc)| targets(k * ch, fc));
@@ -344,7 +345,7 @@ impl<T: Real> NBodyGravity<T> {
             }
         };
         let n = p.len();
-        crate::parallel::run(n, |split| {
+        crate::parallel::run_above(1024, n, |split| {
             if split {
                 let ch = 512;
                 f.par_chunks_mut(ch * D).enumerate().for_each(|(k, fc)| {

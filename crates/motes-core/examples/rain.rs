@@ -1,4 +1,4 @@
-//! Profiling helper: the rain scene in Rust.
+//! The rain scene in Rust, for profiling (`cargo run --release --example rain`).
 use motes_core::prelude::*;
 fn main() {
     let n = 1_000_000;
