@@ -8,8 +8,12 @@ fn main() {
     ps.pin(&[0]).unwrap();
     let mut w = World::new(ps);
     let pairs: Vec<[i64; 2]> = (0..n as i64 - 1).map(|i| [i, i + 1]).collect();
-    w.add_force(Box::new(DampedSprings::new(&pairs, &[2000.0], &[0.05], Some(&[0.05])).unwrap())).unwrap();
-    w.add_force(Box::new(Gravity::new(&[0.0, -9.81, 0.0]).unwrap())).unwrap();
+    w.add_force(Box::new(
+        DampedSprings::new(&pairs, &[2000.0], &[0.05], Some(&[0.05])).unwrap(),
+    ))
+    .unwrap();
+    w.add_force(Box::new(Gravity::new(&[0.0, -9.81, 0.0]).unwrap()))
+        .unwrap();
     for _ in 0..3 {
         let t = std::time::Instant::now();
         w.step(1e-3, IntegratorKind::Rk4, 200_000).unwrap();

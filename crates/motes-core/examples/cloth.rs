@@ -32,7 +32,7 @@ fn main() {
         }
     }
     println!("{} springs", pairs.len());
-    for threads in [1] {
+    for threads in [2] {
         motes_core::set_num_threads(threads).unwrap();
         let mut ps = ParticleSystem::new(3).unwrap();
         ps.add_particles(&x, None, Masses::Uniform(1e-3)).unwrap();

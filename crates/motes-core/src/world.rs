@@ -105,6 +105,10 @@ impl<T: Real> OdeSystem<T> for Dynamics<'_, T> {
 }
 
 impl<T: Real> SecondOrderSystem<T> for Dynamics<'_, T> {
+    fn acceleration_depends_on_velocity(&self) -> bool {
+        self.forces.iter().any(|f| f.depends_on_velocity())
+    }
+
     fn split_state_mut(&mut self) -> (&mut [T], &mut [T]) {
         let (x, v, _, _) = self.p.state_mut();
         (x, v)
@@ -224,7 +228,7 @@ impl<T: Real> World<T> {
             }));
         }
         // the state may have been edited since the last call
-        self.stepper.rk45.invalidate();
+        self.stepper.invalidate();
         if kind == IntegratorKind::SymplecticEuler && self.fusable() {
             return self.step_fused(dt, steps);
         }
@@ -280,7 +284,9 @@ impl<T: Real> World<T> {
                 evaluations: &mut self.evaluations,
             };
             self.stepper.step_second_order(kind, &mut sys, dt)?;
-            self.collide(dt);
+            if self.collide(dt) > 0 {
+                self.stepper.invalidate();
+            }
         }
         // Check
         self.check()

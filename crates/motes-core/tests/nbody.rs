@@ -190,3 +190,40 @@ fn all_pairs_conserves_momentum() {
         assert!((p1[c] - p0[c]).abs() < 1e-14, "{p0:?} -> {p1:?}");
     }
 }
+
+#[test]
+fn verlet_carries_the_acceleration_when_it_ignores_velocity() {
+    // leapfrog: one evaluation a step; a zero drag (velocity-dependent, adds
+    // nothing) forces two, and the bits must not change
+    let (x, m) = ball(500, 3);
+    let run = |with_drag: bool| {
+        let mut ps = ParticleSystem::new(3).unwrap();
+        ps.add_particles(&x, None, Masses::PerParticle(&m)).unwrap();
+        let mut w = World::new(ps);
+        w.add_force(Box::new(
+            NBodyGravity::new(1.0, 1e-2, NBodyMethod::AllPairs).unwrap(),
+        ))
+        .unwrap();
+        if with_drag {
+            w.add_force(Box::new(Drag::new(0.0).unwrap())).unwrap();
+        }
+        w.step(1e-3, IntegratorKind::Verlet, 10).unwrap();
+        w.step(1e-3, IntegratorKind::Verlet, 10).unwrap();
+        let bits: Vec<u64> = w
+            .particles
+            .positions()
+            .iter()
+            .chain(w.particles.velocities())
+            .map(|v| v.to_bits())
+            .collect();
+        (bits, w.evaluations())
+    };
+    let (carried, evals) = run(false);
+    let (plain, evals_plain) = run(true);
+    assert_eq!(carried, plain);
+    assert_eq!(evals_plain, 40);
+    assert_eq!(
+        evals, 22,
+        "one per step, plus one at the start of each call"
+    );
+}

@@ -48,20 +48,37 @@ impl<T: Real> SecondOrderIntegrator<T> for SymplecticEuler<T> {
 
 /// Velocity Verlet (kick–drift–kick):
 /// `v½ = v₀ + dt/2 a(x₀, v₀)`, `x₁ = x₀ + dt v½`, `v₁ = v½ + dt/2 a(x₁, v½)`.
-/// Order 2, two evaluations per step, symplectic for velocity-independent
-/// forces. Velocity-dependent forces (drag, spring damping) see `v½` in the
-/// second kick.
+/// Order 2, symplectic for velocity-independent forces. Velocity-dependent
+/// forces (drag, spring damping) see `v½` in the second kick.
+///
+/// Two evaluations a step; one when the system's acceleration does not
+/// depend on velocity ([`SecondOrderSystem::acceleration_depends_on_velocity`]):
+/// then `a(x₁)` ends one step and starts the next (the leapfrog), unless the
+/// caller changed the state in between and said so with
+/// [`invalidate`](VelocityVerlet::invalidate).
 #[derive(Debug, Default, Clone)]
 pub struct VelocityVerlet<T: Real> {
     a: Vec<T>,
     x0: Vec<T>,
     v0: Vec<T>,
+    /// `a` holds the acceleration at the system's current positions.
+    carried: bool,
+}
+
+impl<T: Real> VelocityVerlet<T> {
+    /// Forgets the carried acceleration (the state was changed from outside).
+    pub fn invalidate(&mut self) {
+        self.carried = false;
+    }
 }
 
 impl<T: Real> SecondOrderIntegrator<T> for VelocityVerlet<T> {
     fn step(&mut self, sys: &mut dyn SecondOrderSystem<T>, dt: T) -> Result<(), OdeError> {
         check_dt(dt)?;
         let h = sys.dim() / 2;
+        if self.a.len() != h {
+            self.carried = false;
+        }
         for buf in [&mut self.a, &mut self.x0, &mut self.v0] {
             ensure_len(buf, h);
         }
@@ -69,7 +86,10 @@ impl<T: Real> SecondOrderIntegrator<T> for VelocityVerlet<T> {
         let half = T::lit(0.5) * dt;
 
         // first kick and drift, keeping a backup to undo a failed second kick
-        sys.acceleration(&mut self.a).map_err(|e| wrap(t0, e))?;
+        if !self.carried || sys.acceleration_depends_on_velocity() {
+            sys.acceleration(&mut self.a).map_err(|e| wrap(t0, e))?;
+        }
+        self.carried = false;
         {
             let (x, v) = sys.split_state_mut();
             self.x0.copy_from_slice(x);
@@ -93,6 +113,7 @@ impl<T: Real> SecondOrderIntegrator<T> for VelocityVerlet<T> {
         for (v, &a) in v.iter_mut().zip(&self.a) {
             *v += half * a;
         }
+        self.carried = true;
         Ok(())
     }
 }

@@ -35,6 +35,13 @@ impl<T: Real> Default for Stepper<T> {
 }
 
 impl<T: Real> Stepper<T> {
+    /// Tells the integrators that carry a derivative from step to step
+    /// (rk45, velocity Verlet) that the state was changed from outside.
+    pub fn invalidate(&mut self) {
+        self.rk45.invalidate();
+        self.verlet.invalidate();
+    }
+
     /// One step of `dt` (s) on a first-order system. rk45 covers `dt` with as
     /// many internal steps as its tolerance needs. The symplectic kinds
     /// refuse with [`OdeError::NeedsSecondOrder`].

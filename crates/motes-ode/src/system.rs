@@ -33,6 +33,14 @@ pub trait SecondOrderSystem<T: Real>: OdeSystem<T> {
     /// Evaluates the acceleration `a = q̈` at the current state into `a`
     /// (length `dim()/2`).
     fn acceleration(&mut self, a: &mut [T]) -> Result<(), DerivativeError>;
+
+    /// Whether the acceleration may depend on `q̇`. When it does not,
+    /// velocity Verlet reuses the acceleration that ended one step as the
+    /// one that starts the next (one evaluation a step instead of two, same
+    /// bits). Conservative default: `true`.
+    fn acceleration_depends_on_velocity(&self) -> bool {
+        true
+    }
 }
 
 /// An integrator for any first-order system.

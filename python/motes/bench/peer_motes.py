@@ -49,10 +49,9 @@ class Runner:
             ps.add_force(motes.Gravity(g=p["g"]))
             ps.add_force(motes.Drag(k=p["k"]))
         elif c.scene == "nbody":
+            # velocity Verlet carries the acceleration over (gravity ignores
+            # velocity): one evaluation a step, plus the first, as leapfrog
             ps.add_force(motes.NBodyGravity(G=p["G"], softening=p["softening"]))
-            # velocity Verlet evaluates twice a step (it does not carry the
-            # acceleration over), so it does more work than leapfrog
-            self.work = float(c.n) ** 2 * 2 * c.steps
         elif c.scene == "chain_rk4":
             ps.pin(a["pinned"])
             ps.add_force(

@@ -96,6 +96,10 @@ impl<T: Real> Force<T> for Attractor<T> {
         "Attractor".into()
     }
 
+    fn depends_on_velocity(&self) -> bool {
+        false
+    }
+
     fn bind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
         check_dim("Attractor center", self.center.len(), p.dim)
     }
@@ -202,6 +206,10 @@ impl<T: Real> Vortex<T> {
 impl<T: Real> Force<T> for Vortex<T> {
     fn name(&self) -> String {
         "Vortex".into()
+    }
+
+    fn depends_on_velocity(&self) -> bool {
+        false
     }
 
     fn bind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {

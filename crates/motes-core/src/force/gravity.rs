@@ -36,6 +36,10 @@ impl<T: Real> Gravity<T> {
 }
 
 impl<T: Real> Force<T> for Gravity<T> {
+    fn depends_on_velocity(&self) -> bool {
+        false
+    }
+
     fn name(&self) -> String {
         "Gravity".into()
     }

@@ -45,6 +45,12 @@ pub trait Force<T: Real>: Send + Sync {
         T::zero()
     }
 
+    /// Whether the force may depend on velocities (drag, damping, user
+    /// callbacks: yes). Conservative default: `true`.
+    fn depends_on_velocity(&self) -> bool {
+        true
+    }
+
     /// The force as a [`LocalForce`], when its value at a particle depends
     /// only on that particle's own state (gravity, drag, fields). The engine
     /// then evaluates it block by block, fused with the integrator update

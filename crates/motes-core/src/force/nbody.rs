@@ -363,6 +363,10 @@ impl<T: Real> NBodyGravity<T> {
 }
 
 impl<T: Real> Force<T> for NBodyGravity<T> {
+    fn depends_on_velocity(&self) -> bool {
+        false
+    }
+
     fn name(&self) -> String {
         "NBodyGravity".into()
     }

@@ -151,6 +151,10 @@ impl<T: Real> Force<T> for DampedSprings<T> {
         "Springs".into()
     }
 
+    fn depends_on_velocity(&self) -> bool {
+        self.damping.iter().any(|&kd| kd != T::zero())
+    }
+
     fn bind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
         let n = p.len();
         let mut pairs = Vec::with_capacity(self.raw_pairs.len());
