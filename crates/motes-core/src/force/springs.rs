@@ -33,6 +33,10 @@ pub struct DampedSprings<T> {
     chunk_springs: Vec<u32>,
     /// Particle count the springs were bound to (their indices are below it).
     bound_n: usize,
+    /// Runs of springs whose ends both advance by one particle from spring
+    /// to spring (a grid row, a chain): `(first spring, count, a₀, b₀)`.
+    /// Their positions are read as contiguous slices instead of gathered.
+    runs: Vec<[usize; 4]>,
     /// Per-spring force on the first particle (N), `m × dim`: the first pass
     /// writes it, the second adds it to the particles.
     per_spring: Vec<T>,
@@ -103,6 +107,7 @@ impl<T: Real> DampedSprings<T> {
             chunk_starts: Vec::new(),
             chunk_springs: Vec::new(),
             bound_n: 0,
+            runs: Vec::new(),
             per_spring: Vec::new(),
         })
     }
@@ -200,6 +205,15 @@ impl<T: Real> Force<T> for DampedSprings<T> {
         self.chunk_starts = starts;
         self.chunk_springs = list;
         self.bound_n = n;
+        // runs: spring s + 1 continues spring s's run when both ends advance by one
+        let mut runs: Vec<[usize; 4]> = Vec::new();
+        for (s, &[a, b]) in pairs.iter().enumerate() {
+            match runs.last_mut() {
+                Some(r) if r[0] + r[1] == s && r[2] + r[1] == a && r[3] + r[1] == b => r[1] += 1,
+                _ => runs.push([s, 1, a, b]),
+            }
+        }
+        self.runs = runs;
         self.pairs = pairs;
         Ok(())
     }
@@ -294,8 +308,87 @@ impl<T: Real> DampedSprings<T> {
     /// formula. A spring whose ends coincide has no direction: `1/|Δx|` is
     /// taken as 0, which makes its force zero (branch-free, so the loop
     /// vectorises).
-    #[allow(unsafe_code)]
     fn spring_forces<const D: usize>(&self, p: &ParticleView<'_, T>, first: usize, out: &mut [T]) {
+        // Measured: for small systems (a chain, a rope) the run kernel is
+        // faster; for large ones the gathering kernel vectorises better over
+        // its long spans. Both compute the same values.
+        const SMALL: usize = 4096;
+        if self.pairs.len() >= SMALL {
+            self.gathered_forces::<D>(p, first, out);
+            return;
+        }
+        let end = first + out.len() / D;
+        let mut r = self.runs.partition_point(|r| r[0] + r[1] <= first);
+        let mut s = first;
+        while s < end {
+            let [start, count, a0, b0] = self.runs[r];
+            let hi = (start + count).min(end);
+            let out = &mut out[(s - first) * D..(hi - first) * D];
+            if count >= 8 {
+                self.run_forces::<D>(p, s, a0 + (s - start), b0 + (s - start), out);
+            } else {
+                self.gathered_forces::<D>(p, s, out);
+            }
+            s = hi;
+            r += 1;
+        }
+    }
+
+    /// [`spring_forces`](Self::spring_forces) of a run: springs
+    /// `first + j` join particles `a + j` and `b + j`.
+    fn run_forces<const D: usize>(
+        &self,
+        p: &ParticleView<'_, T>,
+        first: usize,
+        a: usize,
+        b: usize,
+        out: &mut [T],
+    ) {
+        let rest = self.rest_lengths.as_deref().unwrap_or(&[]);
+        let count = out.len() / D;
+        let (xa, xb) = (&p.x[a * D..(a + count) * D], &p.x[b * D..(b + count) * D]);
+        let (va, vb) = (&p.v[a * D..(a + count) * D], &p.v[b * D..(b + count) * D]);
+        let (ks, kd, r) = (
+            &self.stiffness[first..first + count],
+            &self.damping[first..first + count],
+            &rest[first..first + count],
+        );
+        let ends = xa
+            .chunks_exact(D)
+            .zip(xb.chunks_exact(D))
+            .zip(va.chunks_exact(D).zip(vb.chunks_exact(D)));
+        let params = ks.iter().zip(kd).zip(r);
+        for ((((xa, xb), (va, vb)), ((&ks, &kd), &r)), out) in
+            ends.zip(params).zip(out.chunks_exact_mut(D))
+        {
+            let mut dx = [T::zero(); D];
+            let mut dv = [T::zero(); D];
+            for c in 0..D {
+                dx[c] = xa[c] - xb[c];
+                dv[c] = va[c] - vb[c];
+            }
+            let len = norm(&dx);
+            let inv = if len > T::zero() {
+                T::one() / len
+            } else {
+                T::zero()
+            };
+            let scale = (ks * (len - r) + kd * dot(&dv, &dx) * inv) * inv;
+            for c in 0..D {
+                out[c] = -scale * dx[c];
+            }
+        }
+    }
+
+    /// [`spring_forces`](Self::spring_forces) of springs anywhere, their
+    /// particles gathered by index.
+    #[allow(unsafe_code)]
+    fn gathered_forces<const D: usize>(
+        &self,
+        p: &ParticleView<'_, T>,
+        first: usize,
+        out: &mut [T],
+    ) {
         let rest = self.rest_lengths.as_deref().unwrap_or(&[]);
         let count = out.len() / D;
         let pairs = &self.pairs[first..first + count];
