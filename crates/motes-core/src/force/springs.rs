@@ -42,6 +42,24 @@ pub struct DampedSprings<T> {
     per_spring: Vec<T>,
 }
 
+/// Witkin's damped spring: the force on the first particle (N) into `out`,
+/// from `Δx` (m), `Δv` (m/s), stiffness, damping and rest length. A spring
+/// whose ends coincide has no direction: `1/|Δx|` is taken as 0, which makes
+/// its force zero (branch-free, so the loops around it vectorise).
+#[inline(always)]
+fn witkin<T: Real, const D: usize>(dx: &[T; D], dv: &[T; D], ks: T, kd: T, r: T, out: &mut [T]) {
+    let len = norm(dx);
+    let inv = if len > T::zero() {
+        T::one() / len
+    } else {
+        T::zero()
+    };
+    let scale = (ks * (len - r) + kd * dot(dv, dx) * inv) * inv;
+    for c in 0..D {
+        out[c] = -scale * dx[c];
+    }
+}
+
 /// One value per spring, or one for all.
 fn per_spring<T: Real>(what: &str, values: &[T], m: usize, min: f64) -> Result<Vec<T>, MotesError> {
     let out = match values.len() {
@@ -367,16 +385,7 @@ impl<T: Real> DampedSprings<T> {
                 dx[c] = xa[c] - xb[c];
                 dv[c] = va[c] - vb[c];
             }
-            let len = norm(&dx);
-            let inv = if len > T::zero() {
-                T::one() / len
-            } else {
-                T::zero()
-            };
-            let scale = (ks * (len - r) + kd * dot(&dv, &dx) * inv) * inv;
-            for c in 0..D {
-                out[c] = -scale * dx[c];
-            }
+            witkin(&dx, &dv, ks, kd, r, out);
         }
     }
 
@@ -414,16 +423,7 @@ impl<T: Real> DampedSprings<T> {
                     dv[c] = *p.v.get_unchecked(a * D + c) - *p.v.get_unchecked(b * D + c);
                 }
             }
-            let len = norm(&dx);
-            let inv = if len > T::zero() {
-                T::one() / len
-            } else {
-                T::zero()
-            };
-            let scale = (ks * (len - r) + kd * dot(&dv, &dx) * inv) * inv;
-            for c in 0..D {
-                out[c] = -scale * dx[c];
-            }
+            witkin(&dx, &dv, ks, kd, r, out);
         }
     }
 
