@@ -85,6 +85,20 @@ fn stepping_allocates_nothing_after_warm_up() {
 }
 
 #[test]
+fn nbody_stepping_allocates_nothing_after_warm_up() {
+    use motes_core::{NBodyGravity, NBodyMethod};
+    for method in [NBodyMethod::AllPairs, NBodyMethod::BarnesHut { theta: 0.5 }] {
+        let mut w = busy_world(3);
+        w.add_force(Box::new(NBodyGravity::new(1.0, 1e-2, method).unwrap()))
+            .unwrap();
+        w.step(1e-3, IntegratorKind::Verlet, 2).unwrap();
+        let before = allocations();
+        w.step(1e-3, IntegratorKind::Verlet, 50).unwrap();
+        assert_eq!(allocations() - before, 0, "{method:?}");
+    }
+}
+
+#[test]
 fn flow_stepping_allocates_nothing_after_warm_up() {
     let field = RotationFlow::new(&[0.0, 0.0], &[1.0]).unwrap();
     let mut fs = FlowSystem::new(2, &[1.0, 0.0, 0.0, 2.0], Box::new(field)).unwrap();

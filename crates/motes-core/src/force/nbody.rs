@@ -13,6 +13,9 @@
 //! `s < θ d` — by a point mass at its centre. Cost `n log n`; `θ = 0` opens
 //! every cell and gives the exact sum. The tree is built in particle order
 //! and traversed in child order, so the result does not depend on threads.
+//! After the build the particles are copied out in tree order (leaf by
+//! leaf), and the targets are walked in that order too: neighbours in space
+//! are neighbours in memory, which keeps the walk in cache.
 //!
 //! Both parallelise over targets: each target's force is one thread's sum in
 //! a fixed order, so any thread count gives the same bits.
@@ -49,8 +52,11 @@ struct Cell<T> {
     half: T,
     /// First child cell, or 0 for a leaf; children are `first..first + 2^D`.
     first: u32,
-    /// Leaf: first particle of its list (u32::MAX if empty).
+    /// Leaf: while building, the first particle of its list (u32::MAX if
+    /// empty); once built, where its particles start in tree order.
     head: u32,
+    /// Leaf, once built: how many particles it holds.
+    count: u32,
 }
 
 /// Mutual gravity between all particles of the system.
@@ -62,6 +68,17 @@ pub struct NBodyGravity<T> {
     cells: Vec<Cell<T>>,
     /// Leaf particle lists: `next[i]` follows particle `i`.
     next: Vec<u32>,
+    /// The particles in tree order (leaf by leaf, in child order), their
+    /// positions and masses in that order, and each particle's place in it:
+    /// the traversal reads neighbours from contiguous memory.
+    order: Vec<u32>,
+    rank: Vec<u32>,
+    sorted_x: Vec<T>,
+    sorted_m: Vec<T>,
+    /// Accelerations per unit mass, in tree order.
+    sorted_a: Vec<T>,
+    /// Scratch stack of the depth-first walk.
+    walk: Vec<u32>,
 }
 
 const MAX_DEPTH: usize = 40;
@@ -82,6 +99,12 @@ impl<T: Real> NBodyGravity<T> {
             method,
             cells: Vec::new(),
             next: Vec::new(),
+            order: Vec::new(),
+            rank: Vec::new(),
+            sorted_x: Vec::new(),
+            sorted_m: Vec::new(),
+            sorted_a: Vec::new(),
+            walk: Vec::new(),
         })
     }
 
@@ -194,6 +217,7 @@ impl<T: Real> NBodyGravity<T> {
             half,
             first: 0,
             head: NONE,
+            count: 0,
         });
         // insert in particle order
         for i in 0..n {
@@ -259,6 +283,46 @@ impl<T: Real> NBodyGravity<T> {
                 }
             }
         }
+        self.sort_leaves::<D>(p);
+    }
+
+    /// Lays the particles out in tree order: a depth-first walk in child
+    /// order, each leaf's list in list order (the order the sums use).
+    fn sort_leaves<const D: usize>(&mut self, p: &ParticleView<'_, T>) {
+        let n = p.len();
+        self.order.clear();
+        self.rank.clear();
+        self.rank.resize(n, 0);
+        let mut stack = std::mem::take(&mut self.walk);
+        stack.clear();
+        stack.push(0);
+        while let Some(c) = stack.pop() {
+            let cell = self.cells[c as usize];
+            if cell.first != 0 {
+                for ch in (cell.first..cell.first + (1 << D)).rev() {
+                    stack.push(ch);
+                }
+                continue;
+            }
+            let start = self.order.len() as u32;
+            let mut j = cell.head;
+            while j != NONE {
+                self.rank[j as usize] = self.order.len() as u32;
+                self.order.push(j);
+                j = self.next[j as usize];
+            }
+            let leaf = &mut self.cells[c as usize];
+            leaf.head = start;
+            leaf.count = self.order.len() as u32 - start;
+        }
+        self.walk = stack;
+        self.sorted_x.clear();
+        self.sorted_m.clear();
+        for &j in &self.order {
+            let j = j as usize;
+            self.sorted_x.extend_from_slice(&p.x[j * D..j * D + D]);
+            self.sorted_m.push(p.m[j]);
+        }
     }
 
     fn child_of<const D: usize>(&self, cell: usize, x: &[T; D]) -> usize {
@@ -292,6 +356,7 @@ impl<T: Real> NBodyGravity<T> {
                 half,
                 first: 0,
                 head: NONE,
+                count: 0,
             });
         }
         self.cells[cell].first = first;
@@ -299,10 +364,16 @@ impl<T: Real> NBodyGravity<T> {
 
     fn barnes_hut<const D: usize>(&mut self, p: &ParticleView<'_, T>, f: &mut [T], theta: T) {
         self.build::<D>(p);
+        let n = p.len();
+        let mut sorted_a = std::mem::take(&mut self.sorted_a);
+        sorted_a.clear();
+        sorted_a.resize(n * D, T::zero());
         let this = &*self;
         let theta2 = theta * theta;
-        let target = |i: usize, fi: &mut [T]| {
-            let xi: [T; D] = std::array::from_fn(|c| p.x[i * D + c]);
+        // the acceleration per unit mass of the particle at tree position k
+        let target = |k: usize, acc_out: &mut [T]| {
+            let i = this.order[k];
+            let xi: [T; D] = std::array::from_fn(|c| this.sorted_x[k * D + c]);
             let mut acc = [T::zero(); D];
             let mut stack = [0u32; 8 * MAX_DEPTH + 8];
             let mut top = 1;
@@ -313,13 +384,12 @@ impl<T: Real> NBodyGravity<T> {
                     continue;
                 }
                 if cell.first == 0 {
-                    let mut j = cell.head;
-                    while j != NONE {
-                        if j as usize != i {
-                            let xj: [T; D] = std::array::from_fn(|c| p.x[j as usize * D + c]);
-                            this.pull::<D>(&xi, &xj, p.m[j as usize], &mut acc);
+                    let (start, end) = (cell.head as usize, (cell.head + cell.count) as usize);
+                    for q in start..end {
+                        if this.order[q] != i {
+                            let xj: [T; D] = std::array::from_fn(|c| this.sorted_x[q * D + c]);
+                            this.pull::<D>(&xi, &xj, this.sorted_m[q], &mut acc);
                         }
-                        j = this.next[j as usize];
                     }
                     continue;
                 }
@@ -339,26 +409,41 @@ impl<T: Real> NBodyGravity<T> {
                     }
                 }
             }
-            let mi = p.m[i];
-            for c in 0..D {
-                fi[c] += mi * acc[c];
-            }
+            acc_out.copy_from_slice(&acc);
         };
-        let n = p.len();
         crate::parallel::run_above(1024, n, |split| {
+            let ch = 512;
             if split {
-                let ch = 512;
+                sorted_a
+                    .par_chunks_mut(ch * D)
+                    .enumerate()
+                    .for_each(|(k, out)| {
+                        for (j, a) in out.chunks_exact_mut(D).enumerate() {
+                            target(k * ch + j, a);
+                        }
+                    });
                 f.par_chunks_mut(ch * D).enumerate().for_each(|(k, fc)| {
                     for (j, fi) in fc.chunks_exact_mut(D).enumerate() {
-                        target(k * ch + j, fi);
+                        let i = k * ch + j;
+                        let a = &sorted_a[this.rank[i] as usize * D..][..D];
+                        for c in 0..D {
+                            fi[c] += p.m[i] * a[c];
+                        }
                     }
                 });
             } else {
+                for (k, a) in sorted_a.chunks_exact_mut(D).enumerate() {
+                    target(k, a);
+                }
                 for (i, fi) in f.chunks_exact_mut(D).enumerate() {
-                    target(i, fi);
+                    let a = &sorted_a[this.rank[i] as usize * D..][..D];
+                    for c in 0..D {
+                        fi[c] += p.m[i] * a[c];
+                    }
                 }
             }
         });
+        self.sorted_a = sorted_a;
     }
 }
 
