@@ -43,8 +43,14 @@ fn _motes(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// any count; large systems run faster on more.
 #[pyfunction]
 fn set_num_threads(py: Python<'_>, threads: i64) -> PyResult<()> {
-    let threads = usize::try_from(threads).unwrap_or(0);
-    motes_core::set_num_threads(threads).map_err(|e| errors::to_py(py, e))
+    if threads < 1 {
+        return Err(errors::raise(
+            py,
+            "InputError",
+            format!("threads must be >= 1, got {threads}"),
+        ));
+    }
+    motes_core::set_num_threads(threads as usize).map_err(|e| errors::to_py(py, e))
 }
 
 /// How many threads motes uses: `set_num_threads`, else the

@@ -1,0 +1,52 @@
+"""Thread count: set and read back, bad values refused, the variable checked."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+import motes
+
+
+def test_set_and_get():
+    before = motes.get_num_threads()
+    try:
+        motes.set_num_threads(1)
+        assert motes.get_num_threads() == 1
+        motes.set_num_threads(3)
+        assert motes.get_num_threads() == 3
+    finally:
+        motes.set_num_threads(before)
+
+
+@pytest.mark.parametrize("bad", [0, -3])
+def test_bad_counts(bad):
+    with pytest.raises(motes.InputError, match=f"threads must be >= 1, got {bad}"):
+        motes.set_num_threads(bad)
+    with pytest.raises(TypeError):
+        motes.set_num_threads("two")
+
+
+def run_with(value):
+    env = dict(os.environ, MOTES_NUM_THREADS=value)
+    code = "import motes; print(motes.get_num_threads())"
+    return subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60
+    )
+
+
+def test_the_environment_variable_sets_the_count():
+    r = run_with("1")
+    assert r.returncode == 0 and r.stdout.strip() == "1"
+
+
+def test_a_bad_environment_variable_warns_and_uses_one_thread():
+    r = run_with("lots")
+    assert r.returncode == 0
+    assert "MOTES_NUM_THREADS='lots' is not a whole number >= 1" in r.stderr
+    assert r.stdout.strip() == "1"
+
+
+def test_memory_bandwidth_is_measured():
+    assert motes.memory_bandwidth(n=200_000, repeats=2) > 1e8  # bytes/s
