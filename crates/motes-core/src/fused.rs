@@ -130,13 +130,16 @@ fn step_block<T: Real, const D: usize>(
     colliders: &[Box<dyn Collider<T>>],
     f: &mut [T],
 ) -> Option<usize> {
-    // derivEval: clear, sum every force
-    f.fill(T::zero());
+    // derivEval: clear and sum every force (the first one writes `0 + f`
+    // instead of adding to a cleared block: the same bits, one pass less)
     let view = ParticleView { dim: D, x, v, m, w };
-    for force in forces {
-        if let Some(local) = force.as_local() {
-            local.apply_local(&view, t, f);
-        }
+    let mut local = forces.iter().filter_map(|force| force.as_local());
+    match local.next() {
+        Some(first) => first.assign_local(&view, t, f),
+        None => f.fill(T::zero()),
+    }
+    for force in local {
+        force.apply_local(&view, t, f);
     }
     // symplectic Euler: a = f w; v += dt a; x += dt v
     for (((x, v), &f), &w) in x.iter_mut().zip(v.iter_mut()).zip(f.iter()).zip(wx) {

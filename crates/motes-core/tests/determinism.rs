@@ -125,3 +125,45 @@ fn every_integrator_is_bitwise_identical_across_thread_counts() {
         assert_eq!(run(1), run(2), "{kind}");
     }
 }
+
+#[test]
+fn fused_and_plain_agree_on_signed_zeros() {
+    // a first force of −0 (gravity with −0 components, drag on −0 velocities)
+    // must give 0 + (−0) = +0 in both paths
+    let run = |fused: bool, drag_first: bool| {
+        let n = 3000;
+        let x: Vec<f64> = (0..n * 3).map(|i| uniform(i as u64)).collect();
+        let v: Vec<f64> = (0..n * 3)
+            .map(|i| {
+                if i % 3 == 0 {
+                    -0.0
+                } else {
+                    0.1 * uniform(9 << 40 | i as u64)
+                }
+            })
+            .collect();
+        let mut ps = ParticleSystem::new(3).unwrap();
+        ps.add_particles(&x, Some(&v), Masses::Uniform(1.0))
+            .unwrap();
+        let mut w = World::new(ps);
+        w.set_fused(fused);
+        let gravity = Box::new(Gravity::new(&[-0.0, -9.81, -0.0]).unwrap());
+        let drag = Box::new(Drag::new(0.5).unwrap());
+        if drag_first {
+            w.add_force(drag).unwrap();
+            w.add_force(gravity).unwrap();
+        } else {
+            w.add_force(gravity).unwrap();
+            w.add_force(drag).unwrap();
+        }
+        w.step(1e-3, IntegratorKind::SymplecticEuler, 3).unwrap();
+        bits(&w)
+    };
+    for drag_first in [false, true] {
+        assert_eq!(
+            run(true, drag_first),
+            run(false, drag_first),
+            "drag first: {drag_first}"
+        );
+    }
+}

@@ -41,4 +41,11 @@ impl<T: Real> LocalForce<T> for Drag<T> {
             *f -= k * v;
         }
     }
+
+    fn assign_local(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
+        let k = self.k;
+        for (f, &v) in f.iter_mut().zip(p.v) {
+            *f = T::zero() - k * v;
+        }
+    }
 }

@@ -75,4 +75,19 @@ impl<T: Real> LocalForce<T> for Gravity<T> {
             _ => kernel::<T, 3>(&self.g, p.m, f),
         }
     }
+
+    fn assign_local(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
+        fn kernel<T: Real, const D: usize>(g: &[T], m: &[T], f: &mut [T]) {
+            let g: [T; D] = std::array::from_fn(|c| g[c]);
+            for (f, &m) in f.chunks_exact_mut(D).zip(m) {
+                for c in 0..D {
+                    f[c] = T::zero() + m * g[c];
+                }
+            }
+        }
+        match p.dim {
+            2 => kernel::<T, 2>(&self.g, p.m, f),
+            _ => kernel::<T, 3>(&self.g, p.m, f),
+        }
+    }
 }

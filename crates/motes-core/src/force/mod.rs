@@ -70,6 +70,14 @@ pub trait Force<T: Real>: Send + Sync {
 pub trait LocalForce<T: Real>: Sync {
     /// Adds the force on the particles of `p` (a block) into `f` (N).
     fn apply_local(&self, p: &ParticleView<'_, T>, t: T, f: &mut [T]);
+
+    /// Writes `0 + force` into `f`: what clearing `f` and then
+    /// [`apply_local`](LocalForce::apply_local) give, bit for bit (`0 + x`
+    /// differs from `x` for `x = −0`), without the separate clearing pass.
+    fn assign_local(&self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) {
+        f.fill(T::zero());
+        self.apply_local(p, t, f);
+    }
 }
 
 /// Implements [`Force::apply`] and [`Force::as_local`] of a local force in
