@@ -3,7 +3,7 @@
 //! The force on particle `i` is `f_i = Σ_j G m_i m_j (x_j − x_i) / (|x_j − x_i|² + ε²)^{3/2}`
 //! with gravitational constant `G` and softening length `ε` (m).
 //!
-//! **All pairs** sums every source for every target, in source order, eight
+//! **All pairs** sums every source for every target, in source order, 32
 //! targets at a time so that the compiler vectorises over targets (a sum
 //! over sources would need reassociation, which changes bits). Cost `n²`.
 //!
@@ -145,7 +145,7 @@ impl<T: Real> NBodyGravity<T> {
     }
 
     fn all_pairs<const D: usize>(&self, p: &ParticleView<'_, T>, f: &mut [T]) {
-        const LANES: usize = 8;
+        const LANES: usize = 32;
         let n = p.len();
         let (x, m) = (p.x, p.m);
         let targets = |first: usize, f: &mut [T]| {
