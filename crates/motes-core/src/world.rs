@@ -277,6 +277,13 @@ impl<T: Real> World<T> {
         if kind == IntegratorKind::Rk45 {
             let t_end = self.particles.time() + dt;
             self.adaptive_to(t_end)?;
+        } else if kind == IntegratorKind::SymplecticEuler
+            && self.particles.len() >= crate::parallel::PARALLEL_MIN
+        {
+            self.symplectic_euler_parallel(dt)?;
+            if self.collide(dt) > 0 {
+                self.stepper.invalidate();
+            }
         } else {
             let mut sys = Dynamics {
                 p: &mut self.particles,
@@ -290,6 +297,59 @@ impl<T: Real> World<T> {
         }
         // Check
         self.check()
+    }
+
+    /// Symplectic Euler for a large system whose forces are not all local:
+    /// the forces as usual, then the update `a = f w; v += dt a; x += dt v`
+    /// in parallel chunks — the operations of
+    /// [`SymplecticEuler`](motes_ode::SymplecticEuler), in the same order,
+    /// so the same bits.
+    fn symplectic_euler_parallel(&mut self, dt: T) -> Result<(), MotesError> {
+        use rayon::prelude::*;
+        let t0 = self.particles.time();
+        let mut sys = Dynamics {
+            p: &mut self.particles,
+            forces: &mut self.forces,
+            evaluations: &mut self.evaluations,
+        };
+        // nothing has moved yet when the evaluation fails
+        sys.accumulate().map_err(|e| {
+            MotesError::from(OdeError::Derivative {
+                t: t0.to_f64_lossy(),
+                source: e,
+            })
+        })?;
+        let d = self.particles.dim();
+        let n = self.particles.len();
+        let (x, v, w, f) = self.particles.state_mut();
+        let update = |x: &mut [T], v: &mut [T], w: &[T], f: &[T]| {
+            for (((x, v), f), &w) in x
+                .chunks_exact_mut(d)
+                .zip(v.chunks_exact_mut(d))
+                .zip(f.chunks_exact(d))
+                .zip(w)
+            {
+                for c in 0..d {
+                    let a = f[c] * w;
+                    v[c] += dt * a;
+                    x[c] += dt * v[c];
+                }
+            }
+        };
+        crate::parallel::run(n, |split| {
+            if split {
+                let ch = crate::parallel::CHUNK;
+                x.par_chunks_mut(ch * d)
+                    .zip(v.par_chunks_mut(ch * d))
+                    .zip(w.par_chunks(ch))
+                    .zip(f.par_chunks(ch * d))
+                    .for_each(|(((x, v), w), f)| update(x, v, w, f));
+            } else {
+                update(x, v, w, f);
+            }
+        });
+        self.particles.set_time(t0 + dt);
+        Ok(())
     }
 
     /// Adaptive rk45 steps up to `t_end`, colliders after each.
