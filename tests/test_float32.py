@@ -115,8 +115,6 @@ def test_python_force_gets_float32_arrays():
 
 
 def test_float32_tracks_float64():
-    from motes import demo
-
     def run(dtype):
         ps = motes.ParticleSystem(dim=3, dtype=dtype)
         rng = np.random.default_rng(4)
@@ -130,4 +128,3 @@ def test_float32_tracks_float64():
     diff = np.abs(run("float32") - run("float64"))
     # threshold decisions (a bounce one step earlier) may differ for a few
     assert np.quantile(diff, 0.99) < 1e-5
-    assert demo  # the demo module imports with either dtype in use

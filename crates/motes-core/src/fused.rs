@@ -15,7 +15,6 @@
 //! fusion, for any block size and thread count.
 
 use motes_ode::Real;
-use rayon::prelude::*;
 
 use crate::parallel::{BLOCK, FUSED_CHUNK as CHUNK};
 use crate::{Collider, Force, ParticleView};
@@ -51,23 +50,18 @@ pub(crate) fn run<T: Real>(
             2 => run_chunk::<T, 2>(k * CHUNK, x, v, m, w, t0, dt, steps, forces, colliders),
             _ => run_chunk::<T, 3>(k * CHUNK, x, v, m, w, t0, dt, steps, forces, colliders),
         };
-        if split {
-            x.par_chunks_mut(CHUNK * dim)
-                .zip(v.par_chunks_mut(CHUNK * dim))
-                .zip(m.par_chunks(CHUNK))
-                .zip(w.par_chunks(CHUNK))
-                .enumerate()
-                .map(|(k, (((x, v), m), w))| chunk(k, x, v, m, w))
-                .reduce(|| None, earliest)
-        } else {
-            x.chunks_mut(CHUNK * dim)
-                .zip(v.chunks_mut(CHUNK * dim))
-                .zip(m.chunks(CHUNK))
-                .zip(w.chunks(CHUNK))
-                .enumerate()
-                .map(|(k, (((x, v), m), w))| chunk(k, x, v, m, w))
-                .fold(None, earliest)
-        }
+        crate::parallel::particle_chunks(
+            split,
+            CHUNK,
+            dim,
+            x,
+            v,
+            (m, 1),
+            (w, 1),
+            chunk,
+            None,
+            earliest,
+        )
     })
 }
 

@@ -116,6 +116,44 @@ pub(crate) fn run_above<R: Send>(min: usize, items: usize, f: impl FnOnce(bool) 
     }
 }
 
+/// Two per-particle arrays to write (`d` values a particle) and two to read
+/// (`da` and `db` values a particle), cut into chunks of `chunk` particles;
+/// `op(k, x, v, a, b)` runs on chunk `k`, in parallel when `split` (else in
+/// chunk order on this thread), and the results are combined with `reduce`.
+/// Every particle sees the same operations either way.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn particle_chunks<T: Send + Sync, R: Copy + Send + Sync>(
+    split: bool,
+    chunk: usize,
+    d: usize,
+    x: &mut [T],
+    v: &mut [T],
+    (a, da): (&[T], usize),
+    (b, db): (&[T], usize),
+    op: impl Fn(usize, &mut [T], &mut [T], &[T], &[T]) -> R + Sync + Send,
+    identity: R,
+    reduce: impl Fn(R, R) -> R + Sync + Send,
+) -> R {
+    use rayon::prelude::*;
+    if split {
+        x.par_chunks_mut(chunk * d)
+            .zip(v.par_chunks_mut(chunk * d))
+            .zip(a.par_chunks(chunk * da))
+            .zip(b.par_chunks(chunk * db))
+            .enumerate()
+            .map(|(k, (((x, v), a), b))| op(k, x, v, a, b))
+            .reduce(|| identity, &reduce)
+    } else {
+        x.chunks_mut(chunk * d)
+            .zip(v.chunks_mut(chunk * d))
+            .zip(a.chunks(chunk * da))
+            .zip(b.chunks(chunk * db))
+            .enumerate()
+            .map(|(k, (((x, v), a), b))| op(k, x, v, a, b))
+            .fold(identity, &reduce)
+    }
+}
+
 /// Measures the memory bandwidth (bytes/s) with the STREAM triad
 /// `a = b + 3 c` over three arrays of `n` f64 on the engine's threads, the
 /// best of `repeats` runs; counts 24 bytes per element, as STREAM does.

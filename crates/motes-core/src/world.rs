@@ -305,7 +305,6 @@ impl<T: Real> World<T> {
     /// [`SymplecticEuler`](motes_ode::SymplecticEuler), in the same order,
     /// so the same bits.
     fn symplectic_euler_parallel(&mut self, dt: T) -> Result<(), MotesError> {
-        use rayon::prelude::*;
         let t0 = self.particles.time();
         let mut sys = Dynamics {
             p: &mut self.particles,
@@ -337,16 +336,9 @@ impl<T: Real> World<T> {
             }
         };
         crate::parallel::run(n, |split| {
-            if split {
-                let ch = crate::parallel::CHUNK;
-                x.par_chunks_mut(ch * d)
-                    .zip(v.par_chunks_mut(ch * d))
-                    .zip(w.par_chunks(ch))
-                    .zip(f.par_chunks(ch * d))
-                    .for_each(|(((x, v), w), f)| update(x, v, w, f));
-            } else {
-                update(x, v, w, f);
-            }
+            let ch = crate::parallel::CHUNK;
+            let op = |_, x: &mut [T], v: &mut [T], w: &[T], f: &[T]| update(x, v, w, f);
+            crate::parallel::particle_chunks(split, ch, d, x, v, (w, 1), (f, d), op, (), |_, _| ())
         });
         self.particles.set_time(t0 + dt);
         Ok(())
@@ -389,7 +381,6 @@ impl<T: Real> World<T> {
     /// Colliders act per particle, so large systems resolve in parallel
     /// chunks.
     fn collide(&mut self, dt: T) -> usize {
-        use rayon::prelude::*;
         if self.colliders.is_empty() {
             return 0;
         }
@@ -401,17 +392,11 @@ impl<T: Real> World<T> {
             colliders.iter().map(|c| c.resolve(x, v, w, f, d, dt)).sum()
         };
         crate::parallel::run(n, |split| {
-            if split {
-                let ch = crate::parallel::CHUNK;
-                x.par_chunks_mut(ch * d)
-                    .zip(v.par_chunks_mut(ch * d))
-                    .zip(w.par_chunks(ch))
-                    .zip(f.par_chunks(ch * d))
-                    .map(|(((x, v), w), f)| resolve(x, v, w, f))
-                    .sum()
-            } else {
-                resolve(x, v, w, f)
-            }
+            let ch = crate::parallel::CHUNK;
+            let op = |_, x: &mut [T], v: &mut [T], w: &[T], f: &[T]| resolve(x, v, w, f);
+            crate::parallel::particle_chunks(split, ch, d, x, v, (w, 1), (f, d), op, 0, |a, b| {
+                a + b
+            })
         })
     }
 

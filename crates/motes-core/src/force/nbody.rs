@@ -59,6 +59,21 @@ struct Cell<T> {
     count: u32,
 }
 
+impl<T: Real> Cell<T> {
+    /// An empty leaf centred at `center` (m) with half side `half` (m).
+    fn empty(center: [T; 3], half: T) -> Self {
+        Self {
+            com: [T::zero(); 3],
+            mass: T::zero(),
+            center,
+            half,
+            first: 0,
+            head: NONE,
+            count: 0,
+        }
+    }
+}
+
 /// Mutual gravity between all particles of the system.
 #[derive(Debug, Clone)]
 pub struct NBodyGravity<T> {
@@ -210,15 +225,7 @@ impl<T: Real> NBodyGravity<T> {
             half = half.max(T::lit(0.5) * (hi[c] - lo[c]));
         }
         let half = half * T::lit(1.0001) + T::lit(1e-12);
-        self.cells.push(Cell {
-            com: [T::zero(); 3],
-            mass: T::zero(),
-            center,
-            half,
-            first: 0,
-            head: NONE,
-            count: 0,
-        });
+        self.cells.push(Cell::empty(center, half));
         // insert in particle order
         for i in 0..n {
             let xi: [T; D] = std::array::from_fn(|c| p.x[i * D + c]);
@@ -349,15 +356,7 @@ impl<T: Real> NBodyGravity<T> {
                     *ck - half
                 };
             }
-            self.cells.push(Cell {
-                com: [T::zero(); 3],
-                mass: T::zero(),
-                center,
-                half,
-                first: 0,
-                head: NONE,
-                count: 0,
-            });
+            self.cells.push(Cell::empty(center, half));
         }
         self.cells[cell].first = first;
     }
