@@ -17,7 +17,15 @@ Example::
 Units are SI throughout: metres, seconds, kilograms, newtons.
 """
 
-from motes._errors import ForceError, InputError, MotesError, ParticleIndexError, SolverError
+from motes._errors import (
+    BakeError,
+    ForceError,
+    InputError,
+    MotesError,
+    ParticleIndexError,
+    SceneError,
+    SolverError,
+)
 from motes._motes import (
     INTEGRATORS,
     Attractor,
@@ -63,9 +71,37 @@ def _check_thread_variable() -> None:
 
 _check_thread_variable()
 
+# scenes and bakes import pydantic; load them on first use
+_LAZY = {
+    "Scene": ("motes.scene", "Scene"),
+    "bake": ("motes._bake", "bake"),
+    "resume": ("motes._bake", "resume"),
+    "open_bake": ("motes._bake", "open_bake"),
+    "Bake": ("motes._bake", "Bake"),
+    "export": ("motes._export", "export"),
+}
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        import importlib
+
+        module, attr = _LAZY[name]
+        return getattr(importlib.import_module(module), attr)
+    raise AttributeError(f"module 'motes' has no attribute {name!r}")
+
+
 __all__ = [
     "INTEGRATORS",
     "Attractor",
+    "Bake",
+    "BakeError",
+    "Scene",
+    "SceneError",
+    "bake",
+    "export",
+    "open_bake",
+    "resume",
     "Drag",
     "FlowSystem",
     "ForceError",

@@ -7,6 +7,10 @@ built-in exception fits, the motes class derives from it too, so
 - :class:`InputError` (also ``ValueError``): a bad argument — wrong dimension,
   array shape, non-positive mass, non-finite value, parameter out of range,
   unknown integrator name, ``dt <= 0``.
+- :class:`SceneError` (an ``InputError``): a scene file with problems; it
+  holds every problem found, each with its file, line, column and key path.
+- :class:`BakeError` (an ``InputError``): a bake folder that is missing,
+  corrupted (a checksum that does not match names the frame) or in the way.
 - :class:`ParticleIndexError` (also ``IndexError``): an index that names no
   particle (a spring end, a pin).
 - :class:`ForceError`: a force object or a user callback failed during a step,
@@ -27,6 +31,18 @@ class InputError(MotesError, ValueError):
     """An argument with a wrong shape, range or value."""
 
 
+class SceneError(InputError):
+    """A scene with problems; ``problems`` lists each one (see ``motes.scene``)."""
+
+    def __init__(self, problems: list) -> None:  # list[motes.scene.Problem]
+        self.problems = problems
+        super().__init__("\n".join(str(p) for p in problems))
+
+
+class BakeError(InputError):
+    """A bake folder that cannot be used: missing, corrupted or in the way."""
+
+
 class ParticleIndexError(MotesError, IndexError):
     """An index that names no particle."""
 
@@ -39,4 +55,12 @@ class SolverError(MotesError):
     """The integration could not go on (non-finite state, step underflow)."""
 
 
-__all__ = ["MotesError", "InputError", "ParticleIndexError", "ForceError", "SolverError"]
+__all__ = [
+    "MotesError",
+    "InputError",
+    "SceneError",
+    "BakeError",
+    "ParticleIndexError",
+    "ForceError",
+    "SolverError",
+]

@@ -278,6 +278,10 @@ class ParticleSystem:
         """(n,) whether each particle is pinned."""
     time: float
     """Simulation time (s)."""
+    rk45_step: float | None
+    """The step size (s) rk45 tries first on its next step; None until it has
+    taken one. Saved with the state, it lets an interrupted run go on
+    exactly as if it never stopped."""
     def add_force(self, force: _Force | Callable[[_Forces, _Forces, float], _ArrayLike]) -> int:
         """Adds a force object (or a callable, wrapped as ``ForceField``); returns its index."""
     def add_collider(self, collider: Plane) -> int:
@@ -375,6 +379,8 @@ class FlowSystem:
     def __len__(self) -> int: ...
     positions: npt.NDArray[np.float64]
     time: float
+    rk45_step: float | None
+    """The step size (s) rk45 tries first on its next step; None until it has taken one."""
     def step(
         self,
         dt: float,
@@ -433,4 +439,18 @@ def memory_bandwidth(n: int = 20_000_000, repeats: int = 5) -> float:
 
     The STREAM triad ``a = b + 3 c`` over three arrays of ``n`` float64 on
     motes' threads, best of ``repeats``, counting 24 bytes per element.
+    """
+
+def parse_toml(
+    text: str,
+) -> tuple[
+    dict[str, Any],
+    dict[tuple[str | int, ...], tuple[int, int]],
+    dict[tuple[str | int, ...], tuple[int, int]],
+]:
+    """Parses a TOML document (private; used by ``motes.scene``).
+
+    Returns the document and, for the path of every value and of every key,
+    its 1-based ``(line, column)``. A syntax error raises
+    ``ValueError(message, line, column)``.
     """

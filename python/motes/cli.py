@@ -26,22 +26,64 @@ def _parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser(
         "run",
-        help="run a simulation (with no scene: the built-in default scene)",
+        help="run a scene file, and bake it to disk with --out (no scene: the default scene)",
         description=(
-            "Run the built-in default scene: a spray of particles under gravity and drag "
-            "bouncing on a ground plane, beside a spring chain hanging from a pinned particle."
+            "Run a scene file (TOML or JSON; see docs/scenes.md); with --out, write one frame "
+            "per output time into a bake folder. With no scene, run the built-in default scene: "
+            "a spray of particles under gravity and drag bouncing on a ground plane, beside a "
+            "spring chain hanging from a pinned particle."
         ),
     )
-    run.add_argument("--duration", type=float, default=None, help="simulated time in s (4)")
-    run.add_argument("--dt", type=float, default=None, help="time step in s (0.001)")
+    run.add_argument("scene", nargs="?", help="the scene file (.toml or .json)")
+    run.add_argument("--out", metavar="DIR", help="bake the frames into this folder")
+    run.add_argument("--force", action="store_true", help="replace the bake folder if it exists")
+    run.add_argument(
+        "--resume", metavar="DIR", help="continue an interrupted bake from its last frame"
+    )
+    run.add_argument(
+        "--duration", type=float, default=None, help="default scene: simulated time in s (4)"
+    )
+    run.add_argument("--dt", type=float, default=None, help="default scene: time step in s (0.001)")
     run.add_argument(
         "--integrator",
         default=None,
-        help=f"one of {', '.join(_motes.INTEGRATORS)} (symplectic_euler)",
+        help=f"default scene: one of {', '.join(_motes.INTEGRATORS)} (symplectic_euler)",
     )
-    run.add_argument("--seed", type=int, default=0, help="random seed of the spray (0)")
+    run.add_argument("--seed", type=int, default=None, help="default scene: random seed (0)")
     run.add_argument("--no-progress", action="store_true", help="do not show a progress bar")
     run.set_defaults(func=_run)
+
+    val = sub.add_parser(
+        "validate",
+        help="check scene files and report every problem with its line and column",
+        description="Check scene files; exit 0 when all are valid, 2 when one is not.",
+    )
+    val.add_argument("files", nargs="+", metavar="FILE")
+    val.set_defaults(func=_validate)
+
+    ex = sub.add_parser(
+        "export",
+        help="export a bake to VTK (ParaView), PLY (Blender, MeshLab), CSV or USD",
+        description=(
+            "Export a bake: vtk writes a .vtp per frame and a .pvd series with times into the "
+            "folder PATH; ply a .ply per frame into the folder PATH; csv one file PATH with a row "
+            "per particle and frame; usd one stage PATH (.usda/.usdc/.usd) with time samples "
+            "(needs the usd extra: pip install 'motes[usd]')."
+        ),
+    )
+    ex.add_argument("bake", metavar="BAKE", help="the bake folder")
+    ex.add_argument("--format", required=True, choices=["vtk", "ply", "csv", "usd"])
+    ex.add_argument("--out", required=True, metavar="PATH")
+    ex.add_argument("--force", action="store_true", help="replace PATH if it exists")
+    ex.set_defaults(func=_export)
+
+    sch = sub.add_parser(
+        "schema",
+        help="print the JSON Schema of the scene format (for editors)",
+        description="Print the JSON Schema of the scene format, or its key reference as Markdown.",
+    )
+    sch.add_argument("--markdown", action="store_true", help="the key reference of docs/scenes.md")
+    sch.set_defaults(func=_schema)
 
     from motes import bench
 
@@ -77,7 +119,135 @@ def _bench(args: argparse.Namespace) -> int:
     )
 
 
+def _validate(args: argparse.Namespace) -> int:
+    from motes._errors import SceneError
+    from motes.scene import Scene
+
+    status = EXIT_OK
+    for name in args.files:
+        try:
+            scene = Scene.load(name)
+        except SceneError as e:
+            print(str(e), file=sys.stderr)
+            n = len(e.problems)
+            print(f"{name}: {n} problem{'s' if n != 1 else ''}", file=sys.stderr)
+            status = EXIT_USAGE
+            continue
+        sim = scene.simulation
+        springs = len(scene.springs()) if sim.system == "particles" else 0
+        print(
+            f"{name}: valid ({scene.n_particles} particles, {springs} springs, {sim.frames} frames "
+            f"of {sim.integrator} over {sim.duration:g} s)"
+        )
+    return status
+
+
+def _schema(args: argparse.Namespace) -> int:
+    import json
+
+    from motes import scene
+
+    if args.markdown:
+        print(scene.reference_markdown())
+    else:
+        print(json.dumps(scene.json_schema(), indent=2))
+    return EXIT_OK
+
+
+def _export(args: argparse.Namespace) -> int:
+    from motes import _export as export
+
+    written = export.export(args.bake, args.format, args.out, force=args.force)
+    print(f"motes export: wrote {written}")
+    return EXIT_OK
+
+
+def _progress_bar(disable: bool, total: int, initial: int = 0) -> tuple[object, object]:
+    from tqdm import tqdm
+
+    bar = tqdm(
+        total=total,
+        initial=initial,
+        unit="frame",
+        disable=disable,
+        leave=False,
+        dynamic_ncols=True,
+        file=sys.stderr,
+    )
+
+    def report(p: object) -> None:
+        from motes._bake import Progress
+
+        assert isinstance(p, Progress)
+        rate = p.particle_steps / p.wall if p.wall > 0 else 0.0
+        bar.set_postfix_str(f"t={p.time:.3f} s, {rate:.3g} particle-steps/s", refresh=False)
+        bar.update(p.frame + 1 - bar.n)
+
+    return bar, report
+
+
+def _run_scene(args: argparse.Namespace) -> int:
+    from motes import _bake as bk
+    from motes.scene import Scene
+
+    if args.resume:
+        if args.scene or args.out:
+            raise InputError("--resume DIR takes no scene and no --out: the bake holds its scene")
+        existing = bk.open_bake(args.resume, verify=False)
+        total = existing.manifest["frames_planned"]
+        print(f"motes run: resuming {args.resume} at frame {len(existing)} of {total}")
+        bar, report = _progress_bar(args.no_progress, total, len(existing))
+        start = time.perf_counter()
+        with bar:  # type: ignore[attr-defined]
+            result = bk.resume(args.resume, progress=report)
+        _summary(result, time.perf_counter() - start)
+        return EXIT_OK
+    for name in ("duration", "dt", "integrator", "seed"):
+        if getattr(args, name) is not None:
+            raise InputError(f"--{name} applies to the default scene; set it in the scene file")
+    scene = Scene.load(args.scene)
+    sim = scene.simulation
+    title = scene.model.title or args.scene
+    if args.out is None:
+        system = scene.build()
+        print(f"motes run: {title} ({scene.n_particles} particles, no --out: nothing is written)")
+        bar, report = _progress_bar(args.no_progress, sim.frames)
+        start = time.perf_counter()
+        with bar:  # type: ignore[attr-defined]
+            for k in range(1, sim.frames):
+                duration = k / sim.fps - system.time
+                if sim.integrator == "rk45":
+                    system.advance(duration, "rk45", rtol=sim.rtol, atol=sim.atol)
+                else:
+                    system.advance(duration, sim.integrator, dt=sim.dt)
+                report(bk.Progress(k, sim.frames, system.time, 0, time.perf_counter() - start))
+        print(f"  simulated {system.time:.3f} s in {time.perf_counter() - start:.3f} s")
+        return EXIT_OK
+    bk.check_out(args.out, scene, force=args.force)
+    print(f"motes run: {title} -> {args.out} ({sim.frames} frames, {scene.n_particles} particles)")
+    bar, report = _progress_bar(args.no_progress, sim.frames)
+    start = time.perf_counter()
+    with bar:  # type: ignore[attr-defined]
+        result = bk.bake(scene, args.out, force=args.force, progress=report)
+    _summary(result, time.perf_counter() - start)
+    return EXIT_OK
+
+
+def _summary(result: object, wall: float) -> None:
+    from motes._bake import Bake
+
+    assert isinstance(result, Bake)
+    print(
+        f"  wrote {len(result)} frames to {result.path} (t = {result.times[-1]:.3f} s) "
+        f"in {wall:.2f} s; open it with motes.open_bake({str(result.path)!r})"
+    )
+
+
 def _run(args: argparse.Namespace) -> int:
+    if args.scene or args.resume or args.out:
+        if args.out and not args.scene:
+            raise InputError("--out needs a scene file: motes run SCENE --out DIR")
+        return _run_scene(args)
     from dataclasses import replace
 
     from tqdm import tqdm
@@ -97,7 +267,7 @@ def _run(args: argparse.Namespace) -> int:
             + ", ".join(_motes.INTEGRATORS)
         )
 
-    ps = demo.build(scene, seed=args.seed)
+    ps = demo.build(scene, seed=args.seed if args.seed is not None else 0)
     steps = max(1, round(scene.duration / scene.dt))
     chunk = max(1, steps // 200)
     e0 = ps.energy()
@@ -163,6 +333,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("motes: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except OSError as e:
+        print(f"motes: error: {e}", file=sys.stderr)
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":

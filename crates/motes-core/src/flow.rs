@@ -216,6 +216,20 @@ impl<T: Real> FlowSystem<T> {
     pub fn set_time(&mut self, t: T) {
         self.state.t = t;
     }
+    /// The step size (s) rk45 will try first on its next step, once it has
+    /// taken one. Saved with the state in a checkpoint.
+    pub fn rk45_next_step(&self) -> Option<T> {
+        self.stepper.rk45.next_step_size()
+    }
+
+    /// Restores the step size rk45 tries next (s), from a checkpoint.
+    pub fn set_rk45_next_step(&mut self, h: Option<T>) -> Result<(), MotesError> {
+        self.stepper
+            .rk45
+            .set_next_step_size(h)
+            .map_err(MotesError::Ode)
+    }
+
     /// Sets the tolerances of rk45.
     pub fn set_tolerances(&mut self, rtol: T, atol: T) -> Result<(), MotesError> {
         self.stepper

@@ -173,6 +173,20 @@ impl<T: Real> World<T> {
         self.evaluations
     }
 
+    /// The step size (s) rk45 will try first on its next step, once it has
+    /// taken one. Saved with the state in a checkpoint.
+    pub fn rk45_next_step(&self) -> Option<T> {
+        self.stepper.rk45.next_step_size()
+    }
+
+    /// Restores the step size rk45 tries next (s), from a checkpoint.
+    pub fn set_rk45_next_step(&mut self, h: Option<T>) -> Result<(), MotesError> {
+        self.stepper
+            .rk45
+            .set_next_step_size(h)
+            .map_err(MotesError::Ode)
+    }
+
     /// Sets the tolerances of rk45 (relative, and absolute in m and m/s).
     pub fn set_tolerances(&mut self, rtol: T, atol: T) -> Result<(), MotesError> {
         self.stepper

@@ -139,6 +139,17 @@ impl<T: Real> DormandPrince45<T> {
         self.h_next
     }
 
+    /// Sets the step size the next step will try first (s); `None` lets it
+    /// choose one as for a new problem. With the state, this is all an
+    /// interrupted run needs to go on exactly as if it never stopped.
+    pub fn set_next_step_size(&mut self, h: Option<T>) -> Result<(), OdeError> {
+        if let Some(h) = h {
+            check_dt(h)?;
+        }
+        self.h_next = h;
+        Ok(())
+    }
+
     /// Tells the integrator that the system's state was changed from outside
     /// (a collision, a user edit) so that the cached derivative is stale.
     pub fn invalidate(&mut self) {

@@ -223,6 +223,18 @@ impl PyFlowSystem {
         Ok(())
     }
 
+    /// The step size (s) rk45 tries first on its next step (None until it
+    /// has taken one). Save it with the state to resume a run exactly.
+    #[getter]
+    fn rk45_step(&self) -> Option<f64> {
+        self.inner.rk45_next_step()
+    }
+
+    #[setter]
+    fn set_rk45_step(&mut self, py: Python<'_>, h: Option<f64>) -> PyResult<()> {
+        self.inner.set_rk45_next_step(h).py_err(py)
+    }
+
     /// Advances by `steps` steps of `dt` (s).
     #[pyo3(signature = (dt, integrator="rk4", steps=1, *, rtol=None, atol=None))]
     fn step(

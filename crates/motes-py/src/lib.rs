@@ -3,6 +3,7 @@
 //! valid and every formula is in `motes-core` and `motes-ode`.
 
 mod convert;
+mod document;
 mod errors;
 mod flow;
 mod forces;
@@ -36,6 +37,7 @@ fn _motes(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(set_num_threads, m)?)?;
     m.add_function(wrap_pyfunction!(get_num_threads, m)?)?;
     m.add_function(wrap_pyfunction!(memory_bandwidth, m)?)?;
+    m.add_function(wrap_pyfunction!(document::parse_toml, m)?)?;
     Ok(())
 }
 

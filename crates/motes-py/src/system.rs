@@ -334,6 +334,18 @@ impl PyParticleSystem {
         Ok(())
     }
 
+    /// The step size (s) rk45 tries first on its next step (None until it
+    /// has taken one). Save it with the state to resume a run exactly.
+    #[getter]
+    fn rk45_step(&self) -> Option<f64> {
+        with_world!(self, w => w.rk45_next_step().map(|h| h.to_f64_lossy()))
+    }
+
+    #[setter]
+    fn set_rk45_step(&mut self, py: Python<'_>, h: Option<f64>) -> PyResult<()> {
+        with_world!(mut self, w => w.set_rk45_next_step(h.map(Real::lit)).py_err(py))
+    }
+
     /// Adds a force object (Gravity, Drag, Springs, ForceField, Attractor,
     /// Vortex, or a callable fn(positions, velocities, t) -> forces).
     /// Returns its index.

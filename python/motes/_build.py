@@ -1,0 +1,246 @@
+"""Turns a validated scene into a ready system.
+
+Random placements and velocities come from ``numpy.random.default_rng``
+keyed by ``(seed, index of the set)``: the same scene gives the same system
+bit for bit, and adding a set does not change the others.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from motes import _motes
+from motes import scene as sc
+
+if TYPE_CHECKING:
+    from motes.scene import Scene
+
+STANDARD_GRAVITY = 9.80665  # m/s²
+
+
+def _vec(v: list[float] | None, dim: int, default: float = 0.0) -> np.ndarray:
+    return np.full(dim, default) if v is None else np.asarray(v, dtype=np.float64)
+
+
+def _plane_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = normal / np.linalg.norm(normal)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
+    e1 = np.cross(n, helper)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(n, e1)
+
+
+def _unit_ball(
+    k: int, n: int, rng: np.random.Generator, placement: str, surface: bool
+) -> np.ndarray:
+    """n points in (or on) the k-dimensional unit ball."""
+    if surface:
+        if placement == "jittered":
+            if k == 2:
+                a = (np.arange(n) + rng.random()) * (2 * math.pi / n)
+                return np.stack([np.cos(a), np.sin(a)], axis=1)
+            # a Fibonacci lattice, turned by a random angle
+            i = np.arange(n) + 0.5
+            z = 1 - 2 * i / n
+            a = math.pi * (1 + 5**0.5) * i + rng.random() * 2 * math.pi
+            r = np.sqrt(np.maximum(0.0, 1 - z * z))
+            return np.stack([r * np.cos(a), z, r * np.sin(a)], axis=1)
+        d = rng.normal(size=(n, k))
+        return d / np.linalg.norm(d, axis=1, keepdims=True)
+    if placement == "jittered":
+        m = max(1, math.ceil((n / (math.pi / 4 if k == 2 else math.pi / 6)) ** (1 / k)))
+        while True:
+            c = (np.indices((m,) * k).reshape(k, -1).T + 0.5) * (2 / m) - 1
+            inside = c[np.einsum("ij,ij->i", c, c) <= 1]
+            if len(inside) >= n:
+                break
+            m += 1
+        chosen = np.sort(rng.choice(len(inside), size=n, replace=False))
+        return inside[chosen] + (rng.random((n, k)) - 0.5) * (2 / m)
+    d = rng.normal(size=(n, k))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return d * rng.random((n, 1)) ** (1 / k)
+
+
+def _positions(s: Any, dim: int, rng: np.random.Generator) -> np.ndarray:
+    n = s.size(dim)
+    if isinstance(s, sc.PointsSet):
+        return np.asarray(s.positions, dtype=np.float64)
+    if isinstance(s, sc.GridSet):
+        ids = np.arange(n)
+        coords = []
+        for c in s.counts:
+            coords.append(ids % c)
+            ids = ids // c
+        x = _vec(s.origin, dim) + s.spacing * np.stack(coords, axis=1).astype(np.float64)
+        if s.jitter > 0:
+            x += rng.uniform(-s.jitter, s.jitter, size=(n, dim))
+        return x
+    if isinstance(s, sc.LineSet):
+        t = np.linspace(0.0, 1.0, n)[:, None]
+        a, b = np.asarray(s.start), np.asarray(s.end)
+        return a + t * (b - a)
+    if isinstance(s, sc.BoxSet):
+        lo, hi = np.asarray(s.min), np.asarray(s.max)
+        if s.placement == "random":
+            return lo + (hi - lo) * rng.random((n, dim))
+        m = max(1, math.ceil(n ** (1 / dim) - 1e-9))
+        while m**dim < n:
+            m += 1
+        cells = np.sort(rng.choice(m**dim, size=n, replace=False))
+        coords = []
+        for _ in range(dim):
+            coords.append(cells % m)
+            cells = cells // m
+        u = (np.stack(coords, axis=1) + rng.random((n, dim))) / m
+        return lo + (hi - lo) * u
+    if isinstance(s, sc.BallSet):
+        center = np.asarray(s.center)
+        if dim == 3 and s.shape == "disk":
+            p = _unit_ball(2, n, rng, s.placement, s.surface) * s.radius
+            e1, e2 = _plane_basis(_vec(s.normal, 3) if s.normal else np.array([0.0, 1.0, 0.0]))
+            return center + p[:, :1] * e1 + p[:, 1:] * e2
+        return center + _unit_ball(dim, n, rng, s.placement, s.surface) * s.radius
+    raise AssertionError(f"unknown set {type(s).__name__}")
+
+
+def particle_arrays(scene: Scene) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """(positions, velocities, masses) of each set, in the scene's order."""
+    dim, seed = scene.dim, scene.simulation.seed
+    out = []
+    for i, s in enumerate(scene.model.particles):
+        rng = np.random.default_rng([seed, i])
+        x = _positions(s, dim, rng)
+        n = len(x)
+        if isinstance(s, sc.PointsSet) and s.velocities is not None:
+            v = np.asarray(s.velocities, dtype=np.float64)
+        else:
+            v = np.tile(_vec(s.velocity, dim), (n, 1))
+        if s.velocity_spread > 0:
+            v = v + rng.normal(0.0, s.velocity_spread, size=(n, dim))
+        if isinstance(s, sc.PointsSet) and s.masses is not None:
+            m = np.asarray(s.masses, dtype=np.float64)
+        else:
+            m = np.full(n, s.mass)
+        out.append((x, v, m))
+    return out
+
+
+def _grid_pairs(counts: list[int], g: sc.GridSprings) -> np.ndarray:
+    k = len(counts)
+    ids = np.arange(math.prod(counts)).reshape(counts[::-1])  # ids[z, y, x], x fastest
+    axes = [k - 1 - a for a in range(k)]  # array axis of grid axis a
+    out = []
+
+    def shift(arr: np.ndarray, axis: int, lo: int, hi: int | None) -> np.ndarray:
+        sl = [slice(None)] * k
+        sl[axis] = slice(lo, hi)
+        return arr[tuple(sl)]
+
+    if g.structural:
+        for ax in axes:
+            if ids.shape[ax] > 1:
+                out.append(
+                    np.stack([shift(ids, ax, 0, -1).ravel(), shift(ids, ax, 1, None).ravel()], 1)
+                )
+    if g.shear:
+        for i, a in enumerate(axes):
+            for b in axes[i + 1 :]:
+                if ids.shape[a] > 1 and ids.shape[b] > 1:
+                    p = shift(shift(ids, a, 0, -1), b, 0, -1)
+                    q = shift(shift(ids, a, 1, None), b, 1, None)
+                    r = shift(shift(ids, a, 1, None), b, 0, -1)
+                    s = shift(shift(ids, a, 0, -1), b, 1, None)
+                    out.append(np.stack([p.ravel(), q.ravel()], 1))
+                    out.append(np.stack([r.ravel(), s.ravel()], 1))
+    if g.bend:
+        for ax in axes:
+            if ids.shape[ax] > 2:
+                out.append(
+                    np.stack([shift(ids, ax, 0, -2).ravel(), shift(ids, ax, 2, None).ravel()], 1)
+                )
+    return np.concatenate(out) if out else np.zeros((0, 2), dtype=np.int64)
+
+
+def spring_groups(scene: Scene) -> list[tuple[np.ndarray, Any]]:
+    """(global index pairs, group) of each spring group."""
+    layout = {s.name: s for s in scene.layout()}
+    sets = {s.name: s for s in scene.model.particles}
+    out = []
+    for g in scene.model.springs:
+        a = layout[g.set]
+        if isinstance(g, sc.PairSprings):
+            b = layout[g.to_set] if g.to_set else a
+            p = np.asarray(g.pairs, dtype=np.int64)
+            pairs = np.stack([p[:, 0] % a.count + a.start, p[:, 1] % b.count + b.start], axis=1)
+        elif isinstance(g, sc.ChainSprings):
+            i = np.arange(a.count - 1, dtype=np.int64)
+            pairs = np.stack([i, i + 1], axis=1)
+            if g.closed and a.count > 2:
+                pairs = np.concatenate([pairs, [[a.count - 1, 0]]])
+            pairs = pairs + a.start
+        else:
+            grid = sets[g.set]
+            assert isinstance(grid, sc.GridSet)
+            pairs = _grid_pairs(grid.counts, g).astype(np.int64) + a.start
+        out.append((pairs, g))
+    return out
+
+
+def _force(f: Any, dim: int) -> Any:
+    if isinstance(f, sc.GravityForce):
+        g = f.g if f.g is not None else [0.0, -STANDARD_GRAVITY, 0.0][:dim]
+        return _motes.Gravity(g=g)
+    if isinstance(f, sc.DragForce):
+        return _motes.Drag(k=f.k)
+    if isinstance(f, sc.AttractorForce):
+        return _motes.Attractor(f.center, f.strength, f.falloff, f.softening)
+    if isinstance(f, sc.VortexForce):
+        return _motes.Vortex(f.center, f.axis, f.strength, f.falloff, f.softening)
+    if isinstance(f, sc.NBodyForce):
+        return _motes.NBodyGravity(G=f.G, softening=f.softening, method=f.method, theta=f.theta)
+    raise AssertionError(f"unknown force {type(f).__name__}")
+
+
+def build(scene: Scene) -> Any:
+    model, dim = scene.model, scene.dim
+    arrays = particle_arrays(scene)
+    if model.simulation.system == "flow":
+        x = np.concatenate([a[0] for a in arrays])
+        fl = model.flow
+        if isinstance(fl, sc.UniformFlowField):
+            field: Any = _motes.UniformFlow(fl.velocity)
+        else:
+            assert isinstance(fl, sc.RotationFlowField)
+            field = _motes.RotationFlow(fl.center, fl.angular_velocity)
+        return _motes.FlowSystem(x, field)
+    ps = _motes.ParticleSystem(dim=dim, dtype=model.simulation.dtype)
+    for x, v, m in arrays:
+        ps.add_particles(x, v, masses=m)
+    layout = {s.name: s for s in scene.layout()}
+    for p in model.pins:
+        s = layout[p.set]
+        ps.pin(np.asarray(p.indices, dtype=np.int64) % s.count + s.start)
+    for f in model.forces:
+        ps.add_force(_force(f, dim))
+    for pairs, g in spring_groups(scene):
+        if len(pairs):
+            ps.add_force(
+                _motes.Springs(
+                    pairs, stiffness=g.stiffness, damping=g.damping, rest_lengths=g.rest_length
+                )
+            )
+    for c in model.colliders:
+        ps.add_collider(
+            _motes.Plane(
+                point=c.point,
+                normal=c.normal,
+                restitution=c.restitution,
+                friction=c.friction,
+                epsilon=c.epsilon,
+            )
+        )
+    return ps
