@@ -1,16 +1,44 @@
-"""The README's Python example runs as written."""
+"""The README's examples run as written."""
 
+import os
 import pathlib
 import re
+import shutil
+import subprocess
+import sys
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
-def test_readme_python_example_runs(capsys):
+def _blocks(lang: str) -> list[str]:
     text = (ROOT / "README.md").read_text()
-    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    return re.findall(rf"```{lang}\n(.*?)```", text, flags=re.S)
+
+
+def test_readme_python_example_runs(capsys):
+    blocks = [b for b in _blocks("python") if "ParticleSystem" in b]
     assert blocks, "the README has a Python example"
     assert len(blocks[0].strip().splitlines()) <= 20
     exec(compile(blocks[0], "README.md", "exec"), {})
     out = capsys.readouterr().out
     assert "t = 3.0 s" in out and "Stats(" in out
+
+
+def test_readme_bake_example_runs(tmp_path, monkeypatch, capsys):
+    (command,) = [b for b in _blocks("bash") if "--out cloth.bake" in b]
+    shutil.copytree(ROOT / "scenes", tmp_path / "scenes")
+    argv = command.strip().split()
+    assert argv[:2] == [".venv/bin/motes", "run"]
+    r = subprocess.run(
+        [sys.executable, "-m", "motes", *argv[1:], "--no-progress"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
+    )
+    assert r.returncode == 0, r.stderr
+    (code,) = [b for b in _blocks("python") if "open_bake" in b]
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "README.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert out.strip() == "91 3.0"

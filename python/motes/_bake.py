@@ -64,9 +64,14 @@ class _HashingFile:
 
 
 def _save(path: Path, array: np.ndarray) -> dict[str, Any]:
+    """Writes ``array`` as a .npy file (numpy's own header writer, then the
+    data without a copy) and returns its record with the file's sha256."""
+    array = np.ascontiguousarray(array)
     with open(path, "wb") as f:
         h = _HashingFile(f)
-        np.lib.format.write_array(h, np.ascontiguousarray(array), allow_pickle=False)
+        header = np.lib.format.header_data_from_array_1_0(array)
+        np.lib.format.write_array_header_1_0(h, header)
+        h.write(memoryview(array.reshape(-1)).cast("B") if array.size else b"")
     return {
         "file": path.name,
         "sha256": h.sha.hexdigest(),

@@ -1,6 +1,6 @@
 """Scene documents (TOML or JSON) with the line and column of every key and value.
 
-TOML is parsed by the ``toml`` Rust crate (through ``_motes.parse_toml``),
+TOML is parsed by the ``toml`` Rust crate (through ``_motes._parse_toml``),
 JSON by the standard library; for JSON the places are found by a second walk
 over the text that lets ``json`` itself decode every scalar and string.
 """
@@ -72,7 +72,7 @@ def decode(raw: bytes) -> str:
 
 def parse_toml(text: str, source: str) -> Document:
     try:
-        data, values, keys = _motes.parse_toml(text)
+        data, values, keys = _motes._parse_toml(text)
     except ValueError as e:
         message, line, col = e.args
         raise SyntaxProblem(f"invalid TOML: {message}", line, col) from None

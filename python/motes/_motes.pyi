@@ -31,6 +31,7 @@ __all__ = [
     "set_num_threads",
     "get_num_threads",
     "memory_bandwidth",
+    "_parse_toml",
 ]
 
 __version__: str
@@ -441,7 +442,7 @@ def memory_bandwidth(n: int = 20_000_000, repeats: int = 5) -> float:
     motes' threads, best of ``repeats``, counting 24 bytes per element.
     """
 
-def parse_toml(
+def _parse_toml(
     text: str,
 ) -> tuple[
     dict[str, Any],

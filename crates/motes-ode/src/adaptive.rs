@@ -164,7 +164,13 @@ impl<T: Real> DormandPrince45<T> {
 
     fn ensure_buffers(&mut self, n: usize) {
         if self.y0.len() != n {
-            self.reset();
+            // a system of another size is a new problem; the first one keeps
+            // a step size set before it (a resumed run)
+            if self.y0.is_empty() {
+                self.fsal = false;
+            } else {
+                self.reset();
+            }
         }
         for k in &mut self.k {
             ensure_len(k, n);

@@ -343,3 +343,38 @@ fn f32_path_converges_too() {
     }
     assert!((s.y - (-1.0f32).exp()).abs() < 1e-6);
 }
+
+/// A run cut in two — state, clock and next step size carried to a fresh
+/// integrator — ends with the same bits as a run never cut.
+#[test]
+fn rk45_resumed_from_state_and_step_size_gives_the_same_bits() {
+    let mut whole = Oscillator::new(3.0);
+    let mut dp = DormandPrince45::new(1e-8, 1e-10).unwrap();
+    for k in 1..=10 {
+        dp.invalidate();
+        dp.advance(&mut whole, f64::from(k) * 0.25).unwrap();
+    }
+
+    let mut first = Oscillator::new(3.0);
+    let mut dp1 = DormandPrince45::new(1e-8, 1e-10).unwrap();
+    for k in 1..=4 {
+        dp1.invalidate();
+        dp1.advance(&mut first, f64::from(k) * 0.25).unwrap();
+    }
+    let (q, p, t, h) = (first.q, first.p, first.t, dp1.next_step_size());
+    assert!(h.is_some());
+    let mut second = Oscillator::new(3.0);
+    (second.q, second.p, second.t) = (q, p, t);
+    let mut dp2 = DormandPrince45::new(1e-8, 1e-10).unwrap();
+    dp2.set_next_step_size(h).unwrap();
+    for k in 5..=10 {
+        dp2.invalidate();
+        dp2.advance(&mut second, f64::from(k) * 0.25).unwrap();
+    }
+    assert_eq!(
+        (second.q.to_bits(), second.p.to_bits()),
+        (whole.q.to_bits(), whole.p.to_bits())
+    );
+    assert!(dp2.set_next_step_size(Some(-1.0)).is_err());
+    assert!(dp2.set_next_step_size(Some(f64::NAN)).is_err());
+}

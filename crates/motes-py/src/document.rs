@@ -121,6 +121,7 @@ impl<'py> Walk<'py, '_> {
 /// the same for every key. A syntax error raises `ValueError(message, line,
 /// column)`.
 #[pyfunction]
+#[pyo3(name = "_parse_toml")]
 pub fn parse_toml<'py>(
     py: Python<'py>,
     text: &str,
