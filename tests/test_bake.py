@@ -261,6 +261,20 @@ def test_resume_from_any_frame_gives_the_same_bits(tmp_path, integrator, dtype):
         assert not list((cut / "frames").glob(".*"))
 
 
+def test_a_bake_killed_before_its_first_frame_resumes(tmp_path):
+    full = tmp_path / "full"
+    motes.bake(small(), full)
+    cut = tmp_path / "cut"
+    shutil.copytree(full, cut)
+    for sub in ("frames", "static"):
+        shutil.rmtree(cut / sub)
+    manifest = json.loads((cut / "manifest.json").read_text())
+    manifest.update(status="starting", frames=[], static={})
+    (cut / "manifest.json").write_text(json.dumps(manifest))
+    assert motes.resume(cut).complete
+    same_frames(full, cut)
+
+
 def test_kill_at_random_moments_then_resume_gives_the_same_bits(tmp_path):
     """Kills a real `motes run` with SIGKILL several times, resuming after
     each, and compares the result with a run never interrupted."""
@@ -287,7 +301,7 @@ def test_kill_at_random_moments_then_resume_gives_the_same_bits(tmp_path):
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
         )
-        time.sleep(rng.uniform(0.2, 0.8) * uninterrupted)
+        time.sleep(rng.uniform(0.1, 0.3) * uninterrupted)
         if proc.poll() is None:
             os.kill(proc.pid, signal.SIGKILL)
             kills += 1
@@ -297,7 +311,7 @@ def test_kill_at_random_moments_then_resume_gives_the_same_bits(tmp_path):
             # every frame on disk after a kill is whole and passes its checksum
             partial = motes.open_bake(out)
             assert all(np.isfinite(f.positions).all() for f in partial)
-    assert kills >= 1, "the run ended before it could be killed"
+    assert kills >= 2, "the run ended before it could be killed"
     if (out / "manifest.json").exists():
         r = cli("run", "--resume", out, "--no-progress", timeout=600)
     else:
@@ -324,3 +338,34 @@ def test_resume_takes_no_scene(tmp_path):
     assert r.returncode == 2 and "--resume DIR takes no scene" in r.stderr
     r = cli("run", "--resume", tmp_path / "nothing")
     assert r.returncode == 2 and "no such bake folder" in r.stderr
+
+
+def test_ctrl_c_keeps_the_frames_and_marks_the_bake_interrupted(tmp_path):
+    out = tmp_path / "b"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "motes",
+            "run",
+            ROOT / "scenes" / "vortex.toml",
+            "--out",
+            out,
+            "--no-progress",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    while not (out / "frames" / "000005").exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    if proc.returncode == 0:
+        pytest.skip("the run ended before the signal arrived")
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err
+    b = motes.open_bake(out)
+    assert b.manifest["status"] == "interrupted" and 5 <= len(b) < 151
+    assert len(b.manifest["frames"]) == len(b), "the manifest lists every frame written"
+    assert motes.resume(out).complete

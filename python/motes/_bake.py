@@ -356,7 +356,7 @@ def _prepare_folder(out: Path, force: bool, dry: bool = False) -> None:
     if out.exists():
         if not out.is_dir():
             raise BakeError(f"{out}: exists and is not a folder")
-        entries = list(out.iterdir())
+        entries = [e for e in out.iterdir() if not e.name.startswith(".probe-")]
         if entries:
             if not force:
                 raise BakeError(
@@ -534,17 +534,35 @@ def bake(
     _check_space(out, scene, scene.simulation.frames)
     system = scene.build()
     manifest = _new_manifest(scene, system)
-    (out / "static").mkdir()
+    # the manifest comes first: a folder killed from here on is a bake, which
+    # --resume finishes (or --force replaces)
+    manifest["status"] = "starting"
+    _write_json_atomic(out / MANIFEST, manifest)
+    _start(scene, out, manifest, system, progress)
+    return open_bake(out, verify=False)
+
+
+def _start(
+    scene: Scene,
+    out: Path,
+    manifest: dict[str, Any],
+    system: Any,
+    progress: Callable[[Progress], None] | None,
+) -> None:
+    """Writes the static files and every frame, from frame 0."""
+    for sub in ("static", "frames"):
+        (out / sub).mkdir(exist_ok=True)
     if isinstance(system, _motes.ParticleSystem):
         masses = np.where(system.pinned, np.inf, system.masses)
     else:
         masses = np.zeros(scene.n_particles)
-    manifest["static"]["masses"] = _save(out / "static" / "masses.npy", masses)
-    manifest["static"]["springs"] = _save(out / "static" / "springs.npy", scene.springs())
-    (out / "frames").mkdir()
+    manifest["static"] = {
+        "masses": _save(out / "static" / "masses.npy", masses),
+        "springs": _save(out / "static" / "springs.npy", scene.springs()),
+    }
+    manifest["status"] = "running"
     _write_json_atomic(out / MANIFEST, manifest)
     _run(scene, out, manifest, system, 0, [], progress)
-    return open_bake(out, verify=False)
 
 
 def resume(
@@ -557,8 +575,19 @@ def resume(
     of a run that was never interrupted.
     """
     out = Path(out)
+    manifest = _read_manifest(out)
+    if manifest.get("status") == "starting" or not (out / _frame_dir(0)).is_dir():
+        # killed before its first frame: start it over from its own scene
+        if manifest.get("motes_version") != _motes.__version__:
+            raise BakeError(
+                f"{out}: made by motes {manifest.get('motes_version')}, this is {_motes.__version__}"
+            )
+        for leftover in (out / "frames").glob(".*.partial") if (out / "frames").is_dir() else ():
+            shutil.rmtree(leftover)
+        scene = Bake(out, manifest, []).scene
+        _start(scene, out, manifest, scene.build(), progress)
+        return open_bake(out, verify=False)
     existing = open_bake(out, verify=True)
-    manifest = existing.manifest
     scene = existing.scene
     records = existing._records
     if manifest.get("motes_version") != _motes.__version__:

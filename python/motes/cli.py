@@ -336,6 +336,17 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as e:
         print(f"motes: error: {e}", file=sys.stderr)
         return EXIT_FAILED
+    except Exception as e:  # a bug: say so in one line (MOTES_DEBUG=1 shows the traceback)
+        import os
+
+        if os.environ.get("MOTES_DEBUG"):
+            raise
+        print(
+            f"motes: internal error ({type(e).__name__}: {e}); this is a bug in motes, "
+            "please report it (MOTES_DEBUG=1 shows the traceback)",
+            file=sys.stderr,
+        )
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":
