@@ -23,6 +23,7 @@ __all__ = [
     "Attractor",
     "Vortex",
     "NBodyGravity",
+    "MouseSpring",
     "Plane",
     "FlowSystem",
     "UniformFlow",
@@ -187,6 +188,28 @@ class NBodyGravity:
     ) -> Self: ...
 
 @final
+class MouseSpring:
+    """The mouse spring of Witkin's notes: ``f = −k_s (x − p) − k_d v`` on one
+    particle, toward a point ``p`` that the user drags.
+
+    Args:
+        particle: index of the particle pulled.
+        point: the point (m), 2 or 3 components matching the system.
+        stiffness: ``k_s`` (N/m), >= 0.
+        damping: ``k_d`` (N·s/m), >= 0, against the particle's velocity.
+
+    To move the point, replace the force: ``ps.set_force(i, MouseSpring(...))``.
+    """
+
+    def __new__(
+        cls, particle: int, point: _Vector, stiffness: float = 10.0, damping: float = 0.1
+    ) -> Self: ...
+    @property
+    def particle(self) -> int: ...
+    @property
+    def point(self) -> list[float]: ...
+
+@final
 class Plane:
     """A collision plane through ``point`` with ``normal`` (outside is where it points).
 
@@ -224,7 +247,7 @@ class Plane:
     def distance(self, points: _ArrayLike) -> npt.NDArray[np.float64]:
         """Signed distance (m) of (n, dim) points from the plane; negative behind it."""
 
-_Force = Gravity | Drag | Springs | ForceField | Attractor | Vortex | NBodyGravity
+_Force = Gravity | Drag | Springs | ForceField | Attractor | Vortex | NBodyGravity | MouseSpring
 
 @final
 class ParticleSystem:
@@ -285,8 +308,19 @@ class ParticleSystem:
     exactly as if it never stopped."""
     def add_force(self, force: _Force | Callable[[_Forces, _Forces, float], _ArrayLike]) -> int:
         """Adds a force object (or a callable, wrapped as ``ForceField``); returns its index."""
+    def set_force(
+        self, index: int, force: _Force | Callable[[_Forces, _Forces, float], _ArrayLike]
+    ) -> None:
+        """Replaces the force at ``index`` (for parameters changed while running)."""
+    def remove_force(self, index: int) -> None:
+        """Removes the force at ``index``; the forces after it move down one."""
+    @property
+    def n_forces(self) -> int:
+        """Number of force objects."""
     def add_collider(self, collider: Plane) -> int:
         """Adds a collider; returns its index."""
+    def set_collider(self, index: int, collider: Plane) -> None:
+        """Replaces the collider at ``index``."""
     def step(
         self,
         dt: float,

@@ -48,7 +48,8 @@ pub use collide::{Collider, PlaneCollider};
 pub use error::MotesError;
 pub use flow::{FlowField, FlowSystem, RotationFlow, UniformFlow};
 pub use force::{
-    Attractor, DampedSprings, Drag, Force, Gravity, LocalForce, NBodyGravity, NBodyMethod, Vortex,
+    Attractor, DampedSprings, Drag, Force, Gravity, LocalForce, MouseSpring, NBodyGravity,
+    NBodyMethod, Vortex,
 };
 pub use motes_ode::{AdaptiveStats, IntegratorKind, Real};
 pub use parallel::{num_threads, set_num_threads, threads_from_env, triad_bandwidth};
@@ -59,7 +60,7 @@ pub use world::{Stage, World};
 pub mod prelude {
     pub use crate::{
         Attractor, Collider, DampedSprings, Drag, FlowField, FlowSystem, Force, Gravity,
-        IntegratorKind, Masses, MotesError, ParticleSystem, PlaneCollider, Real, RotationFlow,
-        UniformFlow, Vortex, World,
+        IntegratorKind, Masses, MotesError, MouseSpring, ParticleSystem, PlaneCollider, Real,
+        RotationFlow, UniformFlow, Vortex, World,
     };
 }

@@ -148,6 +148,59 @@ impl<T: Real> World<T> {
         Ok(self.forces.len() - 1)
     }
 
+    /// Replaces the force at `index` with another (checked like a new one),
+    /// for parameters changed while a simulation runs. Returns the old one.
+    pub fn set_force(
+        &mut self,
+        index: usize,
+        mut force: Box<dyn Force<T>>,
+    ) -> Result<Box<dyn Force<T>>, MotesError> {
+        let n = self.forces.len();
+        if index >= n {
+            return Err(MotesError::parameter(
+                "force index",
+                format!("must be below the number of forces ({n})"),
+                index,
+            ));
+        }
+        force.bind(&self.particles.view())?;
+        self.stepper.invalidate();
+        Ok(std::mem::replace(&mut self.forces[index], force))
+    }
+
+    /// Removes and returns the force at `index`; later forces move down one.
+    pub fn remove_force(&mut self, index: usize) -> Result<Box<dyn Force<T>>, MotesError> {
+        let n = self.forces.len();
+        if index >= n {
+            return Err(MotesError::parameter(
+                "force index",
+                format!("must be below the number of forces ({n})"),
+                index,
+            ));
+        }
+        self.stepper.invalidate();
+        Ok(self.forces.remove(index))
+    }
+
+    /// Replaces the collider at `index` (checked like a new one).
+    pub fn set_collider(
+        &mut self,
+        index: usize,
+        mut collider: Box<dyn Collider<T>>,
+    ) -> Result<(), MotesError> {
+        let n = self.colliders.len();
+        if index >= n {
+            return Err(MotesError::parameter(
+                "collider index",
+                format!("must be below the number of colliders ({n})"),
+                index,
+            ));
+        }
+        collider.bind(self.particles.dim())?;
+        self.colliders[index] = collider;
+        Ok(())
+    }
+
     /// Adds a collider after checking its dimension. Returns its index.
     pub fn add_collider(
         &mut self,

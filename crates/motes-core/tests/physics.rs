@@ -388,3 +388,35 @@ fn bad_input_is_refused_with_the_place_named() {
     assert!(Drag::new(-0.1).is_err());
     assert!(Gravity::new(&[0.0, f64::INFINITY]).is_err());
 }
+
+#[test]
+fn mouse_spring_is_a_harmonic_oscillator_about_its_point_and_can_move() {
+    // m x'' = −k (x − p): x(t) = p + (x0 − p) cos ωt, ω = √(k/m)
+    let (m, k) = (0.5_f64, 8.0_f64);
+    let omega = (k / m).sqrt();
+    let mut w = world(2, &[1.0, 0.0, 5.0, 5.0], &[0.0; 4], m);
+    let spring = MouseSpring::new(0, &[0.0, 2.0], k, 0.0).unwrap();
+    let index = w.add_force(Box::new(spring)).unwrap();
+    w.step(1e-4, IntegratorKind::Rk4, 10_000).unwrap();
+    let c = (omega * 1.0).cos();
+    let x = w.particles.positions();
+    assert!((x[0] - c).abs() < 1e-9 && (x[1] - (2.0 - 2.0 * c)).abs() < 1e-9);
+    assert_eq!(&x[2..], &[5.0, 5.0], "the other particle feels nothing");
+
+    // drag the point: replace the force; then release it
+    let moved = MouseSpring::new(0, &[10.0, 0.0], k, 1.0).unwrap();
+    w.set_force(index, Box::new(moved)).unwrap();
+    w.step(1e-3, IntegratorKind::Rk4, 20_000).unwrap();
+    let x = w.particles.positions();
+    assert!(
+        (x[0] - 10.0).abs() < 1e-3 && x[1].abs() < 1e-3,
+        "damped onto the point"
+    );
+    w.remove_force(index).unwrap();
+    assert!(w.forces().is_empty());
+    assert!(
+        w.remove_force(0).is_err() && w.set_force(3, Box::new(Drag::new(0.1).unwrap())).is_err()
+    );
+    let bad = MouseSpring::new(7, &[0.0, 0.0], k, 0.0).unwrap();
+    assert!(w.add_force(Box::new(bad)).is_err(), "no particle 7");
+}

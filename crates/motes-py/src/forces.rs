@@ -3,8 +3,8 @@
 //! is made; `ParticleSystem.add_force` hands a copy to the engine.
 
 use motes_core::{
-    Attractor, Collider, DampedSprings, Drag, Force, Gravity, MotesError, NBodyGravity,
-    NBodyMethod, ParticleView, PlaneCollider, Vortex,
+    Attractor, Collider, DampedSprings, Drag, Force, Gravity, MotesError, MouseSpring,
+    NBodyGravity, NBodyMethod, ParticleView, PlaneCollider, Vortex,
 };
 use numpy::PyArrayMethods;
 use pyo3::exceptions::PyTypeError;
@@ -72,6 +72,51 @@ impl PyDrag {
 
     fn __repr__(&self) -> String {
         format!("Drag(k={})", self.inner.k)
+    }
+}
+
+/// The mouse spring: `f = −k_s (x − p) − k_d v` on one particle, toward a
+/// point p (m) the user drags.
+#[pyclass(name = "MouseSpring", module = "motes", frozen, from_py_object)]
+#[derive(Clone)]
+pub struct PyMouseSpring {
+    pub inner: MouseSpring<f64>,
+}
+
+#[pymethods]
+impl PyMouseSpring {
+    #[new]
+    #[pyo3(signature = (particle, point, stiffness=10.0, damping=0.1))]
+    fn new(
+        py: Python<'_>,
+        particle: usize,
+        point: &Bound<'_, PyAny>,
+        stiffness: f64,
+        damping: f64,
+    ) -> PyResult<Self> {
+        let p = vector(point, "MouseSpring point")?;
+        Ok(Self {
+            inner: MouseSpring::new(particle, &p, stiffness, damping).py_err(py)?,
+        })
+    }
+
+    /// The particle pulled.
+    #[getter]
+    fn particle(&self) -> usize {
+        self.inner.particle
+    }
+
+    /// The point it is pulled toward (m).
+    #[getter]
+    fn point(&self) -> Vec<f64> {
+        self.inner.point.clone()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "MouseSpring(particle={}, point={:?}, stiffness={}, damping={})",
+            self.inner.particle, self.inner.point, self.inner.stiffness, self.inner.damping
+        )
     }
 }
 
@@ -288,6 +333,8 @@ pub fn build_force<T: Float>(
         plain(Box::new(v.inner.cast::<T>().py_err(py)?))
     } else if let Ok(nb) = force.extract::<PyNBodyGravity>() {
         plain(Box::new(nb.inner.cast::<T>().py_err(py)?))
+    } else if let Ok(m) = force.extract::<PyMouseSpring>() {
+        plain(Box::new(m.inner.cast::<T>().py_err(py)?))
     } else if let Ok(f) = force.cast::<PyForceField>() {
         let f = f.get();
         Built {
@@ -307,7 +354,7 @@ pub fn build_force<T: Float>(
         }
     } else {
         return Err(PyTypeError::new_err(format!(
-            "add_force takes Gravity, Drag, Springs, ForceField, Attractor, Vortex, NBodyGravity or a callable, got {}",
+            "add_force takes Gravity, Drag, Springs, ForceField, Attractor, Vortex, NBodyGravity, MouseSpring or a callable, got {}",
             type_name(force)
         )));
     })

@@ -29,6 +29,7 @@ fn _motes(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<forces::PyAttractor>()?;
     m.add_class::<forces::PyVortex>()?;
     m.add_class::<forces::PyNBodyGravity>()?;
+    m.add_class::<forces::PyMouseSpring>()?;
     m.add_class::<forces::PyPlane>()?;
     m.add_class::<flow::PyFlowSystem>()?;
     m.add_class::<flow::PyUniformFlow>()?;

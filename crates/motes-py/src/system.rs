@@ -88,6 +88,15 @@ pub struct PyParticleSystem {
     /// Whether a Python callback is among the forces: then steps keep the GIL.
     has_callbacks: bool,
     springs: u64,
+    /// Per force: the springs it adds and whether it calls back into Python.
+    kinds: Vec<(u64, bool)>,
+}
+
+impl PyParticleSystem {
+    fn recount(&mut self) {
+        self.springs = self.kinds.iter().map(|k| k.0).sum();
+        self.has_callbacks = self.kinds.iter().any(|k| k.1);
+    }
 }
 
 /// Runs `f` on `world` with panics turned into exceptions, releasing the GIL
@@ -199,6 +208,7 @@ impl PyParticleSystem {
             world,
             has_callbacks: false,
             springs: 0,
+            kinds: Vec::new(),
         })
     }
 
@@ -356,9 +366,56 @@ impl PyParticleSystem {
             let (springs, callback) = (built.springs, built.callback);
             (w.add_force(built.force).py_err(py)?, springs, callback)
         });
-        self.springs += springs;
-        self.has_callbacks |= callback;
+        self.kinds.push((springs, callback));
+        self.recount();
         Ok(index)
+    }
+
+    /// Replaces the force at `index` with another (any force object), for
+    /// parameters changed while the simulation runs.
+    fn set_force(
+        &mut self,
+        py: Python<'_>,
+        index: usize,
+        force: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let d = self.dim();
+        let (springs, callback) = with_world!(mut self, w => {
+            let built = build_force(py, force, d)?;
+            let (springs, callback) = (built.springs, built.callback);
+            w.set_force(index, built.force).py_err(py)?;
+            (springs, callback)
+        });
+        self.kinds[index] = (springs, callback);
+        self.recount();
+        Ok(())
+    }
+
+    /// Removes the force at `index`; the forces after it move down one.
+    fn remove_force(&mut self, py: Python<'_>, index: usize) -> PyResult<()> {
+        with_world!(mut self, w => w.remove_force(index).py_err(py).map(drop))?;
+        self.kinds.remove(index);
+        self.recount();
+        Ok(())
+    }
+
+    /// Number of force objects.
+    #[getter]
+    fn n_forces(&self) -> usize {
+        self.kinds.len()
+    }
+
+    /// Replaces the collider at `index` with another.
+    fn set_collider(
+        &mut self,
+        py: Python<'_>,
+        index: usize,
+        collider: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        with_world!(mut self, w => {
+            let c = build_collider(py, collider)?;
+            w.set_collider(index, c).py_err(py)
+        })
     }
 
     /// Adds a collider (Plane). Returns its index.

@@ -8,12 +8,14 @@
 mod drag;
 mod fields;
 mod gravity;
+mod mouse;
 mod nbody;
 mod springs;
 
 pub use drag::Drag;
 pub use fields::{Attractor, Vortex};
 pub use gravity::Gravity;
+pub use mouse::MouseSpring;
 pub use nbody::{NBodyGravity, NBodyMethod};
 pub use springs::DampedSprings;
 

@@ -1,0 +1,88 @@
+//! The lecture's mouse spring: a damped spring from one particle to a point
+//! that the user drags.
+
+use motes_ode::Real;
+
+use crate::math::{check_at_least, check_vector};
+use crate::{Force, MotesError, ParticleView};
+
+/// A zero-length damped spring pulling one particle toward a point:
+/// `f = −k_s (x − p) − k_d v` on that particle alone (N), nothing on the
+/// others. The interaction of Witkin's notes: grab a particle, drag the
+/// point, release. Changing the point means replacing the force
+/// ([`World::set_force`](crate::World::set_force)); it is cheap.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MouseSpring<T> {
+    /// The particle pulled.
+    pub particle: usize,
+    /// The point it is pulled toward (m).
+    pub point: Vec<T>,
+    /// Stiffness `k_s` (N/m), ≥ 0.
+    pub stiffness: T,
+    /// Damping `k_d` (N·s/m), ≥ 0, against the particle's own velocity.
+    pub damping: T,
+}
+
+impl<T: Real> MouseSpring<T> {
+    /// A mouse spring on `particle` toward `point` (m).
+    pub fn new(particle: usize, point: &[T], stiffness: T, damping: T) -> Result<Self, MotesError> {
+        check_vector("MouseSpring point", point)?;
+        check_at_least("MouseSpring stiffness", stiffness, 0.0)?;
+        check_at_least("MouseSpring damping", damping, 0.0)?;
+        Ok(Self {
+            particle,
+            point: point.to_vec(),
+            stiffness,
+            damping,
+        })
+    }
+
+    /// The same force in another float type (checked again there).
+    pub fn cast<U: Real>(&self) -> Result<MouseSpring<U>, MotesError> {
+        MouseSpring::new(
+            self.particle,
+            &crate::math::cast_all(&self.point),
+            crate::math::cast(self.stiffness),
+            crate::math::cast(self.damping),
+        )
+    }
+}
+
+impl<T: Real> Force<T> for MouseSpring<T> {
+    fn name(&self) -> String {
+        "MouseSpring".into()
+    }
+
+    fn bind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
+        crate::math::check_dim("MouseSpring point", self.point.len(), p.dim)?;
+        if self.particle >= p.len() {
+            return Err(MotesError::IndexOutOfRange {
+                what: "MouseSpring particle".into(),
+                index: self.particle as i64,
+                len: p.len(),
+            });
+        }
+        Ok(())
+    }
+
+    fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
+        let d = p.dim;
+        let i = self.particle;
+        for k in 0..d {
+            let x = p.x[i * d + k];
+            let v = p.v[i * d + k];
+            f[i * d + k] -= self.stiffness * (x - self.point[k]) + self.damping * v;
+        }
+        Ok(())
+    }
+
+    fn potential_energy(&self, p: &ParticleView<'_, T>) -> T {
+        let d = p.dim;
+        let mut e = T::zero();
+        for k in 0..d {
+            let dx = p.x[self.particle * d + k] - self.point[k];
+            e += dx * dx;
+        }
+        T::lit(0.5) * self.stiffness * e
+    }
+}
