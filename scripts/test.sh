@@ -6,7 +6,7 @@ cd "$(dirname "$0")/.."
 
 if [ ! -x .venv/bin/python ]; then
     echo "scripts/test.sh: no .venv here; run the README's set-up command first:" >&2
-    echo "  python3 -m venv .venv && .venv/bin/pip install -e \".[test]\" && .venv/bin/motes run" >&2
+    echo "  python3 -m venv .venv && .venv/bin/pip install -e \".[test]\" && (cd web && npm ci && npm run build) && .venv/bin/motes run" >&2
     exit 2
 fi
 
@@ -17,6 +17,9 @@ cargo fmt --all --check
 cargo clippy --workspace --all-targets --locked -- -D warnings
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 cargo test --locked
+
+step "Web: the viewer's page from this tree (type checks, build), its unit tests"
+(cd web && npm ci --no-audit --no-fund --loglevel=error && npm run build && npm test)
 
 step "Python: rebuild the extension from this tree"
 .venv/bin/pip install --quiet --editable ".[test]"

@@ -80,6 +80,7 @@ _LAZY = {
     "open_bake": ("motes._bake", "open_bake"),
     "Bake": ("motes._bake", "Bake"),
     "export": ("motes._export", "export"),
+    "view": ("motes._viewer", "view"),
 }
 
 
@@ -103,6 +104,7 @@ __all__ = [
     "export",
     "open_bake",
     "resume",
+    "view",
     "Drag",
     "FlowSystem",
     "ForceError",

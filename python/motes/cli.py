@@ -77,6 +77,29 @@ def _parser() -> argparse.ArgumentParser:
     ex.add_argument("--force", action="store_true", help="replace PATH if it exists")
     ex.set_defaults(func=_export)
 
+    vw = sub.add_parser(
+        "view",
+        help="watch a bake in the browser, or a live scene you can poke (--live)",
+        description=(
+            "Serve the browser viewer on this machine (127.0.0.1, a free port) and open it. "
+            "motes view BAKE plays a bake; motes view SCENE --live runs the scene and lets you "
+            "pause, step, reset, change its parameters and drag particles with the mouse spring. "
+            "Ctrl-C stops the server."
+        ),
+    )
+    vw.add_argument(
+        "target", metavar="BAKE_OR_SCENE", help="a bake folder, or a scene file with --live"
+    )
+    vw.add_argument("--live", action="store_true", help="run the scene on the server and stream it")
+    vw.add_argument(
+        "--host", default="127.0.0.1", help="address to listen on (127.0.0.1: this machine only)"
+    )
+    vw.add_argument("--port", type=int, default=0, help="port (0: a free one)")
+    vw.add_argument(
+        "--no-browser", action="store_true", help="print the URL, do not open a browser"
+    )
+    vw.set_defaults(func=_view)
+
     sch = sub.add_parser(
         "schema",
         help="print the JSON Schema of the scene format (for editors)",
@@ -140,6 +163,28 @@ def _validate(args: argparse.Namespace) -> int:
             f"of {sim.integrator} over {sim.duration:g} s)"
         )
     return status
+
+
+def _view(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from motes import _viewer
+
+    if not 0 <= args.port <= 65535:
+        raise InputError(f"--port must be in [0, 65535], got {args.port}")
+    target = Path(args.target)
+    if args.live:
+        if target.is_dir():
+            raise InputError(f"{target} is a bake; --live runs a scene file (motes view {target})")
+        _viewer.serve_scene(str(target), args.host, args.port, not args.no_browser)
+    else:
+        if target.is_file():
+            raise InputError(
+                f"{target} is a scene: watch it live with `motes view {target} --live`, "
+                f"or bake it first with `motes run {target} --out DIR`"
+            )
+        _viewer.serve_bake(str(target), args.host, args.port, not args.no_browser)
+    return EXIT_OK
 
 
 def _schema(args: argparse.Namespace) -> int:

@@ -1,0 +1,469 @@
+"""The viewer: its server (formats, commands, routes, WebSocket) and, end to
+end, Debian's headless Chromium driven by Playwright against a real server."""
+
+from __future__ import annotations
+
+import http.client
+import json
+import math
+import os
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from websockets.sync.client import connect
+
+import motes
+from motes import _viewer
+from motes._viewer import CommandError, parse_command
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM = os.environ.get("MOTES_CHROMIUM", "/usr/bin/chromium")
+BROWSER_ARGS = _viewer.CHROMIUM_ARGS
+BACKGROUND = (0x15, 0x17, 0x1C)
+
+pytestmark = pytest.mark.skipif(
+    not (ROOT / "python" / "motes" / "_web" / "index.html").exists(),
+    reason="the viewer's page is not built (npm ci && npm run build in web/)",
+)
+
+FIELD = """
+title = "a field of particles"
+[simulation]
+integrator = "symplectic_euler"
+dt = 1e-3
+duration = 1.0
+fps = 30
+[[particles]]
+name = "field"
+shape = "grid"
+origin = [-0.5, 0.0, -0.5]
+counts = [6, 1, 6]
+spacing = 0.2
+mass = 0.1
+particle_radius = 0.03
+[[forces]]
+type = "drag"
+k = 0.5
+[[colliders]]
+type = "plane"
+point = [0, -0.5, 0]
+normal = [0, 1, 0]
+"""
+
+
+@pytest.fixture(scope="module")
+def cloth_bake(tmp_path_factory):
+    text = (ROOT / "scenes" / "cloth.toml").read_text()
+    text = text.replace("counts = [48, 1, 48]", "counts = [16, 1, 16]").replace(
+        "indices = [0, 47]", "indices = [0, 15]"
+    )
+    text = text.replace("spacing = 0.02", "spacing = 0.06").replace(
+        "duration = 3.0", "duration = 1.0"
+    )
+    return motes.bake(motes.Scene.from_toml(text), tmp_path_factory.mktemp("view") / "cloth.bake")
+
+
+@pytest.fixture
+def bake_server(cloth_bake):
+    server = _viewer.Server(_viewer.BakeSession(cloth_bake)).start()
+    yield server
+    server.stop()
+
+
+@pytest.fixture
+def live_server():
+    scene = motes.Scene.from_toml(FIELD, source="field.toml")
+    server = _viewer.Server(_viewer.live_session_for_scene(scene)).start()
+    yield server
+    server.stop()
+
+
+# -- formats -------------------------------------------------------------------
+
+
+def test_frame_bytes_follow_the_documented_layout():
+    x = np.arange(12, dtype=np.float64).reshape(4, 3) / 7
+    v = -x
+    data = _viewer.frame_bytes(5, 0.25, x, v)
+    magic, version, index, n, dim, flags, t = struct.unpack_from("<4sIIIIId", data)
+    assert (magic, version, index, n, dim, flags, t) == (b"MOTF", 1, 5, 4, 3, 1, 0.25)
+    body = np.frombuffer(data, dtype="<f4", offset=32)
+    assert np.array_equal(body[:12], x.ravel().astype(np.float32))
+    assert np.array_equal(body[12:], v.ravel().astype(np.float32))
+    assert len(_viewer.frame_bytes(0, 0.0, x[:, :2], None)) == 32 + 4 * 8
+
+
+def test_topology_bytes():
+    data = _viewer.topology_bytes(5, np.array([[0, 1], [3, 4]]))
+    assert struct.unpack_from("<4sIII", data) == (b"MOTT", 1, 5, 2)
+    assert np.frombuffer(data, dtype="<u4", offset=16).tolist() == [0, 1, 3, 4]
+
+
+# -- commands ------------------------------------------------------------------
+
+PARAMS = {
+    "forces.0.k": {"kind": "number", "label": "drag: k", "min": 0.0, "max": 10.0},
+    "simulation.dt": {"kind": "number", "label": "dt", "min": 1e-7, "max": 0.1, "positive": True},
+    "simulation.integrator": {
+        "kind": "choice",
+        "label": "integrator",
+        "choices": ["rk4", "verlet"],
+    },
+    "forces.1.g": {"kind": "vector", "label": "g"},
+}
+
+
+def cmd(m):
+    return parse_command(m if isinstance(m, (str, bytes)) else json.dumps(m), 10, 3, PARAMS)
+
+
+def test_valid_commands_pass():
+    assert cmd({"type": "pause"}) == {"type": "pause"}
+    assert cmd({"type": "grab", "particle": 9, "point": [0, 1, 2.5]}) == {
+        "type": "grab",
+        "particle": 9,
+        "point": [0.0, 1.0, 2.5],
+    }
+    assert cmd({"type": "set", "key": "forces.0.k", "value": 2})["value"] == 2.0
+    assert cmd({"type": "set", "key": "simulation.integrator", "value": "rk4"})["value"] == "rk4"
+    assert cmd({"type": "set", "key": "forces.1.g", "value": [0, -1, 0]})["value"] == [
+        0.0,
+        -1.0,
+        0.0,
+    ]
+
+
+@pytest.mark.parametrize(
+    "message,why",
+    [
+        ("x" * 5000, "longer than"),
+        ("{not json", "not JSON"),
+        ("[1, 2]", "JSON object"),
+        (b"\x00\x01", "not binary"),
+        ({"type": "explode"}, "unknown command type"),
+        ({"type": "pause", "now": True}, "unknown field"),
+        ({"type": "grab", "point": [0, 0, 0]}, "missing field 'particle'"),
+        ({"type": "grab", "particle": 10, "point": [0, 0, 0]}, "index in [0, 10)"),
+        ({"type": "grab", "particle": -1, "point": [0, 0, 0]}, "index"),
+        ({"type": "grab", "particle": True, "point": [0, 0, 0]}, "index"),
+        ({"type": "grab", "particle": 1.5, "point": [0, 0, 0]}, "index"),
+        ({"type": "drag", "point": [0, 0]}, "list of 3 numbers"),
+        ({"type": "drag", "point": [0, "a", 0]}, "finite number"),
+        ('{"type": "drag", "point": [0, NaN, 0]}', "finite number"),
+        ({"type": "set", "key": "forces.7.k", "value": 1}, "unknown parameter"),
+        ({"type": "set", "key": "forces.0.k", "value": -1}, "must be in [0.0, 10.0]"),
+        ({"type": "set", "key": "forces.0.k", "value": "1"}, "finite number"),
+        ({"type": "set", "key": "simulation.dt", "value": 0}, "must be in"),
+        ({"type": "set", "key": "simulation.integrator", "value": "magic"}, "expected one of"),
+    ],
+)
+def test_malformed_commands_are_refused_with_a_reason(message, why):
+    with pytest.raises(
+        CommandError, match=why.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")
+    ):
+        cmd(message)
+
+
+# -- routes --------------------------------------------------------------------
+
+
+def _get(server, path):
+    conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=10)
+    conn.request("GET", path)  # sent as written: no client-side clean-up of ../
+    r = conn.getresponse()
+    body = r.read()
+    conn.close()
+    return r.status, body
+
+
+def test_bake_routes_serve_info_topology_and_frames(bake_server, cloth_bake):
+    status, body = _get(bake_server, "/api/info")
+    info = json.loads(body)
+    assert status == 200 and info["mode"] == "bake" and info["frames"] == len(cloth_bake)
+    assert info["colliders"][0]["normal"] == [0.0, 1.0, 0.0]
+    status, body = _get(bake_server, "/api/topology")
+    assert struct.unpack_from("<4sIII", body)[3] == len(cloth_bake.springs)
+    status, body = _get(bake_server, "/api/frames/7")
+    assert status == 200
+    x = np.frombuffer(body, dtype="<f4", offset=32, count=cloth_bake.n * 3).reshape(-1, 3)
+    assert np.array_equal(x, cloth_bake[7].positions.astype(np.float32))
+    assert _get(bake_server, f"/api/frames/{len(cloth_bake)}")[0] == 404
+    assert _get(bake_server, "/")[0] == 200
+
+
+@pytest.mark.parametrize(
+    "path",
+    [
+        "/../manifest.json",
+        "/assets/../../_bake.py",
+        "/assets/../../../pyproject.toml",
+        "/assets/%2e%2e/%2e%2e/_bake.py",
+        "/assets/..%2f..%2f_bake.py",
+        "/etc/passwd",
+        "/assets//etc/passwd",
+        "/api/frames/-1",
+        "/api/frames/../../manifest.json",
+    ],
+)
+def test_paths_out_of_the_page_get_404(bake_server, path):
+    status, body = _get(bake_server, path)
+    assert status == 404, (path, body[:80])
+
+
+def test_websocket_survives_malformed_messages_and_applies_valid_ones(live_server):
+    url = live_server.url.replace("http", "ws") + "ws"
+    session = live_server.session
+    with connect(url, max_size=None) as ws:
+        assert json.loads(ws.recv(timeout=10)) == {"type": "state", "running": True}
+        frame = ws.recv(timeout=10)
+        assert isinstance(frame, bytes) and frame[:4] == b"MOTF"
+        for bad in ["garbage", '{"type": "explode"}', "[]", b"\x00binary", "x" * 20000]:
+            ws.send(bad)
+            while isinstance(reply := ws.recv(timeout=10), bytes):
+                pass  # frames keep coming meanwhile
+            assert json.loads(reply)["type"] == "error"
+        ws.send(json.dumps({"type": "set", "key": "forces.0.k", "value": 2.5}))
+        ws.send(json.dumps({"type": "pause"}))
+        session.wait_idle()
+        assert session.params["forces.0.k"]["value"] == 2.5
+        assert session.scene.model.forces[0].k == 2.5
+        assert session.running is False
+    assert _get(live_server, "/api/info")[0] == 200, "still serving"
+
+
+def test_mouse_spring_over_the_websocket_pulls_the_particle(live_server):
+    url = live_server.url.replace("http", "ws") + "ws"
+    session = live_server.session
+    i = 14
+    x0 = session.system.positions[i].copy()
+    target = (x0 + [0.3, 0.4, 0.0]).tolist()
+    with connect(url, max_size=None) as ws:
+        ws.send(json.dumps({"type": "grab", "particle": i, "point": x0.tolist()}))
+        ws.send(json.dumps({"type": "drag", "point": target}))
+        time.sleep(1.5)
+        near = np.linalg.norm(session.system.positions[i] - target)
+        assert near < 0.1, f"particle {i} is {near:.3f} m from the cursor point"
+        others = np.delete(session.system.positions, i, axis=0)
+        assert np.abs(others - np.delete(session.initial[0], i, axis=0)).max() < 1e-9
+        ws.send(json.dumps({"type": "release"}))
+        session.wait_idle()
+        assert session.mouse is None and session.system.n_forces == 1
+
+
+# -- the browser ---------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def playwright():
+    if not Path(CHROMIUM).exists():
+        pytest.skip(f"no Chromium at {CHROMIUM} (apt-get install chromium)")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        yield p
+
+
+@pytest.fixture(scope="module")
+def browser(playwright):
+    b = playwright.chromium.launch(executable_path=CHROMIUM, args=BROWSER_ARGS, headless=True)
+    yield b
+    b.close()
+
+
+def _open(browser, url):
+    page = browser.new_page(viewport={"width": 800, "height": 600})
+    page.goto(url)
+    page.wait_for_function("window.__motes && window.__motes.ready", timeout=30_000)
+    return page
+
+
+def _pixels(page):
+    from io import BytesIO
+
+    from PIL import Image
+
+    shot = page.locator("#view").screenshot()
+    return np.asarray(Image.open(BytesIO(shot)).convert("RGB")).astype(int)
+
+
+def test_a_bake_loads_and_shows_particles(browser, bake_server, cloth_bake):
+    page = _open(browser, bake_server.url)
+    img = _pixels(page)
+    differs = np.abs(img - BACKGROUND).sum(axis=2) > 30
+    assert differs.mean() > 0.01, "something besides the background is drawn"
+    # where particles are projected, pixels differ from the background
+    hits = 0
+    for i in range(0, cloth_bake.n, 17):
+        s = page.evaluate(f"__motes.screen({i})")
+        x, y = int(round(s[0])), int(round(s[1]))
+        if 0 <= x < img.shape[1] and 0 <= y < img.shape[0]:
+            hits += differs[max(0, y - 1) : y + 2, max(0, x - 1) : x + 2].any()
+    assert hits >= 10
+    assert "frame 0 / " in page.text_content("#readout")
+    page.close()
+
+
+def test_scrubbing_changes_the_frame_shown(browser, bake_server, cloth_bake):
+    page = _open(browser, bake_server.url)
+    before = _pixels(page)
+    last = len(cloth_bake) - 1
+    page.evaluate(
+        "(i) => { const t = document.getElementById('timeline'); t.value = String(i);"
+        " t.dispatchEvent(new Event('input')); }",
+        last,
+    )
+    page.wait_for_function(f"__motes.frameIndex === {last}", timeout=20_000)
+    assert page.evaluate("__motes.time") == pytest.approx(cloth_bake.times[last], abs=1e-9)
+    time.sleep(0.3)
+    after = _pixels(page)
+    assert np.abs(after - before).sum(axis=2).astype(bool).mean() > 0.005, "the picture changed"
+    assert f"frame {last} / {last}" in page.text_content("#readout")
+    page.close()
+
+
+def test_live_drag_moves_the_particle_toward_the_cursor(browser, live_server):
+    session = live_server.session
+    page = _open(browser, live_server.url)
+    i = 21
+    sx, sy = page.evaluate(f"__motes.screen({i})")
+    box = page.locator("#view").bounding_box()
+    start = session.system.positions[i].copy()
+    page.mouse.move(box["x"] + sx, box["y"] + sy)
+    page.mouse.down()
+    for k in range(1, 11):
+        page.mouse.move(box["x"] + sx + 12 * k, box["y"] + sy - 6 * k)
+        time.sleep(0.05)
+    deadline = time.monotonic() + 10
+    while session.grabbed is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert session.grabbed == i, "the click grabbed the particle under the cursor"
+    time.sleep(1.5)
+    target = np.array(session._mouse_point)
+    now = session.system.positions[i]
+    assert np.linalg.norm(now - target) < 0.5 * np.linalg.norm(start - target), (
+        "pulled toward the cursor"
+    )
+    # on screen, the particle went right and up, as the cursor did
+    nx, ny = page.evaluate(f"__motes.screen({i})")
+    assert nx > sx + 40 and ny < sy - 20
+    page.mouse.up()
+    deadline = time.monotonic() + 10
+    while session.mouse is not None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert session.mouse is None, "released"
+    page.close()
+
+
+def test_a_malformed_message_from_the_page_leaves_the_server_running(browser, live_server):
+    page = _open(browser, live_server.url)
+    reply = page.evaluate(
+        """() => new Promise((resolve) => {
+            const ws = new WebSocket(location.href.replace('http', 'ws') + 'ws');
+            ws.onopen = () => ws.send('{"type": "grab", "particle": 1e9, "point": "here"}');
+            ws.onmessage = (e) => {
+              if (typeof e.data === 'string') {
+                const m = JSON.parse(e.data);
+                if (m.type === 'error') { ws.close(); resolve(m.message); }
+              }
+            };
+        })"""
+    )
+    assert "grab: particle must be an index" in reply
+    frame = page.evaluate("__motes.frameIndex")
+    page.wait_for_function(f"__motes.frameIndex > {frame}", timeout=10_000)
+    assert _get(live_server, "/api/info")[0] == 200
+    page.close()
+
+
+def test_without_webgl2_the_page_says_so(playwright, bake_server):
+    b = playwright.chromium.launch(
+        executable_path=CHROMIUM, args=[*BROWSER_ARGS, "--disable-webgl"], headless=True
+    )
+    page = b.new_page()
+    page.goto(bake_server.url)
+    page.wait_for_selector("#nowebgl:not([hidden])", timeout=20_000)
+    assert "needs WebGL2" in page.text_content("#nowebgl")
+    b.close()
+
+
+def test_motes_view_cli_serves_a_bake_and_refuses_a_scene_without_live(tmp_path, cloth_bake):
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "motes", "view", str(cloth_bake.path), "--no-browser"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        line = proc.stdout.readline()  # type: ignore[union-attr]
+        assert line.startswith("motes view: serving http://127.0.0.1:")
+        port = int(line.split("127.0.0.1:")[1].split("/")[0])
+        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+        conn.request("GET", "/api/info")
+        assert json.loads(conn.getresponse().read())["mode"] == "bake"
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "motes",
+            "view",
+            str(ROOT / "scenes" / "chain.toml"),
+            "--no-browser",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 2 and "--live" in r.stderr
+    r = subprocess.run(
+        [sys.executable, "-m", "motes", "view", str(tmp_path / "none"), "--no-browser"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 2 and "no such bake folder" in r.stderr
+
+
+def test_view_warns_when_listening_beyond_this_machine(capsys):
+    _viewer._warn_host("0.0.0.0")
+    assert "warning: listening on 0.0.0.0" in capsys.readouterr().err
+    _viewer._warn_host("127.0.0.1")
+    assert capsys.readouterr().err == ""
+
+
+def test_view_of_a_particle_system_returns_when_the_page_closes(browser, monkeypatch):
+    import threading
+
+    ps = motes.ParticleSystem(dim=2)
+    ps.add_particles([[0.0, 1.0], [0.5, 1.0]], velocities=[[0.1, 0.0], [0.0, 0.0]])
+    ps.add_force(motes.Gravity(g=(0, -1)))
+    started = []
+    real_server = _viewer.Server
+
+    def spy(*args, **kwargs):
+        server = real_server(*args, **kwargs)
+        started.append(server)
+        return server
+
+    monkeypatch.setattr(_viewer, "Server", spy)
+    done = threading.Event()
+    thread = threading.Thread(
+        target=lambda: (motes.view(ps, open_browser=False), done.set()), daemon=True
+    )
+    thread.start()
+    deadline = time.monotonic() + 20
+    while not (started and started[0].server.started) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    page = _open(browser, started[0].url)
+    assert page.evaluate("__motes.mode") == "live"
+    assert not done.is_set(), "view blocks while the page is open"
+    page.close()
+    assert done.wait(20), "view returned after the page closed"
+    assert ps.time > 0 and math.isfinite(ps.positions.sum()), "the system was advanced in place"
