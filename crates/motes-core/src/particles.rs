@@ -368,7 +368,25 @@ impl<T: Real> ParticleSystem<T> {
     }
 
     /// The first particle whose position or velocity is not finite.
+    #[allow(clippy::eq_op)] // c - c on purpose: 0 when finite, NaN when not
     pub(crate) fn first_non_finite(&self) -> Option<usize> {
+        // fast path: c − c is 0 for every finite c and NaN otherwise; eight
+        // independent lanes let the compiler vectorise the sum
+        let mut lanes = [T::zero(); 8];
+        for a in [&self.x, &self.v] {
+            let chunks = a.chunks_exact(8);
+            for (k, &c) in chunks.remainder().iter().enumerate() {
+                lanes[k] += c - c;
+            }
+            for ch in chunks {
+                for k in 0..8 {
+                    lanes[k] += ch[k] - ch[k];
+                }
+            }
+        }
+        if lanes.iter().all(|&l| l == T::zero()) {
+            return None;
+        }
         let d = self.dim;
         self.x
             .chunks_exact(d)

@@ -388,19 +388,9 @@ impl<T: Real> World<T> {
         let d = self.particles.dim();
         let n = self.particles.len();
         let (x, v, w, f) = self.particles.state_mut();
-        let update = |x: &mut [T], v: &mut [T], w: &[T], f: &[T]| {
-            for (((x, v), f), &w) in x
-                .chunks_exact_mut(d)
-                .zip(v.chunks_exact_mut(d))
-                .zip(f.chunks_exact(d))
-                .zip(w)
-            {
-                for c in 0..d {
-                    let a = f[c] * w;
-                    v[c] += dt * a;
-                    x[c] += dt * v[c];
-                }
-            }
+        let update = |x: &mut [T], v: &mut [T], w: &[T], f: &[T]| match d {
+            2 => symplectic_update::<T, 2>(dt, x, v, w, f),
+            _ => symplectic_update::<T, 3>(dt, x, v, w, f),
         };
         crate::parallel::run(n, |split| {
             let ch = crate::parallel::CHUNK;
@@ -510,5 +500,24 @@ impl<T: Real> World<T> {
             steps_rejected: 0,
             evaluations: self.evaluations - evaluations,
         })
+    }
+}
+
+/// Symplectic Euler's update of particles whose forces are known:
+/// `v += dt f w`, then `x += dt v` (the dimension a constant, so that the
+/// compiler vectorises it).
+#[inline(always)]
+fn symplectic_update<T: Real, const D: usize>(dt: T, x: &mut [T], v: &mut [T], w: &[T], f: &[T]) {
+    for (((x, v), f), &w) in x
+        .chunks_exact_mut(D)
+        .zip(v.chunks_exact_mut(D))
+        .zip(f.chunks_exact(D))
+        .zip(w)
+    {
+        for c in 0..D {
+            let a = f[c] * w;
+            v[c] += dt * a;
+            x[c] += dt * v[c];
+        }
     }
 }

@@ -167,3 +167,54 @@ fn fused_and_plain_agree_on_signed_zeros() {
         );
     }
 }
+
+/// A cloth on the run kernel (springs sorted into runs at several offsets,
+/// some crossing blocks of particles): the same bits for 1, 2 and 3 threads.
+#[test]
+fn cloth_on_the_run_kernel_is_bitwise_identical_across_thread_counts() {
+    let g = 110usize; // 12,100 particles: three blocks
+    let mut x = Vec::new();
+    for i in 0..g {
+        for j in 0..g {
+            x.extend([
+                i as f64 * 0.01,
+                1e-3 * uniform((i * g + j) as u64),
+                j as f64 * 0.01,
+            ]);
+        }
+    }
+    let id = |i: usize, j: usize| (i * g + j) as i64;
+    let mut pairs = Vec::new();
+    for i in 0..g {
+        for j in 0..g {
+            if i + 1 < g {
+                pairs.push([id(i, j), id(i + 1, j)]);
+            }
+            if j + 1 < g {
+                pairs.push([id(i, j + 1), id(i, j)]);
+            }
+            if i + 1 < g && j + 1 < g {
+                pairs.push([id(i, j), id(i + 1, j + 1)]);
+            }
+        }
+    }
+    let run = |threads: usize| {
+        set_num_threads(threads).unwrap();
+        let mut ps = ParticleSystem::new(3).unwrap();
+        ps.add_particles(&x, None, Masses::Uniform(1e-3)).unwrap();
+        ps.pin(&[0, (g - 1) as i64]).unwrap();
+        let mut w = World::new(ps);
+        w.add_force(Box::new(
+            DampedSprings::new(&pairs, &[200.0], &[0.01], None).unwrap(),
+        ))
+        .unwrap();
+        w.add_force(Box::new(Gravity::new(&[0.0, -9.81, 0.0]).unwrap()))
+            .unwrap();
+        w.step(2.5e-4, IntegratorKind::SymplecticEuler, 40).unwrap();
+        w.step(2.5e-4, IntegratorKind::Verlet, 10).unwrap();
+        bits(&w)
+    };
+    let reference = run(1);
+    assert_eq!(run(2), reference);
+    assert_eq!(run(3), reference);
+}

@@ -420,3 +420,88 @@ fn mouse_spring_is_a_harmonic_oscillator_about_its_point_and_can_move() {
     let bad = MouseSpring::new(7, &[0.0, 0.0], k, 0.0).unwrap();
     assert!(w.add_force(Box::new(bad)).is_err(), "no particle 7");
 }
+
+/// A cloth large enough for the run kernel (springs sorted into runs,
+/// blocked structure-of-arrays), jittered and moving, with springs listed
+/// particle by particle: its forces agree with Witkin's formula summed
+/// directly, for uniform and for per-spring stiffness and damping.
+#[test]
+fn run_kernel_forces_match_a_direct_sum() {
+    let g = 80usize;
+    let h = 0.01;
+    let mut seed = 12345u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let mut x = Vec::new();
+    let mut v = Vec::new();
+    for i in 0..g {
+        for j in 0..g {
+            x.extend([
+                i as f64 * h + 1e-3 * rnd(),
+                1e-3 * rnd(),
+                j as f64 * h + 1e-3 * rnd(),
+            ]);
+            v.extend([rnd(), rnd(), rnd()]);
+        }
+    }
+    let id = |i: usize, j: usize| (i * g + j) as i64;
+    let mut pairs = Vec::new();
+    for i in 0..g {
+        for j in 0..g {
+            if i + 1 < g {
+                pairs.push([id(i, j), id(i + 1, j)]);
+            }
+            if j + 1 < g {
+                pairs.push([id(i, j), id(i, j + 1)]);
+            }
+            if i + 1 < g && j + 1 < g {
+                pairs.push([id(i, j), id(i + 1, j + 1)]);
+                pairs.push([id(i + 1, j), id(i, j + 1)]);
+            }
+            if i + 2 < g {
+                pairs.push([id(i + 2, j), id(i, j)]); // second end first: a negative offset
+            }
+        }
+    }
+    let m = pairs.len();
+    let rest: Vec<f64> = (0..m).map(|s| 0.01 + 1e-4 * (s % 7) as f64).collect();
+    let per: Vec<f64> = (0..m).map(|s| 100.0 + (s % 13) as f64).collect();
+    let damp: Vec<f64> = (0..m).map(|s| 0.01 * (s % 5) as f64).collect();
+    for (ks, kd) in [(vec![200.0], vec![0.05]), (per, damp)] {
+        let mut ps = ParticleSystem::new(3).unwrap();
+        ps.add_particles(&x, Some(&v), Masses::Uniform(1e-3))
+            .unwrap();
+        let mut w = World::new(ps);
+        w.add_force(Box::new(
+            DampedSprings::new(&pairs, &ks, &kd, Some(&rest)).unwrap(),
+        ))
+        .unwrap();
+        w.compute_forces().unwrap();
+        let f = w.particles.forces().to_vec();
+        let mut expect = vec![0.0; x.len()];
+        for (s, &[a, b]) in pairs.iter().enumerate() {
+            let (a, b) = (a as usize, b as usize);
+            let dx: Vec<f64> = (0..3).map(|c| x[3 * a + c] - x[3 * b + c]).collect();
+            let dv: Vec<f64> = (0..3).map(|c| v[3 * a + c] - v[3 * b + c]).collect();
+            let len = dx.iter().map(|d| d * d).sum::<f64>().sqrt();
+            let k_s = ks[s % ks.len()];
+            let k_d = kd[s % kd.len()];
+            let along = dx.iter().zip(&dv).map(|(p, q)| p * q).sum::<f64>() / len;
+            let scale = (k_s * (len - rest[s]) + k_d * along) / len;
+            for c in 0..3 {
+                expect[3 * a + c] -= scale * dx[c];
+                expect[3 * b + c] += scale * dx[c];
+            }
+        }
+        let big = expect.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+        let worst = f
+            .iter()
+            .zip(&expect)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(worst <= 1e-12 * big, "worst {worst:e} of {big:e}");
+    }
+}

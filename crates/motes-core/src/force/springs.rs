@@ -40,6 +40,59 @@ pub struct DampedSprings<T> {
     /// Per-spring force on the first particle (N), `m × dim`: the first pass
     /// writes it, the second adds it to the particles.
     per_spring: Vec<T>,
+    /// The run kernel's state (when most springs lie in long runs, as in a
+    /// cloth): see [`Blocked`].
+    blocked: Option<Blocked<T>>,
+}
+
+/// Block size of the structure-of-arrays scratch of the run kernel: arrays
+/// are stored block by block of `B` entries, component after component
+/// within a block (`[block][component][entry]`), so that a chunk of
+/// particles or springs owns one contiguous piece.
+const B: usize = crate::parallel::CHUNK;
+
+/// Index of component `c` of entry `i` in a blocked array of dimension `d`.
+#[inline(always)]
+fn blk(i: usize, c: usize, d: usize) -> usize {
+    (i / B) * (B * d) + c * B + (i % B)
+}
+
+/// Scratch and tables of the run kernel. Springs come in runs (spring
+/// `s0 + j` joins particles `a0 + j` and `b0 + j`): positions and
+/// velocities are copied once per evaluation into blocked
+/// structure-of-arrays form, so that a run reads them as contiguous
+/// vectors instead of gathering them; forces go to a blocked per-spring
+/// buffer, and are then added to a blocked accumulator run by run (each run:
+/// its first ends, then its second ends), which is finally added to the
+/// particles' forces. Every particle receives its spring forces in that
+/// order for any thread count.
+#[derive(Debug, Clone, PartialEq)]
+struct Blocked<T> {
+    x: Vec<T>,
+    v: Vec<T>,
+    acc: Vec<T>,
+    /// The springs sorted by (second end − first end, first end), which
+    /// gathers them into runs: `(first sorted spring, count, a₀, b₀)`.
+    runs: Vec<[usize; 4]>,
+    /// Stiffness and damping when all springs share them.
+    uniform: Option<(T, T)>,
+    /// Otherwise, stiffness and damping in sorted order.
+    ks: Vec<T>,
+    kd: Vec<T>,
+    /// Rest lengths in sorted order.
+    rest: Vec<T>,
+    /// For each block of particles, the runs that touch it, in run order:
+    /// `block_runs[block_starts[k]..block_starts[k + 1]]`.
+    block_starts: Vec<usize>,
+    block_runs: Vec<u32>,
+}
+
+/// `[lo, hi)` ∩ `[a, a + count)`, as offsets `j` into the run.
+#[inline(always)]
+fn clip(a: usize, count: usize, lo: usize, hi: usize) -> (usize, usize) {
+    let j0 = lo.saturating_sub(a).min(count);
+    let j1 = hi.saturating_sub(a).min(count);
+    (j0, j1.max(j0))
 }
 
 /// Witkin's damped spring: the force on the first particle (N) into `out`,
@@ -127,6 +180,7 @@ impl<T: Real> DampedSprings<T> {
             bound_n: 0,
             runs: Vec::new(),
             per_spring: Vec::new(),
+            blocked: None,
         })
     }
 
@@ -233,6 +287,7 @@ impl<T: Real> Force<T> for DampedSprings<T> {
         }
         self.runs = runs;
         self.pairs = pairs;
+        self.blocked = self.blocked_tables(n, p.dim);
         Ok(())
     }
 
@@ -292,6 +347,10 @@ impl<T: Real> DampedSprings<T> {
     /// atomics and no shared writes.
     fn apply_dim<const D: usize>(&mut self, p: &ParticleView<'_, T>, f: &mut [T]) {
         use rayon::prelude::*;
+        if self.blocked.is_some() {
+            self.apply_runs::<D>(p, f);
+            return;
+        }
         let m = self.pairs.len();
         if self.per_spring.len() != m * D {
             self.per_spring.clear();
@@ -450,6 +509,240 @@ impl<T: Real> DampedSprings<T> {
             if (first..end).contains(&b) {
                 for c in 0..D {
                     f[(b - first) * D + c] -= fa[c];
+                }
+            }
+        }
+    }
+
+    /// The run kernel's tables, when it pays: many springs that sort into
+    /// long runs (a cloth, a lattice, chains). Otherwise `None` and the
+    /// gathering kernel runs.
+    fn blocked_tables(&self, n: usize, d: usize) -> Option<Blocked<T>> {
+        let m = self.pairs.len();
+        const MIN_SPRINGS: usize = 4096;
+        const MIN_MEAN_RUN: usize = 16;
+        if m < MIN_SPRINGS {
+            return None;
+        }
+        let mut order: Vec<usize> = (0..m).collect();
+        order.sort_by_key(|&s| {
+            let [a, b] = self.pairs[s];
+            (b as i64 - a as i64, a)
+        });
+        let mut runs: Vec<[usize; 4]> = Vec::new();
+        for (t, &s) in order.iter().enumerate() {
+            let [a, b] = self.pairs[s];
+            match runs.last_mut() {
+                Some(r) if r[0] + r[1] == t && r[2] + r[1] == a && r[3] + r[1] == b => r[1] += 1,
+                _ => runs.push([t, 1, a, b]),
+            }
+        }
+        if runs.len() * MIN_MEAN_RUN > m {
+            return None;
+        }
+        let rest = self.rest_lengths.as_deref()?;
+        let blocks = |len: usize| len.div_ceil(B) * B;
+        let rb: Vec<T> = order.iter().map(|&s| rest[s]).collect();
+        let (ks, kd) = (self.stiffness[0], self.damping[0]);
+        let same = self.stiffness.iter().all(|&k| k == ks) && self.damping.iter().all(|&k| k == kd);
+        let uniform = same.then_some((ks, kd));
+        let (kss, kds) = if same {
+            (Vec::new(), Vec::new())
+        } else {
+            (
+                order.iter().map(|&s| self.stiffness[s]).collect(),
+                order.iter().map(|&s| self.damping[s]).collect(),
+            )
+        };
+        // runs by block of particles they touch (first or second ends)
+        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); n.div_ceil(B)];
+        for (r, &[_, count, a0, b0]) in runs.iter().enumerate() {
+            let mut touched: Vec<usize> = (a0 / B..=(a0 + count - 1) / B)
+                .chain(b0 / B..=(b0 + count - 1) / B)
+                .collect();
+            touched.sort_unstable();
+            touched.dedup();
+            for k in touched {
+                lists[k].push(r as u32);
+            }
+        }
+        let mut block_starts = vec![0];
+        let mut block_runs = Vec::new();
+        for l in lists {
+            block_runs.extend(l);
+            block_starts.push(block_runs.len());
+        }
+        Some(Blocked {
+            x: vec![T::zero(); blocks(n) * d],
+            v: vec![T::zero(); blocks(n) * d],
+            acc: vec![T::zero(); blocks(n) * d],
+            runs,
+            uniform,
+            ks: kss,
+            kd: kds,
+            rest: rb,
+            block_starts,
+            block_runs,
+        })
+    }
+
+    /// The run kernel (see [`Blocked`]): positions and velocities into
+    /// blocked SoA form, then for each block of particles, the runs that
+    /// touch it in run order — first the springs whose first end is in the
+    /// block (+f), then those whose second end is (−f) — computed and added
+    /// into the block's accumulator, which is then added to the particles.
+    /// A spring with its ends in two blocks is computed in both. Parallel
+    /// over blocks for large systems, the same bits for any thread count.
+    fn apply_runs<const D: usize>(&mut self, p: &ParticleView<'_, T>, f: &mut [T]) {
+        use rayon::prelude::*;
+        let Some(mut bl) = self.blocked.take() else {
+            return;
+        };
+        let n = p.len();
+        let m = self.pairs.len();
+        crate::parallel::run(m, |split| {
+            let to_soa = |k: usize, xs: &mut [T], vs: &mut [T]| {
+                let lo = k * B;
+                let hi = (lo + B).min(n);
+                for i in lo..hi {
+                    for c in 0..D {
+                        xs[c * B + i - lo] = p.x[i * D + c];
+                        vs[c * B + i - lo] = p.v[i * D + c];
+                    }
+                }
+            };
+            if split {
+                bl.x.par_chunks_mut(B * D)
+                    .zip(bl.v.par_chunks_mut(B * D))
+                    .enumerate()
+                    .for_each(|(k, (xs, vs))| to_soa(k, xs, vs));
+            } else {
+                for (k, (xs, vs)) in
+                    bl.x.chunks_mut(B * D)
+                        .zip(bl.v.chunks_mut(B * D))
+                        .enumerate()
+                {
+                    to_soa(k, xs, vs);
+                }
+            }
+            let mut acc = std::mem::take(&mut bl.acc);
+            let tables = &bl;
+            let block = |k: usize, acc: &mut [T], fc: &mut [T]| {
+                accumulate_block::<T, D>(tables, k, acc);
+                for (i, fi) in fc.chunks_exact_mut(D).enumerate() {
+                    for c in 0..D {
+                        fi[c] += acc[c * B + i];
+                    }
+                }
+            };
+            if split {
+                acc.par_chunks_mut(B * D)
+                    .zip(f.par_chunks_mut(B * D))
+                    .enumerate()
+                    .for_each(|(k, (acc, fc))| block(k, acc, fc));
+            } else {
+                for (k, (acc, fc)) in acc.chunks_mut(B * D).zip(f.chunks_mut(B * D)).enumerate() {
+                    block(k, acc, fc);
+                }
+            }
+            bl.acc = acc;
+        });
+        self.blocked = Some(bl);
+    }
+}
+
+/// The spring forces on the particles of block `k` into its accumulator
+/// `acc` (`[component][particle in block]`), run by run; see
+/// [`DampedSprings::apply_runs`].
+fn accumulate_block<T: Real, const D: usize>(bl: &Blocked<T>, k: usize, acc: &mut [T]) {
+    acc.fill(T::zero());
+    let (lo, hi) = (k * B, (k + 1) * B);
+    for &r in &bl.block_runs[bl.block_starts[k]..bl.block_starts[k + 1]] {
+        let [s0, count, a0, b0] = bl.runs[r as usize];
+        for first_end in [true, false] {
+            let (own, other) = if first_end { (a0, b0) } else { (b0, a0) };
+            let (j0, j1) = clip(own, count, lo, hi);
+            let mut j = j0;
+            while j < j1 {
+                // a segment: the other ends stay within one block too
+                let len = (j1 - j).min(B - (other + j) % B);
+                let (a, b) = (a0 + j, b0 + j);
+                let seg = |i: usize, c: usize| blk(i, c, D)..blk(i, c, D) + len;
+                let ends = Ends::<T, D> {
+                    xa: std::array::from_fn(|c| &bl.x[seg(a, c)]),
+                    xb: std::array::from_fn(|c| &bl.x[seg(b, c)]),
+                    va: std::array::from_fn(|c| &bl.v[seg(a, c)]),
+                    vb: std::array::from_fn(|c| &bl.v[seg(b, c)]),
+                    rest: &bl.rest[s0 + j..s0 + j + len],
+                };
+                let at = own + j - lo;
+                let out: [&mut [T]; D] = split_components(acc, at, len);
+                match (bl.uniform, first_end) {
+                    (Some((ks, kd)), true) => ends.add::<true>(|_| ks, |_| kd, out),
+                    (Some((ks, kd)), false) => ends.add::<false>(|_| ks, |_| kd, out),
+                    (None, first) => {
+                        let (kss, kds) =
+                            (&bl.ks[s0 + j..s0 + j + len], &bl.kd[s0 + j..s0 + j + len]);
+                        if first {
+                            ends.add::<true>(|t| kss[t], |t| kds[t], out)
+                        } else {
+                            ends.add::<false>(|t| kss[t], |t| kds[t], out)
+                        }
+                    }
+                }
+                j += len;
+            }
+        }
+    }
+}
+
+/// `len` entries from `at` of each component of a block accumulator.
+fn split_components<T, const D: usize>(acc: &mut [T], at: usize, len: usize) -> [&mut [T]; D] {
+    let mut rest = acc;
+    let mut out: [&mut [T]; D] = std::array::from_fn(|_| Default::default());
+    for o in out.iter_mut() {
+        let (this, next) = rest.split_at_mut(B);
+        *o = &mut this[at..at + len];
+        rest = next;
+    }
+    out
+}
+
+/// The two ends of a segment of springs, as contiguous slices.
+struct Ends<'a, T, const D: usize> {
+    xa: [&'a [T]; D],
+    xb: [&'a [T]; D],
+    va: [&'a [T]; D],
+    vb: [&'a [T]; D],
+    rest: &'a [T],
+}
+
+impl<T: Real, const D: usize> Ends<'_, T, D> {
+    /// Adds Witkin's force on the first ends (`FIRST`), or subtracts it for
+    /// the second ends, into `out`. Branch-free, so it vectorises.
+    #[inline(always)]
+    fn add<const FIRST: bool>(
+        &self,
+        ks: impl Fn(usize) -> T,
+        kd: impl Fn(usize) -> T,
+        out: [&mut [T]; D],
+    ) {
+        let len = self.rest.len();
+        #[allow(clippy::needless_range_loop)] // t indexes a dozen slices at once
+        for t in 0..len {
+            let mut dx = [T::zero(); D];
+            let mut dv = [T::zero(); D];
+            for c in 0..D {
+                dx[c] = self.xa[c][t] - self.xb[c][t];
+                dv[c] = self.va[c][t] - self.vb[c][t];
+            }
+            let mut fa = [T::zero(); D];
+            witkin(&dx, &dv, ks(t), kd(t), self.rest[t], &mut fa);
+            for c in 0..D {
+                if FIRST {
+                    out[c][t] += fa[c];
+                } else {
+                    out[c][t] -= fa[c];
                 }
             }
         }
