@@ -162,6 +162,37 @@ impl<T: Real> DormandPrince45<T> {
         self.h_next = None;
     }
 
+    /// The RMS of the error estimate `h Σ E_j k_j` over the scale
+    /// `atol + rtol max(|y0|, |y1|)`, summed in eight lanes so that the loop
+    /// vectorises (E₁ is zero and skipped).
+    fn error_norm(&self, h: T, n: usize) -> T {
+        let e: [T; 6] = [E[0], E[2], E[3], E[4], E[5], E[6]].map(T::lit);
+        let k = [0, 2, 3, 4, 5, 6].map(|j| &self.k[j][..n]);
+        let (y0, y1) = (&self.y0[..n], &self.y1[..n]);
+        let (atol, rtol) = (self.atol, self.rtol);
+        let term = |i: usize| {
+            let mut sum = T::zero();
+            for (ej, kj) in e.iter().zip(&k) {
+                sum += *ej * kj[i];
+            }
+            let r = h * sum / (atol + rtol * y0[i].abs().max(y1[i].abs()));
+            r * r
+        };
+        let mut lanes = [T::zero(); 8];
+        let whole = n - n % 8;
+        for base in (0..whole).step_by(8) {
+            for (l, lane) in lanes.iter_mut().enumerate() {
+                *lane += term(base + l);
+            }
+        }
+        for (l, i) in (whole..n).enumerate() {
+            lanes[l] += term(i);
+        }
+        let sum = ((lanes[0] + lanes[4]) + (lanes[1] + lanes[5]))
+            + ((lanes[2] + lanes[6]) + (lanes[3] + lanes[7]));
+        (sum / T::lit(n.max(1) as f64)).sqrt()
+    }
+
     fn ensure_buffers(&mut self, n: usize) {
         if self.y0.len() != n {
             // a system of another size is a new problem; the first one keeps
@@ -310,20 +341,7 @@ impl<T: Real> DormandPrince45<T> {
             }
             // y1 (stage 7's input) is the fifth-order solution; error estimate
             // into y0's scale, computed without another buffer
-            let mut sum = T::zero();
-            for i in 0..n {
-                let mut e = T::zero();
-                for (j, &ej) in E.iter().enumerate() {
-                    if ej != 0.0 {
-                        e += T::lit(ej) * self.k[j][i];
-                    }
-                }
-                let e = h * e;
-                let scale = self.atol + self.rtol * self.y0[i].abs().max(self.y1[i].abs());
-                let r = e / scale;
-                sum += r * r;
-            }
-            let err = (sum / T::lit(n.max(1) as f64)).sqrt();
+            let err = self.error_norm(h, n);
 
             if err <= T::one() {
                 // accept: stage 7 is f at the new state
