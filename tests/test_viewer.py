@@ -467,3 +467,22 @@ def test_view_of_a_particle_system_returns_when_the_page_closes(browser, monkeyp
     page.close()
     assert done.wait(20), "view returned after the page closed"
     assert ps.time > 0 and math.isfinite(ps.positions.sum()), "the system was advanced in place"
+
+
+def test_the_parameter_panel_changes_the_running_simulation(browser, live_server):
+    session = live_server.session
+    page = _open(browser, live_server.url)
+    box = page.locator('#params input[data-key="forces.0.k"]')
+    assert box.input_value() == "0.5"
+    box.fill("1.25")
+    box.dispatch_event("change")
+    deadline = time.monotonic() + 10
+    while session.scene.model.forces[0].k != 1.25 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert session.scene.model.forces[0].k == 1.25, "the drag of the running scene changed"
+    # a value out of range comes back as a message on the page
+    box.fill("-3")
+    box.dispatch_event("change")
+    page.wait_for_function("__motes.error.includes('must be in')", timeout=10_000)
+    assert session.scene.model.forces[0].k == 1.25
+    page.close()
