@@ -369,3 +369,23 @@ def test_ctrl_c_keeps_the_frames_and_marks_the_bake_interrupted(tmp_path):
     assert b.manifest["status"] == "interrupted" and 5 <= len(b) < 151
     assert len(b.manifest["frames"]) == len(b), "the manifest lists every frame written"
     assert motes.resume(out).complete
+
+
+def test_run_without_out_runs_and_writes_nothing(tmp_path):
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "motes",
+            "run",
+            str(ROOT / "scenes" / "chain.toml"),
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    assert "nothing is written" in r.stdout and "simulated 6.000 s" in r.stdout
+    assert list(tmp_path.iterdir()) == []

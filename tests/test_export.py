@@ -139,3 +139,13 @@ def test_export_cli_refuses_existing_output_and_bad_formats(cloth, tmp_path):
     assert r.returncode == 2 and "invalid choice" in r.stderr
     r = run("--format", "usd", "--out", str(tmp_path / "c.abc"))
     assert r.returncode == 2 and ".usd, .usda or .usdc" in r.stderr
+
+
+def test_csv_of_a_2d_flow_bake_has_positions_only(flow2d, tmp_path):
+    path = motes.export(flow2d, "csv", tmp_path / "flow.csv")
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert list(rows[0]) == ["frame", "time", "id", "x", "y"]
+    last = [r for r in rows if int(r["frame"]) == flow2d[-1].index]
+    x = np.array([[float(r["x"]), float(r["y"])] for r in last])
+    assert np.array_equal(x, flow2d[-1].positions)
