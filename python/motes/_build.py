@@ -226,7 +226,7 @@ def build(scene: Scene) -> Any:
         ps.pin(np.asarray(p.indices, dtype=np.int64) % s.count + s.start)
     for f in model.forces:
         ps.add_force(_force(f, dim))
-    for pairs, g in spring_groups(scene):
+    for pairs, g in scene.spring_groups():
         if len(pairs):
             ps.add_force(
                 _motes.Springs(

@@ -7,6 +7,7 @@ over the text that lets ``json`` itself decode every scalar and string.
 
 from __future__ import annotations
 
+import bisect
 import json
 import re
 from dataclasses import dataclass, field
@@ -115,8 +116,6 @@ def parse_json(text: str, source: str) -> Document:
     starts = [0] + [m.end() for m in re.finditer("\n", text)]
 
     def place(offset: int) -> Place:
-        import bisect
-
         line = bisect.bisect_right(starts, offset) - 1
         return line + 1, offset - starts[line] + 1
 

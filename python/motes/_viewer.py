@@ -249,8 +249,12 @@ class LiveSession:
         self.mouse: int | None = None  # index of the mouse spring among the forces
         self.grabbed: int | None = None
         self.stopping = threading.Event()
-        self.error: str | None = None
         self.clients = 0
+        # the last JSON messages for the pages, numbered: each sender sends
+        # those numbered above the last it sent
+        self.messages: list[tuple[int, dict[str, Any]]] = []
+        self.message_count = 0
+        self._mouse_point: list[float] = []
         self.ever_connected = threading.Event()
         self.params = self._parameters()
         springs = springs if springs is not None else np.zeros((0, 2), dtype=np.int64)
@@ -488,7 +492,9 @@ class LiveSession:
         """Sends a JSON message to every page (from any thread)."""
         with self.lock:
             listeners = list(self.listeners)
-            self.messages = [*getattr(self, "messages", [])[-20:], message]
+            self.message_count += 1
+            self.messages.append((self.message_count, message))
+            del self.messages[:-20]
         for loop, event in listeners:
             loop.call_soon_threadsafe(event.set)
 
@@ -555,7 +561,7 @@ def make_app(session: Any) -> Any:
         with session.lock:
             session.listeners.append((loop, event))
             session.clients += 1
-            seen_messages = len(getattr(session, "messages", []))
+            seen_messages = session.message_count
         session.ever_connected.set()
         event.set()
 
@@ -572,13 +578,8 @@ def make_app(session: Any) -> Any:
                 event.clear()
                 with session.lock:
                     version, data = session.version, session.latest
-                    messages = getattr(session, "messages", [])
-                    new = (
-                        messages[seen_messages - len(messages) :]
-                        if seen_messages < len(messages)
-                        else []
-                    )
-                    seen_messages = len(messages)
+                    new = [m for k, m in session.messages if k > seen_messages]
+                    seen_messages = session.message_count
                 for m in new:
                     await send_json(m)
                 if version != sent:

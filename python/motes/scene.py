@@ -422,6 +422,7 @@ _TAGS = {
     "colliders": "type",
     "flow": "type",
 }
+_TAG_NAMES = set(_TAGS.values())
 
 
 def _model_for(data_path: tuple[str | int, ...], data: Any) -> type[BaseModel] | None:
@@ -474,9 +475,6 @@ def _clean(data: Any, loc: tuple[str | int, ...]) -> tuple[tuple[str | int, ...]
         path.append(part)
         trail.append(node)
     return tuple(path), trail
-
-
-_TAG_NAMES: set[str] = set()
 
 
 def _message(err: dict[str, Any], path: tuple[str | int, ...], data: Any) -> str:
@@ -677,6 +675,7 @@ class Scene:
         """The scene as given (TOML or JSON text)."""
         self.format = fmt
         self.source = source
+        self._groups: list[tuple[np.ndarray, Any]] | None = None
 
     # -- loading -----------------------------------------------------------
 
@@ -780,10 +779,18 @@ class Scene:
 
     def springs(self) -> np.ndarray:
         """The (m, 2) particle index pairs of every spring, in build order."""
+
+        pairs = [p for p, _ in self.spring_groups()]
+        return np.concatenate(pairs) if pairs else np.zeros((0, 2), dtype=np.int64)
+
+    def spring_groups(self) -> list[tuple[np.ndarray, Any]]:
+        """(global index pairs, group) of each spring group, made once (the
+        scene does not change; do not modify the arrays)."""
         from motes import _build
 
-        pairs = [p for p, _ in _build.spring_groups(self)]
-        return np.concatenate(pairs) if pairs else np.zeros((0, 2), dtype=np.int64)
+        if self._groups is None:
+            self._groups = _build.spring_groups(self)
+        return self._groups
 
 
 # ---------------------------------------------------------------------------
@@ -1110,6 +1117,3 @@ def _toml(value: Any) -> str:
     if isinstance(value, list):
         return "[" + ", ".join(_toml(v) for v in value) + "]"
     return repr(value)
-
-
-_TAG_NAMES.update(_TAGS.values())

@@ -155,14 +155,7 @@ impl<T: Real> World<T> {
         index: usize,
         mut force: Box<dyn Force<T>>,
     ) -> Result<Box<dyn Force<T>>, MotesError> {
-        let n = self.forces.len();
-        if index >= n {
-            return Err(MotesError::parameter(
-                "force index",
-                format!("must be below the number of forces ({n})"),
-                index,
-            ));
-        }
+        check_index("force index", index, self.forces.len(), "forces")?;
         force.bind(&self.particles.view())?;
         self.stepper.invalidate();
         Ok(std::mem::replace(&mut self.forces[index], force))
@@ -170,14 +163,7 @@ impl<T: Real> World<T> {
 
     /// Removes and returns the force at `index`; later forces move down one.
     pub fn remove_force(&mut self, index: usize) -> Result<Box<dyn Force<T>>, MotesError> {
-        let n = self.forces.len();
-        if index >= n {
-            return Err(MotesError::parameter(
-                "force index",
-                format!("must be below the number of forces ({n})"),
-                index,
-            ));
-        }
+        check_index("force index", index, self.forces.len(), "forces")?;
         self.stepper.invalidate();
         Ok(self.forces.remove(index))
     }
@@ -188,14 +174,7 @@ impl<T: Real> World<T> {
         index: usize,
         mut collider: Box<dyn Collider<T>>,
     ) -> Result<(), MotesError> {
-        let n = self.colliders.len();
-        if index >= n {
-            return Err(MotesError::parameter(
-                "collider index",
-                format!("must be below the number of colliders ({n})"),
-                index,
-            ));
-        }
+        check_index("collider index", index, self.colliders.len(), "colliders")?;
         collider.bind(self.particles.dim())?;
         self.colliders[index] = collider;
         Ok(())
@@ -519,5 +498,18 @@ fn symplectic_update<T: Real, const D: usize>(dt: T, x: &mut [T], v: &mut [T], w
             v[c] += dt * a;
             x[c] += dt * v[c];
         }
+    }
+}
+
+/// An index into the world's forces or colliders.
+fn check_index(what: &str, index: usize, n: usize, of: &str) -> Result<(), MotesError> {
+    if index < n {
+        Ok(())
+    } else {
+        Err(MotesError::parameter(
+            what,
+            format!("must be below the number of {of} ({n})"),
+            index,
+        ))
     }
 }
