@@ -20,15 +20,13 @@ built-in exception fits, the motes class derives from it too, so
 
 Wrong argument *types* (a string where a number belongs) raise the built-in
 ``TypeError``.
+
+The classes the engine raises are made by the compiled module
+(``motes._motes``) and re-exported here; the scene and bake errors, raised
+by the Python layer only, derive from them.
 """
 
-
-class MotesError(Exception):
-    """Base class of every error motes raises on purpose."""
-
-
-class InputError(MotesError, ValueError):
-    """An argument with a wrong shape, range or value."""
+from motes._motes import ForceError, InputError, MotesError, ParticleIndexError, SolverError
 
 
 class SceneError(InputError):
@@ -41,18 +39,6 @@ class SceneError(InputError):
 
 class BakeError(InputError):
     """A bake folder that cannot be used: missing, corrupted or in the way."""
-
-
-class ParticleIndexError(MotesError, IndexError):
-    """An index that names no particle."""
-
-
-class ForceError(MotesError):
-    """A force object or user callback failed during a step."""
-
-
-class SolverError(MotesError):
-    """The integration could not go on (non-finite state, step underflow)."""
 
 
 __all__ = [

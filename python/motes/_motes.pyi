@@ -1,7 +1,8 @@
 """Type stubs and reference documentation of the compiled core.
 
-Units are SI throughout: m, s, kg, N. Arrays are numpy float64; vector
-quantities of n particles have shape ``(n, dim)``. Properties that return
+Units are SI throughout: m, s, kg, N. Arrays are numpy float64, or float32
+for a system made with ``dtype="float32"``; vector quantities of n
+particles have shape ``(n, dim)``. Properties that return
 arrays return new copies: changing them changes nothing until assigned back.
 """
 
@@ -15,7 +16,13 @@ __all__ = [
     "__version__",
     "INTEGRATORS",
     "ParticleSystem",
+    "State",
     "Stats",
+    "MotesError",
+    "InputError",
+    "ParticleIndexError",
+    "ForceError",
+    "SolverError",
     "Gravity",
     "Drag",
     "Springs",
@@ -42,6 +49,21 @@ INTEGRATORS: list[str]
 _ArrayLike = npt.ArrayLike
 _Vector = Sequence[float] | npt.NDArray[np.float64]
 _Forces = npt.NDArray[np.float64]
+
+class MotesError(Exception):
+    """Base class of every error motes raises on purpose."""
+
+class InputError(MotesError, ValueError):
+    """An argument with a wrong shape, range or value."""
+
+class ParticleIndexError(MotesError, IndexError):
+    """An index that names no particle."""
+
+class ForceError(MotesError):
+    """A force object or user callback failed during a step."""
+
+class SolverError(MotesError):
+    """The integration could not go on (non-finite state, step underflow)."""
 
 @final
 class Stats:
@@ -273,7 +295,21 @@ class ParticleSystem:
     def __len__(self) -> int: ...
     @property
     def n_springs(self) -> int:
-        """Number of springs added."""
+        """Number of springs (those to removed particles are gone)."""
+    @property
+    def ids(self) -> npt.NDArray[np.uint64]:
+        """(n,) each particle's id: given when it is added, kept while others
+        are added and removed, never reused; ascending."""
+    def remove_particles(self, indices: int | _ArrayLike) -> npt.NDArray[np.int64]:
+        """Removes particles; the others keep their order and ids, and springs
+        to removed particles are dropped. Returns, for each particle before
+        the call, its index after it (-1: removed)."""
+    def state(self) -> State:
+        """A complete checkpoint: positions, velocities, masses, pins, ids,
+        time and rk45's next step size."""
+    def set_state(self, state: State) -> None:
+        """Restores a checkpoint (from ``state()`` or ``State.from_arrays``);
+        the forces find their particles again by id."""
     def add_particles(
         self,
         positions: _ArrayLike,
@@ -365,11 +401,64 @@ class ParticleSystem:
     def kinetic_energy(self) -> float:
         """Σ ½ m |v|² (J)."""
     def potential_energy(self) -> float:
-        """Potential energy (J) of gravity (−Σ m g·x) and springs (Σ ½ k_s (|Δx| − r)²)."""
+        """Potential energy (J) of gravity (−Σ m g·x), springs (Σ ½ k_s (|Δx| − r)²),
+        the mouse spring and n-body gravity."""
     def energy(self) -> float:
         """Kinetic plus potential energy (J)."""
     def momentum(self) -> npt.NDArray[np.float64]:
         """Σ m v (kg·m/s), shape (dim,)."""
+
+@final
+class State:
+    """A complete checkpoint of a ``ParticleSystem``'s evolving state.
+
+    ``ParticleSystem.set_state(state)`` continues bitwise as if the run had
+    never stopped. Arrays are new copies.
+    """
+
+    @staticmethod
+    def from_arrays(
+        positions: _ArrayLike,
+        velocities: _ArrayLike,
+        masses: float | _ArrayLike,
+        *,
+        pinned: _ArrayLike | None = None,
+        ids: Sequence[int] | None = None,
+        next_id: int | None = None,
+        time: float = 0.0,
+        rk45_step: float | None = None,
+        dtype: str = "float64",
+    ) -> State:
+        """A checkpoint from its arrays (e.g. read back from a bake).
+
+        Args:
+            positions, velocities: (n, dim), m and m/s.
+            masses: kg, a scalar or (n,).
+            pinned: (n,) bool; default none.
+            ids: ascending particle ids; default 0..n-1.
+            next_id: the id the next particle added gets; default last + 1.
+            time: s. rk45_step: s, or None.
+            dtype: ``"float64"`` or ``"float32"``, as the system's.
+        """
+    @property
+    def n(self) -> int: ...
+    def __len__(self) -> int: ...
+    @property
+    def positions(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def velocities(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def masses(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def pinned(self) -> npt.NDArray[np.bool_]: ...
+    @property
+    def ids(self) -> npt.NDArray[np.uint64]: ...
+    @property
+    def next_id(self) -> int: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def rk45_step(self) -> float | None: ...
 
 @final
 class UniformFlow:

@@ -29,7 +29,7 @@ fn main() {
         w.compute_forces().unwrap();
         let el = t.elapsed().as_secs_f64();
         let sum: u64 = w
-            .particles
+            .particles()
             .forces()
             .iter()
             .fold(0u64, |h, v| h.rotate_left(5) ^ v.to_bits());

@@ -4,11 +4,52 @@
 //! integrator step, each collider finds the particles that are within ε of
 //! it *and* heading in, and changes their velocity (and projects their
 //! position back to the surface when they went through it).
+//!
+//! A collider is a [`Shape`] — geometry only: a signed distance and an
+//! outward normal — and a [`Response`], Witkin's response written once for
+//! every shape: [`ShapeCollider`]. A new shape is a new [`Shape`]; the
+//! response, resting contact and friction come with it.
 
 use motes_ode::Real;
 
 use crate::MotesError;
 use crate::math::{check_at_least, check_dim, check_vector, dot, norm};
+
+/// What a collider is told about the step it acts after.
+#[derive(Clone, Copy, Debug)]
+pub struct Contact<'a, T> {
+    /// Time at the end of the step (s).
+    pub t: T,
+    /// Length of the step (s).
+    pub dt: T,
+    /// Index in the whole system of the first particle of the block the
+    /// collider is given.
+    pub first: usize,
+    /// Positions at the start of the step (m), of the whole system, `n ×
+    /// dim`: present when a collider asked for them
+    /// ([`Collider::needs_previous_positions`]), to catch particles that
+    /// passed through a thin shape within one step.
+    pub x_prev: Option<&'a [T]>,
+    /// Particle radii (m) of the whole system, `n`, when the particles have
+    /// a [`RADIUS`](crate::RADIUS) attribute; points otherwise.
+    pub radius: Option<&'a [T]>,
+}
+
+/// A block of particles, as colliders see it.
+#[derive(Debug)]
+pub struct ContactBlock<'a, T> {
+    /// Spatial dimension, 2 or 3.
+    pub dim: usize,
+    /// Positions (m), `k × dim`, writable.
+    pub x: &'a mut [T],
+    /// Velocities (m/s), `k × dim`, writable.
+    pub v: &'a mut [T],
+    /// Inverse masses (1/kg), `k`; 0 = pinned, left alone.
+    pub w: &'a [T],
+    /// The forces of the last evaluation (N), `k × dim`, which tell pressing
+    /// contact from impact.
+    pub f: &'a [T],
+}
 
 /// Something particles bounce off.
 pub trait Collider<T: Real>: Send + Sync {
@@ -18,185 +59,131 @@ pub trait Collider<T: Real>: Send + Sync {
     /// Checks the collider against the dimension of the system it is added to.
     fn bind(&mut self, dim: usize) -> Result<(), MotesError>;
 
-    /// Resolves contacts after a step of `dt` (s). `x` (m) and `v` (m/s) are
-    /// `n × dim`; `w` (1/kg) the inverse masses (0 = pinned, left alone); `f`
-    /// (N) the forces of the last evaluation, which tell pressing contact
-    /// from impact. Returns how many particles it changed.
+    /// Resolves contacts of one block of particles after a step. Returns how
+    /// many particles it changed.
     ///
     /// Must act on each particle independently of the others: the engine
     /// calls it on blocks of particles, from several threads.
-    fn resolve(&self, x: &mut [T], v: &mut [T], w: &[T], f: &[T], dim: usize, dt: T) -> usize;
+    fn resolve(&self, block: ContactBlock<'_, T>, contact: &Contact<'_, T>) -> usize;
+
+    /// Whether [`Contact::x_prev`] is needed (the world then keeps the
+    /// positions of the start of each step, and does not fuse the step).
+    fn needs_previous_positions(&self) -> bool {
+        false
+    }
 }
 
-/// A plane through `point` P with unit `normal` N; the side N points to is
-/// outside.
+/// The geometry of a collider: where its surface is.
 ///
-/// After every step, a particle with `(x − P)·N < ε` and `N·v < 0` responds
-/// with `v' = v_T − k_r v_N` (Witkin). Three refinements make it behave:
+/// The distance must be computed the same way for every particle (the
+/// response computes it for whole groups at once, where the compiler
+/// vectorises it) and must not depend on other particles.
+pub trait Shape<T: Real>: Send + Sync {
+    /// The shape's name, as users spell it (`"Plane"`).
+    const NAME: &'static str;
+
+    /// Number of coordinates of the shape's points (2 or 3).
+    fn dim(&self) -> usize;
+
+    /// Signed distance (m) of `x` from the surface: positive outside,
+    /// negative inside (behind a plane).
+    fn signed_distance<const D: usize>(&self, x: &[T; D]) -> T;
+
+    /// The outward unit normal of the surface at its point nearest `x`.
+    fn normal<const D: usize>(&self, x: &[T; D]) -> [T; D];
+
+    /// An axis-aligned box (lower and upper corner, m) outside which the
+    /// distance is at least ε, when the shape has one (a plane has none).
+    fn bounds(&self) -> Option<([T; 3], [T; 3])> {
+        None
+    }
+}
+
+/// Witkin's collision response, the same for every shape: a particle with
+/// `d < ε` (`d` the signed distance minus its radius) and `N·v < 0`
+/// responds with `v' = v_T − k_r v_N`. Three refinements make it behave:
 ///
-/// * **No tunnelling**: a particle found behind the plane is projected back
-///   onto it, so no particle ends a step on the wrong side. The speed it
-///   gained from the pressing forces while behind the plane is taken back
-///   with it (`|v_N|² − 2 a p` at depth `p`), so the bounce starts from the
-///   speed the particle had when it crossed the plane.
+/// * **No tunnelling**: a particle found inside is projected back onto the
+///   surface, so no particle ends a step on the wrong side. The speed it
+///   gained from the pressing forces while inside is taken back with it
+///   (`|v_N|² − 2 a p` at depth `p`), so the bounce starts from the speed
+///   the particle had when it crossed the surface.
 /// * **Resting contact**: when the approach speed is no more than what the
-///   applied forces pressing the particle into the plane give in three steps
-///   (`−v_N ≤ 2 dt · max(0, −(f·N)/m)`), the particle is in contact, not
+///   applied forces pressing the particle in give in three steps
+///   (`−v_N ≤ 3 dt · max(0, −(f·N)/m)`), the particle is in contact, not
 ///   bouncing: `v_N` is set to zero instead of reflected. A particle resting
-///   on the plane therefore stays exactly on it, without jitter and without
+///   on a surface therefore stays exactly on it, without jitter and without
 ///   sinking.
 /// * **Friction** (Coulomb, as an impulse): the normal velocity change
 ///   `Δv_N` buys a tangential slow-down of at most `μ Δv_N`, never past zero,
 ///   so friction slows a sliding particle but never reverses it. Under
 ///   gravity `g` in resting contact this is the deceleration `μ g`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PlaneCollider<T> {
-    point: Vec<T>,
-    normal: Vec<T>,
-    restitution: T,
-    friction: T,
-    epsilon: T,
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Response<T> {
+    /// Restitution `k_r ∈ [0, 1]`.
+    pub restitution: T,
+    /// Coulomb friction coefficient `μ ≥ 0`.
+    pub friction: T,
+    /// Contact distance ε (m, ≥ 0).
+    pub epsilon: T,
 }
 
-impl<T: Real> PlaneCollider<T> {
+impl<T: Real> Response<T> {
     /// Default contact distance ε (m).
     pub const DEFAULT_EPSILON: f64 = 1e-9;
 
-    /// A plane through `point` (m) with `normal` (normalised here),
-    /// restitution `k_r ∈ [0, 1]` and friction coefficient `μ ≥ 0`.
-    pub fn new(point: &[T], normal: &[T], restitution: T, friction: T) -> Result<Self, MotesError> {
-        check_vector("Plane point", point)?;
-        check_vector("Plane normal", normal)?;
-        if point.len() != normal.len() {
-            return Err(MotesError::Shape {
-                what: "Plane normal".into(),
-                expected: format!("({},) like the point", point.len()),
-                got: format!("({},)", normal.len()),
-            });
-        }
-        let len = norm(normal);
-        if !(len > T::zero()) {
-            return Err(MotesError::parameter(
-                "Plane normal",
-                "must have non-zero length",
-                format!("{normal:?}"),
-            ));
-        }
+    /// A response with restitution `k_r ∈ [0, 1]`, friction `μ ≥ 0` and the
+    /// default ε; `what` names the collider in messages.
+    pub fn new(what: &str, restitution: T, friction: T) -> Result<Self, MotesError> {
         if !(restitution >= T::zero() && restitution <= T::one()) {
             return Err(MotesError::parameter(
-                "Plane restitution",
+                format!("{what} restitution"),
                 "must be in [0, 1]",
                 restitution,
             ));
         }
-        check_at_least("Plane friction", friction, 0.0)?;
+        check_at_least(&format!("{what} friction"), friction, 0.0)?;
         Ok(Self {
-            point: point.to_vec(),
-            normal: normal.iter().map(|&c| c / len).collect(),
             restitution,
             friction,
             epsilon: T::lit(Self::DEFAULT_EPSILON),
         })
     }
 
-    /// Sets the contact distance ε (m, ≥ 0).
-    pub fn with_epsilon(mut self, epsilon: T) -> Result<Self, MotesError> {
-        check_at_least("Plane epsilon", epsilon, 0.0)?;
-        self.epsilon = epsilon;
-        Ok(self)
-    }
-
-    /// The same plane in another float type (checked again there).
-    pub fn cast<U: Real>(&self) -> Result<PlaneCollider<U>, MotesError> {
-        use crate::math::{cast, cast_all};
-        PlaneCollider::new(
-            &cast_all(&self.point),
-            &cast_all(&self.normal),
-            cast(self.restitution),
-            cast(self.friction),
-        )?
-        .with_epsilon(cast(self.epsilon))
-    }
-
-    /// A point on the plane (m).
-    pub fn point(&self) -> &[T] {
-        &self.point
-    }
-    /// The unit normal.
-    pub fn normal(&self) -> &[T] {
-        &self.normal
-    }
-    /// Restitution `k_r`.
-    pub fn restitution(&self) -> T {
-        self.restitution
-    }
-    /// Friction coefficient `μ`.
-    pub fn friction(&self) -> T {
-        self.friction
-    }
-    /// Contact distance ε (m).
-    pub fn epsilon(&self) -> T {
-        self.epsilon
-    }
-
-    /// Signed distance (m) of `x` from the plane; negative behind it.
-    pub fn distance(&self, x: &[T]) -> T {
-        x.iter()
-            .zip(&self.point)
-            .zip(&self.normal)
-            .fold(T::zero(), |s, ((&x, &p), &n)| s + (x - p) * n)
-    }
-}
-
-impl<T: Real> Collider<T> for PlaneCollider<T> {
-    fn name(&self) -> String {
-        "Plane".into()
-    }
-
-    fn bind(&mut self, dim: usize) -> Result<(), MotesError> {
-        check_dim("Plane point", self.point.len(), dim)
-    }
-
-    fn resolve(&self, x: &mut [T], v: &mut [T], w: &[T], f: &[T], dim: usize, dt: T) -> usize {
-        match dim {
-            2 => self.resolve_dim::<2>(x, v, w, f, dt),
-            _ => self.resolve_dim::<3>(x, v, w, f, dt),
-        }
-    }
-}
-
-impl<T: Real> PlaneCollider<T> {
-    fn resolve_dim<const D: usize>(
+    /// The response to `shape` of the particles of `block`.
+    fn resolve<S: Shape<T>, const D: usize>(
         &self,
-        x: &mut [T],
-        v: &mut [T],
-        w: &[T],
-        f: &[T],
-        dt: T,
+        shape: &S,
+        block: ContactBlock<'_, T>,
+        contact: &Contact<'_, T>,
     ) -> usize {
-        let n: [T; D] = std::array::from_fn(|c| self.normal[c]);
-        let p: [T; D] = std::array::from_fn(|c| self.point[c]);
+        let ContactBlock { x, v, w, f, .. } = block;
+        let radius = contact
+            .radius
+            .map(|r| &r[contact.first..contact.first + w.len()]);
         // three steps' worth of pressing acceleration: explicit Euler's bounce
         // sequence settles at an impact speed of 2 g dt for k_r = 1/2
-        let rest_dt = T::lit(3.0) * dt;
+        let rest_dt = T::lit(3.0) * contact.dt;
         let mut touched = 0;
         // detect in groups: first every distance of the group, without a
         // branch (the compiler vectorises this), then the rare contacts
         const GROUP: usize = 64;
         let mut dist = [T::zero(); GROUP];
-        for (((xg, vg), fg), wg) in x
+        for (g, (((xg, vg), fg), wg)) in x
             .chunks_mut(GROUP * D)
             .zip(v.chunks_mut(GROUP * D))
             .zip(f.chunks(GROUP * D))
             .zip(w.chunks(GROUP))
+            .enumerate()
         {
             let mut near = 0u64; // bit k: particle k of the group is within ε
             for (k, (d, xi)) in dist.iter_mut().zip(xg.chunks_exact(D)).enumerate() {
-                // the same sum as `distance`
-                let mut s = T::zero();
-                for c in 0..D {
-                    s += (xi[c] - p[c]) * n[c];
-                }
+                let xi: &[T; D] = xi.try_into().expect("rows of D");
+                let s = shape.signed_distance(xi);
+                let s = match radius {
+                    Some(r) => s - r[g * GROUP + k],
+                    None => s,
+                };
                 *d = s;
                 near |= ((s < self.epsilon) as u64) << k;
             }
@@ -209,6 +196,7 @@ impl<T: Real> PlaneCollider<T> {
                 }
                 let r = k * D..(k + 1) * D;
                 let (xi, vi, fi) = (&mut xg[r.clone()], &mut vg[r.clone()], &fg[r]);
+                let n = shape.normal::<D>(xi.as_ref().try_into().expect("a row"));
                 let mut changed = false;
 
                 // respond: heading in
@@ -216,7 +204,7 @@ impl<T: Real> PlaneCollider<T> {
                 if vn < T::zero() {
                     // normal acceleration pressing in (≥ 0), from the applied forces
                     let press = (-wi * dot(fi, &n)).max(T::zero());
-                    // approach speed where the particle crossed the plane: a
+                    // approach speed where the particle crossed the surface: a
                     // particle found at depth p = −d has gained √(2·press·p)
                     // since, which the projection below takes back
                     let depth = (-d).max(T::zero());
@@ -249,7 +237,7 @@ impl<T: Real> PlaneCollider<T> {
                     changed = true;
                 }
 
-                // never end a step behind the plane
+                // never end a step inside
                 if d < T::zero() {
                     for c in 0..D {
                         xi[c] -= d * n[c];
@@ -260,5 +248,182 @@ impl<T: Real> PlaneCollider<T> {
             }
         }
         touched
+    }
+}
+
+/// A shape with Witkin's response: the collider of every shape.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShapeCollider<S, T> {
+    shape: S,
+    response: Response<T>,
+}
+
+impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
+    /// `shape` with `response`.
+    pub fn with_response(shape: S, response: Response<T>) -> Self {
+        Self { shape, response }
+    }
+    /// The geometry.
+    pub fn shape(&self) -> &S {
+        &self.shape
+    }
+    /// The response.
+    pub fn response(&self) -> &Response<T> {
+        &self.response
+    }
+    /// Restitution `k_r`.
+    pub fn restitution(&self) -> T {
+        self.response.restitution
+    }
+    /// Friction coefficient `μ`.
+    pub fn friction(&self) -> T {
+        self.response.friction
+    }
+    /// Contact distance ε (m).
+    pub fn epsilon(&self) -> T {
+        self.response.epsilon
+    }
+    /// Sets the contact distance ε (m, ≥ 0).
+    pub fn with_epsilon(mut self, epsilon: T) -> Result<Self, MotesError> {
+        check_at_least(&format!("{} epsilon", S::NAME), epsilon, 0.0)?;
+        self.response.epsilon = epsilon;
+        Ok(self)
+    }
+}
+
+impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
+    fn name(&self) -> String {
+        S::NAME.into()
+    }
+
+    fn bind(&mut self, dim: usize) -> Result<(), MotesError> {
+        check_dim(&format!("{} point", S::NAME), self.shape.dim(), dim)
+    }
+
+    fn resolve(&self, block: ContactBlock<'_, T>, contact: &Contact<'_, T>) -> usize {
+        match block.dim {
+            2 => self.response.resolve::<S, 2>(&self.shape, block, contact),
+            _ => self.response.resolve::<S, 3>(&self.shape, block, contact),
+        }
+    }
+}
+
+/// The plane through `point` P with unit normal N; the side N points to is
+/// outside. Signed distance `(x − P)·N`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane<T> {
+    dim: usize,
+    point: [T; 3],
+    normal: [T; 3],
+}
+
+impl<T: Real> Plane<T> {
+    /// The plane through `point` (m) with `normal` (normalised here).
+    pub fn new(point: &[T], normal: &[T]) -> Result<Self, MotesError> {
+        check_vector("Plane point", point)?;
+        check_vector("Plane normal", normal)?;
+        if point.len() != normal.len() {
+            return Err(MotesError::Shape {
+                what: "Plane normal".into(),
+                expected: format!("({},) like the point", point.len()),
+                got: format!("({},)", normal.len()),
+            });
+        }
+        let len = norm(normal);
+        if !(len > T::zero()) {
+            return Err(MotesError::parameter(
+                "Plane normal",
+                "must have non-zero length",
+                format!("{normal:?}"),
+            ));
+        }
+        let mut p = [T::zero(); 3];
+        let mut n = [T::zero(); 3];
+        for c in 0..point.len() {
+            p[c] = point[c];
+            n[c] = normal[c] / len;
+        }
+        Ok(Self {
+            dim: point.len(),
+            point: p,
+            normal: n,
+        })
+    }
+    /// A point on the plane (m).
+    pub fn point(&self) -> &[T] {
+        &self.point[..self.dim]
+    }
+    /// The unit normal.
+    pub fn normal(&self) -> &[T] {
+        &self.normal[..self.dim]
+    }
+}
+
+impl<T: Real> Shape<T> for Plane<T> {
+    const NAME: &'static str = "Plane";
+
+    fn dim(&self) -> usize {
+        self.dim
+    }
+
+    #[inline(always)]
+    fn signed_distance<const D: usize>(&self, x: &[T; D]) -> T {
+        let mut s = T::zero();
+        #[allow(clippy::needless_range_loop)] // the formula reads by component
+        for c in 0..D {
+            s += (x[c] - self.point[c]) * self.normal[c];
+        }
+        s
+    }
+
+    #[inline(always)]
+    fn normal<const D: usize>(&self, _x: &[T; D]) -> [T; D] {
+        std::array::from_fn(|c| self.normal[c])
+    }
+}
+
+/// A plane with Witkin's response: see [`Response`] and [`Plane`].
+pub type PlaneCollider<T> = ShapeCollider<Plane<T>, T>;
+
+impl<T: Real> ShapeCollider<Plane<T>, T> {
+    /// Default contact distance ε (m).
+    pub const DEFAULT_EPSILON: f64 = Response::<T>::DEFAULT_EPSILON;
+
+    /// A plane through `point` (m) with `normal` (normalised here),
+    /// restitution `k_r ∈ [0, 1]` and friction coefficient `μ ≥ 0`.
+    pub fn new(point: &[T], normal: &[T], restitution: T, friction: T) -> Result<Self, MotesError> {
+        let plane = Plane::new(point, normal)?;
+        Ok(Self::with_response(
+            plane,
+            Response::new("Plane", restitution, friction)?,
+        ))
+    }
+
+    /// The same plane in another float type (checked again there).
+    pub fn cast<U: Real>(&self) -> Result<PlaneCollider<U>, MotesError> {
+        use crate::math::{cast, cast_all};
+        PlaneCollider::new(
+            &cast_all(self.point()),
+            &cast_all(self.normal()),
+            cast(self.restitution()),
+            cast(self.friction()),
+        )?
+        .with_epsilon(cast(self.epsilon()))
+    }
+
+    /// A point on the plane (m).
+    pub fn point(&self) -> &[T] {
+        self.shape.point()
+    }
+    /// The unit normal.
+    pub fn normal(&self) -> &[T] {
+        self.shape.normal()
+    }
+    /// Signed distance (m) of `x` from the plane; negative behind it.
+    pub fn distance(&self, x: &[T]) -> T {
+        x.iter()
+            .zip(self.point())
+            .zip(self.normal())
+            .fold(T::zero(), |s, ((&x, &p), &n)| s + (x - p) * n)
     }
 }

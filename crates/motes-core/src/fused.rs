@@ -8,16 +8,20 @@
 //! them before the next block is touched, so a large system streams through
 //! memory once per call instead of once per step.
 //!
-//! Every particle sees exactly the operations of the plain path, in the
-//! same order — forces in the order they were added, `a = f w`,
-//! `v += dt a`, `x += dt v`, then each collider — so the result is bitwise
+//! Each block runs the stages of the world's plan ([`Stage`]) in the plan's
+//! order. Every particle sees exactly the operations of the plain path, in
+//! the same order — forces in the order they were added, `a = f w`, then
+//! [`symplectic_euler_update`] (`v += dt a`, `x += dt v`), then each
+//! collider — so the result is bitwise
 //! the same as [`World::step`](crate::World::step) would give without
 //! fusion, for any block size and thread count.
 
-use motes_ode::Real;
+use motes_ode::{Real, symplectic_euler_update};
 
-use crate::parallel::{BLOCK, FUSED_CHUNK as CHUNK};
-use crate::{Collider, Force, ParticleView};
+use crate::collide::{Contact, ContactBlock};
+use crate::parallel::{BLOCK, FUSED_CHUNK as CHUNK, Rows};
+use crate::particles::Columns;
+use crate::{Collider, Force, ParticleView, Stage};
 
 /// The first non-finite particle found: `(step within the call, index)`.
 pub(crate) type Bad = Option<(u64, usize)>;
@@ -30,63 +34,81 @@ fn earliest(a: Bad, b: Bad) -> Bad {
     }
 }
 
-/// Runs `steps` fused steps of `dt` from time `t0` on all particles.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn run<T: Real>(
-    dim: usize,
-    x: &mut [T],
-    v: &mut [T],
-    m: &[T],
-    w: &[T],
-    t0: T,
-    dt: T,
-    steps: u64,
-    forces: &[Box<dyn Force<T>>],
-    colliders: &[Box<dyn Collider<T>>],
-) -> Bad {
+/// What every block runs: `steps` steps of `dt` (s) from time `t0` (s),
+/// each the `stages` in order, with these forces (all local) and colliders.
+pub(crate) struct Job<'a, T: Real> {
+    pub t0: T,
+    pub dt: T,
+    pub steps: u64,
+    pub stages: &'a [Stage],
+    pub forces: &'a [Box<dyn Force<T>>],
+    pub colliders: &'a [Box<dyn Collider<T>>],
+}
+
+/// Runs the job on all particles.
+pub(crate) fn run<T: Real>(job: &Job<'_, T>, cols: Columns<'_, T>) -> Bad {
+    let Columns {
+        dim,
+        x,
+        v,
+        m,
+        w,
+        ids,
+        radius,
+        ..
+    } = cols;
     let n = w.len();
     crate::parallel::run_above(2 * CHUNK, n, |split| {
-        let chunk = |k: usize, x: &mut [T], v: &mut [T], m: &[T], w: &[T]| match dim {
-            2 => run_chunk::<T, 2>(k * CHUNK, x, v, m, w, t0, dt, steps, forces, colliders),
-            _ => run_chunk::<T, 3>(k * CHUNK, x, v, m, w, t0, dt, steps, forces, colliders),
+        let chunk = |k: usize, x: &mut [T], v: &mut [T], m: &[T], w: &[T]| {
+            let first = k * CHUNK;
+            let rows = BlockRows {
+                first,
+                x,
+                v,
+                m,
+                w,
+                ids: &ids[first..first + w.len()],
+                radius,
+            };
+            match dim {
+                2 => run_chunk::<T, 2>(job, rows),
+                _ => run_chunk::<T, 3>(job, rows),
+            }
         };
-        crate::parallel::particle_chunks(
-            split,
-            CHUNK,
+        let rows = Rows {
             dim,
             x,
             v,
-            (m, 1),
-            (w, 1),
-            chunk,
-            None,
-            earliest,
-        )
+            a: (m, 1),
+            b: (w, 1),
+        };
+        crate::parallel::particle_chunks(split, CHUNK, rows, chunk, (None, earliest))
     })
 }
 
-/// One chunk: block by block, every step of a block before the next block.
-#[allow(clippy::too_many_arguments)]
-fn run_chunk<T: Real, const D: usize>(
+/// The particles of one chunk, and where they start in the system.
+struct BlockRows<'a, T> {
     first: usize,
-    x: &mut [T],
-    v: &mut [T],
-    m: &[T],
-    w: &[T],
-    t0: T,
-    dt: T,
-    steps: u64,
-    forces: &[Box<dyn Force<T>>],
-    colliders: &[Box<dyn Collider<T>>],
-) -> Bad {
+    x: &'a mut [T],
+    v: &'a mut [T],
+    m: &'a [T],
+    w: &'a [T],
+    ids: &'a [crate::ParticleId],
+    radius: Option<&'a [T]>,
+}
+
+/// One chunk: block by block, every step of a block before the next block.
+fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) -> Bad {
     let mut f = [T::zero(); BLOCK * 3];
     let mut wx = [T::zero(); BLOCK * 3];
     let mut bad: Bad = None;
-    for (b, (((x, v), m), w)) in x
+    for (b, ((((x, v), m), w), ids)) in rows
+        .x
         .chunks_mut(BLOCK * D)
-        .zip(v.chunks_mut(BLOCK * D))
-        .zip(m.chunks(BLOCK))
-        .zip(w.chunks(BLOCK))
+        .zip(rows.v.chunks_mut(BLOCK * D))
+        .zip(rows.m.chunks(BLOCK))
+        .zip(rows.w.chunks(BLOCK))
+        .zip(rows.ids.chunks(BLOCK))
         .enumerate()
     {
         let f = &mut f[..w.len() * D];
@@ -95,62 +117,115 @@ fn run_chunk<T: Real, const D: usize>(
         for (wx, &w) in wx.chunks_exact_mut(D).zip(w) {
             wx.fill(w);
         }
-        // the clock advances by repeated addition, as the plain path's does
-        let mut t = t0;
-        for s in 0..steps {
-            if let Some(i) = step_block::<T, D>(x, v, m, w, wx, t, dt, forces, colliders, f) {
-                bad = earliest(bad, Some((s, first + b * BLOCK + i)));
-                break;
-            }
-            t += dt;
+        let first = rows.first + b * BLOCK;
+        let block = Block {
+            first,
+            x,
+            v,
+            m,
+            w,
+            wx,
+            ids,
+            radius: rows.radius,
+            f,
+        };
+        if let Some((s, i)) = steps_block::<T, D>(job, block) {
+            bad = earliest(bad, Some((s, first + i)));
         }
     }
     bad
 }
 
-/// One symplectic Euler step and the colliders on one block; returns the
-/// first particle of the block left non-finite.
-#[allow(clippy::too_many_arguments)]
+/// One cache block: its particles, their accumulators and inverse masses
+/// spread over the components.
+struct Block<'a, T> {
+    first: usize,
+    x: &'a mut [T],
+    v: &'a mut [T],
+    m: &'a [T],
+    w: &'a [T],
+    wx: &'a [T],
+    ids: &'a [crate::ParticleId],
+    radius: Option<&'a [T]>,
+    f: &'a mut [T],
+}
+
+/// Every step of the job on one block; returns the step and particle (in
+/// the block) of the first non-finite value.
 #[inline]
-fn step_block<T: Real, const D: usize>(
-    x: &mut [T],
-    v: &mut [T],
-    m: &[T],
-    w: &[T],
-    wx: &[T],
-    t: T,
-    dt: T,
-    forces: &[Box<dyn Force<T>>],
-    colliders: &[Box<dyn Collider<T>>],
-    f: &mut [T],
-) -> Option<usize> {
-    // derivEval: clear and sum every force (the first one writes `0 + f`
-    // instead of adding to a cleared block: the same bits, one pass less)
-    let view = ParticleView { dim: D, x, v, m, w };
-    let mut local = forces.iter().filter_map(|force| force.as_local());
-    match local.next() {
-        Some(first) => first.assign_local(&view, t, f),
-        None => f.fill(T::zero()),
+fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Bad {
+    let Block {
+        first,
+        x,
+        v,
+        m,
+        w,
+        wx,
+        ids,
+        radius,
+        f,
+    } = b;
+    // the clock advances by repeated addition, as the plain path's does
+    let mut t = job.t0;
+    for s in 0..job.steps {
+        for stage in job.stages {
+            match stage {
+                Stage::Forces => {
+                    // derivEval: clear and sum every force (the first one
+                    // writes `0 + f` instead of adding to a cleared block:
+                    // the same bits, one pass less)
+                    let view = ParticleView {
+                        dim: D,
+                        x,
+                        v,
+                        m,
+                        w,
+                        ids,
+                    };
+                    let mut local = job.forces.iter().filter_map(|force| force.as_local());
+                    match local.next() {
+                        Some(head) => head.assign_local(&view, t, f),
+                        None => f.fill(T::zero()),
+                    }
+                    for force in local {
+                        force.apply_local(&view, t, f);
+                    }
+                }
+                Stage::Integrate => {
+                    // symplectic Euler: a = f w, then v += dt a; x += dt v
+                    for (((x, v), &f), &w) in x.iter_mut().zip(v.iter_mut()).zip(f.iter()).zip(wx) {
+                        symplectic_euler_update(job.dt, x, v, f * w);
+                    }
+                }
+                Stage::Collide => {
+                    let contact = Contact {
+                        t: t + job.dt,
+                        dt: job.dt,
+                        first,
+                        x_prev: None,
+                        radius,
+                    };
+                    for collider in job.colliders {
+                        let block = ContactBlock { dim: D, x, v, w, f };
+                        collider.resolve(block, &contact);
+                    }
+                }
+                Stage::Check => {
+                    // a branch-free pass; find the particle only when one is bad
+                    let finite = |a: &[T]| a.iter().fold(true, |ok, c| ok & c.is_finite());
+                    if !(finite(x) && finite(v)) {
+                        let i = x
+                            .chunks_exact(D)
+                            .zip(v.chunks_exact(D))
+                            .position(|(x, v)| x.iter().chain(v).any(|c| !c.is_finite()));
+                        return i.map(|i| (s, i));
+                    }
+                }
+                // stages with nothing to do are not planned
+                Stage::Emit | Stage::Neighbours | Stage::Constraints | Stage::Retire => {}
+            }
+        }
+        t += job.dt;
     }
-    for force in local {
-        force.apply_local(&view, t, f);
-    }
-    // symplectic Euler: a = f w; v += dt a; x += dt v
-    for (((x, v), &f), &w) in x.iter_mut().zip(v.iter_mut()).zip(f.iter()).zip(wx) {
-        let a = f * w;
-        *v += dt * a;
-        *x += dt * *v;
-    }
-    // Collide
-    for collider in colliders {
-        collider.resolve(x, v, w, f, D, dt);
-    }
-    // Check: a branch-free pass; find the particle only when one is bad
-    let finite = |a: &[T]| a.iter().fold(true, |ok, c| ok & c.is_finite());
-    if finite(x) && finite(v) {
-        return None;
-    }
-    x.chunks_exact(D)
-        .zip(v.chunks_exact(D))
-        .position(|(x, v)| x.iter().chain(v).any(|c| !c.is_finite()))
+    None
 }

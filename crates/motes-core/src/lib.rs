@@ -31,7 +31,7 @@
 //!     .add_collider(Box::new(PlaneCollider::new(&[0.0; 3], &[0.0, 1.0, 0.0], 0.5, 0.0).unwrap()))
 //!     .unwrap();
 //! world.step(1e-3, IntegratorKind::SymplecticEuler, 2000).unwrap();
-//! assert!(world.particles.positions()[1] >= -1e-12);
+//! assert!(world.particles().positions()[1] >= -1e-12);
 //! ```
 
 mod collide;
@@ -44,17 +44,19 @@ mod parallel;
 mod particles;
 mod world;
 
-pub use collide::{Collider, PlaneCollider};
+pub use collide::{
+    Collider, Contact, ContactBlock, Plane, PlaneCollider, Response, Shape, ShapeCollider,
+};
 pub use error::MotesError;
 pub use flow::{FlowField, FlowSystem, RotationFlow, UniformFlow};
 pub use force::{
     Attractor, DampedSprings, Drag, Force, Gravity, LocalForce, MouseSpring, NBodyGravity,
-    NBodyMethod, Vortex,
+    NBodyMethod, Scratch, Vortex,
 };
 pub use motes_ode::{AdaptiveStats, IntegratorKind, Real};
 pub use parallel::{num_threads, set_num_threads, threads_from_env, triad_bandwidth};
-pub use particles::{Masses, ParticleSystem, ParticleView};
-pub use world::{Stage, World};
+pub use particles::{Masses, ParticleId, ParticleSystem, ParticleView, RADIUS, Remap};
+pub use world::{Model, Plan, Route, Stage, State, Workspace, World};
 
 /// The names most programs need.
 pub mod prelude {

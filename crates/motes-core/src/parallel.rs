@@ -116,25 +116,41 @@ pub(crate) fn run_above<R: Send>(min: usize, items: usize, f: impl FnOnce(bool) 
     }
 }
 
-/// Two per-particle arrays to write (`d` values a particle) and two to read
-/// (`da` and `db` values a particle), cut into chunks of `chunk` particles;
-/// `op(k, x, v, a, b)` runs on chunk `k`, in parallel when `split` (else in
-/// chunk order on this thread), and the results are combined with `reduce`.
+/// Per-particle arrays cut into chunks by [`particle_chunks`]: two to write
+/// (`dim` values a particle) and two to read (`a.1` and `b.1` values a
+/// particle).
+pub(crate) struct Rows<'a, T> {
+    /// Values a particle of `x` and `v`.
+    pub dim: usize,
+    /// First array to write (positions).
+    pub x: &'a mut [T],
+    /// Second array to write (velocities).
+    pub v: &'a mut [T],
+    /// First array to read, and its values per particle.
+    pub a: (&'a [T], usize),
+    /// Second array to read, and its values per particle.
+    pub b: (&'a [T], usize),
+}
+
+/// `rows` cut into chunks of `chunk` particles; `op(k, x, v, a, b)` runs on
+/// chunk `k`, in parallel when `split` (else in chunk order on this
+/// thread), and the results are combined with `reduce` from `identity`.
 /// Every particle sees the same operations either way.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn particle_chunks<T: Send + Sync, R: Copy + Send + Sync>(
     split: bool,
     chunk: usize,
-    d: usize,
-    x: &mut [T],
-    v: &mut [T],
-    (a, da): (&[T], usize),
-    (b, db): (&[T], usize),
+    rows: Rows<'_, T>,
     op: impl Fn(usize, &mut [T], &mut [T], &[T], &[T]) -> R + Sync + Send,
-    identity: R,
-    reduce: impl Fn(R, R) -> R + Sync + Send,
+    (identity, reduce): (R, impl Fn(R, R) -> R + Sync + Send),
 ) -> R {
     use rayon::prelude::*;
+    let Rows {
+        dim: d,
+        x,
+        v,
+        a: (a, da),
+        b: (b, db),
+    } = rows;
     if split {
         x.par_chunks_mut(chunk * d)
             .zip(v.par_chunks_mut(chunk * d))

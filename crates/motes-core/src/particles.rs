@@ -1,5 +1,8 @@
-//! The particle state: positions, velocities, masses, force accumulators.
+//! The particle store: structure-of-arrays columns (positions, velocities,
+//! masses, inverse masses, named attributes), a stable id per particle, and
+//! insertion and removal that keep the survivors' order.
 
+use std::fmt;
 use std::ops::Range;
 
 use motes_ode::Real;
@@ -16,12 +19,71 @@ pub enum Masses<'a, T> {
     PerParticle(&'a [T]),
 }
 
+/// A particle's stable name: given when it is added, never reused, kept
+/// while other particles come and go (its *index*, the row it occupies,
+/// changes when particles before it are removed).
+///
+/// Ids grow in the order particles are added, and removal keeps the
+/// survivors' order, so the ids of a system are always sorted: finding a
+/// particle by id is a binary search.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct ParticleId(pub u64);
+
+impl fmt::Display for ParticleId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "#{}", self.0)
+    }
+}
+
+/// Where each particle went when particles were removed: `new_index(i)` is
+/// the index that the particle at index `i` before the removal has after
+/// it, or `None` if it was removed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Remap {
+    new: Vec<u32>,
+}
+
+impl Remap {
+    const GONE: u32 = u32::MAX;
+
+    /// The index after the change of the particle at `old` before it.
+    pub fn new_index(&self, old: usize) -> Option<usize> {
+        match self.new.get(old) {
+            Some(&i) if i != Self::GONE => Some(i as usize),
+            _ => None,
+        }
+    }
+    /// How many particles there were before the change.
+    pub fn old_len(&self) -> usize {
+        self.new.len()
+    }
+    /// How many particles were removed.
+    pub fn removed(&self) -> usize {
+        self.new.iter().filter(|&&i| i == Self::GONE).count()
+    }
+}
+
+/// A named per-particle scalar column (age, lifetime, radius, …), in the
+/// units its name documents.
+#[derive(Debug, Clone, PartialEq)]
+struct Attribute<T> {
+    name: String,
+    values: Vec<T>,
+    /// The value new particles get.
+    default: T,
+}
+
 /// `n` point masses in 2-D or 3-D, stored as whole arrays (structure of
 /// arrays). Vector quantities are `n × dim` row-major: particle `i` owns
 /// `[i*dim, (i+1)*dim)`.
 ///
 /// A pinned particle has inverse mass `w = 0`: no force moves it, and its
 /// velocity is held at zero.
+///
+/// Every particle has a [`ParticleId`]; [`add_particles`](Self::add_particles)
+/// and [`remove_particles`](Self::remove_particles) bump the
+/// [`epoch`](Self::epoch), which tells the force objects that name particles
+/// (springs, the mouse spring) to find theirs again by id.
 #[derive(Debug, Clone)]
 pub struct ParticleSystem<T: Real> {
     dim: usize,
@@ -39,6 +101,39 @@ pub struct ParticleSystem<T: Real> {
     w: Vec<T>,
     /// Simulation time `t` (s).
     t: T,
+    /// The particles' ids, ascending.
+    ids: Vec<ParticleId>,
+    /// The id the next particle added gets.
+    next_id: u64,
+    /// Bumped by every insertion or removal.
+    epoch: u64,
+    /// Named per-particle columns, in the order they were added.
+    attributes: Vec<Attribute<T>>,
+}
+
+/// The name of the attribute that holds each particle's radius (m), which
+/// colliders keep off their surfaces; without it particles are points.
+pub const RADIUS: &str = "radius";
+
+/// Every column of the store, positions and velocities writable: what
+/// integrators and colliders work on.
+pub(crate) struct Columns<'a, T> {
+    /// Spatial dimension, 2 or 3.
+    pub dim: usize,
+    /// Positions (m), `n × dim`.
+    pub x: &'a mut [T],
+    /// Velocities (m/s), `n × dim`.
+    pub v: &'a mut [T],
+    /// Force accumulators of the last evaluation (N), `n × dim`.
+    pub f: &'a [T],
+    /// Masses (kg), `n`.
+    pub m: &'a [T],
+    /// Inverse masses (1/kg), `n`.
+    pub w: &'a [T],
+    /// Ids, `n`.
+    pub ids: &'a [ParticleId],
+    /// Radii (m), `n`, when the store has a [`RADIUS`] attribute.
+    pub radius: Option<&'a [T]>,
 }
 
 /// A read-only view of the particle state that force objects see.
@@ -54,6 +149,8 @@ pub struct ParticleView<'a, T> {
     pub m: &'a [T],
     /// Inverse masses (1/kg), `n`; 0 for pinned particles.
     pub w: &'a [T],
+    /// The particles' ids, ascending, `n`.
+    pub ids: &'a [ParticleId],
 }
 
 impl<'a, T> ParticleView<'a, T> {
@@ -66,7 +163,13 @@ impl<'a, T> ParticleView<'a, T> {
             v: &self.v[start * d..end * d],
             m: &self.m[start..end],
             w: &self.w[start..end],
+            ids: &self.ids[start..end],
         }
+    }
+
+    /// The index of the particle with id `id`, if it is in the view.
+    pub fn index_of(&self, id: ParticleId) -> Option<usize> {
+        self.ids.binary_search(&id).ok()
     }
 
     /// Number of particles.
@@ -93,7 +196,29 @@ impl<T: Real> ParticleSystem<T> {
             m: Vec::new(),
             w: Vec::new(),
             t: T::zero(),
+            ids: Vec::new(),
+            next_id: 0,
+            epoch: 0,
+            attributes: Vec::new(),
         })
+    }
+
+    /// The particles' ids, ascending, `n`.
+    pub fn ids(&self) -> &[ParticleId] {
+        &self.ids
+    }
+    /// The index of the particle with id `id`, if it is still here.
+    pub fn index_of(&self, id: ParticleId) -> Option<usize> {
+        self.ids.binary_search(&id).ok()
+    }
+    /// The id the next particle added will get.
+    pub fn next_id(&self) -> ParticleId {
+        ParticleId(self.next_id)
+    }
+    /// Counts insertions and removals: anything bound to particle indices
+    /// must find its particles again by id when this changed.
+    pub fn epoch(&self) -> u64 {
+        self.epoch
     }
 
     /// Spatial dimension, 2 or 3.
@@ -150,6 +275,7 @@ impl<T: Real> ParticleSystem<T> {
             v: &self.v,
             m: &self.m,
             w: &self.w,
+            ids: &self.ids,
         }
     }
 
@@ -172,21 +298,31 @@ impl<T: Real> ParticleSystem<T> {
                 v: &self.v,
                 m: &self.m,
                 w: &self.w,
+                ids: &self.ids,
             },
             &mut self.f,
         )
     }
 
-    /// Positions, velocities and inverse masses, writable, for integrators
-    /// and colliders.
-    pub(crate) fn state_mut(&mut self) -> (&mut [T], &mut [T], &[T], &[T]) {
+    /// Every column at once, positions and velocities writable, for
+    /// integrators and colliders.
+    pub(crate) fn columns_mut(&mut self) -> Columns<'_, T> {
         self.ensure_forces();
-        (&mut self.x, &mut self.v, &self.w, &self.f)
-    }
-
-    /// Every array at once: `(x, v, m, w)`, positions and velocities writable.
-    pub(crate) fn arrays_mut(&mut self) -> (&mut [T], &mut [T], &[T], &[T]) {
-        (&mut self.x, &mut self.v, &self.m, &self.w)
+        let radius = self
+            .attributes
+            .iter()
+            .find(|a| a.name == RADIUS)
+            .map(|a| &a.values[..]);
+        Columns {
+            dim: self.dim,
+            x: &mut self.x,
+            v: &mut self.v,
+            f: &self.f,
+            m: &self.m,
+            w: &self.w,
+            ids: &self.ids,
+            radius,
+        }
     }
 
     fn check_rows(&self, what: &str, a: &[T], rows: Option<usize>) -> Result<usize, MotesError> {
@@ -255,7 +391,130 @@ impl<T: Real> ParticleSystem<T> {
             Masses::PerParticle(ms) => self.m.extend_from_slice(ms),
         }
         self.w.extend(self.m[start..].iter().map(|&m| T::one() / m));
+        self.ids
+            .extend((self.next_id..self.next_id + k as u64).map(ParticleId));
+        self.next_id += k as u64;
+        for a in &mut self.attributes {
+            a.values.resize(start + k, a.default);
+        }
+        self.epoch += 1;
         Ok(start..start + k)
+    }
+
+    /// Removes the particles at `indices` (any order; repeats allowed); the
+    /// others keep their order and their ids. Returns where every particle
+    /// went. Nothing is removed when an index is out of range.
+    pub fn remove_particles(&mut self, indices: &[i64]) -> Result<Remap, MotesError> {
+        let n = self.len();
+        let mut keep = vec![true; n];
+        for &i in indices {
+            keep[self.check_index("remove_particles", i)?] = false;
+        }
+        let mut new = vec![Remap::GONE; n];
+        let mut next = 0u32;
+        for (i, &k) in keep.iter().enumerate() {
+            if k {
+                new[i] = next;
+                next += 1;
+            }
+        }
+        let d = self.dim;
+        let rows = |a: &mut Vec<T>, width: usize| {
+            let mut j = 0;
+            for (i, &k) in keep.iter().enumerate() {
+                if k {
+                    a.copy_within(i * width..(i + 1) * width, j * width);
+                    j += 1;
+                }
+            }
+            a.truncate(j * width);
+        };
+        rows(&mut self.x, d);
+        rows(&mut self.v, d);
+        rows(&mut self.m, 1);
+        rows(&mut self.w, 1);
+        for a in &mut self.attributes {
+            rows(&mut a.values, 1);
+        }
+        let mut it = keep.iter();
+        self.ids
+            .retain(|_| *it.next().expect("one flag per particle"));
+        // the accumulators hold the forces of an evaluation that no longer fits
+        self.f.clear();
+        self.epoch += 1;
+        Ok(Remap { new })
+    }
+
+    /// Gives the particles the ids `ids` (ascending, one per particle) and
+    /// sets the id the next particle added gets (above every id): restores
+    /// the ids of a checkpoint onto particles added again from its arrays.
+    pub fn set_ids(&mut self, ids: &[ParticleId], next_id: ParticleId) -> Result<(), MotesError> {
+        if ids.len() != self.len() {
+            return Err(MotesError::Shape {
+                what: "ids".into(),
+                expected: format!("({},)", self.len()),
+                got: format!("({},)", ids.len()),
+            });
+        }
+        if let Some(i) = ids.windows(2).position(|p| p[0] >= p[1]) {
+            return Err(MotesError::parameter(
+                format!("ids[{}]", i + 1),
+                "must be above the id before it (ids ascend)",
+                ids[i + 1].0,
+            ));
+        }
+        if let Some(last) = ids.last()
+            && next_id <= *last
+        {
+            return Err(MotesError::parameter(
+                "next id",
+                format!("must be above the last id ({})", last.0),
+                next_id.0,
+            ));
+        }
+        self.ids.copy_from_slice(ids);
+        self.next_id = next_id.0;
+        self.epoch += 1;
+        Ok(())
+    }
+
+    /// Adds a named per-particle column whose value is `default` for every
+    /// particle, present and future. An existing column keeps its values.
+    pub fn add_attribute(&mut self, name: &str, default: T) -> Result<(), MotesError> {
+        if name.is_empty() {
+            return Err(MotesError::parameter(
+                "attribute name",
+                "must not be empty",
+                "''",
+            ));
+        }
+        if self.attributes.iter().any(|a| a.name == name) {
+            return Ok(());
+        }
+        self.attributes.push(Attribute {
+            name: name.to_owned(),
+            values: vec![default; self.len()],
+            default,
+        });
+        Ok(())
+    }
+    /// The values of attribute `name`, one per particle.
+    pub fn attribute(&self, name: &str) -> Option<&[T]> {
+        self.attributes
+            .iter()
+            .find(|a| a.name == name)
+            .map(|a| &a.values[..])
+    }
+    /// The values of attribute `name`, writable.
+    pub fn attribute_mut(&mut self, name: &str) -> Option<&mut [T]> {
+        self.attributes
+            .iter_mut()
+            .find(|a| a.name == name)
+            .map(|a| &mut a.values[..])
+    }
+    /// The attributes' names, in the order they were added.
+    pub fn attribute_names(&self) -> impl Iterator<Item = &str> {
+        self.attributes.iter().map(|a| a.name.as_str())
     }
 
     fn check_index(&self, what: &str, i: i64) -> Result<usize, MotesError> {

@@ -1,45 +1,160 @@
-//! The world: a particle system, its force objects and colliders, stepped
-//! through named stages.
+//! The world: a [`Model`] (force objects, colliders, settings), a [`State`]
+//! (the particles and the solver's carry) and a [`Workspace`] (all
+//! scratch), advanced by a [`Plan`] of [`Stage`]s.
 
 use motes_ode::{
-    AdaptiveStats, DerivativeError, IntegratorKind, OdeError, OdeSystem, Real, SecondOrderSystem,
-    Stepper,
+    AdaptiveStats, DerivativeError, DormandPrince45, IntegratorKind, OdeError, OdeSystem, Real,
+    SecondOrderSystem, Stepper, symplectic_euler_update,
 };
 
+use crate::collide::{Contact, ContactBlock};
+use crate::force::Scratch;
 use crate::math::{check_duration, fixed_steps};
+use crate::parallel::Rows;
 use crate::{Collider, Force, MotesError, ParticleSystem};
 
-/// The stages of [`World::step`], in the order they run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// The stages of a step, in the order they run (as Box2D's solver stages).
+/// A [`Plan`] lists the ones that have work; the others cost nothing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Stage {
-    /// The integrator advances `[x, v]` by `dt`; every derivative evaluation
-    /// clears the force accumulators, sums every force object, and gathers
-    /// `[v, f/m]`.
+    /// Emitters add particles (none yet).
+    Emit,
+    /// Neighbour grids are rebuilt (none yet).
+    Neighbours,
+    /// The force objects are summed into the accumulators: derivEval's
+    /// clear and sum. Planned on its own where the integrator needs the
+    /// forces once, before its update (symplectic Euler); other
+    /// integrators evaluate the forces inside [`Stage::Integrate`], as
+    /// often as their method needs.
+    Forces,
+    /// Constraints are projected (none yet).
+    Constraints,
+    /// The integrator advances `[x, v]` by `dt`.
     Integrate,
     /// Colliders resolve contacts: velocity jumps, projection, friction.
     Collide,
     /// Positions and velocities are checked to be finite.
     Check,
+    /// Particles past their lifetime are removed (none yet).
+    Retire,
+}
+
+impl Stage {
+    /// Every stage, in the order a step runs them.
+    pub const ALL: [Stage; 8] = [
+        Stage::Emit,
+        Stage::Neighbours,
+        Stage::Forces,
+        Stage::Constraints,
+        Stage::Integrate,
+        Stage::Collide,
+        Stage::Check,
+        Stage::Retire,
+    ];
+}
+
+/// Which kernels carry a plan's stages out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Route {
+    /// Symplectic Euler with local forces only: each cache block of
+    /// particles runs every stage of every step of a call while it is in
+    /// L1 (the `fused` module).
+    Fused,
+    /// Symplectic Euler on a large system: the Forces stage over all
+    /// particles, then the update and the colliders in parallel chunks.
+    Split,
+    /// Any fixed-step integrator through the solver interface: it
+    /// evaluates the forces itself, as often as its method needs.
+    Solver,
+    /// rk45: the stages after Integrate run after each of its internal
+    /// steps, from its after-step hook.
+    Adaptive,
+}
+
+/// What a step does: the integrator, the route, and the stages with work,
+/// in order. Made by [`World::plan`] when the forces, colliders, integrator
+/// or particle count change, and kept until then.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Plan {
+    /// The integrator.
+    pub integrator: IntegratorKind,
+    /// The kernels.
+    pub route: Route,
+    stages: [Stage; 8],
+    len: usize,
+    /// The system was large enough to be split over threads.
+    large: bool,
+}
+
+impl Plan {
+    /// The stages that run, in order.
+    pub fn stages(&self) -> &[Stage] {
+        &self.stages[..self.len]
+    }
+
+    /// The stages after Integrate (what rk45's after-step hook runs).
+    fn after_integrate(&self) -> &[Stage] {
+        let s = self.stages();
+        match s.iter().position(|&x| x == Stage::Integrate) {
+            Some(i) => &s[i + 1..],
+            None => &[],
+        }
+    }
+}
+
+/// The parts of a world that do not change while it steps: the force
+/// objects, the colliders, and the settings.
+pub struct Model<T: Real> {
+    forces: Vec<Box<dyn Force<T>>>,
+    colliders: Vec<Box<dyn Collider<T>>>,
+    /// Relative and absolute tolerance of rk45 (m and m/s).
+    tolerances: (T, T),
+    /// Whether symplectic Euler may take the fused route.
+    fused: bool,
+}
+
+/// Everything that evolves: the particles (positions, velocities, masses,
+/// ids, attributes, time) and the solver's carry. A complete checkpoint:
+/// [`World::set_state`] with a state from [`World::state`] continues bitwise
+/// as if never stopped.
+#[derive(Debug, Clone)]
+pub struct State<T: Real> {
+    /// The particle store.
+    pub particles: ParticleSystem<T>,
+    /// The step size (s) rk45 tries first on its next step, once it has
+    /// taken one.
+    pub rk45_next_step: Option<T>,
+}
+
+/// All scratch: the integrators' buffers, the forces' [`Scratch`], the
+/// plan, and counters. Nothing in it is needed to continue a run.
+pub struct Workspace<T: Real> {
+    stepper: Stepper<T>,
+    scratch: Vec<Scratch>,
+    plan: Option<Plan>,
+    /// The particle store's epoch the forces were bound at.
+    bound_epoch: Option<u64>,
+    /// Positions at the start of the step, for colliders that ask.
+    x_prev: Vec<T>,
+    evaluations: u64,
 }
 
 /// A particle system with its force objects and colliders: what a scene
 /// builds and what [`World::step`] advances.
 pub struct World<T: Real> {
-    /// The particle state.
-    pub particles: ParticleSystem<T>,
-    forces: Vec<Box<dyn Force<T>>>,
-    colliders: Vec<Box<dyn Collider<T>>>,
-    stepper: Stepper<T>,
-    evaluations: u64,
-    fused: bool,
+    model: Model<T>,
+    state: State<T>,
+    work: Workspace<T>,
 }
 
 /// The particle system seen through the solver interface: state
 /// `y = [x, v]` (positions of all particles, then velocities), derivative
-/// `[v, f/m]`.
+/// `[v, f/m]`; and the stages after Integrate, for rk45's hook.
 struct Dynamics<'a, T: Real> {
     p: &'a mut ParticleSystem<T>,
-    forces: &'a mut [Box<dyn Force<T>>],
+    forces: &'a [Box<dyn Force<T>>],
+    scratch: &'a mut [Scratch],
+    colliders: &'a [Box<dyn Collider<T>>],
     evaluations: &'a mut u64,
 }
 
@@ -50,8 +165,8 @@ impl<T: Real> Dynamics<'_, T> {
         let t = self.p.time();
         let (view, f) = self.p.view_and_forces();
         f.fill(T::zero());
-        for force in self.forces.iter_mut() {
-            if let Err(e) = force.apply(&view, t, f) {
+        for (force, scratch) in self.forces.iter().zip(self.scratch.iter_mut()) {
+            if let Err(e) = force.apply(&view, t, f, scratch) {
                 let e = match e {
                     e @ MotesError::Force { .. } => e,
                     other => MotesError::Force {
@@ -65,6 +180,25 @@ impl<T: Real> Dynamics<'_, T> {
         }
         Ok(())
     }
+
+    /// Runs `stages` (those after Integrate) after a step of `dt` (s);
+    /// returns whether they changed the state.
+    fn after_step(
+        &mut self,
+        stages: &[Stage],
+        dt: T,
+        x_prev: Option<&[T]>,
+    ) -> Result<bool, MotesError> {
+        let mut changed = false;
+        for stage in stages {
+            match stage {
+                Stage::Collide => changed |= collide(self.p, self.colliders, dt, x_prev) > 0,
+                Stage::Check => check(self.p)?,
+                _ => {}
+            }
+        }
+        Ok(changed)
+    }
 }
 
 impl<T: Real> OdeSystem<T> for Dynamics<'_, T> {
@@ -77,10 +211,10 @@ impl<T: Real> OdeSystem<T> for Dynamics<'_, T> {
         yv.copy_from_slice(self.p.velocities());
     }
     fn set_state(&mut self, y: &[T]) {
-        let (x, v, _, _) = self.p.state_mut();
-        let (yx, yv) = y.split_at(x.len());
-        x.copy_from_slice(yx);
-        v.copy_from_slice(yv);
+        let c = self.p.columns_mut();
+        let (yx, yv) = y.split_at(c.x.len());
+        c.x.copy_from_slice(yx);
+        c.v.copy_from_slice(yv);
     }
     fn derivative(&mut self, dydt: &mut [T]) -> Result<(), DerivativeError> {
         self.accumulate()?;
@@ -110,8 +244,8 @@ impl<T: Real> SecondOrderSystem<T> for Dynamics<'_, T> {
     }
 
     fn split_state_mut(&mut self) -> (&mut [T], &mut [T]) {
-        let (x, v, _, _) = self.p.state_mut();
-        (x, v)
+        let c = self.p.columns_mut();
+        (c.x, c.v)
     }
     fn acceleration(&mut self, a: &mut [T]) -> Result<(), DerivativeError> {
         self.accumulate()?;
@@ -126,26 +260,176 @@ impl<T: Real> SecondOrderSystem<T> for Dynamics<'_, T> {
     }
 }
 
+/// The Collide stage after a step of `dt` (s); returns how many particles
+/// the colliders changed. Colliders act per particle, so large systems
+/// resolve in parallel chunks.
+fn collide<T: Real>(
+    p: &mut ParticleSystem<T>,
+    colliders: &[Box<dyn Collider<T>>],
+    dt: T,
+    x_prev: Option<&[T]>,
+) -> usize {
+    if colliders.is_empty() {
+        return 0;
+    }
+    let t = p.time();
+    let n = p.len();
+    let c = p.columns_mut();
+    let (d, radius) = (c.dim, c.radius);
+    let ch = crate::parallel::CHUNK;
+    let resolve = |k: usize, x: &mut [T], v: &mut [T], w: &[T], f: &[T]| -> usize {
+        let contact = Contact {
+            t,
+            dt,
+            first: k * ch,
+            x_prev,
+            radius,
+        };
+        colliders
+            .iter()
+            .map(|c| {
+                let block = ContactBlock {
+                    dim: d,
+                    x: &mut *x,
+                    v: &mut *v,
+                    w,
+                    f,
+                };
+                c.resolve(block, &contact)
+            })
+            .sum()
+    };
+    let rows = Rows {
+        dim: d,
+        x: c.x,
+        v: c.v,
+        a: (c.w, 1),
+        b: (c.f, d),
+    };
+    crate::parallel::run(n, |split| {
+        crate::parallel::particle_chunks(split, ch, rows, resolve, (0, |a, b| a + b))
+    })
+}
+
+/// The Check stage.
+fn check<T: Real>(p: &ParticleSystem<T>) -> Result<(), MotesError> {
+    match p.first_non_finite() {
+        None => Ok(()),
+        Some(particle) => Err(MotesError::NonFiniteState {
+            particle,
+            t: p.time().to_f64_lossy(),
+        }),
+    }
+}
+
 impl<T: Real> World<T> {
     /// A world with the given particles and no forces or colliders.
     pub fn new(particles: ParticleSystem<T>) -> Self {
         Self {
-            particles,
-            forces: Vec::new(),
-            colliders: Vec::new(),
-            stepper: Stepper::default(),
-            evaluations: 0,
-            fused: true,
+            model: Model {
+                forces: Vec::new(),
+                colliders: Vec::new(),
+                tolerances: (
+                    T::lit(DormandPrince45::<T>::DEFAULT_RTOL),
+                    T::lit(DormandPrince45::<T>::DEFAULT_ATOL),
+                ),
+                fused: true,
+            },
+            state: State {
+                particles,
+                rk45_next_step: None,
+            },
+            work: Workspace {
+                stepper: Stepper::default(),
+                scratch: Vec::new(),
+                plan: None,
+                bound_epoch: None,
+                x_prev: Vec::new(),
+                evaluations: 0,
+            },
         }
+    }
+
+    /// The particle store.
+    pub fn particles(&self) -> &ParticleSystem<T> {
+        &self.state.particles
+    }
+
+    /// The particle store, writable. Particles added or removed here are
+    /// found again by the forces that name them (by id) before the next
+    /// evaluation.
+    pub fn particles_mut(&mut self) -> &mut ParticleSystem<T> {
+        &mut self.state.particles
+    }
+
+    /// A complete checkpoint: the particles and the solver's carry.
+    pub fn state(&self) -> State<T> {
+        self.state.clone()
+    }
+
+    /// Restores a checkpoint from [`state`](Self::state) (of this world or
+    /// one built the same way); the forces find their particles again by id.
+    pub fn set_state(&mut self, state: State<T>) -> Result<(), MotesError> {
+        let dim = self.state.particles.dim();
+        if state.particles.dim() != dim {
+            return Err(MotesError::Shape {
+                what: "state".into(),
+                expected: format!("a {dim}-D state"),
+                got: format!("a {}-D one", state.particles.dim()),
+            });
+        }
+        if let Some(h) = state.rk45_next_step
+            && !(h > T::zero() && h.is_finite())
+        {
+            return Err(MotesError::Ode(OdeError::InvalidStepSize {
+                dt: h.to_f64_lossy(),
+            }));
+        }
+        self.state = state;
+        self.work.bound_epoch = None;
+        self.work.plan = None;
+        self.work.stepper.invalidate();
+        Ok(())
+    }
+
+    /// Removes the particles at `indices`; springs to them are dropped, and
+    /// every other force keeps its particles (by id).
+    pub fn remove_particles(
+        &mut self,
+        indices: &[i64],
+    ) -> Result<crate::particles::Remap, MotesError> {
+        let remap = self.state.particles.remove_particles(indices)?;
+        self.sync()?;
+        Ok(remap)
+    }
+
+    /// Rebinds the forces when particles were added or removed since they
+    /// were bound (they find their particles by id).
+    fn sync(&mut self) -> Result<(), MotesError> {
+        let epoch = self.state.particles.epoch();
+        if self.work.bound_epoch == Some(epoch) {
+            return Ok(());
+        }
+        let view = self.state.particles.view();
+        for force in &mut self.model.forces {
+            force.rebind(&view)?;
+        }
+        self.work.bound_epoch = Some(epoch);
+        self.work.plan = None;
+        self.work.stepper.invalidate();
+        Ok(())
     }
 
     /// Adds a force object after checking it against the particles (and
     /// completing what it takes from the current state, such as spring rest
     /// lengths). Returns its index.
     pub fn add_force(&mut self, mut force: Box<dyn Force<T>>) -> Result<usize, MotesError> {
-        force.bind(&self.particles.view())?;
-        self.forces.push(force);
-        Ok(self.forces.len() - 1)
+        self.sync()?;
+        force.bind(&self.state.particles.view())?;
+        self.model.forces.push(force);
+        self.work.scratch.push(Scratch::default());
+        self.work.plan = None;
+        Ok(self.model.forces.len() - 1)
     }
 
     /// Replaces the force at `index` with another (checked like a new one),
@@ -155,17 +439,22 @@ impl<T: Real> World<T> {
         index: usize,
         mut force: Box<dyn Force<T>>,
     ) -> Result<Box<dyn Force<T>>, MotesError> {
-        check_index("force index", index, self.forces.len(), "forces")?;
-        force.bind(&self.particles.view())?;
-        self.stepper.invalidate();
-        Ok(std::mem::replace(&mut self.forces[index], force))
+        check_index("force index", index, self.model.forces.len(), "forces")?;
+        self.sync()?;
+        force.bind(&self.state.particles.view())?;
+        self.work.stepper.invalidate();
+        self.work.scratch[index] = Scratch::default();
+        self.work.plan = None;
+        Ok(std::mem::replace(&mut self.model.forces[index], force))
     }
 
     /// Removes and returns the force at `index`; later forces move down one.
     pub fn remove_force(&mut self, index: usize) -> Result<Box<dyn Force<T>>, MotesError> {
-        check_index("force index", index, self.forces.len(), "forces")?;
-        self.stepper.invalidate();
-        Ok(self.forces.remove(index))
+        check_index("force index", index, self.model.forces.len(), "forces")?;
+        self.work.stepper.invalidate();
+        self.work.scratch.remove(index);
+        self.work.plan = None;
+        Ok(self.model.forces.remove(index))
     }
 
     /// Replaces the collider at `index` (checked like a new one).
@@ -174,9 +463,15 @@ impl<T: Real> World<T> {
         index: usize,
         mut collider: Box<dyn Collider<T>>,
     ) -> Result<(), MotesError> {
-        check_index("collider index", index, self.colliders.len(), "colliders")?;
-        collider.bind(self.particles.dim())?;
-        self.colliders[index] = collider;
+        check_index(
+            "collider index",
+            index,
+            self.model.colliders.len(),
+            "colliders",
+        )?;
+        collider.bind(self.state.particles.dim())?;
+        self.model.colliders[index] = collider;
+        self.work.plan = None;
         Ok(())
     }
 
@@ -185,67 +480,84 @@ impl<T: Real> World<T> {
         &mut self,
         mut collider: Box<dyn Collider<T>>,
     ) -> Result<usize, MotesError> {
-        collider.bind(self.particles.dim())?;
-        self.colliders.push(collider);
-        Ok(self.colliders.len() - 1)
+        collider.bind(self.state.particles.dim())?;
+        self.model.colliders.push(collider);
+        self.work.plan = None;
+        Ok(self.model.colliders.len() - 1)
     }
 
     /// The force objects, in the order they were added.
     pub fn forces(&self) -> &[Box<dyn Force<T>>] {
-        &self.forces
+        &self.model.forces
     }
 
     /// The colliders, in the order they were added.
     pub fn colliders(&self) -> &[Box<dyn Collider<T>>] {
-        &self.colliders
+        &self.model.colliders
     }
 
     /// Derivative evaluations so far (each sums every force once).
     pub fn evaluations(&self) -> u64 {
-        self.evaluations
+        self.work.evaluations
     }
 
     /// The step size (s) rk45 will try first on its next step, once it has
-    /// taken one. Saved with the state in a checkpoint.
+    /// taken one. Part of the [`State`].
     pub fn rk45_next_step(&self) -> Option<T> {
-        self.stepper.rk45.next_step_size()
+        self.state.rk45_next_step
     }
 
     /// Restores the step size rk45 tries next (s), from a checkpoint.
     pub fn set_rk45_next_step(&mut self, h: Option<T>) -> Result<(), MotesError> {
-        self.stepper
-            .rk45
-            .set_next_step_size(h)
-            .map_err(MotesError::Ode)
+        if let Some(h) = h
+            && !(h > T::zero() && h.is_finite())
+        {
+            return Err(MotesError::Ode(OdeError::InvalidStepSize {
+                dt: h.to_f64_lossy(),
+            }));
+        }
+        self.state.rk45_next_step = h;
+        Ok(())
     }
 
     /// Sets the tolerances of rk45 (relative, and absolute in m and m/s).
     pub fn set_tolerances(&mut self, rtol: T, atol: T) -> Result<(), MotesError> {
-        self.stepper
-            .rk45
-            .set_tolerances(rtol, atol)
-            .map_err(MotesError::Ode)
+        DormandPrince45::new(rtol, atol).map_err(MotesError::Ode)?;
+        self.model.tolerances = (rtol, atol);
+        Ok(())
+    }
+
+    /// The tolerances of rk45 (relative, absolute).
+    pub fn tolerances(&self) -> (T, T) {
+        self.model.tolerances
     }
 
     /// Kinetic energy (J).
     pub fn kinetic_energy(&self) -> T {
-        self.particles.kinetic_energy()
+        self.state.particles.kinetic_energy()
     }
 
     /// Potential energy (J) of the conservative forces (gravity, springs).
-    pub fn potential_energy(&self) -> T {
-        let view = self.particles.view();
-        self.forces.iter().map(|f| f.potential_energy(&view)).sum()
+    pub fn potential_energy(&mut self) -> Result<T, MotesError> {
+        self.sync()?;
+        let view = self.state.particles.view();
+        Ok(self
+            .model
+            .forces
+            .iter()
+            .map(|f| f.potential_energy(&view))
+            .sum())
     }
 
     /// Total momentum (kg·m/s).
     pub fn momentum(&self) -> Vec<T> {
-        self.particles.momentum()
+        self.state.particles.momentum()
     }
 
     /// Sums the forces at the current state into the accumulators, without
     /// stepping (the forces of [`ParticleSystem::forces`]).
     pub fn compute_forces(&mut self) -> Result<(), MotesError> {
+        self.sync()?;
         self.dynamics()
             .accumulate()
             .map_err(|e| MotesError::from(OdeError::Derivative { t: 0.0, source: e }))
@@ -253,62 +565,118 @@ impl<T: Real> World<T> {
 
     fn dynamics(&mut self) -> Dynamics<'_, T> {
         Dynamics {
-            p: &mut self.particles,
-            forces: &mut self.forces,
-            evaluations: &mut self.evaluations,
+            p: &mut self.state.particles,
+            forces: &self.model.forces,
+            scratch: &mut self.work.scratch,
+            colliders: &self.model.colliders,
+            evaluations: &mut self.work.evaluations,
         }
     }
 
-    /// Advances the world by `steps` steps of `dt` (s) with `kind`.
-    ///
-    /// Each step runs the [`Stage`]s in order: **Integrate** (rk45 covers
-    /// `dt` with as many internal steps as its tolerance needs, and colliders
-    /// act after each of them), **Collide**, **Check**. On an error the step
-    /// in flight is undone where the integrator can (a failing force), or
-    /// the state is left as the failing step made it (non-finite values,
-    /// reported with the particle).
+    /// Turns the fused kernel on (the default) or off. Both give bitwise the
+    /// same result; off is for testing and profiling.
+    pub fn set_fused(&mut self, on: bool) {
+        self.model.fused = on;
+        self.work.plan = None;
+    }
+
+    /// The plan of a step with `kind` for the current forces, colliders and
+    /// particle count: made when one of them changed, kept otherwise.
+    pub fn plan(&mut self, kind: IntegratorKind) -> Plan {
+        let large = self.state.particles.len() >= crate::parallel::PARALLEL_MIN;
+        if let Some(p) = self.work.plan
+            && p.integrator == kind
+            && p.large == large
+        {
+            return p;
+        }
+        let m = &self.model;
+        let symplectic = kind == IntegratorKind::SymplecticEuler;
+        let needs_prev = m.colliders.iter().any(|c| c.needs_previous_positions());
+        let route = if kind == IntegratorKind::Rk45 {
+            Route::Adaptive
+        } else if symplectic
+            && m.fused
+            && !needs_prev
+            && m.forces.iter().all(|f| f.as_local().is_some())
+        {
+            Route::Fused
+        } else if symplectic && large {
+            Route::Split
+        } else {
+            Route::Solver
+        };
+        let mut stages = [Stage::Check; 8];
+        let mut len = 0;
+        for stage in Stage::ALL {
+            let planned = match stage {
+                // nothing emits, meets neighbours, constrains or retires yet
+                Stage::Emit | Stage::Neighbours | Stage::Constraints | Stage::Retire => false,
+                Stage::Forces => matches!(route, Route::Fused | Route::Split),
+                Stage::Integrate | Stage::Check => true,
+                Stage::Collide => !m.colliders.is_empty(),
+            };
+            if planned {
+                stages[len] = stage;
+                len += 1;
+            }
+        }
+        let plan = Plan {
+            integrator: kind,
+            route,
+            stages,
+            len,
+            large,
+        };
+        self.work.plan = Some(plan);
+        plan
+    }
+
+    /// Advances the world by `steps` steps of `dt` (s) with `kind`, each
+    /// the stages of [`plan`](Self::plan) in order (rk45 covers `dt` with as
+    /// many internal steps as its tolerance needs, and runs the stages
+    /// after Integrate after each of them). On an error the step in flight
+    /// is undone where the integrator can (a failing force), or the state is
+    /// left as the failing step made it (non-finite values, reported with
+    /// the particle).
     pub fn step(&mut self, dt: T, kind: IntegratorKind, steps: u64) -> Result<(), MotesError> {
         if !(dt > T::zero() && dt.is_finite()) {
             return Err(MotesError::Ode(OdeError::InvalidStepSize {
                 dt: dt.to_f64_lossy(),
             }));
         }
+        self.sync()?;
         // the state may have been edited since the last call
-        self.stepper.invalidate();
-        if kind == IntegratorKind::SymplecticEuler && self.fusable() {
-            return self.step_fused(dt, steps);
+        self.work.stepper.invalidate();
+        let plan = self.plan(kind);
+        if plan.route == Route::Fused {
+            return self.step_fused(&plan, dt, steps);
         }
         for _ in 0..steps {
-            self.step_once(dt, kind)?;
+            self.run_stages(&plan, dt)?;
         }
         Ok(())
     }
 
-    /// Whether every force is local, so that symplectic Euler steps can run
-    /// fused (see the `fused` module).
-    fn fusable(&self) -> bool {
-        self.fused && self.forces.iter().all(|f| f.as_local().is_some())
-    }
-
-    /// Turns the fused kernel on (the default) or off. Both give bitwise the
-    /// same result; off is for testing and profiling.
-    pub fn set_fused(&mut self, on: bool) {
-        self.fused = on;
-    }
-
-    fn step_fused(&mut self, dt: T, steps: u64) -> Result<(), MotesError> {
-        let d = self.particles.dim();
-        let t0 = self.particles.time();
-        let (x, v, m, w) = self.particles.arrays_mut();
-        let bad = crate::fused::run(d, x, v, m, w, t0, dt, steps, &self.forces, &self.colliders);
-        self.evaluations += steps;
+    fn step_fused(&mut self, plan: &Plan, dt: T, steps: u64) -> Result<(), MotesError> {
+        let t0 = self.state.particles.time();
+        let job = crate::fused::Job {
+            t0,
+            dt,
+            steps,
+            stages: plan.stages(),
+            forces: &self.model.forces,
+            colliders: &self.model.colliders,
+        };
+        let bad = crate::fused::run(&job, self.state.particles.columns_mut());
+        self.work.evaluations += steps;
         // the clock of the last completed step, by repeated addition
         let done = bad.map_or(steps, |(s, _)| s + 1);
         let mut t = t0;
         for _ in 0..done {
             t += dt;
         }
-        self.particles.set_time(t);
+        self.state.particles.set_time(t);
         match bad {
             None => Ok(()),
             Some((_, particle)) => Err(MotesError::NonFiniteState {
@@ -318,133 +686,96 @@ impl<T: Real> World<T> {
         }
     }
 
-    fn step_once(&mut self, dt: T, kind: IntegratorKind) -> Result<(), MotesError> {
-        // Integrate and Collide
-        if kind == IntegratorKind::Rk45 {
-            let t_end = self.particles.time() + dt;
-            self.adaptive_to(t_end)?;
-        } else if kind == IntegratorKind::SymplecticEuler
-            && self.particles.len() >= crate::parallel::PARALLEL_MIN
-        {
-            self.symplectic_euler_parallel(dt)?;
-            if self.collide(dt) > 0 {
-                self.stepper.invalidate();
-            }
-        } else {
-            let mut sys = Dynamics {
-                p: &mut self.particles,
-                forces: &mut self.forces,
-                evaluations: &mut self.evaluations,
-            };
-            self.stepper.step_second_order(kind, &mut sys, dt)?;
-            if self.collide(dt) > 0 {
-                self.stepper.invalidate();
+    /// One step of `dt`: the plan's stages in order.
+    fn run_stages(&mut self, plan: &Plan, dt: T) -> Result<(), MotesError> {
+        let keep_prev = self
+            .model
+            .colliders
+            .iter()
+            .any(|c| c.needs_previous_positions());
+        if keep_prev {
+            self.work.x_prev.clear();
+            self.work
+                .x_prev
+                .extend_from_slice(self.state.particles.positions());
+        }
+        let x_prev = keep_prev.then_some(&self.work.x_prev[..]);
+        for &stage in plan.stages() {
+            match stage {
+                Stage::Forces => {
+                    let t0 = self.state.particles.time();
+                    let mut sys = Dynamics {
+                        p: &mut self.state.particles,
+                        forces: &self.model.forces,
+                        scratch: &mut self.work.scratch,
+                        colliders: &self.model.colliders,
+                        evaluations: &mut self.work.evaluations,
+                    };
+                    // nothing has moved yet when the evaluation fails
+                    sys.accumulate().map_err(|e| {
+                        MotesError::from(OdeError::Derivative {
+                            t: t0.to_f64_lossy(),
+                            source: e,
+                        })
+                    })?;
+                }
+                Stage::Integrate => match plan.route {
+                    Route::Split | Route::Fused => {
+                        symplectic_euler_parallel(&mut self.state.particles, dt)
+                    }
+                    Route::Solver => {
+                        let mut sys = Dynamics {
+                            p: &mut self.state.particles,
+                            forces: &self.model.forces,
+                            scratch: &mut self.work.scratch,
+                            colliders: &self.model.colliders,
+                            evaluations: &mut self.work.evaluations,
+                        };
+                        self.work
+                            .stepper
+                            .step_second_order(plan.integrator, &mut sys, dt)?;
+                    }
+                    Route::Adaptive => {
+                        let t_end = self.state.particles.time() + dt;
+                        self.adaptive_to(plan, t_end)?;
+                        // the stages after Integrate ran after each internal step
+                        return Ok(());
+                    }
+                },
+                Stage::Collide => {
+                    let p = &mut self.state.particles;
+                    if collide(p, &self.model.colliders, dt, x_prev) > 0 {
+                        self.work.stepper.invalidate();
+                    }
+                }
+                Stage::Check => check(&self.state.particles)?,
+                Stage::Emit | Stage::Neighbours | Stage::Constraints | Stage::Retire => {}
             }
         }
-        // Check
-        self.check()
-    }
-
-    /// Symplectic Euler for a large system whose forces are not all local:
-    /// the forces as usual, then the update `a = f w; v += dt a; x += dt v`
-    /// in parallel chunks — the operations of
-    /// [`SymplecticEuler`](motes_ode::SymplecticEuler), in the same order,
-    /// so the same bits.
-    fn symplectic_euler_parallel(&mut self, dt: T) -> Result<(), MotesError> {
-        let t0 = self.particles.time();
-        let mut sys = Dynamics {
-            p: &mut self.particles,
-            forces: &mut self.forces,
-            evaluations: &mut self.evaluations,
-        };
-        // nothing has moved yet when the evaluation fails
-        sys.accumulate().map_err(|e| {
-            MotesError::from(OdeError::Derivative {
-                t: t0.to_f64_lossy(),
-                source: e,
-            })
-        })?;
-        let d = self.particles.dim();
-        let n = self.particles.len();
-        let (x, v, w, f) = self.particles.state_mut();
-        let update = |x: &mut [T], v: &mut [T], w: &[T], f: &[T]| match d {
-            2 => symplectic_update::<T, 2>(dt, x, v, w, f),
-            _ => symplectic_update::<T, 3>(dt, x, v, w, f),
-        };
-        crate::parallel::run(n, |split| {
-            let ch = crate::parallel::CHUNK;
-            let op = |_, x: &mut [T], v: &mut [T], w: &[T], f: &[T]| update(x, v, w, f);
-            crate::parallel::particle_chunks(split, ch, d, x, v, (w, 1), (f, d), op, (), |_, _| ())
-        });
-        self.particles.set_time(t0 + dt);
         Ok(())
     }
 
-    /// Adaptive rk45 steps up to `t_end`, colliders after each.
-    fn adaptive_to(&mut self, t_end: T) -> Result<(), MotesError> {
-        let mut taken = 0u64;
-        loop {
-            let t = self.particles.time();
-            let left = t_end - t;
-            if !(left > T::zero()) || t + left == t {
-                return Ok(());
-            }
-            if taken >= self.stepper.rk45.max_steps {
-                return Err(MotesError::Ode(OdeError::TooManySteps {
-                    max_steps: self.stepper.rk45.max_steps,
-                    t: t.to_f64_lossy(),
-                    t_end: t_end.to_f64_lossy(),
-                }));
-            }
-            let mut sys = Dynamics {
-                p: &mut self.particles,
-                forces: &mut self.forces,
-                evaluations: &mut self.evaluations,
-            };
-            let h = self.stepper.rk45.try_step(&mut sys, left)?;
-            if h == left {
-                self.particles.set_time(t_end);
-            }
-            taken += 1;
-            if self.collide(h) > 0 {
-                self.stepper.rk45.invalidate();
-            }
-            self.check()?;
-        }
-    }
-
-    /// The Collide stage; returns how many particles the colliders changed.
-    /// Colliders act per particle, so large systems resolve in parallel
-    /// chunks.
-    fn collide(&mut self, dt: T) -> usize {
-        if self.colliders.is_empty() {
-            return 0;
-        }
-        let d = self.particles.dim();
-        let n = self.particles.len();
-        let colliders = &self.colliders;
-        let (x, v, w, f) = self.particles.state_mut();
-        let resolve = |x: &mut [T], v: &mut [T], w: &[T], f: &[T]| -> usize {
-            colliders.iter().map(|c| c.resolve(x, v, w, f, d, dt)).sum()
+    /// Adaptive rk45 steps up to `t_end`, the plan's stages after Integrate
+    /// after each.
+    fn adaptive_to(&mut self, plan: &Plan, t_end: T) -> Result<(), MotesError> {
+        let rk45 = &mut self.work.stepper.rk45;
+        let (rtol, atol) = self.model.tolerances;
+        rk45.set_tolerances(rtol, atol).map_err(MotesError::Ode)?;
+        rk45.set_next_step_size(self.state.rk45_next_step)
+            .map_err(MotesError::Ode)?;
+        let after = plan.after_integrate();
+        let mut sys = Dynamics {
+            p: &mut self.state.particles,
+            forces: &self.model.forces,
+            scratch: &mut self.work.scratch,
+            colliders: &self.model.colliders,
+            evaluations: &mut self.work.evaluations,
         };
-        crate::parallel::run(n, |split| {
-            let ch = crate::parallel::CHUNK;
-            let op = |_, x: &mut [T], v: &mut [T], w: &[T], f: &[T]| resolve(x, v, w, f);
-            crate::parallel::particle_chunks(split, ch, d, x, v, (w, 1), (f, d), op, 0, |a, b| {
-                a + b
-            })
-        })
-    }
-
-    /// The Check stage.
-    fn check(&self) -> Result<(), MotesError> {
-        match self.particles.first_non_finite() {
-            None => Ok(()),
-            Some(particle) => Err(MotesError::NonFiniteState {
-                particle,
-                t: self.particles.time().to_f64_lossy(),
-            }),
-        }
+        // colliders that ask for start-of-step positions are not planned
+        // with rk45's internal steps (their positions are not kept)
+        let result = rk45.advance_with(&mut sys, t_end, |sys, h| sys.after_step(after, h, None));
+        self.state.rk45_next_step = rk45.next_step_size();
+        result.map(|_| ())
     }
 
     /// Advances the world by `duration` (s). rk45 chooses its own steps
@@ -456,37 +787,69 @@ impl<T: Real> World<T> {
         kind: IntegratorKind,
         dt: Option<T>,
     ) -> Result<AdaptiveStats, MotesError> {
-        let (before, evaluations) = (self.stepper.rk45.stats(), self.evaluations);
-        let t_end = self.particles.time() + duration;
+        let evaluations = self.work.evaluations;
+        let t_end = self.state.particles.time() + duration;
         if kind == IntegratorKind::Rk45 {
             check_duration(duration)?;
-            self.stepper.rk45.invalidate();
-            self.adaptive_to(t_end)?;
-            let now = self.stepper.rk45.stats();
+            self.sync()?;
+            let before = self.work.stepper.rk45.stats();
+            self.work.stepper.rk45.invalidate();
+            let plan = self.plan(kind);
+            self.adaptive_to(&plan, t_end)?;
+            let now = self.work.stepper.rk45.stats();
             return Ok(AdaptiveStats {
                 steps_accepted: now.steps_accepted - before.steps_accepted,
                 steps_rejected: now.steps_rejected - before.steps_rejected,
-                evaluations: self.evaluations - evaluations,
+                evaluations: self.work.evaluations - evaluations,
             });
         }
         let (n, h) = fixed_steps(duration, kind, dt)?;
         if n > 0 {
             self.step(h, kind, n)?;
-            self.particles.set_time(t_end);
+            self.state.particles.set_time(t_end);
         }
         Ok(AdaptiveStats {
             steps_accepted: n,
             steps_rejected: 0,
-            evaluations: self.evaluations - evaluations,
+            evaluations: self.work.evaluations - evaluations,
         })
     }
 }
 
+/// Symplectic Euler's update once the Forces stage has run:
+/// `a = f w`, then [`symplectic_euler_update`], in parallel chunks for
+/// large systems — the operations of
+/// [`SymplecticEuler`](motes_ode::SymplecticEuler), in the same order,
+/// so the same bits.
+fn symplectic_euler_parallel<T: Real>(p: &mut ParticleSystem<T>, dt: T) {
+    let t0 = p.time();
+    let n = p.len();
+    let c = p.columns_mut();
+    let d = c.dim;
+    let update = |x: &mut [T], v: &mut [T], w: &[T], f: &[T]| match d {
+        2 => update_rows::<T, 2>(dt, x, v, w, f),
+        _ => update_rows::<T, 3>(dt, x, v, w, f),
+    };
+    let rows = Rows {
+        dim: d,
+        x: c.x,
+        v: c.v,
+        a: (c.w, 1),
+        b: (c.f, d),
+    };
+    crate::parallel::run(n, |split| {
+        let ch = crate::parallel::CHUNK;
+        let op = |_, x: &mut [T], v: &mut [T], w: &[T], f: &[T]| update(x, v, w, f);
+        crate::parallel::particle_chunks(split, ch, rows, op, ((), |_, _| ()))
+    });
+    p.set_time(t0 + dt);
+}
+
 /// Symplectic Euler's update of particles whose forces are known:
-/// `v += dt f w`, then `x += dt v` (the dimension a constant, so that the
-/// compiler vectorises it).
+/// `a = f w`, then [`symplectic_euler_update`] (the dimension a constant,
+/// so that the compiler vectorises it).
 #[inline(always)]
-fn symplectic_update<T: Real, const D: usize>(dt: T, x: &mut [T], v: &mut [T], w: &[T], f: &[T]) {
+fn update_rows<T: Real, const D: usize>(dt: T, x: &mut [T], v: &mut [T], w: &[T], f: &[T]) {
     for (((x, v), f), &w) in x
         .chunks_exact_mut(D)
         .zip(v.chunks_exact_mut(D))
@@ -494,9 +857,7 @@ fn symplectic_update<T: Real, const D: usize>(dt: T, x: &mut [T], v: &mut [T], w
         .zip(w)
     {
         for c in 0..D {
-            let a = f[c] * w;
-            v[c] += dt * a;
-            x[c] += dt * v[c];
+            symplectic_euler_update(dt, &mut x[c], &mut v[c], f[c] * w);
         }
     }
 }

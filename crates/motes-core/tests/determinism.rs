@@ -60,7 +60,7 @@ fn rain(n: usize, dim: usize) -> World<f64> {
 }
 
 fn bits(w: &World<f64>) -> Vec<u64> {
-    let p = &w.particles;
+    let p = w.particles();
     p.positions()
         .iter()
         .chain(p.velocities())

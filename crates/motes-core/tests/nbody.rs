@@ -37,7 +37,7 @@ fn forces(x: &[f64], m: &[f64], dim: usize, method: NBodyMethod<f64>, eps: f64) 
     w.add_force(Box::new(NBodyGravity::new(1.0, eps, method).unwrap()))
         .unwrap();
     w.compute_forces().unwrap();
-    w.particles.forces().to_vec()
+    w.particles().forces().to_vec()
 }
 
 fn direct(x: &[f64], m: &[f64], dim: usize, eps: f64) -> Vec<f64> {
@@ -111,9 +111,9 @@ fn a_circular_two_body_orbit_closes_after_one_period() {
     let period = 2.0 * std::f64::consts::PI * (d.powi(3) / (g * 2.0 * mass)).sqrt();
     w.set_tolerances(1e-11, 1e-13).unwrap();
     w.advance(period, IntegratorKind::Rk45, None).unwrap();
-    let x = w.particles.positions();
+    let x = w.particles().positions();
     assert!((x[0] + 0.5).abs() < 1e-8 && x[1].abs() < 1e-8, "{x:?}");
-    let e = w.kinetic_energy() + w.potential_energy();
+    let e = w.kinetic_energy() + w.potential_energy().unwrap();
     assert!((e - (2.0 * 0.5 * v * v - g / d)).abs() < 1e-9);
 }
 
@@ -210,10 +210,10 @@ fn verlet_carries_the_acceleration_when_it_ignores_velocity() {
         w.step(1e-3, IntegratorKind::Verlet, 10).unwrap();
         w.step(1e-3, IntegratorKind::Verlet, 10).unwrap();
         let bits: Vec<u64> = w
-            .particles
+            .particles()
             .positions()
             .iter()
-            .chain(w.particles.velocities())
+            .chain(w.particles().velocities())
             .map(|v| v.to_bits())
             .collect();
         (bits, w.evaluations())

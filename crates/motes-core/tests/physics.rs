@@ -35,10 +35,10 @@ fn projectile_with_linear_drag_follows_the_closed_form() {
         let e = (-t / tau).exp();
         let x = vinf * t + (v0[c] - vinf) * tau * (1.0 - e);
         let v = vinf + (v0[c] - vinf) * e;
-        assert!((w.particles.positions()[c] - x).abs() < 1e-10, "x[{c}]");
-        assert!((w.particles.velocities()[c] - v).abs() < 1e-10, "v[{c}]");
+        assert!((w.particles().positions()[c] - x).abs() < 1e-10, "x[{c}]");
+        assert!((w.particles().velocities()[c] - v).abs() < 1e-10, "v[{c}]");
     }
-    assert!((w.particles.time() - t).abs() < 1e-12);
+    assert!((w.particles().time() - t).abs() < 1e-12);
 }
 
 #[test]
@@ -52,15 +52,15 @@ fn spring_oscillator_has_frequency_sqrt_k_over_m() {
     let mut w = World::new(ps);
     let springs = DampedSprings::new(&[[0, 1]], &[k], &[0.0], None).unwrap();
     w.add_force(Box::new(springs)).unwrap();
-    let mut x = w.particles.positions().to_vec();
+    let mut x = w.particles().positions().to_vec();
     x[3] = r + 0.1;
-    w.particles.set_positions(&x).unwrap();
+    w.particles_mut().set_positions(&x).unwrap();
     let omega = (k / m).sqrt();
     w.step(1e-4, IntegratorKind::Rk4, 10_000).unwrap();
     let expected = r + 0.1 * (omega * 1.0).cos();
-    assert!((w.particles.positions()[3] - expected).abs() < 1e-9);
+    assert!((w.particles().positions()[3] - expected).abs() < 1e-9);
     assert_eq!(
-        &w.particles.positions()[..3],
+        &w.particles().positions()[..3],
         &[0.0, 0.0, 0.0],
         "pinned anchor never moves"
     );
@@ -81,10 +81,10 @@ fn springs_conserve_momentum_and_damping_dissipates_energy() {
     ))
     .unwrap();
     let p0: Vec<f64> = w.momentum();
-    let mut e_prev = w.kinetic_energy() + w.potential_energy();
+    let mut e_prev = w.kinetic_energy() + w.potential_energy().unwrap();
     for _ in 0..200 {
         w.step(1e-3, IntegratorKind::Rk4, 10).unwrap();
-        let e = w.kinetic_energy() + w.potential_energy();
+        let e = w.kinetic_energy() + w.potential_energy().unwrap();
         assert!(e <= e_prev + 1e-9, "damped springs never gain energy");
         e_prev = e;
     }
@@ -109,9 +109,9 @@ fn apexes(restitution: f64, h: f64, dt: f64, kind: IntegratorKind) -> Vec<f64> {
     let mut steps = 0;
     while apexes.len() < 3 && steps < 2_000_000 {
         w.step(dt, kind, 1).unwrap();
-        let vy = w.particles.velocities()[1];
+        let vy = w.particles().velocities()[1];
         if prev_vy > 0.0 && vy <= 0.0 {
-            apexes.push(w.particles.positions()[1]);
+            apexes.push(w.particles().positions()[1]);
         }
         prev_vy = vy;
         steps += 1;
@@ -151,7 +151,7 @@ fn rk45_bounces_too() {
     let mut bounced = false;
     for _ in 0..1000 {
         w.step(1e-3, IntegratorKind::Rk45, 1).unwrap();
-        let (y, vy) = (w.particles.positions()[1], w.particles.velocities()[1]);
+        let (y, vy) = (w.particles().positions()[1], w.particles().velocities()[1]);
         assert!(y >= -1e-9);
         if vy > 0.0 {
             bounced = true;
@@ -186,8 +186,8 @@ fn resting_contact_neither_jitters_nor_sinks() {
         w.step(1e-3, kind, 20_000).unwrap(); // settles
         for _ in 0..2000 {
             w.step(1e-3, kind, 1).unwrap();
-            let y = w.particles.positions()[1];
-            let vy = w.particles.velocities()[1];
+            let y = w.particles().positions()[1];
+            let vy = w.particles().velocities()[1];
             assert!(y.abs() < 1e-12, "{kind}: resting particle at y = {y}");
             assert!(vy.abs() < 1e-12, "{kind}: resting particle moving at {vy}");
         }
@@ -206,14 +206,14 @@ fn friction_stops_a_slider_at_the_coulomb_distance_without_reversing() {
     let mut prev = u;
     for _ in 0..20_000 {
         w.step(dt, IntegratorKind::SymplecticEuler, 1).unwrap();
-        let vx = w.particles.velocities()[0];
+        let vx = w.particles().velocities()[0];
         assert!(vx >= 0.0, "friction reversed the slider: {vx}");
         assert!(vx <= prev, "friction sped the slider up");
         prev = vx;
     }
-    assert_eq!(w.particles.velocities()[0], 0.0);
+    assert_eq!(w.particles().velocities()[0], 0.0);
     let stop = u * u / (2.0 * mu * G);
-    let x = w.particles.positions()[0];
+    let x = w.particles().positions()[0];
     assert!(
         (x - stop).abs() < 2e-3,
         "stopped at {x}, closed form {stop}"
@@ -245,7 +245,7 @@ fn no_particle_ends_a_step_behind_a_plane() {
     w.add_collider(Box::new(plane)).unwrap();
     for _ in 0..300 {
         w.step(5e-3, IntegratorKind::SymplecticEuler, 1).unwrap();
-        for p in w.particles.positions().chunks_exact(3) {
+        for p in w.particles().positions().chunks_exact(3) {
             assert!(probe.distance(p) >= -probe.epsilon());
         }
     }
@@ -263,7 +263,7 @@ fn fields_push_as_their_formulas_say() {
     ))
     .unwrap();
     w.compute_forces().unwrap();
-    let f = w.particles.forces();
+    let f = w.particles().forces();
     // |f| = 5 d / (d² + 1)^(3/2), toward the centre; vortex 1.5 about ŷ
     // particle 0 at (2,0,0): attraction −(10/5^1.5) x̂; vortex ŷ × x̂ = −ẑ
     let want0 = [-10.0 / 5f64.powf(1.5), 0.0, -1.5];
@@ -318,10 +318,10 @@ fn the_same_run_twice_is_bitwise_identical() {
         w.step(1e-3, IntegratorKind::SymplecticEuler, 500).unwrap();
         w.step(1e-3, IntegratorKind::Rk45, 100).unwrap();
         let bits: Vec<u64> = w
-            .particles
+            .particles()
             .positions()
             .iter()
-            .chain(w.particles.velocities())
+            .chain(w.particles().velocities())
             .map(|x| x.to_bits())
             .collect();
         bits
@@ -399,7 +399,7 @@ fn mouse_spring_is_a_harmonic_oscillator_about_its_point_and_can_move() {
     let index = w.add_force(Box::new(spring)).unwrap();
     w.step(1e-4, IntegratorKind::Rk4, 10_000).unwrap();
     let c = (omega * 1.0).cos();
-    let x = w.particles.positions();
+    let x = w.particles().positions();
     assert!((x[0] - c).abs() < 1e-9 && (x[1] - (2.0 - 2.0 * c)).abs() < 1e-9);
     assert_eq!(&x[2..], &[5.0, 5.0], "the other particle feels nothing");
 
@@ -407,7 +407,7 @@ fn mouse_spring_is_a_harmonic_oscillator_about_its_point_and_can_move() {
     let moved = MouseSpring::new(0, &[10.0, 0.0], k, 1.0).unwrap();
     w.set_force(index, Box::new(moved)).unwrap();
     w.step(1e-3, IntegratorKind::Rk4, 20_000).unwrap();
-    let x = w.particles.positions();
+    let x = w.particles().positions();
     assert!(
         (x[0] - 10.0).abs() < 1e-3 && x[1].abs() < 1e-3,
         "damped onto the point"
@@ -481,7 +481,7 @@ fn run_kernel_forces_match_a_direct_sum() {
         ))
         .unwrap();
         w.compute_forces().unwrap();
-        let f = w.particles.forces().to_vec();
+        let f = w.particles().forces().to_vec();
         let mut expect = vec![0.0; x.len()];
         for (s, &[a, b]) in pairs.iter().enumerate() {
             let (a, b) = (a as usize, b as usize);

@@ -88,6 +88,11 @@ pub struct DormandPrince45<T: Real> {
 }
 
 impl<T: Real> DormandPrince45<T> {
+    /// The default relative tolerance.
+    pub const DEFAULT_RTOL: f64 = 1e-6;
+    /// The default absolute tolerance (in the units of each state component).
+    pub const DEFAULT_ATOL: f64 = 1e-9;
+
     /// Makes an integrator with relative tolerance `rtol` and absolute
     /// tolerance `atol` (in the units of each state component).
     pub fn new(rtol: T, atol: T) -> Result<Self, OdeError> {
@@ -195,13 +200,10 @@ impl<T: Real> DormandPrince45<T> {
 
     fn ensure_buffers(&mut self, n: usize) {
         if self.y0.len() != n {
-            // a system of another size is a new problem; the first one keeps
-            // a step size set before it (a resumed run)
-            if self.y0.is_empty() {
-                self.fsal = false;
-            } else {
-                self.reset();
-            }
+            // the system grew or shrank (particles born or retired): the
+            // cached derivative is stale, the step size still fits the
+            // dynamics
+            self.fsal = false;
         }
         for k in &mut self.k {
             ensure_len(k, n);
@@ -210,9 +212,9 @@ impl<T: Real> DormandPrince45<T> {
         ensure_len(&mut self.y1, n);
     }
 
-    fn eval(
+    fn eval<S: OdeSystem<T> + ?Sized>(
         &mut self,
-        sys: &mut dyn OdeSystem<T>,
+        sys: &mut S,
         stage: usize,
     ) -> Result<(), crate::DerivativeError> {
         self.stats.evaluations += 1;
@@ -221,9 +223,9 @@ impl<T: Real> DormandPrince45<T> {
 
     /// Hairer's starting step: an explicit Euler step of size h₀ with
     /// ‖h₀ f‖ ≈ 0.01 ‖y‖, corrected by the second derivative it reveals.
-    fn initial_step(
+    fn initial_step<S: OdeSystem<T> + ?Sized>(
         &mut self,
-        sys: &mut dyn OdeSystem<T>,
+        sys: &mut S,
         h_max: T,
     ) -> Result<T, crate::DerivativeError> {
         let t0 = sys.time();
@@ -275,13 +277,17 @@ impl<T: Real> DormandPrince45<T> {
     /// Takes one accepted step of at most `h_max` (s), retrying smaller steps
     /// as needed. Returns the size of the step taken. On error the system is
     /// left at the state and time it had before the call.
-    pub fn try_step(&mut self, sys: &mut dyn OdeSystem<T>, h_max: T) -> Result<T, OdeError> {
+    pub fn try_step<S: OdeSystem<T> + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        h_max: T,
+    ) -> Result<T, OdeError> {
         check_dt(h_max)?;
         let n = sys.dim();
         self.ensure_buffers(n);
         let t0 = sys.time();
         sys.get_state(&mut self.y0);
-        let fail = |sys: &mut dyn OdeSystem<T>, y0: &[T], e| {
+        let fail = |sys: &mut S, y0: &[T], e| {
             sys.set_state(y0);
             sys.set_time(t0);
             OdeError::Derivative {
@@ -385,18 +391,23 @@ impl<T: Real> DormandPrince45<T> {
         sys: &mut dyn OdeSystem<T>,
         t_end: T,
     ) -> Result<AdaptiveStats, OdeError> {
-        self.advance_with(sys, t_end, |_| false)
+        self.advance_with(sys, t_end, |_, _| Ok::<bool, OdeError>(false))
     }
 
-    /// Like [`advance`](Self::advance), calling `after_step(sys)` after every
-    /// accepted step; it returns whether it changed the state (which
-    /// invalidates the cached derivative).
-    pub fn advance_with(
+    /// Like [`advance`](Self::advance), calling `after_step(sys, h)` after
+    /// every accepted step of size `h` (s). The hook returns whether it
+    /// changed the state (which invalidates the cached derivative), or an
+    /// error that stops the run there (the state stays as the hook left it).
+    pub fn advance_with<S, E>(
         &mut self,
-        sys: &mut dyn OdeSystem<T>,
+        sys: &mut S,
         t_end: T,
-        mut after_step: impl FnMut(&mut dyn OdeSystem<T>) -> bool,
-    ) -> Result<AdaptiveStats, OdeError> {
+        mut after_step: impl FnMut(&mut S, T) -> Result<bool, E>,
+    ) -> Result<AdaptiveStats, E>
+    where
+        S: OdeSystem<T> + ?Sized,
+        E: From<OdeError>,
+    {
         let before = self.stats;
         let mut taken = 0u64;
         loop {
@@ -410,14 +421,15 @@ impl<T: Real> DormandPrince45<T> {
                     max_steps: self.max_steps,
                     t: t.to_f64_lossy(),
                     t_end: t_end.to_f64_lossy(),
-                });
+                }
+                .into());
             }
             let h = self.try_step(sys, left)?;
             if h == left {
                 sys.set_time(t_end);
             }
             taken += 1;
-            if after_step(sys) {
+            if after_step(sys, h)? {
                 self.invalidate();
             }
         }

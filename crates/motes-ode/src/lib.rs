@@ -61,7 +61,9 @@ pub use error::{DerivativeError, OdeError};
 pub use explicit::{ExplicitEuler, Midpoint, Rk4};
 pub use kind::{IntegratorKind, UnknownIntegrator};
 pub use real::Real;
-pub use second_order::{SecondOrderIntegrator, SymplecticEuler, VelocityVerlet};
+pub use second_order::{
+    SecondOrderIntegrator, SymplecticEuler, VelocityVerlet, symplectic_euler_update,
+};
 pub use stepper::Stepper;
 pub use system::{Integrator, OdeSystem, SecondOrderSystem};
 

@@ -20,6 +20,18 @@ fn wrap<T: Real>(t0: T, source: DerivativeError) -> OdeError {
     }
 }
 
+/// Symplectic Euler's update of one coordinate whose acceleration `a` is
+/// known: `v += dt a`, then `x += dt v` (with the new `v`).
+///
+/// The one place the formula is written: [`SymplecticEuler`] and the
+/// particle engine's fused and parallel kernels all call it, so every route
+/// performs the same operations in the same order and gives the same bits.
+#[inline(always)]
+pub fn symplectic_euler_update<T: Real>(dt: T, x: &mut T, v: &mut T, a: T) {
+    *v += dt * a;
+    *x += dt * *v;
+}
+
 /// Symplectic (semi-implicit) Euler:
 /// `v₁ = v₀ + dt a(x₀, v₀, t₀)`, then `x₁ = x₀ + dt v₁`.
 /// Order 1, one evaluation per step, symplectic: on a conservative system
@@ -38,8 +50,7 @@ impl<T: Real> SecondOrderIntegrator<T> for SymplecticEuler<T> {
         sys.acceleration(&mut self.a).map_err(|e| wrap(t0, e))?;
         let (x, v) = sys.split_state_mut();
         for ((x, v), &a) in x.iter_mut().zip(v.iter_mut()).zip(&self.a) {
-            *v += dt * a;
-            *x += dt * *v;
+            symplectic_euler_update(dt, x, v, a);
         }
         sys.set_time(t0 + dt);
         Ok(())

@@ -20,14 +20,18 @@ pub struct Stepper<T: Real> {
 }
 
 impl<T: Real> Default for Stepper<T> {
-    /// rk45 defaults: `rtol = 1e-6`, `atol = 1e-9`.
+    /// rk45 with its default tolerances ([`DormandPrince45::DEFAULT_RTOL`],
+    /// [`DormandPrince45::DEFAULT_ATOL`]).
     fn default() -> Self {
         Self {
             euler: Default::default(),
             midpoint: Default::default(),
             rk4: Default::default(),
-            rk45: DormandPrince45::new(T::lit(1e-6), T::lit(1e-9))
-                .expect("default tolerances are valid"),
+            rk45: DormandPrince45::new(
+                T::lit(DormandPrince45::<T>::DEFAULT_RTOL),
+                T::lit(DormandPrince45::<T>::DEFAULT_ATOL),
+            )
+            .expect("default tolerances are valid"),
             symplectic_euler: Default::default(),
             verlet: Default::default(),
         }

@@ -1,5 +1,6 @@
-//! One mapping from engine errors to the Python exception tree of
-//! `motes._errors`:
+//! One mapping from engine errors to the Python exception tree, and the
+//! tree itself: the exception classes are made here, when the compiled
+//! module loads, and `motes` re-exports them.
 //!
 //! | engine error                                   | Python exception                |
 //! |------------------------------------------------|---------------------------------|
@@ -7,23 +8,95 @@
 //! | index out of range                             | `ParticleIndexError` (an `IndexError`) |
 //! | a force or field failed                        | `ForceError`, cause attached    |
 //! | non-finite state, step size underflow, limits  | `SolverError`                   |
+//! | a Rust panic (a bug)                           | `MotesError`                    |
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use motes_core::MotesError;
 use motes_ode::OdeError;
+use pyo3::exceptions::{PyException, PyIndexError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
-use pyo3::types::PyType;
+use pyo3::types::{PyDict, PyTuple, PyType};
 
-static ERRORS: PyOnceLock<Py<PyModule>> = PyOnceLock::new();
+/// The classes of the tree, as (name, bases by name — `""` a built-in —,
+/// docstring).
+const TREE: [(&str, [&str; 2], &str); 5] = [
+    (
+        "MotesError",
+        ["", ""],
+        "Base class of every error motes raises on purpose.",
+    ),
+    (
+        "InputError",
+        ["MotesError", "ValueError"],
+        "An argument with a wrong shape, range or value.",
+    ),
+    (
+        "ParticleIndexError",
+        ["MotesError", "IndexError"],
+        "An index that names no particle.",
+    ),
+    (
+        "ForceError",
+        ["MotesError", ""],
+        "A force object or user callback failed during a step.",
+    ),
+    (
+        "SolverError",
+        ["MotesError", ""],
+        "The integration could not go on (non-finite state, step underflow).",
+    ),
+];
 
-/// The exception class `name` of `motes._errors`.
+static CLASSES: PyOnceLock<Vec<Py<PyType>>> = PyOnceLock::new();
+
+fn make(py: Python<'_>) -> PyResult<Vec<Py<PyType>>> {
+    let type_ = py.import("builtins")?.getattr("type")?;
+    let mut made: Vec<Py<PyType>> = Vec::new();
+    for (name, bases, doc) in TREE {
+        let mut b: Vec<Bound<'_, PyType>> = Vec::new();
+        for base in bases {
+            match base {
+                "" => {}
+                "ValueError" => b.push(py.get_type::<PyValueError>()),
+                "IndexError" => b.push(py.get_type::<PyIndexError>()),
+                own => {
+                    let i = TREE
+                        .iter()
+                        .position(|t| t.0 == own)
+                        .expect("declared above");
+                    b.push(made[i].bind(py).clone());
+                }
+            }
+        }
+        if b.is_empty() {
+            b.push(py.get_type::<PyException>());
+        }
+        let attrs = PyDict::new(py);
+        attrs.set_item("__module__", "motes")?;
+        attrs.set_item("__doc__", doc)?;
+        let class = type_.call1((name, PyTuple::new(py, b)?, attrs))?;
+        made.push(class.cast_into::<PyType>()?.unbind());
+    }
+    Ok(made)
+}
+
+/// Adds the exception classes to the compiled module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    let classes = CLASSES.get_or_try_init(py, || make(py))?;
+    for ((name, _, _), class) in TREE.iter().zip(classes) {
+        m.add(*name, class.bind(py))?;
+    }
+    Ok(())
+}
+
+/// The exception class `name` of the tree (`MotesError` for a name not in it).
 pub fn class<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyType>> {
-    let module = ERRORS.get_or_try_init(py, || {
-        PyModule::import(py, "motes._errors").map(Bound::unbind)
-    })?;
-    Ok(module.bind(py).getattr(name)?.cast_into::<PyType>()?)
+    let classes = CLASSES.get_or_try_init(py, || make(py))?;
+    let i = TREE.iter().position(|t| t.0 == name).unwrap_or(0);
+    Ok(classes[i].bind(py).clone())
 }
 
 /// Raises `motes.<name>(message)`.

@@ -4,7 +4,7 @@
 
 use motes_core::{
     Attractor, Collider, DampedSprings, Drag, Force, Gravity, MotesError, MouseSpring,
-    NBodyGravity, NBodyMethod, ParticleView, PlaneCollider, Vortex,
+    NBodyGravity, NBodyMethod, ParticleView, PlaneCollider, Scratch, Vortex,
 };
 use numpy::PyArrayMethods;
 use pyo3::exceptions::PyTypeError;
@@ -252,7 +252,13 @@ impl<T: Float> Force<T> for CallableForce {
         self.name.clone()
     }
 
-    fn apply(&mut self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) -> Result<(), MotesError> {
+    fn apply(
+        &self,
+        p: &ParticleView<'_, T>,
+        t: T,
+        f: &mut [T],
+        _scratch: &mut Scratch,
+    ) -> Result<(), MotesError> {
         let t64 = t.to_f64_lossy();
         Python::attach(|py| {
             let wrap = |e: PyErr| MotesError::Force {
@@ -297,8 +303,6 @@ impl<T: Float> Force<T> for CallableForce {
 /// A force object ready for a system of float type `T`.
 pub struct Built<T: Float> {
     pub force: Box<dyn Force<T>>,
-    /// Springs it adds (0 unless it is `Springs`).
-    pub springs: u64,
     /// Whether it calls back into Python.
     pub callback: bool,
 }
@@ -312,7 +316,6 @@ pub fn build_force<T: Float>(
 ) -> PyResult<Built<T>> {
     let plain = |force: Box<dyn Force<T>>| Built {
         force,
-        springs: 0,
         callback: false,
     };
     Ok(if let Ok(g) = force.extract::<PyGravity>() {
@@ -323,10 +326,7 @@ pub fn build_force<T: Float>(
     } else if let Ok(d) = force.extract::<PyDrag>() {
         plain(Box::new(d.inner.cast::<T>().py_err(py)?))
     } else if let Ok(s) = force.extract::<PySprings>() {
-        Built {
-            springs: s.inner.len() as u64,
-            ..plain(Box::new(s.inner.cast::<T>().py_err(py)?))
-        }
+        plain(Box::new(s.inner.cast::<T>().py_err(py)?))
     } else if let Ok(a) = force.extract::<PyAttractor>() {
         plain(Box::new(a.inner.cast::<T>().py_err(py)?))
     } else if let Ok(v) = force.extract::<PyVortex>() {
@@ -420,11 +420,6 @@ impl PyVortex {
     ) -> PyResult<Self> {
         let c = vector(center, "Vortex center")?;
         let a = axis.map(|a| vector(a, "Vortex axis")).transpose()?;
-        // a 3-D vortex without an axis turns about y, the up direction
-        let a = match (a, c.len()) {
-            (None, 3) => Some(vec![0.0, 1.0, 0.0]),
-            (a, _) => a,
-        };
         Ok(Self {
             inner: Vortex::new(&c, a.as_deref(), strength, falloff, softening).py_err(py)?,
         })

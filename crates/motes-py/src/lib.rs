@@ -16,12 +16,14 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _motes(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
     m.add(
         "INTEGRATORS",
         motes_core::IntegratorKind::ALL.map(|k| k.name()).to_vec(),
     )?;
     m.add_class::<system::PyParticleSystem>()?;
     m.add_class::<system::PyStats>()?;
+    m.add_class::<system::PyState>()?;
     m.add_class::<forces::PyGravity>()?;
     m.add_class::<forces::PyDrag>()?;
     m.add_class::<forces::PySprings>()?;

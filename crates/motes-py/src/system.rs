@@ -1,6 +1,8 @@
 //! `motes.ParticleSystem`: the engine's `World` seen from Python.
 
-use motes_core::{IntegratorKind, Masses, MotesError, ParticleSystem, Real, World};
+use motes_core::{
+    IntegratorKind, Masses, MotesError, ParticleId, ParticleSystem, Real, State, World,
+};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 
@@ -40,10 +42,16 @@ impl From<motes_core::AdaptiveStats> for PyStats {
     }
 }
 
-/// The rk45 tolerances asked for, with the defaults (1e-6, 1e-9) filled in
+/// The rk45 tolerances asked for, with the engine's defaults filled in
 /// for the one not given; `None` when neither was given.
 pub fn tolerances(rtol: Option<f64>, atol: Option<f64>) -> Option<(f64, f64)> {
-    (rtol.is_some() || atol.is_some()).then(|| (rtol.unwrap_or(1e-6), atol.unwrap_or(1e-9)))
+    use motes_ode::DormandPrince45;
+    (rtol.is_some() || atol.is_some()).then(|| {
+        (
+            rtol.unwrap_or(DormandPrince45::<f64>::DEFAULT_RTOL),
+            atol.unwrap_or(DormandPrince45::<f64>::DEFAULT_ATOL),
+        )
+    })
 }
 
 /// Checks a step count.
@@ -87,15 +95,13 @@ pub struct PyParticleSystem {
     world: AnyWorld,
     /// Whether a Python callback is among the forces: then steps keep the GIL.
     has_callbacks: bool,
-    springs: u64,
-    /// Per force: the springs it adds and whether it calls back into Python.
-    kinds: Vec<(u64, bool)>,
+    /// Per force: whether it calls back into Python.
+    kinds: Vec<bool>,
 }
 
 impl PyParticleSystem {
     fn recount(&mut self) {
-        self.springs = self.kinds.iter().map(|k| k.0).sum();
-        self.has_callbacks = self.kinds.iter().any(|k| k.1);
+        self.has_callbacks = self.kinds.iter().any(|&k| k);
     }
 }
 
@@ -130,7 +136,7 @@ fn add_particles<T: Float>(
     velocities: Option<&Bound<'_, PyAny>>,
     masses: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<std::ops::Range<usize>> {
-    let d = w.particles.dim();
+    let d = w.particles().dim();
     let (x, n) = rows_as::<T>(positions, "positions", d, None)?;
     let v = velocities
         .map(|v| rows_as::<T>(v, "velocities", d, Some(n)))
@@ -145,7 +151,7 @@ fn add_particles<T: Float>(
     } else {
         Masses::Uniform(m[0])
     };
-    w.particles
+    w.particles_mut()
         .add_particles(&x, v.as_ref().map(|(v, _)| v.as_slice()), masses)
         .py_err(py)
 }
@@ -165,11 +171,11 @@ fn set_tolerances<T: Float>(
 
 impl PyParticleSystem {
     fn dim(&self) -> usize {
-        with_world!(self, w => w.particles.dim())
+        with_world!(self, w => w.particles().dim())
     }
 
     fn len(&self) -> usize {
-        with_world!(self, w => w.particles.len())
+        with_world!(self, w => w.particles().len())
     }
 }
 
@@ -207,7 +213,6 @@ impl PyParticleSystem {
         Ok(Self {
             world,
             has_callbacks: false,
-            springs: 0,
             kinds: Vec::new(),
         })
     }
@@ -238,10 +243,60 @@ impl PyParticleSystem {
         self.len()
     }
 
-    /// Number of springs added.
+    /// Number of springs (those to removed particles are gone).
     #[getter]
-    fn n_springs(&self) -> u64 {
-        self.springs
+    fn n_springs(&self) -> usize {
+        with_world!(self, w => w.forces().iter().map(|f| f.particle_pairs().len()).sum())
+    }
+
+    /// The particles' ids, a new (n,) uint64 array: each particle's own,
+    /// kept while others are added and removed, never reused.
+    #[getter]
+    fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u64>> {
+        let ids = with_world!(self, w => w.particles().ids().iter().map(|i| i.0).collect());
+        PyArray1::from_vec(py, ids)
+    }
+
+    /// Removes the particles at `indices`; the others keep their order and
+    /// ids, springs to removed particles are dropped. Returns, for each
+    /// particle before the call, its index after it (-1: removed).
+    fn remove_particles<'py>(
+        &mut self,
+        py: Python<'py>,
+        indices: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        let idx = crate::convert::indices(indices, "remove_particles indices")?;
+        let remap = with_world!(mut self, w => w.remove_particles(&idx).py_err(py))?;
+        let new = (0..remap.old_len())
+            .map(|i| remap.new_index(i).map_or(-1, |j| j as i64))
+            .collect();
+        Ok(PyArray1::from_vec(py, new))
+    }
+
+    /// A complete checkpoint of the evolving state (positions, velocities,
+    /// masses, pins, ids, time, rk45's next step size): `set_state` with it
+    /// continues bitwise as if never stopped.
+    fn state(&self) -> PyState {
+        PyState {
+            state: match &self.world {
+                AnyWorld::F64(w) => AnyState::F64(w.state()),
+                AnyWorld::F32(w) => AnyState::F32(w.state()),
+            },
+        }
+    }
+
+    /// Restores a checkpoint made by `state` (or `State.from_arrays`); the
+    /// forces find their particles again by id.
+    fn set_state(&mut self, py: Python<'_>, state: &PyState) -> PyResult<()> {
+        match (&mut self.world, &state.state) {
+            (AnyWorld::F64(w), AnyState::F64(s)) => w.set_state(s.clone()).py_err(py),
+            (AnyWorld::F32(w), AnyState::F32(s)) => w.set_state(s.clone()).py_err(py),
+            _ => Err(raise(
+                py,
+                "InputError",
+                "set_state: the state's dtype differs from the system's",
+            )),
+        }
     }
 
     /// Adds particles; returns their indices.
@@ -261,19 +316,19 @@ impl PyParticleSystem {
     /// Pins particles: they never move (infinite mass, zero velocity).
     fn pin(&mut self, py: Python<'_>, indices: &Bound<'_, PyAny>) -> PyResult<()> {
         let idx = crate::convert::indices(indices, "pin indices")?;
-        with_world!(mut self, w => w.particles.pin(&idx).py_err(py))
+        with_world!(mut self, w => w.particles_mut().pin(&idx).py_err(py))
     }
 
     /// Unpins particles: they get their mass back.
     fn unpin(&mut self, py: Python<'_>, indices: &Bound<'_, PyAny>) -> PyResult<()> {
         let idx = crate::convert::indices(indices, "unpin indices")?;
-        with_world!(mut self, w => w.particles.unpin(&idx).py_err(py))
+        with_world!(mut self, w => w.particles_mut().unpin(&idx).py_err(py))
     }
 
     /// Positions (m), a new (n, dim) array.
     #[getter]
     fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        with_world!(self, w => Ok(to_rows(py, w.particles.positions(), w.particles.dim())?.into_any()))
+        with_world!(self, w => Ok(to_rows(py, w.particles().positions(), w.particles().dim())?.into_any()))
     }
 
     #[setter]
@@ -281,14 +336,14 @@ impl PyParticleSystem {
         let (d, n) = (self.dim(), self.len());
         with_world!(mut self, w => {
             let (x, _) = rows_as(value, "positions", d, Some(n))?;
-            w.particles.set_positions(&x).py_err(py)
+            w.particles_mut().set_positions(&x).py_err(py)
         })
     }
 
     /// Velocities (m/s), a new (n, dim) array.
     #[getter]
     fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        with_world!(self, w => Ok(to_rows(py, w.particles.velocities(), w.particles.dim())?.into_any()))
+        with_world!(self, w => Ok(to_rows(py, w.particles().velocities(), w.particles().dim())?.into_any()))
     }
 
     #[setter]
@@ -296,14 +351,14 @@ impl PyParticleSystem {
         let (d, n) = (self.dim(), self.len());
         with_world!(mut self, w => {
             let (v, _) = rows_as(value, "velocities", d, Some(n))?;
-            w.particles.set_velocities(&v).py_err(py)
+            w.particles_mut().set_velocities(&v).py_err(py)
         })
     }
 
     /// Masses (kg), a new (n,) array.
     #[getter]
     fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        with_world!(self, w => to_vec(py, w.particles.masses()).into_any())
+        with_world!(self, w => to_vec(py, w.particles().masses()).into_any())
     }
 
     #[setter]
@@ -314,21 +369,21 @@ impl PyParticleSystem {
             if m.len() == 1 && n != 1 {
                 m = vec![m[0]; n];
             }
-            w.particles.set_masses(&m).py_err(py)
+            w.particles_mut().set_masses(&m).py_err(py)
         })
     }
 
     /// Which particles are pinned, a new (n,) bool array.
     #[getter]
     fn pinned<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
-        let flags = with_world!(self, w => (0..w.particles.len()).map(|i| w.particles.is_pinned(i)).collect());
+        let flags = with_world!(self, w => (0..w.particles().len()).map(|i| w.particles().is_pinned(i)).collect());
         PyArray1::from_vec(py, flags)
     }
 
     /// Simulation time (s).
     #[getter]
     fn time(&self) -> f64 {
-        with_world!(self, w => w.particles.time().to_f64_lossy())
+        with_world!(self, w => w.particles().time().to_f64_lossy())
     }
 
     #[setter]
@@ -340,7 +395,7 @@ impl PyParticleSystem {
                 format!("time must be finite, got {t}"),
             ));
         }
-        with_world!(mut self, w => w.particles.set_time(Real::lit(t)));
+        with_world!(mut self, w => w.particles_mut().set_time(Real::lit(t)));
         Ok(())
     }
 
@@ -361,12 +416,11 @@ impl PyParticleSystem {
     /// Returns its index.
     fn add_force(&mut self, py: Python<'_>, force: &Bound<'_, PyAny>) -> PyResult<usize> {
         let d = self.dim();
-        let (index, springs, callback) = with_world!(mut self, w => {
+        let (index, callback) = with_world!(mut self, w => {
             let built = build_force(py, force, d)?;
-            let (springs, callback) = (built.springs, built.callback);
-            (w.add_force(built.force).py_err(py)?, springs, callback)
+            (w.add_force(built.force).py_err(py)?, built.callback)
         });
-        self.kinds.push((springs, callback));
+        self.kinds.push(callback);
         self.recount();
         Ok(index)
     }
@@ -380,13 +434,12 @@ impl PyParticleSystem {
         force: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
         let d = self.dim();
-        let (springs, callback) = with_world!(mut self, w => {
+        let callback = with_world!(mut self, w => {
             let built = build_force(py, force, d)?;
-            let (springs, callback) = (built.springs, built.callback);
             w.set_force(index, built.force).py_err(py)?;
-            (springs, callback)
+            built.callback
         });
-        self.kinds[index] = (springs, callback);
+        self.kinds[index] = callback;
         self.recount();
         Ok(())
     }
@@ -473,7 +526,7 @@ impl PyParticleSystem {
         let (keep, n) = (self.has_callbacks, self.len() as u64);
         with_world!(mut self, w => {
             run(py, w, keep, n, |w| w.compute_forces())?;
-            Ok(to_rows(py, w.particles.forces(), w.particles.dim())?.into_any())
+            Ok(to_rows(py, w.particles().forces(), w.particles().dim())?.into_any())
         })
     }
 
@@ -483,13 +536,13 @@ impl PyParticleSystem {
     }
 
     /// Potential energy (J) of gravity and springs (other forces have none).
-    fn potential_energy(&self) -> f64 {
-        with_world!(self, w => w.potential_energy().to_f64_lossy())
+    fn potential_energy(&mut self, py: Python<'_>) -> PyResult<f64> {
+        with_world!(mut self, w => w.potential_energy().map(|e| e.to_f64_lossy()).py_err(py))
     }
 
     /// Kinetic plus potential energy (J).
-    fn energy(&self) -> f64 {
-        self.kinetic_energy() + self.potential_energy()
+    fn energy(&mut self, py: Python<'_>) -> PyResult<f64> {
+        Ok(self.kinetic_energy() + self.potential_energy(py)?)
     }
 
     /// Total momentum Σ m v (kg·m/s), a new (dim,) array.
@@ -509,5 +562,207 @@ impl PyParticleSystem {
             self.len(),
             self.time()
         )
+    }
+}
+
+/// A checkpoint in the float type of its system.
+#[derive(Clone)]
+enum AnyState {
+    F64(State<f64>),
+    F32(State<f32>),
+}
+
+/// Runs `$body` with `$s` bound to the state, whatever its float type.
+macro_rules! with_state {
+    ($self:expr, $s:ident => $body:expr) => {
+        match &$self.state {
+            AnyState::F64($s) => $body,
+            AnyState::F32($s) => $body,
+        }
+    };
+}
+
+/// A complete checkpoint of a `ParticleSystem`'s evolving state, from
+/// `ParticleSystem.state()`; `ParticleSystem.set_state(state)` restores it.
+#[pyclass(name = "State", module = "motes", frozen)]
+pub struct PyState {
+    state: AnyState,
+}
+
+/// Builds the particle store of a checkpoint from its arrays.
+#[allow(clippy::too_many_arguments)]
+fn state_from<T: Float>(
+    py: Python<'_>,
+    positions: &Bound<'_, PyAny>,
+    velocities: &Bound<'_, PyAny>,
+    masses: &Bound<'_, PyAny>,
+    pinned: Option<&Bound<'_, PyAny>>,
+    ids: Option<Vec<u64>>,
+    next_id: Option<u64>,
+    time: f64,
+    rk45_step: Option<f64>,
+) -> PyResult<State<T>> {
+    let shape: Vec<usize> = positions.getattr("shape")?.extract().unwrap_or_default();
+    let dim = match shape.as_slice() {
+        [_, d] => *d,
+        _ => {
+            return Err(raise(
+                py,
+                "InputError",
+                "State positions must have shape (n, dim)",
+            ));
+        }
+    };
+    let mut p = ParticleSystem::<T>::new(dim).py_err(py)?;
+    let (x, n) = rows_as::<T>(positions, "positions", dim, None)?;
+    let (v, _) = rows_as::<T>(velocities, "velocities", dim, Some(n))?;
+    let m = scalar_or_vec_as::<T>(masses, "masses", n)?;
+    let masses = if m.len() == n {
+        Masses::PerParticle(&m)
+    } else {
+        Masses::Uniform(m[0])
+    };
+    p.add_particles(&x, Some(&v), masses).py_err(py)?;
+    if let Some(pinned) = pinned {
+        let flags: Vec<bool> = crate::convert::numpy(py)?
+            .call_method1("asarray", (pinned, "bool"))?
+            .call_method0("ravel")?
+            .call_method0("tolist")?
+            .extract()?;
+        if flags.len() != n {
+            return Err(raise(
+                py,
+                "InputError",
+                format!(
+                    "State pinned must have shape ({n},), got ({},)",
+                    flags.len()
+                ),
+            ));
+        }
+        let idx: Vec<i64> = (0..n as i64).filter(|&i| flags[i as usize]).collect();
+        p.pin(&idx).py_err(py)?;
+        // pinned particles rest; the given velocities of the others stay
+    }
+    if let Some(ids) = ids {
+        let ids: Vec<ParticleId> = ids.into_iter().map(ParticleId).collect();
+        let next = next_id.unwrap_or_else(|| ids.last().map_or(0, |i| i.0 + 1));
+        p.set_ids(&ids, ParticleId(next)).py_err(py)?;
+    }
+    if !time.is_finite() {
+        return Err(raise(
+            py,
+            "InputError",
+            format!("State time must be finite, got {time}"),
+        ));
+    }
+    p.set_time(T::lit(time));
+    Ok(State {
+        particles: p,
+        rk45_next_step: rk45_step.map(T::lit),
+    })
+}
+
+#[pymethods]
+impl PyState {
+    /// A checkpoint from its arrays (what `state()` holds, e.g. read back
+    /// from a bake): positions (m, (n, dim)), velocities (m/s), masses (kg,
+    /// scalar or (n,)), which are pinned, ids (ascending; default 0..n), the
+    /// id the next particle gets, the time (s) and rk45's next step (s).
+    #[staticmethod]
+    #[pyo3(signature = (positions, velocities, masses, *, pinned=None, ids=None, next_id=None, time=0.0, rk45_step=None, dtype="float64"))]
+    #[allow(clippy::too_many_arguments)]
+    fn from_arrays(
+        py: Python<'_>,
+        positions: &Bound<'_, PyAny>,
+        velocities: &Bound<'_, PyAny>,
+        masses: &Bound<'_, PyAny>,
+        pinned: Option<&Bound<'_, PyAny>>,
+        ids: Option<Vec<u64>>,
+        next_id: Option<u64>,
+        time: f64,
+        rk45_step: Option<f64>,
+        dtype: &str,
+    ) -> PyResult<Self> {
+        let state = match dtype {
+            "float64" => AnyState::F64(state_from(
+                py, positions, velocities, masses, pinned, ids, next_id, time, rk45_step,
+            )?),
+            "float32" => AnyState::F32(state_from(
+                py, positions, velocities, masses, pinned, ids, next_id, time, rk45_step,
+            )?),
+            other => {
+                return Err(raise(
+                    py,
+                    "InputError",
+                    format!("dtype must be float32 or float64, got {other}"),
+                ));
+            }
+        };
+        Ok(Self { state })
+    }
+
+    /// Number of particles.
+    #[getter]
+    fn n(&self) -> usize {
+        with_state!(self, s => s.particles.len())
+    }
+
+    fn __len__(&self) -> usize {
+        self.n()
+    }
+
+    /// Positions (m), a new (n, dim) array.
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_state!(self, s => Ok(to_rows(py, s.particles.positions(), s.particles.dim())?.into_any()))
+    }
+
+    /// Velocities (m/s), a new (n, dim) array.
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_state!(self, s => Ok(to_rows(py, s.particles.velocities(), s.particles.dim())?.into_any()))
+    }
+
+    /// Masses (kg), a new (n,) array.
+    #[getter]
+    fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        with_state!(self, s => to_vec(py, s.particles.masses()).into_any())
+    }
+
+    /// Which particles are pinned, a new (n,) bool array.
+    #[getter]
+    fn pinned<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        let flags = with_state!(self, s => (0..s.particles.len()).map(|i| s.particles.is_pinned(i)).collect());
+        PyArray1::from_vec(py, flags)
+    }
+
+    /// The particles' ids, a new (n,) uint64 array.
+    #[getter]
+    fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u64>> {
+        let ids = with_state!(self, s => s.particles.ids().iter().map(|i| i.0).collect());
+        PyArray1::from_vec(py, ids)
+    }
+
+    /// The id the next particle added gets.
+    #[getter]
+    fn next_id(&self) -> u64 {
+        with_state!(self, s => s.particles.next_id().0)
+    }
+
+    /// Simulation time (s).
+    #[getter]
+    fn time(&self) -> f64 {
+        with_state!(self, s => s.particles.time().to_f64_lossy())
+    }
+
+    /// The step size (s) rk45 tries first on its next step, if known.
+    #[getter]
+    fn rk45_step(&self) -> Option<f64> {
+        with_state!(self, s => s.rk45_next_step.map(|h| h.to_f64_lossy()))
+    }
+
+    fn __repr__(&self) -> String {
+        let (n, t) = with_state!(self, s => (s.particles.len(), s.particles.time().to_f64_lossy()));
+        format!("State(n={n}, time={t})")
     }
 }

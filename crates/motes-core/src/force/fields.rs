@@ -139,8 +139,13 @@ pub struct Vortex<T> {
 }
 
 impl<T: Real> Vortex<T> {
+    /// The axis of a 3-D vortex made without one: +y, the up direction
+    /// (gravity's default points along −y).
+    pub const DEFAULT_AXIS_3D: [f64; 3] = [0.0, 1.0, 0.0];
+
     /// A vortex about the line through `center` (m) along `axis` (normalised
-    /// here; ignored in 2-D, pass `None`), of `strength` (N), falloff
+    /// here; default [`DEFAULT_AXIS_3D`](Self::DEFAULT_AXIS_3D); a 2-D
+    /// vortex turns about z and takes `None`), of `strength` (N), falloff
     /// exponent and softening length (m).
     pub fn new(
         center: &[T],
@@ -151,6 +156,7 @@ impl<T: Real> Vortex<T> {
     ) -> Result<Self, MotesError> {
         check_vector("Vortex center", center)?;
         let axis = match axis {
+            None if center.len() == 3 => Self::DEFAULT_AXIS_3D.map(T::lit),
             None => [T::zero(), T::zero(), T::one()],
             Some(a) => {
                 check_vector("Vortex axis", a)?;

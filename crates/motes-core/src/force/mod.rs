@@ -19,9 +19,42 @@ pub use mouse::MouseSpring;
 pub use nbody::{NBodyGravity, NBodyMethod};
 pub use springs::DampedSprings;
 
+use std::any::Any;
+
 use motes_ode::Real;
 
 use crate::{MotesError, ParticleView};
+
+/// The scratch space of one force object: buffers and trees it reuses from
+/// one evaluation to the next. The world keeps one per force in its
+/// workspace, so that a force's [`apply`](Force::apply) needs only `&self`
+/// and the model (the force objects) stays constant while the world steps.
+#[derive(Default)]
+pub struct Scratch(Option<Box<dyn Any + Send + Sync>>);
+
+impl Scratch {
+    /// The scratch as an `S`, made with `S::default()` on first use (or when
+    /// it held another type).
+    pub fn get<S: Default + Send + Sync + 'static>(&mut self) -> &mut S {
+        if !self.0.as_ref().is_some_and(|b| b.is::<S>()) {
+            self.0 = Some(Box::new(S::default()));
+        }
+        self.0
+            .as_mut()
+            .and_then(|b| b.downcast_mut::<S>())
+            .expect("just made")
+    }
+}
+
+impl std::fmt::Debug for Scratch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() {
+            "Scratch(..)"
+        } else {
+            "Scratch(empty)"
+        })
+    }
+}
 
 /// A force object (Witkin's "black box").
 pub trait Force<T: Real>: Send + Sync {
@@ -31,14 +64,39 @@ pub trait Force<T: Real>: Send + Sync {
 
     /// Checks the force against the system it is added to and completes
     /// what depends on the state (such as default rest lengths). Called once,
-    /// by [`World::add_force`](crate::World::add_force).
+    /// by [`World::add_force`](crate::World::add_force). A force that names
+    /// particles by index resolves them to [`ParticleId`](crate::ParticleId)s
+    /// here.
     fn bind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
         let _ = p;
         Ok(())
     }
 
+    /// Called before the next evaluation when particles were added or
+    /// removed since [`bind`](Force::bind) (the store's
+    /// [`epoch`](crate::ParticleSystem::epoch) changed): a force that names
+    /// particles finds them again by id, and drops what joined a particle
+    /// that is gone. Forces that name no particle need nothing.
+    fn rebind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
+        let _ = p;
+        Ok(())
+    }
+
     /// Adds this force at time `t` (s) into the accumulators `f` (N).
-    fn apply(&mut self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) -> Result<(), MotesError>;
+    /// `scratch` is this force's own, kept by the world between calls.
+    fn apply(
+        &self,
+        p: &ParticleView<'_, T>,
+        t: T,
+        f: &mut [T],
+        scratch: &mut Scratch,
+    ) -> Result<(), MotesError>;
+
+    /// The particle pairs this force joins (springs), by their current
+    /// index; none for the others.
+    fn particle_pairs(&self) -> &[[usize; 2]] {
+        &[]
+    }
 
     /// Potential energy (J) of the conservative part of the force; 0 for
     /// forces without one (drag, fields, user callbacks).
@@ -86,7 +144,13 @@ pub trait LocalForce<T: Real>: Sync {
 /// terms of its [`LocalForce::apply_local`].
 macro_rules! local_force {
     () => {
-        fn apply(&mut self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) -> Result<(), MotesError> {
+        fn apply(
+            &self,
+            p: &ParticleView<'_, T>,
+            t: T,
+            f: &mut [T],
+            _scratch: &mut crate::force::Scratch,
+        ) -> Result<(), MotesError> {
             crate::force::apply_local_parallel(self, p, t, f);
             Ok(())
         }

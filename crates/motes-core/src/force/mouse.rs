@@ -3,18 +3,28 @@
 
 use motes_ode::Real;
 
+use crate::force::Scratch;
 use crate::math::{check_at_least, check_vector};
-use crate::{Force, MotesError, ParticleView};
+use crate::{Force, MotesError, ParticleId, ParticleView};
 
 /// A zero-length damped spring pulling one particle toward a point:
 /// `f = −k_s (x − p) − k_d v` on that particle alone (N), nothing on the
 /// others. The interaction of Witkin's notes: grab a particle, drag the
 /// point, release. Changing the point means replacing the force
 /// ([`World::set_force`](crate::World::set_force)); it is cheap.
+///
+/// The particle is named by index when the force is made and followed by
+/// id once it is bound: when particles before it are removed, it keeps
+/// pulling the same particle; when that particle is removed, it pulls
+/// nothing.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MouseSpring<T> {
-    /// The particle pulled.
+    /// The particle pulled (its index; kept current as particles come and go).
     pub particle: usize,
+    /// The particle's id, once bound; `None` also after it was removed.
+    id: Option<ParticleId>,
+    /// Whether the particle was removed.
+    gone: bool,
     /// The point it is pulled toward (m).
     pub point: Vec<T>,
     /// Stiffness `k_s` (N/m), ≥ 0.
@@ -31,6 +41,8 @@ impl<T: Real> MouseSpring<T> {
         check_at_least("MouseSpring damping", damping, 0.0)?;
         Ok(Self {
             particle,
+            id: None,
+            gone: false,
             point: point.to_vec(),
             stiffness,
             damping,
@@ -62,10 +74,29 @@ impl<T: Real> Force<T> for MouseSpring<T> {
                 len: p.len(),
             });
         }
+        self.id = p.ids.get(self.particle).copied();
+        self.gone = false;
         Ok(())
     }
 
-    fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
+    fn rebind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
+        match self.id.and_then(|id| p.index_of(id)) {
+            Some(i) => self.particle = i,
+            None => self.gone = true,
+        }
+        Ok(())
+    }
+
+    fn apply(
+        &self,
+        p: &ParticleView<'_, T>,
+        _t: T,
+        f: &mut [T],
+        _scratch: &mut Scratch,
+    ) -> Result<(), MotesError> {
+        if self.gone {
+            return Ok(());
+        }
         let d = p.dim;
         let i = self.particle;
         for k in 0..d {
@@ -77,6 +108,9 @@ impl<T: Real> Force<T> for MouseSpring<T> {
     }
 
     fn potential_energy(&self, p: &ParticleView<'_, T>) -> T {
+        if self.gone {
+            return T::zero();
+        }
         let d = p.dim;
         let mut e = T::zero();
         for k in 0..d {

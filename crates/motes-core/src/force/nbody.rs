@@ -26,6 +26,7 @@
 use motes_ode::Real;
 use rayon::prelude::*;
 
+use crate::force::Scratch;
 use crate::math::check_at_least;
 use crate::{Force, MotesError, ParticleView};
 
@@ -80,6 +81,12 @@ pub struct NBodyGravity<T> {
     g: T,
     softening: T,
     method: NBodyMethod<T>,
+}
+
+/// The Barnes–Hut tree, rebuilt at every evaluation in storage reused from
+/// the last: the force's [`Scratch`].
+#[derive(Debug, Clone, Default)]
+struct Tree<T> {
     cells: Vec<Cell<T>>,
     /// Leaf particle lists: `next[i]` follows particle `i`.
     next: Vec<u32>,
@@ -112,14 +119,6 @@ impl<T: Real> NBodyGravity<T> {
             g,
             softening,
             method,
-            cells: Vec::new(),
-            next: Vec::new(),
-            order: Vec::new(),
-            rank: Vec::new(),
-            sorted_x: Vec::new(),
-            sorted_m: Vec::new(),
-            sorted_a: Vec::new(),
-            walk: Vec::new(),
         })
     }
 
@@ -200,6 +199,99 @@ impl<T: Real> NBodyGravity<T> {
         });
     }
 
+    fn barnes_hut<const D: usize>(
+        &self,
+        tree: &mut Tree<T>,
+        p: &ParticleView<'_, T>,
+        f: &mut [T],
+        theta: T,
+    ) {
+        tree.build::<D>(p);
+        let n = p.len();
+        let mut sorted_a = std::mem::take(&mut tree.sorted_a);
+        sorted_a.clear();
+        sorted_a.resize(n * D, T::zero());
+        let this = self;
+        let tr = &*tree;
+        let theta2 = theta * theta;
+        // the acceleration per unit mass of the particle at tree position k
+        let target = |k: usize, acc_out: &mut [T]| {
+            let i = tr.order[k];
+            let xi: [T; D] = std::array::from_fn(|c| tr.sorted_x[k * D + c]);
+            let mut acc = [T::zero(); D];
+            let mut stack = [0u32; 8 * MAX_DEPTH + 8];
+            let mut top = 1;
+            while top > 0 {
+                top -= 1;
+                let cell = &tr.cells[stack[top] as usize];
+                if cell.mass == T::zero() {
+                    continue;
+                }
+                if cell.first == 0 {
+                    let (start, end) = (cell.head as usize, (cell.head + cell.count) as usize);
+                    for q in start..end {
+                        if tr.order[q] != i {
+                            let xj: [T; D] = std::array::from_fn(|c| tr.sorted_x[q * D + c]);
+                            this.pull::<D>(&xi, &xj, tr.sorted_m[q], &mut acc);
+                        }
+                    }
+                    continue;
+                }
+                let com: [T; D] = std::array::from_fn(|c| cell.com[c]);
+                let mut r2 = T::zero();
+                for c in 0..D {
+                    r2 += (com[c] - xi[c]) * (com[c] - xi[c]);
+                }
+                let size = T::lit(2.0) * cell.half;
+                if size * size < theta2 * r2 {
+                    this.pull::<D>(&xi, &com, cell.mass, &mut acc);
+                } else {
+                    // children pushed last-first, so they are visited in order
+                    for ch in (cell.first..cell.first + (1 << D)).rev() {
+                        stack[top] = ch;
+                        top += 1;
+                    }
+                }
+            }
+            acc_out.copy_from_slice(&acc);
+        };
+        crate::parallel::run_above(1024, n, |split| {
+            let ch = 512;
+            if split {
+                sorted_a
+                    .par_chunks_mut(ch * D)
+                    .enumerate()
+                    .for_each(|(k, out)| {
+                        for (j, a) in out.chunks_exact_mut(D).enumerate() {
+                            target(k * ch + j, a);
+                        }
+                    });
+                f.par_chunks_mut(ch * D).enumerate().for_each(|(k, fc)| {
+                    for (j, fi) in fc.chunks_exact_mut(D).enumerate() {
+                        let i = k * ch + j;
+                        let a = &sorted_a[tr.rank[i] as usize * D..][..D];
+                        for c in 0..D {
+                            fi[c] += p.m[i] * a[c];
+                        }
+                    }
+                });
+            } else {
+                for (k, a) in sorted_a.chunks_exact_mut(D).enumerate() {
+                    target(k, a);
+                }
+                for (i, fi) in f.chunks_exact_mut(D).enumerate() {
+                    let a = &sorted_a[tr.rank[i] as usize * D..][..D];
+                    for c in 0..D {
+                        fi[c] += p.m[i] * a[c];
+                    }
+                }
+            }
+        });
+        tree.sorted_a = sorted_a;
+    }
+}
+
+impl<T: Real> Tree<T> {
     /// Builds the tree of the current positions (reusing its storage).
     fn build<const D: usize>(&mut self, p: &ParticleView<'_, T>) {
         let n = p.len();
@@ -360,90 +452,6 @@ impl<T: Real> NBodyGravity<T> {
         }
         self.cells[cell].first = first;
     }
-
-    fn barnes_hut<const D: usize>(&mut self, p: &ParticleView<'_, T>, f: &mut [T], theta: T) {
-        self.build::<D>(p);
-        let n = p.len();
-        let mut sorted_a = std::mem::take(&mut self.sorted_a);
-        sorted_a.clear();
-        sorted_a.resize(n * D, T::zero());
-        let this = &*self;
-        let theta2 = theta * theta;
-        // the acceleration per unit mass of the particle at tree position k
-        let target = |k: usize, acc_out: &mut [T]| {
-            let i = this.order[k];
-            let xi: [T; D] = std::array::from_fn(|c| this.sorted_x[k * D + c]);
-            let mut acc = [T::zero(); D];
-            let mut stack = [0u32; 8 * MAX_DEPTH + 8];
-            let mut top = 1;
-            while top > 0 {
-                top -= 1;
-                let cell = &this.cells[stack[top] as usize];
-                if cell.mass == T::zero() {
-                    continue;
-                }
-                if cell.first == 0 {
-                    let (start, end) = (cell.head as usize, (cell.head + cell.count) as usize);
-                    for q in start..end {
-                        if this.order[q] != i {
-                            let xj: [T; D] = std::array::from_fn(|c| this.sorted_x[q * D + c]);
-                            this.pull::<D>(&xi, &xj, this.sorted_m[q], &mut acc);
-                        }
-                    }
-                    continue;
-                }
-                let com: [T; D] = std::array::from_fn(|c| cell.com[c]);
-                let mut r2 = T::zero();
-                for c in 0..D {
-                    r2 += (com[c] - xi[c]) * (com[c] - xi[c]);
-                }
-                let size = T::lit(2.0) * cell.half;
-                if size * size < theta2 * r2 {
-                    this.pull::<D>(&xi, &com, cell.mass, &mut acc);
-                } else {
-                    // children pushed last-first, so they are visited in order
-                    for ch in (cell.first..cell.first + (1 << D)).rev() {
-                        stack[top] = ch;
-                        top += 1;
-                    }
-                }
-            }
-            acc_out.copy_from_slice(&acc);
-        };
-        crate::parallel::run_above(1024, n, |split| {
-            let ch = 512;
-            if split {
-                sorted_a
-                    .par_chunks_mut(ch * D)
-                    .enumerate()
-                    .for_each(|(k, out)| {
-                        for (j, a) in out.chunks_exact_mut(D).enumerate() {
-                            target(k * ch + j, a);
-                        }
-                    });
-                f.par_chunks_mut(ch * D).enumerate().for_each(|(k, fc)| {
-                    for (j, fi) in fc.chunks_exact_mut(D).enumerate() {
-                        let i = k * ch + j;
-                        let a = &sorted_a[this.rank[i] as usize * D..][..D];
-                        for c in 0..D {
-                            fi[c] += p.m[i] * a[c];
-                        }
-                    }
-                });
-            } else {
-                for (k, a) in sorted_a.chunks_exact_mut(D).enumerate() {
-                    target(k, a);
-                }
-                for (i, fi) in f.chunks_exact_mut(D).enumerate() {
-                    let a = &sorted_a[this.rank[i] as usize * D..][..D];
-                    for c in 0..D {
-                        fi[c] += p.m[i] * a[c];
-                    }
-                }
-            }
-        });
-        self.sorted_a = sorted_a;
-    }
 }
 
 impl<T: Real> Force<T> for NBodyGravity<T> {
@@ -455,12 +463,22 @@ impl<T: Real> Force<T> for NBodyGravity<T> {
         "NBodyGravity".into()
     }
 
-    fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
+    fn apply(
+        &self,
+        p: &ParticleView<'_, T>,
+        _t: T,
+        f: &mut [T],
+        scratch: &mut Scratch,
+    ) -> Result<(), MotesError> {
         match (self.method, p.dim) {
             (NBodyMethod::AllPairs, 2) => self.all_pairs::<2>(p, f),
             (NBodyMethod::AllPairs, _) => self.all_pairs::<3>(p, f),
-            (NBodyMethod::BarnesHut { theta }, 2) => self.barnes_hut::<2>(p, f, theta),
-            (NBodyMethod::BarnesHut { theta }, _) => self.barnes_hut::<3>(p, f, theta),
+            (NBodyMethod::BarnesHut { theta }, 2) => {
+                self.barnes_hut::<2>(scratch.get::<Tree<T>>(), p, f, theta)
+            }
+            (NBodyMethod::BarnesHut { theta }, _) => {
+                self.barnes_hut::<3>(scratch.get::<Tree<T>>(), p, f, theta)
+            }
         }
         Ok(())
     }

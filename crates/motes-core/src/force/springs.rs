@@ -2,8 +2,9 @@
 
 use motes_ode::Real;
 
+use crate::force::Scratch;
 use crate::math::{dot, norm};
-use crate::{Force, MotesError, ParticleView};
+use crate::{Force, MotesError, ParticleId, ParticleView};
 
 /// Damped springs between pairs of particles. For a spring joining `a` and
 /// `b` with `Δx = x_a − x_b`, `Δv = v_a − v_b`, rest length `r`, stiffness
@@ -14,9 +15,16 @@ use crate::{Force, MotesError, ParticleView};
 /// A spring whose ends coincide (`|Δx| = 0`) has no direction and adds
 /// nothing. Forces come in equal and opposite pairs, so springs conserve
 /// momentum.
+///
+/// The pairs are given as particle indices; once bound, each spring knows
+/// its ends by [`ParticleId`], so particles can be added and removed: the
+/// springs follow their particles, and a spring whose end was removed is
+/// dropped.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DampedSprings<T> {
     pairs: Vec<[usize; 2]>,
+    /// The ends by id, once bound.
+    ends: Vec<[ParticleId; 2]>,
     /// Stiffness `k_s` (N/m) per spring.
     stiffness: Vec<T>,
     /// Damping `k_d` (N·s/m) per spring.
@@ -24,7 +32,8 @@ pub struct DampedSprings<T> {
     /// Rest length `r` (m) per spring; filled from the positions on
     /// [`bind`](Force::bind) when not given.
     rest_lengths: Option<Vec<T>>,
-    /// The pairs as given (checked on bind).
+    /// The pairs by index: as given, then as the particles are now (checked
+    /// on bind).
     raw_pairs: Vec<[i64; 2]>,
     /// For parallel evaluation: the springs touching each chunk of
     /// [`CHUNK`](crate::parallel::CHUNK) particles are
@@ -37,12 +46,22 @@ pub struct DampedSprings<T> {
     /// to spring (a grid row, a chain): `(first spring, count, a₀, b₀)`.
     /// Their positions are read as contiguous slices instead of gathered.
     runs: Vec<[usize; 4]>,
+    /// The run kernel's tables (when most springs lie in long runs, as in a
+    /// cloth): see [`Blocked`].
+    blocked: Option<Blocked<T>>,
+}
+
+/// The springs' scratch, kept in the world's workspace.
+#[derive(Debug, Default)]
+struct SpringScratch<T> {
     /// Per-spring force on the first particle (N), `m × dim`: the first pass
     /// writes it, the second adds it to the particles.
     per_spring: Vec<T>,
-    /// The run kernel's state (when most springs lie in long runs, as in a
-    /// cloth): see [`Blocked`].
-    blocked: Option<Blocked<T>>,
+    /// The run kernel's blocked structure-of-arrays positions, velocities
+    /// and accumulators (see [`Blocked`]).
+    x: Vec<T>,
+    v: Vec<T>,
+    acc: Vec<T>,
 }
 
 /// Block size of the structure-of-arrays scratch of the run kernel: arrays
@@ -68,9 +87,8 @@ fn blk(i: usize, c: usize, d: usize) -> usize {
 /// order for any thread count.
 #[derive(Debug, Clone, PartialEq)]
 struct Blocked<T> {
-    x: Vec<T>,
-    v: Vec<T>,
-    acc: Vec<T>,
+    /// Length of each blocked array: the particles rounded up to whole blocks, times dim.
+    len: usize,
     /// The springs sorted by (second end − first end, first end), which
     /// gathers them into runs: `(first sorted spring, count, a₀, b₀)`.
     runs: Vec<[usize; 4]>,
@@ -169,6 +187,7 @@ impl<T: Real> DampedSprings<T> {
         }
         Ok(Self {
             pairs: Vec::new(),
+            ends: Vec::new(),
             stiffness: per_spring("stiffness", stiffness, m, 0.0)?,
             damping: per_spring("damping", damping, m, 0.0)?,
             rest_lengths: rest_lengths
@@ -179,7 +198,6 @@ impl<T: Real> DampedSprings<T> {
             chunk_springs: Vec::new(),
             bound_n: 0,
             runs: Vec::new(),
-            per_spring: Vec::new(),
             blocked: None,
         })
     }
@@ -232,6 +250,10 @@ impl<T: Real> Force<T> for DampedSprings<T> {
         self.damping.iter().any(|&kd| kd != T::zero())
     }
 
+    fn particle_pairs(&self) -> &[[usize; 2]] {
+        &self.pairs
+    }
+
     fn bind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
         let n = p.len();
         let mut pairs = Vec::with_capacity(self.raw_pairs.len());
@@ -250,48 +272,50 @@ impl<T: Real> Force<T> for DampedSprings<T> {
         if self.rest_lengths.is_none() {
             self.rest_lengths = Some(pairs.iter().map(|&[a, b]| distance(p, a, b)).collect());
         }
-        // springs by chunk of particles, in spring order (a counting sort); a
-        // spring whose ends lie in two chunks is listed in both
-        let ch = crate::parallel::CHUNK;
-        let chunks = n.div_ceil(ch);
-        let mut starts = vec![0usize; chunks + 1];
-        for &[a, b] in &pairs {
-            starts[a / ch + 1] += 1;
-            if b / ch != a / ch {
-                starts[b / ch + 1] += 1;
-            }
-        }
-        for k in 0..chunks {
-            starts[k + 1] += starts[k];
-        }
-        let mut fill = starts.clone();
-        let mut list = vec![0u32; starts[chunks]];
-        for (s, &[a, b]) in pairs.iter().enumerate() {
-            list[fill[a / ch]] = s as u32;
-            fill[a / ch] += 1;
-            if b / ch != a / ch {
-                list[fill[b / ch]] = s as u32;
-                fill[b / ch] += 1;
-            }
-        }
-        self.chunk_starts = starts;
-        self.chunk_springs = list;
-        self.bound_n = n;
-        // runs: spring s + 1 continues spring s's run when both ends advance by one
-        let mut runs: Vec<[usize; 4]> = Vec::new();
-        for (s, &[a, b]) in pairs.iter().enumerate() {
-            match runs.last_mut() {
-                Some(r) if r[0] + r[1] == s && r[2] + r[1] == a && r[3] + r[1] == b => r[1] += 1,
-                _ => runs.push([s, 1, a, b]),
-            }
-        }
-        self.runs = runs;
+        self.ends = pairs.iter().map(|&[a, b]| [p.ids[a], p.ids[b]]).collect();
         self.pairs = pairs;
-        self.blocked = self.blocked_tables(n, p.dim);
+        self.build_tables(n, p.dim);
         Ok(())
     }
 
-    fn apply(&mut self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) -> Result<(), MotesError> {
+    fn rebind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
+        if self.ends.len() != self.raw_pairs.len() {
+            return self.bind(p);
+        }
+        // find both ends by id; drop the springs that lost one
+        let found: Vec<Option<[usize; 2]>> = self
+            .ends
+            .iter()
+            .map(|&[a, b]| Some([p.index_of(a)?, p.index_of(b)?]))
+            .collect();
+        let keep = |values: &mut Vec<T>| {
+            let mut it = found.iter();
+            values.retain(|_| it.next().is_some_and(Option::is_some));
+        };
+        keep(&mut self.stiffness);
+        keep(&mut self.damping);
+        if let Some(rest) = self.rest_lengths.as_mut() {
+            keep(rest);
+        }
+        let mut it = found.iter();
+        self.ends.retain(|_| it.next().is_some_and(Option::is_some));
+        self.pairs = found.into_iter().flatten().collect();
+        self.raw_pairs = self
+            .pairs
+            .iter()
+            .map(|&[a, b]| [a as i64, b as i64])
+            .collect();
+        self.build_tables(p.len(), p.dim);
+        Ok(())
+    }
+
+    fn apply(
+        &self,
+        p: &ParticleView<'_, T>,
+        _t: T,
+        f: &mut [T],
+        scratch: &mut Scratch,
+    ) -> Result<(), MotesError> {
         // the indices were checked against this many particles on bind; the
         // unchecked reads below rely on it
         if p.len() != self.bound_n || p.x.len() != p.len() * p.dim || p.v.len() != p.x.len() {
@@ -301,9 +325,10 @@ impl<T: Real> Force<T> for DampedSprings<T> {
                 format!("a system of {}", p.len()),
             ));
         }
+        let scratch = scratch.get::<SpringScratch<T>>();
         match p.dim {
-            2 => self.apply_dim::<2>(p, f),
-            _ => self.apply_dim::<3>(p, f),
+            2 => self.apply_dim::<2>(p, f, scratch),
+            _ => self.apply_dim::<3>(p, f, scratch),
         }
         Ok(())
     }
@@ -337,6 +362,48 @@ fn distance<T: Real>(p: &ParticleView<'_, T>, a: usize, b: usize) -> T {
 }
 
 impl<T: Real> DampedSprings<T> {
+    /// The tables of the kernels, from the pairs by index: springs by chunk
+    /// of particles, runs, and the run kernel's tables when it pays.
+    fn build_tables(&mut self, n: usize, dim: usize) {
+        // springs by chunk of particles, in spring order (a counting sort); a
+        // spring whose ends lie in two chunks is listed in both
+        let ch = crate::parallel::CHUNK;
+        let chunks = n.div_ceil(ch);
+        let mut starts = vec![0usize; chunks + 1];
+        for &[a, b] in &self.pairs {
+            starts[a / ch + 1] += 1;
+            if b / ch != a / ch {
+                starts[b / ch + 1] += 1;
+            }
+        }
+        for k in 0..chunks {
+            starts[k + 1] += starts[k];
+        }
+        let mut fill = starts.clone();
+        let mut list = vec![0u32; starts[chunks]];
+        for (s, &[a, b]) in self.pairs.iter().enumerate() {
+            list[fill[a / ch]] = s as u32;
+            fill[a / ch] += 1;
+            if b / ch != a / ch {
+                list[fill[b / ch]] = s as u32;
+                fill[b / ch] += 1;
+            }
+        }
+        self.chunk_starts = starts;
+        self.chunk_springs = list;
+        self.bound_n = n;
+        // runs: spring s + 1 continues spring s's run when both ends advance by one
+        let mut runs: Vec<[usize; 4]> = Vec::new();
+        for (s, &[a, b]) in self.pairs.iter().enumerate() {
+            match runs.last_mut() {
+                Some(r) if r[0] + r[1] == s && r[2] + r[1] == a && r[3] + r[1] == b => r[1] += 1,
+                _ => runs.push([s, 1, a, b]),
+            }
+        }
+        self.runs = runs;
+        self.blocked = self.blocked_tables(n, dim);
+    }
+
     /// Two passes. First every spring's `f_a` goes into a buffer, in chunks
     /// of springs that the compiler vectorises (a spring reads only its two
     /// particles). Then each spring adds `f_a` to its first particle and
@@ -345,19 +412,24 @@ impl<T: Real> DampedSprings<T> {
     /// adds only to its own particles. Every particle receives the same
     /// values in the same order either way, so the same bits, with no
     /// atomics and no shared writes.
-    fn apply_dim<const D: usize>(&mut self, p: &ParticleView<'_, T>, f: &mut [T]) {
+    fn apply_dim<const D: usize>(
+        &self,
+        p: &ParticleView<'_, T>,
+        f: &mut [T],
+        scratch: &mut SpringScratch<T>,
+    ) {
         use rayon::prelude::*;
-        if self.blocked.is_some() {
-            self.apply_runs::<D>(p, f);
+        if let Some(bl) = &self.blocked {
+            self.apply_runs::<D>(bl, p, f, scratch);
             return;
         }
         let m = self.pairs.len();
-        if self.per_spring.len() != m * D {
-            self.per_spring.clear();
-            self.per_spring.resize(m * D, T::zero());
+        let buffer = &mut scratch.per_spring;
+        if buffer.len() != m * D {
+            buffer.clear();
+            buffer.resize(m * D, T::zero());
         }
-        let mut buffer = std::mem::take(&mut self.per_spring);
-        let this = &*self;
+        let this = self;
         crate::parallel::run(m, |split| {
             let ch = crate::parallel::CHUNK;
             if split {
@@ -366,9 +438,9 @@ impl<T: Real> DampedSprings<T> {
                     .enumerate()
                     .for_each(|(k, out)| this.spring_forces::<D>(p, k * ch, out));
             } else {
-                this.spring_forces::<D>(p, 0, &mut buffer);
+                this.spring_forces::<D>(p, 0, buffer);
             }
-            let buffer = &buffer;
+            let buffer = &*buffer;
             if !split {
                 this.scatter::<D>(buffer, 0..m, f, 0);
                 return;
@@ -378,7 +450,6 @@ impl<T: Real> DampedSprings<T> {
                 this.scatter::<D>(buffer, list.iter().map(|&s| s as usize), fc, k * ch);
             });
         });
-        self.per_spring = buffer;
     }
 
     /// `f_a` of springs `first..first + out.len()/D` into `out` (N), Witkin's
@@ -573,9 +644,7 @@ impl<T: Real> DampedSprings<T> {
             block_starts.push(block_runs.len());
         }
         Some(Blocked {
-            x: vec![T::zero(); blocks(n) * d],
-            v: vec![T::zero(); blocks(n) * d],
-            acc: vec![T::zero(); blocks(n) * d],
+            len: blocks(n) * d,
             runs,
             uniform,
             ks: kss,
@@ -593,11 +662,23 @@ impl<T: Real> DampedSprings<T> {
     /// into the block's accumulator, which is then added to the particles.
     /// A spring with its ends in two blocks is computed in both. Parallel
     /// over blocks for large systems, the same bits for any thread count.
-    fn apply_runs<const D: usize>(&mut self, p: &ParticleView<'_, T>, f: &mut [T]) {
+    fn apply_runs<const D: usize>(
+        &self,
+        bl: &Blocked<T>,
+        p: &ParticleView<'_, T>,
+        f: &mut [T],
+        scratch: &mut SpringScratch<T>,
+    ) {
         use rayon::prelude::*;
-        let Some(mut bl) = self.blocked.take() else {
-            return;
-        };
+        let SpringScratch {
+            x: bx, v: bv, acc, ..
+        } = scratch;
+        for a in [&mut *bx, &mut *bv, &mut *acc] {
+            if a.len() != bl.len {
+                a.clear();
+                a.resize(bl.len, T::zero());
+            }
+        }
         let n = p.len();
         let m = self.pairs.len();
         crate::parallel::run(m, |split| {
@@ -612,23 +693,18 @@ impl<T: Real> DampedSprings<T> {
                 }
             };
             if split {
-                bl.x.par_chunks_mut(B * D)
-                    .zip(bl.v.par_chunks_mut(B * D))
+                bx.par_chunks_mut(B * D)
+                    .zip(bv.par_chunks_mut(B * D))
                     .enumerate()
                     .for_each(|(k, (xs, vs))| to_soa(k, xs, vs));
             } else {
-                for (k, (xs, vs)) in
-                    bl.x.chunks_mut(B * D)
-                        .zip(bl.v.chunks_mut(B * D))
-                        .enumerate()
-                {
+                for (k, (xs, vs)) in bx.chunks_mut(B * D).zip(bv.chunks_mut(B * D)).enumerate() {
                     to_soa(k, xs, vs);
                 }
             }
-            let mut acc = std::mem::take(&mut bl.acc);
-            let tables = &bl;
+            let (bx, bv) = (&*bx, &*bv);
             let block = |k: usize, acc: &mut [T], fc: &mut [T]| {
-                accumulate_block::<T, D>(tables, k, acc);
+                accumulate_block::<T, D>(bl, bx, bv, k, acc);
                 for (i, fi) in fc.chunks_exact_mut(D).enumerate() {
                     for c in 0..D {
                         fi[c] += acc[c * B + i];
@@ -645,16 +721,20 @@ impl<T: Real> DampedSprings<T> {
                     block(k, acc, fc);
                 }
             }
-            bl.acc = acc;
         });
-        self.blocked = Some(bl);
     }
 }
 
 /// The spring forces on the particles of block `k` into its accumulator
 /// `acc` (`[component][particle in block]`), run by run; see
 /// [`DampedSprings::apply_runs`].
-fn accumulate_block<T: Real, const D: usize>(bl: &Blocked<T>, k: usize, acc: &mut [T]) {
+fn accumulate_block<T: Real, const D: usize>(
+    bl: &Blocked<T>,
+    bx: &[T],
+    bv: &[T],
+    k: usize,
+    acc: &mut [T],
+) {
     acc.fill(T::zero());
     let (lo, hi) = (k * B, (k + 1) * B);
     for &r in &bl.block_runs[bl.block_starts[k]..bl.block_starts[k + 1]] {
@@ -669,10 +749,10 @@ fn accumulate_block<T: Real, const D: usize>(bl: &Blocked<T>, k: usize, acc: &mu
                 let (a, b) = (a0 + j, b0 + j);
                 let seg = |i: usize, c: usize| blk(i, c, D)..blk(i, c, D) + len;
                 let ends = Ends::<T, D> {
-                    xa: std::array::from_fn(|c| &bl.x[seg(a, c)]),
-                    xb: std::array::from_fn(|c| &bl.x[seg(b, c)]),
-                    va: std::array::from_fn(|c| &bl.v[seg(a, c)]),
-                    vb: std::array::from_fn(|c| &bl.v[seg(b, c)]),
+                    xa: std::array::from_fn(|c| &bx[seg(a, c)]),
+                    xb: std::array::from_fn(|c| &bx[seg(b, c)]),
+                    va: std::array::from_fn(|c| &bv[seg(a, c)]),
+                    vb: std::array::from_fn(|c| &bv[seg(b, c)]),
                     rest: &bl.rest[s0 + j..s0 + j + len],
                 };
                 let at = own + j - lo;
