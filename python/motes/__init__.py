@@ -17,6 +17,7 @@ Example::
 Units are SI throughout: metres, seconds, kilograms, newtons.
 """
 
+from motes import _kinds
 from motes._errors import (
     BakeError,
     ForceError,
@@ -26,23 +27,16 @@ from motes._errors import (
     SceneError,
     SolverError,
 )
+from motes._kinds import *  # noqa: F403 (one class per declared force and collider kind)
 from motes._motes import (
     INTEGRATORS,
-    Attractor,
-    Drag,
     FlowSystem,
     ForceField,
-    Gravity,
-    MouseSpring,
-    NBodyGravity,
     ParticleSystem,
-    Plane,
     RotationFlow,
-    Springs,
     State,
     Stats,
     UniformFlow,
-    Vortex,
     __version__,
     get_num_threads,
     integrate,
@@ -96,7 +90,6 @@ def __getattr__(name: str) -> object:
 
 __all__ = [
     "INTEGRATORS",
-    "Attractor",
     "Bake",
     "BakeError",
     "Scene",
@@ -106,28 +99,22 @@ __all__ = [
     "open_bake",
     "resume",
     "view",
-    "Drag",
     "FlowSystem",
     "ForceError",
     "ForceField",
-    "Gravity",
     "InputError",
     "MotesError",
-    "MouseSpring",
-    "NBodyGravity",
     "ParticleIndexError",
     "ParticleSystem",
     "State",
-    "Plane",
     "RotationFlow",
     "SolverError",
-    "Springs",
     "Stats",
     "UniformFlow",
-    "Vortex",
     "__version__",
     "get_num_threads",
     "integrate",
     "memory_bandwidth",
     "set_num_threads",
+    *_kinds.__all__,
 ]

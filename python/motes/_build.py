@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from motes import _motes
+from motes import _kinds, _motes
 from motes import scene as sc
 
 if TYPE_CHECKING:
@@ -193,15 +193,15 @@ def spring_groups(scene: Scene) -> list[tuple[np.ndarray, Any]]:
 def _force(f: Any, dim: int) -> Any:
     if isinstance(f, sc.GravityForce):
         g = f.g if f.g is not None else [0.0, -STANDARD_GRAVITY, 0.0][:dim]
-        return _motes.Gravity(g=g)
+        return _kinds.Gravity(g=g)
     if isinstance(f, sc.DragForce):
-        return _motes.Drag(k=f.k)
+        return _kinds.Drag(k=f.k)
     if isinstance(f, sc.AttractorForce):
-        return _motes.Attractor(f.center, f.strength, f.falloff, f.softening)
+        return _kinds.Attractor(f.center, f.strength, f.falloff, f.softening)
     if isinstance(f, sc.VortexForce):
-        return _motes.Vortex(f.center, f.axis, f.strength, f.falloff, f.softening)
+        return _kinds.Vortex(f.center, f.axis, f.strength, f.falloff, f.softening)
     if isinstance(f, sc.NBodyForce):
-        return _motes.NBodyGravity(G=f.G, softening=f.softening, method=f.method, theta=f.theta)
+        return _kinds.NBodyGravity(G=f.G, softening=f.softening, method=f.method, theta=f.theta)
     raise AssertionError(f"unknown force {type(f).__name__}")
 
 
@@ -229,13 +229,13 @@ def build(scene: Scene) -> Any:
     for pairs, g in scene.spring_groups():
         if len(pairs):
             ps.add_force(
-                _motes.Springs(
+                _kinds.Springs(
                     pairs, stiffness=g.stiffness, damping=g.damping, rest_lengths=g.rest_length
                 )
             )
     for c in model.colliders:
         ps.add_collider(
-            _motes.Plane(
+            _kinds.Plane(
                 point=c.point,
                 normal=c.normal,
                 restitution=c.restitution,

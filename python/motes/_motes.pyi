@@ -23,15 +23,9 @@ __all__ = [
     "ParticleIndexError",
     "ForceError",
     "SolverError",
-    "Gravity",
-    "Drag",
-    "Springs",
     "ForceField",
-    "Attractor",
-    "Vortex",
-    "NBodyGravity",
-    "MouseSpring",
-    "Plane",
+    "Kind",
+    "KINDS",
     "FlowSystem",
     "UniformFlow",
     "RotationFlow",
@@ -65,6 +59,25 @@ class ForceError(MotesError):
 class SolverError(MotesError):
     """The integration could not go on (non-finite state, step underflow)."""
 
+KINDS: list[dict[str, Any]]
+"""Every declared force and collider kind (forces first): name, scene type,
+category, whether scenes list it, doc, and its parameters (name, kind,
+choices, required, default, derived, min, max, unit, doc). The classes of
+``motes._kinds`` are made from it."""
+
+class Kind:
+    """The base class of every force and collider class (``motes.Gravity``,
+    ``motes.Plane``, …): a declared kind and its parameters, checked when it
+    is made. Parameters read as attributes."""
+
+    def __new__(cls, kind: str, params: dict[str, Any]) -> Self: ...
+    @property
+    def kind(self) -> str:
+        """The kind's class name."""
+    def parameters(self) -> dict[str, Any]:
+        """Every parameter with its value (None: derived when added)."""
+    def __len__(self) -> int: ...
+
 @final
 class Stats:
     """Counts of an ``advance`` or ``integrate`` call."""
@@ -76,63 +89,8 @@ class Stats:
     evaluations: int
     """Derivative evaluations (each sums every force once)."""
 
-@final
-class Gravity:
-    """Uniform gravity: every particle feels ``f = m g``.
 
-    Args:
-        g: acceleration of gravity (m/s²), 2 or 3 components matching the
-            system. Default: standard gravity, 9.80665 m/s² along −y.
-    """
 
-    def __new__(cls, g: _Vector | None = None) -> Self: ...
-    @property
-    def g(self) -> list[float] | None: ...
-
-@final
-class Drag:
-    """Viscous drag ``f = −k v`` on every particle.
-
-    Args:
-        k: drag coefficient (kg/s), ``k >= 0``.
-    """
-
-    def __new__(cls, k: float = 0.1) -> Self: ...
-    @property
-    def k(self) -> float: ...
-
-@final
-class Springs:
-    """Damped springs between particle pairs, with Witkin's formula.
-
-    For a spring from ``a`` to ``b``, ``Δx = x_a − x_b``, ``Δv = v_a − v_b``:
-    ``f_a = −[k_s (|Δx| − r) + k_d (Δv·Δx)/|Δx|] Δx/|Δx|`` and ``f_b = −f_a``.
-
-    Args:
-        pairs: particle indices, integer array of shape (m, 2). Checked
-            against the system when the springs are added.
-        stiffness: ``k_s`` (N/m), a scalar or one per spring (default 100).
-        damping: ``k_d`` (N·s/m), a scalar or one per spring (default 0).
-        rest_lengths: ``r`` (m), a scalar or one per spring; default: the
-            distance between the particles when the springs are added.
-    """
-
-    def __new__(
-        cls,
-        pairs: _ArrayLike,
-        stiffness: float | _ArrayLike | None = None,
-        damping: float | _ArrayLike | None = None,
-        rest_lengths: float | _ArrayLike | None = None,
-    ) -> Self: ...
-    def __len__(self) -> int: ...
-    @property
-    def pairs(self) -> npt.NDArray[np.int64]: ...
-    @property
-    def stiffness(self) -> npt.NDArray[np.float64]: ...
-    @property
-    def damping(self) -> npt.NDArray[np.float64]: ...
-    @property
-    def rest_lengths(self) -> npt.NDArray[np.float64] | None: ...
 
 @final
 class ForceField:
@@ -150,126 +108,12 @@ class ForceField:
     @property
     def func(self) -> Callable[..., Any]: ...
 
-@final
-class Attractor:
-    """A radial field toward ``center``: ``|f| = strength · d / (d² + s²)^((falloff+1)/2)``.
 
-    Far from the centre this is ``strength / d^falloff``; the softening makes
-    it fall smoothly to zero at the centre.
 
-    Args:
-        center: the centre (m).
-        strength: N at unit distance without softening; negative repels.
-        falloff: exponent ``p >= 0`` (0: constant, 2: inverse square).
-        softening: length ``s >= 0`` (m) that keeps the force finite near the centre.
-    """
 
-    def __new__(
-        cls, center: _Vector, strength: float = 1.0, falloff: float = 2.0, softening: float = 0.01
-    ) -> Self: ...
 
-@final
-class Vortex:
-    """A swirl about an axis: tangential ``|f| = strength · d / (d² + s²)^((falloff+1)/2)``.
 
-    ``d`` is the distance from the axis.
-
-    Args:
-        center: a point on the axis (m).
-        axis: axis direction (3-D only; default +y). Right-handed for
-            strength > 0; in 2-D counter-clockwise.
-        strength: N at unit distance without softening.
-        falloff: exponent ``p >= 0``.
-        softening: length ``s >= 0`` (m).
-    """
-
-    def __new__(
-        cls,
-        center: _Vector,
-        axis: _Vector | None = None,
-        strength: float = 1.0,
-        falloff: float = 1.0,
-        softening: float = 0.01,
-    ) -> Self: ...
-
-@final
-class NBodyGravity:
-    """Mutual gravity: ``f_i = Σ_j G m_i m_j (x_j − x_i) / (|x_j − x_i|² + ε²)^{3/2}``.
-
-    Args:
-        G: gravitational constant (m³/(kg·s²)), >= 0.
-        softening: ``ε`` (m), >= 0; keeps close encounters finite.
-        method: ``"all_pairs"`` (exact, cost n²) or ``"barnes_hut"``
-            (a tree of cells; far cells act as point masses; cost n log n).
-        theta: Barnes–Hut opening angle: a cell of size s at distance d acts
-            whole when s < θ d (0 gives the exact sum).
-    """
-
-    def __new__(
-        cls, G: float = 1.0, softening: float = 0.01, method: str = "all_pairs", theta: float = 0.5
-    ) -> Self: ...
-
-@final
-class MouseSpring:
-    """The mouse spring of Witkin's notes: ``f = −k_s (x − p) − k_d v`` on one
-    particle, toward a point ``p`` that the user drags.
-
-    Args:
-        particle: index of the particle pulled.
-        point: the point (m), 2 or 3 components matching the system.
-        stiffness: ``k_s`` (N/m), >= 0.
-        damping: ``k_d`` (N·s/m), >= 0, against the particle's velocity.
-
-    To move the point, replace the force: ``ps.set_force(i, MouseSpring(...))``.
-    """
-
-    def __new__(
-        cls, particle: int, point: _Vector, stiffness: float = 10.0, damping: float = 0.1
-    ) -> Self: ...
-    @property
-    def particle(self) -> int: ...
-    @property
-    def point(self) -> list[float]: ...
-
-@final
-class Plane:
-    """A collision plane through ``point`` with ``normal`` (outside is where it points).
-
-    After every step, particles with ``(x − P)·N < ε`` heading in (``N·v < 0``)
-    respond with ``v' = v_T − k_r v_N``; particles behind the plane are
-    projected onto it; slow approaches become resting contact; Coulomb
-    friction slows sliding particles without reversing them.
-
-    Args:
-        point: a point on the plane (m), 2 or 3 components.
-        normal: the normal (normalised here; must not be zero).
-        restitution: ``k_r`` in [0, 1].
-        friction: Coulomb coefficient ``μ >= 0``.
-        epsilon: contact distance ε (m).
-    """
-
-    def __new__(
-        cls,
-        point: _Vector,
-        normal: _Vector,
-        restitution: float = 0.5,
-        friction: float = 0.0,
-        epsilon: float = 1e-9,
-    ) -> Self: ...
-    @property
-    def point(self) -> list[float]: ...
-    @property
-    def normal(self) -> list[float]: ...
-    @property
-    def restitution(self) -> float: ...
-    @property
-    def friction(self) -> float: ...
-    @property
-    def epsilon(self) -> float: ...
-    def distance(self, points: _ArrayLike) -> npt.NDArray[np.float64]:
-        """Signed distance (m) of (n, dim) points from the plane; negative behind it."""
-
-_Force = Gravity | Drag | Springs | ForceField | Attractor | Vortex | NBodyGravity | MouseSpring
+_Force = Kind | ForceField
 
 @final
 class ParticleSystem:
@@ -353,9 +197,9 @@ class ParticleSystem:
     @property
     def n_forces(self) -> int:
         """Number of force objects."""
-    def add_collider(self, collider: Plane) -> int:
+    def add_collider(self, collider: Kind) -> int:
         """Adds a collider; returns its index."""
-    def set_collider(self, index: int, collider: Plane) -> None:
+    def set_collider(self, index: int, collider: Kind) -> None:
         """Replaces the collider at ``index``."""
     def step(
         self,

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from motes import _motes
+from motes import _kinds, _motes
 from motes._errors import InputError, MotesError
 
 WEB = Path(__file__).parent / "_web"
@@ -414,7 +414,7 @@ class LiveSession:
         if not math.isfinite(m):
             raise CommandError(f"particle {particle} is pinned")
         omega = 2 * math.pi * 1.5  # rad/s: the particle follows within a fraction of a second
-        spring = _motes.MouseSpring(particle, point, stiffness=m * omega**2, damping=m * omega)
+        spring = _kinds.MouseSpring(particle, point, stiffness=m * omega**2, damping=m * omega)
         if self.mouse is None:
             self.mouse = self.system.add_force(spring)
         else:

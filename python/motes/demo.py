@@ -10,7 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from motes._motes import Drag, Gravity, ParticleSystem, Plane, Springs
+from motes._kinds import Drag, Gravity, Plane, Springs
+from motes._motes import ParticleSystem
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,14 @@
 use motes_ode::Real;
 
 use crate::MotesError;
+use crate::kinds::{
+    Category, ColliderKind, Declared, Param, ParamDefault, ParamKind, Params, Spec, kinds,
+};
+
 use crate::math::{check_at_least, check_dim, check_vector, dot, norm};
+
+/// Every collider kind (see [`kinds`](crate::kinds)).
+pub static COLLIDERS: &[ColliderKind] = kinds!(ColliderKind; PlaneCollider);
 
 /// What a collider is told about the step it acts after.
 #[derive(Clone, Copy, Debug)]
@@ -425,5 +432,56 @@ impl<T: Real> ShapeCollider<Plane<T>, T> {
             .zip(self.point())
             .zip(self.normal())
             .fold(T::zero(), |s, ((&x, &p), &n)| s + (x - p) * n)
+    }
+}
+
+impl<T: Real> Declared for PlaneCollider<T> {
+    const SPEC: Spec = Spec {
+        name: "Plane",
+        scene_type: "plane",
+        category: Category::Collider,
+        in_scenes: true,
+        doc: "A collision plane through a point with a normal; outside is where the normal points. Witkin's response with resting contact and Coulomb friction.",
+        params: &[
+            Param::new("point", ParamKind::Vector, "m", "a point on the plane"),
+            Param::new(
+                "normal",
+                ParamKind::Vector,
+                "",
+                "the normal (normalised; not zero)",
+            ),
+            Param::new(
+                "restitution",
+                ParamKind::Number,
+                "",
+                "coefficient of restitution k_r",
+            )
+            .default(ParamDefault::Number(0.5))
+            .min(0.0)
+            .max(1.0),
+            Param::new(
+                "friction",
+                ParamKind::Number,
+                "",
+                "Coulomb friction coefficient μ",
+            )
+            .default(ParamDefault::Number(0.0))
+            .min(0.0),
+            Param::new("epsilon", ParamKind::Number, "m", "contact distance")
+                .default(ParamDefault::Number(Response::<f64>::DEFAULT_EPSILON))
+                .min(0.0),
+        ],
+    };
+
+    fn from_params(p: &Params, _dim: usize) -> Result<Self, MotesError> {
+        let point = p.numbers::<T>("point").unwrap_or_default();
+        let normal = p.numbers::<T>("normal").unwrap_or_default();
+        Self::new(
+            &point,
+            &normal,
+            p.number("restitution"),
+            p.number("friction"),
+        )?
+        .with_epsilon(p.number("epsilon"))
     }
 }

@@ -39,6 +39,7 @@ mod error;
 mod flow;
 mod force;
 mod fused;
+pub mod kinds;
 mod math;
 mod parallel;
 mod particles;
@@ -49,10 +50,7 @@ pub use collide::{
 };
 pub use error::MotesError;
 pub use flow::{FlowField, FlowSystem, RotationFlow, UniformFlow};
-pub use force::{
-    Attractor, DampedSprings, Drag, Force, Gravity, LocalForce, MouseSpring, NBodyGravity,
-    NBodyMethod, Scratch, Vortex,
-};
+pub use force::*;
 pub use motes_ode::{AdaptiveStats, IntegratorKind, Real};
 pub use parallel::{num_threads, set_num_threads, threads_from_env, triad_bandwidth};
 pub use particles::{Masses, ParticleId, ParticleSystem, ParticleView, RADIUS, Remap};

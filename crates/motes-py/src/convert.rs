@@ -1,6 +1,8 @@
 //! numpy in and out: array-likes to contiguous `f64`/`i64` buffers with
 //! shape messages that name the argument, and engine buffers to new arrays.
 
+use motes_core::kinds::{ColliderKind, ForceKind, Params};
+use motes_core::{Collider, Force, MotesError};
 use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -14,14 +16,42 @@ static NUMPY: PyOnceLock<Py<PyModule>> = PyOnceLock::new();
 pub trait Float: motes_core::Real + numpy::Element {
     /// numpy's name for it.
     const DTYPE: &'static str;
+    /// A force of `kind` in this float type.
+    fn force(kind: &ForceKind, p: &Params, dim: usize) -> Result<Box<dyn Force<Self>>, MotesError>;
+    /// A collider of `kind` in this float type.
+    fn collider(
+        kind: &ColliderKind,
+        p: &Params,
+        dim: usize,
+    ) -> Result<Box<dyn Collider<Self>>, MotesError>;
 }
 
 impl Float for f64 {
     const DTYPE: &'static str = "float64";
+    fn force(kind: &ForceKind, p: &Params, dim: usize) -> Result<Box<dyn Force<f64>>, MotesError> {
+        (kind.f64)(p, dim)
+    }
+    fn collider(
+        kind: &ColliderKind,
+        p: &Params,
+        dim: usize,
+    ) -> Result<Box<dyn Collider<f64>>, MotesError> {
+        (kind.f64)(p, dim)
+    }
 }
 
 impl Float for f32 {
     const DTYPE: &'static str = "float32";
+    fn force(kind: &ForceKind, p: &Params, dim: usize) -> Result<Box<dyn Force<f32>>, MotesError> {
+        (kind.f32)(p, dim)
+    }
+    fn collider(
+        kind: &ColliderKind,
+        p: &Params,
+        dim: usize,
+    ) -> Result<Box<dyn Collider<f32>>, MotesError> {
+        (kind.f32)(p, dim)
+    }
 }
 
 pub fn numpy(py: Python<'_>) -> PyResult<&Bound<'_, PyModule>> {
@@ -132,13 +162,8 @@ pub fn vector(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
     }
 }
 
-/// A scalar, or one value per item (`n` of them): returns the values, of
-/// length 1 for a scalar.
-pub fn scalar_or_vec(obj: &Bound<'_, PyAny>, what: &str, n: usize) -> PyResult<Vec<f64>> {
-    scalar_or_vec_as::<f64>(obj, what, n)
-}
-
-/// [`scalar_or_vec`] as `T`.
+/// A scalar, or one value per item (`n` of them), as `T`: returns the
+/// values, of length 1 for a scalar.
 pub fn scalar_or_vec_as<T: Float>(
     obj: &Bound<'_, PyAny>,
     what: &str,

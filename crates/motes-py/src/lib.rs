@@ -8,6 +8,7 @@ mod errors;
 mod flow;
 mod forces;
 mod integrate;
+mod kinds;
 mod system;
 
 use pyo3::prelude::*;
@@ -24,15 +25,9 @@ fn _motes(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<system::PyParticleSystem>()?;
     m.add_class::<system::PyStats>()?;
     m.add_class::<system::PyState>()?;
-    m.add_class::<forces::PyGravity>()?;
-    m.add_class::<forces::PyDrag>()?;
-    m.add_class::<forces::PySprings>()?;
+    m.add_class::<kinds::PyKind>()?;
+    m.add("KINDS", kinds::table(m.py())?)?;
     m.add_class::<forces::PyForceField>()?;
-    m.add_class::<forces::PyAttractor>()?;
-    m.add_class::<forces::PyVortex>()?;
-    m.add_class::<forces::PyNBodyGravity>()?;
-    m.add_class::<forces::PyMouseSpring>()?;
-    m.add_class::<forces::PyPlane>()?;
     m.add_class::<flow::PyFlowSystem>()?;
     m.add_class::<flow::PyUniformFlow>()?;
     m.add_class::<flow::PyRotationFlow>()?;

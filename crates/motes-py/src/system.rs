@@ -465,16 +465,18 @@ impl PyParticleSystem {
         index: usize,
         collider: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
+        let d = self.dim();
         with_world!(mut self, w => {
-            let c = build_collider(py, collider)?;
+            let c = build_collider(py, collider, d)?;
             w.set_collider(index, c).py_err(py)
         })
     }
 
     /// Adds a collider (Plane). Returns its index.
     fn add_collider(&mut self, py: Python<'_>, collider: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let d = self.dim();
         with_world!(mut self, w => {
-            let c = build_collider(py, collider)?;
+            let c = build_collider(py, collider, d)?;
             w.add_collider(c).py_err(py)
         })
     }

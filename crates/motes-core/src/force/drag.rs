@@ -3,6 +3,8 @@
 use motes_ode::Real;
 
 use crate::force::{LocalForce, local_force};
+use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
+
 use crate::math::check_at_least;
 use crate::{Force, MotesError, ParticleView};
 
@@ -47,5 +49,24 @@ impl<T: Real> LocalForce<T> for Drag<T> {
         for (f, &v) in f.iter_mut().zip(p.v) {
             *f = T::zero() - k * v;
         }
+    }
+}
+
+impl<T: Real> Declared for Drag<T> {
+    const SPEC: Spec = Spec {
+        name: "Drag",
+        scene_type: "drag",
+        category: Category::Force,
+        in_scenes: true,
+        doc: "Viscous drag: `f = −k v` on every particle.",
+        params: &[
+            Param::new("k", ParamKind::Number, "kg/s", "drag coefficient")
+                .default(ParamDefault::Number(0.1))
+                .min(0.0),
+        ],
+    };
+
+    fn from_params(p: &Params, _dim: usize) -> Result<Self, MotesError> {
+        Self::new(p.number("k"))
     }
 }

@@ -16,6 +16,7 @@
 use motes_ode::Real;
 
 use crate::force::{LocalForce, local_force};
+use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
 use crate::math::{check_at_least, check_dim, check_vector, dot, norm};
 use crate::{Force, MotesError, ParticleView};
 
@@ -257,5 +258,88 @@ impl<T: Real> LocalForce<T> for Vortex<T> {
                 f[c] += s * t[c];
             }
         }
+    }
+}
+
+/// The parameters of the falloff law, shared by the fields.
+const fn law(falloff: f64, strength_doc: &'static str) -> [Param; 3] {
+    [
+        Param::new("strength", ParamKind::Number, "N", strength_doc)
+            .default(ParamDefault::Number(1.0)),
+        Param::new(
+            "falloff",
+            ParamKind::Number,
+            "",
+            "exponent p (2: inverse square)",
+        )
+        .default(ParamDefault::Number(falloff))
+        .min(0.0),
+        Param::new("softening", ParamKind::Number, "m", "softening length s")
+            .default(ParamDefault::Number(0.01))
+            .min(0.0),
+    ]
+}
+
+const ATTRACTOR_LAW: [Param; 3] = law(2.0, "force at unit distance (negative repels)");
+const VORTEX_LAW: [Param; 3] = law(1.0, "tangential force at unit distance");
+
+impl<T: Real> Declared for Attractor<T> {
+    const SPEC: Spec = Spec {
+        name: "Attractor",
+        scene_type: "attractor",
+        category: Category::Force,
+        in_scenes: true,
+        doc: "A radial field toward a centre: `|f| = strength · d / (d² + s²)^((falloff+1)/2)`.",
+        params: &[
+            Param::new("center", ParamKind::Vector, "m", "centre"),
+            ATTRACTOR_LAW[0],
+            ATTRACTOR_LAW[1],
+            ATTRACTOR_LAW[2],
+        ],
+    };
+
+    fn from_params(p: &Params, _dim: usize) -> Result<Self, MotesError> {
+        let c = p.numbers::<T>("center").unwrap_or_default();
+        Self::new(
+            &c,
+            p.number("strength"),
+            p.number("falloff"),
+            p.number("softening"),
+        )
+    }
+}
+
+impl<T: Real> Declared for Vortex<T> {
+    const SPEC: Spec = Spec {
+        name: "Vortex",
+        scene_type: "vortex",
+        category: Category::Force,
+        in_scenes: true,
+        doc: "A swirl about an axis: tangential `|f| = strength · d / (d² + s²)^((falloff+1)/2)`, `d` the distance from the axis; right-handed for strength > 0 (counter-clockwise in 2-D).",
+        params: &[
+            Param::new("center", ParamKind::Vector, "m", "a point on the axis"),
+            Param::new(
+                "axis",
+                ParamKind::Vector,
+                "",
+                "the axis direction (3-D only)",
+            )
+            .default(ParamDefault::Derived("+y, the up direction; z in 2-D")),
+            VORTEX_LAW[0],
+            VORTEX_LAW[1],
+            VORTEX_LAW[2],
+        ],
+    };
+
+    fn from_params(p: &Params, _dim: usize) -> Result<Self, MotesError> {
+        let c = p.numbers::<T>("center").unwrap_or_default();
+        let axis = p.numbers::<T>("axis");
+        Self::new(
+            &c,
+            axis.as_deref(),
+            p.number("strength"),
+            p.number("falloff"),
+            p.number("softening"),
+        )
     }
 }

@@ -3,6 +3,8 @@
 use motes_ode::Real;
 
 use crate::force::{LocalForce, local_force};
+use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
+
 use crate::math::{check_dim, check_vector, dot};
 use crate::{Force, MotesError, ParticleView};
 
@@ -88,6 +90,28 @@ impl<T: Real> LocalForce<T> for Gravity<T> {
         match p.dim {
             2 => kernel::<T, 2>(&self.g, p.m, f),
             _ => kernel::<T, 3>(&self.g, p.m, f),
+        }
+    }
+}
+
+impl<T: Real> Declared for Gravity<T> {
+    const SPEC: Spec = Spec {
+        name: "Gravity",
+        scene_type: "gravity",
+        category: Category::Force,
+        in_scenes: true,
+        doc: "Uniform gravity: every particle feels `f = m g`.",
+        params: &[
+            Param::new("g", ParamKind::Vector, "m/s²", "acceleration of gravity").default(
+                ParamDefault::Derived("standard gravity, 9.80665 m/s² along −y"),
+            ),
+        ],
+    };
+
+    fn from_params(p: &Params, dim: usize) -> Result<Self, MotesError> {
+        match p.numbers::<T>("g") {
+            Some(g) => Self::new(&g),
+            None => Self::earth(dim),
         }
     }
 }

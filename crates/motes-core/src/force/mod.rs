@@ -23,7 +23,22 @@ use std::any::Any;
 
 use motes_ode::Real;
 
+use crate::kinds::{Declared, ForceKind, kinds};
 use crate::{MotesError, ParticleView};
+
+/// Every force kind, in the order documentation lists them: the one list
+/// the binding, the scene format and the viewer are made from (see
+/// [`kinds`](crate::kinds)).
+pub static FORCES: &[ForceKind] = kinds!(
+    ForceKind;
+    Gravity,
+    Drag,
+    DampedSprings,
+    Attractor,
+    Vortex,
+    NBodyGravity,
+    MouseSpring,
+);
 
 /// The scratch space of one force object: buffers and trees it reuses from
 /// one evaluation to the next. The world keeps one per force in its

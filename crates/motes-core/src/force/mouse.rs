@@ -4,6 +4,8 @@
 use motes_ode::Real;
 
 use crate::force::Scratch;
+use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
+
 use crate::math::{check_at_least, check_vector};
 use crate::{Force, MotesError, ParticleId, ParticleView};
 
@@ -118,5 +120,51 @@ impl<T: Real> Force<T> for MouseSpring<T> {
             e += dx * dx;
         }
         T::lit(0.5) * self.stiffness * e
+    }
+}
+
+impl<T: Real> Declared for MouseSpring<T> {
+    const SPEC: Spec = Spec {
+        name: "MouseSpring",
+        scene_type: "mouse_spring",
+        category: Category::Force,
+        in_scenes: false,
+        doc: "The mouse spring: `f = −k_s (x − p) − k_d v` on one particle, toward a point p the user drags.",
+        params: &[
+            Param::new("particle", ParamKind::Index, "", "the particle pulled"),
+            Param::new(
+                "point",
+                ParamKind::Vector,
+                "m",
+                "the point it is pulled toward",
+            ),
+            Param::new(
+                "stiffness",
+                ParamKind::Number,
+                "N/m",
+                "spring stiffness k_s",
+            )
+            .default(ParamDefault::Number(10.0))
+            .min(0.0),
+            Param::new(
+                "damping",
+                ParamKind::Number,
+                "N·s/m",
+                "damping k_d against the particle's velocity",
+            )
+            .default(ParamDefault::Number(0.1))
+            .min(0.0),
+        ],
+    };
+
+    fn from_params(p: &Params, _dim: usize) -> Result<Self, MotesError> {
+        let i = p.index("particle");
+        let particle = usize::try_from(i).map_err(|_| MotesError::IndexOutOfRange {
+            what: "MouseSpring particle".into(),
+            index: i,
+            len: 0,
+        })?;
+        let point = p.numbers::<T>("point").unwrap_or_default();
+        Self::new(particle, &point, p.number("stiffness"), p.number("damping"))
     }
 }

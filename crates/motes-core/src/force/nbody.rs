@@ -27,6 +27,8 @@ use motes_ode::Real;
 use rayon::prelude::*;
 
 use crate::force::Scratch;
+use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
+
 use crate::math::check_at_least;
 use crate::{Force, MotesError, ParticleView};
 
@@ -500,5 +502,48 @@ impl<T: Real> Force<T> for NBodyGravity<T> {
             }
         }
         u
+    }
+}
+
+impl<T: Real> Declared for NBodyGravity<T> {
+    const SPEC: Spec = Spec {
+        name: "NBodyGravity",
+        scene_type: "nbody",
+        category: Category::Force,
+        in_scenes: true,
+        doc: "Mutual gravity: `f_i = Σ_j G m_i m_j (x_j − x_i) / (|x_j − x_i|² + ε²)^{3/2}`.",
+        params: &[
+            Param::new(
+                "G",
+                ParamKind::Number,
+                "m³/(kg·s²)",
+                "gravitational constant",
+            )
+            .default(ParamDefault::Number(1.0))
+            .min(0.0),
+            Param::new("softening", ParamKind::Number, "m", "softening length ε")
+                .default(ParamDefault::Number(0.01))
+                .min(0.0),
+            Param::new(
+                "method",
+                ParamKind::Choice(&["all_pairs", "barnes_hut"]),
+                "",
+                "exact sum, or a tree (n log n)",
+            )
+            .default(ParamDefault::Choice("all_pairs")),
+            Param::new("theta", ParamKind::Number, "", "Barnes–Hut opening angle")
+                .default(ParamDefault::Number(0.5))
+                .min(0.0),
+        ],
+    };
+
+    fn from_params(p: &Params, _dim: usize) -> Result<Self, MotesError> {
+        let method = match p.choice("method") {
+            "barnes_hut" => NBodyMethod::BarnesHut {
+                theta: p.number("theta"),
+            },
+            _ => NBodyMethod::AllPairs,
+        };
+        Self::new(p.number("G"), p.number("softening"), method)
     }
 }

@@ -3,6 +3,8 @@
 use motes_ode::Real;
 
 use crate::force::Scratch;
+use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
+
 use crate::math::{dot, norm};
 use crate::{Force, MotesError, ParticleId, ParticleView};
 
@@ -826,5 +828,70 @@ impl<T: Real, const D: usize> Ends<'_, T, D> {
                 }
             }
         }
+    }
+}
+
+impl<T: Real> Declared for DampedSprings<T> {
+    const SPEC: Spec = Spec {
+        name: "Springs",
+        scene_type: "springs",
+        category: Category::Force,
+        in_scenes: false,
+        doc: "Damped springs between particle pairs (Witkin's formula): `f_a = −[k_s (|Δx| − r) + k_d (Δv·Δx)/|Δx|] Δx/|Δx|`, `f_b = −f_a`.",
+        params: &[
+            Param::new(
+                "pairs",
+                ParamKind::Pairs,
+                "",
+                "the particle index pairs, (m, 2)",
+            ),
+            Param::new(
+                "stiffness",
+                ParamKind::PerItem,
+                "N/m",
+                "stiffness k_s, one or one per spring",
+            )
+            .default(ParamDefault::Number(100.0))
+            .min(0.0),
+            Param::new(
+                "damping",
+                ParamKind::PerItem,
+                "N·s/m",
+                "damping k_d, one or one per spring",
+            )
+            .default(ParamDefault::Number(0.0))
+            .min(0.0),
+            Param::new(
+                "rest_lengths",
+                ParamKind::PerItem,
+                "m",
+                "rest length r, one or one per spring",
+            )
+            .default(ParamDefault::Derived(
+                "the distance when the springs are added",
+            ))
+            .min(0.0),
+        ],
+    };
+
+    fn from_params(p: &Params, _dim: usize) -> Result<Self, MotesError> {
+        let m = p.pairs("pairs").len();
+        let per = |name: &str| -> Result<Option<Vec<T>>, MotesError> {
+            let Some(v) = p.numbers::<T>(name) else {
+                return Ok(None);
+            };
+            if v.len() != 1 && v.len() != m {
+                return Err(MotesError::Shape {
+                    what: format!("Springs {name}"),
+                    expected: format!("({m},) or a scalar"),
+                    got: format!("({},)", v.len()),
+                });
+            }
+            Ok(Some(v))
+        };
+        let ks = per("stiffness")?.unwrap_or_default();
+        let kd = per("damping")?.unwrap_or_default();
+        let rest = per("rest_lengths")?;
+        Self::new(p.pairs("pairs"), &ks, &kd, rest.as_deref())
     }
 }

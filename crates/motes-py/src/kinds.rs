@@ -1,0 +1,242 @@
+//! The declared kinds (`motes_core::kinds`) as Python sees them: the table
+//! `_motes.KINDS` that the Python classes, stubs, scene format and viewer
+//! are made from, and `_motes.Kind`, the base class of every force and
+//! collider class, which holds a kind's parameters and hands the engine a
+//! new instance when it is added to a system.
+
+use motes_core::kinds::{
+    COLLIDERS, Category, FORCES, ParamDefault, ParamKind, Params, Spec, Value,
+};
+use pyo3::exceptions::{PyAttributeError, PyTypeError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use crate::convert::{floats, pairs, type_name};
+use crate::errors::IntoPy;
+
+/// Every declared kind, forces first: `[{"name", "scene_type", "category",
+/// "in_scenes", "doc", "params": [{"name", "kind", "choices", "required",
+/// "default", "derived", "min", "max", "unit", "doc"}]}]`.
+pub fn table(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
+    let out = PyList::empty(py);
+    let specs = FORCES
+        .iter()
+        .map(|k| k.spec)
+        .chain(COLLIDERS.iter().map(|k| k.spec));
+    for spec in specs {
+        let d = PyDict::new(py);
+        d.set_item("name", spec.name)?;
+        d.set_item("scene_type", spec.scene_type)?;
+        d.set_item(
+            "category",
+            match spec.category {
+                Category::Force => "force",
+                Category::Collider => "collider",
+            },
+        )?;
+        d.set_item("in_scenes", spec.in_scenes)?;
+        d.set_item("doc", spec.doc)?;
+        let params = PyList::empty(py);
+        for p in spec.params {
+            let q = PyDict::new(py);
+            q.set_item("name", p.name)?;
+            q.set_item("kind", p.kind.name())?;
+            match p.kind {
+                ParamKind::Choice(c) => q.set_item("choices", c.to_vec())?,
+                _ => q.set_item("choices", py.None())?,
+            }
+            q.set_item("required", p.default == ParamDefault::Required)?;
+            match p.default {
+                ParamDefault::Number(x) => q.set_item("default", x)?,
+                ParamDefault::Choice(c) => q.set_item("default", c)?,
+                _ => q.set_item("default", py.None())?,
+            }
+            match p.default {
+                ParamDefault::Derived(how) => q.set_item("derived", how)?,
+                _ => q.set_item("derived", py.None())?,
+            }
+            q.set_item("min", p.min)?;
+            q.set_item("max", p.max)?;
+            q.set_item("unit", p.unit)?;
+            q.set_item("doc", p.doc)?;
+            params.append(q)?;
+        }
+        d.set_item("params", params)?;
+        out.append(d)?;
+    }
+    Ok(out)
+}
+
+fn spec_named(name: &str) -> Option<&'static Spec> {
+    FORCES
+        .iter()
+        .map(|k| k.spec)
+        .chain(COLLIDERS.iter().map(|k| k.spec))
+        .find(|s| s.name == name)
+}
+
+/// A Python value as the parameter's kind wants it.
+fn value(spec: &Spec, kind: ParamKind, name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
+    let what = format!("{} {name}", spec.name);
+    if obj.is_none() {
+        return Ok(Value::Unset);
+    }
+    Ok(match kind {
+        ParamKind::Number => Value::Number(obj.extract::<f64>().map_err(|_| {
+            PyTypeError::new_err(format!("{what} must be a number, got {}", type_name(obj)))
+        })?),
+        ParamKind::Vector => Value::Numbers(crate::convert::vector(obj, &what)?),
+        ParamKind::PerItem => {
+            let (data, shape) = floats(obj, &what)?;
+            match shape[..] {
+                [] => Value::Number(data[0]),
+                [_] => Value::Numbers(data),
+                _ => {
+                    return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                        "{what} must have shape (m,) or a scalar, got {}",
+                        crate::convert::shape_str(&shape)
+                    )));
+                }
+            }
+        }
+        ParamKind::Pairs => Value::Pairs(pairs(obj, &what)?),
+        ParamKind::Index => Value::Index(obj.extract::<i64>().map_err(|_| {
+            PyTypeError::new_err(format!("{what} must be an integer, got {}", type_name(obj)))
+        })?),
+        ParamKind::Choice(_) => Value::Choice(obj.extract::<String>().map_err(|_| {
+            PyTypeError::new_err(format!("{what} must be a string, got {}", type_name(obj)))
+        })?),
+    })
+}
+
+/// A parameter's value as Python sees it: vectors as lists, per-item
+/// values as arrays (one value: a number), pairs as an `(m, 2)` array.
+fn to_py<'py>(py: Python<'py>, kind: ParamKind, v: &Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        Value::Unset => py.None().into_bound(py),
+        Value::Numbers(x) if kind == ParamKind::Vector => x.clone().into_pyobject(py)?.into_any(),
+        Value::Number(x) => x.into_pyobject(py)?.into_any(),
+        Value::Numbers(x) if x.len() == 1 => x[0].into_pyobject(py)?.into_any(),
+        Value::Numbers(x) => crate::convert::to_vec(py, x).into_any(),
+        Value::Pairs(p) => {
+            use numpy::PyArrayMethods;
+            let flat: Vec<i64> = p.iter().flatten().copied().collect();
+            numpy::PyArray1::from_vec(py, flat)
+                .reshape([p.len(), 2])?
+                .into_any()
+        }
+        Value::Index(i) => i.into_pyobject(py)?.into_any(),
+        Value::Choice(c) => c.into_pyobject(py)?.into_any(),
+    })
+}
+
+/// The base class of every force and collider class: a declared kind and
+/// its parameters, checked when it is made.
+#[pyclass(name = "Kind", module = "motes", subclass, frozen)]
+pub struct PyKind {
+    pub params: Params,
+}
+
+#[pymethods]
+impl PyKind {
+    /// An instance of the kind `kind` (its class name) with `params` (name
+    /// to value; the others take their defaults). Checked now, by making the
+    /// engine's object once.
+    #[new]
+    fn new(py: Python<'_>, kind: &str, params: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let spec = spec_named(kind)
+            .ok_or_else(|| PyTypeError::new_err(format!("no force or collider kind {kind:?}")))?;
+        let mut given = Vec::new();
+        for (name, obj) in params.iter() {
+            let name: String = name.extract()?;
+            let Some(p) = spec.param(&name) else {
+                let valid: Vec<&str> = spec.params.iter().map(|p| p.name).collect();
+                return Err(PyTypeError::new_err(format!(
+                    "{} got an unexpected parameter {name:?} (valid: {})",
+                    spec.name,
+                    valid.join(", ")
+                )));
+            };
+            if obj.is_none() && !matches!(p.default, ParamDefault::Derived(_)) {
+                continue; // None: the default
+            }
+            given.push((name.clone(), value(spec, p.kind, &name, &obj)?));
+        }
+        let params = Params::new(spec, given).py_err(py)?;
+        // the dimension the vectors given imply (3 when none is given)
+        let dim = params
+            .iter()
+            .find_map(|(p, v)| match (p.kind, v) {
+                (ParamKind::Vector, Value::Numbers(x)) => Some(x.len()),
+                _ => None,
+            })
+            .unwrap_or(3);
+        match spec.category {
+            Category::Force => {
+                let kind = FORCES.iter().find(|k| std::ptr::eq(k.spec, spec));
+                kind.map(|k| (k.f64)(&params, dim).map(drop))
+            }
+            Category::Collider => {
+                let kind = COLLIDERS.iter().find(|k| std::ptr::eq(k.spec, spec));
+                kind.map(|k| (k.f64)(&params, dim).map(drop))
+            }
+        }
+        .transpose()
+        .py_err(py)?;
+        Ok(Self { params })
+    }
+
+    /// The kind's class name (`"Plane"`).
+    #[getter]
+    fn kind(&self) -> &'static str {
+        self.params.spec().name
+    }
+
+    /// Every parameter, with its value (None: derived when added).
+    fn parameters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (p, v) in self.params.iter() {
+            d.set_item(p.name, to_py(py, p.kind, v)?)?;
+        }
+        Ok(d)
+    }
+
+    fn __getattr__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        match self.params.spec().param(name) {
+            Some(p) => to_py(py, p.kind, self.params.get(name)),
+            None => Err(PyAttributeError::new_err(format!(
+                "'{}' object has no attribute '{name}'",
+                self.params.spec().name
+            ))),
+        }
+    }
+
+    /// Number of items (springs) of a kind that has them.
+    fn __len__(&self) -> PyResult<usize> {
+        self.params
+            .iter()
+            .find_map(|(_, v)| match v {
+                Value::Pairs(p) => Some(p.len()),
+                _ => None,
+            })
+            .ok_or_else(|| {
+                PyTypeError::new_err(format!(
+                    "object of type '{}' has no len()",
+                    self.params.spec().name
+                ))
+            })
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let mut parts = Vec::new();
+        for (p, v) in self.params.iter() {
+            let text = match v {
+                Value::Unset => continue,
+                Value::Pairs(p) => format!("<{} pairs>", p.len()),
+                v => to_py(py, p.kind, v)?.repr()?.to_string(),
+            };
+            parts.push(format!("{}={text}", p.name));
+        }
+        Ok(format!("{}({})", self.params.spec().name, parts.join(", ")))
+    }
+}
