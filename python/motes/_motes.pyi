@@ -89,9 +89,6 @@ class Stats:
     evaluations: int
     """Derivative evaluations (each sums every force once)."""
 
-
-
-
 @final
 class ForceField:
     """A force given by a Python callable, evaluated on whole arrays.
@@ -107,11 +104,6 @@ class ForceField:
     def __new__(cls, func: Callable[[_Forces, _Forces, float], _ArrayLike]) -> Self: ...
     @property
     def func(self) -> Callable[..., Any]: ...
-
-
-
-
-
 
 _Force = Kind | ForceField
 
