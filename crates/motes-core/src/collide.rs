@@ -99,6 +99,22 @@ pub trait Shape<T: Real>: Send + Sync {
     /// The outward unit normal of the surface at its point nearest `x`.
     fn normal<const D: usize>(&self, x: &[T; D]) -> [T; D];
 
+    /// [`signed_distance`](Shape::signed_distance) and
+    /// [`normal`](Shape::normal) as the functions the response calls for
+    /// whole blocks of particles. A shape may return ones that hold what
+    /// they read (a plane's point and normal) by value, so that it stays in
+    /// registers through the loops; they must give the same values.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn kernels<const D: usize>(
+        &self,
+    ) -> (impl Fn(&[T; D]) -> T + '_, impl Fn(&[T; D]) -> [T; D] + '_) {
+        (
+            move |x: &[T; D]| self.signed_distance(x),
+            move |x: &[T; D]| self.normal(x),
+        )
+    }
+
     /// An axis-aligned box (lower and upper corner, m) outside which the
     /// distance is at least ε, when the shape has one (a plane has none).
     fn bounds(&self) -> Option<([T; 3], [T; 3])> {
@@ -171,6 +187,7 @@ impl<T: Real> Response<T> {
         // three steps' worth of pressing acceleration: explicit Euler's bounce
         // sequence settles at an impact speed of 2 g dt for k_r = 1/2
         let rest_dt = T::lit(3.0) * contact.dt;
+        let (distance, normal) = shape.kernels::<D>();
         let mut touched = 0;
         // detect in groups: first every distance of the group, without a
         // branch (the compiler vectorises this), then the rare contacts
@@ -183,17 +200,14 @@ impl<T: Real> Response<T> {
             .zip(w.chunks(GROUP))
             .enumerate()
         {
-            let mut near = 0u64; // bit k: particle k of the group is within ε
-            for (k, (d, xi)) in dist.iter_mut().zip(xg.chunks_exact(D)).enumerate() {
-                let xi: &[T; D] = xi.try_into().expect("rows of D");
-                let s = shape.signed_distance(xi);
-                let s = match radius {
-                    Some(r) => s - r[g * GROUP + k],
-                    None => s,
-                };
-                *d = s;
-                near |= ((s < self.epsilon) as u64) << k;
-            }
+            // bit k: particle k of the group is within ε
+            let mut near = match radius {
+                None => distances::<T, D>(&distance, xg, None, self.epsilon, &mut dist),
+                Some(r) => {
+                    let r = &r[g * GROUP..g * GROUP + wg.len()];
+                    distances::<T, D>(&distance, xg, Some(r), self.epsilon, &mut dist)
+                }
+            };
             while near != 0 {
                 let k = near.trailing_zeros() as usize;
                 near &= near - 1;
@@ -203,7 +217,7 @@ impl<T: Real> Response<T> {
                 }
                 let r = k * D..(k + 1) * D;
                 let (xi, vi, fi) = (&mut xg[r.clone()], &mut vg[r.clone()], &fg[r]);
-                let n = shape.normal::<D>(xi.as_ref().try_into().expect("a row"));
+                let n = normal(xi.as_ref().try_into().expect("a row"));
                 let mut changed = false;
 
                 // respond: heading in
@@ -256,6 +270,30 @@ impl<T: Real> Response<T> {
         }
         touched
     }
+}
+
+/// The signed distances (m) of a group of particles (`x`, `k × D`) from
+/// `shape`, less their radii, into `dist`; returns the bit set of those
+/// within `epsilon`. Branch-free, so the compiler vectorises it (once for
+/// points, once for particles with radii).
+#[inline(always)]
+fn distances<T: Real, const D: usize>(
+    distance: &impl Fn(&[T; D]) -> T,
+    x: &[T],
+    radius: Option<&[T]>,
+    epsilon: T,
+    dist: &mut [T],
+) -> u64 {
+    let mut near = 0u64;
+    for (k, (d, xi)) in dist.iter_mut().zip(x.chunks_exact(D)).enumerate() {
+        let mut s = distance(xi.try_into().expect("rows of D"));
+        if let Some(r) = radius {
+            s -= r[k];
+        }
+        *d = s;
+        near |= ((s < epsilon) as u64) << k;
+    }
+    near
 }
 
 /// A shape with Witkin's response: the collider of every shape.
@@ -386,6 +424,27 @@ impl<T: Real> Shape<T> for Plane<T> {
     #[inline(always)]
     fn normal<const D: usize>(&self, _x: &[T; D]) -> [T; D] {
         std::array::from_fn(|c| self.normal[c])
+    }
+
+    /// The same sum and normal as [`signed_distance`](Shape::signed_distance)
+    /// and [`normal`](Shape::normal), with the point and normal held by value.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn kernels<const D: usize>(
+        &self,
+    ) -> (impl Fn(&[T; D]) -> T + '_, impl Fn(&[T; D]) -> [T; D] + '_) {
+        let p: [T; D] = std::array::from_fn(|c| self.point[c]);
+        let n: [T; D] = std::array::from_fn(|c| self.normal[c]);
+        (
+            move |x: &[T; D]| {
+                let mut s = T::zero();
+                for c in 0..D {
+                    s += (x[c] - p[c]) * n[c];
+                }
+                s
+            },
+            move |_: &[T; D]| n,
+        )
     }
 }
 

@@ -305,9 +305,13 @@ impl<T: Real> ParticleSystem<T> {
     }
 
     /// Every column at once, positions and velocities writable, for
-    /// integrators and colliders.
-    pub(crate) fn columns_mut(&mut self) -> Columns<'_, T> {
-        self.ensure_forces();
+    /// integrators and colliders. The force accumulators are sized to the
+    /// particles when `with_forces` (the fused kernel keeps its own on the
+    /// stack and leaves them unallocated: 24 bytes a particle in 3-D f64).
+    pub(crate) fn columns_mut(&mut self, with_forces: bool) -> Columns<'_, T> {
+        if with_forces {
+            self.ensure_forces();
+        }
         let radius = self
             .attributes
             .iter()

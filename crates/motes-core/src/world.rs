@@ -211,7 +211,7 @@ impl<T: Real> OdeSystem<T> for Dynamics<'_, T> {
         yv.copy_from_slice(self.p.velocities());
     }
     fn set_state(&mut self, y: &[T]) {
-        let c = self.p.columns_mut();
+        let c = self.p.columns_mut(false);
         let (yx, yv) = y.split_at(c.x.len());
         c.x.copy_from_slice(yx);
         c.v.copy_from_slice(yv);
@@ -244,7 +244,7 @@ impl<T: Real> SecondOrderSystem<T> for Dynamics<'_, T> {
     }
 
     fn split_state_mut(&mut self) -> (&mut [T], &mut [T]) {
-        let c = self.p.columns_mut();
+        let c = self.p.columns_mut(false);
         (c.x, c.v)
     }
     fn acceleration(&mut self, a: &mut [T]) -> Result<(), DerivativeError> {
@@ -274,7 +274,7 @@ fn collide<T: Real>(
     }
     let t = p.time();
     let n = p.len();
-    let c = p.columns_mut();
+    let c = p.columns_mut(true);
     let (d, radius) = (c.dim, c.radius);
     let ch = crate::parallel::CHUNK;
     let resolve = |k: usize, x: &mut [T], v: &mut [T], w: &[T], f: &[T]| -> usize {
@@ -668,7 +668,7 @@ impl<T: Real> World<T> {
             forces: &self.model.forces,
             colliders: &self.model.colliders,
         };
-        let bad = crate::fused::run(&job, self.state.particles.columns_mut());
+        let bad = crate::fused::run(&job, self.state.particles.columns_mut(false));
         self.work.evaluations += steps;
         // the clock of the last completed step, by repeated addition
         let done = bad.map_or(steps, |(s, _)| s + 1);
@@ -824,7 +824,7 @@ impl<T: Real> World<T> {
 fn symplectic_euler_parallel<T: Real>(p: &mut ParticleSystem<T>, dt: T) {
     let t0 = p.time();
     let n = p.len();
-    let c = p.columns_mut();
+    let c = p.columns_mut(true);
     let d = c.dim;
     let update = |x: &mut [T], v: &mut [T], w: &[T], f: &[T]| match d {
         2 => update_rows::<T, 2>(dt, x, v, w, f),
