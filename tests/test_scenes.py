@@ -20,6 +20,7 @@ import pytest
 
 import motes
 from motes import scene as sc
+from motes.scene.checks import count_springs
 
 ROOT = Path(__file__).resolve().parents[1]
 BAD = ROOT / "tests" / "scenes_bad"
@@ -193,7 +194,7 @@ def test_cloth_of_the_issue_has_its_spring_count_and_lengths():
         '[[springs]]\nkind = "grid"\nset = "cloth"\n',
     )
     pairs = s.springs()
-    assert len(pairs) == 390_658 == sc._count_springs(s.model)
+    assert len(pairs) == 390_658 == count_springs(s.model)
     assert len({(min(a, b), max(a, b)) for a, b in pairs.tolist()}) == len(pairs), "no duplicates"
     x = s.build().positions
     lengths = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)

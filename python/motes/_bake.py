@@ -398,7 +398,7 @@ def _check_space(out: Path, scene: Scene, frames: int) -> None:
     need = _bytes_per_frame(scene) * frames
     free = shutil.disk_usage(out).free
     if need > free:
-        from motes.scene import _bytes
+        from motes._sizes import human_bytes as _bytes
 
         raise BakeError(
             f"{out}: the bake needs about {_bytes(need)} ({frames} frames of "

@@ -1,4 +1,4 @@
-"""Turns a validated scene into a ready system.
+"""Compiles a validated scene into a ready system (``ParticleSystem`` or ``FlowSystem``).
 
 Random placements and velocities come from ``numpy.random.default_rng``
 keyed by ``(seed, index of the set)``: the same scene gives the same system
@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from motes import _motes
-from motes import scene as sc
+from motes.scene import models
 
 if TYPE_CHECKING:
     from motes.scene import Scene
@@ -67,9 +67,9 @@ def _unit_ball(
 
 def _positions(s: Any, dim: int, rng: np.random.Generator) -> np.ndarray:
     n = s.size(dim)
-    if isinstance(s, sc.PointsSet):
+    if isinstance(s, models.PointsSet):
         return np.asarray(s.positions, dtype=np.float64)
-    if isinstance(s, sc.GridSet):
+    if isinstance(s, models.GridSet):
         ids = np.arange(n)
         coords = []
         for c in s.counts:
@@ -79,11 +79,11 @@ def _positions(s: Any, dim: int, rng: np.random.Generator) -> np.ndarray:
         if s.jitter > 0:
             x += rng.uniform(-s.jitter, s.jitter, size=(n, dim))
         return x
-    if isinstance(s, sc.LineSet):
+    if isinstance(s, models.LineSet):
         t = np.linspace(0.0, 1.0, n)[:, None]
         a, b = np.asarray(s.start), np.asarray(s.end)
         return a + t * (b - a)
-    if isinstance(s, sc.BoxSet):
+    if isinstance(s, models.BoxSet):
         lo, hi = np.asarray(s.min), np.asarray(s.max)
         if s.placement == "random":
             return lo + (hi - lo) * rng.random((n, dim))
@@ -97,7 +97,7 @@ def _positions(s: Any, dim: int, rng: np.random.Generator) -> np.ndarray:
             cells = cells // m
         u = (np.stack(coords, axis=1) + rng.random((n, dim))) / m
         return lo + (hi - lo) * u
-    if isinstance(s, sc.BallSet):
+    if isinstance(s, models.BallSet):
         center = np.asarray(s.center)
         if dim == 3 and s.shape == "disk":
             p = _unit_ball(2, n, rng, s.placement, s.surface) * s.radius
@@ -115,13 +115,13 @@ def particle_arrays(scene: Scene) -> list[tuple[np.ndarray, np.ndarray, np.ndarr
         rng = np.random.default_rng([seed, i])
         x = _positions(s, dim, rng)
         n = len(x)
-        if isinstance(s, sc.PointsSet) and s.velocities is not None:
+        if isinstance(s, models.PointsSet) and s.velocities is not None:
             v = np.asarray(s.velocities, dtype=np.float64)
         else:
             v = np.tile(_vec(s.velocity, dim), (n, 1))
         if s.velocity_spread > 0:
             v = v + rng.normal(0.0, s.velocity_spread, size=(n, dim))
-        if isinstance(s, sc.PointsSet) and s.masses is not None:
+        if isinstance(s, models.PointsSet) and s.masses is not None:
             m = np.asarray(s.masses, dtype=np.float64)
         else:
             m = np.full(n, s.mass)
@@ -129,7 +129,7 @@ def particle_arrays(scene: Scene) -> list[tuple[np.ndarray, np.ndarray, np.ndarr
     return out
 
 
-def _grid_pairs(counts: list[int], g: sc.GridSprings) -> np.ndarray:
+def _grid_pairs(counts: list[int], g: models.GridSprings) -> np.ndarray:
     k = len(counts)
     ids = np.arange(math.prod(counts)).reshape(counts[::-1])  # ids[z, y, x], x fastest
     axes = [k - 1 - a for a in range(k)]  # array axis of grid axis a
@@ -172,11 +172,11 @@ def spring_groups(scene: Scene) -> list[tuple[np.ndarray, Any]]:
     out = []
     for g in scene.model.springs:
         a = layout[g.set]
-        if isinstance(g, sc.PairSprings):
+        if isinstance(g, models.PairSprings):
             b = layout[g.to_set] if g.to_set else a
             p = np.asarray(g.pairs, dtype=np.int64)
             pairs = np.stack([p[:, 0] % a.count + a.start, p[:, 1] % b.count + b.start], axis=1)
-        elif isinstance(g, sc.ChainSprings):
+        elif isinstance(g, models.ChainSprings):
             i = np.arange(a.count - 1, dtype=np.int64)
             pairs = np.stack([i, i + 1], axis=1)
             if g.closed and a.count > 2:
@@ -184,23 +184,23 @@ def spring_groups(scene: Scene) -> list[tuple[np.ndarray, Any]]:
             pairs = pairs + a.start
         else:
             grid = sets[g.set]
-            assert isinstance(grid, sc.GridSet)
+            assert isinstance(grid, models.GridSet)
             pairs = _grid_pairs(grid.counts, g).astype(np.int64) + a.start
         out.append((pairs, g))
     return out
 
 
 def _force(f: Any, dim: int) -> Any:
-    if isinstance(f, sc.GravityForce):
+    if isinstance(f, models.GravityForce):
         g = f.g if f.g is not None else [0.0, -STANDARD_GRAVITY, 0.0][:dim]
         return _motes.Gravity(g=g)
-    if isinstance(f, sc.DragForce):
+    if isinstance(f, models.DragForce):
         return _motes.Drag(k=f.k)
-    if isinstance(f, sc.AttractorForce):
+    if isinstance(f, models.AttractorForce):
         return _motes.Attractor(f.center, f.strength, f.falloff, f.softening)
-    if isinstance(f, sc.VortexForce):
+    if isinstance(f, models.VortexForce):
         return _motes.Vortex(f.center, f.axis, f.strength, f.falloff, f.softening)
-    if isinstance(f, sc.NBodyForce):
+    if isinstance(f, models.NBodyForce):
         return _motes.NBodyGravity(G=f.G, softening=f.softening, method=f.method, theta=f.theta)
     raise AssertionError(f"unknown force {type(f).__name__}")
 
@@ -211,10 +211,10 @@ def build(scene: Scene) -> Any:
     if model.simulation.system == "flow":
         x = np.concatenate([a[0] for a in arrays])
         fl = model.flow
-        if isinstance(fl, sc.UniformFlowField):
+        if isinstance(fl, models.UniformFlowField):
             field: Any = _motes.UniformFlow(fl.velocity)
         else:
-            assert isinstance(fl, sc.RotationFlowField)
+            assert isinstance(fl, models.RotationFlowField)
             field = _motes.RotationFlow(fl.center, fl.angular_velocity)
         return _motes.FlowSystem(x, field)
     ps = _motes.ParticleSystem(dim=dim, dtype=model.simulation.dtype)

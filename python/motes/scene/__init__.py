@@ -1,0 +1,240 @@
+"""Scenes: a simulation described in a TOML (or JSON) file.
+
+The format is defined once, by the pydantic models of
+:mod:`motes.scene.models`: they validate scene files, generate the JSON
+Schema (``motes schema``) and the key reference of ``docs/scenes.md``
+(``motes schema --markdown``). A scene is data: nothing in it can run code.
+
+- :mod:`~motes.scene.document`: TOML and JSON text with the line and column
+  of every key and value;
+- :mod:`~motes.scene.models`: the format;
+- :mod:`~motes.scene.problems`: what is wrong and where, and the translation
+  of pydantic's errors;
+- :mod:`~motes.scene.checks`: the checks that need the whole scene;
+- :mod:`~motes.scene.compile`: a valid scene to a ready system;
+- :mod:`~motes.scene.reference`: the JSON Schema and the key reference;
+- here, :class:`Scene`, which ties them together.
+
+Example::
+
+    scene = motes.Scene.load("scenes/cloth.toml")
+    ps = scene.build()          # a ready ParticleSystem
+    motes.bake(scene, "cloth.bake")
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import ValidationError
+
+from motes._errors import SceneError
+from motes.scene import compile as _compile
+from motes.scene import document
+from motes.scene.checks import check, valid_parts
+from motes.scene.models import (
+    FLOW_INTEGRATORS,
+    INTEGRATOR_NAMES,
+    AttractorForce,
+    BallSet,
+    BoxSet,
+    ChainSprings,
+    Collider,
+    DragForce,
+    FlowField,
+    Force,
+    GravityForce,
+    GridSet,
+    GridSprings,
+    LineSet,
+    NBodyForce,
+    PairSprings,
+    ParticleSet,
+    Pin,
+    PlaneCollider,
+    PointsSet,
+    RotationFlowField,
+    SceneModel,
+    Simulation,
+    SpringGroup,
+    UniformFlowField,
+    VortexForce,
+)
+from motes.scene.problems import Problem, Problems, describe, pydantic_problems
+from motes.scene.reference import json_schema, reference_markdown
+
+__all__ = [
+    "FLOW_INTEGRATORS",
+    "INTEGRATOR_NAMES",
+    "AttractorForce",
+    "BallSet",
+    "BoxSet",
+    "ChainSprings",
+    "Collider",
+    "DragForce",
+    "FlowField",
+    "Force",
+    "GravityForce",
+    "GridSet",
+    "GridSprings",
+    "LineSet",
+    "NBodyForce",
+    "PairSprings",
+    "ParticleSet",
+    "Pin",
+    "PlaneCollider",
+    "PointsSet",
+    "Problem",
+    "RotationFlowField",
+    "Scene",
+    "SceneModel",
+    "SetLayout",
+    "Simulation",
+    "SpringGroup",
+    "UniformFlowField",
+    "VortexForce",
+    "json_schema",
+    "reference_markdown",
+]
+
+
+@dataclass(frozen=True)
+class SetLayout:
+    """Where a particle set lives in the system: particles ``start`` to ``start + count``."""
+
+    name: str
+    start: int
+    count: int
+    particle_radius: float | None
+
+
+class Scene:
+    """A validated scene: its settings and parts, and the text it came from.
+
+    Build one with :meth:`load`, :meth:`from_toml`, :meth:`from_json` or
+    :meth:`from_dict`; every problem of the input is reported at once as a
+    :class:`~motes.SceneError` whose ``problems`` name file, line, column and
+    key path.
+    """
+
+    def __init__(self, model: SceneModel, text: str, fmt: str, source: str) -> None:
+        self.model = model
+        self.text = text
+        """The scene as given (TOML or JSON text)."""
+        self.format = fmt
+        self.source = source
+        self._groups: list[tuple[np.ndarray, Any]] | None = None
+
+    # -- loading -----------------------------------------------------------
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Scene:
+        """Reads and validates a scene file (``.toml``, or ``.json`` for JSON)."""
+        p = Path(path)
+        try:
+            raw = p.read_bytes()
+        except IsADirectoryError:
+            raise SceneError(
+                [Problem(str(p), None, None, "", "is a folder, not a scene file")]
+            ) from None
+        except OSError as e:
+            raise SceneError(
+                [Problem(str(p), None, None, "", f"cannot read: {e.strerror}")]
+            ) from None
+        fmt = "json" if p.suffix.lower() == ".json" else "toml"
+        return cls._parse(raw, fmt, str(p))
+
+    @classmethod
+    def from_toml(cls, text: str, source: str = "<string>") -> Scene:
+        """Validates a scene given as TOML text."""
+        return cls._parse(text, "toml", source)
+
+    @classmethod
+    def from_json(cls, text: str, source: str = "<string>") -> Scene:
+        """Validates a scene given as JSON text."""
+        return cls._parse(text, "json", source)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "<dict>") -> Scene:
+        """Validates a scene given as a dict of the same schema."""
+        return cls._parse(json.dumps(data, indent=2), "json", source)
+
+    @classmethod
+    def _parse(cls, raw: bytes | str, fmt: str, source: str) -> Scene:
+        try:
+            doc = document.parse(raw, source, fmt)
+        except document.SyntaxProblem as e:
+            raise SceneError([Problem(source, e.line, e.column, "", e.message)]) from None
+        text = raw if isinstance(raw, str) else document.decode(raw)
+        problems = Problems(doc)
+        if not isinstance(doc.data, dict):
+            problems.add((), f"a scene is a table of settings, got {describe(doc.data)}")
+            raise SceneError(problems.items)
+        if not doc.data:
+            problems.add((), "the scene is empty: it needs at least one [[particles]] set")
+            raise SceneError(problems.items)
+        try:
+            model = SceneModel.model_validate(doc.data)
+        except ValidationError as e:
+            pydantic_problems(e, doc, problems)
+            check(valid_parts(doc.data), doc, problems)
+            raise SceneError(problems.sorted()) from None
+        check(model, doc, problems)
+        if problems.items:
+            raise SceneError(problems.sorted())
+        return cls(model, text, fmt, source)
+
+    # -- what it holds -----------------------------------------------------
+
+    @property
+    def simulation(self) -> Simulation:
+        return self.model.simulation
+
+    @property
+    def dim(self) -> int:
+        return self.model.simulation.dim
+
+    def layout(self) -> list[SetLayout]:
+        """The particle sets in the order they are added to the system."""
+        out, start = [], 0
+        for s in self.model.particles:
+            n = s.size(self.dim)
+            out.append(SetLayout(s.name, start, n, s.particle_radius))
+            start += n
+        return out
+
+    @property
+    def n_particles(self) -> int:
+        return sum(s.size(self.dim) for s in self.model.particles)
+
+    def __repr__(self) -> str:
+        sim = self.simulation
+        return (
+            f"Scene({self.source!r}, dim={sim.dim}, particles={self.n_particles}, "
+            f"integrator={sim.integrator!r}, frames={sim.frames})"
+        )
+
+    # -- building ----------------------------------------------------------
+
+    def build(self) -> Any:
+        """A ready system: a ``ParticleSystem`` (or a ``FlowSystem`` for
+        ``system = "flow"``) at t = 0, the same bit for bit for the same scene."""
+        return _compile.build(self)
+
+    def springs(self) -> np.ndarray:
+        """The (m, 2) particle index pairs of every spring, in build order."""
+
+        pairs = [p for p, _ in self.spring_groups()]
+        return np.concatenate(pairs) if pairs else np.zeros((0, 2), dtype=np.int64)
+
+    def spring_groups(self) -> list[tuple[np.ndarray, Any]]:
+        """(global index pairs, group) of each spring group, made once (the
+        scene does not change; do not modify the arrays)."""
+        if self._groups is None:
+            self._groups = _compile.spring_groups(self)
+        return self._groups

@@ -1,0 +1,355 @@
+"""The scene format, defined once as pydantic models.
+
+Every field states its meaning, its unit (``unit`` in the JSON Schema) and
+its range here; the validator (:mod:`motes.scene`), the JSON Schema and the
+key reference (:mod:`motes.scene.reference`) and the live viewer's parameter
+panel (fields marked :class:`Tunable`) all come from these definitions.
+Units are SI: m, s, kg, N.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, ClassVar, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+# ---------------------------------------------------------------------------
+# field helpers: every field states its unit and meaning once, here
+
+
+def _f(default: Any = ..., doc: str = "", unit: str | None = None, **kw: Any) -> Any:
+    extra: dict[str, Any] = {}
+    if unit is not None:
+        extra["unit"] = unit
+    return Field(default, description=doc, json_schema_extra=extra or None, **kw)
+
+
+Name = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_.-]*$", max_length=64)]
+Number = Annotated[float, Field(allow_inf_nan=False)]
+Vector = Annotated[list[Number], Field(min_length=2, max_length=3)]
+
+MAX_COUNT = 2**40  # far beyond any machine; the memory check refuses sooner
+
+
+class Part(BaseModel):
+    """A part of a scene: strict (no string becomes a number), closed (an
+    unknown key is an error) and frozen."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    vector_fields: ClassVar[tuple[str, ...]] = ()
+    """Fields that hold one point or direction: they need ``dim`` components."""
+
+
+# ---------------------------------------------------------------------------
+# the models
+
+INTEGRATOR_NAMES = ("euler", "midpoint", "rk4", "rk45", "symplectic_euler", "verlet")
+FLOW_INTEGRATORS = ("euler", "midpoint", "rk4", "rk45")
+"""The integrators of first-order (``flow``) systems."""
+
+
+class Simulation(Part):
+    """Settings of the whole run (the ``[simulation]`` table)."""
+
+    system: Literal["particles", "flow"] = _f(
+        "particles",
+        "`particles`: Newton's second law with forces, springs and colliders; "
+        "`flow`: massless particles carried by the `[flow]` field (x' = g(x, t))",
+    )
+    dim: Literal[2, 3] = _f(3, "spatial dimension")
+    dtype: Literal["float64", "float32"] = _f("float64", "float type of the state")
+    integrator: Literal[INTEGRATOR_NAMES] = _f(  # type: ignore[valid-type]
+        "symplectic_euler",
+        "the solver; `flow` systems take euler, midpoint, rk4 or rk45",
+    )
+    dt: Number = _f(
+        1e-3,
+        "largest time step of fixed-step integrators: each frame interval is cut "
+        "into equal steps of at most `dt`; rk45 picks its own steps",
+        "s",
+        gt=0,
+    )
+    rtol: Number = _f(1e-6, "relative tolerance of rk45", gt=0, lt=1)
+    atol: Number = _f(1e-9, "absolute tolerance of rk45", "m, m/s", gt=0)
+    duration: Number = _f(1.0, "simulated time", "s", gt=0, le=1e9)
+    fps: Number = _f(
+        60.0, "output frames per simulated second (frame 0 is the start)", "1/s", gt=0, le=1e6
+    )
+    seed: int = _f(0, "seed of every random placement and velocity", ge=0, lt=2**63)
+
+    @property
+    def frames(self) -> int:
+        """Number of frames, the first at t = 0 and the last at or before ``duration``."""
+        return math.floor(self.duration * self.fps * (1 + 1e-12)) + 1
+
+
+class _Set(Part):
+    name: Name = _f(doc="name of the set, unique; springs and pins refer to it")
+    mass: Number = _f(1.0, "mass of each particle", "kg", gt=0)
+    velocity: Vector | None = _f(None, "initial velocity of each particle (default zero)", "m/s")
+    velocity_spread: Number = _f(
+        0.0, "standard deviation of a normal random velocity added per component", "m/s", ge=0
+    )
+    particle_radius: Number | None = _f(
+        None, "drawn size of each particle (the viewer uses it; no physics)", "m", ge=0
+    )
+    vector_fields = ("velocity",)
+
+    def size(self, dim: int) -> int:
+        raise NotImplementedError
+
+
+class PointsSet(_Set):
+    """Particles given one by one (``shape = "points"``)."""
+
+    shape: Literal["points"]
+    positions: list[Vector] = _f(doc="one position per particle", unit="m", min_length=1)
+    velocities: list[Vector] | None = _f(None, "one velocity per particle (else `velocity`)", "m/s")
+    masses: list[Annotated[Number, Field(gt=0)]] | None = _f(
+        None, "one mass per particle (else `mass`)", "kg"
+    )
+
+    def size(self, dim: int) -> int:
+        return len(self.positions)
+
+
+class GridSet(_Set):
+    """A regular lattice (``shape = "grid"``); index = i + nx (j + ny k), x fastest."""
+
+    shape: Literal["grid"]
+    origin: Vector | None = _f(None, "position of particle (0, 0, 0) (default the origin)", "m")
+    counts: list[Annotated[int, Field(ge=1, le=MAX_COUNT)]] = _f(
+        doc="particles along each axis (`dim` numbers; 1 for a flat grid)",
+        min_length=2,
+        max_length=3,
+    )
+    spacing: Number = _f(doc="distance between neighbours", unit="m", gt=0)
+    jitter: Number = _f(
+        0.0, "random offset of each particle, uniform in ±jitter per axis", "m", ge=0
+    )
+    vector_fields = ("velocity", "origin")
+
+    def size(self, dim: int) -> int:
+        return math.prod(self.counts)
+
+
+class LineSet(_Set):
+    """Particles evenly spaced from ``start`` to ``end``, both included (``shape = "line"``)."""
+
+    shape: Literal["line"]
+    start: Vector = _f(doc="first particle", unit="m")
+    end: Vector = _f(doc="last particle", unit="m")
+    count: int = _f(doc="number of particles", ge=2, le=MAX_COUNT)
+    vector_fields = ("velocity", "start", "end")
+
+    def size(self, dim: int) -> int:
+        return self.count
+
+
+class BoxSet(_Set):
+    """Particles filling an axis-aligned box (``shape = "box"``)."""
+
+    shape: Literal["box"]
+    min: Vector = _f(doc="lowest corner", unit="m")
+    max: Vector = _f(doc="highest corner", unit="m")
+    count: int = _f(doc="number of particles", ge=1, le=MAX_COUNT)
+    placement: Literal["random", "jittered"] = _f(
+        "random",
+        "`random`: uniform; `jittered`: one particle per cell of a grid, at a random place in it",
+    )
+    vector_fields = ("velocity", "min", "max")
+
+    def size(self, dim: int) -> int:
+        return self.count
+
+
+class BallSet(_Set):
+    """Particles filling a sphere (3-D, ``shape = "sphere"``) or a disk (``shape = "disk"``)."""
+
+    shape: Literal["sphere", "disk"]
+    center: Vector = _f(doc="centre", unit="m")
+    radius: Number = _f(doc="radius of the region", unit="m", gt=0)
+    normal: Vector | None = _f(None, "3-D disks only: the disk's normal (default +y)")
+    count: int = _f(doc="number of particles", ge=1, le=MAX_COUNT)
+    placement: Literal["random", "jittered"] = _f(
+        "random",
+        "`random`: uniform in the region; `jittered`: one particle per grid cell inside it",
+    )
+    surface: bool = _f(False, "place the particles on the boundary (sphere surface, circle)")
+    vector_fields = ("velocity", "center", "normal")
+
+    def size(self, dim: int) -> int:
+        return self.count
+
+
+ParticleSet = Annotated[
+    PointsSet | GridSet | LineSet | BoxSet | BallSet, Field(discriminator="shape")
+]
+
+
+class _Springs(Part):
+    name: Name | None = _f(None, "name of the group (default: springs + its index)")
+    set: Name = _f(doc="the particle set the springs connect")
+    stiffness: Number = _f(100.0, "spring constant k_s", "N/m", gt=0)
+    damping: Number = _f(0.0, "damping constant k_d", "N s/m", ge=0)
+    rest_length: Number | None = _f(
+        None, "rest length (default: the distance when the scene is built)", "m", gt=0
+    )
+
+
+class PairSprings(_Springs):
+    """Springs between listed particle pairs (``kind = "pairs"``)."""
+
+    kind: Literal["pairs"]
+    pairs: list[Annotated[list[int], Field(min_length=2, max_length=2)]] = _f(
+        doc="index pairs [a, b] in `set` (a negative index counts from the end)", min_length=1
+    )
+    to_set: Name | None = _f(None, "the set of each pair's second particle (default `set`)")
+
+
+class ChainSprings(_Springs):
+    """Springs between consecutive particles of a set (``kind = "chain"``)."""
+
+    kind: Literal["chain"]
+    closed: bool = _f(False, "also join the last particle to the first")
+
+
+class GridSprings(_Springs):
+    """The springs of a cloth or lattice on a grid set (``kind = "grid"``)."""
+
+    kind: Literal["grid"]
+    structural: bool = _f(True, "neighbours along each axis")
+    shear: bool = _f(True, "diagonals of each cell face")
+    bend: bool = _f(True, "second neighbours along each axis")
+
+
+SpringGroup = Annotated[PairSprings | ChainSprings | GridSprings, Field(discriminator="kind")]
+
+
+class Pin(Part):
+    """Particles held fixed (infinite mass)."""
+
+    name: Name | None = _f(None, "name (default: pin + its index)")
+    set: Name = _f(doc="the particle set")
+    indices: list[int] = _f(
+        doc="indices in the set (a negative index counts from the end)", min_length=1
+    )
+
+
+class GravityForce(Part):
+    """Uniform gravity ``f = m g`` (``type = "gravity"``)."""
+
+    type: Literal["gravity"]
+    name: Name | None = _f(None, "name (default: the type)")
+    g: Vector | None = _f(None, "acceleration (default 9.80665 along −y)", "m/s²")
+    vector_fields = ("g",)
+
+
+class DragForce(Part):
+    """Viscous drag ``f = −k v`` (``type = "drag"``)."""
+
+    type: Literal["drag"]
+    name: Name | None = _f(None, "name (default: the type)")
+    k: Number = _f(0.1, "drag coefficient", "kg/s", ge=0)
+
+
+class AttractorForce(Part):
+    """Radial field ``|f| = strength · d / (d² + s²)^((falloff+1)/2)`` (``type = "attractor"``)."""
+
+    type: Literal["attractor"]
+    name: Name | None = _f(None, "name (default: the type)")
+    center: Vector = _f(doc="centre", unit="m")
+    strength: Number = _f(1.0, "force at unit distance (negative repels)", "N")
+    falloff: Number = _f(2.0, "exponent p (2: inverse square)", ge=0, le=16)
+    softening: Number = _f(0.01, "softening length s", "m", ge=0)
+    vector_fields = ("center",)
+
+
+class VortexForce(Part):
+    """Swirl about an axis (``type = "vortex"``)."""
+
+    type: Literal["vortex"]
+    name: Name | None = _f(None, "name (default: the type)")
+    center: Vector = _f(doc="a point on the axis", unit="m")
+    axis: Vector | None = _f(None, "3-D: the axis direction (default +y)")
+    strength: Number = _f(1.0, "tangential force at unit distance", "N")
+    falloff: Number = _f(1.0, "exponent p", ge=0, le=16)
+    softening: Number = _f(0.01, "softening length s", "m", ge=0)
+    vector_fields = ("center", "axis")
+
+
+class NBodyForce(Part):
+    """Mutual gravity between all particles (``type = "nbody"``)."""
+
+    type: Literal["nbody"]
+    name: Name | None = _f(None, "name (default: the type)")
+    G: Number = _f(1.0, "gravitational constant", "m³/(kg s²)", ge=0)
+    softening: Number = _f(0.01, "softening length ε", "m", ge=0)
+    method: Literal["all_pairs", "barnes_hut"] = _f("all_pairs", "exact sum, or a tree (n log n)")
+    theta: Number = _f(0.5, "Barnes–Hut opening angle", ge=0, le=2)
+
+
+Force = Annotated[
+    GravityForce | DragForce | AttractorForce | VortexForce | NBodyForce,
+    Field(discriminator="type"),
+]
+
+
+class PlaneCollider(Part):
+    """A collision plane (``type = "plane"``); outside is where the normal points."""
+
+    type: Literal["plane"]
+    name: Name | None = _f(None, "name (default: the type)")
+    point: Vector = _f(doc="a point on the plane", unit="m")
+    normal: Vector = _f(doc="the normal (normalised; not zero)")
+    restitution: Number = _f(0.5, "coefficient of restitution k_r", ge=0, le=1)
+    friction: Number = _f(0.0, "Coulomb friction coefficient μ", ge=0, le=100)
+    epsilon: Number = _f(1e-9, "contact distance", "m", ge=0)
+    vector_fields = ("point", "normal")
+
+
+Collider = Annotated[PlaneCollider, Field(discriminator="type")]
+
+
+class UniformFlowField(Part):
+    """The same velocity everywhere (``type = "uniform"``)."""
+
+    type: Literal["uniform"]
+    velocity: Vector = _f(doc="the velocity", unit="m/s")
+    vector_fields = ("velocity",)
+
+
+class RotationFlowField(Part):
+    """Rigid rotation ``g = ω × (x − c)`` (``type = "rotation"``)."""
+
+    type: Literal["rotation"]
+    center: Vector = _f(doc="centre", unit="m")
+    angular_velocity: Number | Vector = _f(
+        1.0, "2-D: a number (counter-clockwise positive); 3-D: a vector", "rad/s"
+    )
+    vector_fields = ("center",)
+
+
+FlowField = Annotated[UniformFlowField | RotationFlowField, Field(discriminator="type")]
+
+
+class SceneModel(Part):
+    """A motes scene."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        strict=True,
+        frozen=True,
+        title="motes scene",
+        json_schema_extra={"$schema": "https://json-schema.org/draft/2020-12/schema"},
+    )
+    title: str | None = _f(None, "a title, for people", max_length=200)
+    description: str | None = _f(None, "a description, for people", max_length=10_000)
+    simulation: Simulation = _f(Simulation(), "settings of the run")
+    particles: list[ParticleSet] = _f(doc="the particle sets", min_length=1)
+    springs: list[SpringGroup] = _f([], "groups of damped springs")
+    pins: list[Pin] = _f([], "pinned particles")
+    forces: list[Force] = _f([], "force objects; each acts on every particle")
+    colliders: list[Collider] = _f([], "collision objects")
+    flow: FlowField | None = _f(None, "the velocity field of a `flow` system")
