@@ -75,10 +75,10 @@ _check_thread_variable()
 # scenes and bakes import pydantic; load them on first use
 _LAZY = {
     "Scene": ("motes.scene", "Scene"),
-    "bake": ("motes._bake", "bake"),
-    "resume": ("motes._bake", "resume"),
-    "open_bake": ("motes._bake", "open_bake"),
-    "Bake": ("motes._bake", "Bake"),
+    "bake": ("motes.bakes.writer", "bake"),
+    "resume": ("motes.bakes.writer", "resume"),
+    "open_bake": ("motes.bakes.reader", "open_bake"),
+    "Bake": ("motes.bakes.reader", "Bake"),
     "export": ("motes._export", "export"),
     "view": ("motes._viewer", "view"),
 }

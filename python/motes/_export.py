@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from motes._bake import Bake, open_bake
 from motes._errors import InputError
+from motes.bakes.reader import Bake, open_bake
 
 __all__ = ["FORMATS", "export"]
 

@@ -714,7 +714,7 @@ def _warn_host(host: str) -> None:
 
 
 def serve_bake(path: str, host: str, port: int, open_browser: bool) -> None:
-    from motes._bake import open_bake
+    from motes.bakes.reader import open_bake
 
     _warn_host(host)
     server = Server(BakeSession(open_bake(path)), host, port).start()

@@ -221,7 +221,7 @@ def _progress_bar(disable: bool, total: int, initial: int = 0) -> tuple[object, 
     )
 
     def report(p: object) -> None:
-        from motes._bake import Progress
+        from motes.bakes.writer import Progress
 
         assert isinstance(p, Progress)
         rate = p.particle_steps / p.wall if p.wall > 0 else 0.0
@@ -232,7 +232,7 @@ def _progress_bar(disable: bool, total: int, initial: int = 0) -> tuple[object, 
 
 
 def _run_scene(args: argparse.Namespace) -> int:
-    from motes import _bake as bk
+    from motes import bakes as bk
     from motes.scene import Scene
 
     if args.resume:
@@ -279,7 +279,7 @@ def _run_scene(args: argparse.Namespace) -> int:
 
 
 def _summary(result: object, wall: float) -> None:
-    from motes._bake import Bake
+    from motes.bakes.reader import Bake
 
     assert isinstance(result, Bake)
     print(

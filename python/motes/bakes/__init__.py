@@ -1,0 +1,14 @@
+"""Bakes: a simulation written to disk frame by frame, readable without motes.
+
+- :mod:`~motes.bakes.format`: the folder's layout, the manifest, checksums;
+- :mod:`~motes.bakes.writer`: :func:`bake` and :func:`resume`;
+- :mod:`~motes.bakes.reader`: :func:`open_bake`, :class:`Bake`, :class:`Frame`.
+
+The layout is described in ``docs/bakes.md`` and in :mod:`motes.bakes.format`.
+(The package is ``bakes``, not ``bake``: ``motes.bake`` is the function.)
+"""
+
+from motes.bakes.reader import Bake, Frame, open_bake
+from motes.bakes.writer import Progress, bake, check_out, resume
+
+__all__ = ["Bake", "Frame", "Progress", "bake", "check_out", "open_bake", "resume"]

@@ -1,0 +1,335 @@
+"""Writing bakes: :func:`bake` runs a scene and writes a frame per output
+time; :func:`resume` continues an interrupted bake from its last frame.
+
+Frames are written by a thread of their own behind a short queue, each under
+a temporary name renamed when whole; the manifest is replaced atomically and
+kept fresh (at most once a second), so a run killed at any moment leaves a
+bake that :func:`resume` finishes with the same bits.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import shutil
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from motes import _motes
+from motes._errors import BakeError
+from motes._sizes import human_bytes
+from motes.bakes.format import (
+    MANIFEST,
+    frame_dir,
+    new_manifest,
+    read_manifest,
+    save_array,
+    write_json_atomic,
+)
+from motes.bakes.reader import Bake, open_bake
+from motes.runner import Runner
+from motes.scene import Scene
+
+__all__ = ["Progress", "bake", "check_out", "resume"]
+
+
+class _Writer:
+    """Writes frames on a thread of its own, so that the simulation goes on
+    while a frame is hashed and written; at most ``depth`` frames wait."""
+
+    def __init__(self, path: Path, depth: int = 3) -> None:
+        self.path = path
+        self.queue: queue.Queue[Any] = queue.Queue(maxsize=depth)
+        self.error: BaseException | None = None
+        self.records: list[dict[str, Any]] = []
+        self.on_written: Callable[[dict[str, Any]], None] | None = None
+        self.thread = threading.Thread(target=self._run, name="motes-bake-writer", daemon=True)
+        self.thread.start()
+
+    def put(
+        self, index: int, t: float, arrays: dict[str, np.ndarray], solver: dict[str, Any]
+    ) -> None:
+        if self.error is not None:
+            raise self.error
+        self.queue.put((index, t, arrays, solver))
+
+    def _run(self) -> None:
+        while True:
+            item = self.queue.get()
+            if item is None:
+                return
+            if self.error is not None:
+                continue
+            try:
+                self.records.append(self._write(*item))
+                if self.on_written:
+                    self.on_written(self.records[-1])
+            except BaseException as e:  # reported on the next put or at close
+                self.error = e
+
+    def _write(
+        self, index: int, t: float, arrays: dict[str, np.ndarray], solver: dict[str, Any]
+    ) -> dict[str, Any]:
+        final = self.path / frame_dir(index)
+        tmp = final.with_name(f".{final.name}.partial")
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir(parents=True)
+        files = {name: save_array(tmp / f"{name}.npy", a) for name, a in arrays.items()}
+        record = {"index": index, "time": t, "files": files, "solver": solver}
+        with open(tmp / "frame.json", "w") as f:
+            json.dump(record, f, indent=1)
+        os.rename(tmp, final)
+        return record
+
+    def close(self) -> None:
+        self.queue.put(None)
+        self.thread.join()
+        if self.error is not None:
+            raise self.error
+
+
+def _state(system: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    arrays = {"positions": system.positions}
+    if isinstance(system, _motes.ParticleSystem):
+        arrays["velocities"] = system.velocities
+    return arrays, {"rk45_step": system.rk45_step}
+
+
+def check_out(out: str | os.PathLike[str], scene: Scene, *, force: bool = False) -> None:
+    """Raises ``BakeError`` if ``out`` cannot take a new bake of ``scene``:
+    it exists (and ``force`` is not given, or it is not a bake), it cannot be
+    written, or its disk lacks the room."""
+    out = Path(out)
+    _prepare_folder(out, force, dry=True)
+    probe = out if out.exists() else next(p for p in out.absolute().parents if p.exists())
+    _check_space(probe, scene, scene.simulation.frames)
+
+
+def _prepare_folder(out: Path, force: bool, dry: bool = False) -> None:
+    if out.exists():
+        if not out.is_dir():
+            raise BakeError(f"{out}: exists and is not a folder")
+        entries = [e for e in out.iterdir() if not e.name.startswith(".probe-")]
+        if entries:
+            if not force:
+                raise BakeError(
+                    f"{out}: the bake folder exists already; pass --force to replace it or "
+                    "--resume to continue it"
+                )
+            try:
+                read_manifest(out)
+            except BakeError:
+                raise BakeError(
+                    f"{out}: exists and is not a bake; refusing to replace it (--force only "
+                    "replaces bakes)"
+                ) from None
+            if not dry:
+                shutil.rmtree(out)
+    if dry:
+        parent = next(p for p in out.absolute().parents if p.exists())
+        if not parent.is_dir():
+            raise BakeError(f"{out}: cannot be written ({parent} is not a folder)")
+        if not os.access(out if out.exists() else parent, os.W_OK | os.X_OK):
+            raise BakeError(f"{out}: cannot be written (permission denied)")
+        return
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".probe-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise BakeError(f"{out}: cannot be written ({e.strerror})") from None
+
+
+def _bytes_per_frame(scene: Scene) -> int:
+    width = 4 if scene.simulation.dtype == "float32" else 8
+    arrays = 1 if scene.simulation.system == "flow" else 2
+    return scene.n_particles * scene.dim * width * arrays + 2048
+
+
+def _check_space(out: Path, scene: Scene, frames: int) -> None:
+    need = _bytes_per_frame(scene) * frames
+    free = shutil.disk_usage(out).free
+    if need > free:
+        raise BakeError(
+            f"{out}: the bake needs about {human_bytes(need)} ({frames} frames of "
+            f"{human_bytes(_bytes_per_frame(scene))}); the disk has {human_bytes(free)} free"
+        )
+
+
+@dataclass
+class Progress:
+    """What a bake reports after each frame (to a progress bar)."""
+
+    frame: int
+    frames: int
+    time: float
+    particle_steps: int
+    wall: float
+
+
+def _run(
+    scene: Scene,
+    out: Path,
+    manifest: dict[str, Any],
+    system: Any,
+    first: int,
+    records: list[dict[str, Any]],
+    progress: Callable[[Progress], None] | None,
+) -> None:
+    sim = scene.simulation
+    frames = sim.frames
+    writer = _Writer(out)
+    writer.records = list(records)
+    last_manifest = [time.perf_counter()]
+
+    def save_manifest(status: str) -> None:
+        manifest["status"] = status
+        manifest["frames"] = writer.records
+        write_json_atomic(out / MANIFEST, manifest)
+
+    def written(record: dict[str, Any]) -> None:
+        # keep the manifest's list fresh, at most once a second
+        now = time.perf_counter()
+        if now - last_manifest[0] > 1.0:
+            last_manifest[0] = now
+            save_manifest("running")
+
+    writer.on_written = written
+    n = scene.n_particles
+    runner = Runner.for_simulation(system, sim, frame=max(first - 1, 0))
+    start = time.perf_counter()
+    status = "failed"
+    try:
+        if first == 0:
+            arrays, solver = _state(system)
+            writer.put(0, system.time, arrays, solver)
+            first = 1
+            if progress:
+                progress(Progress(0, frames, system.time, 0, time.perf_counter() - start))
+        for k in range(first, frames):
+            runner.to_frame(k)
+            arrays, solver = _state(system)
+            writer.put(k, system.time, arrays, solver)
+            if progress:
+                progress(
+                    Progress(k, frames, system.time, runner.steps * n, time.perf_counter() - start)
+                )
+        status = "complete"
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    finally:
+        try:
+            writer.close()
+        finally:
+            save_manifest(status)
+
+
+def bake(
+    scene: Scene | str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    force: bool = False,
+    progress: Callable[[Progress], None] | None = None,
+) -> Bake:
+    """Runs ``scene`` and writes one frame per output time into the folder ``out``.
+
+    ``out`` must not exist yet (or be empty); ``force=True`` replaces an
+    existing bake. ``progress`` is called after each frame. Returns the
+    bake, opened for reading. If the run is interrupted, the frames written
+    so far stay readable and :func:`resume` continues it.
+    """
+    if not isinstance(scene, Scene):
+        scene = Scene.load(scene)
+    out = Path(out)
+    _prepare_folder(out, force)
+    _check_space(out, scene, scene.simulation.frames)
+    system = scene.build()
+    manifest = new_manifest(scene)
+    # the manifest comes first: a folder killed from here on is a bake, which
+    # --resume finishes (or --force replaces)
+    manifest["status"] = "starting"
+    write_json_atomic(out / MANIFEST, manifest)
+    _start(scene, out, manifest, system, progress)
+    return open_bake(out, verify=False)
+
+
+def _start(
+    scene: Scene,
+    out: Path,
+    manifest: dict[str, Any],
+    system: Any,
+    progress: Callable[[Progress], None] | None,
+) -> None:
+    """Writes the static files and every frame, from frame 0."""
+    for sub in ("static", "frames"):
+        (out / sub).mkdir(exist_ok=True)
+    if isinstance(system, _motes.ParticleSystem):
+        masses = np.where(system.pinned, np.inf, system.masses)
+    else:
+        masses = np.zeros(scene.n_particles)
+    manifest["static"] = {
+        "masses": save_array(out / "static" / "masses.npy", masses),
+        "springs": save_array(out / "static" / "springs.npy", scene.springs()),
+    }
+    manifest["status"] = "running"
+    write_json_atomic(out / MANIFEST, manifest)
+    _run(scene, out, manifest, system, 0, [], progress)
+
+
+def resume(
+    out: str | os.PathLike[str], *, progress: Callable[[Progress], None] | None = None
+) -> Bake:
+    """Continues an interrupted bake from its last complete frame.
+
+    Every file is verified first; a corrupted one raises ``BakeError``
+    naming its frame. The frames that follow are bitwise the same as those
+    of a run that was never interrupted.
+    """
+    out = Path(out)
+    manifest = read_manifest(out)
+    if manifest.get("status") == "starting" or not (out / frame_dir(0)).is_dir():
+        # killed before its first frame: start it over from its own scene
+        if manifest.get("motes_version") != _motes.__version__:
+            raise BakeError(
+                f"{out}: made by motes {manifest.get('motes_version')}, this is {_motes.__version__}"
+            )
+        for leftover in (out / "frames").glob(".*.partial") if (out / "frames").is_dir() else ():
+            shutil.rmtree(leftover)
+        scene = Bake(out, manifest, []).scene
+        _start(scene, out, manifest, scene.build(), progress)
+        return open_bake(out, verify=False)
+    existing = open_bake(out, verify=True)
+    scene = existing.scene
+    records = existing.records
+    if manifest.get("motes_version") != _motes.__version__:
+        raise BakeError(
+            f"{out}: made by motes {manifest.get('motes_version')}, this is {_motes.__version__}; "
+            "resuming across versions would not give the same bits"
+        )
+    for leftover in (out / "frames").glob(".*.partial"):
+        shutil.rmtree(leftover)
+    system = scene.build()
+    if records:  # else killed before frame 0: start from the scene
+        last = existing[len(records) - 1]
+        system.positions = np.array(last.positions)
+        if last.velocities is not None:
+            system.velocities = np.array(last.velocities)
+        system.time = last.time
+        system.rk45_step = last.record["solver"].get("rk45_step")
+    if len(records) < scene.simulation.frames:
+        _run(scene, out, manifest, system, len(records), records, progress)
+    elif manifest.get("status") != "complete":
+        manifest["status"] = "complete"
+        manifest["frames"] = records
+        write_json_atomic(out / MANIFEST, manifest)
+    return open_bake(out, verify=False)

@@ -1,0 +1,110 @@
+"""The frame driver: advances a system frame by frame, as a scene's
+``[simulation]`` settings say.
+
+Frame ``k`` is at time ``start + k / fps`` (s). Each frame is one
+``advance`` call from the system's time to the frame's: rk45 picks its own
+steps within ``rtol``/``atol``; the fixed-step integrators cut the interval
+into equal steps of at most ``dt`` (s). The steps are counted from what
+``advance`` returns, never estimated.
+
+``motes run``, bakes (``motes.bake``, ``motes.resume``) and the live viewer
+all advance their systems through a :class:`Runner`, so that a scene run,
+baked or watched takes the same steps.
+
+Example::
+
+    runner = Runner.for_simulation(ps, scene.simulation)
+    for k in range(1, scene.simulation.frames):
+        runner.to_frame(k)
+    print(runner.steps, "steps")
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from motes._motes import FlowSystem, ParticleSystem
+
+if TYPE_CHECKING:
+    from motes.scene.models import Simulation
+
+__all__ = ["Runner"]
+
+
+@dataclass
+class Runner:
+    """Advances ``system`` one output frame at a time.
+
+    The settings may change between frames (the live viewer's panel changes
+    ``integrator`` and ``dt``).
+    """
+
+    system: ParticleSystem | FlowSystem
+    fps: float = 60.0
+    """Output frames per simulated second (1/s)."""
+    integrator: str = "symplectic_euler"
+    dt: float = 1e-3
+    """Largest step of the fixed-step integrators (s)."""
+    rtol: float = 1e-6
+    """Relative tolerance of rk45."""
+    atol: float = 1e-9
+    """Absolute tolerance of rk45 (m, m/s)."""
+    start: float = 0.0
+    """Time of frame 0 (s)."""
+    frame: int = 0
+    """The frame the system is at."""
+    steps: int = 0
+    """Steps taken so far, accepted and rejected (rk45 retries count)."""
+    evaluations: int = 0
+    """Derivative evaluations so far."""
+
+    @classmethod
+    def for_simulation(
+        cls, system: ParticleSystem | FlowSystem, simulation: Simulation, *, frame: int = 0
+    ) -> Runner:
+        """A runner with the settings of a scene's ``[simulation]``, frame 0 at
+        t = 0 and the system at frame ``frame``."""
+        return cls(
+            system,
+            fps=simulation.fps,
+            integrator=simulation.integrator,
+            dt=simulation.dt,
+            rtol=simulation.rtol,
+            atol=simulation.atol,
+            frame=frame,
+        )
+
+    def time_of(self, k: int) -> float:
+        """The time of frame ``k`` (s)."""
+        return self.start + k / self.fps
+
+    def advance_to(self, t: float) -> int:
+        """Advances the system to time ``t`` (s) in one ``advance`` call and
+        returns the steps it took (0 when the system is at or past ``t``)."""
+        duration = t - self.system.time
+        if not duration > 0:
+            return 0
+        if self.integrator == "rk45":
+            stats = self.system.advance(duration, "rk45", rtol=self.rtol, atol=self.atol)
+        else:
+            stats = self.system.advance(duration, self.integrator, dt=self.dt)
+        taken = stats.steps_accepted + stats.steps_rejected
+        self.steps += taken
+        self.evaluations += stats.evaluations
+        return taken
+
+    def to_frame(self, k: int) -> int:
+        """Advances to the time of frame ``k``; returns the steps it took."""
+        taken = self.advance_to(self.time_of(k))
+        self.frame = k
+        return taken
+
+    def next_frame(self) -> int:
+        """Advances one frame; returns the steps it took."""
+        return self.to_frame(self.frame + 1)
+
+    def restart(self) -> None:
+        """Makes the system's present time frame 0 (after a reset)."""
+        self.start = self.system.time
+        self.frame = 0
