@@ -19,7 +19,8 @@ import time
 from pathlib import Path
 
 import motes
-from motes import _viewer
+from motes.viewer import server as viewer_server
+from motes.viewer import session as viewer_session
 
 SCENE = """
 title = "rain, {n} particles"
@@ -48,7 +49,7 @@ normal = [0, 1, 0]
 restitution = 0.5
 """
 
-ARGS = _viewer.CHROMIUM_ARGS
+ARGS = viewer_server.CHROMIUM_ARGS
 
 
 def measure(browser, server, seconds: float, play: bool) -> tuple[float, float, float]:
@@ -90,12 +91,12 @@ def main() -> None:
             bake = motes.bake(
                 motes.Scene.from_toml(SCENE.format(n=n, duration=1.0)), Path(d) / f"rain{n}"
             )
-            server = _viewer.Server(_viewer.BakeSession(bake)).start()
+            server = viewer_server.Server(viewer_session.BakeSession(bake)).start()
             rec, drw, _ = measure(browser, server, args.seconds, play=True)
             server.stop()
             rows.append((n, "bake", rec, drw, float("nan")))
             scene = motes.Scene.from_toml(SCENE.format(n=n, duration=1000.0))
-            server = _viewer.Server(_viewer.live_session_for_scene(scene)).start()
+            server = viewer_server.Server(viewer_session.live_session_for_scene(scene)).start()
             rec, drw, prod = measure(browser, server, args.seconds, play=False)
             server.stop()
             rows.append((n, "live", rec, drw, prod))

@@ -18,12 +18,14 @@ import pytest
 from websockets.sync.client import connect
 
 import motes
-from motes import _viewer
-from motes._viewer import CommandError, parse_command
+from motes.viewer import protocol
+from motes.viewer import server as vserver
+from motes.viewer import session as vsession
+from motes.viewer.protocol import CommandError, parse_command
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = os.environ.get("MOTES_CHROMIUM", "/usr/bin/chromium")
-BROWSER_ARGS = _viewer.CHROMIUM_ARGS
+BROWSER_ARGS = vserver.CHROMIUM_ARGS
 BACKGROUND = (0x15, 0x17, 0x1C)
 
 pytestmark = pytest.mark.skipif(
@@ -70,7 +72,7 @@ def cloth_bake(tmp_path_factory):
 
 @pytest.fixture
 def bake_server(cloth_bake):
-    server = _viewer.Server(_viewer.BakeSession(cloth_bake)).start()
+    server = vserver.Server(vsession.BakeSession(cloth_bake)).start()
     yield server
     server.stop()
 
@@ -78,7 +80,7 @@ def bake_server(cloth_bake):
 @pytest.fixture
 def live_server():
     scene = motes.Scene.from_toml(FIELD, source="field.toml")
-    server = _viewer.Server(_viewer.live_session_for_scene(scene)).start()
+    server = vserver.Server(vsession.live_session_for_scene(scene)).start()
     yield server
     server.stop()
 
@@ -89,17 +91,17 @@ def live_server():
 def test_frame_bytes_follow_the_documented_layout():
     x = np.arange(12, dtype=np.float64).reshape(4, 3) / 7
     v = -x
-    data = _viewer.frame_bytes(5, 0.25, x, v)
+    data = protocol.frame_bytes(5, 0.25, x, v)
     magic, version, index, n, dim, flags, t = struct.unpack_from("<4sIIIIId", data)
     assert (magic, version, index, n, dim, flags, t) == (b"MOTF", 1, 5, 4, 3, 1, 0.25)
     body = np.frombuffer(data, dtype="<f4", offset=32)
     assert np.array_equal(body[:12], x.ravel().astype(np.float32))
     assert np.array_equal(body[12:], v.ravel().astype(np.float32))
-    assert len(_viewer.frame_bytes(0, 0.0, x[:, :2], None)) == 32 + 4 * 8
+    assert len(protocol.frame_bytes(0, 0.0, x[:, :2], None)) == 32 + 4 * 8
 
 
 def test_topology_bytes():
-    data = _viewer.topology_bytes(5, np.array([[0, 1], [3, 4]]))
+    data = protocol.topology_bytes(5, np.array([[0, 1], [3, 4]]))
     assert struct.unpack_from("<4sIII", data) == (b"MOTT", 1, 5, 2)
     assert np.frombuffer(data, dtype="<u4", offset=16).tolist() == [0, 1, 3, 4]
 
@@ -432,9 +434,9 @@ def test_motes_view_cli_serves_a_bake_and_refuses_a_scene_without_live(tmp_path,
 
 
 def test_view_warns_when_listening_beyond_this_machine(capsys):
-    _viewer._warn_host("0.0.0.0")
+    vserver._warn_host("0.0.0.0")
     assert "warning: listening on 0.0.0.0" in capsys.readouterr().err
-    _viewer._warn_host("127.0.0.1")
+    vserver._warn_host("127.0.0.1")
     assert capsys.readouterr().err == ""
 
 
@@ -445,14 +447,14 @@ def test_view_of_a_particle_system_returns_when_the_page_closes(browser, monkeyp
     ps.add_particles([[0.0, 1.0], [0.5, 1.0]], velocities=[[0.1, 0.0], [0.0, 0.0]])
     ps.add_force(motes.Gravity(g=(0, -1)))
     started = []
-    real_server = _viewer.Server
+    real_server = vserver.Server
 
     def spy(*args, **kwargs):
         server = real_server(*args, **kwargs)
         started.append(server)
         return server
 
-    monkeypatch.setattr(_viewer, "Server", spy)
+    monkeypatch.setattr(vserver, "Server", spy)
     done = threading.Event()
     thread = threading.Thread(
         target=lambda: (motes.view(ps, open_browser=False), done.set()), daemon=True

@@ -80,7 +80,7 @@ _LAZY = {
     "open_bake": ("motes.bakes.reader", "open_bake"),
     "Bake": ("motes.bakes.reader", "Bake"),
     "export": ("motes._export", "export"),
-    "view": ("motes._viewer", "view"),
+    "view": ("motes.viewer.server", "view"),
 }
 
 

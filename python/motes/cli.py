@@ -168,7 +168,7 @@ def _validate(args: argparse.Namespace) -> int:
 def _view(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from motes import _viewer
+    from motes.viewer import server
 
     if not 0 <= args.port <= 65535:
         raise InputError(f"--port must be in [0, 65535], got {args.port}")
@@ -176,14 +176,14 @@ def _view(args: argparse.Namespace) -> int:
     if args.live:
         if target.is_dir():
             raise InputError(f"{target} is a bake; --live runs a scene file (motes view {target})")
-        _viewer.serve_scene(str(target), args.host, args.port, not args.no_browser)
+        server.serve_scene(str(target), args.host, args.port, not args.no_browser)
     else:
         if target.is_file():
             raise InputError(
                 f"{target} is a scene: watch it live with `motes view {target} --live`, "
                 f"or bake it first with `motes run {target} --out DIR`"
             )
-        _viewer.serve_bake(str(target), args.host, args.port, not args.no_browser)
+        server.serve_bake(str(target), args.host, args.port, not args.no_browser)
     return EXIT_OK
 
 

@@ -1,0 +1,138 @@
+"""The viewer's wire protocol: the binary frame and topology messages the
+server sends (documented in ``web/src/frame.ts`` and ``docs/viewer.md``) and
+the JSON commands the page sends, each checked before it is used.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "FRAME_HEADER",
+    "MAX_MESSAGE",
+    "TOPOLOGY_HEADER",
+    "CommandError",
+    "frame_bytes",
+    "parse_command",
+    "topology_bytes",
+]
+
+MAX_MESSAGE = 4096  # bytes of one command from the page
+FRAME_HEADER = struct.Struct("<4sIIIIId")  # 32 bytes
+TOPOLOGY_HEADER = struct.Struct("<4sIII")  # 16 bytes
+
+
+# ---------------------------------------------------------------------------
+# the binary formats (documented in web/src/frame.ts and docs/viewer.md)
+
+
+def frame_bytes(
+    index: int, t: float, positions: np.ndarray, velocities: np.ndarray | None
+) -> bytes:
+    """A frame message: 32-byte header, then float32 positions (and velocities)."""
+    n, dim = positions.shape
+    flags = 1 if velocities is not None else 0
+    parts = [FRAME_HEADER.pack(b"MOTF", 1, index, n, dim, flags, float(t))]
+    parts.append(np.ascontiguousarray(positions, dtype="<f4").tobytes())
+    if velocities is not None:
+        parts.append(np.ascontiguousarray(velocities, dtype="<f4").tobytes())
+    return b"".join(parts)
+
+
+def topology_bytes(n: int, springs: np.ndarray) -> bytes:
+    """The topology message: 16-byte header, then uint32 spring pairs."""
+    pairs = np.ascontiguousarray(springs, dtype="<u4").reshape(-1, 2)
+    return TOPOLOGY_HEADER.pack(b"MOTT", 1, n, len(pairs)) + pairs.tobytes()
+
+
+# ---------------------------------------------------------------------------
+# commands from the page
+
+
+class CommandError(ValueError):
+    """A command from the page that cannot be used; its text goes back to the page."""
+
+
+def _finite(x: Any, what: str) -> float:
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+        raise CommandError(f"{what} must be a finite number, got {json.dumps(x)[:40]}")
+    return float(x)
+
+
+def _point(x: Any, dim: int) -> list[float]:
+    if not isinstance(x, list) or len(x) != dim:
+        raise CommandError(f"point must be a list of {dim} numbers")
+    return [_finite(c, "point") for c in x]
+
+
+def parse_command(
+    raw: str | bytes, n: int, dim: int, params: dict[str, dict[str, Any]]
+) -> dict[str, Any]:
+    """Checks one message from the page and returns the command it holds.
+
+    Raises ``CommandError`` with a message for the page when the message is
+    too long, not JSON, not an object, of an unknown type, or has a field
+    of the wrong type or out of range.
+    """
+    if isinstance(raw, bytes):
+        raise CommandError("commands are JSON text, not binary")
+    if len(raw.encode()) > MAX_MESSAGE:
+        raise CommandError(f"command of {len(raw.encode())} bytes is longer than {MAX_MESSAGE}")
+    try:
+        m = json.loads(raw)
+    except ValueError:
+        raise CommandError("command is not JSON") from None
+    if not isinstance(m, dict) or not isinstance(m.get("type"), str):
+        raise CommandError('a command is a JSON object with a "type"')
+    kind = m["type"]
+    allowed = {
+        "play": set(),
+        "pause": set(),
+        "step": set(),
+        "reset": set(),
+        "release": set(),
+        "grab": {"particle", "point"},
+        "drag": {"point"},
+        "set": {"key", "value"},
+    }
+    if kind not in allowed:
+        raise CommandError(f"unknown command type {kind!r}; valid: {', '.join(sorted(allowed))}")
+    extra = set(m) - allowed[kind] - {"type"}
+    if extra:
+        raise CommandError(f"{kind}: unknown field {sorted(extra)[0]!r}")
+    missing = allowed[kind] - set(m)
+    if missing:
+        raise CommandError(f"{kind}: missing field {sorted(missing)[0]!r}")
+    out: dict[str, Any] = {"type": kind}
+    if kind == "grab":
+        i = m["particle"]
+        if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < n:
+            raise CommandError(f"grab: particle must be an index in [0, {n})")
+        out["particle"] = i
+    if kind in ("grab", "drag"):
+        out["point"] = _point(m["point"], dim)
+    if kind == "set":
+        key = m["key"]
+        if not isinstance(key, str) or key not in params:
+            raise CommandError(f"set: unknown parameter {str(key)[:60]!r}")
+        p = params[key]
+        value = m["value"]
+        if p["kind"] == "choice":
+            if value not in p["choices"]:
+                raise CommandError(f"{p['label']}: expected one of {', '.join(p['choices'])}")
+        elif p["kind"] == "vector":
+            value = _point(value, dim)
+        else:
+            value = _finite(value, p["label"])
+            lo, hi = p.get("min"), p.get("max")
+            if (lo is not None and value < lo) or (hi is not None and value > hi):
+                raise CommandError(f"{p['label']} must be in [{lo}, {hi}], got {value:g}")
+            if p.get("positive") and not value > 0:
+                raise CommandError(f"{p['label']} must be > 0, got {value:g}")
+        out["key"], out["value"] = key, value
+    return out

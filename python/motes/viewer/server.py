@@ -1,0 +1,325 @@
+"""The viewer's server: one Starlette app, served by uvicorn on a thread of
+its own, on 127.0.0.1 (a free port unless told otherwise), with these routes
+and nothing else:
+
+- ``/`` and ``/assets/...``: the built page (``motes/_web``; no other file
+  can be reached: a path that leaves the folder gets 404);
+- ``/api/info``: JSON about what is shown (particles, sets, frames, planes,
+  the live parameters);
+- ``/api/topology``: the springs, once (binary "MOTT", see ``web/src/frame.ts``);
+- ``/api/frames/{i}``: frame i of the bake (binary "MOTF");
+- ``/ws``: live mode; the server sends frames (binary) and JSON messages,
+  the page sends JSON commands, each validated before it is used.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import socket
+import sys
+import threading
+import time
+import webbrowser
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from motes import _motes
+from motes._errors import InputError
+from motes.viewer.protocol import CommandError, parse_command
+from motes.viewer.session import BakeSession, LiveSession, live_session_for_scene
+
+__all__ = ["CHROMIUM_ARGS", "Server", "make_app", "serve_bake", "serve_scene", "view"]
+
+WEB = Path(__file__).resolve().parent.parent / "_web"
+"""The page, built from ``web/`` by ``npm run build``."""
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
+# flags that give headless Chromium without a GPU a software WebGL2 (for the
+# end-to-end tests and benches/viewer_fps.py)
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--enable-unsafe-swiftshader",
+]
+
+
+# ---------------------------------------------------------------------------
+# the app
+
+
+def _page_missing() -> str | None:
+    if not (WEB / "index.html").exists():
+        return (
+            f"the viewer's page is not built ({WEB / 'index.html'} is missing): "
+            "run `npm ci && npm run build` in web/ (needs node), then try again"
+        )
+    return None
+
+
+def make_app(session: Any) -> Any:
+    from starlette.applications import Starlette
+    from starlette.responses import FileResponse, JSONResponse, Response
+    from starlette.routing import Mount, Route, WebSocketRoute
+    from starlette.staticfiles import StaticFiles
+    from starlette.websockets import WebSocket, WebSocketDisconnect
+
+    async def index(request: Any) -> Any:
+        return FileResponse(WEB / "index.html", headers={"Cache-Control": "no-store"})
+
+    async def info(request: Any) -> Any:
+        data = dict(session.info)
+        if session.mode == "live":
+            data["running"] = session.running
+            data["parameters"] = list(session.params.values())
+        return JSONResponse(data)
+
+    async def topology(request: Any) -> Any:
+        return Response(session.topology, media_type="application/octet-stream")
+
+    async def frame(request: Any) -> Any:
+        if session.mode != "bake":
+            return Response("live sessions stream frames on /ws", status_code=404)
+        data = session.frame(request.path_params["index"])
+        if data is None:
+            return Response("no such frame", status_code=404)
+        return Response(data, media_type="application/octet-stream")
+
+    async def ws(websocket: WebSocket) -> None:
+        if session.mode != "live":
+            await websocket.close(code=1008)
+            return
+        await websocket.accept()
+        loop = asyncio.get_running_loop()
+        event = asyncio.Event()
+        send_lock = asyncio.Lock()
+        with session.lock:
+            session.listeners.append((loop, event))
+            session.clients += 1
+            seen_messages = session.message_count
+        session.ever_connected.set()
+        event.set()
+
+        async def send_json(m: dict[str, Any]) -> None:
+            async with send_lock:
+                await websocket.send_text(json.dumps(m))
+
+        async def sender() -> None:
+            nonlocal seen_messages
+            sent = 0
+            await send_json({"type": "state", "running": session.running})
+            while True:
+                await event.wait()
+                event.clear()
+                with session.lock:
+                    version, data = session.version, session.latest
+                    new = [m for k, m in session.messages if k > seen_messages]
+                    seen_messages = session.message_count
+                for m in new:
+                    await send_json(m)
+                if version != sent:
+                    sent = version
+                    async with send_lock:
+                        await websocket.send_bytes(data)
+
+        task = asyncio.create_task(sender())
+        try:
+            while True:
+                message = await websocket.receive()
+                if message["type"] == "websocket.disconnect":
+                    break
+                raw = message.get("text")
+                if raw is None:
+                    raw = message.get("bytes") or b""
+                try:
+                    session.command(parse_command(raw, session.n, session.dim, session.params))
+                except CommandError as e:
+                    await send_json({"type": "error", "message": str(e)})
+        except WebSocketDisconnect:
+            pass
+        finally:
+            task.cancel()
+            with session.lock:
+                session.listeners.remove((loop, event))
+                session.clients -= 1
+
+    routes = [
+        Route("/", index),
+        Route("/api/info", info),
+        Route("/api/topology", topology),
+        Route("/api/frames/{index:int}", frame),
+        WebSocketRoute("/ws", ws),
+        Mount("/assets", StaticFiles(directory=WEB / "assets")),
+    ]
+    return Starlette(routes=routes)
+
+
+class Server:
+    """A running viewer server (on a thread of its own)."""
+
+    def __init__(self, session: Any, host: str = "127.0.0.1", port: int = 0) -> None:
+        import uvicorn
+
+        problem = _page_missing()
+        if problem:
+            raise InputError(problem)
+        self.session = session
+        family = socket.AF_INET6 if ":" in host else socket.AF_INET
+        self.socket = socket.socket(family, socket.SOCK_STREAM)
+        self.socket.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            self.socket.bind((host, port))
+        except OSError as e:
+            raise InputError(f"cannot listen on {host}:{port}: {e.strerror}") from None
+        self.port = self.socket.getsockname()[1]
+        shown = f"[{host}]" if ":" in host else host
+        self.url = f"http://{shown}:{self.port}/"
+        config = uvicorn.Config(
+            make_app(session),
+            log_level="warning",
+            ws="websockets-sansio",
+            ws_per_message_deflate=False,
+            ws_max_size=1 << 16,
+            lifespan="off",
+        )
+        self.server = uvicorn.Server(config)
+        self.thread = threading.Thread(
+            target=self.server.run,
+            kwargs={"sockets": [self.socket]},
+            name="motes-view",
+            daemon=True,
+        )
+
+    def start(self) -> Server:
+        if isinstance(self.session, LiveSession):
+            self.session.thread.start()
+        self.thread.start()
+        deadline = time.monotonic() + 10
+        while not self.server.started and time.monotonic() < deadline:
+            time.sleep(0.01)
+        return self
+
+    def stop(self) -> None:
+        if isinstance(self.session, LiveSession):
+            self.session.stopping.set()
+        self.server.should_exit = True
+        self.thread.join(timeout=10)
+        self.socket.close()
+
+
+def _serve_until_done(server: Server, open_browser: bool, until_closed: bool) -> None:
+    print(f"motes view: serving {server.url}  (Ctrl-C to stop)", flush=True)
+    if threading.current_thread() is threading.main_thread():
+        import signal
+
+        def stop(signum: int, frame: Any) -> None:
+            raise KeyboardInterrupt
+
+        signal.signal(signal.SIGTERM, stop)  # `kill` stops it as cleanly as Ctrl-C
+    if open_browser:
+        threading.Thread(target=webbrowser.open, args=(server.url,), daemon=True).start()
+    try:
+        idle_since: float | None = None
+        while server.thread.is_alive():
+            time.sleep(0.2)
+            if (
+                until_closed
+                and isinstance(server.session, LiveSession)
+                and server.session.ever_connected.is_set()
+            ):
+                if server.session.clients == 0:
+                    idle_since = idle_since or time.monotonic()
+                    if time.monotonic() - idle_since > 2.0:
+                        break
+                else:
+                    idle_since = None
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.stop()
+
+
+def _warn_host(host: str) -> None:
+    if host not in LOOPBACK:
+        print(
+            f"motes view: warning: listening on {host}, not only this machine: anyone who can reach "
+            "it can watch and change the simulation",
+            file=sys.stderr,
+        )
+
+
+def serve_bake(path: str, host: str, port: int, open_browser: bool) -> None:
+    from motes.bakes.reader import open_bake
+
+    _warn_host(host)
+    server = Server(BakeSession(open_bake(path)), host, port).start()
+    _serve_until_done(server, open_browser, until_closed=False)
+
+
+def serve_scene(path: str, host: str, port: int, open_browser: bool) -> None:
+    from motes.scene import Scene
+
+    _warn_host(host)
+    server = Server(live_session_for_scene(Scene.load(path)), host, port).start()
+    _serve_until_done(server, open_browser, until_closed=False)
+
+
+def view(
+    system: Any,
+    *,
+    title: str = "motes",
+    integrator: str = "symplectic_euler",
+    dt: float = 1e-3,
+    fps: float = 60.0,
+    host: str = "127.0.0.1",
+    port: int = 0,
+    open_browser: bool = True,
+    block: bool = True,
+    springs: Any = None,
+) -> Server | None:
+    """Serves a live view of ``system`` (a ParticleSystem or FlowSystem, or a
+    ``motes.Scene``) and opens it in the browser.
+
+    The simulation advances ``1/fps`` s per frame with ``integrator`` and
+    steps of at most ``dt``; the page can pause, step, reset it (to its state
+    when ``view`` was called), change the integrator and ``dt``, and pull a
+    particle with the mouse spring. With ``block`` (the default) ``view``
+    returns when the page is closed or on Ctrl-C, leaving ``system`` in the
+    state it reached; with ``block=False`` it returns the running server
+    (``.url``, ``.stop()``). ``springs`` ((m, 2) index pairs) are drawn as
+    lines.
+    """
+    from motes.scene import Scene
+
+    if integrator not in _motes.INTEGRATORS:
+        raise InputError(
+            f"unknown integrator {integrator!r}; valid: {', '.join(_motes.INTEGRATORS)}"
+        )
+    if not (dt > 0 and math.isfinite(dt)) or not (fps > 0 and math.isfinite(fps)):
+        raise InputError("dt and fps must be positive numbers")
+    if isinstance(system, Scene):
+        session = live_session_for_scene(system)
+    else:
+        if not isinstance(system, (_motes.ParticleSystem, _motes.FlowSystem)):
+            raise TypeError(
+                f"view takes a ParticleSystem, FlowSystem or Scene, got {type(system).__name__}"
+            )
+        pairs = None if springs is None else np.asarray(springs, dtype=np.int64).reshape(-1, 2)
+        if isinstance(system, _motes.FlowSystem) and integrator in ("symplectic_euler", "verlet"):
+            integrator = "rk4"  # a flow system is first order
+        session = LiveSession(
+            system, title=title, fps=fps, integrator=integrator, dt=dt, springs=pairs
+        )
+    _warn_host(host)
+    server = Server(session, host, port).start()
+    if not block:
+        return server
+    _serve_until_done(server, open_browser, until_closed=True)
+    return None
