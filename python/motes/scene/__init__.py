@@ -189,6 +189,13 @@ class Scene:
             raise SceneError(problems.sorted())
         return cls(model, text, fmt, source)
 
+    def with_model(self, model: SceneModel) -> Scene:
+        """This scene with ``model`` in place of its own, for a model whose
+        parts were changed and validated one by one (the live viewer's
+        panel); its text becomes the model as JSON."""
+        text = json.dumps(model.model_dump(mode="json", exclude_none=True), indent=2)
+        return type(self)(model, text, "json", self.source)
+
     # -- what it holds -----------------------------------------------------
 
     @property

@@ -190,7 +190,8 @@ def spring_groups(scene: Scene) -> list[tuple[np.ndarray, Any]]:
     return out
 
 
-def _force(f: Any, dim: int) -> Any:
+def force(f: Any, dim: int) -> Any:
+    """The engine's force object for a ``[[forces]]`` part."""
     if isinstance(f, models.GravityForce):
         g = f.g if f.g is not None else [0.0, -STANDARD_GRAVITY, 0.0][:dim]
         return _motes.Gravity(g=g)
@@ -205,7 +206,52 @@ def _force(f: Any, dim: int) -> Any:
     raise AssertionError(f"unknown force {type(f).__name__}")
 
 
+def springs(pairs: np.ndarray, group: Any, positions: np.ndarray | None = None) -> _motes.Springs:
+    """The engine's ``Springs`` for a spring group's ``pairs``. Where the
+    group gives no ``rest_length``, the rest lengths are the distances in
+    ``positions`` (m), or, without them, those when the springs are added."""
+    rest: Any = group.rest_length
+    if rest is None and positions is not None:
+        x = np.asarray(positions, dtype=np.float64)
+        rest = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
+    return _motes.Springs(
+        pairs, stiffness=group.stiffness, damping=group.damping, rest_lengths=rest
+    )
+
+
+def collider(c: Any) -> _motes.Plane:
+    """The engine's collider for a ``[[colliders]]`` part."""
+    return _motes.Plane(
+        point=c.point,
+        normal=c.normal,
+        restitution=c.restitution,
+        friction=c.friction,
+        epsilon=c.epsilon,
+    )
+
+
+def engine_indices(scene: Scene) -> dict[tuple[str, int], int]:
+    """Where the parts of ``scene`` are in the system :func:`build` makes:
+    ``("forces", i)`` and ``("springs", j)`` map to force indices (a spring
+    group without springs has none), ``("colliders", k)`` to collider indices."""
+    out: dict[tuple[str, int], int] = {}
+    model = scene.model
+    for i in range(len(model.forces)):
+        out[("forces", i)] = i
+    index = len(model.forces)
+    for j, (pairs, _) in enumerate(scene.spring_groups()):
+        if len(pairs):
+            out[("springs", j)] = index
+            index += 1
+    for k in range(len(model.colliders)):
+        out[("colliders", k)] = k
+    return out
+
+
 def build(scene: Scene) -> Any:
+    """A ready system for ``scene`` at t = 0: forces in the scene's order,
+    then one ``Springs`` per spring group, then the colliders (the order
+    :func:`engine_indices` reports)."""
     model, dim = scene.model, scene.dim
     arrays = particle_arrays(scene)
     if model.simulation.system == "flow":
@@ -225,22 +271,10 @@ def build(scene: Scene) -> Any:
         s = layout[p.set]
         ps.pin(np.asarray(p.indices, dtype=np.int64) % s.count + s.start)
     for f in model.forces:
-        ps.add_force(_force(f, dim))
+        ps.add_force(force(f, dim))
     for pairs, g in scene.spring_groups():
         if len(pairs):
-            ps.add_force(
-                _motes.Springs(
-                    pairs, stiffness=g.stiffness, damping=g.damping, rest_lengths=g.rest_length
-                )
-            )
+            ps.add_force(springs(pairs, g))
     for c in model.colliders:
-        ps.add_collider(
-            _motes.Plane(
-                point=c.point,
-                normal=c.normal,
-                restitution=c.restitution,
-                friction=c.friction,
-                epsilon=c.epsilon,
-            )
-        )
+        ps.add_collider(collider(c))
     return ps

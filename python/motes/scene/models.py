@@ -10,6 +10,7 @@ Units are SI: m, s, kg, N.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -30,6 +31,20 @@ Number = Annotated[float, Field(allow_inf_nan=False)]
 Vector = Annotated[list[Number], Field(min_length=2, max_length=3)]
 
 MAX_COUNT = 2**40  # far beyond any machine; the memory check refuses sooner
+
+
+@dataclass(frozen=True)
+class Tunable:
+    """Marks a field that the live viewer's panel may change while the scene
+    runs (``Annotated[Number, Tunable()]``); the JSON Schema does not show it.
+
+    The field's own range holds; ``min`` and ``max`` (in the field's unit)
+    narrow it for the panel, where a value the format allows would stall or
+    wreck a running simulation (a ``dt`` of 1e-300 s never finishes a frame).
+    """
+
+    min: float | None = None
+    max: float | None = None
 
 
 class Part(BaseModel):
@@ -59,11 +74,11 @@ class Simulation(Part):
     )
     dim: Literal[2, 3] = _f(3, "spatial dimension")
     dtype: Literal["float64", "float32"] = _f("float64", "float type of the state")
-    integrator: Literal[INTEGRATOR_NAMES] = _f(  # type: ignore[valid-type]
+    integrator: Annotated[Literal[INTEGRATOR_NAMES], Tunable()] = _f(  # type: ignore[valid-type]
         "symplectic_euler",
         "the solver; `flow` systems take euler, midpoint, rk4 or rk45",
     )
-    dt: Number = _f(
+    dt: Annotated[Number, Tunable(min=1e-7, max=0.1)] = _f(
         1e-3,
         "largest time step of fixed-step integrators: each frame interval is cut "
         "into equal steps of at most `dt`; rk45 picks its own steps",
@@ -191,8 +206,8 @@ ParticleSet = Annotated[
 class _Springs(Part):
     name: Name | None = _f(None, "name of the group (default: springs + its index)")
     set: Name = _f(doc="the particle set the springs connect")
-    stiffness: Number = _f(100.0, "spring constant k_s", "N/m", gt=0)
-    damping: Number = _f(0.0, "damping constant k_d", "N s/m", ge=0)
+    stiffness: Annotated[Number, Tunable(max=1e9)] = _f(100.0, "spring constant k_s", "N/m", gt=0)
+    damping: Annotated[Number, Tunable(max=1e9)] = _f(0.0, "damping constant k_d", "N s/m", ge=0)
     rest_length: Number | None = _f(
         None, "rest length (default: the distance when the scene is built)", "m", gt=0
     )
@@ -242,7 +257,9 @@ class GravityForce(Part):
 
     type: Literal["gravity"]
     name: Name | None = _f(None, "name (default: the type)")
-    g: Vector | None = _f(None, "acceleration (default 9.80665 along −y)", "m/s²")
+    g: Annotated[Vector | None, Tunable()] = _f(
+        None, "acceleration (default 9.80665 along −y)", "m/s²"
+    )
     vector_fields = ("g",)
 
 
@@ -251,7 +268,7 @@ class DragForce(Part):
 
     type: Literal["drag"]
     name: Name | None = _f(None, "name (default: the type)")
-    k: Number = _f(0.1, "drag coefficient", "kg/s", ge=0)
+    k: Annotated[Number, Tunable(max=1e6)] = _f(0.1, "drag coefficient", "kg/s", ge=0)
 
 
 class AttractorForce(Part):
@@ -260,7 +277,9 @@ class AttractorForce(Part):
     type: Literal["attractor"]
     name: Name | None = _f(None, "name (default: the type)")
     center: Vector = _f(doc="centre", unit="m")
-    strength: Number = _f(1.0, "force at unit distance (negative repels)", "N")
+    strength: Annotated[Number, Tunable(min=-1e9, max=1e9)] = _f(
+        1.0, "force at unit distance (negative repels)", "N"
+    )
     falloff: Number = _f(2.0, "exponent p (2: inverse square)", ge=0, le=16)
     softening: Number = _f(0.01, "softening length s", "m", ge=0)
     vector_fields = ("center",)
@@ -273,7 +292,9 @@ class VortexForce(Part):
     name: Name | None = _f(None, "name (default: the type)")
     center: Vector = _f(doc="a point on the axis", unit="m")
     axis: Vector | None = _f(None, "3-D: the axis direction (default +y)")
-    strength: Number = _f(1.0, "tangential force at unit distance", "N")
+    strength: Annotated[Number, Tunable(min=-1e9, max=1e9)] = _f(
+        1.0, "tangential force at unit distance", "N"
+    )
     falloff: Number = _f(1.0, "exponent p", ge=0, le=16)
     softening: Number = _f(0.01, "softening length s", "m", ge=0)
     vector_fields = ("center", "axis")
@@ -303,8 +324,10 @@ class PlaneCollider(Part):
     name: Name | None = _f(None, "name (default: the type)")
     point: Vector = _f(doc="a point on the plane", unit="m")
     normal: Vector = _f(doc="the normal (normalised; not zero)")
-    restitution: Number = _f(0.5, "coefficient of restitution k_r", ge=0, le=1)
-    friction: Number = _f(0.0, "Coulomb friction coefficient μ", ge=0, le=100)
+    restitution: Annotated[Number, Tunable()] = _f(
+        0.5, "coefficient of restitution k_r", ge=0, le=1
+    )
+    friction: Annotated[Number, Tunable()] = _f(0.0, "Coulomb friction coefficient μ", ge=0, le=100)
     epsilon: Number = _f(1e-9, "contact distance", "m", ge=0)
     vector_fields = ("point", "normal")
 

@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from motes.viewer.parameters import Param, describe_range, in_range
+
 __all__ = [
     "FRAME_HEADER",
     "MAX_MESSAGE",
@@ -70,9 +72,7 @@ def _point(x: Any, dim: int) -> list[float]:
     return [_finite(c, "point") for c in x]
 
 
-def parse_command(
-    raw: str | bytes, n: int, dim: int, params: dict[str, dict[str, Any]]
-) -> dict[str, Any]:
+def parse_command(raw: str | bytes, n: int, dim: int, params: dict[str, Param]) -> dict[str, Any]:
     """Checks one message from the page and returns the command it holds.
 
     Raises ``CommandError`` with a message for the page when the message is
@@ -129,10 +129,7 @@ def parse_command(
             value = _point(value, dim)
         else:
             value = _finite(value, p["label"])
-            lo, hi = p.get("min"), p.get("max")
-            if (lo is not None and value < lo) or (hi is not None and value > hi):
-                raise CommandError(f"{p['label']} must be in [{lo}, {hi}], got {value:g}")
-            if p.get("positive") and not value > 0:
-                raise CommandError(f"{p['label']} must be > 0, got {value:g}")
+            if not in_range(p, value):
+                raise CommandError(f"{p['label']} must be in {describe_range(p)}, got {value:g}")
         out["key"], out["value"] = key, value
     return out

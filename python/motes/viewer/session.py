@@ -17,9 +17,14 @@ import time
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 
-from motes import _motes
 from motes._errors import MotesError
+from motes._motes import FlowSystem, MouseSpring, ParticleSystem
+from motes.runner import Runner
+from motes.scene import Scene
+from motes.scene import compile as _compile
+from motes.viewer.parameters import Param, scene_params, simulation_params
 from motes.viewer.protocol import CommandError, frame_bytes, topology_bytes
 
 __all__ = ["BakeSession", "LiveSession", "live_session_for_scene"]
@@ -69,15 +74,23 @@ class BakeSession:
 
 
 class LiveSession:
-    """Runs a system on a thread of its own and publishes its frames."""
+    """Runs a system on a thread of its own and publishes its frames.
+
+    The system advances ``1/fps`` s of simulated time per frame through a
+    :class:`~motes.runner.Runner` (``integrator``, ``dt`` in s, rk45's
+    ``rtol``/``atol``), no faster than real time. With a ``scene``, the panel
+    also changes the scene's forces, spring groups and colliders: each change
+    replaces that one engine object (``set_force``, ``set_collider``) and the
+    state goes on.
+    """
 
     mode = "live"
 
     def __init__(
         self,
-        system: Any,
+        system: ParticleSystem | FlowSystem,
         *,
-        scene: Any = None,
+        scene: Scene | None = None,
         title: str = "live",
         fps: float = 60.0,
         integrator: str = "symplectic_euler",
@@ -87,17 +100,24 @@ class LiveSession:
         sets: list[dict[str, Any]] | None = None,
         springs: np.ndarray | None = None,
     ) -> None:
-        self.system = system
+        self.runner = Runner(
+            system,
+            fps=fps,
+            integrator=integrator,
+            dt=dt,
+            rtol=rtol,
+            atol=atol,
+            start=system.time,
+        )
         self.scene = scene
         self.fps = fps
-        self.settings = {"integrator": integrator, "dt": dt, "rtol": rtol, "atol": atol}
         self.dim, self.n = system.dim, system.n
-        self.particles = isinstance(system, _motes.ParticleSystem)
+        self.particles = isinstance(system, ParticleSystem)
         self.initial = self._state()
+        """(positions, velocities or None, time) when the session began; reset returns there."""
         self.lock = threading.Lock()
         self.commands: queue.Queue[dict[str, Any]] = queue.Queue()
         self.running = True
-        self.frame_index = 0
         self.latest = b""
         self.version = 0
         self.listeners: list[tuple[asyncio.AbstractEventLoop, asyncio.Event]] = []
@@ -111,7 +131,9 @@ class LiveSession:
         self.message_count = 0
         self._mouse_point: list[float] = []
         self.ever_connected = threading.Event()
-        self.params = self._parameters()
+        self.params: dict[str, Param] = simulation_params(integrator, dt, particles=self.particles)
+        if scene is not None:
+            self.params.update(scene_params(scene))
         springs = springs if springs is not None else np.zeros((0, 2), dtype=np.int64)
         self.info = {
             "mode": "live",
@@ -131,118 +153,52 @@ class LiveSession:
         self._publish()
         self.thread = threading.Thread(target=self._loop, name="motes-live", daemon=True)
 
+    @property
+    def system(self) -> ParticleSystem | FlowSystem:
+        """The system shown (a reset of a scene replaces it)."""
+        return self.runner.system
+
+    @property
+    def frame_index(self) -> int:
+        """Frames since the start (or the last reset)."""
+        return self.runner.frame
+
     # -- parameters ---------------------------------------------------------
 
-    def _parameters(self) -> dict[str, dict[str, Any]]:
-        out: dict[str, dict[str, Any]] = {}
-
-        def add(key: str, label: str, unit: str, kind: str, value: Any, **kw: Any) -> None:
-            out[key] = {
-                "key": key,
-                "label": label,
-                "unit": unit,
-                "kind": kind,
-                "value": value,
-                **kw,
-            }
-
-        s = self.settings
-        choices = ["euler", "midpoint", "rk4", "rk45"]
-        if self.particles:
-            choices += ["symplectic_euler", "verlet"]
-        add("simulation.integrator", "integrator", "", "choice", s["integrator"], choices=choices)
-        add("simulation.dt", "dt", "s", "number", s["dt"], min=1e-7, max=0.1, positive=True)
-        if self.scene is None:
-            return out
-        m = self.scene.model
-        for i, f in enumerate(m.forces):
-            name = f.name or f.type
-            if f.type == "gravity":
-                g = f.g if f.g is not None else [0.0, -9.80665, 0.0][: self.dim]
-                add(f"forces.{i}.g", f"{name}: g", "m/s²", "vector", g)
-            elif f.type == "drag":
-                add(f"forces.{i}.k", f"{name}: k", "kg/s", "number", f.k, min=0.0, max=1e6)
-            elif f.type in ("attractor", "vortex"):
-                add(
-                    f"forces.{i}.strength",
-                    f"{name}: strength",
-                    "N",
-                    "number",
-                    f.strength,
-                    min=-1e9,
-                    max=1e9,
-                )
-        for i, g in enumerate(m.springs):
-            name = g.name or f"springs {i}"
-            add(
-                f"springs.{i}.stiffness",
-                f"{name}: stiffness",
-                "N/m",
-                "number",
-                g.stiffness,
-                min=0.0,
-                max=1e9,
-                positive=True,
-            )
-            add(
-                f"springs.{i}.damping",
-                f"{name}: damping",
-                "N s/m",
-                "number",
-                g.damping,
-                min=0.0,
-                max=1e9,
-            )
-        for i, c in enumerate(m.colliders):
-            name = c.name or c.type
-            add(
-                f"colliders.{i}.restitution",
-                f"{name}: restitution",
-                "",
-                "number",
-                c.restitution,
-                min=0.0,
-                max=1.0,
-            )
-            add(
-                f"colliders.{i}.friction",
-                f"{name}: friction",
-                "",
-                "number",
-                c.friction,
-                min=0.0,
-                max=100.0,
-            )
-        return out
-
     def _apply_set(self, key: str, value: Any) -> None:
-        head, _, rest = key.partition(".")
+        head, _, field = key.partition(".")
         if head == "simulation":
-            self.settings[rest] = value
+            setattr(self.runner, field, value)
             self.params[key]["value"] = value
             return
-        from motes.scene import Scene
-
-        data = self.scene.model.model_dump(mode="json", exclude_none=True)
-        part, index, field = key.split(".")
-        data[part][int(index)][field] = value
-        scene = Scene.from_dict(data, source=self.scene.source)  # checks it again
-        system = scene.build()
-        x, v, t = self._state()
-        system.positions, system.time = x, t
-        if v is not None:
-            system.velocities = v
-        self.scene, self.system = scene, system
+        scene, system = self.scene, self.system
+        assert scene is not None and isinstance(system, ParticleSystem)
+        kind, index, field = key.split(".")
+        i = int(index)
+        parts = list(getattr(scene.model, kind))
+        old = parts[i]
+        try:
+            new = type(old).model_validate({**old.model_dump(), field: value})
+        except ValidationError as e:
+            raise CommandError(f"{self.params[key]['label']}: {e.errors()[0]['msg']}") from None
+        where = _compile.engine_indices(scene).get((kind, i))
+        if where is not None:
+            if kind == "forces":
+                system.set_force(where, _compile.force(new, self.dim))
+            elif kind == "springs":
+                pairs = scene.spring_groups()[i][0]
+                system.set_force(where, _compile.springs(pairs, new, self.initial[0]))
+            else:
+                system.set_collider(where, _compile.collider(new))
+        parts[i] = new
+        self.scene = scene.with_model(scene.model.model_copy(update={kind: parts}))
         self.params[key]["value"] = value
-        if self.grabbed is not None and self.mouse is not None:
-            self.mouse = None
-            self._grab(self.grabbed, self._mouse_point)
 
     # -- the simulation -------------------------------------------------------
 
     def _state(self) -> tuple[np.ndarray, np.ndarray | None, float]:
         s = self.system
-        return s.positions, (s.velocities if isinstance(s, _motes.ParticleSystem) else None), s.time
+        return s.positions, (s.velocities if isinstance(s, ParticleSystem) else None), s.time
 
     def _publish(self) -> None:
         x, v, t = self._state()
@@ -254,50 +210,50 @@ class LiveSession:
         for loop, event in listeners:
             loop.call_soon_threadsafe(event.set)
 
-    def _advance(self) -> None:
-        s = self.settings
-        if s["integrator"] == "rk45":
-            self.system.advance(1.0 / self.fps, "rk45", rtol=s["rtol"], atol=s["atol"])
-        else:
-            self.system.advance(1.0 / self.fps, s["integrator"], dt=s["dt"])
-        self.frame_index += 1
-
     def _grab(self, particle: int, point: list[float]) -> None:
-        if not self.particles:
+        system = self.system
+        if not isinstance(system, ParticleSystem):
             raise CommandError("a flow system's particles have no mass to pull")
-        m = float(self.system.masses[particle])
-        if not math.isfinite(m):
+        if system.pinned[particle]:
             raise CommandError(f"particle {particle} is pinned")
+        m = float(system.masses[particle])
         omega = 2 * math.pi * 1.5  # rad/s: the particle follows within a fraction of a second
-        spring = _motes.MouseSpring(particle, point, stiffness=m * omega**2, damping=m * omega)
+        spring = MouseSpring(particle, point, stiffness=m * omega**2, damping=m * omega)
         if self.mouse is None:
-            self.mouse = self.system.add_force(spring)
+            self.mouse = system.add_force(spring)
         else:
-            self.system.set_force(self.mouse, spring)
+            system.set_force(self.mouse, spring)
         self.grabbed, self._mouse_point = particle, point
 
-    def _handle(self, c: dict[str, Any]) -> None:
+    def _release(self) -> None:
+        system = self.system
+        if self.mouse is not None and isinstance(system, ParticleSystem):
+            system.remove_force(self.mouse)
+        self.mouse = self.grabbed = None
+
+    def handle(self, c: dict[str, Any]) -> None:
+        """Applies one command (checked by ``parse_command``); the simulation
+        thread calls it between frames. Raises ``CommandError`` (or a
+        ``MotesError``) with a message for the page."""
         kind = c["type"]
         if kind in ("play", "pause"):
             self.running = kind == "play"
             self.notify({"type": "state", "running": self.running})
         elif kind == "step":
             self.running = False
-            self._advance()
+            self.runner.next_frame()
             self._publish()
             self.notify({"type": "state", "running": False})
         elif kind == "reset":
-            if self.mouse is not None:
-                self.system.remove_force(self.mouse)
-                self.mouse = self.grabbed = None
+            self._release()
             if self.scene is not None:
-                self.system = self.scene.build()
+                self.runner.system = self.scene.build()
             else:
                 x, v, t = self.initial
                 self.system.positions, self.system.time = x, t
-                if v is not None:
+                if v is not None and isinstance(self.system, ParticleSystem):
                     self.system.velocities = v
-            self.frame_index = 0
+            self.runner.restart()
             self._publish()
         elif kind == "grab":
             self._grab(c["particle"], c["point"])
@@ -306,9 +262,7 @@ class LiveSession:
                 raise CommandError("drag without a grabbed particle")
             self._grab(self.grabbed, c["point"])
         elif kind == "release":
-            if self.mouse is not None:
-                self.system.remove_force(self.mouse)
-            self.mouse = self.grabbed = None
+            self._release()
         elif kind == "set":
             self._apply_set(c["key"], c["value"])
 
@@ -322,7 +276,7 @@ class LiveSession:
                 c = None
             if c is not None:
                 try:
-                    self._handle(c)
+                    self.handle(c)
                 except (CommandError, MotesError, ValueError) as e:
                     self.notify({"type": "error", "message": str(e)})
                 continue  # take every waiting command before the next frame
@@ -330,7 +284,7 @@ class LiveSession:
                 start, frames = time.perf_counter(), 0
                 continue
             try:
-                self._advance()
+                self.runner.next_frame()
             except MotesError as e:
                 self.running = False
                 self.notify({"type": "error", "message": f"the simulation stopped: {e}"})
@@ -354,6 +308,7 @@ class LiveSession:
             loop.call_soon_threadsafe(event.set)
 
     def command(self, c: dict[str, Any]) -> None:
+        """Queues a checked command for the simulation thread (from any thread)."""
         self.commands.put(c)
 
     def wait_idle(self, timeout: float = 5.0) -> None:
@@ -364,7 +319,8 @@ class LiveSession:
         time.sleep(2.5 / self.fps)
 
 
-def live_session_for_scene(scene: Any) -> LiveSession:
+def live_session_for_scene(scene: Scene) -> LiveSession:
+    """A live session of ``scene``, built afresh, at most 60 frames per second."""
     sim = scene.simulation
     return LiveSession(
         scene.build(),
