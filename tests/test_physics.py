@@ -230,7 +230,7 @@ def test_the_same_run_twice_is_bitwise_identical():
     def run():
         from motes import demo
 
-        ps = demo.build(demo.DefaultScene(spray_particles=300), seed=5)
+        ps = demo.build(seed=5)
         ps.step(1e-3, steps=500)
         ps.step(1e-3, integrator="rk45", steps=20)
         return ps.positions.tobytes() + ps.velocities.tobytes()

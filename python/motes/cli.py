@@ -6,9 +6,16 @@ import argparse
 import math
 import sys
 import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 from motes import _motes
-from motes._errors import InputError, MotesError
+from motes._errors import InputError, MotesError, SceneError
+
+if TYPE_CHECKING:
+    from motes.bakes.reader import Bake
+    from motes.runner import Progress, Runner
+    from motes.scene import Scene
 
 EXIT_OK = 0
 EXIT_FAILED = 1  # the simulation could not go on
@@ -108,24 +115,13 @@ def _parser() -> argparse.ArgumentParser:
     sch.add_argument("--markdown", action="store_true", help="the key reference of docs/scenes.md")
     sch.set_defaults(func=_schema)
 
-    from motes import bench
-
+    # motes.bench is loaded by `motes bench` only: its own parser takes the
+    # arguments (see motes.bench.main), so that the other commands start quickly
     b = sub.add_parser(
         "bench",
         help="benchmark the standard scenes against numpy, Warp and Taichi",
-        description=bench.__doc__.split("\n\n")[0].replace("``", "`"),
+        add_help=False,
     )
-    b.add_argument(
-        "--scenes",
-        default=",".join(bench.SCENES),
-        help=f"comma-separated: {', '.join(bench.SCENES)}",
-    )
-    b.add_argument(
-        "--peers", default=",".join(bench.PEERS), help=f"comma-separated: {', '.join(bench.PEERS)}"
-    )
-    b.add_argument("--repeats", type=int, default=5, help="timed runs per implementation (5)")
-    b.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
-    b.add_argument("--json", action="store_true", help="print JSON instead of the table")
     b.set_defaults(func=_bench)
     return parser
 
@@ -133,13 +129,7 @@ def _parser() -> argparse.ArgumentParser:
 def _bench(args: argparse.Namespace) -> int:
     from motes import bench
 
-    return bench.run(
-        [s for s in args.scenes.split(",") if s],
-        [p for p in args.peers.split(",") if p],
-        args.repeats,
-        args.quick,
-        args.json,
-    )
+    return bench.main(args.bench_args)
 
 
 def _validate(args: argparse.Namespace) -> int:
@@ -207,7 +197,10 @@ def _export(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _progress_bar(disable: bool, total: int, initial: int = 0) -> tuple[object, object]:
+def _progress_bar(
+    disable: bool, total: int, initial: int = 0
+) -> tuple[Any, Callable[[Progress], None]]:
+    """A tqdm bar of frames on stderr, and the function that reports to it."""
     from tqdm import tqdm
 
     bar = tqdm(
@@ -220,31 +213,45 @@ def _progress_bar(disable: bool, total: int, initial: int = 0) -> tuple[object, 
         file=sys.stderr,
     )
 
-    def report(p: object) -> None:
-        from motes.bakes.writer import Progress
-
-        assert isinstance(p, Progress)
+    def report(p: Progress) -> None:
         rate = p.particle_steps / p.wall if p.wall > 0 else 0.0
-        bar.set_postfix_str(f"t={p.time:.3f} s, {rate:.3g} particle-steps/s", refresh=False)
+        first = bar.n == initial  # shown at once; later ones as often as tqdm draws
+        bar.set_postfix_str(f"t={p.time:.3f} s, {rate:.3g} particle-steps/s", refresh=first)
         bar.update(p.frame + 1 - bar.n)
 
     return bar, report
 
 
+def _simulate(scene: Scene, runner: Runner, report: Callable[[Progress], None]) -> None:
+    """Advances ``runner`` through every frame of ``scene`` and on to its
+    ``duration`` (where that falls between frames); nothing is written."""
+    from motes.runner import Progress
+
+    sim = scene.simulation
+    n = scene.n_particles
+    start = time.perf_counter()
+    for k in range(runner.frame + 1, sim.frames):
+        runner.to_frame(k)
+        wall = time.perf_counter() - start
+        report(Progress(k, sim.frames, runner.system.time, runner.steps * n, wall))
+    runner.advance_to(sim.duration)
+
+
 def _run_scene(args: argparse.Namespace) -> int:
-    from motes import bakes as bk
+    from motes import bakes
+    from motes.runner import Runner
     from motes.scene import Scene
 
     if args.resume:
         if args.scene or args.out:
             raise InputError("--resume DIR takes no scene and no --out: the bake holds its scene")
-        existing = bk.open_bake(args.resume, verify=False)
+        existing = bakes.open_bake(args.resume, verify=False)
         total = existing.manifest["frames_planned"]
         print(f"motes run: resuming {args.resume} at frame {len(existing)} of {total}")
         bar, report = _progress_bar(args.no_progress, total, len(existing))
         start = time.perf_counter()
-        with bar:  # type: ignore[attr-defined]
-            result = bk.resume(args.resume, progress=report)
+        with bar:
+            result = bakes.resume(args.resume, progress=report)
         _summary(result, time.perf_counter() - start)
         return EXIT_OK
     for name in ("duration", "dt", "integrator", "seed"):
@@ -254,34 +261,28 @@ def _run_scene(args: argparse.Namespace) -> int:
     sim = scene.simulation
     title = scene.model.title or args.scene
     if args.out is None:
-        system = scene.build()
         print(f"motes run: {title} ({scene.n_particles} particles, no --out: nothing is written)")
+        runner = Runner.for_simulation(scene.build(), sim)
         bar, report = _progress_bar(args.no_progress, sim.frames)
         start = time.perf_counter()
-        with bar:  # type: ignore[attr-defined]
-            for k in range(1, sim.frames):
-                duration = k / sim.fps - system.time
-                if sim.integrator == "rk45":
-                    system.advance(duration, "rk45", rtol=sim.rtol, atol=sim.atol)
-                else:
-                    system.advance(duration, sim.integrator, dt=sim.dt)
-                report(bk.Progress(k, sim.frames, system.time, 0, time.perf_counter() - start))
-        print(f"  simulated {system.time:.3f} s in {time.perf_counter() - start:.3f} s")
+        with bar:
+            _simulate(scene, runner, report)
+        print(
+            f"  simulated {runner.system.time:.3f} s in {time.perf_counter() - start:.3f} s "
+            f"({runner.steps} steps)"
+        )
         return EXIT_OK
-    bk.check_out(args.out, scene, force=args.force)
+    bakes.check_out(args.out, scene, force=args.force)
     print(f"motes run: {title} -> {args.out} ({sim.frames} frames, {scene.n_particles} particles)")
     bar, report = _progress_bar(args.no_progress, sim.frames)
     start = time.perf_counter()
-    with bar:  # type: ignore[attr-defined]
-        result = bk.bake(scene, args.out, force=args.force, progress=report)
+    with bar:
+        result = bakes.bake(scene, args.out, force=args.force, progress=report)
     _summary(result, time.perf_counter() - start)
     return EXIT_OK
 
 
-def _summary(result: object, wall: float) -> None:
-    from motes.bakes.reader import Bake
-
-    assert isinstance(result, Bake)
+def _summary(result: Bake, wall: float) -> None:
     print(
         f"  wrote {len(result)} frames to {result.path} (t = {result.times[-1]:.3f} s) "
         f"in {wall:.2f} s; open it with motes.open_bake({str(result.path)!r})"
@@ -293,28 +294,41 @@ def _run(args: argparse.Namespace) -> int:
         if args.out and not args.scene:
             raise InputError("--out needs a scene file: motes run SCENE --out DIR")
         return _run_scene(args)
-    from dataclasses import replace
+    return _run_default(args)
 
-    from tqdm import tqdm
 
+def _run_default(args: argparse.Namespace) -> int:
+    """``motes run`` without a scene: the default scene (``motes.demo``), its
+    settings replaced by --duration, --dt, --integrator and --seed, and a summary."""
     from motes import demo
+    from motes.runner import Runner
 
-    scene = demo.DefaultScene()
-    overrides = {k: getattr(args, k) for k in ("duration", "dt", "integrator")}
-    scene = replace(scene, **{k: v for k, v in overrides.items() if v is not None})
     for name in ("duration", "dt"):
-        value = getattr(scene, name)
-        if not (math.isfinite(value) and value > 0):
+        value = getattr(args, name)
+        if value is not None and not (math.isfinite(value) and value > 0):
             raise InputError(f"--{name} must be a positive number of seconds, got {value}")
-    if scene.integrator not in _motes.INTEGRATORS:
+    if args.integrator is not None and args.integrator not in _motes.INTEGRATORS:
         raise InputError(
-            f"unknown integrator {scene.integrator!r}; valid integrators are: "
+            f"unknown integrator {args.integrator!r}; valid integrators are: "
             + ", ".join(_motes.INTEGRATORS)
         )
-
-    ps = demo.build(scene, seed=args.seed if args.seed is not None else 0)
-    steps = max(1, round(scene.duration / scene.dt))
-    chunk = max(1, steps // 200)
+    settings = {k: getattr(args, k) for k in ("duration", "dt", "integrator", "seed")}
+    try:
+        scene = demo.load(**settings)
+    except SceneError as e:
+        # a setting of the command line that the scene format refuses: name the option
+        raise InputError(
+            "; ".join(
+                f"--{p.path.removeprefix('simulation.')} {p.message}"
+                if settings.get(p.path.removeprefix("simulation.")) is not None
+                else str(p)
+                for p in e.problems
+            )
+        ) from None
+    sim = scene.simulation
+    ps = scene.build()
+    assert isinstance(ps, _motes.ParticleSystem)
+    runner = Runner.for_simulation(ps, sim)
     e0 = ps.energy()
     pinned = int(ps.pinned.sum())
 
@@ -323,32 +337,25 @@ def _run(args: argparse.Namespace) -> int:
         "hanging spring chain"
     )
     start = time.perf_counter()
-    done = 0
     interrupted = False
-    with tqdm(
-        total=steps,
-        unit="step",
-        disable=args.no_progress,
-        leave=False,
-        dynamic_ncols=True,
-        file=sys.stderr,
-    ) as bar:
+    bar, report = _progress_bar(args.no_progress, sim.frames)
+    with bar:
         try:
-            while done < steps:
-                k = min(chunk, steps - done)
-                ps.step(scene.dt, integrator=scene.integrator, steps=k)
-                done += k
-                bar.update(k)
-                bar.set_postfix_str(f"t={ps.time:.3f} s", refresh=False)
+            _simulate(scene, runner, report)
         except KeyboardInterrupt:
             interrupted = True
     wall = time.perf_counter() - start
     e1 = ps.energy()
 
+    if sim.integrator == "rk45":
+        solver = f"rk45, rtol = {sim.rtol:g}, atol = {sim.atol:g}"
+    else:
+        solver = f"{sim.integrator}, dt = {sim.dt:g} s"
+    done = runner.steps
     rows = [
         ("particles", f"{ps.n} ({pinned} pinned)"),
         ("springs", f"{ps.n_springs}"),
-        ("integrator", f"{scene.integrator}, dt = {scene.dt:g} s"),
+        ("integrator", solver),
         ("steps", f"{done}" + (" (interrupted)" if interrupted else "")),
         ("simulated time", f"{ps.time:.3f} s"),
         ("wall time", f"{wall:.3f} s ({done / wall if wall > 0 else float('inf'):.3g} steps/s)"),
@@ -363,7 +370,11 @@ def _run(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``motes`` command; returns the exit code."""
     parser = _parser()
-    args = parser.parse_args(argv)
+    args, rest = parser.parse_known_args(argv)
+    if args.command == "bench":
+        args.bench_args = rest  # parsed by motes.bench.main
+    elif rest:
+        parser.error(f"unrecognized arguments: {' '.join(rest)}")
     if args.command is None:
         parser.print_help()
         return EXIT_USAGE

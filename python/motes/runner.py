@@ -29,7 +29,22 @@ from motes._motes import FlowSystem, ParticleSystem
 if TYPE_CHECKING:
     from motes.scene.models import Simulation
 
-__all__ = ["Runner"]
+__all__ = ["Progress", "Runner"]
+
+
+@dataclass
+class Progress:
+    """What a run reports after each frame (to a progress bar)."""
+
+    frame: int
+    frames: int
+    """Frames in the whole run."""
+    time: float
+    """Simulated time (s)."""
+    particle_steps: int
+    """Steps so far times the number of particles."""
+    wall: float
+    """Wall-clock time since the run began (s)."""
 
 
 @dataclass

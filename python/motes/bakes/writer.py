@@ -16,7 +16,6 @@ import shutil
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +33,7 @@ from motes.bakes.format import (
     write_json_atomic,
 )
 from motes.bakes.reader import Bake, open_bake
-from motes.runner import Runner
+from motes.runner import Progress, Runner
 from motes.scene import Scene
 
 __all__ = ["Progress", "bake", "check_out", "resume"]
@@ -163,17 +162,6 @@ def _check_space(out: Path, scene: Scene, frames: int) -> None:
             f"{out}: the bake needs about {human_bytes(need)} ({frames} frames of "
             f"{human_bytes(_bytes_per_frame(scene))}); the disk has {human_bytes(free)} free"
         )
-
-
-@dataclass
-class Progress:
-    """What a bake reports after each frame (to a progress bar)."""
-
-    frame: int
-    frames: int
-    time: float
-    particle_steps: int
-    wall: float
 
 
 def _run(

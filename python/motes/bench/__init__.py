@@ -423,21 +423,31 @@ def table(rows, info) -> str:
     return "\n".join(lines)
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """``motes bench [--scenes ...] [--peers ...] [--repeats N] [--quick] [--json]``."""
     import argparse
 
-    parser = argparse.ArgumentParser(prog="motes bench", description=__doc__.split("\n\n")[0])
-    parser.add_argument(
-        "--scenes", default=",".join(SCENES), help=f"comma-separated, from {', '.join(SCENES)}"
+    parser = argparse.ArgumentParser(
+        prog="motes bench",
+        description=(__doc__ or "").split("\n\n")[0].replace("``", "`"),
     )
     parser.add_argument(
-        "--peers", default=",".join(PEERS), help=f"comma-separated, from {', '.join(PEERS)}"
+        "--scenes", default=",".join(SCENES), help=f"comma-separated: {', '.join(SCENES)}"
+    )
+    parser.add_argument(
+        "--peers", default=",".join(PEERS), help=f"comma-separated: {', '.join(PEERS)}"
     )
     parser.add_argument("--repeats", type=int, default=5, help="timed runs per implementation (5)")
     parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
     parser.add_argument("--json", action="store_true", help="print JSON instead of the table")
     args = parser.parse_args(argv)
-    return run(args.scenes.split(","), args.peers.split(","), args.repeats, args.quick, args.json)
+    return run(
+        [s for s in args.scenes.split(",") if s],
+        [p for p in args.peers.split(",") if p],
+        args.repeats,
+        args.quick,
+        args.json,
+    )
 
 
 def run(scene_names, peer_names, repeats, quick, as_json) -> int:
