@@ -24,9 +24,10 @@ step "Web: the viewer's page from this tree (type checks, build), its unit tests
 step "Python: rebuild the extension from this tree"
 .venv/bin/pip install --quiet --editable ".[test]"
 
-step "Python: lints, and the stubs against the compiled module"
+step "Python: lints, types (mypy --strict, configured in pyproject.toml), the stubs against the compiled module"
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
+.venv/bin/mypy
 .venv/bin/python -m mypy.stubtest motes._motes --ignore-disjoint-bases
 
 step "Python: tests"

@@ -20,8 +20,8 @@ from __future__ import annotations
 import base64
 import os
 import shutil
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -282,7 +282,7 @@ def export(
                 "USD export needs Pixar's usd-core: pip install 'motes[usd]' (or pip install usd-core)"
             ) from None
     _prepare(path, force, folder=fmt in ("vtk", "ply"))
-    writers: dict[str, Any] = {
+    writers: dict[str, Callable[[Bake, Path], Path]] = {
         "vtk": _export_vtk,
         "ply": _export_ply,
         "csv": _export_csv,

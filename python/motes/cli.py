@@ -379,7 +379,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return EXIT_USAGE
     try:
-        return args.func(args)
+        func: Callable[[argparse.Namespace], int] = args.func
+        return func(args)
     except InputError as e:
         print(f"motes: error: {e}", file=sys.stderr)
         return EXIT_USAGE

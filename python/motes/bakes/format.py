@@ -25,7 +25,7 @@ import hashlib
 import json
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 import numpy as np
 
@@ -63,10 +63,10 @@ def frame_dir(index: int) -> str:
 class _HashingFile:
     """A write-only file that hashes what passes through it."""
 
-    def __init__(self, f: Any) -> None:
+    def __init__(self, f: BinaryIO) -> None:
         self.f, self.sha = f, hashlib.sha256()
 
-    def write(self, data: Any) -> int:
+    def write(self, data: bytes | memoryview) -> int:
         self.sha.update(data)
         return self.f.write(data)
 
@@ -79,7 +79,7 @@ def save_array(path: Path, array: np.ndarray) -> dict[str, Any]:
         h = _HashingFile(f)
         header = np.lib.format.header_data_from_array_1_0(array)
         np.lib.format.write_array_header_1_0(h, header)
-        h.write(memoryview(array.reshape(-1)).cast("B") if array.size else b"")
+        h.write(array.reshape(-1).data.cast("B") if array.size else b"")
     return {
         "file": path.name,
         "sha256": h.sha.hexdigest(),

@@ -34,7 +34,10 @@ class Frame:
         info = self.record["files"].get(name)
         if info is None:
             return None
-        return np.load(self.bake.path / frame_dir(self.index) / info["file"], mmap_mode="r")
+        array: np.ndarray = np.load(
+            self.bake.path / frame_dir(self.index) / info["file"], mmap_mode="r"
+        )
+        return array
 
     @property
     def positions(self) -> np.ndarray:
@@ -110,12 +113,14 @@ class Bake:
     @property
     def springs(self) -> np.ndarray:
         """(m, 2) particle index pairs of the springs."""
-        return np.load(self.path / "static" / "springs.npy")
+        springs: np.ndarray = np.load(self.path / "static" / "springs.npy")
+        return springs
 
     @property
     def masses(self) -> np.ndarray:
         """(n,) masses (kg); pinned particles have inf."""
-        return np.load(self.path / "static" / "masses.npy")
+        masses: np.ndarray = np.load(self.path / "static" / "masses.npy")
+        return masses
 
     @property
     def scene(self) -> Scene:

@@ -23,6 +23,7 @@ import numpy as np
 
 from motes import _motes
 from motes._errors import BakeError
+from motes._motes import FlowSystem, ParticleSystem
 from motes._sizes import human_bytes
 from motes.bakes.format import (
     MANIFEST,
@@ -95,7 +96,7 @@ class _Writer:
             raise self.error
 
 
-def _state(system: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+def _state(system: ParticleSystem | FlowSystem) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     arrays = {"positions": system.positions}
     if isinstance(system, _motes.ParticleSystem):
         arrays["velocities"] = system.velocities
@@ -168,7 +169,7 @@ def _run(
     scene: Scene,
     out: Path,
     manifest: dict[str, Any],
-    system: Any,
+    system: ParticleSystem | FlowSystem,
     first: int,
     records: list[dict[str, Any]],
     progress: Callable[[Progress], None] | None,
@@ -255,7 +256,7 @@ def _start(
     scene: Scene,
     out: Path,
     manifest: dict[str, Any],
-    system: Any,
+    system: ParticleSystem | FlowSystem,
     progress: Callable[[Progress], None] | None,
 ) -> None:
     """Writes the static files and every frame, from frame 0."""
@@ -310,7 +311,7 @@ def resume(
     if records:  # else killed before frame 0: start from the scene
         last = existing[len(records) - 1]
         system.positions = np.array(last.positions)
-        if last.velocities is not None:
+        if last.velocities is not None and isinstance(system, ParticleSystem):
             system.velocities = np.array(last.velocities)
         system.time = last.time
         system.rk45_step = last.record["solver"].get("rk45_step")

@@ -18,13 +18,23 @@ import platform
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from motes.bench import peer_motes, peer_numpy, peer_taichi, peer_warp, scenes
+from motes.bench.scenes import Case
 
-PEERS = {m.name: m for m in (peer_motes, peer_numpy, peer_warp, peer_taichi)}
+if TYPE_CHECKING:
+    from motes._motes import ParticleSystem
+
+Log = Callable[[str], None]
+
+PEERS: dict[str, ModuleType] = {m.name: m for m in (peer_motes, peer_numpy, peer_warp, peer_taichi)}
 SCENES = ("rain", "cloth", "chain_rk4", "nbody", "nbody_bh", "rk45_vs_scipy", "scaling")
 
 
@@ -35,21 +45,23 @@ class Row:
     scene: str
     precision: str
     unit: str
-    results: dict = field(default_factory=dict)  # peer -> {median, runs, warmup_s}
-    notes: list = field(default_factory=list)
+    results: dict[str, dict[str, Any]] = field(
+        default_factory=dict
+    )  # peer -> {median, runs, warmup_s}
+    notes: list[str] = field(default_factory=list)
     check: str = ""
-    extra: dict = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
 
-    def ratio(self):
+    def ratio(self) -> float | None:
         """motes / best peer, or None."""
         mine = self.results.get("motes", {}).get("median")
         others = [r["median"] for k, r in self.results.items() if k != "motes" and "median" in r]
         if mine is None or not others:
             return None
-        return mine / max(others)
+        return float(mine / max(others))
 
 
-def cases(scene: str, quick: bool):
+def cases(scene: str, quick: bool) -> list[Case]:
     """The cases of a scene; ``quick`` shrinks them for tests."""
     if scene == "rain":
         n, steps = (20_000, 20) if quick else (1_000_000, 200)
@@ -65,7 +77,7 @@ def cases(scene: str, quick: bool):
     return []
 
 
-def compare(case, final: dict) -> str:
+def compare(case: Case, final: dict[str, np.ndarray]) -> str:
     """Checks that every implementation ended where motes did."""
     ref = final.get("motes")
     if ref is None:
@@ -82,7 +94,7 @@ def compare(case, final: dict) -> str:
     return "same state" if not bad else "; ".join(bad)
 
 
-def _worker(peer_name: str, case, conn) -> None:
+def _worker(peer_name: str, case: Case, conn: Connection) -> None:
     """One implementation in a process of its own: builds, then runs on demand.
 
     Each peer gets its own process so that none inherits another's heap,
@@ -116,7 +128,7 @@ def _worker(peer_name: str, case, conn) -> None:
         conn.send(("error", f"{type(e).__name__}: {e}"))
 
 
-def bench_case(case, peers, repeats, log) -> Row:
+def bench_case(case: Case, peers: list[str], repeats: int, log: Log) -> Row:
     import multiprocessing as mp
 
     row = Row(case.scene, "f32" if case.dtype == "float32" else "f64", case.unit)
@@ -169,7 +181,7 @@ def bench_case(case, peers, repeats, log) -> Row:
     return row
 
 
-def rk45_vs_scipy(quick: bool, log) -> Row:
+def rk45_vs_scipy(quick: bool, log: Log) -> Row:
     """motes' rk45 against scipy.integrate.solve_ivp(RK45) at equal final error."""
     row = Row("rk45_vs_scipy", "f64", "s (wall) at equal error")
     try:
@@ -185,7 +197,7 @@ def rk45_vs_scipy(quick: bool, log) -> Row:
     t_end = 0.2 if quick else 2.0
     n = case.n
 
-    def build():
+    def build() -> ParticleSystem:
         ps = motes.ParticleSystem(dim=3)
         ps.add_particles(a["x"], a["v"], masses=p["mass"])
         ps.pin(a["pinned"])
@@ -204,7 +216,7 @@ def rk45_vs_scipy(quick: bool, log) -> Row:
     rest = np.full(len(a["pairs"]), p["rest"])
     g = np.asarray(p["g"])
 
-    def rhs(t, y):
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
         x, v = y[: 3 * n].reshape(n, 3), y[3 * n :].reshape(n, 3)
         f = peer_numpy.spring_forces(x, v, a["pairs"], rest, p["ks"], p["kd"], n) + p["mass"] * g
         return np.concatenate([v.ravel(), (f * w).ravel()])
@@ -279,7 +291,7 @@ print(statistics.median(rates), held)
 """
 
 
-def scaling(quick: bool, repeats: int, log) -> Row:
+def scaling(quick: bool, repeats: int, log: Log) -> Row:
     """rain from 1e4 to 1e7 particles in motes: throughput and memory held."""
     import subprocess
 
@@ -303,7 +315,7 @@ def scaling(quick: bool, repeats: int, log) -> Row:
     return row
 
 
-def nbody_bh(quick: bool, log) -> Row:
+def nbody_bh(quick: bool, log: Log) -> Row:
     """Barnes–Hut (θ = 0.5) against all pairs in motes: time per force
     evaluation as n grows."""
     import motes
@@ -332,7 +344,7 @@ def nbody_bh(quick: bool, log) -> Row:
     return row
 
 
-def machine() -> dict:
+def machine() -> dict[str, Any]:
     import motes
 
     info = {
@@ -362,7 +374,7 @@ def fmt(x: float) -> str:
     return f"{x:.3g}" if x < 1e4 else f"{x:.2e}"
 
 
-def table(rows, info) -> str:
+def table(rows: list[Row], info: dict[str, Any]) -> str:
     peers = [p for p in PEERS if any(p in r.results for r in rows)]
     lines = [
         "machine: "
@@ -450,7 +462,11 @@ def main(argv: list[str] | None = None) -> int:
     )
 
 
-def run(scene_names, peer_names, repeats, quick, as_json) -> int:
+def run(
+    scene_names: list[str], peer_names: list[str], repeats: int, quick: bool, as_json: bool
+) -> int:
+    """Runs the scenes ``scene_names`` in motes and ``peer_names``; prints the
+    table (or JSON); 1 when an implementation ended elsewhere than motes."""
     from motes._errors import InputError
 
     unknown = [s for s in scene_names if s not in SCENES] + [
@@ -465,7 +481,7 @@ def run(scene_names, peer_names, repeats, quick, as_json) -> int:
     if "motes" not in peer_names:
         peer_names = ["motes", *peer_names]
 
-    def log(msg):
+    def log(msg: str) -> None:
         print(msg, file=sys.stderr, flush=True)
 
     with contextlib.redirect_stdout(sys.stderr):  # taichi prints a banner on import

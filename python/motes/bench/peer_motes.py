@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import motes
+from motes.bench.scenes import Case
 
 name = "motes"
 
@@ -17,19 +18,21 @@ def version() -> str:
     return motes.__version__
 
 
-def supports(case) -> bool:
+def supports(case: Case) -> bool:
     return case.scene in ("rain", "cloth", "chain_rk4", "nbody")
 
 
 class Runner:
-    def __init__(self, case):
+    """The case in motes: built by :meth:`reset`, advanced by :meth:`run`."""
+
+    def __init__(self, case: Case) -> None:
         self.case = case
         self.reset()
         # warm-up: one step (sizes scratch buffers, wakes the thread pool)
         self.run(steps=1)
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         c, p, a = self.case, self.case.params, self.case.arrays
         ps = motes.ParticleSystem(dim=3, dtype=c.dtype)
         ps.add_particles(a["x"], a["v"], masses=p["mass"])
@@ -62,10 +65,11 @@ class Runner:
             ps.add_force(motes.Gravity(g=p["g"]))
         self.ps = ps
 
-    def run(self, steps=None):
+    def run(self, steps: int | None = None) -> None:
         c = self.case
         integrator = {"chain_rk4": "rk4", "nbody": "verlet"}.get(c.scene, "symplectic_euler")
         self.ps.step(c.dt, integrator=integrator, steps=c.steps if steps is None else steps)
 
     def positions(self) -> np.ndarray:
-        return self.ps.positions.astype(np.float64)
+        x: np.ndarray = self.ps.positions.astype(np.float64)
+        return x

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from motes.bench.scenes import ground_response
+from motes.bench.scenes import Case, ground_response
 
 name = "numpy"
 
@@ -17,11 +17,13 @@ def version() -> str:
     return np.__version__
 
 
-def supports(case) -> bool:
+def supports(case: Case) -> bool:
     return case.scene in ("rain", "cloth", "chain_rk4", "nbody")
 
 
-def nbody_accelerations(x, m, G, eps, block=256):
+def nbody_accelerations(
+    x: np.ndarray, m: np.ndarray, G: float, eps: float, block: int = 256
+) -> np.ndarray:
     """All-pairs gravity, in blocks of targets to bound the memory."""
     a = np.empty_like(x)
     for s in range(0, len(x), block):
@@ -32,7 +34,15 @@ def nbody_accelerations(x, m, G, eps, block=256):
     return a
 
 
-def spring_forces(x, v, pairs, rest, ks, kd, n):
+def spring_forces(
+    x: np.ndarray,
+    v: np.ndarray,
+    pairs: np.ndarray,
+    rest: np.ndarray,
+    ks: float,
+    kd: float,
+    n: int,
+) -> np.ndarray:
     """Witkin's damped springs, summed per particle with bincount."""
     a, b = pairs[:, 0], pairs[:, 1]
     dx = x[a] - x[b]
@@ -44,23 +54,26 @@ def spring_forces(x, v, pairs, rest, ks, kd, n):
     f = np.empty_like(x)
     for c in range(3):
         f[:, c] = np.bincount(a, fa[:, c], minlength=n) - np.bincount(b, fa[:, c], minlength=n)
-    return f.astype(x.dtype, copy=False)
+    out: np.ndarray = f.astype(x.dtype, copy=False)
+    return out
 
 
 class Runner:
-    def __init__(self, case):
+    """The case in numpy, whole-array expressions per step."""
+
+    def __init__(self, case: Case) -> None:
         self.case = case
         self.dtype = np.dtype(case.dtype)
         self.reset()
         self.run(steps=1)
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         a = self.case.arrays
         self.x = a["x"].astype(self.dtype)
         self.v = a["v"].astype(self.dtype)
 
-    def run(self, steps=None):
+    def run(self, steps: int | None = None) -> None:
         c, p, a = self.case, self.case.params, self.case.arrays
         steps = c.steps if steps is None else steps
         t = self.dtype.type
@@ -104,7 +117,7 @@ class Runner:
             w[a["pinned"]] = 0
             ks, kd = p["ks"], p["kd"]
 
-            def deriv(x, v):
+            def deriv(x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                 f = spring_forces(x, v, pairs, rest, ks, kd, n) + m * g
                 return v, f * w
 
@@ -118,4 +131,5 @@ class Runner:
             self.x, self.v = x, v
 
     def positions(self) -> np.ndarray:
-        return self.x.astype(np.float64)
+        x: np.ndarray = self.x.astype(np.float64)
+        return x

@@ -7,11 +7,15 @@ launch cost. Kernels are made per float type, since Taichi types scalar
 arguments statically.
 """
 
+from typing import Any
+
 import numpy as np
+
+from motes.bench.scenes import Case
 
 name = "taichi"
 _ti = None
-_kernels: dict = {}
+_kernels: dict[Any, Any] = {}
 
 
 def _taichi(dtype: str = "float32"):
@@ -45,7 +49,7 @@ def version() -> str:
     return ".".join(map(str, taichi.__version__))
 
 
-def supports(case) -> bool:
+def supports(case: Case) -> bool:
     return case.scene in ("rain", "cloth", "chain_rk4", "nbody")
 
 
@@ -235,7 +239,7 @@ def kernels(real):
 
 
 class Runner:
-    def __init__(self, case):
+    def __init__(self, case: Case) -> None:
         ti = _taichi(case.dtype)
         self.case = case
         self.real = ti.f64 if case.dtype == "float64" else ti.f32
@@ -245,7 +249,7 @@ class Runner:
         self.run(steps=1)  # compiles (warm-up)
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         c, a, p = self.case, self.case.arrays, self.case.params
         self.x = np.array(a["x"], dtype=self.np, order="C")  # a copy: kernels write into it
         self.v = np.array(a["v"], dtype=self.np, order="C")
@@ -259,7 +263,7 @@ class Runner:
                 self.rest = np.ascontiguousarray(a["rest"], dtype=self.np)
             self.scratch = [np.zeros_like(self.x) for _ in range(6)]
 
-    def run(self, steps=None):
+    def run(self, steps: int | None = None) -> None:
         c, p, k = self.case, self.case.params, self.k
         steps = c.steps if steps is None else steps
         gy = p["g"][1]

@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from motes.bench.scenes import Case
+
 name = "warp"
 _wp = None
 
@@ -39,14 +41,14 @@ def available() -> tuple[bool, str]:
 def version() -> str:
     import warp
 
-    return warp.__version__
+    return str(warp.__version__)
 
 
-def supports(case) -> bool:
+def supports(case: Case) -> bool:
     return case.scene in ("rain", "cloth", "chain_rk4", "nbody")
 
 
-K = {}
+K: dict[str, Any] = {}
 
 
 def _define(wp):
@@ -203,7 +205,9 @@ def _define(wp):
 
 
 class Runner:
-    def __init__(self, case):
+    _cmds: list[Any]  # the recorded launches of one RK4 step
+
+    def __init__(self, case: Case) -> None:
         wp = _warp()
         self.wp = wp
         self.case = case
@@ -218,7 +222,7 @@ class Runner:
     def arr(self, a, dtype=None):
         return self.wp.array(a.astype(self.np), dtype=dtype or self.vec, device="cpu")
 
-    def reset(self):
+    def reset(self) -> None:
         a = self.case.arrays
         self.x = self.arr(a["x"])
         self.v = self.arr(a["v"])
@@ -237,7 +241,7 @@ class Runner:
                 rest = np.full(len(a["pairs"]), p["rest"])
             self.rest = self.arr(rest, self.real)
 
-    def run(self, steps=None):
+    def run(self, steps: int | None = None) -> None:
         wp, c, p = self.wp, self.case, self.case.params
         steps = c.steps if steps is None else steps
         R, V = self.real, self.vec
@@ -346,4 +350,5 @@ class Runner:
         return cmds
 
     def positions(self) -> np.ndarray:
-        return self.x.numpy().astype(np.float64)
+        x: np.ndarray = self.x.numpy().astype(np.float64)
+        return x

@@ -8,6 +8,7 @@ must implement is written next to each scene (SI units).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -23,8 +24,8 @@ class Case:
     n: int  # particles
     steps: int
     dt: float
-    params: dict = field(default_factory=dict)
-    arrays: dict = field(default_factory=dict)  # initial state, float64
+    params: dict[str, Any] = field(default_factory=dict)
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)  # initial state, float64
     unit: str = "particle-steps/s"  # what the throughput counts
     work: float = 0.0  # units per run
     tolerance: float = 0.0  # final-state agreement, metres
@@ -131,7 +132,9 @@ def chain(n: int = 64, steps: int = 20_000) -> Case:
     )
 
 
-def ground_response(x, v, f_over_m, dt, restitution):
+def ground_response(
+    x: np.ndarray, v: np.ndarray, f_over_m: np.ndarray, dt: float, restitution: float
+) -> None:
     """motes' ground-plane response (normal +y, point 0, friction 0), numpy.
 
     The reference every peer implements: a particle within ε of the plane
@@ -152,7 +155,7 @@ def ground_response(x, v, f_over_m, dt, restitution):
     x[:, 1] = np.where(d < 0, 0.0, d)
 
 
-def unit_ball(n: int, rng) -> np.ndarray:
+def unit_ball(n: int, rng: np.random.Generator) -> np.ndarray:
     """``n`` points uniform in the unit ball (rejection from the cube)."""
     out = np.empty((0, 3))
     while len(out) < n:

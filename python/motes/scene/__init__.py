@@ -34,6 +34,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from motes._errors import SceneError
+from motes._motes import FlowSystem, ParticleSystem
 from motes.scene import compile as _compile
 from motes.scene import document
 from motes.scene.checks import check, valid_parts
@@ -128,7 +129,7 @@ class Scene:
         """The scene as given (TOML or JSON text)."""
         self.format = fmt
         self.source = source
-        self._groups: list[tuple[np.ndarray, Any]] | None = None
+        self._groups: list[tuple[np.ndarray, SpringGroup]] | None = None
 
     # -- loading -----------------------------------------------------------
 
@@ -228,7 +229,7 @@ class Scene:
 
     # -- building ----------------------------------------------------------
 
-    def build(self) -> Any:
+    def build(self) -> ParticleSystem | FlowSystem:
         """A ready system: a ``ParticleSystem`` (or a ``FlowSystem`` for
         ``system = "flow"``) at t = 0, the same bit for bit for the same scene."""
         return _compile.build(self)
@@ -239,7 +240,7 @@ class Scene:
         pairs = [p for p, _ in self.spring_groups()]
         return np.concatenate(pairs) if pairs else np.zeros((0, 2), dtype=np.int64)
 
-    def spring_groups(self) -> list[tuple[np.ndarray, Any]]:
+    def spring_groups(self) -> list[tuple[np.ndarray, SpringGroup]]:
         """(global index pairs, group) of each spring group, made once (the
         scene does not change; do not modify the arrays)."""
         if self._groups is None:

@@ -227,7 +227,7 @@ def check(model: Any, doc: Document, out: Problems) -> None:
         out.add(("simulation", "fps"), f"{sim.frames:,} frames is too many (at most 10,000,000)")
 
 
-_ADAPTERS = {
+_ADAPTERS: dict[str, TypeAdapter[Any]] = {
     "particles": TypeAdapter(models.ParticleSet),
     "springs": TypeAdapter(models.SpringGroup),
     "pins": TypeAdapter(models.Pin),

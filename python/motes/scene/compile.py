@@ -18,6 +18,9 @@ from motes.scene import models
 if TYPE_CHECKING:
     from motes.scene import Scene
 
+System = _motes.ParticleSystem | _motes.FlowSystem
+EngineForce = _motes.Gravity | _motes.Drag | _motes.Attractor | _motes.Vortex | _motes.NBodyGravity
+
 STANDARD_GRAVITY = 9.80665  # m/s²
 
 
@@ -49,7 +52,8 @@ def _unit_ball(
             r = np.sqrt(np.maximum(0.0, 1 - z * z))
             return np.stack([r * np.cos(a), z, r * np.sin(a)], axis=1)
         d = rng.normal(size=(n, k))
-        return d / np.linalg.norm(d, axis=1, keepdims=True)
+        out: np.ndarray = d / np.linalg.norm(d, axis=1, keepdims=True)
+        return out
     if placement == "jittered":
         m = max(1, math.ceil((n / (math.pi / 4 if k == 2 else math.pi / 6)) ** (1 / k)))
         while True:
@@ -59,13 +63,14 @@ def _unit_ball(
                 break
             m += 1
         chosen = np.sort(rng.choice(len(inside), size=n, replace=False))
-        return inside[chosen] + (rng.random((n, k)) - 0.5) * (2 / m)
+        out = inside[chosen] + (rng.random((n, k)) - 0.5) * (2 / m)
+        return out
     d = rng.normal(size=(n, k))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     return d * rng.random((n, 1)) ** (1 / k)
 
 
-def _positions(s: Any, dim: int, rng: np.random.Generator) -> np.ndarray:
+def _positions(s: models.ParticleSet, dim: int, rng: np.random.Generator) -> np.ndarray:
     n = s.size(dim)
     if isinstance(s, models.PointsSet):
         return np.asarray(s.positions, dtype=np.float64)
@@ -82,11 +87,13 @@ def _positions(s: Any, dim: int, rng: np.random.Generator) -> np.ndarray:
     if isinstance(s, models.LineSet):
         t = np.linspace(0.0, 1.0, n)[:, None]
         a, b = np.asarray(s.start), np.asarray(s.end)
-        return a + t * (b - a)
+        out: np.ndarray = a + t * (b - a)
+        return out
     if isinstance(s, models.BoxSet):
         lo, hi = np.asarray(s.min), np.asarray(s.max)
         if s.placement == "random":
-            return lo + (hi - lo) * rng.random((n, dim))
+            out = lo + (hi - lo) * rng.random((n, dim))
+            return out
         m = max(1, math.ceil(n ** (1 / dim) - 1e-9))
         while m**dim < n:
             m += 1
@@ -96,13 +103,15 @@ def _positions(s: Any, dim: int, rng: np.random.Generator) -> np.ndarray:
             coords.append(cells % m)
             cells = cells // m
         u = (np.stack(coords, axis=1) + rng.random((n, dim))) / m
-        return lo + (hi - lo) * u
+        out = lo + (hi - lo) * u
+        return out
     if isinstance(s, models.BallSet):
         center = np.asarray(s.center)
         if dim == 3 and s.shape == "disk":
             p = _unit_ball(2, n, rng, s.placement, s.surface) * s.radius
             e1, e2 = _plane_basis(_vec(s.normal, 3) if s.normal else np.array([0.0, 1.0, 0.0]))
-            return center + p[:, :1] * e1 + p[:, 1:] * e2
+            out = center + p[:, :1] * e1 + p[:, 1:] * e2
+            return out
         return center + _unit_ball(dim, n, rng, s.placement, s.surface) * s.radius
     raise AssertionError(f"unknown set {type(s).__name__}")
 
@@ -165,7 +174,7 @@ def _grid_pairs(counts: list[int], g: models.GridSprings) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros((0, 2), dtype=np.int64)
 
 
-def spring_groups(scene: Scene) -> list[tuple[np.ndarray, Any]]:
+def spring_groups(scene: Scene) -> list[tuple[np.ndarray, models.SpringGroup]]:
     """(global index pairs, group) of each spring group."""
     layout = {s.name: s for s in scene.layout()}
     sets = {s.name: s for s in scene.model.particles}
@@ -190,7 +199,7 @@ def spring_groups(scene: Scene) -> list[tuple[np.ndarray, Any]]:
     return out
 
 
-def force(f: Any, dim: int) -> Any:
+def force(f: models.Force, dim: int) -> EngineForce:
     """The engine's force object for a ``[[forces]]`` part."""
     if isinstance(f, models.GravityForce):
         g = f.g if f.g is not None else [0.0, -STANDARD_GRAVITY, 0.0][:dim]
@@ -206,7 +215,9 @@ def force(f: Any, dim: int) -> Any:
     raise AssertionError(f"unknown force {type(f).__name__}")
 
 
-def springs(pairs: np.ndarray, group: Any, positions: np.ndarray | None = None) -> _motes.Springs:
+def springs(
+    pairs: np.ndarray, group: models.SpringGroup, positions: np.ndarray | None = None
+) -> _motes.Springs:
     """The engine's ``Springs`` for a spring group's ``pairs``. Where the
     group gives no ``rest_length``, the rest lengths are the distances in
     ``positions`` (m), or, without them, those when the springs are added."""
@@ -219,7 +230,7 @@ def springs(pairs: np.ndarray, group: Any, positions: np.ndarray | None = None) 
     )
 
 
-def collider(c: Any) -> _motes.Plane:
+def collider(c: models.Collider) -> _motes.Plane:
     """The engine's collider for a ``[[colliders]]`` part."""
     return _motes.Plane(
         point=c.point,
@@ -248,7 +259,7 @@ def engine_indices(scene: Scene) -> dict[tuple[str, int], int]:
     return out
 
 
-def build(scene: Scene) -> Any:
+def build(scene: Scene) -> System:
     """A ready system for ``scene`` at t = 0: forces in the scene's order,
     then one ``Springs`` per spring group, then the colliders (the order
     :func:`engine_indices` reports)."""
@@ -258,7 +269,7 @@ def build(scene: Scene) -> Any:
         x = np.concatenate([a[0] for a in arrays])
         fl = model.flow
         if isinstance(fl, models.UniformFlowField):
-            field: Any = _motes.UniformFlow(fl.velocity)
+            field: _motes.UniformFlow | _motes.RotationFlow = _motes.UniformFlow(fl.velocity)
         else:
             assert isinstance(fl, models.RotationFlowField)
             field = _motes.RotationFlow(fl.center, fl.angular_velocity)

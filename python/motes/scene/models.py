@@ -109,7 +109,7 @@ class _Set(Part):
     particle_radius: Number | None = _f(
         None, "drawn size of each particle (the viewer uses it; no physics)", "m", ge=0
     )
-    vector_fields = ("velocity",)
+    vector_fields: ClassVar[tuple[str, ...]] = ("velocity",)
 
     def size(self, dim: int) -> int:
         raise NotImplementedError

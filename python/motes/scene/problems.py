@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from pydantic import BaseModel, ValidationError
+from pydantic_core import ErrorDetails
 
 from motes.scene import models
 from motes.scene.document import Document
@@ -77,7 +78,7 @@ _TAG_NAMES = set(_TAGS.values())
 
 def _model_for(data_path: tuple[str | int, ...], data: Any) -> type[BaseModel] | None:
     """The model class that validates the table at ``data_path``."""
-    unions: dict[str, Any] = {
+    unions: dict[str, list[type[BaseModel]]] = {
         "particles": [
             models.PointsSet,
             models.GridSet,
@@ -113,7 +114,7 @@ def _model_for(data_path: tuple[str | int, ...], data: Any) -> type[BaseModel] |
 
 def _tag_values(cls: type[BaseModel], tag: str) -> tuple[Any, ...]:
     ann = cls.model_fields[tag].annotation
-    return getattr(ann, "__args__", ())
+    return tuple(getattr(ann, "__args__", ()))
 
 
 def _clean(data: Any, loc: tuple[str | int, ...]) -> tuple[tuple[str | int, ...], list[Any]]:
@@ -139,7 +140,7 @@ def _clean(data: Any, loc: tuple[str | int, ...]) -> tuple[tuple[str | int, ...]
     return tuple(path), trail
 
 
-def _message(err: dict[str, Any], path: tuple[str | int, ...], data: Any) -> str:
+def _message(err: ErrorDetails, path: tuple[str | int, ...], data: Any) -> str:
     kind = err["type"]
     value = err.get("input")
     ctx = err.get("ctx", {})

@@ -23,14 +23,26 @@ import threading
 import time
 import webbrowser
 from pathlib import Path
-from typing import Any
+from types import FrameType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
+from starlette.applications import Starlette
+from starlette.requests import Request
+from starlette.responses import FileResponse, JSONResponse, Response
+from starlette.routing import Mount, Route, WebSocketRoute
+from starlette.staticfiles import StaticFiles
+from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from motes import _motes
 from motes._errors import InputError
+from motes._motes import FlowSystem, ParticleSystem
 from motes.viewer.protocol import CommandError, parse_command
 from motes.viewer.session import BakeSession, LiveSession, live_session_for_scene
+
+if TYPE_CHECKING:
+    from motes.scene import Scene
 
 __all__ = ["CHROMIUM_ARGS", "Server", "make_app", "serve_bake", "serve_scene", "view"]
 
@@ -64,28 +76,24 @@ def _page_missing() -> str | None:
     return None
 
 
-def make_app(session: Any) -> Any:
-    from starlette.applications import Starlette
-    from starlette.responses import FileResponse, JSONResponse, Response
-    from starlette.routing import Mount, Route, WebSocketRoute
-    from starlette.staticfiles import StaticFiles
-    from starlette.websockets import WebSocket, WebSocketDisconnect
+def make_app(session: BakeSession | LiveSession) -> Starlette:
+    """The app that serves ``session`` and the page."""
 
-    async def index(request: Any) -> Any:
+    async def index(request: Request) -> Response:
         return FileResponse(WEB / "index.html", headers={"Cache-Control": "no-store"})
 
-    async def info(request: Any) -> Any:
+    async def info(request: Request) -> Response:
         data = dict(session.info)
-        if session.mode == "live":
+        if isinstance(session, LiveSession):
             data["running"] = session.running
             data["parameters"] = list(session.params.values())
         return JSONResponse(data)
 
-    async def topology(request: Any) -> Any:
+    async def topology(request: Request) -> Response:
         return Response(session.topology, media_type="application/octet-stream")
 
-    async def frame(request: Any) -> Any:
-        if session.mode != "bake":
+    async def frame(request: Request) -> Response:
+        if not isinstance(session, BakeSession):
             return Response("live sessions stream frames on /ws", status_code=404)
         data = session.frame(request.path_params["index"])
         if data is None:
@@ -93,18 +101,19 @@ def make_app(session: Any) -> Any:
         return Response(data, media_type="application/octet-stream")
 
     async def ws(websocket: WebSocket) -> None:
-        if session.mode != "live":
+        if not isinstance(session, LiveSession):
             await websocket.close(code=1008)
             return
+        live = session
         await websocket.accept()
         loop = asyncio.get_running_loop()
         event = asyncio.Event()
         send_lock = asyncio.Lock()
-        with session.lock:
-            session.listeners.append((loop, event))
-            session.clients += 1
-            seen_messages = session.message_count
-        session.ever_connected.set()
+        with live.lock:
+            live.listeners.append((loop, event))
+            live.clients += 1
+            seen_messages = live.message_count
+        live.ever_connected.set()
         event.set()
 
         async def send_json(m: dict[str, Any]) -> None:
@@ -114,14 +123,14 @@ def make_app(session: Any) -> Any:
         async def sender() -> None:
             nonlocal seen_messages
             sent = 0
-            await send_json({"type": "state", "running": session.running})
+            await send_json({"type": "state", "running": live.running})
             while True:
                 await event.wait()
                 event.clear()
-                with session.lock:
-                    version, data = session.version, session.latest
-                    new = [m for k, m in session.messages if k > seen_messages]
-                    seen_messages = session.message_count
+                with live.lock:
+                    version, data = live.version, live.latest
+                    new = [m for k, m in live.messages if k > seen_messages]
+                    seen_messages = live.message_count
                 for m in new:
                     await send_json(m)
                 if version != sent:
@@ -139,16 +148,16 @@ def make_app(session: Any) -> Any:
                 if raw is None:
                     raw = message.get("bytes") or b""
                 try:
-                    session.command(parse_command(raw, session.n, session.dim, session.params))
+                    live.command(parse_command(raw, live.n, live.dim, live.params))
                 except CommandError as e:
                     await send_json({"type": "error", "message": str(e)})
         except WebSocketDisconnect:
             pass
         finally:
             task.cancel()
-            with session.lock:
-                session.listeners.remove((loop, event))
-                session.clients -= 1
+            with live.lock:
+                live.listeners.remove((loop, event))
+                live.clients -= 1
 
     routes = [
         Route("/", index),
@@ -164,7 +173,9 @@ def make_app(session: Any) -> Any:
 class Server:
     """A running viewer server (on a thread of its own)."""
 
-    def __init__(self, session: Any, host: str = "127.0.0.1", port: int = 0) -> None:
+    def __init__(
+        self, session: BakeSession | LiveSession, host: str = "127.0.0.1", port: int = 0
+    ) -> None:
         import uvicorn
 
         problem = _page_missing()
@@ -219,7 +230,7 @@ def _serve_until_done(server: Server, open_browser: bool, until_closed: bool) ->
     if threading.current_thread() is threading.main_thread():
         import signal
 
-        def stop(signum: int, frame: Any) -> None:
+        def stop(signum: int, frame: FrameType | None) -> None:
             raise KeyboardInterrupt
 
         signal.signal(signal.SIGTERM, stop)  # `kill` stops it as cleanly as Ctrl-C
@@ -272,7 +283,7 @@ def serve_scene(path: str, host: str, port: int, open_browser: bool) -> None:
 
 
 def view(
-    system: Any,
+    system: ParticleSystem | FlowSystem | Scene,
     *,
     title: str = "motes",
     integrator: str = "symplectic_euler",
@@ -282,7 +293,7 @@ def view(
     port: int = 0,
     open_browser: bool = True,
     block: bool = True,
-    springs: Any = None,
+    springs: npt.ArrayLike | None = None,
 ) -> Server | None:
     """Serves a live view of ``system`` (a ParticleSystem or FlowSystem, or a
     ``motes.Scene``) and opens it in the browser.

@@ -21,6 +21,7 @@ from pydantic import ValidationError
 
 from motes._errors import MotesError
 from motes._motes import FlowSystem, MouseSpring, ParticleSystem
+from motes.bakes.reader import Bake
 from motes.runner import Runner
 from motes.scene import Scene
 from motes.scene import compile as _compile
@@ -45,7 +46,7 @@ class BakeSession:
 
     mode = "bake"
 
-    def __init__(self, bake: Any) -> None:
+    def __init__(self, bake: Bake) -> None:
         self.bake = bake
         try:
             scene = bake.scene
