@@ -22,3 +22,15 @@ def oscillator():
         return ps, np.sqrt(k / m)
 
     return make
+
+
+BROWSER_FIXTURES = {"browser", "playwright"}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Every test that drives the browser carries the ``browser`` marker, so
+    that ``pytest -m "not browser"`` leaves them all out."""
+    for item in items:
+        uses = BROWSER_FIXTURES & set(getattr(item, "fixturenames", ()))
+        if uses and item.get_closest_marker("browser") is None:
+            raise pytest.UsageError(f"{item.nodeid} uses {sorted(uses)} but is not marked browser")

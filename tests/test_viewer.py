@@ -293,6 +293,7 @@ def _pixels(page):
     return np.asarray(Image.open(BytesIO(shot)).convert("RGB")).astype(int)
 
 
+@pytest.mark.browser
 def test_a_bake_loads_and_shows_particles(browser, bake_server, cloth_bake):
     page = _open(browser, bake_server.url)
     img = _pixels(page)
@@ -310,6 +311,7 @@ def test_a_bake_loads_and_shows_particles(browser, bake_server, cloth_bake):
     page.close()
 
 
+@pytest.mark.browser
 def test_scrubbing_changes_the_frame_shown(browser, bake_server, cloth_bake):
     page = _open(browser, bake_server.url)
     before = _pixels(page)
@@ -328,6 +330,7 @@ def test_scrubbing_changes_the_frame_shown(browser, bake_server, cloth_bake):
     page.close()
 
 
+@pytest.mark.browser
 def test_live_drag_moves_the_particle_toward_the_cursor(browser, live_server):
     session = live_server.session
     page = _open(browser, live_server.url)
@@ -361,6 +364,7 @@ def test_live_drag_moves_the_particle_toward_the_cursor(browser, live_server):
     page.close()
 
 
+@pytest.mark.browser
 def test_a_malformed_message_from_the_page_leaves_the_server_running(browser, live_server):
     page = _open(browser, live_server.url)
     reply = page.evaluate(
@@ -382,6 +386,7 @@ def test_a_malformed_message_from_the_page_leaves_the_server_running(browser, li
     page.close()
 
 
+@pytest.mark.browser
 def test_without_webgl2_the_page_says_so(playwright, bake_server):
     b = playwright.chromium.launch(
         executable_path=CHROMIUM, args=[*BROWSER_ARGS, "--disable-webgl"], headless=True
@@ -440,6 +445,7 @@ def test_view_warns_when_listening_beyond_this_machine(capsys):
     assert capsys.readouterr().err == ""
 
 
+@pytest.mark.browser
 def test_view_of_a_particle_system_returns_when_the_page_closes(browser, monkeypatch):
     import threading
 
@@ -471,6 +477,7 @@ def test_view_of_a_particle_system_returns_when_the_page_closes(browser, monkeyp
     assert ps.time > 0 and math.isfinite(ps.positions.sum()), "the system was advanced in place"
 
 
+@pytest.mark.browser
 def test_the_parameter_panel_changes_the_running_simulation(browser, live_server):
     session = live_server.session
     page = _open(browser, live_server.url)
