@@ -9,7 +9,7 @@ import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from motes import _motes
+from motes import _motes, demo
 from motes._errors import InputError, MotesError, SceneError
 
 if TYPE_CHECKING:
@@ -47,16 +47,25 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--resume", metavar="DIR", help="continue an interrupted bake from its last frame"
     )
+    # the default scene's own settings, read from its file (no pydantic needed)
+    default = _motes._parse_toml(demo.text())[0]["simulation"]
     run.add_argument(
-        "--duration", type=float, default=None, help="default scene: simulated time in s (4)"
+        "--duration",
+        type=float,
+        default=None,
+        help=f"default scene: simulated time in s ({default['duration']:g})",
     )
-    run.add_argument("--dt", type=float, default=None, help="default scene: time step in s (0.001)")
+    run.add_argument(
+        "--dt", type=float, default=None, help=f"default scene: time step in s ({default['dt']:g})"
+    )
     run.add_argument(
         "--integrator",
         default=None,
-        help=f"default scene: one of {', '.join(_motes.INTEGRATORS)} (symplectic_euler)",
+        help=f"default scene: one of {', '.join(_motes.INTEGRATORS)} ({default['integrator']})",
     )
-    run.add_argument("--seed", type=int, default=None, help="default scene: random seed (0)")
+    run.add_argument(
+        "--seed", type=int, default=None, help=f"default scene: random seed ({default['seed']})"
+    )
     run.add_argument("--no-progress", action="store_true", help="do not show a progress bar")
     run.set_defaults(func=_run)
 
@@ -300,7 +309,6 @@ def _run(args: argparse.Namespace) -> int:
 def _run_default(args: argparse.Namespace) -> int:
     """``motes run`` without a scene: the default scene (``motes.demo``), its
     settings replaced by --duration, --dt, --integrator and --seed, and a summary."""
-    from motes import demo
     from motes.runner import Runner
 
     for name in ("duration", "dt"):
