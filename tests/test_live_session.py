@@ -219,3 +219,15 @@ def test_a_system_built_in_code_gets_the_run_parameters_only():
         "rk4",
         "rk45",
     ]
+
+
+def test_the_changed_scene_keeps_its_spring_pairs_and_carries_the_new_constants():
+    session = _session()
+    before = session.scene.springs()
+    _set(session, "springs.0.stiffness", 900.0)
+    ((pairs, group),) = session.scene.spring_groups()
+    assert group.stiffness == 900.0
+    assert np.array_equal(pairs, before)
+    assert np.array_equal(pairs, motes.Scene.from_toml(SCENE).springs())
+    # the scene as text is the changed scene: loading it gives the same model
+    assert motes.Scene.from_json(session.scene.text).model == session.scene.model

@@ -114,6 +114,19 @@ class SetLayout:
     particle_radius: float | None
 
 
+_SPRING_CONSTANTS = {"name", "stiffness", "damping", "rest_length"}
+
+
+def _same_topology(a: SceneModel, b: SceneModel) -> bool:
+    """Whether two scenes have the same particles and spring pairs (their
+    springs may differ in name, constants and rest length)."""
+
+    def pairs(m: SceneModel) -> list[dict[str, Any]]:
+        return [g.model_dump(exclude=_SPRING_CONSTANTS) for g in m.springs]
+
+    return a.particles == b.particles and pairs(a) == pairs(b)
+
+
 class Scene:
     """A validated scene: its settings and parts, and the text it came from.
 
@@ -195,7 +208,10 @@ class Scene:
         parts were changed and validated one by one (the live viewer's
         panel); its text becomes the model as JSON."""
         text = json.dumps(model.model_dump(mode="json", exclude_none=True), indent=2)
-        return type(self)(model, text, "json", self.source)
+        scene = type(self)(model, text, "json", self.source)
+        if self._groups is not None and _same_topology(self.model, model):
+            scene._groups = [(p, g) for (p, _), g in zip(self._groups, model.springs, strict=True)]
+        return scene
 
     # -- what it holds -----------------------------------------------------
 

@@ -35,7 +35,7 @@ __all__ = ["BakeSession", "LiveSession", "live_session_for_scene"]
 # what is shown
 
 
-def _colliders_of(scene: Any) -> list[dict[str, Any]]:
+def _colliders_of(scene: Scene | None) -> list[dict[str, Any]]:
     if scene is None:
         return []
     return [{"type": c.type, "point": c.point, "normal": c.normal} for c in scene.model.colliders]
