@@ -96,7 +96,7 @@ class Vortex(Kind):
         center: a point on the axis (m).
         axis: the axis direction (3-D only); default: +y, the up direction; z in 2-D.
         strength: tangential force at unit distance (N).
-        falloff: exponent p (2: inverse square); >= 0.
+        falloff: exponent p; >= 0.
         softening: softening length s (m); >= 0.
     """
 

@@ -26,6 +26,7 @@ __all__ = [
     "ForceField",
     "Kind",
     "KINDS",
+    "STANDARD_GRAVITY",
     "FlowSystem",
     "UniformFlow",
     "RotationFlow",
@@ -58,6 +59,9 @@ class ForceError(MotesError):
 
 class SolverError(MotesError):
     """The integration could not go on (non-finite state, step underflow)."""
+
+STANDARD_GRAVITY: float
+"""Standard gravity (m/s²), what ``Gravity()`` pulls with along −y."""
 
 KINDS: list[dict[str, Any]]
 """Every declared force and collider kind (forces first): name, scene type,

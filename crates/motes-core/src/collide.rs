@@ -517,7 +517,8 @@ impl<T: Real> Declared for PlaneCollider<T> {
             )
             .default(ParamDefault::Number(0.5))
             .min(0.0)
-            .max(1.0),
+            .max(1.0)
+            .tunable(),
             Param::new(
                 "friction",
                 ParamKind::Number,
@@ -525,7 +526,8 @@ impl<T: Real> Declared for PlaneCollider<T> {
                 "Coulomb friction coefficient μ",
             )
             .default(ParamDefault::Number(0.0))
-            .min(0.0),
+            .min(0.0)
+            .tunable(),
             Param::new("epsilon", ParamKind::Number, "m", "contact distance")
                 .default(ParamDefault::Number(Response::<f64>::DEFAULT_EPSILON))
                 .min(0.0),

@@ -76,6 +76,9 @@ pub struct Param {
     pub unit: &'static str,
     /// What it means, in a line.
     pub doc: &'static str,
+    /// Whether it may change while a simulation runs (the viewer's
+    /// parameter panel offers it).
+    pub tunable: bool,
 }
 
 impl Param {
@@ -94,7 +97,13 @@ impl Param {
             max: None,
             unit,
             doc,
+            tunable: false,
         }
+    }
+    /// That may change while a simulation runs.
+    pub const fn tunable(mut self) -> Self {
+        self.tunable = true;
+        self
     }
     /// With a default.
     pub const fn default(mut self, default: ParamDefault) -> Self {

@@ -16,7 +16,7 @@ use crate::errors::IntoPy;
 
 /// Every declared kind, forces first: `[{"name", "scene_type", "category",
 /// "in_scenes", "doc", "params": [{"name", "kind", "choices", "required",
-/// "default", "derived", "min", "max", "unit", "doc"}]}]`.
+/// "default", "derived", "min", "max", "unit", "doc", "tunable"}]}]`.
 pub fn table(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     let out = PyList::empty(py);
     let specs = FORCES
@@ -59,6 +59,7 @@ pub fn table(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
             q.set_item("max", p.max)?;
             q.set_item("unit", p.unit)?;
             q.set_item("doc", p.doc)?;
+            q.set_item("tunable", p.tunable)?;
             params.append(q)?;
         }
         d.set_item("params", params)?;

@@ -27,6 +27,7 @@ fn _motes(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<system::PyState>()?;
     m.add_class::<kinds::PyKind>()?;
     m.add("KINDS", kinds::table(m.py())?)?;
+    m.add("STANDARD_GRAVITY", motes_core::Gravity::<f64>::STANDARD)?;
     m.add_class::<forces::PyForceField>()?;
     m.add_class::<flow::PyFlowSystem>()?;
     m.add_class::<flow::PyUniformFlow>()?;

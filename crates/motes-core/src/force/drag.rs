@@ -62,7 +62,8 @@ impl<T: Real> Declared for Drag<T> {
         params: &[
             Param::new("k", ParamKind::Number, "kg/s", "drag coefficient")
                 .default(ParamDefault::Number(0.1))
-                .min(0.0),
+                .min(0.0)
+                .tunable(),
         ],
     };
 

@@ -262,26 +262,26 @@ impl<T: Real> LocalForce<T> for Vortex<T> {
 }
 
 /// The parameters of the falloff law, shared by the fields.
-const fn law(falloff: f64, strength_doc: &'static str) -> [Param; 3] {
+const fn law(falloff: f64, falloff_doc: &'static str, strength_doc: &'static str) -> [Param; 3] {
     [
         Param::new("strength", ParamKind::Number, "N", strength_doc)
-            .default(ParamDefault::Number(1.0)),
-        Param::new(
-            "falloff",
-            ParamKind::Number,
-            "",
-            "exponent p (2: inverse square)",
-        )
-        .default(ParamDefault::Number(falloff))
-        .min(0.0),
+            .default(ParamDefault::Number(1.0))
+            .tunable(),
+        Param::new("falloff", ParamKind::Number, "", falloff_doc)
+            .default(ParamDefault::Number(falloff))
+            .min(0.0),
         Param::new("softening", ParamKind::Number, "m", "softening length s")
             .default(ParamDefault::Number(0.01))
             .min(0.0),
     ]
 }
 
-const ATTRACTOR_LAW: [Param; 3] = law(2.0, "force at unit distance (negative repels)");
-const VORTEX_LAW: [Param; 3] = law(1.0, "tangential force at unit distance");
+const ATTRACTOR_LAW: [Param; 3] = law(
+    2.0,
+    "exponent p (2: inverse square)",
+    "force at unit distance (negative repels)",
+);
+const VORTEX_LAW: [Param; 3] = law(1.0, "exponent p", "tangential force at unit distance");
 
 impl<T: Real> Declared for Attractor<T> {
     const SPEC: Spec = Spec {

@@ -27,11 +27,15 @@ impl<T: Real> Gravity<T> {
         Gravity::new(&crate::math::cast_all(&self.g))
     }
 
-    /// Standard gravity, 9.80665 m/s² along −y, in `dim` = 2 or 3 dimensions.
+    /// Standard gravity (m/s²), the conventional value of ISO 80000-3.
+    pub const STANDARD: f64 = 9.80665;
+
+    /// Standard gravity along −y, in `dim` = 2 or 3 dimensions.
     pub fn earth(dim: usize) -> Result<Self, MotesError> {
+        let g = T::lit(-Self::STANDARD);
         match dim {
-            2 => Self::new(&[T::zero(), T::lit(-9.80665)]),
-            3 => Self::new(&[T::zero(), T::lit(-9.80665), T::zero()]),
+            2 => Self::new(&[T::zero(), g]),
+            3 => Self::new(&[T::zero(), g, T::zero()]),
             _ => Err(MotesError::InvalidDimension { dim }),
         }
     }
@@ -102,9 +106,11 @@ impl<T: Real> Declared for Gravity<T> {
         in_scenes: true,
         doc: "Uniform gravity: every particle feels `f = m g`.",
         params: &[
-            Param::new("g", ParamKind::Vector, "m/s²", "acceleration of gravity").default(
-                ParamDefault::Derived("standard gravity, 9.80665 m/s² along −y"),
-            ),
+            Param::new("g", ParamKind::Vector, "m/s²", "acceleration of gravity")
+                .default(ParamDefault::Derived(
+                    "standard gravity, 9.80665 m/s² along −y",
+                ))
+                .tunable(),
         ],
     };
 

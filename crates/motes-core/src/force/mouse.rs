@@ -145,7 +145,8 @@ impl<T: Real> Declared for MouseSpring<T> {
                 "spring stiffness k_s",
             )
             .default(ParamDefault::Number(10.0))
-            .min(0.0),
+            .min(0.0)
+            .tunable(),
             Param::new(
                 "damping",
                 ParamKind::Number,
@@ -153,7 +154,8 @@ impl<T: Real> Declared for MouseSpring<T> {
                 "damping k_d against the particle's velocity",
             )
             .default(ParamDefault::Number(0.1))
-            .min(0.0),
+            .min(0.0)
+            .tunable(),
         ],
     };
 

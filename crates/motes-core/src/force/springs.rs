@@ -852,7 +852,8 @@ impl<T: Real> Declared for DampedSprings<T> {
                 "stiffness k_s, one or one per spring",
             )
             .default(ParamDefault::Number(100.0))
-            .min(0.0),
+            .min(0.0)
+            .tunable(),
             Param::new(
                 "damping",
                 ParamKind::PerItem,
@@ -860,7 +861,8 @@ impl<T: Real> Declared for DampedSprings<T> {
                 "damping k_d, one or one per spring",
             )
             .default(ParamDefault::Number(0.0))
-            .min(0.0),
+            .min(0.0)
+            .tunable(),
             Param::new(
                 "rest_lengths",
                 ParamKind::PerItem,

@@ -1,4 +1,4 @@
-"""Turns a validated scene into a ready system.
+"""Compiles a validated scene into a ready system (``ParticleSystem`` or ``FlowSystem``).
 
 Random placements and velocities come from ``numpy.random.default_rng``
 keyed by ``(seed, index of the set)``: the same scene gives the same system
@@ -13,12 +13,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from motes import _kinds, _motes
-from motes import scene as sc
+from motes.scene import models
 
 if TYPE_CHECKING:
     from motes.scene import Scene
 
-STANDARD_GRAVITY = 9.80665  # m/s²
+System = _motes.ParticleSystem | _motes.FlowSystem
 
 
 def _vec(v: list[float] | None, dim: int, default: float = 0.0) -> np.ndarray:
@@ -49,7 +49,8 @@ def _unit_ball(
             r = np.sqrt(np.maximum(0.0, 1 - z * z))
             return np.stack([r * np.cos(a), z, r * np.sin(a)], axis=1)
         d = rng.normal(size=(n, k))
-        return d / np.linalg.norm(d, axis=1, keepdims=True)
+        out: np.ndarray = d / np.linalg.norm(d, axis=1, keepdims=True)
+        return out
     if placement == "jittered":
         m = max(1, math.ceil((n / (math.pi / 4 if k == 2 else math.pi / 6)) ** (1 / k)))
         while True:
@@ -59,17 +60,18 @@ def _unit_ball(
                 break
             m += 1
         chosen = np.sort(rng.choice(len(inside), size=n, replace=False))
-        return inside[chosen] + (rng.random((n, k)) - 0.5) * (2 / m)
+        out = inside[chosen] + (rng.random((n, k)) - 0.5) * (2 / m)
+        return out
     d = rng.normal(size=(n, k))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     return d * rng.random((n, 1)) ** (1 / k)
 
 
-def _positions(s: Any, dim: int, rng: np.random.Generator) -> np.ndarray:
+def _positions(s: models.ParticleSet, dim: int, rng: np.random.Generator) -> np.ndarray:
     n = s.size(dim)
-    if isinstance(s, sc.PointsSet):
+    if isinstance(s, models.PointsSet):
         return np.asarray(s.positions, dtype=np.float64)
-    if isinstance(s, sc.GridSet):
+    if isinstance(s, models.GridSet):
         ids = np.arange(n)
         coords = []
         for c in s.counts:
@@ -79,14 +81,16 @@ def _positions(s: Any, dim: int, rng: np.random.Generator) -> np.ndarray:
         if s.jitter > 0:
             x += rng.uniform(-s.jitter, s.jitter, size=(n, dim))
         return x
-    if isinstance(s, sc.LineSet):
+    if isinstance(s, models.LineSet):
         t = np.linspace(0.0, 1.0, n)[:, None]
         a, b = np.asarray(s.start), np.asarray(s.end)
-        return a + t * (b - a)
-    if isinstance(s, sc.BoxSet):
+        out: np.ndarray = a + t * (b - a)
+        return out
+    if isinstance(s, models.BoxSet):
         lo, hi = np.asarray(s.min), np.asarray(s.max)
         if s.placement == "random":
-            return lo + (hi - lo) * rng.random((n, dim))
+            out = lo + (hi - lo) * rng.random((n, dim))
+            return out
         m = max(1, math.ceil(n ** (1 / dim) - 1e-9))
         while m**dim < n:
             m += 1
@@ -96,13 +100,15 @@ def _positions(s: Any, dim: int, rng: np.random.Generator) -> np.ndarray:
             coords.append(cells % m)
             cells = cells // m
         u = (np.stack(coords, axis=1) + rng.random((n, dim))) / m
-        return lo + (hi - lo) * u
-    if isinstance(s, sc.BallSet):
+        out = lo + (hi - lo) * u
+        return out
+    if isinstance(s, models.BallSet):
         center = np.asarray(s.center)
         if dim == 3 and s.shape == "disk":
             p = _unit_ball(2, n, rng, s.placement, s.surface) * s.radius
             e1, e2 = _plane_basis(_vec(s.normal, 3) if s.normal else np.array([0.0, 1.0, 0.0]))
-            return center + p[:, :1] * e1 + p[:, 1:] * e2
+            out = center + p[:, :1] * e1 + p[:, 1:] * e2
+            return out
         return center + _unit_ball(dim, n, rng, s.placement, s.surface) * s.radius
     raise AssertionError(f"unknown set {type(s).__name__}")
 
@@ -115,13 +121,13 @@ def particle_arrays(scene: Scene) -> list[tuple[np.ndarray, np.ndarray, np.ndarr
         rng = np.random.default_rng([seed, i])
         x = _positions(s, dim, rng)
         n = len(x)
-        if isinstance(s, sc.PointsSet) and s.velocities is not None:
+        if isinstance(s, models.PointsSet) and s.velocities is not None:
             v = np.asarray(s.velocities, dtype=np.float64)
         else:
             v = np.tile(_vec(s.velocity, dim), (n, 1))
         if s.velocity_spread > 0:
             v = v + rng.normal(0.0, s.velocity_spread, size=(n, dim))
-        if isinstance(s, sc.PointsSet) and s.masses is not None:
+        if isinstance(s, models.PointsSet) and s.masses is not None:
             m = np.asarray(s.masses, dtype=np.float64)
         else:
             m = np.full(n, s.mass)
@@ -129,7 +135,7 @@ def particle_arrays(scene: Scene) -> list[tuple[np.ndarray, np.ndarray, np.ndarr
     return out
 
 
-def _grid_pairs(counts: list[int], g: sc.GridSprings) -> np.ndarray:
+def _grid_pairs(counts: list[int], g: models.GridSprings) -> np.ndarray:
     k = len(counts)
     ids = np.arange(math.prod(counts)).reshape(counts[::-1])  # ids[z, y, x], x fastest
     axes = [k - 1 - a for a in range(k)]  # array axis of grid axis a
@@ -165,18 +171,18 @@ def _grid_pairs(counts: list[int], g: sc.GridSprings) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros((0, 2), dtype=np.int64)
 
 
-def spring_groups(scene: Scene) -> list[tuple[np.ndarray, Any]]:
+def spring_groups(scene: Scene) -> list[tuple[np.ndarray, models.SpringGroup]]:
     """(global index pairs, group) of each spring group."""
     layout = {s.name: s for s in scene.layout()}
     sets = {s.name: s for s in scene.model.particles}
     out = []
     for g in scene.model.springs:
         a = layout[g.set]
-        if isinstance(g, sc.PairSprings):
+        if isinstance(g, models.PairSprings):
             b = layout[g.to_set] if g.to_set else a
             p = np.asarray(g.pairs, dtype=np.int64)
             pairs = np.stack([p[:, 0] % a.count + a.start, p[:, 1] % b.count + b.start], axis=1)
-        elif isinstance(g, sc.ChainSprings):
+        elif isinstance(g, models.ChainSprings):
             i = np.arange(a.count - 1, dtype=np.int64)
             pairs = np.stack([i, i + 1], axis=1)
             if g.closed and a.count > 2:
@@ -184,37 +190,78 @@ def spring_groups(scene: Scene) -> list[tuple[np.ndarray, Any]]:
             pairs = pairs + a.start
         else:
             grid = sets[g.set]
-            assert isinstance(grid, sc.GridSet)
+            assert isinstance(grid, models.GridSet)
             pairs = _grid_pairs(grid.counts, g).astype(np.int64) + a.start
         out.append((pairs, g))
     return out
 
 
-def _force(f: Any, dim: int) -> Any:
-    if isinstance(f, sc.GravityForce):
-        g = f.g if f.g is not None else [0.0, -STANDARD_GRAVITY, 0.0][:dim]
-        return _kinds.Gravity(g=g)
-    if isinstance(f, sc.DragForce):
-        return _kinds.Drag(k=f.k)
-    if isinstance(f, sc.AttractorForce):
-        return _kinds.Attractor(f.center, f.strength, f.falloff, f.softening)
-    if isinstance(f, sc.VortexForce):
-        return _kinds.Vortex(f.center, f.axis, f.strength, f.falloff, f.softening)
-    if isinstance(f, sc.NBodyForce):
-        return _kinds.NBodyGravity(G=f.G, softening=f.softening, method=f.method, theta=f.theta)
-    raise AssertionError(f"unknown force {type(f).__name__}")
+def _declared(part: Any, category: str) -> _motes.Kind:
+    """The engine object of a scene part: the class of its declared kind
+    (by its ``type``), given the part's values of the kind's parameters."""
+    spec = _kinds.by_scene_type(category)[part.type]
+    params = {p["name"]: getattr(part, p["name"]) for p in spec["params"]}
+    kind: _motes.Kind = _kinds.CLASSES[spec["name"]](**params)
+    return kind
 
 
-def build(scene: Scene) -> Any:
+def force(f: models.Force, dim: int) -> _motes.Kind:
+    """The engine's force object for a ``[[forces]]`` part (a 2-D or 3-D
+    system: ``dim`` is checked when it is added)."""
+    return _declared(f, "force")
+
+
+def springs(
+    pairs: np.ndarray, group: models.SpringGroup, positions: np.ndarray | None = None
+) -> _motes.Kind:
+    """The engine's ``Springs`` for a spring group's ``pairs``. Where the
+    group gives no ``rest_length``, the rest lengths are the distances in
+    ``positions`` (m), or, without them, those when the springs are added."""
+    rest: Any = group.rest_length
+    if rest is None and positions is not None:
+        x = np.asarray(positions, dtype=np.float64)
+        rest = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
+    return _kinds.Springs(
+        pairs, stiffness=group.stiffness, damping=group.damping, rest_lengths=rest
+    )
+
+
+def collider(c: models.Collider) -> _motes.Kind:
+    """The engine's collider for a ``[[colliders]]`` part."""
+    return _declared(c, "collider")
+
+
+def engine_indices(scene: Scene) -> dict[tuple[str, int], int]:
+    """Where the parts of ``scene`` are in the system :func:`build` makes:
+    ``("forces", i)`` and ``("springs", j)`` map to force indices (a spring
+    group without springs has none), ``("colliders", k)`` to collider indices."""
+    out: dict[tuple[str, int], int] = {}
+    model = scene.model
+    for i in range(len(model.forces)):
+        out[("forces", i)] = i
+    index = len(model.forces)
+    for j, (pairs, _) in enumerate(scene.spring_groups()):
+        if len(pairs):
+            out[("springs", j)] = index
+            index += 1
+    for k in range(len(model.colliders)):
+        out[("colliders", k)] = k
+    return out
+
+
+def build(scene: Scene) -> System:
+    """A ready system for ``scene`` at t = 0: forces in the scene's order,
+    then one ``Springs`` per spring group, then the colliders (the order
+    :func:`engine_indices` reports)."""
     model, dim = scene.model, scene.dim
     arrays = particle_arrays(scene)
     if model.simulation.system == "flow":
         x = np.concatenate([a[0] for a in arrays])
         fl = model.flow
-        if isinstance(fl, sc.UniformFlowField):
-            field: Any = _motes.UniformFlow(fl.velocity)
+        if isinstance(fl, models.UniformFlowField):
+            field: _motes.UniformFlow | _motes.RotationFlow = _motes.UniformFlow(fl.velocity)
         else:
-            assert isinstance(fl, sc.RotationFlowField)
+            assert isinstance(fl, models.RotationFlowField)
             field = _motes.RotationFlow(fl.center, fl.angular_velocity)
         return _motes.FlowSystem(x, field)
     ps = _motes.ParticleSystem(dim=dim, dtype=model.simulation.dtype)
@@ -225,22 +272,10 @@ def build(scene: Scene) -> Any:
         s = layout[p.set]
         ps.pin(np.asarray(p.indices, dtype=np.int64) % s.count + s.start)
     for f in model.forces:
-        ps.add_force(_force(f, dim))
+        ps.add_force(force(f, dim))
     for pairs, g in scene.spring_groups():
         if len(pairs):
-            ps.add_force(
-                _kinds.Springs(
-                    pairs, stiffness=g.stiffness, damping=g.damping, rest_lengths=g.rest_length
-                )
-            )
+            ps.add_force(springs(pairs, g))
     for c in model.colliders:
-        ps.add_collider(
-            _kinds.Plane(
-                point=c.point,
-                normal=c.normal,
-                restitution=c.restitution,
-                friction=c.friction,
-                epsilon=c.epsilon,
-            )
-        )
+        ps.add_collider(collider(c))
     return ps
