@@ -13,7 +13,7 @@ from motes._motes import Kind
 _ArrayLike = npt.ArrayLike
 _Vector = Sequence[float] | npt.NDArray[np.float64]
 
-__all__ = ['Gravity', 'Drag', 'Springs', 'Attractor', 'Vortex', 'NBodyGravity', 'MouseSpring', 'Plane']
+__all__ = ['Gravity', 'Drag', 'Springs', 'Attractor', 'Vortex', 'NBodyGravity', 'MouseSpring', 'Wind', 'Plane']
 
 KINDS: list[dict[str, Any]]
 CLASSES: dict[str, type[Kind]]
@@ -153,6 +153,27 @@ class MouseSpring(Kind):
     def stiffness(self) -> float: ...
     @property
     def damping(self) -> float: ...
+
+
+class Wind(Kind):
+    """Wind: drag toward moving air, ``f = k (w(t) − v)`` with ``w(t) = w₀ (1 + gust · sin(2π t / period))``.
+
+    Args:
+        velocity: wind velocity w₀ (m/s).
+        k: drag coefficient (kg/s); >= 0.
+        gust: relative gust amplitude (0: steady); >= 0.
+        period: gust period (s); >= 1e-09.
+    """
+
+    def __new__(cls, velocity: _Vector, k: float = 0.1, gust: float = 0.0, period: float = 1.0) -> Self: ...
+    @property
+    def velocity(self) -> Any: ...
+    @property
+    def k(self) -> float: ...
+    @property
+    def gust(self) -> float: ...
+    @property
+    def period(self) -> float: ...
 
 
 class Plane(Kind):

@@ -343,3 +343,126 @@ impl<T: Real> Declared for Vortex<T> {
         )
     }
 }
+
+/// Wind: air moving at `w(t)` drags every particle toward its velocity,
+/// `f = k (w(t) − v)`, with an optional gust
+/// `w(t) = w₀ (1 + a sin(2π t / T))` of relative amplitude `a` and period
+/// `T` (s). Without a gust (`a = 0`) it is [`Drag`](crate::Drag) in air
+/// that moves at `w₀`: a particle at rest reaches `w₀` as `1 − e^{−k t/m}`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Wind<T> {
+    /// Wind velocity `w₀` (m/s), 2 or 3 components.
+    pub velocity: Vec<T>,
+    /// Drag coefficient `k` (kg/s), ≥ 0.
+    pub k: T,
+    /// Relative gust amplitude `a`, ≥ 0.
+    pub gust: T,
+    /// Gust period `T` (s), > 0.
+    pub period: T,
+}
+
+impl<T: Real> Wind<T> {
+    /// Wind of velocity `velocity` (m/s) and drag coefficient `k` (kg/s),
+    /// gusting by `gust` (relative) every `period` (s).
+    pub fn new(velocity: &[T], k: T, gust: T, period: T) -> Result<Self, MotesError> {
+        check_vector("Wind velocity", velocity)?;
+        check_at_least("Wind k", k, 0.0)?;
+        check_at_least("Wind gust", gust, 0.0)?;
+        if !(period > T::zero() && period.is_finite()) {
+            return Err(MotesError::parameter(
+                "Wind period",
+                "must be finite and > 0",
+                period,
+            ));
+        }
+        Ok(Self {
+            velocity: velocity.to_vec(),
+            k,
+            gust,
+            period,
+        })
+    }
+
+    /// The same force in another float type (checked again there).
+    pub fn cast<U: Real>(&self) -> Result<Wind<U>, MotesError> {
+        use crate::math::{cast, cast_all};
+        Wind::new(
+            &cast_all(&self.velocity),
+            cast(self.k),
+            cast(self.gust),
+            cast(self.period),
+        )
+    }
+
+    /// The wind velocity (m/s) at time `t` (s), component `c`.
+    fn at(&self, t: T) -> [T; 3] {
+        let tau = T::lit(std::f64::consts::TAU);
+        let scale = if self.gust == T::zero() {
+            T::one()
+        } else {
+            T::one() + self.gust * (tau * t / self.period).sin()
+        };
+        let mut w = [T::zero(); 3];
+        for (w, &v) in w.iter_mut().zip(&self.velocity) {
+            *w = scale * v;
+        }
+        w
+    }
+}
+
+impl<T: Real> Force<T> for Wind<T> {
+    fn name(&self) -> String {
+        "Wind".into()
+    }
+
+    fn bind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
+        check_dim("Wind velocity", self.velocity.len(), p.dim)
+    }
+
+    local_force!();
+}
+
+impl<T: Real> LocalForce<T> for Wind<T> {
+    fn apply_local(&self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) {
+        let (w, k, d) = (self.at(t), self.k, p.dim);
+        for (f, v) in f.chunks_exact_mut(d).zip(p.v.chunks_exact(d)) {
+            for c in 0..d {
+                f[c] += k * (w[c] - v[c]);
+            }
+        }
+    }
+}
+
+impl<T: Real> Declared for Wind<T> {
+    const SPEC: Spec = Spec {
+        name: "Wind",
+        scene_type: "wind",
+        category: Category::Force,
+        in_scenes: true,
+        doc: "Wind: drag toward moving air, `f = k (w(t) − v)` with `w(t) = w₀ (1 + gust · sin(2π t / period))`.",
+        params: &[
+            Param::new("velocity", ParamKind::Vector, "m/s", "wind velocity w₀").tunable(),
+            Param::new("k", ParamKind::Number, "kg/s", "drag coefficient")
+                .default(ParamDefault::Number(0.1))
+                .min(0.0)
+                .tunable(),
+            Param::new(
+                "gust",
+                ParamKind::Number,
+                "",
+                "relative gust amplitude (0: steady)",
+            )
+            .default(ParamDefault::Number(0.0))
+            .min(0.0)
+            .tunable(),
+            Param::new("period", ParamKind::Number, "s", "gust period")
+                .default(ParamDefault::Number(1.0))
+                .min(1e-9),
+        ],
+    };
+
+    fn from_params(p: &Params, _dim: usize) -> Result<Self, MotesError> {
+        let w = p.numbers::<T>("velocity").unwrap_or_default();
+        Self::new(&w, p.number("k"), p.number("gust"), p.number("period"))
+    }
+}

@@ -13,7 +13,7 @@ mod nbody;
 mod springs;
 
 pub use drag::Drag;
-pub use fields::{Attractor, Vortex};
+pub use fields::{Attractor, Vortex, Wind};
 pub use gravity::Gravity;
 pub use mouse::MouseSpring;
 pub use nbody::{NBodyGravity, NBodyMethod};
@@ -38,6 +38,7 @@ pub static FORCES: &[ForceKind] = kinds!(
     Vortex,
     NBodyGravity,
     MouseSpring,
+    Wind,
 );
 
 /// The scratch space of one force object: buffers and trees it reuses from
