@@ -48,3 +48,18 @@ def test_wind_refuses_what_it_cannot_be():
     with pytest.raises(ValueError, match=r"Wind velocity must have shape \(3,\) to match"):
         ps = motes.ParticleSystem(dim=3)
         ps.add_force(motes.Wind(velocity=(1, 0)))
+
+
+def test_the_viewer_offers_the_wind_parameters(tmp_path):
+    from motes.viewer.parameters import scene_params
+
+    scene = tmp_path / "windy.toml"
+    scene.write_text(
+        "[simulation]\ndim = 3\ndt = 1e-3\nduration = 0.1\n"
+        '[[particles]]\nname = "p"\nshape = "points"\npositions = [[0.0, 0.0, 0.0]]\n'
+        '[[forces]]\ntype = "wind"\nvelocity = [1.0, 0.0, 0.0]\n'
+    )
+    params = scene_params(motes.Scene.load(scene))
+    assert {"forces.0.velocity", "forces.0.k", "forces.0.gust"} <= set(params)
+    assert "forces.0.period" not in params  # not declared tunable
+    assert params["forces.0.k"]["min"] == 0.0
