@@ -33,7 +33,7 @@ from motes.bakes.format import (
     save_array,
     write_json_atomic,
 )
-from motes.bakes.reader import Bake, open_bake
+from motes.bakes.reader import Bake, Frame, open_bake
 from motes.runner import Progress, Runner
 from motes.scene import Scene
 
@@ -97,10 +97,38 @@ class _Writer:
 
 
 def _state(system: ParticleSystem | FlowSystem) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    arrays = {"positions": system.positions}
+    """What a frame stores of the system's checkpoint (``ParticleSystem.state()``):
+    positions, velocities and the solver's carry; the masses, pins and ids
+    are the scene's, in ``static/``."""
     if isinstance(system, _motes.ParticleSystem):
-        arrays["velocities"] = system.velocities
-    return arrays, {"rk45_step": system.rk45_step}
+        state = system.state()
+        arrays = {"positions": state.positions, "velocities": state.velocities}
+        return arrays, {"rk45_step": state.rk45_step}
+    return {"positions": system.positions}, {"rk45_step": system.rk45_step}
+
+
+def _restore(system: ParticleSystem | FlowSystem, frame: Frame) -> None:
+    """Puts ``system`` (built from the bake's scene) in the state of ``frame``."""
+    rk45_step = frame.record["solver"].get("rk45_step")
+    if isinstance(system, _motes.ParticleSystem):
+        scene = system.state()  # the masses, pins and ids the scene gives
+        velocities = frame.velocities if frame.velocities is not None else scene.velocities
+        state = _motes.State.from_arrays(
+            np.array(frame.positions),
+            np.array(velocities),
+            scene.masses,
+            pinned=scene.pinned,
+            ids=scene.ids.tolist(),
+            next_id=scene.next_id,
+            time=frame.time,
+            rk45_step=rk45_step,
+            dtype=str(system.dtype),
+        )
+        system.set_state(state)
+        return
+    system.positions = np.array(frame.positions)
+    system.time = frame.time
+    system.rk45_step = rk45_step
 
 
 def check_out(out: str | os.PathLike[str], scene: Scene, *, force: bool = False) -> None:
@@ -309,12 +337,7 @@ def resume(
         shutil.rmtree(leftover)
     system = scene.build()
     if records:  # else killed before frame 0: start from the scene
-        last = existing[len(records) - 1]
-        system.positions = np.array(last.positions)
-        if last.velocities is not None and isinstance(system, ParticleSystem):
-            system.velocities = np.array(last.velocities)
-        system.time = last.time
-        system.rk45_step = last.record["solver"].get("rk45_step")
+        _restore(system, existing[len(records) - 1])
     if len(records) < scene.simulation.frames:
         _run(scene, out, manifest, system, len(records), records, progress)
     elif manifest.get("status") != "complete":
