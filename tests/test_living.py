@@ -160,3 +160,13 @@ def test_errors_are_the_compiled_modules_classes():
 
     again = pickle.loads(pickle.dumps(e.value))
     assert type(again) is motes.InputError and str(again) == str(e.value)
+
+
+def test_the_in_code_default_scene_is_a_deprecated_alias():
+    from motes import demo
+
+    with pytest.warns(DeprecationWarning, match="DefaultScene is deprecated"):
+        settings = demo.DefaultScene(spray_particles=10, chain_links=3)
+    ps = demo.build(settings, seed=1)
+    assert ps.n == 10 + 4 and list(ps.pinned).count(True) == 1
+    assert demo.build(seed=1).n == demo.load(seed=1).build().n
