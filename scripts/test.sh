@@ -18,6 +18,21 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 cargo test --locked
 
+step "Rust: the examples, built for speed and run"
+cargo build --release --examples --locked --quiet
+for example in crates/motes-core/examples/*.rs; do
+    name=$(basename "$example" .rs)
+    echo "-- $name"
+    "target/release/examples/$name"
+done
+
+step "Rust: licences, bans and sources of the dependencies (cargo deny)"
+if command -v cargo-deny >/dev/null 2>&1; then
+    cargo deny --offline check licenses bans sources
+else
+    echo "cargo-deny is not installed (cargo install cargo-deny --locked); skipped"
+fi
+
 step "Web: the viewer's page from this tree (type checks, build), its unit tests"
 (cd web && npm ci --no-audit --no-fund --loglevel=error && npm run build && npm test)
 
