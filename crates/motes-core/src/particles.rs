@@ -136,6 +136,20 @@ pub(crate) struct Columns<'a, T> {
     pub radius: Option<&'a [T]>,
 }
 
+impl<'a, T> Columns<'a, T> {
+    /// Positions and velocities to write, inverse masses and forces to
+    /// read, for [`particle_chunks`](crate::parallel::particle_chunks).
+    pub fn rows(self) -> crate::parallel::Rows<'a, T> {
+        crate::parallel::Rows {
+            dim: self.dim,
+            x: self.x,
+            v: self.v,
+            a: (self.w, 1),
+            b: (self.f, self.dim),
+        }
+    }
+}
+
 /// A read-only view of the particle state that force objects see.
 #[derive(Debug, Clone, Copy)]
 pub struct ParticleView<'a, T> {

@@ -10,7 +10,6 @@ use motes_ode::{
 use crate::collide::{Contact, ContactBlock};
 use crate::force::Scratch;
 use crate::math::{check_duration, fixed_steps};
-use crate::parallel::Rows;
 use crate::{Collider, Force, MotesError, ParticleSystem};
 
 /// The stages of a step, in the order they run (as Box2D's solver stages).
@@ -299,13 +298,7 @@ fn collide<T: Real>(
             })
             .sum()
     };
-    let rows = Rows {
-        dim: d,
-        x: c.x,
-        v: c.v,
-        a: (c.w, 1),
-        b: (c.f, d),
-    };
+    let rows = c.rows();
     crate::parallel::run(n, |split| {
         crate::parallel::particle_chunks(split, ch, rows, resolve, (0, |a, b| a + b))
     })
@@ -830,13 +823,7 @@ fn symplectic_euler_parallel<T: Real>(p: &mut ParticleSystem<T>, dt: T) {
         2 => update_rows::<T, 2>(dt, x, v, w, f),
         _ => update_rows::<T, 3>(dt, x, v, w, f),
     };
-    let rows = Rows {
-        dim: d,
-        x: c.x,
-        v: c.v,
-        a: (c.w, 1),
-        b: (c.f, d),
-    };
+    let rows = c.rows();
     crate::parallel::run(n, |split| {
         let ch = crate::parallel::CHUNK;
         let op = |_, x: &mut [T], v: &mut [T], w: &[T], f: &[T]| update(x, v, w, f);

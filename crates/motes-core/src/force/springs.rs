@@ -60,12 +60,15 @@ struct SpringScratch<T> {
     /// writes it, the second adds it to the particles.
     per_spring: Vec<T>,
     /// The run kernel's blocked structure-of-arrays positions, velocities
-    /// and accumulators (see [`Blocked`]).
-    x: Vec<T>,
-    v: Vec<T>,
-    acc: Vec<T>,
+    /// and accumulators (see [`Blocked`]), one after the other in one
+    /// allocation, each [`STAGGER`] values after a whole number of pages
+    /// from the last: the three streams the kernel walks together then never
+    /// fall on the same cache sets.
+    blocked: Vec<T>,
 }
 
+/// Values between the blocked arrays of [`SpringScratch`].
+const STAGGER: usize = 16;
 /// Block size of the structure-of-arrays scratch of the run kernel: arrays
 /// are stored block by block of `B` entries, component after component
 /// within a block (`[block][component][entry]`), so that a chunk of
@@ -672,15 +675,13 @@ impl<T: Real> DampedSprings<T> {
         scratch: &mut SpringScratch<T>,
     ) {
         use rayon::prelude::*;
-        let SpringScratch {
-            x: bx, v: bv, acc, ..
-        } = scratch;
-        for a in [&mut *bx, &mut *bv, &mut *acc] {
-            if a.len() != bl.len {
-                a.clear();
-                a.resize(bl.len, T::zero());
-            }
+        let stride = bl.len + STAGGER;
+        if scratch.blocked.len() != 3 * stride {
+            scratch.blocked = vec![T::zero(); 3 * stride];
         }
+        let (bx, rest) = scratch.blocked.split_at_mut(stride);
+        let (bv, acc) = rest.split_at_mut(stride);
+        let (bx, bv, acc) = (&mut bx[..bl.len], &mut bv[..bl.len], &mut acc[..bl.len]);
         let n = p.len();
         let m = self.pairs.len();
         crate::parallel::run(m, |split| {
