@@ -7,10 +7,11 @@ arrays return new copies: changing them changes nothing until assigned back.
 """
 
 from collections.abc import Callable, Sequence
-from typing import Any, Self, final
+from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import Self
 
 __all__ = [
     "__version__",
