@@ -26,13 +26,9 @@ fn main() {
         ))
         .unwrap();
         let t = std::time::Instant::now();
-        w.compute_forces().unwrap();
+        let f = w.compute_forces().unwrap();
         let el = t.elapsed().as_secs_f64();
-        let sum: u64 = w
-            .particles()
-            .forces()
-            .iter()
-            .fold(0u64, |h, v| h.rotate_left(5) ^ v.to_bits());
+        let sum: u64 = f.iter().fold(0u64, |h, v| h.rotate_left(5) ^ v.to_bits());
         println!("n={n}: {el:.3} s, checksum {sum:016x}");
     }
 }

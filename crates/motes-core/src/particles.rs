@@ -264,8 +264,9 @@ impl<T: Real> ParticleSystem<T> {
         &self.v
     }
     /// Force accumulators (N) of the last derivative evaluation, `n × dim`
-    /// (empty before the first one; the fused kernel does not update them).
-    pub fn forces(&self) -> &[T] {
+    /// (empty before the first one); [`World::compute_forces`](crate::World::compute_forces)
+    /// is how users read forces.
+    pub(crate) fn forces(&self) -> &[T] {
         &self.f
     }
     /// Masses (kg), `n`.

@@ -547,13 +547,17 @@ impl<T: Real> World<T> {
         self.state.particles.momentum()
     }
 
-    /// Sums the forces at the current state into the accumulators, without
-    /// stepping (the forces of [`ParticleSystem::forces`]).
-    pub fn compute_forces(&mut self) -> Result<(), MotesError> {
+    /// Sums every force at the current state and time, without stepping:
+    /// the total force (N) on each particle, `n × dim`. (What a step leaves
+    /// in the accumulators depends on its route: the fused kernel keeps
+    /// them on the stack, a multi-stage integrator's last evaluation is not
+    /// at the new state; so they are read through this only.)
+    pub fn compute_forces(&mut self) -> Result<&[T], MotesError> {
         self.sync()?;
         self.dynamics()
             .accumulate()
-            .map_err(|e| MotesError::from(OdeError::Derivative { t: 0.0, source: e }))
+            .map_err(|e| MotesError::from(OdeError::Derivative { t: 0.0, source: e }))?;
+        Ok(self.state.particles.forces())
     }
 
     fn dynamics(&mut self) -> Dynamics<'_, T> {

@@ -184,12 +184,13 @@ fn the_mouse_spring_follows_its_particle_by_id() {
     ))
     .unwrap();
     w.remove_particles(&[0]).unwrap();
-    w.compute_forces().unwrap();
     // still pulling the particle that was 2, now 1: f = k (p − x)
-    assert_eq!(w.particles().forces(), &[0.0, 0.0, 0.0, 10.0, 0.0, 0.0]);
+    assert_eq!(
+        w.compute_forces().unwrap(),
+        &[0.0, 0.0, 0.0, 10.0, 0.0, 0.0]
+    );
     w.remove_particles(&[1]).unwrap();
-    w.compute_forces().unwrap();
-    assert_eq!(w.particles().forces(), &[0.0, 0.0, 0.0]);
+    assert_eq!(w.compute_forces().unwrap(), &[0.0, 0.0, 0.0]);
 }
 
 /// A small cloth: springs, gravity, drag and a plane it falls onto.

@@ -36,8 +36,7 @@ fn forces(x: &[f64], m: &[f64], dim: usize, method: NBodyMethod<f64>, eps: f64) 
     let mut w = World::new(ps);
     w.add_force(Box::new(NBodyGravity::new(1.0, eps, method).unwrap()))
         .unwrap();
-    w.compute_forces().unwrap();
-    w.particles().forces().to_vec()
+    w.compute_forces().unwrap().to_vec()
 }
 
 fn direct(x: &[f64], m: &[f64], dim: usize, eps: f64) -> Vec<f64> {

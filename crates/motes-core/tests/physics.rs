@@ -262,8 +262,7 @@ fn fields_push_as_their_formulas_say() {
         Vortex::new(&[0.0; 3], Some(&[0.0, 2.0, 0.0]), 1.5, 0.0, 0.0).unwrap(),
     ))
     .unwrap();
-    w.compute_forces().unwrap();
-    let f = w.particles().forces();
+    let f = w.compute_forces().unwrap();
     // |f| = 5 d / (d² + 1)^(3/2), toward the centre; vortex 1.5 about ŷ
     // particle 0 at (2,0,0): attraction −(10/5^1.5) x̂; vortex ŷ × x̂ = −ẑ
     let want0 = [-10.0 / 5f64.powf(1.5), 0.0, -1.5];
@@ -480,8 +479,7 @@ fn run_kernel_forces_match_a_direct_sum() {
             DampedSprings::new(&pairs, &ks, &kd, Some(&rest)).unwrap(),
         ))
         .unwrap();
-        w.compute_forces().unwrap();
-        let f = w.particles().forces().to_vec();
+        let f = w.compute_forces().unwrap().to_vec();
         let mut expect = vec![0.0; x.len()];
         for (s, &[a, b]) in pairs.iter().enumerate() {
             let (a, b) = (a as usize, b as usize);

@@ -527,8 +527,8 @@ impl PyParticleSystem {
     fn compute_forces<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let (keep, n) = (self.has_callbacks, self.len() as u64);
         with_world!(mut self, w => {
-            run(py, w, keep, n, |w| w.compute_forces())?;
-            Ok(to_rows(py, w.particles().forces(), w.particles().dim())?.into_any())
+            let f = run(py, w, keep, n, |w| w.compute_forces().map(|f| f.to_vec()))?;
+            Ok(to_rows(py, &f, w.particles().dim())?.into_any())
         })
     }
 
