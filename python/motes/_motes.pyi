@@ -16,6 +16,7 @@ from typing_extensions import Self
 __all__ = [
     "__version__",
     "INTEGRATORS",
+    "FIRST_ORDER_INTEGRATORS",
     "ParticleSystem",
     "State",
     "Stats",
@@ -41,6 +42,9 @@ __all__ = [
 __version__: str
 INTEGRATORS: list[str]
 """Valid integrator names: euler, midpoint, rk4, rk45, symplectic_euler, verlet."""
+FIRST_ORDER_INTEGRATORS: list[str]
+"""The integrators that need no split into positions and velocities (all but
+symplectic_euler and verlet): those of first-order systems (``FlowSystem``)."""
 
 _ArrayLike = npt.ArrayLike
 _Vector = Sequence[float] | npt.NDArray[np.float64]

@@ -22,6 +22,14 @@ fn _motes(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "INTEGRATORS",
         motes_core::IntegratorKind::ALL.map(|k| k.name()).to_vec(),
     )?;
+    m.add(
+        "FIRST_ORDER_INTEGRATORS",
+        motes_core::IntegratorKind::ALL
+            .into_iter()
+            .filter(|k| !k.needs_second_order())
+            .map(|k| k.name())
+            .collect::<Vec<_>>(),
+    )?;
     m.add_class::<system::PyParticleSystem>()?;
     m.add_class::<system::PyStats>()?;
     m.add_class::<system::PyState>()?;

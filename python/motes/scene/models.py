@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
+from motes import _motes
 from motes._kinds import by_scene_type
 
 # ---------------------------------------------------------------------------
@@ -61,8 +62,9 @@ class Part(BaseModel):
 # ---------------------------------------------------------------------------
 # the models
 
-INTEGRATOR_NAMES = ("euler", "midpoint", "rk4", "rk45", "symplectic_euler", "verlet")
-FLOW_INTEGRATORS = ("euler", "midpoint", "rk4", "rk45")
+INTEGRATOR_NAMES = tuple(_motes.INTEGRATORS)
+"""Every integrator, as the engine names them."""
+FLOW_INTEGRATORS = tuple(_motes.FIRST_ORDER_INTEGRATORS)
 """The integrators of first-order (``flow``) systems."""
 
 

@@ -323,7 +323,10 @@ def view(
                 f"view takes a ParticleSystem, FlowSystem or Scene, got {type(system).__name__}"
             )
         pairs = None if springs is None else np.asarray(springs, dtype=np.int64).reshape(-1, 2)
-        if isinstance(system, _motes.FlowSystem) and integrator in ("symplectic_euler", "verlet"):
+        if (
+            isinstance(system, _motes.FlowSystem)
+            and integrator not in _motes.FIRST_ORDER_INTEGRATORS
+        ):
             integrator = "rk4"  # a flow system is first order
         session = LiveSession(
             system, title=title, fps=fps, integrator=integrator, dt=dt, springs=pairs
