@@ -42,3 +42,13 @@ def test_readme_bake_example_runs(tmp_path, monkeypatch, capsys):
     exec(compile(code, "README.md", "exec"), {})
     out = capsys.readouterr().out
     assert out.strip() == "91 3.0"
+
+
+def test_readme_checkpoint_example_runs_after_the_first(capsys):
+    first = [b for b in _blocks("python") if "ParticleSystem" in b][0]
+    (code,) = [b for b in _blocks("python") if "ps.state()" in b]
+    scope: dict = {}
+    exec(compile(first, "README.md", "exec"), scope)
+    n, springs = scope["ps"].n, scope["ps"].n_springs
+    exec(compile(code, "README.md", "exec"), scope)
+    assert scope["ps"].n == n - 1 and scope["ps"].n_springs == springs
