@@ -170,3 +170,25 @@ def test_the_in_code_default_scene_is_a_deprecated_alias():
     ps = demo.build(settings, seed=1)
     assert ps.n == 10 + 4 and list(ps.pinned).count(True) == 1
     assert demo.build(seed=1).n == demo.load(seed=1).build().n
+
+
+def test_attributes_follow_their_particles_and_radius_meets_the_plane():
+    ps = motes.ParticleSystem(dim=3)
+    ps.add_particles([[0.0, 0.5, 0.0], [1.0, 0.5, 0.0], [2.0, 0.5, 0.0]])
+    ps.add_attribute("radius", 0.0)
+    ps.set_attribute("radius", [0.05, 0.0, 0.2])
+    ps.remove_particles([1])
+    ps.add_particles([[3.0, 0.5, 0.0]])
+    np.testing.assert_array_equal(ps.attribute("radius"), [0.05, 0.2, 0.0])
+    assert ps.attribute_names == ["radius"]
+    ps.add_force(motes.Gravity())
+    ps.add_collider(motes.Plane(point=(0, 0, 0), normal=(0, 1, 0), restitution=0.0))
+    ps.step(1e-3, steps=3000)
+    # each comes to rest its radius above the ground
+    np.testing.assert_allclose(ps.positions[:, 1], [0.05, 0.2, 0.0], atol=1e-12)
+    with pytest.raises(motes.InputError, match='no attribute "age"; the attributes are: radius'):
+        ps.attribute("age")
+    with pytest.raises(motes.InputError, match="not finite"):
+        ps.set_attribute("radius", [0.0, np.nan, 0.0])
+    with pytest.raises(ValueError, match=r"must have shape \(3,\) or a scalar"):
+        ps.set_attribute("radius", [0.0, 1.0])

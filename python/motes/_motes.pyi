@@ -149,6 +149,16 @@ class ParticleSystem:
         """Removes particles; the others keep their order and ids, and springs
         to removed particles are dropped. Returns, for each particle before
         the call, its index after it (-1: removed)."""
+    def add_attribute(self, name: str, default: float = 0.0) -> None:
+        """Adds a named per-particle column (new particles get ``default``);
+        ``"radius"`` (m) keeps particles that far from collider surfaces."""
+    @property
+    def attribute_names(self) -> list[str]:
+        """The attributes' names, in the order they were added."""
+    def attribute(self, name: str) -> npt.NDArray[np.float64]:
+        """The values of attribute ``name``, a new (n,) array."""
+    def set_attribute(self, name: str, values: float | _ArrayLike) -> None:
+        """Replaces the values of attribute ``name`` (a scalar or (n,))."""
     def state(self) -> State:
         """A complete checkpoint: positions, velocities, masses, pins, ids,
         time and rk45's next step size."""

@@ -257,6 +257,46 @@ impl PyParticleSystem {
         PyArray1::from_vec(py, ids)
     }
 
+    /// Adds a named per-particle column (one float per particle, present
+    /// and future; new particles get `default`). `"radius"` (m) keeps
+    /// particles that far from collider surfaces. An existing column keeps
+    /// its values.
+    #[pyo3(signature = (name, default=0.0))]
+    fn add_attribute(&mut self, py: Python<'_>, name: &str, default: f64) -> PyResult<()> {
+        if !default.is_finite() {
+            return Err(raise(
+                py,
+                "InputError",
+                format!("attribute {name:?} default must be finite, got {default}"),
+            ));
+        }
+        with_world!(mut self, w => w.particles_mut().add_attribute(name, Real::lit(default)).py_err(py))
+    }
+
+    /// The names of the per-particle attributes, in the order they were added.
+    #[getter]
+    fn attribute_names(&self) -> Vec<String> {
+        with_world!(self, w => w.particles().attribute_names().map(str::to_owned).collect())
+    }
+
+    /// The values of attribute `name`, a new (n,) array.
+    fn attribute<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        with_world!(self, w => match w.particles().attribute(name) {
+            Some(a) => Ok(to_vec(py, a).into_any()),
+            None => Err(no_attribute(py, name, w.particles().attribute_names())),
+        })
+    }
+
+    /// Replaces the values of attribute `name` (a scalar, or (n,) finite values).
+    fn set_attribute(
+        &mut self,
+        py: Python<'_>,
+        name: &str,
+        values: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        with_world!(mut self, w => set_attribute(py, w, name, values))
+    }
+
     /// Removes the particles at `indices`; the others keep their order and
     /// ids, springs to removed particles are dropped. Returns, for each
     /// particle before the call, its index after it (-1: removed).
@@ -565,6 +605,50 @@ impl PyParticleSystem {
             self.time()
         )
     }
+}
+
+/// Replaces the values of attribute `name` of a world of float type `T`.
+fn set_attribute<T: Float>(
+    py: Python<'_>,
+    w: &mut World<T>,
+    name: &str,
+    values: &Bound<'_, PyAny>,
+) -> PyResult<()> {
+    let n = w.particles().len();
+    let mut v: Vec<T> = scalar_or_vec_as(values, &format!("attribute {name:?}"), n)?;
+    if v.len() == 1 && n != 1 {
+        v = vec![v[0]; n];
+    }
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(raise(
+            py,
+            "InputError",
+            format!("attribute {name:?}[{i}] is not finite"),
+        ));
+    }
+    let names: Vec<String> = w.particles().attribute_names().map(str::to_owned).collect();
+    match w.particles_mut().attribute_mut(name) {
+        Some(a) => {
+            a.copy_from_slice(&v);
+            Ok(())
+        }
+        None => Err(no_attribute(py, name, names.iter().map(String::as_str))),
+    }
+}
+
+/// The error for an attribute that does not exist, listing those that do.
+fn no_attribute<'a>(py: Python<'_>, name: &str, names: impl Iterator<Item = &'a str>) -> PyErr {
+    let names: Vec<&str> = names.collect();
+    let have = if names.is_empty() {
+        "none (add_attribute makes one)".to_owned()
+    } else {
+        names.join(", ")
+    };
+    raise(
+        py,
+        "InputError",
+        format!("no attribute {name:?}; the attributes are: {have}"),
+    )
 }
 
 /// A checkpoint in the float type of its system.
