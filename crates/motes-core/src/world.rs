@@ -404,8 +404,9 @@ impl<T: Real> World<T> {
             return Ok(());
         }
         let view = self.state.particles.view();
-        for force in &mut self.model.forces {
+        for (force, scratch) in self.model.forces.iter_mut().zip(&mut self.work.scratch) {
             force.rebind(&view)?;
+            force.prepare(&view, scratch);
         }
         self.work.bound_epoch = Some(epoch);
         self.work.plan = None;
@@ -418,9 +419,12 @@ impl<T: Real> World<T> {
     /// lengths). Returns its index.
     pub fn add_force(&mut self, mut force: Box<dyn Force<T>>) -> Result<usize, MotesError> {
         self.sync()?;
-        force.bind(&self.state.particles.view())?;
+        let view = self.state.particles.view();
+        force.bind(&view)?;
+        let mut scratch = Scratch::default();
+        force.prepare(&view, &mut scratch);
         self.model.forces.push(force);
-        self.work.scratch.push(Scratch::default());
+        self.work.scratch.push(scratch);
         self.work.plan = None;
         Ok(self.model.forces.len() - 1)
     }
@@ -434,9 +438,12 @@ impl<T: Real> World<T> {
     ) -> Result<Box<dyn Force<T>>, MotesError> {
         check_index("force index", index, self.model.forces.len(), "forces")?;
         self.sync()?;
-        force.bind(&self.state.particles.view())?;
+        let view = self.state.particles.view();
+        force.bind(&view)?;
+        let mut scratch = Scratch::default();
+        force.prepare(&view, &mut scratch);
         self.work.stepper.invalidate();
-        self.work.scratch[index] = Scratch::default();
+        self.work.scratch[index] = scratch;
         self.work.plan = None;
         Ok(std::mem::replace(&mut self.model.forces[index], force))
     }

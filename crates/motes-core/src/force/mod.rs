@@ -98,6 +98,13 @@ pub trait Force<T: Real>: Send + Sync {
         Ok(())
     }
 
+    /// Makes the scratch the force will need, once it is bound (or rebound)
+    /// to `p`, so that the first evaluation allocates nothing. Optional: an
+    /// evaluation makes what it finds missing.
+    fn prepare(&self, p: &ParticleView<'_, T>, scratch: &mut Scratch) {
+        let _ = (p, scratch);
+    }
+
     /// Adds this force at time `t` (s) into the accumulators `f` (N).
     /// `scratch` is this force's own, kept by the world between calls.
     fn apply(

@@ -259,6 +259,16 @@ impl<T: Real> Force<T> for DampedSprings<T> {
         &self.pairs
     }
 
+    fn prepare(&self, _p: &ParticleView<'_, T>, scratch: &mut Scratch) {
+        if let Some(bl) = &self.blocked {
+            let scratch = scratch.get::<SpringScratch<T>>();
+            let want = 3 * (bl.len + STAGGER);
+            if scratch.blocked.len() != want {
+                scratch.blocked = vec![T::zero(); want];
+            }
+        }
+    }
+
     fn bind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
         let n = p.len();
         let mut pairs = Vec::with_capacity(self.raw_pairs.len());
