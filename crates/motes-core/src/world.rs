@@ -259,6 +259,23 @@ impl<T: Real> SecondOrderSystem<T> for Dynamics<'_, T> {
     }
 }
 
+/// The world seen through the solver interface: its particles, the model's
+/// forces and colliders, the forces' scratch and the evaluation counter.
+fn dynamics<'a, T: Real>(
+    p: &'a mut ParticleSystem<T>,
+    model: &'a Model<T>,
+    scratch: &'a mut [Scratch],
+    evaluations: &'a mut u64,
+) -> Dynamics<'a, T> {
+    Dynamics {
+        p,
+        forces: &model.forces,
+        scratch,
+        colliders: &model.colliders,
+        evaluations,
+    }
+}
+
 /// The Collide stage after a step of `dt` (s); returns how many particles
 /// the colliders changed. Colliders act per particle, so large systems
 /// resolve in parallel chunks.
@@ -568,13 +585,12 @@ impl<T: Real> World<T> {
     }
 
     fn dynamics(&mut self) -> Dynamics<'_, T> {
-        Dynamics {
-            p: &mut self.state.particles,
-            forces: &self.model.forces,
-            scratch: &mut self.work.scratch,
-            colliders: &self.model.colliders,
-            evaluations: &mut self.work.evaluations,
-        }
+        dynamics(
+            &mut self.state.particles,
+            &self.model,
+            &mut self.work.scratch,
+            &mut self.work.evaluations,
+        )
     }
 
     /// Turns the fused kernel on (the default) or off. Both give bitwise the
@@ -708,13 +724,12 @@ impl<T: Real> World<T> {
             match stage {
                 Stage::Forces => {
                     let t0 = self.state.particles.time();
-                    let mut sys = Dynamics {
-                        p: &mut self.state.particles,
-                        forces: &self.model.forces,
-                        scratch: &mut self.work.scratch,
-                        colliders: &self.model.colliders,
-                        evaluations: &mut self.work.evaluations,
-                    };
+                    let mut sys = dynamics(
+                        &mut self.state.particles,
+                        &self.model,
+                        &mut self.work.scratch,
+                        &mut self.work.evaluations,
+                    );
                     // nothing has moved yet when the evaluation fails
                     sys.accumulate().map_err(|e| {
                         MotesError::from(OdeError::Derivative {
@@ -728,13 +743,12 @@ impl<T: Real> World<T> {
                         symplectic_euler_parallel(&mut self.state.particles, dt)
                     }
                     Route::Solver => {
-                        let mut sys = Dynamics {
-                            p: &mut self.state.particles,
-                            forces: &self.model.forces,
-                            scratch: &mut self.work.scratch,
-                            colliders: &self.model.colliders,
-                            evaluations: &mut self.work.evaluations,
-                        };
+                        let mut sys = dynamics(
+                            &mut self.state.particles,
+                            &self.model,
+                            &mut self.work.scratch,
+                            &mut self.work.evaluations,
+                        );
                         self.work
                             .stepper
                             .step_second_order(plan.integrator, &mut sys, dt)?;
@@ -768,13 +782,12 @@ impl<T: Real> World<T> {
         rk45.set_next_step_size(self.state.rk45_next_step)
             .map_err(MotesError::Ode)?;
         let after = plan.after_integrate();
-        let mut sys = Dynamics {
-            p: &mut self.state.particles,
-            forces: &self.model.forces,
-            scratch: &mut self.work.scratch,
-            colliders: &self.model.colliders,
-            evaluations: &mut self.work.evaluations,
-        };
+        let mut sys = dynamics(
+            &mut self.state.particles,
+            &self.model,
+            &mut self.work.scratch,
+            &mut self.work.evaluations,
+        );
         // colliders that ask for start-of-step positions are not planned
         // with rk45's internal steps (their positions are not kept)
         let result = rk45.advance_with(&mut sys, t_end, |sys, h| sys.after_step(after, h, None));

@@ -155,7 +155,7 @@ pub fn build_force<T: Float>(
     if let Ok(f) = force.cast::<PyForceField>() {
         let f = f.get();
         Ok(callback(f.func.clone_ref(py), f.name.clone()))
-    } else if force.is_callable() && force.cast::<PyKind>().is_err() {
+    } else if force.is_callable() {
         Ok(callback(
             force.clone().unbind(),
             callable_name("ForceField", force),
