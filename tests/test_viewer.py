@@ -242,15 +242,15 @@ def test_mouse_spring_over_the_websocket_pulls_the_particle(live_server):
     url = live_server.url.replace("http", "ws") + "ws"
     session = live_server.session
     i = 14
-    x0 = session.system.positions[i].copy()
+    x0 = session.positions()[i].copy()
     target = (x0 + [0.3, 0.4, 0.0]).tolist()
     with connect(url, max_size=None) as ws:
         ws.send(json.dumps({"type": "grab", "particle": i, "point": x0.tolist()}))
         ws.send(json.dumps({"type": "drag", "point": target}))
         time.sleep(1.5)
-        near = np.linalg.norm(session.system.positions[i] - target)
+        near = np.linalg.norm(session.positions()[i] - target)
         assert near < 0.1, f"particle {i} is {near:.3f} m from the cursor point"
-        others = np.delete(session.system.positions, i, axis=0)
+        others = np.delete(session.positions(), i, axis=0)
         assert np.abs(others - np.delete(session.initial[0], i, axis=0)).max() < 1e-9
         ws.send(json.dumps({"type": "release"}))
         session.wait_idle()
@@ -337,7 +337,7 @@ def test_live_drag_moves_the_particle_toward_the_cursor(browser, live_server):
     i = 21
     sx, sy = page.evaluate(f"__motes.screen({i})")
     box = page.locator("#view").bounding_box()
-    start = session.system.positions[i].copy()
+    start = session.positions()[i].copy()
     page.mouse.move(box["x"] + sx, box["y"] + sy)
     page.mouse.down()
     for k in range(1, 11):
@@ -349,7 +349,7 @@ def test_live_drag_moves_the_particle_toward_the_cursor(browser, live_server):
     assert session.grabbed == i, "the click grabbed the particle under the cursor"
     time.sleep(1.5)
     target = np.array(session._mouse_point)
-    now = session.system.positions[i]
+    now = session.positions()[i]
     assert np.linalg.norm(now - target) < 0.5 * np.linalg.norm(start - target), (
         "pulled toward the cursor"
     )

@@ -121,6 +121,7 @@ class LiveSession:
         self.commands: queue.Queue[dict[str, Any]] = queue.Queue()
         self.running = True
         self.latest = b""
+        self._shown = self.initial[0]
         self.version = 0
         self.listeners: list[tuple[asyncio.AbstractEventLoop, asyncio.Event]] = []
         self.mouse: int | None = None  # index of the mouse spring among the forces
@@ -159,6 +160,13 @@ class LiveSession:
     def system(self) -> ParticleSystem | FlowSystem:
         """The system shown (a reset of a scene replaces it)."""
         return self.runner.system
+
+    def positions(self) -> np.ndarray:
+        """The positions (m) of the frame published last: safe to read from
+        any thread, while the simulation thread steps the system (which holds
+        it: reading ``system`` then fails)."""
+        with self.lock:
+            return self._shown.copy()
 
     @property
     def frame_index(self) -> int:
@@ -207,6 +215,7 @@ class LiveSession:
         data = frame_bytes(self.frame_index, t, x, v)
         with self.lock:
             self.latest = data
+            self._shown = x
             self.version += 1
             listeners = list(self.listeners)
         for loop, event in listeners:
