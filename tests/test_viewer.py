@@ -176,7 +176,8 @@ def test_malformed_commands_are_refused_with_a_reason(message, why):
 
 def _get(server, path):
     conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=10)
-    conn.request("GET", path)  # sent as written: no client-side clean-up of ../
+    # sent as written: no client-side clean-up of ../; the token in a header
+    conn.request("GET", path, headers={"Authorization": f"token {server.token}"})
     r = conn.getresponse()
     body = r.read()
     conn.close()
@@ -218,7 +219,7 @@ def test_paths_out_of_the_page_get_404(bake_server, path):
 
 
 def test_websocket_survives_malformed_messages_and_applies_valid_ones(live_server):
-    url = live_server.url.replace("http", "ws") + "ws"
+    url = live_server.ws_url
     session = live_server.session
     with connect(url, max_size=None) as ws:
         assert json.loads(ws.recv(timeout=10)) == {"type": "state", "running": True}
@@ -239,7 +240,7 @@ def test_websocket_survives_malformed_messages_and_applies_valid_ones(live_serve
 
 
 def test_mouse_spring_over_the_websocket_pulls_the_particle(live_server):
-    url = live_server.url.replace("http", "ws") + "ws"
+    url = live_server.ws_url
     session = live_server.session
     i = 14
     x0 = session.positions()[i].copy()
@@ -369,7 +370,8 @@ def test_a_malformed_message_from_the_page_leaves_the_server_running(browser, li
     page = _open(browser, live_server.url)
     reply = page.evaluate(
         """() => new Promise((resolve) => {
-            const ws = new WebSocket(location.href.replace('http', 'ws') + 'ws');
+            const ws = new WebSocket(
+              new URL('ws' + location.search, location.href).href.replace('http', 'ws'));
             ws.onopen = () => ws.send('{"type": "grab", "particle": 1e9, "point": "here"}');
             ws.onmessage = (e) => {
               if (typeof e.data === 'string') {
@@ -409,8 +411,9 @@ def test_motes_view_cli_serves_a_bake_and_refuses_a_scene_without_live(tmp_path,
         line = proc.stdout.readline()  # type: ignore[union-attr]
         assert line.startswith("motes view: serving http://127.0.0.1:")
         port = int(line.split("127.0.0.1:")[1].split("/")[0])
+        token = line.split("?token=")[1].split()[0]
         conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
-        conn.request("GET", "/api/info")
+        conn.request("GET", f"/api/info?token={token}")
         assert json.loads(conn.getresponse().read())["mode"] == "bake"
     finally:
         proc.terminate()

@@ -11,6 +11,7 @@ import "./style.css";
 import { colorBySet, colorize, component, cssGradient, categorical, range, speeds } from "./colormap";
 import { decodeFrame, decodeTopology, toXYZ, type Frame } from "./frame";
 import { dragTarget, pickParticle, project, type Vec3 } from "./picking";
+import { socketUrl, tokenOf, withToken } from "./token";
 import type { FromWorker, ToWorker } from "./worker";
 
 interface SetInfo {
@@ -65,12 +66,12 @@ const hooks = {
 };
 (window as unknown as { __motes: typeof hooks }).__motes = hooks;
 
-function showError(message: string): void {
+function showError(message: string, stay = false): void {
   hooks.error = message;
   const el = $("error");
   el.textContent = message;
   el.hidden = false;
-  window.setTimeout(() => {
+  if (!stay) window.setTimeout(() => {
     if (hooks.error === message) el.hidden = true;
   }, 6000);
 }
@@ -113,8 +114,16 @@ async function main(): Promise<void> {
     hooks.error = "no WebGL2";
     return;
   }
-  const info: Info = await (await fetch("api/info")).json();
-  const topology = decodeTopology(await (await fetch("api/topology")).arrayBuffer());
+  const token = tokenOf(location.search);
+  const api = (path: string) => withToken(path, document.baseURI, token);
+  const infoResponse = await fetch(api("api/info"));
+  if (!infoResponse.ok) {
+    // a refused token or host: say why instead of a blank page
+    showError(`the server refused the page (HTTP ${infoResponse.status}): ${(await infoResponse.text()).trim()}`, true);
+    return;
+  }
+  const info: Info = await infoResponse.json();
+  const topology = decodeTopology(await (await fetch(api("api/topology"))).arrayBuffer());
   hooks.mode = info.mode;
   $("title").textContent = info.title;
   document.title = `motes · ${info.title}`;
@@ -348,7 +357,7 @@ async function main(): Promise<void> {
   function request(index: number): void {
     if (index !== requested) {
       requested = index;
-      send({ type: "fetch", url: new URL(`api/frames/${index}`, document.baseURI).href });
+      send({ type: "fetch", url: api(`api/frames/${index}`) });
     }
   }
   function frameAt(t: number): number {
@@ -393,8 +402,7 @@ async function main(): Promise<void> {
     $("step").onclick = () => send({ type: "send", message: { type: "step" } });
     $("reset").onclick = () => send({ type: "send", message: { type: "reset" } });
     buildParams(info.parameters ?? []);
-    const proto = location.protocol === "https:" ? "wss:" : "ws:";
-    send({ type: "connect", url: `${proto}//${location.host}${location.pathname.replace(/[^/]*$/, "")}ws` });
+    send({ type: "connect", url: socketUrl("ws", document.baseURI, token) });
   }
 
   function buildParams(params: Param[]): void {

@@ -5,6 +5,8 @@
  * dropped, so a slow page never holds back the simulation or the socket.
  */
 
+import { withoutQuery } from "./token";
+
 export type ToWorker =
   | { type: "connect"; url: string }
   | { type: "want" }
@@ -49,7 +51,8 @@ async function fetchFrame(url: string): Promise<void> {
       wanted = true;
       deliver();
     } else {
-      post({ type: "message", data: { type: "error", message: `${url}: HTTP ${r.status}` } });
+      const why = (await r.text()).trim().slice(0, 300);
+      post({ type: "message", data: { type: "error", message: `${withoutQuery(url)}: HTTP ${r.status}${why ? `: ${why}` : ""}` } });
     }
   } catch (e) {
     post({ type: "message", data: { type: "error", message: String(e) } });

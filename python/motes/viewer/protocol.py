@@ -60,10 +60,25 @@ class CommandError(ValueError):
     """A command from the page that cannot be used; its text goes back to the page."""
 
 
+def _shown(x: Any) -> str:
+    """A short text of a JSON value for a message (no 400-digit numbers, no deep nesting)."""
+    if isinstance(x, (dict, list)):
+        return type(x).__name__ if not x else ("{...}" if isinstance(x, dict) else "[...]")
+    if isinstance(x, int) and not isinstance(x, bool) and abs(x) >= 10**40:
+        return "a number of more than 40 digits"
+    return json.dumps(x)[:40]
+
+
 def _finite(x: Any, what: str) -> float:
-    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
-        raise CommandError(f"{what} must be a finite number, got {json.dumps(x)[:40]}")
-    return float(x)
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        raise CommandError(f"{what} must be a finite number, got {_shown(x)}")
+    try:
+        value = float(x)
+    except OverflowError:  # an integer beyond the float range
+        value = math.inf
+    if not math.isfinite(value):
+        raise CommandError(f"{what} must be a finite number, got {_shown(x)}")
+    return value
 
 
 def _point(x: Any, dim: int) -> list[float]:
@@ -76,15 +91,23 @@ def parse_command(raw: str | bytes, n: int, dim: int, params: dict[str, Param]) 
     """Checks one message from the page and returns the command it holds.
 
     Raises ``CommandError`` with a message for the page when the message is
-    too long, not JSON, not an object, of an unknown type, or has a field
-    of the wrong type or out of range.
+    too long, not UTF-8 (the server passes undecodable bytes on as
+    surrogate escapes), not JSON (or nested too deep to be a command), not
+    an object, of an unknown type, or has a field of the wrong type or out
+    of range; never another exception.
     """
     if isinstance(raw, bytes):
         raise CommandError("commands are JSON text, not binary")
-    if len(raw.encode()) > MAX_MESSAGE:
-        raise CommandError(f"command of {len(raw.encode())} bytes is longer than {MAX_MESSAGE}")
+    try:
+        size = len(raw.encode())
+    except UnicodeEncodeError:
+        raise CommandError("command is not UTF-8 text") from None
+    if size > MAX_MESSAGE:
+        raise CommandError(f"command of {size} bytes is longer than {MAX_MESSAGE}")
     try:
         m = json.loads(raw)
+    except RecursionError:
+        raise CommandError("command is nested too deep to be a command") from None
     except ValueError:
         raise CommandError("command is not JSON") from None
     if not isinstance(m, dict) or not isinstance(m.get("type"), str):
@@ -101,17 +124,19 @@ def parse_command(raw: str | bytes, n: int, dim: int, params: dict[str, Param]) 
         "set": {"key", "value"},
     }
     if kind not in allowed:
-        raise CommandError(f"unknown command type {kind!r}; valid: {', '.join(sorted(allowed))}")
+        raise CommandError(
+            f"unknown command type {kind[:40]!r}; valid: {', '.join(sorted(allowed))}"
+        )
     extra = set(m) - allowed[kind] - {"type"}
     if extra:
-        raise CommandError(f"{kind}: unknown field {sorted(extra)[0]!r}")
+        raise CommandError(f"{kind}: unknown field {sorted(extra)[0][:40]!r}")
     missing = allowed[kind] - set(m)
     if missing:
         raise CommandError(f"{kind}: missing field {sorted(missing)[0]!r}")
     out: dict[str, Any] = {"type": kind}
     if kind == "grab":
         i = m["particle"]
-        if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < n:
+        if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < n:  # any size of int
             raise CommandError(f"grab: particle must be an index in [0, {n})")
         out["particle"] = i
     if kind in ("grab", "drag"):
@@ -119,7 +144,7 @@ def parse_command(raw: str | bytes, n: int, dim: int, params: dict[str, Param]) 
     if kind == "set":
         key = m["key"]
         if not isinstance(key, str) or key not in params:
-            raise CommandError(f"set: unknown parameter {str(key)[:60]!r}")
+            raise CommandError(f"set: unknown parameter {_shown(key)}")
         p = params[key]
         value = m["value"]
         if p["kind"] == "choice":

@@ -7,16 +7,22 @@ and nothing else:
 - ``/api/info``: JSON about what is shown (particles, sets, frames, planes,
   the live parameters);
 - ``/api/topology``: the springs, once (binary "MOTT", see ``web/src/frame.ts``);
-- ``/api/frames/{i}``: frame i of the bake (binary "MOTF");
+- ``/api/frames/{i}``: frame i of the bake (binary "MOTF"), each file
+  checked against its sha256 before it is first served;
 - ``/ws``: live mode; the server sends frames (binary) and JSON messages,
   the page sends JSON commands, each validated before it is used.
+
+Every request passes :class:`~motes.viewer.guard.Guard` first: the
+``Host``, the ``Origin`` and the session's token.
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+import logging
 import math
+import re
 import socket
 import sys
 import threading
@@ -29,6 +35,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 from starlette.applications import Starlette
+from starlette.concurrency import run_in_threadpool
+from starlette.middleware import Middleware
 from starlette.requests import Request
 from starlette.responses import FileResponse, JSONResponse, Response
 from starlette.routing import Mount, Route, WebSocketRoute
@@ -36,8 +44,9 @@ from starlette.staticfiles import StaticFiles
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from motes import _motes
-from motes._errors import InputError
+from motes._errors import BakeError, InputError
 from motes._motes import FlowSystem, ParticleSystem
+from motes.viewer.guard import WILDCARD, Guard, allowed_hosts, new_token
 from motes.viewer.protocol import CommandError, parse_command
 from motes.viewer.session import BakeSession, LiveSession, live_session_for_scene
 
@@ -49,6 +58,9 @@ __all__ = ["CHROMIUM_ARGS", "Server", "make_app", "serve_bake", "serve_scene", "
 WEB = Path(__file__).resolve().parent.parent / "_web"
 """The page, built from ``web/`` by ``npm run build``."""
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
+FRAME_INDEX = re.compile(r"[0-9]{1,10}")
+"""A frame index in a URL: decimal digits, few enough to be an index (no 5,000-digit int())."""
+log = logging.getLogger("motes.viewer")
 # flags that give headless Chromium without a GPU a software WebGL2 (for the
 # end-to-end tests and benches/viewer_fps.py)
 CHROMIUM_ARGS = [
@@ -76,11 +88,22 @@ def _page_missing() -> str | None:
     return None
 
 
-def make_app(session: BakeSession | LiveSession) -> Starlette:
-    """The app that serves ``session`` and the page."""
+def make_app(
+    session: BakeSession | LiveSession,
+    *,
+    token: str,
+    hosts: frozenset[str] | None,
+    port: int,
+) -> Starlette:
+    """The app that serves ``session`` and the page to requests with
+    ``token`` and a ``Host`` in ``hosts`` (None: any; see
+    :class:`~motes.viewer.guard.Guard`) on ``port``."""
 
     async def index(request: Request) -> Response:
-        return FileResponse(WEB / "index.html", headers={"Cache-Control": "no-store"})
+        return FileResponse(
+            WEB / "index.html",
+            headers={"Cache-Control": "no-store", "Referrer-Policy": "no-referrer"},
+        )
 
     async def info(request: Request) -> Response:
         data = dict(session.info)
@@ -95,7 +118,14 @@ def make_app(session: BakeSession | LiveSession) -> Starlette:
     async def frame(request: Request) -> Response:
         if not isinstance(session, BakeSession):
             return Response("live sessions stream frames on /ws", status_code=404)
-        data = session.frame(request.path_params["index"])
+        text = request.path_params["index"]
+        if not FRAME_INDEX.fullmatch(text):
+            return Response("no such frame", status_code=404)
+        try:
+            data = await run_in_threadpool(session.frame, int(text))
+        except BakeError as e:
+            log.warning("motes view: cannot serve frame %s: %s", text, e)
+            return Response(f"cannot serve frame {text}: {e}\n", status_code=500)
         if data is None:
             return Response("no such frame", status_code=404)
         return Response(data, media_type="application/octet-stream")
@@ -163,19 +193,55 @@ def make_app(session: BakeSession | LiveSession) -> Starlette:
         Route("/", index),
         Route("/api/info", info),
         Route("/api/topology", topology),
-        Route("/api/frames/{index:int}", frame),
+        Route("/api/frames/{index}", frame),
         WebSocketRoute("/ws", ws),
         Mount("/assets", StaticFiles(directory=WEB / "assets")),
     ]
-    return Starlette(routes=routes)
+    guard = Middleware(Guard, token=token, hosts=hosts, port=port)
+    return Starlette(routes=routes, middleware=[guard])
+
+
+def _ws_protocol() -> type[asyncio.Protocol]:
+    """uvicorn's sans-I/O WebSocket protocol, except that a text message
+    that is not UTF-8 reaches the app (undecodable bytes as surrogate
+    escapes) to be answered with an error, like any malformed command,
+    and the connection kept; uvicorn's own raises an unhandled exception
+    there. (RFC 6455 would have the connection closed; no browser sends
+    such a message.)"""
+    from uvicorn.protocols.websockets.websockets_sansio_impl import WebSocketsSansIOProtocol
+
+    class Protocol(WebSocketsSansIOProtocol):
+        def send_receive_event_to_app(self) -> None:
+            if self.curr_msg_data_type == "text" and not self.close_sent:
+                data = b"".join(self.frames)
+                try:
+                    data.decode()
+                except UnicodeDecodeError:
+                    self.frames = []
+                    text = data.decode("utf-8", "surrogateescape")
+                    self.queue.put_nowait({"type": "websocket.receive", "text": text})
+                    if not self.read_paused:
+                        self.read_paused = True
+                        self.transport.pause_reading()
+                    return
+            super().send_receive_event_to_app()
+
+    return Protocol
 
 
 class Server:
     """A running viewer server (on a thread of its own)."""
 
     def __init__(
-        self, session: BakeSession | LiveSession, host: str = "127.0.0.1", port: int = 0
+        self,
+        session: BakeSession | LiveSession,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        token: str | None = None,
     ) -> None:
+        """Listens on ``host``:``port`` (0: a free one) for ``session``.
+        ``token`` (default: a fresh random one) is required on every
+        request; ``url`` carries it, as ``?token=``."""
         import uvicorn
 
         problem = _page_missing()
@@ -189,13 +255,23 @@ class Server:
             self.socket.bind((host, port))
         except OSError as e:
             raise InputError(f"cannot listen on {host}:{port}: {e.strerror}") from None
-        self.port = self.socket.getsockname()[1]
-        shown = f"[{host}]" if ":" in host else host
-        self.url = f"http://{shown}:{self.port}/"
+        self.port: int = self.socket.getsockname()[1]
+        self.host = host
+        self.token = token if token is not None else new_token()
+        # a wildcard address listens on this machine too: its URL opens here
+        shown = "127.0.0.1" if host in WILDCARD else f"[{host}]" if ":" in host else host
+        self.base_url = f"http://{shown}:{self.port}/"
+        """The server's address, without the token."""
+        self.url = f"{self.base_url}?token={self.token}"
+        """The page, with the token: what ``motes view`` prints and opens."""
+        self.ws_url = f"ws://{shown}:{self.port}/ws?token={self.token}"
+        """The live session's WebSocket, with the token."""
         config = uvicorn.Config(
-            make_app(session),
+            make_app(
+                session, token=self.token, hosts=allowed_hosts(host, self.port), port=self.port
+            ),
             log_level="warning",
-            ws="websockets-sansio",
+            ws=_ws_protocol(),
             ws_per_message_deflate=False,
             ws_max_size=1 << 16,
             lifespan="off",
@@ -226,7 +302,15 @@ class Server:
 
 
 def _serve_until_done(server: Server, open_browser: bool, until_closed: bool) -> None:
+    # the URL holds the session's token: whoever has it can watch (and, live,
+    # drive) the session, as with a Jupyter server's
     print(f"motes view: serving {server.url}  (Ctrl-C to stop)", flush=True)
+    if server.host in WILDCARD:
+        print(
+            f"motes view: from another machine, use this machine's name or address instead "
+            f"of 127.0.0.1, with the same port and ?token={server.token}",
+            flush=True,
+        )
     if threading.current_thread() is threading.main_thread():
         import signal
 
@@ -261,7 +345,8 @@ def _warn_host(host: str) -> None:
     if host not in LOOPBACK:
         print(
             f"motes view: warning: listening on {host}, not only this machine: anyone who can reach "
-            "it can watch and change the simulation",
+            "it and has the URL with its token can watch and change the simulation, and the "
+            "traffic (token included) is not encrypted",
             file=sys.stderr,
         )
 

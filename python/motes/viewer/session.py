@@ -19,15 +19,17 @@ from typing import Any
 import numpy as np
 from pydantic import ValidationError
 
-from motes._errors import MotesError
+from motes._errors import BakeError, MotesError
 from motes._kinds import MouseSpring
 from motes._motes import FlowSystem, ParticleSystem
+from motes.bakes.format import frame_dir
 from motes.bakes.reader import Bake
 from motes.runner import Runner
 from motes.scene import Scene
 from motes.scene import compile as _compile
 from motes.viewer.parameters import Param, scene_params, simulation_params
 from motes.viewer.protocol import CommandError, frame_bytes, topology_bytes
+from motes.viewer.verified import VerifiedArrays
 
 __all__ = ["BakeSession", "LiveSession", "live_session_for_scene"]
 
@@ -67,12 +69,29 @@ class BakeSession:
             "colliders": _colliders_of(scene),
         }
         self.topology = topology_bytes(bake.n, bake.springs)
+        self.arrays = VerifiedArrays(bake.n, bake.dim)
 
     def frame(self, i: int) -> bytes | None:
+        """Frame ``i`` as a frame message; None when the bake has no frame
+        ``i``. Each file is checked against its sha256 before it is first
+        served (``BakeError`` naming it when it does not match, is missing,
+        truncated, or not a regular file)."""
         if not 0 <= i < len(self.bake):
             return None
         f = self.bake[i]
-        return frame_bytes(f.index, f.time, np.asarray(f.positions), f.velocities)
+        folder = self.bake.path / frame_dir(f.index)
+        what = f"{self.bake.path}: frame {f.index} ({frame_dir(f.index)})"
+        try:
+            files = dict(f.record["files"])
+            x_info = files["positions"]
+            x_path = folder / x_info["file"]
+            v_info = files.get("velocities")
+            v_path = None if v_info is None else folder / v_info["file"]
+        except (KeyError, TypeError):
+            raise BakeError(f"{what}: frame.json does not name its files") from None
+        x = self.arrays.read(x_path, x_info, what)
+        v = None if v_path is None or v_info is None else self.arrays.read(v_path, v_info, what)
+        return frame_bytes(f.index, f.time, x, v)
 
 
 class LiveSession:

@@ -1,0 +1,87 @@
+"""Reading a bake's frame arrays for the viewer, checked: the bake was
+verified when it was opened, but the server runs for hours and the files
+can change under it. :class:`VerifiedArrays` reads a frame file only if it
+is a regular file (not a link, a FIFO or a device: no read that never
+ends) of a plausible size, and checks its sha256 against the frame's
+record before the bytes it read are served — once per version of the file
+(its inode, size and modification time): a file rewritten after it was
+checked is checked again. A file that fails raises ``BakeError`` naming it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import stat
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from motes._errors import BakeError
+
+__all__ = ["VerifiedArrays"]
+
+HEADER_ROOM = 1 << 16
+"""Bytes allowed for a .npy header (numpy's own limit for version 1/2 headers is far less)."""
+
+
+class VerifiedArrays:
+    """Reads the (n, dim) arrays of one bake's frames, each file checked
+    against the sha256 of its record once per version of the file."""
+
+    def __init__(self, n: int, dim: int) -> None:
+        self.n, self.dim = n, dim
+        self._checked: dict[str, tuple[int, int, int, int]] = {}
+        """path -> (device, inode, size in bytes, mtime in ns) of the version whose sha256 matched."""
+        self._lock = threading.Lock()
+
+    def read(self, path: Path, info: dict[str, Any], what: str) -> np.ndarray:
+        """The array of the file ``path`` of record ``info`` (``file``,
+        ``sha256``); ``what`` names the frame in errors."""
+        name = path.name
+        limit = self.n * self.dim * 8 + HEADER_ROOM
+        try:
+            fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0))
+        except FileNotFoundError:
+            raise BakeError(f"{what}: {name} is missing") from None
+        except OSError as e:
+            raise BakeError(f"{what}: {name} cannot be read ({e.strerror})") from None
+        try:
+            st = os.fstat(fd)
+            if not stat.S_ISREG(st.st_mode):
+                raise BakeError(f"{what}: {name} is not a regular file")
+            if st.st_size > limit:
+                raise BakeError(
+                    f"{what}: {name} is {st.st_size} bytes, more than a frame of "
+                    f"{self.n} particles in {self.dim}-D can be"
+                )
+            with os.fdopen(fd, "rb", closefd=False) as f:
+                data = f.read(limit + 1)
+        except OSError as e:
+            raise BakeError(f"{what}: {name} cannot be read ({e.strerror})") from None
+        finally:
+            os.close(fd)
+        version = (st.st_dev, st.st_ino, len(data), st.st_mtime_ns)
+        key = str(path)
+        with self._lock:
+            known = self._checked.get(key) == version
+        if not known:
+            if hashlib.sha256(data).hexdigest() != info.get("sha256"):
+                raise BakeError(
+                    f"{what}: {name} is corrupted (its sha256 does not match the record)"
+                )
+            with self._lock:
+                self._checked[key] = version
+        try:
+            array: np.ndarray = np.load(io.BytesIO(data), allow_pickle=False)
+        except (ValueError, OSError, EOFError) as e:
+            raise BakeError(f"{what}: {name} is not a .npy array ({e})") from None
+        if array.shape != (self.n, self.dim) or array.dtype.kind != "f":
+            raise BakeError(
+                f"{what}: {name} holds a {array.dtype} array of shape {array.shape}, "
+                f"not ({self.n}, {self.dim}) numbers"
+            )
+        return array
