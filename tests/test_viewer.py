@@ -498,3 +498,33 @@ def test_the_parameter_panel_changes_the_running_simulation(browser, live_server
     page.wait_for_function("__motes.error.includes('must be in')", timeout=10_000)
     assert session.scene.model.forces[0].k == 1.25
     page.close()
+
+
+@pytest.mark.browser
+def test_the_page_without_the_token_is_refused_with_a_reason(browser, bake_server):
+    page = browser.new_page()
+    response = page.goto(bake_server.base_url)
+    assert response is not None and response.status == 403
+    assert "open the URL that motes view printed" in page.text_content("body")
+    page.close()
+
+
+@pytest.mark.browser
+def test_after_the_first_load_the_cookie_carries_the_token_for_page_worker_and_socket(
+    browser, live_server
+):
+    context = browser.new_context(viewport={"width": 800, "height": 600})
+    page = context.new_page()
+    page.goto(live_server.url)
+    page.wait_for_function("window.__motes && window.__motes.ready", timeout=30_000)
+    # reloaded at / without ?token=: scripts, worker and WebSocket by the cookie
+    page.goto(live_server.base_url)
+    page.wait_for_function("window.__motes && window.__motes.ready", timeout=30_000)
+    frame = page.evaluate("__motes.frameIndex")
+    page.wait_for_function(f"__motes.frameIndex > {frame}", timeout=10_000)
+    # another browser (no cookie) with a wrong token gets nothing
+    other = browser.new_page()
+    response = other.goto(live_server.base_url + "?token=wrong")
+    assert response is not None and response.status == 403
+    other.close()
+    context.close()

@@ -100,7 +100,8 @@ def _parser() -> argparse.ArgumentParser:
             "Serve the browser viewer on this machine (127.0.0.1, a free port) and open it. "
             "motes view BAKE plays a bake; motes view SCENE --live runs the scene and lets you "
             "pause, step, reset, change its parameters and drag particles with the mouse spring. "
-            "Ctrl-C stops the server."
+            "The printed URL holds the session's random token, which every request needs: "
+            "whoever has it can watch and drive the session. Ctrl-C stops the server."
         ),
     )
     vw.add_argument(
@@ -108,7 +109,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     vw.add_argument("--live", action="store_true", help="run the scene on the server and stream it")
     vw.add_argument(
-        "--host", default="127.0.0.1", help="address to listen on (127.0.0.1: this machine only)"
+        "--host",
+        default="127.0.0.1",
+        help=(
+            "address to listen on (127.0.0.1: this machine only; 0.0.0.0: every interface, "
+            "where the token is the only lock and the traffic is not encrypted)"
+        ),
     )
     vw.add_argument("--port", type=int, default=0, help="port (0: a free one)")
     vw.add_argument(
