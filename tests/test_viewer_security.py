@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import re
 import shutil
 import socket
 import subprocess
@@ -334,7 +335,7 @@ def test_motes_view_prints_a_url_with_the_token_and_refuses_requests_without_it(
         proc.terminate()
         _, err = proc.communicate(timeout=20)
     assert "Traceback" not in err
-    assert "refused http /api/info" in err and err.count("\n") == 1, err
+    assert "refused http '/api/info'" in err and err.count("\n") == 1, err
 
 
 # -- bad requests and bad files ---------------------------------------------------
@@ -569,3 +570,66 @@ def test_random_messages_get_a_command_error_or_a_command():
             assert c["type"] in {"play", "pause", "step", "reset", "release", "grab", "drag", "set"}
 
     check()
+
+
+# -- listening beyond this machine, the log, given tokens ---------------------------
+
+
+def test_listening_on_every_interface_lets_any_host_in_but_needs_the_token_and_own_origin(
+    field_bake,
+):
+    # the app as a server on 0.0.0.0 has it, driven in-process (no port opened)
+    import asyncio
+
+    from motes.viewer.guard import allowed_hosts
+
+    assert allowed_hosts("0.0.0.0", 8000) is None and allowed_hosts("::", 8000) is None
+    token = "t" * 43
+    app = vserver.make_app(vsession.BakeSession(field_bake), token=token, hosts=None, port=8000)
+
+    async def statuses():
+        transport = httpx.ASGITransport(app=app)
+        base = "http://lab-machine.example:8000"
+        async with httpx.AsyncClient(transport=transport, base_url=base) as client:
+            with_token = {"token": token}
+            return [
+                (await client.get("/api/info", params=with_token)).status_code,
+                (await client.get("/api/info")).status_code,
+                (
+                    await client.get(
+                        "/api/info", params=with_token, headers={"Origin": "http://evil.example"}
+                    )
+                ).status_code,
+                (
+                    await client.get("/api/info", params=with_token, headers={"Origin": base})
+                ).status_code,
+            ]
+
+    assert asyncio.run(statuses()) == [200, 403, 403, 200]
+
+
+def test_a_page_refused_in_a_loop_gets_one_log_line_a_second(bake_server):
+    start = time.monotonic()
+    with httpx.Client(base_url=f"http://127.0.0.1:{bake_server.port}", timeout=10) as client:
+        for _ in range(50):
+            assert client.get("/api/info").status_code == 403
+        elapsed = time.monotonic() - start
+        time.sleep(1.1)
+        assert client.get("/api/info").status_code == 403
+    lines = [r.getMessage() for r in bake_server.records.records if r.name == "motes.viewer"]
+    assert 2 <= len(lines) <= elapsed + 2, (elapsed, lines)
+    # every refusal is counted: a line for each, or in the next line's count
+    left_out = [int(m.group(1)) for m in map(re.compile(r"and (\d+) more").search, lines) if m]
+    assert len(lines) + sum(left_out) == 51, lines
+
+
+def test_a_refused_path_cannot_write_lines_of_its_own_into_the_log(bake_server):
+    http(bake_server, "/api/%0Amotes view: serving http://evil.example/", token=False)
+    (line,) = [r.getMessage() for r in bake_server.records.records if r.name == "motes.viewer"]
+    assert "\n" not in line and "\\n" in line
+
+
+@pytest.mark.parametrize("token", ["", "short", "x" * 15, "a b" * 10, "é" * 20, "a&b=c" * 5])
+def test_a_token_given_to_the_server_must_be_long_and_url_safe(field_bake, token):
+    with pytest.raises(motes.InputError, match="at least 16 characters"):
+        vserver.Server(vsession.BakeSession(field_bake), token=token)

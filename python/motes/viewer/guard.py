@@ -21,9 +21,11 @@ from __future__ import annotations
 
 import hmac
 import logging
+import math
 import secrets
+import time
 from collections.abc import Iterable
-from http.cookies import SimpleCookie
+from http.cookies import CookieError, SimpleCookie
 from urllib.parse import parse_qs, urlsplit
 
 from starlette.datastructures import Headers
@@ -40,6 +42,10 @@ LOOPBACK_NAMES = ("127.0.0.1", "localhost", "[::1]")
 WILDCARD = ("0.0.0.0", "::", "")
 """Addresses that listen on every interface: then any ``Host`` is let in and
 the token alone keeps others out (docs/viewer.md)."""
+
+
+LOG_EVERY = 1.0
+"""Seconds between two lines about refused requests (a hostile page may send thousands)."""
 
 
 def new_token() -> str:
@@ -78,6 +84,8 @@ class Guard:
         self.token = token.encode()
         self.hosts = None if hosts is None else frozenset(h.lower() for h in hosts)
         self.cookie = cookie_name(port)
+        self._last_log = -math.inf
+        self._unlogged = 0
 
     def _refusal(self, scope: Scope, headers: Headers) -> tuple[int, str] | None:
         host = headers.get("host", "").lower()
@@ -100,6 +108,21 @@ class Guard:
             return 403, "wrong token: open the URL that motes view printed"
         return None
 
+    def _log_refusal(self, scope: Scope, why: str) -> None:
+        """One line per refusal; a page that repeats them (in a loop) gets one
+        line per ``LOG_EVERY`` s, with the count of those left out."""
+        now = time.monotonic()
+        if now - self._last_log < LOG_EVERY:
+            self._unlogged += 1
+            return
+        more = f" (and {self._unlogged} more refused since the last line)" if self._unlogged else ""
+        self._last_log, self._unlogged = now, 0
+        client = scope.get("client") or ("?", 0)
+        path = str(scope.get("path", ""))[:100]  # shown with repr: no line breaks in the log
+        log.warning(
+            "motes view: refused %s %r from %s: %s%s", scope["type"], path, client[0], why, more
+        )
+
     def _token_of(self, scope: Scope, headers: Headers) -> bytes | None:
         raw: bytes = scope.get("query_string", b"")
         query = parse_qs(raw.decode("latin-1"))
@@ -112,7 +135,7 @@ class Guard:
         cookies = SimpleCookie()
         try:
             cookies.load(headers.get("cookie", ""))
-        except Exception:  # http.cookies raises CookieError on malformed headers
+        except CookieError:
             return None
         morsel = cookies.get(self.cookie)
         return None if morsel is None else morsel.value.encode("latin-1", "replace")
@@ -125,14 +148,7 @@ class Guard:
         refusal = self._refusal(scope, headers)
         if refusal is not None:
             status, why = refusal
-            client = scope.get("client") or ("?", 0)
-            log.warning(
-                "motes view: refused %s %s from %s: %s",
-                scope["type"],
-                scope["path"][:100],
-                client[0],
-                why,
-            )
+            self._log_refusal(scope, why)
             response = PlainTextResponse(why + "\n", status_code=status)
             if scope["type"] == "http":
                 await response(scope, receive, send)

@@ -60,6 +60,8 @@ WEB = Path(__file__).resolve().parent.parent / "_web"
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 FRAME_INDEX = re.compile(r"[0-9]{1,10}")
 """A frame index in a URL: decimal digits, few enough to be an index (no 5,000-digit int())."""
+TOKEN = re.compile(r"[A-Za-z0-9_-]{16,}")
+"""A token given to ``Server`` (those it makes are 43 such characters)."""
 log = logging.getLogger("motes.viewer")
 # flags that give headless Chromium without a GPU a software WebGL2 (for the
 # end-to-end tests and benches/viewer_fps.py)
@@ -247,6 +249,8 @@ class Server:
         problem = _page_missing()
         if problem:
             raise InputError(problem)
+        if token is not None and not TOKEN.fullmatch(token):
+            raise InputError("a viewer token is at least 16 characters of A-Z, a-z, 0-9, - and _")
         self.session = session
         family = socket.AF_INET6 if ":" in host else socket.AF_INET
         self.socket = socket.socket(family, socket.SOCK_STREAM)

@@ -75,13 +75,25 @@ class VerifiedArrays:
                 )
             with self._lock:
                 self._checked[key] = version
+        return self._array(data, what, name)
+
+    def _array(self, data: bytes, what: str, name: str) -> np.ndarray:
+        """The (n, dim) array of the .npy bytes ``data``, without a copy."""
+        f = io.BytesIO(data)
         try:
-            array: np.ndarray = np.load(io.BytesIO(data), allow_pickle=False)
+            version = np.lib.format.read_magic(f)
+            if version == (1, 0):
+                shape, fortran, dtype = np.lib.format.read_array_header_1_0(f)
+            else:
+                shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
         except (ValueError, OSError, EOFError) as e:
             raise BakeError(f"{what}: {name} is not a .npy array ({e})") from None
-        if array.shape != (self.n, self.dim) or array.dtype.kind != "f":
+        if tuple(shape) != (self.n, self.dim) or dtype.kind != "f" or fortran:
             raise BakeError(
-                f"{what}: {name} holds a {array.dtype} array of shape {array.shape}, "
-                f"not ({self.n}, {self.dim}) numbers"
+                f"{what}: {name} holds a {dtype} array of shape {tuple(shape)}, "
+                f"not ({self.n}, {self.dim}) numbers in C order"
             )
+        if len(data) - f.tell() != self.n * self.dim * dtype.itemsize:
+            raise BakeError(f"{what}: {name} is {len(data)} bytes, not what its header says")
+        array: np.ndarray = np.frombuffer(data, dtype=dtype, offset=f.tell()).reshape(shape)
         return array
