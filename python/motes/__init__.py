@@ -20,6 +20,7 @@ Units are SI throughout: metres, seconds, kilograms, newtons.
 from motes import _kinds
 from motes._errors import (
     BakeError,
+    BakeWriteError,
     ForceError,
     InputError,
     MotesError,
@@ -92,6 +93,7 @@ __all__ = [
     "INTEGRATORS",
     "Bake",
     "BakeError",
+    "BakeWriteError",
     "Scene",
     "SceneError",
     "bake",

@@ -11,6 +11,9 @@ built-in exception fits, the motes class derives from it too, so
   holds every problem found, each with its file, line, column and key path.
 - :class:`BakeError` (an ``InputError``): a bake folder that is missing,
   corrupted (a checksum that does not match names the frame) or in the way.
+- :class:`BakeWriteError`: a bake could not be written to the end (a full
+  disk, a file size limit, an I/O error); it names the file and what was
+  being written. The frames written before it are kept.
 - :class:`ParticleIndexError` (also ``IndexError``): an index that names no
   particle (a spring end, a pin).
 - :class:`ForceError`: a force object or a user callback failed during a step,
@@ -41,11 +44,17 @@ class BakeError(InputError):
     """A bake folder that cannot be used: missing, corrupted or in the way."""
 
 
+class BakeWriteError(MotesError):
+    """A bake that could not be written to the end (full disk, file size
+    limit, I/O error); names the file. ``motes run --resume`` continues it."""
+
+
 __all__ = [
     "MotesError",
     "InputError",
     "SceneError",
     "BakeError",
+    "BakeWriteError",
     "ParticleIndexError",
     "ForceError",
     "SolverError",

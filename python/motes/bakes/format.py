@@ -31,6 +31,8 @@ import numpy as np
 
 from motes import _motes
 from motes._errors import BakeError
+from motes.bakes import schema
+from motes.bakes.files import read_array, read_json
 
 if TYPE_CHECKING:
     from motes.scene import Scene
@@ -39,19 +41,26 @@ __all__ = [
     "FORMAT",
     "FORMAT_VERSION",
     "FRAME_DIGITS",
+    "FRAME_JSON_LIMIT",
     "MANIFEST",
     "frame_dir",
+    "fsync_dir",
     "new_manifest",
     "read_manifest",
     "save_array",
-    "sha256_file",
+    "seal_header",
     "verify_file",
+    "write_json",
     "write_json_atomic",
 ]
 
 FORMAT = "motes-bake"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 MANIFEST = "manifest.json"
+MANIFEST_LIMIT = 1 << 30
+"""The largest manifest read (bytes): about two million frame records."""
+FRAME_JSON_LIMIT = 1 << 20
+"""The largest frame.json read (bytes)."""
 FRAME_DIGITS = 6
 
 
@@ -71,15 +80,27 @@ class _HashingFile:
         return self.f.write(data)
 
 
+def fsync_dir(path: Path) -> None:
+    """Makes the entries of the folder ``path`` durable (names created or renamed)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 def save_array(path: Path, array: np.ndarray) -> dict[str, Any]:
     """Writes ``array`` as a .npy file (numpy's own header writer, then the
-    data without a copy) and returns its record with the file's sha256."""
+    data without a copy), flushed to the disk (``fsync``), and returns its
+    record with the file's sha256."""
     array = np.ascontiguousarray(array)
     with open(path, "wb") as f:
         h = _HashingFile(f)
         header = np.lib.format.header_data_from_array_1_0(array)
         np.lib.format.write_array_header_1_0(h, header)
         h.write(array.reshape(-1).data.cast("B") if array.size else b"")
+        f.flush()
+        os.fsync(f.fileno())
     return {
         "file": path.name,
         "sha256": h.sha.hexdigest(),
@@ -88,37 +109,46 @@ def save_array(path: Path, array: np.ndarray) -> dict[str, Any]:
     }
 
 
-def sha256_file(path: Path) -> str:
-    """The sha256 of a file, hex."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        while chunk := f.read(1 << 22):
-            h.update(chunk)
-    return h.hexdigest()
+def write_json(path: Path, data: Any) -> None:
+    """Writes ``data`` as JSON to ``path``, flushed to the disk (``fsync``)."""
+    with open(path, "w") as f:
+        json.dump(data, f, indent=1)
+        f.write("\n")
+        f.flush()
+        os.fsync(f.fileno())
 
 
 def write_json_atomic(path: Path, data: Any) -> None:
-    """Writes ``data`` as JSON to ``path`` through a temporary file and a rename:
-    a reader sees the old file or the new one, never a part."""
+    """Writes ``data`` as JSON to ``path`` through a temporary file, ``fsync``
+    and a rename: a reader sees the old file or the new one, never a part.
+    If the write fails (a full disk), the temporary file is removed and the
+    old file stays."""
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "w") as f:
-        json.dump(data, f, indent=1)
-        f.write("\n")
-    os.replace(tmp, path)
+    try:
+        write_json(tmp, data)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    fsync_dir(path.parent)
+
+
+def seal_header(manifest: dict[str, Any]) -> None:
+    """Records the checksum of the manifest's header (``header_sha256``)."""
+    manifest["header_sha256"] = schema.header_sha256(manifest)
 
 
 def read_manifest(path: Path) -> dict[str, Any]:
-    """The manifest of the bake folder ``path``; ``BakeError`` when it is none."""
+    """The manifest of the bake folder ``path``, checked against the schema
+    and its checksum; ``BakeError`` naming the key when it is none."""
     if not path.exists():
         raise BakeError(f"{path}: no such bake folder")
     if not path.is_dir():
         raise BakeError(f"{path}: not a folder (a bake is a folder with a {MANIFEST})")
     try:
-        manifest = json.loads((path / MANIFEST).read_text())
+        manifest = read_json(path, MANIFEST, MANIFEST_LIMIT, label=str(path / MANIFEST))
     except FileNotFoundError:
         raise BakeError(f"{path}: not a bake (no {MANIFEST})") from None
-    except (OSError, ValueError) as e:
-        raise BakeError(f"{path / MANIFEST}: unreadable or corrupted ({e})") from None
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         raise BakeError(f"{path / MANIFEST}: not a motes bake manifest")
     if manifest.get("format_version") != FORMAT_VERSION:
@@ -126,23 +156,33 @@ def read_manifest(path: Path) -> dict[str, Any]:
             f"{path}: bake format version {manifest.get('format_version')}; this motes reads "
             f"version {FORMAT_VERSION}"
         )
+    schema.check_manifest(str(path / MANIFEST), manifest)
     return manifest
 
 
-def verify_file(folder: Path, info: dict[str, Any], what: str) -> None:
-    """Checks the file of record ``info`` in ``folder`` against its sha256;
-    ``BakeError`` naming ``what`` when it is missing or differs."""
-    f = folder / info["file"]
-    if not f.exists():
-        raise BakeError(f"{what}: {f.name} is missing")
-    if sha256_file(f) != info["sha256"]:
-        raise BakeError(f"{what}: {f.name} is corrupted (its sha256 does not match the record)")
+def verify_file(root: Path, folder: str, info: dict[str, Any], what: str) -> None:
+    """Checks the .npy file of record ``info`` in ``root/folder`` (no part of
+    ``folder`` may be a link): a regular file,
+    of the size its header gives, of the record's shape and dtype, and of the
+    record's sha256; ``BakeError`` naming ``what`` when it is missing or differs."""
+    try:
+        read_array(
+            root,
+            f"{folder}/{info['file']}",
+            tuple(info["shape"]),
+            info["dtype"],
+            mmap=True,
+            sha256=info["sha256"],
+            label=f"{what}: {info['file']}",
+        )
+    except FileNotFoundError:
+        raise BakeError(f"{what}: {info['file']} is missing") from None
 
 
 def new_manifest(scene: Scene) -> dict[str, Any]:
     """The manifest of a new bake of ``scene``, before any frame."""
     sim = scene.simulation
-    return {
+    manifest: dict[str, Any] = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
         "motes_version": _motes.__version__,
@@ -167,3 +207,5 @@ def new_manifest(scene: Scene) -> dict[str, Any]:
         "status": "running",
         "frames": [],
     }
+    seal_header(manifest)
+    return manifest

@@ -4,8 +4,9 @@ memory mapped."""
 
 from __future__ import annotations
 
-import json
 import os
+import re
+import stat
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,7 +15,9 @@ from typing import Any
 import numpy as np
 
 from motes._errors import BakeError
-from motes.bakes.format import frame_dir, read_manifest, verify_file
+from motes.bakes.files import read_array, read_json
+from motes.bakes.format import FRAME_JSON_LIMIT, frame_dir, read_manifest, verify_file
+from motes.bakes.schema import check_frame_record
 from motes.scene import Scene
 
 __all__ = ["Bake", "Frame", "open_bake"]
@@ -34,10 +37,18 @@ class Frame:
         info = self.record["files"].get(name)
         if info is None:
             return None
-        array: np.ndarray = np.load(
-            self.bake.path / frame_dir(self.index) / info["file"], mmap_mode="r"
-        )
-        return array
+        where = f"{self.bake.path}: frame {self.index} ({frame_dir(self.index)})"
+        try:
+            return read_array(
+                self.bake.path,
+                f"{frame_dir(self.index)}/{info['file']}",
+                tuple(info["shape"]),
+                info["dtype"],
+                mmap=True,
+                label=f"{where}: {info['file']}",
+            )
+        except FileNotFoundError:
+            raise BakeError(f"{where}: {info['file']} is missing") from None
 
     @property
     def positions(self) -> np.ndarray:
@@ -110,17 +121,30 @@ class Bake:
         """The particle sets: name, start, count, particle_radius."""
         return list(self.manifest["sets"])
 
+    def _static(self, name: str) -> np.ndarray:
+        info = self.manifest["static"].get(name)
+        if info is None:
+            raise BakeError(f"{self.path}: has no static files yet (killed as it started)")
+        try:
+            return read_array(
+                self.path,
+                f"static/{info['file']}",
+                tuple(info["shape"]),
+                info["dtype"],
+                label=f"{self.path}: static/{info['file']}",
+            )
+        except FileNotFoundError:
+            raise BakeError(f"{self.path}: static/{info['file']} is missing") from None
+
     @property
     def springs(self) -> np.ndarray:
         """(m, 2) particle index pairs of the springs."""
-        springs: np.ndarray = np.load(self.path / "static" / "springs.npy")
-        return springs
+        return self._static("springs")
 
     @property
     def masses(self) -> np.ndarray:
         """(n,) masses (kg); pinned particles have inf."""
-        masses: np.ndarray = np.load(self.path / "static" / "masses.npy")
-        return masses
+        return self._static("masses")
 
     @property
     def scene(self) -> Scene:
@@ -134,30 +158,66 @@ class Bake:
         return f"Bake({str(self.path)!r}, frames={len(self)}, particles={self.n}, {state})"
 
 
+_FRAME_NAME = re.compile(r"[0-9]{6}")
+
+
+def _frame_folders(path: Path) -> list[int]:
+    """The indices of the frame folders in ``path/frames`` (their names are
+    six digits); ``BakeError`` if one is a link or not a folder."""
+    frames = path / "frames"
+    try:
+        st = os.lstat(frames)
+    except FileNotFoundError:
+        return []
+    if not stat.S_ISDIR(st.st_mode):
+        raise BakeError(f"{frames}: is not a folder (a link or a file)")
+    indices = []
+    with os.scandir(frames) as entries:
+        for e in entries:
+            if not _FRAME_NAME.fullmatch(e.name):
+                continue  # the .NNNNNN.partial of a frame in flight, or not ours
+            if not e.is_dir(follow_symlinks=False):
+                raise BakeError(f"{path}: {frame_dir(int(e.name))} is not a folder (a link or a file)")
+            indices.append(int(e.name))
+    return sorted(indices)
+
+
 def frame_records(path: Path, manifest: dict[str, Any], verify: bool) -> list[dict[str, Any]]:
-    """The complete frames 0..k, read from their frame.json (checked against
-    the manifest's copy where it has one)."""
-    known = {r["index"]: r for r in manifest.get("frames", [])}
+    """The complete frames 0..k, read from their frame.json, each checked
+    against the schema, its own checksum and the manifest's copy where it
+    has one. Frames must be consecutive from 0 and no more than planned."""
+    known = manifest["frames"]
+    on_disk = _frame_folders(path)
+    for index in range(len(known)):
+        if index >= len(on_disk) or on_disk[index] != index:
+            raise BakeError(f"{path}: frame {index} is missing ({frame_dir(index)})")
+    for k, index in enumerate(on_disk):
+        if index != k:
+            raise BakeError(
+                f"{path}: frame {k} is missing ({frame_dir(k)}) but frame {index} is there: "
+                "the frames are not consecutive"
+            )
+    if len(on_disk) > manifest["frames_planned"]:
+        raise BakeError(
+            f"{path}: {frame_dir(len(on_disk) - 1)}: {len(on_disk)} frames, more than "
+            f"frames_planned ({manifest['frames_planned']})"
+        )
     records = []
-    index = 0
-    while True:
-        folder = path / frame_dir(index)
-        if not folder.is_dir():
-            if index in known:
-                raise BakeError(f"{path}: frame {index} is missing ({frame_dir(index)})")
-            break
+    for index in on_disk:
         what = f"{path}: frame {index} ({frame_dir(index)})"
         try:
-            record = json.loads((folder / "frame.json").read_text())
-        except (OSError, ValueError):
-            raise BakeError(f"{what}: frame.json is missing or corrupted") from None
-        if record.get("index") != index or (index in known and known[index] != record):
+            record = read_json(
+                path, f"{frame_dir(index)}/frame.json", FRAME_JSON_LIMIT, label=f"{what}: frame.json"
+            )
+        except FileNotFoundError:
+            raise BakeError(f"{what}: frame.json is missing") from None
+        check_frame_record(f"{what}: frame.json", record, index, manifest)
+        if index < len(known) and known[index] != record:
             raise BakeError(f"{what}: frame.json does not match the manifest")
         if verify:
             for info in record["files"].values():
-                verify_file(folder, info, what)
+                verify_file(path, frame_dir(index), info, what)
         records.append(record)
-        index += 1
     return records
 
 
@@ -172,5 +232,5 @@ def open_bake(path: str | os.PathLike[str], *, verify: bool = True) -> Bake:
     manifest = read_manifest(p)
     if verify:
         for name, info in manifest["static"].items():
-            verify_file(p / "static", info, f"{p}: static/{name}")
+            verify_file(p, "static", info, f"{p}: static")
     return Bake(p, manifest, frame_records(p, manifest, verify))

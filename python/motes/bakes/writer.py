@@ -9,7 +9,6 @@ bake that :func:`resume` finishes with the same bits.
 
 from __future__ import annotations
 
-import json
 import os
 import queue
 import shutil
@@ -22,22 +21,44 @@ from typing import Any
 import numpy as np
 
 from motes import _motes
-from motes._errors import BakeError
+from motes._errors import BakeError, BakeWriteError, SceneError
 from motes._motes import FlowSystem, ParticleSystem
 from motes._sizes import human_bytes
+from motes.bakes.files import read_json
 from motes.bakes.format import (
+    FORMAT,
     MANIFEST,
+    MANIFEST_LIMIT,
+    fsync_dir,
     frame_dir,
     new_manifest,
     read_manifest,
     save_array,
+    write_json,
     write_json_atomic,
 )
-from motes.bakes.reader import Bake, Frame, open_bake
+from motes.bakes.lock import BakeLock
+from motes.bakes.reader import Bake, Frame, frame_records, open_bake
+from motes.bakes.schema import record_sha256
 from motes.runner import Progress, Runner
 from motes.scene import Scene
 
 __all__ = ["Progress", "bake", "check_out", "resume"]
+
+
+def _write_error(out: Path, what: str, path: Path, e: OSError) -> BakeWriteError:
+    """The error of a write that failed (a full disk, a file size limit)."""
+    return BakeWriteError(
+        f"{path}: could not write {what} ({e.strerror or e}); the frames written before are "
+        f"kept: `motes run --resume {out}` continues the bake once there is room"
+    )
+
+
+def _save_manifest(out: Path, manifest: dict[str, Any]) -> None:
+    try:
+        write_json_atomic(out / MANIFEST, manifest)
+    except OSError as e:
+        raise _write_error(out, "the manifest", out / MANIFEST, e) from None
 
 
 class _Writer:
@@ -79,14 +100,25 @@ class _Writer:
     ) -> dict[str, Any]:
         final = self.path / frame_dir(index)
         tmp = final.with_name(f".{final.name}.partial")
-        if tmp.exists():
-            shutil.rmtree(tmp)
-        tmp.mkdir(parents=True)
-        files = {name: save_array(tmp / f"{name}.npy", a) for name, a in arrays.items()}
-        record = {"index": index, "time": t, "files": files, "solver": solver}
-        with open(tmp / "frame.json", "w") as f:
-            json.dump(record, f, indent=1)
-        os.rename(tmp, final)
+        current = tmp
+        try:
+            if tmp.exists():
+                shutil.rmtree(tmp)
+            tmp.mkdir(parents=True)
+            files = {}
+            for name, a in arrays.items():
+                current = tmp / f"{name}.npy"
+                files[name] = save_array(current, a)
+            record: dict[str, Any] = {"index": index, "time": t, "files": files, "solver": solver}
+            record["sha256"] = record_sha256(record)
+            current = tmp / "frame.json"
+            write_json(current, record)
+            fsync_dir(tmp)
+            current = final
+            os.rename(tmp, final)
+            fsync_dir(final.parent)
+        except OSError as e:
+            raise _write_error(self.path, f"frame {index}", current, e) from None
         return record
 
     def close(self) -> None:
@@ -141,6 +173,17 @@ def check_out(out: str | os.PathLike[str], scene: Scene, *, force: bool = False)
     _check_space(probe, scene, scene.simulation.frames)
 
 
+def _is_bake(out: Path) -> bool:
+    """Whether the folder ``out`` is a bake, as far as ``--force`` needs to
+    know: its manifest is a regular file of JSON saying ``motes-bake`` (even
+    if the bake is corrupted or of another format version)."""
+    try:
+        manifest = read_json(out, MANIFEST, MANIFEST_LIMIT)
+    except (OSError, BakeError):
+        return False
+    return isinstance(manifest, dict) and manifest.get("format") == FORMAT
+
+
 def _prepare_folder(out: Path, force: bool, dry: bool = False) -> None:
     if out.exists():
         if not out.is_dir():
@@ -152,9 +195,7 @@ def _prepare_folder(out: Path, force: bool, dry: bool = False) -> None:
                     f"{out}: the bake folder exists already; pass --force to replace it or "
                     "--resume to continue it"
                 )
-            try:
-                read_manifest(out)
-            except BakeError:
+            if not _is_bake(out):
                 raise BakeError(
                     f"{out}: exists and is not a bake; refusing to replace it (--force only "
                     "replaces bakes)"
@@ -211,7 +252,7 @@ def _run(
     def save_manifest(status: str) -> None:
         manifest["status"] = status
         manifest["frames"] = writer.records
-        write_json_atomic(out / MANIFEST, manifest)
+        _save_manifest(out, manifest)
 
     def written(record: dict[str, Any]) -> None:
         # keep the manifest's list fresh, at most once a second
@@ -225,6 +266,7 @@ def _run(
     runner = Runner.for_simulation(system, sim, frame=max(first - 1, 0))
     start = time.perf_counter()
     status = "failed"
+    error: BaseException | None = None
     try:
         if first == 0:
             arrays, solver = _state(system)
@@ -241,14 +283,22 @@ def _run(
                     Progress(k, frames, system.time, runner.steps * n, time.perf_counter() - start)
                 )
         status = "complete"
-    except KeyboardInterrupt:
-        status = "interrupted"
-        raise
-    finally:
-        try:
-            writer.close()
-        finally:
-            save_manifest(status)
+    except BaseException as e:
+        status = "interrupted" if isinstance(e, KeyboardInterrupt) else "failed"
+        error = e
+    # the frames in the queue are written, then the manifest says how it ended;
+    # the first error is the one raised (a full disk fails the manifest too)
+    try:
+        writer.close()
+    except BaseException as e:
+        status = "failed" if status == "complete" else status
+        error = error or e
+    try:
+        save_manifest(status)
+    except BakeWriteError as e:
+        error = error or e
+    if error is not None:
+        raise error
 
 
 def bake(
@@ -268,15 +318,26 @@ def bake(
     if not isinstance(scene, Scene):
         scene = Scene.load(scene)
     out = Path(out)
-    _prepare_folder(out, force)
-    _check_space(out, scene, scene.simulation.frames)
-    system = scene.build()
-    manifest = new_manifest(scene)
-    # the manifest comes first: a folder killed from here on is a bake, which
-    # --resume finishes (or --force replaces)
-    manifest["status"] = "starting"
-    write_json_atomic(out / MANIFEST, manifest)
-    _start(scene, out, manifest, system, progress)
+    with BakeLock(out):
+        _prepare_folder(out, force)
+        _check_space(out, scene, scene.simulation.frames)
+        system = scene.build()
+        manifest = new_manifest(scene)
+        # the manifest comes first: a folder killed from here on is a bake, which
+        # --resume finishes (or --force replaces)
+        manifest["status"] = "starting"
+        try:
+            write_json_atomic(out / MANIFEST, manifest)
+        except OSError as e:
+            try:  # leave no folder that is not a bake: it was empty before us
+                out.rmdir()
+            except OSError:
+                pass
+            raise BakeWriteError(
+                f"{out / MANIFEST}: could not write the manifest ({e.strerror or e}); nothing "
+                "was written"
+            ) from None
+        _start(scene, out, manifest, system, progress)
     return open_bake(out, verify=False)
 
 
@@ -288,19 +349,63 @@ def _start(
     progress: Callable[[Progress], None] | None,
 ) -> None:
     """Writes the static files and every frame, from frame 0."""
-    for sub in ("static", "frames"):
-        (out / sub).mkdir(exist_ok=True)
     if isinstance(system, _motes.ParticleSystem):
         masses = np.where(system.pinned, np.inf, system.masses)
     else:
         masses = np.zeros(scene.n_particles)
-    manifest["static"] = {
-        "masses": save_array(out / "static" / "masses.npy", masses),
-        "springs": save_array(out / "static" / "springs.npy", scene.springs()),
-    }
+    current = out / "static"
+    try:
+        for sub in ("static", "frames"):
+            (out / sub).mkdir(exist_ok=True)
+        static = {}
+        for name, array in (("masses", masses), ("springs", scene.springs())):
+            current = out / "static" / f"{name}.npy"
+            static[name] = save_array(current, array)
+        fsync_dir(out / "static")
+        fsync_dir(out)
+    except OSError as e:
+        raise _write_error(out, "the static files", current, e) from None
+    manifest["static"] = static
     manifest["status"] = "running"
-    write_json_atomic(out / MANIFEST, manifest)
+    _save_manifest(out, manifest)
     _run(scene, out, manifest, system, 0, [], progress)
+
+
+def _check_scene(out: Path, scene: Scene, manifest: dict[str, Any]) -> None:
+    """The scene stored in the manifest must give the manifest's sizes."""
+    sim = scene.simulation
+    given = {
+        "system": sim.system,
+        "dim": sim.dim,
+        "dtype": sim.dtype if sim.system == "particles" else "float64",
+        "particles": scene.n_particles,
+        "fps": sim.fps,
+        "frames_planned": sim.frames,
+    }
+    for key, value in given.items():
+        if manifest[key] != value:
+            raise BakeError(
+                f"{out / MANIFEST}: {key}: {manifest[key]!r}, but the bake's scene gives {value!r}"
+            )
+
+
+def _scene_of(out: Path, manifest: dict[str, Any]) -> Scene:
+    try:
+        scene = Bake(out, manifest, []).scene
+    except SceneError as e:
+        raise BakeError(f"{out / MANIFEST}: scene.text: the stored scene is not valid:\n{e}") from None
+    _check_scene(out, scene, manifest)
+    return scene
+
+
+def _clean_leftovers(out: Path) -> None:
+    """Removes what a killed or failed run leaves: a frame in flight, a
+    temporary manifest."""
+    if (out / "frames").is_dir() and not (out / "frames").is_symlink():
+        for leftover in (out / "frames").glob(".*.partial"):
+            shutil.rmtree(leftover)
+    for tmp in out.glob(f".{MANIFEST}.tmp-*"):
+        tmp.unlink(missing_ok=True)
 
 
 def resume(
@@ -310,9 +415,17 @@ def resume(
 
     Every file is verified first; a corrupted one raises ``BakeError``
     naming its frame. The frames that follow are bitwise the same as those
-    of a run that was never interrupted.
+    of a run that was never interrupted. Another process writing the same
+    bake makes it raise ``BakeError`` at once.
     """
     out = Path(out)
+    read_manifest(out)  # a clear error for what is not a bake, before any lock file
+    with BakeLock(out):
+        _resume(out, progress)
+    return open_bake(out, verify=False)
+
+
+def _resume(out: Path, progress: Callable[[Progress], None] | None) -> None:
     manifest = read_manifest(out)
     if manifest.get("status") == "starting" or not (out / frame_dir(0)).is_dir():
         # killed before its first frame: start it over from its own scene
@@ -320,21 +433,20 @@ def resume(
             raise BakeError(
                 f"{out}: made by motes {manifest.get('motes_version')}, this is {_motes.__version__}"
             )
-        for leftover in (out / "frames").glob(".*.partial") if (out / "frames").is_dir() else ():
-            shutil.rmtree(leftover)
-        scene = Bake(out, manifest, []).scene
+        frame_records(out, manifest, verify=False)  # no frame 1 without a frame 0
+        scene = _scene_of(out, manifest)
+        _clean_leftovers(out)
         _start(scene, out, manifest, scene.build(), progress)
-        return open_bake(out, verify=False)
+        return
     existing = open_bake(out, verify=True)
-    scene = existing.scene
     records = existing.records
     if manifest.get("motes_version") != _motes.__version__:
         raise BakeError(
             f"{out}: made by motes {manifest.get('motes_version')}, this is {_motes.__version__}; "
             "resuming across versions would not give the same bits"
         )
-    for leftover in (out / "frames").glob(".*.partial"):
-        shutil.rmtree(leftover)
+    scene = _scene_of(out, manifest)
+    _clean_leftovers(out)
     system = scene.build()
     if records:  # else killed before frame 0: start from the scene
         _restore(system, existing[len(records) - 1])
@@ -343,5 +455,4 @@ def resume(
     elif manifest.get("status") != "complete":
         manifest["status"] = "complete"
         manifest["frames"] = records
-        write_json_atomic(out / MANIFEST, manifest)
-    return open_bake(out, verify=False)
+        _save_manifest(out, manifest)

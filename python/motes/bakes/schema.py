@@ -1,0 +1,219 @@
+"""The schema of a bake's manifest and frame records, their checksums, and
+the checks of the arrays they describe.
+
+The schema is written with pydantic (already a dependency of motes, for
+scenes) in strict mode: no key missing, none extra, no type coerced (a
+string is not a number, ``true`` is not ``1``). A problem raises
+``BakeError`` naming the key, e.g. ``manifest.json: frames[3].time: Input
+should be a valid number``.
+
+Checksums: ``header_sha256`` in the manifest covers every key the bake is
+made from (the scene text, versions, system, dim, dtype, sets, fps, frames
+planned), recorded when the bake is created; ``sha256`` in each frame record
+covers that record (index, time, the files' records with their sha256, the
+solver state). Both are the sha256 of the canonical JSON (sorted keys, no
+spaces) of what they cover. Outside them: ``status``; the manifest's copy of
+the frame list (each record of which carries its own checksum and must equal
+the frame's ``frame.json``); and ``static``, whose records are checked
+against the files they describe (sha256, shape, dtype) and which resume
+does not read (it rebuilds masses and springs from the scene).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, StrictStr, ValidationError
+
+from motes._errors import BakeError
+
+__all__ = [
+    "STATUSES",
+    "array_dtype",
+    "check_frame_record",
+    "check_manifest",
+    "header_sha256",
+    "record_sha256",
+]
+
+STATUSES = ("starting", "running", "complete", "interrupted", "failed")
+
+_STRICT = ConfigDict(strict=True, extra="forbid")
+_Hex = Annotated[StrictStr, Field(pattern=r"^[0-9a-f]{64}$")]
+_Count = Annotated[StrictInt, Field(ge=0)]
+_Finite = Annotated[StrictFloat | StrictInt, Field(allow_inf_nan=False)]
+
+
+class _ArrayRecord(BaseModel):
+    model_config = _STRICT
+    file: Annotated[StrictStr, Field(pattern=r"^[a-z_]+\.npy$")]
+    sha256: _Hex
+    shape: list[_Count]
+    dtype: StrictStr
+
+
+class _Solver(BaseModel):
+    model_config = _STRICT
+    rk45_step: Annotated[_Finite, Field(gt=0)] | None
+
+
+class _FrameRecord(BaseModel):
+    model_config = _STRICT
+    index: _Count
+    time: _Finite
+    files: dict[StrictStr, _ArrayRecord]
+    solver: _Solver
+    sha256: _Hex
+
+
+class _SceneRecord(BaseModel):
+    model_config = _STRICT
+    format: Literal["toml", "json"]
+    source: StrictStr
+    text: StrictStr
+
+
+class _SetRecord(BaseModel):
+    model_config = _STRICT
+    name: StrictStr
+    start: _Count
+    count: _Count
+    particle_radius: Annotated[_Finite, Field(ge=0)] | None
+
+
+class _Manifest(BaseModel):
+    model_config = _STRICT
+    format: Literal["motes-bake"]
+    format_version: StrictInt
+    motes_version: StrictStr
+    created: StrictStr
+    scene: _SceneRecord
+    system: Literal["particles", "flow"]
+    dim: Annotated[StrictInt, Field(ge=2, le=3)]
+    dtype: Literal["float32", "float64"]
+    particles: _Count
+    sets: list[_SetRecord]
+    fps: Annotated[_Finite, Field(gt=0)]
+    frames_planned: Annotated[StrictInt, Field(ge=1)]
+    static: dict[StrictStr, _ArrayRecord]
+    status: Literal[STATUSES]  # type: ignore[valid-type]
+    frames: list[_FrameRecord]
+    header_sha256: _Hex
+
+
+def _canonical_sha256(data: dict[str, Any], leave_out: tuple[str, ...]) -> str:
+    body = {k: v for k, v in data.items() if k not in leave_out}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def header_sha256(manifest: dict[str, Any]) -> str:
+    """The checksum of a manifest's header: every key but ``status``,
+    ``frames``, ``static`` and ``header_sha256`` itself."""
+    return _canonical_sha256(manifest, ("status", "frames", "static", "header_sha256"))
+
+
+def record_sha256(record: dict[str, Any]) -> str:
+    """The checksum of a frame record: every key but ``sha256`` itself."""
+    return _canonical_sha256(record, ("sha256",))
+
+
+def _problem(where: str, e: ValidationError, prefix: str = "") -> BakeError:
+    lines = []
+    for err in e.errors()[:5]:
+        key = prefix
+        for part in err["loc"]:
+            key += f"[{part}]" if isinstance(part, int) else (f".{part}" if key else str(part))
+        lines.append(f"{where}: {key or '(top level)'}: {err['msg']}")
+    more = len(e.errors()) - 5
+    return BakeError("\n".join(lines) + (f"\n{where}: and {more} more" if more > 0 else ""))
+
+
+def array_dtype(manifest: dict[str, Any]) -> str:
+    """The ``dtype.str`` of the frame arrays of a bake (``"<f8"``, ``"<f4"``)."""
+    return np.dtype(manifest["dtype"]).newbyteorder("<").str
+
+
+def _check_files(where: str, key: str, files: dict[str, Any], manifest: dict[str, Any]) -> None:
+    names = {"positions", "velocities"} if manifest["system"] == "particles" else {"positions"}
+    if set(files) != names:
+        raise BakeError(
+            f"{where}: {key}: holds {sorted(files)}; a {manifest['system']} bake's frames hold "
+            f"{sorted(names)}"
+        )
+    shape = [manifest["particles"], manifest["dim"]]
+    dtype = array_dtype(manifest)
+    for name, info in files.items():
+        if info["file"] != f"{name}.npy":
+            raise BakeError(f"{where}: {key}.{name}.file: {info['file']!r}, not {name}.npy")
+        if info["shape"] != shape:
+            raise BakeError(
+                f"{where}: {key}.{name}.shape: {info['shape']}, but particles and dim give {shape}"
+            )
+        if info["dtype"] != dtype:
+            raise BakeError(
+                f"{where}: {key}.{name}.dtype: {info['dtype']!r}, but dtype gives {dtype!r}"
+            )
+
+
+def check_frame_record(where: str, record: Any, index: int, manifest: dict[str, Any]) -> None:
+    """Checks a frame record (from ``frame.json`` or the manifest's list)
+    against the schema, its checksum, its place ``index`` and the manifest's
+    particles, dim, dtype and system; ``BakeError`` naming the key."""
+    try:
+        _FrameRecord.model_validate(record)
+    except ValidationError as e:
+        raise _problem(where, e) from None
+    if record["sha256"] != record_sha256(record):
+        raise BakeError(f"{where}: the record does not match its sha256 (it was changed)")
+    if record["index"] != index:
+        raise BakeError(f"{where}: index: {record['index']}, but it is frame {index}")
+    if index >= manifest["frames_planned"]:
+        raise BakeError(
+            f"{where}: frame {index} is beyond the {manifest['frames_planned']} frames planned "
+            "(frames_planned)"
+        )
+    _check_files(where, "files", record["files"], manifest)
+
+
+def check_manifest(where: str, manifest: Any) -> None:
+    """Checks a manifest against the schema, its header checksum and itself
+    (sets against particles, static records, the frame list); ``BakeError``
+    naming the key."""
+    try:
+        _Manifest.model_validate(manifest)
+    except ValidationError as e:
+        raise _problem(where, e) from None
+    if manifest["header_sha256"] != header_sha256(manifest):
+        raise BakeError(
+            f"{where}: header_sha256: does not match the manifest's header (the scene, versions, "
+            "sizes or static records were changed)"
+        )
+    start = 0
+    for i, s in enumerate(manifest["sets"]):
+        if s["start"] != start:
+            raise BakeError(f"{where}: sets[{i}].start: {s['start']}, expected {start}")
+        start += s["count"]
+    if start != manifest["particles"]:
+        raise BakeError(f"{where}: particles: {manifest['particles']}, but the sets hold {start}")
+    static = manifest["static"]
+    if manifest["status"] != "starting" or static:
+        if set(static) != {"masses", "springs"}:
+            raise BakeError(f"{where}: static: holds {sorted(static)}, not masses and springs")
+        n = manifest["particles"]
+        masses = static["masses"]
+        if masses["shape"] != [n] or masses["dtype"] not in ("<f8", "<f4"):
+            raise BakeError(f"{where}: static.masses: not a ({n},) float array")
+        springs = static["springs"]
+        if len(springs["shape"]) != 2 or springs["shape"][1] != 2 or springs["dtype"] != "<i8":
+            raise BakeError(f"{where}: static.springs: not an (m, 2) <i8 array")
+    if len(manifest["frames"]) > manifest["frames_planned"]:
+        raise BakeError(
+            f"{where}: frames: {len(manifest['frames'])} frames, more than frames_planned "
+            f"({manifest['frames_planned']})"
+        )
+    for i, record in enumerate(manifest["frames"]):
+        check_frame_record(f"{where}: frames[{i}]", record, i, manifest)
