@@ -133,7 +133,12 @@ def test_export_cli_refuses_existing_output_and_bad_formats(cloth, tmp_path):
 
     r = run("--format", "csv", "--out", str(out))
     assert r.returncode == 2 and "exists already" in r.stderr and out.read_text() == "mine"
-    r = run("--format", "csv", "--out", str(out), "--force")
+    r = run("--format", "csv", "--out", str(out), "--force")  # not an export: kept
+    assert r.returncode == 2 and "not an earlier csv export" in r.stderr
+    assert out.read_text() == "mine"
+    ours = tmp_path / "ours.csv"
+    assert run("--format", "csv", "--out", str(ours)).returncode == 0
+    r = run("--format", "csv", "--out", str(ours), "--force")  # an earlier export: replaced
     assert r.returncode == 0, r.stderr
     r = run("--format", "obj", "--out", str(out))
     assert r.returncode == 2 and "invalid choice" in r.stderr

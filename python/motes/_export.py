@@ -13,18 +13,29 @@
   Pixar's ``usd-core`` (the ``usd`` extra).
 
 Points are 3-D in every format: 2-D bakes get z = 0.
+
+Every export is marked as such: a folder export holds ``.motes-export.json``
+(its format and the files it writes), a file export has
+``.NAME.motes-export.json`` beside it (its format and sha256). ``force``
+replaces only a marked export of the same format whose files are all its
+own (a folder holding anything else, a file changed since, a bake, any
+other folder or file is refused); the source bake, a folder inside it or a
+folder holding it is never an output.
 """
 
 from __future__ import annotations
 
 import base64
+import hashlib
+import json
 import os
-import shutil
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from motes import _motes
 from motes._errors import InputError
 from motes.bakes.reader import Bake, open_bake
 
@@ -43,18 +54,115 @@ def _xyz(a: np.ndarray | None, n: int) -> np.ndarray:
     return np.concatenate([a, np.zeros((n, 1), dtype=a.dtype)], axis=1)
 
 
-def _prepare(out: Path, force: bool, folder: bool) -> None:
-    if out.exists():
+MARKER = ".motes-export.json"
+"""The marker file of a folder export; a file export's is ``.NAME`` + this, beside it."""
+
+
+def _marker(out: Path, folder: bool) -> Path:
+    return out / MARKER if folder else out.with_name(f".{out.name}{MARKER}")
+
+
+def _read_marker(path: Path) -> dict[str, Any] | None:
+    """The marker at ``path`` if it is a regular file of JSON we wrote, else None."""
+    try:
+        if not path.is_file() or path.is_symlink() or path.stat().st_size > 1 << 24:
+            return None
+        data = json.loads(path.read_text())
+    except (OSError, ValueError, RecursionError):
+        return None
+    return data if isinstance(data, dict) and data.get("motes_export") == 1 else None
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while chunk := f.read(1 << 22):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _write_marker(out: Path, fmt: str, folder: bool, source: Path, **fields: Any) -> None:
+    data = {"motes_export": 1, "format": fmt, "motes_version": _motes.__version__}
+    data.update(bake=str(source), **fields)
+    _marker(out, folder).write_text(json.dumps(data, indent=1) + "\n")
+
+
+def _check_not_the_bake(out: Path, source: Path) -> None:
+    real_out = Path(os.path.realpath(out))
+    real_src = Path(os.path.realpath(source))
+    if real_out == real_src:
+        raise InputError(f"{out}: is the bake being exported; choose another --out")
+    if real_src in real_out.parents:
+        raise InputError(
+            f"{out}: is inside the bake being exported ({source}); choose another --out"
+        )
+    if real_out in real_src.parents:
+        raise InputError(f"{out}: holds the bake being exported ({source}); choose another --out")
+
+
+def _replace(out: Path, fmt: str, folder: bool) -> None:
+    """Removes the earlier export ``out`` of format ``fmt``, or raises
+    ``InputError`` if it is not one (then nothing is removed)."""
+    what = "folder" if folder else "file"
+    refusal = (
+        f"{out}: exists and is not an earlier {fmt} export {what} of motes; --force replaces "
+        "only those, so it is left alone"
+    )
+    if out.is_symlink():
+        raise InputError(f"{out}: is a symbolic link; --force does not replace links")
+    if folder and out.is_dir():
+        entries = set(os.listdir(out))
+        if not entries:
+            out.rmdir()
+            return
+        marker = _read_marker(out / MARKER)
+        if (
+            marker is None
+            or marker.get("format") != fmt
+            or not isinstance(marker.get("files"), list)
+        ):
+            raise InputError(f"{refusal} (it has no {MARKER} marking a {fmt} export)")
+        others = sorted(entries - set(map(str, marker["files"])) - {MARKER})
+        if others:
+            raise InputError(
+                f"{out}: holds files the {fmt} export did not write ({', '.join(others[:5])}"
+                f"{', ...' if len(others) > 5 else ''}); --force leaves it alone"
+            )
+        for name in sorted(entries - {MARKER}):
+            p = out / name
+            if p.is_symlink() or not p.is_file():
+                raise InputError(f"{p}: is not a file the export wrote; --force leaves {out} alone")
+        for name in sorted(entries - {MARKER}):
+            (out / name).unlink()
+        (out / MARKER).unlink()
+        out.rmdir()
+        return
+    if not folder and out.is_file():
+        marker = _read_marker(_marker(out, folder))
+        if marker is None or marker.get("format") != fmt:
+            raise InputError(f"{refusal} (no {_marker(out, folder).name} beside it)")
+        if marker.get("sha256") is not None and marker.get("sha256") != _sha256(out):
+            raise InputError(f"{out}: has changed since motes exported it; --force leaves it alone")
+        out.unlink()
+        _marker(out, folder).unlink()
+        return
+    raise InputError(refusal)
+
+
+def _prepare(
+    out: Path, fmt: str, force: bool, folder: bool, source: Path, files: list[str]
+) -> None:
+    _check_not_the_bake(out, source)
+    if os.path.lexists(out):
         if not force:
-            raise InputError(f"{out}: exists already; pass --force to replace it")
-        if out.is_dir():
-            shutil.rmtree(out)
-        else:
-            out.unlink()
+            raise InputError(f"{out}: exists already; pass --force to replace an earlier export")
+        _replace(out, fmt, folder)
     if folder:
         out.mkdir(parents=True)
+        _write_marker(out, fmt, folder, source, files=files)
     else:
         out.parent.mkdir(parents=True, exist_ok=True)
+        _write_marker(out, fmt, folder, source, sha256=None)
 
 
 # -- VTK -----------------------------------------------------------------
@@ -265,8 +373,10 @@ def export(
     """Exports every frame of ``bake`` as ``fmt`` (vtk, ply, csv or usd) to ``out``.
 
     vtk and ply write a folder of files, csv and usd one file. The bake is
-    verified (checksums) before anything is written. Returns what was
-    written (for vtk, the ``.pvd`` collection).
+    verified (checksums) before anything is written. ``out`` must not exist,
+    or with ``force`` be an earlier export of the same format (marked by
+    motes, see the module's text); it is never the bake, inside it or above
+    it. Returns what was written (for vtk, the ``.pvd`` collection).
     """
     if fmt not in FORMATS:
         raise InputError(f"unknown export format {fmt!r}; valid formats are: {', '.join(FORMATS)}")
@@ -281,11 +391,17 @@ def export(
             raise InputError(
                 "USD export needs Pixar's usd-core: pip install 'motes[usd]' (or pip install usd-core)"
             ) from None
-    _prepare(path, force, folder=fmt in ("vtk", "ply"))
+    folder = fmt in ("vtk", "ply")
+    files = [f"frame_{f.index:06d}.{'vtp' if fmt == 'vtk' else 'ply'}" for f in b]
+    files += ["series.pvd"] if fmt == "vtk" else []
+    _prepare(path, fmt, force, folder, b.path, files if folder else [])
     writers: dict[str, Callable[[Bake, Path], Path]] = {
         "vtk": _export_vtk,
         "ply": _export_ply,
         "csv": _export_csv,
         "usd": _export_usd,
     }
-    return writers[fmt](b, path)
+    written = writers[fmt](b, path)
+    if not folder:  # the marker records what was written, for a later --force
+        _write_marker(path, fmt, folder, b.path, sha256=_sha256(path))
+    return written

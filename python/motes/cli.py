@@ -254,6 +254,11 @@ def _run_scene(args: argparse.Namespace) -> int:
     if args.resume:
         if args.scene or args.out:
             raise InputError("--resume DIR takes no scene and no --out: the bake holds its scene")
+        from pathlib import Path
+
+        from motes.bakes.lock import BakeLock
+
+        BakeLock(Path(args.resume)).probe()  # refused at once while another writes it
         existing = bakes.open_bake(args.resume, verify=False)
         total = existing.manifest["frames_planned"]
         print(f"motes run: resuming {args.resume} at frame {len(existing)} of {total}")
@@ -375,6 +380,19 @@ def _run_default(args: argparse.Namespace) -> int:
     return EXIT_INTERRUPTED if interrupted else EXIT_OK
 
 
+def _ignore_sigxfsz() -> None:
+    """Past a file size limit (``ulimit -f``) a write fails with EFBIG, which
+    motes reports naming the file, instead of the process being killed by
+    SIGXFSZ with no word."""
+    import signal
+
+    if hasattr(signal, "SIGXFSZ"):
+        try:
+            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        except ValueError:  # not the main thread (main() called by a program)
+            pass
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``motes`` command; returns the exit code."""
     parser = _parser()
@@ -386,6 +404,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_USAGE
+    _ignore_sigxfsz()
     try:
         func: Callable[[argparse.Namespace], int] = args.func
         return func(args)

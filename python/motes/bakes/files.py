@@ -32,7 +32,7 @@ import numpy as np
 
 from motes._errors import BakeError
 
-__all__ = ["open_in", "read_array", "read_json", "sha256_in"]
+__all__ = ["open_in", "read_array", "read_json"]
 
 _CLOEXEC = getattr(os, "O_CLOEXEC", 0)
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
@@ -42,7 +42,9 @@ _DIRECTORY = getattr(os, "O_DIRECTORY", 0)
 
 def _refusal(label: str, e: OSError) -> BakeError:
     if e.errno == errno.ELOOP:
-        return BakeError(f"{label}: is a symbolic link (a bake holds only regular files and folders)")
+        return BakeError(
+            f"{label}: is a symbolic link (a bake holds only regular files and folders)"
+        )
     if e.errno == errno.ENOTDIR:
         return BakeError(f"{label}: a part of its path is not a folder")
     return BakeError(f"{label}: cannot be read ({e.strerror})")
@@ -102,15 +104,6 @@ def read_json(root: Path, rel: str, limit: int, label: str | None = None) -> Any
         raise BakeError(f"{label}: unreadable or corrupted ({str(e)[:200]})") from None
 
 
-def sha256_in(root: Path, rel: str) -> str:
-    """The sha256 (hex) of the regular file ``root/rel``."""
-    h = hashlib.sha256()
-    with open_in(root, rel) as f:
-        while chunk := f.read(1 << 22):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def read_array(
     root: Path,
     rel: str,
@@ -163,9 +156,7 @@ def read_array(
             while chunk := f.read(1 << 22):
                 h.update(chunk)
             if h.hexdigest() != sha256:
-                raise BakeError(
-                    f"{label}: is corrupted (its sha256 does not match the record)"
-                )
+                raise BakeError(f"{label}: is corrupted (its sha256 does not match the record)")
         if need == offset:
             return np.empty(shape, dtype=got_dtype)
         if mmap:

@@ -44,7 +44,6 @@ __all__ = [
     "FRAME_JSON_LIMIT",
     "MANIFEST",
     "frame_dir",
-    "fsync_dir",
     "new_manifest",
     "read_manifest",
     "save_array",
@@ -80,27 +79,16 @@ class _HashingFile:
         return self.f.write(data)
 
 
-def fsync_dir(path: Path) -> None:
-    """Makes the entries of the folder ``path`` durable (names created or renamed)."""
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def save_array(path: Path, array: np.ndarray) -> dict[str, Any]:
     """Writes ``array`` as a .npy file (numpy's own header writer, then the
-    data without a copy), flushed to the disk (``fsync``), and returns its
-    record with the file's sha256."""
+    data without a copy) and returns its record with the file's sha256.
+    Not ``fsync``-ed: see ``docs/security.md`` (what a bake survives)."""
     array = np.ascontiguousarray(array)
     with open(path, "wb") as f:
         h = _HashingFile(f)
         header = np.lib.format.header_data_from_array_1_0(array)
         np.lib.format.write_array_header_1_0(h, header)
         h.write(array.reshape(-1).data.cast("B") if array.size else b"")
-        f.flush()
-        os.fsync(f.fileno())
     return {
         "file": path.name,
         "sha256": h.sha.hexdigest(),
@@ -110,17 +98,15 @@ def save_array(path: Path, array: np.ndarray) -> dict[str, Any]:
 
 
 def write_json(path: Path, data: Any) -> None:
-    """Writes ``data`` as JSON to ``path``, flushed to the disk (``fsync``)."""
+    """Writes ``data`` as JSON to ``path``."""
     with open(path, "w") as f:
         json.dump(data, f, indent=1)
         f.write("\n")
-        f.flush()
-        os.fsync(f.fileno())
 
 
 def write_json_atomic(path: Path, data: Any) -> None:
-    """Writes ``data`` as JSON to ``path`` through a temporary file, ``fsync``
-    and a rename: a reader sees the old file or the new one, never a part.
+    """Writes ``data`` as JSON to ``path`` through a temporary file and a
+    rename: a reader sees the old file or the new one, never a part.
     If the write fails (a full disk), the temporary file is removed and the
     old file stays."""
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
@@ -130,7 +116,6 @@ def write_json_atomic(path: Path, data: Any) -> None:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
-    fsync_dir(path.parent)
 
 
 def seal_header(manifest: dict[str, Any]) -> None:

@@ -20,15 +20,14 @@ from __future__ import annotations
 import datetime
 import os
 import socket
+import sys
 from pathlib import Path
 from types import TracebackType
 
 from motes._errors import BakeError
 
-try:
+if sys.platform != "win32":
     import fcntl
-except ImportError:  # pragma: no cover - Windows
-    fcntl = None  # type: ignore[assignment]
 
 __all__ = ["BakeLock", "lock_path"]
 
@@ -57,7 +56,7 @@ class BakeLock:
 
     def acquire(self) -> None:
         """Takes the lock, or raises ``BakeError`` saying who holds it."""
-        if fcntl is None:  # pragma: no cover - Windows
+        if sys.platform == "win32":  # pragma: no cover - no flock there
             return
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -73,12 +72,9 @@ class BakeLock:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError:
-                holder = os.read(fd, 1000).decode("utf-8", "replace").strip() or "another process"
+                error = self._held(fd)
                 os.close(fd)
-                raise BakeError(
-                    f"{self.out}: another motes is writing this bake ({holder}); wait for it to "
-                    "end, or stop it"
-                ) from None
+                raise error from None
             # the last holder may have removed the file between our open and our
             # lock: then we hold a lock on a file nobody else can find; try again
             try:
@@ -95,6 +91,29 @@ class BakeLock:
             os.write(fd, f"pid {os.getpid()} on {socket.gethostname()}, since {started}".encode())
         except OSError:
             pass
+
+    def probe(self) -> None:
+        """Raises ``BakeError`` if another process holds the lock now; creates
+        nothing (for checks before any work)."""
+        if sys.platform == "win32":  # pragma: no cover - no flock there
+            return
+        try:
+            fd = os.open(self.path, os.O_RDONLY | os.O_CLOEXEC)
+        except OSError:
+            return  # no lock file: nobody holds it
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except OSError:
+            raise self._held(fd) from None
+        finally:
+            os.close(fd)
+
+    def _held(self, fd: int) -> BakeError:
+        holder = os.read(fd, 1000).decode("utf-8", "replace").strip() or "another process"
+        return BakeError(
+            f"{self.out}: another motes is writing this bake ({holder}); wait for it to end, "
+            "or stop it"
+        )
 
     def release(self) -> None:
         """Removes the lock file and lets the lock go."""

@@ -177,7 +177,9 @@ def _frame_folders(path: Path) -> list[int]:
             if not _FRAME_NAME.fullmatch(e.name):
                 continue  # the .NNNNNN.partial of a frame in flight, or not ours
             if not e.is_dir(follow_symlinks=False):
-                raise BakeError(f"{path}: {frame_dir(int(e.name))} is not a folder (a link or a file)")
+                raise BakeError(
+                    f"{path}: {frame_dir(int(e.name))} is not a folder (a link or a file)"
+                )
             indices.append(int(e.name))
     return sorted(indices)
 
@@ -207,7 +209,10 @@ def frame_records(path: Path, manifest: dict[str, Any], verify: bool) -> list[di
         what = f"{path}: frame {index} ({frame_dir(index)})"
         try:
             record = read_json(
-                path, f"{frame_dir(index)}/frame.json", FRAME_JSON_LIMIT, label=f"{what}: frame.json"
+                path,
+                f"{frame_dir(index)}/frame.json",
+                FRAME_JSON_LIMIT,
+                label=f"{what}: frame.json",
             )
         except FileNotFoundError:
             raise BakeError(f"{what}: frame.json is missing") from None
@@ -231,6 +236,6 @@ def open_bake(path: str | os.PathLike[str], *, verify: bool = True) -> Bake:
     p = Path(path)
     manifest = read_manifest(p)
     if verify:
-        for name, info in manifest["static"].items():
+        for info in manifest["static"].values():
             verify_file(p, "static", info, f"{p}: static")
     return Bake(p, manifest, frame_records(p, manifest, verify))

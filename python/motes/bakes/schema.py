@@ -26,7 +26,15 @@ import json
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, StrictStr, ValidationError
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictFloat,
+    StrictInt,
+    StrictStr,
+    ValidationError,
+)
 
 from motes._errors import BakeError
 
@@ -134,7 +142,8 @@ def _problem(where: str, e: ValidationError, prefix: str = "") -> BakeError:
 
 def array_dtype(manifest: dict[str, Any]) -> str:
     """The ``dtype.str`` of the frame arrays of a bake (``"<f8"``, ``"<f4"``)."""
-    return np.dtype(manifest["dtype"]).newbyteorder("<").str
+    dtype: str = np.dtype(manifest["dtype"]).newbyteorder("<").str
+    return dtype
 
 
 def _check_files(where: str, key: str, files: dict[str, Any], manifest: dict[str, Any]) -> None:

@@ -29,7 +29,6 @@ from motes.bakes.format import (
     FORMAT,
     MANIFEST,
     MANIFEST_LIMIT,
-    fsync_dir,
     frame_dir,
     new_manifest,
     read_manifest,
@@ -113,10 +112,8 @@ class _Writer:
             record["sha256"] = record_sha256(record)
             current = tmp / "frame.json"
             write_json(current, record)
-            fsync_dir(tmp)
             current = final
             os.rename(tmp, final)
-            fsync_dir(final.parent)
         except OSError as e:
             raise _write_error(self.path, f"frame {index}", current, e) from None
         return record
@@ -166,8 +163,9 @@ def _restore(system: ParticleSystem | FlowSystem, frame: Frame) -> None:
 def check_out(out: str | os.PathLike[str], scene: Scene, *, force: bool = False) -> None:
     """Raises ``BakeError`` if ``out`` cannot take a new bake of ``scene``:
     it exists (and ``force`` is not given, or it is not a bake), it cannot be
-    written, or its disk lacks the room."""
+    written, its disk lacks the room, or another process is writing it."""
     out = Path(out)
+    BakeLock(out).probe()
     _prepare_folder(out, force, dry=True)
     probe = out if out.exists() else next(p for p in out.absolute().parents if p.exists())
     _check_space(probe, scene, scene.simulation.frames)
@@ -361,8 +359,6 @@ def _start(
         for name, array in (("masses", masses), ("springs", scene.springs())):
             current = out / "static" / f"{name}.npy"
             static[name] = save_array(current, array)
-        fsync_dir(out / "static")
-        fsync_dir(out)
     except OSError as e:
         raise _write_error(out, "the static files", current, e) from None
     manifest["static"] = static
@@ -393,7 +389,9 @@ def _scene_of(out: Path, manifest: dict[str, Any]) -> Scene:
     try:
         scene = Bake(out, manifest, []).scene
     except SceneError as e:
-        raise BakeError(f"{out / MANIFEST}: scene.text: the stored scene is not valid:\n{e}") from None
+        raise BakeError(
+            f"{out / MANIFEST}: scene.text: the stored scene is not valid:\n{e}"
+        ) from None
     _check_scene(out, scene, manifest)
     return scene
 

@@ -158,6 +158,10 @@ class Scene:
         """Reads and validates a scene file (``.toml``, or ``.json`` for JSON)."""
         p = Path(path)
         try:
+            if p.exists() and not p.is_dir() and not p.is_file():  # reading would never end
+                raise SceneError(
+                    [Problem(str(p), None, None, "", "is not a regular file (a device or a FIFO)")]
+                )
             raw = p.read_bytes()
         except IsADirectoryError:
             raise SceneError(
