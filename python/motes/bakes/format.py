@@ -1,13 +1,14 @@
 """The bake format: its layout, its manifest and the checksums of its files.
 
-Layout of a bake folder (``format_version`` 1)::
+Layout of a bake folder (``format_version`` 2)::
 
     manifest.json              the scene as given, versions, sets, frames, checksums
     static/masses.npy          (n,) masses in kg (pinned particles: inf)
     static/springs.npy         (m, 2) int64 particle index pairs
     frames/000000/positions.npy    (n, dim) positions in m, the system's dtype
     frames/000000/velocities.npy   (n, dim) velocities in m/s (particle systems)
-    frames/000000/frame.json       index, time, sha256 of each file, solver state
+    frames/000000/frame.json       index, time, sha256 of each file, solver state,
+                                   sha256 of the record itself
     frames/000001/...
 
 Every ``.npy`` is a plain numpy array file (``numpy.load`` reads it, memory

@@ -42,7 +42,8 @@ class BakeLock:
 
     def __init__(self, out: Path) -> None:
         self.out = out
-        self.path = lock_path(out.absolute())
+        # one lock per folder, whatever link or relative path names it
+        self.path = lock_path(Path(os.path.realpath(out)))
         self.fd: int | None = None
 
     def __enter__(self) -> BakeLock:
