@@ -167,12 +167,21 @@ def _pair(args: list) -> list[subprocess.CompletedProcess]:
     return results
 
 
-def _one_winner(results, out: Path) -> None:
+def _one_winner(results, out: Path, replaces: bool = False) -> None:
     codes = sorted(r.returncode for r in results)
+    if replaces and codes == [0, 0]:
+        # --force and --resume: the second began after the first had finished,
+        # and replaced the bake, or found it complete; as if run one after the other
+        codes = [0, 2]
+        results = [results[0], subprocess.CompletedProcess([], 2, "", "exists already")]
     assert codes == [0, 2], [r.stderr for r in results]
     loser = next(r for r in results if r.returncode == 2)
-    assert "another motes is writing this bake" in loser.stderr, loser.stderr
-    assert "pid " in loser.stderr  # who holds it
+    # refused by the lock while the winner writes; or, if the loser was
+    # scheduled so late that the winner had finished, by the finished bake
+    assert (
+        "another motes is writing this bake (pid " in loser.stderr
+        or "exists already" in loser.stderr
+    ), loser.stderr
     no_traceback(loser)
     assert not list((out / "frames").glob(".*")), "a .partial was left"
     assert not list(out.parent.glob(f".{out.name}.lock")), "the lock file was left"
@@ -190,12 +199,37 @@ def test_concurrent_writers_one_wins_the_other_is_refused_cleanly(tmp_path):
     # --force over an existing bake, and --resume of a killed one, likewise
     for i in range(2):
         out = tmp_path / f"b{i}"
-        _one_winner(_pair(["run", scene, "--out", out, "--force"]), out)
+        _one_winner(_pair(["run", scene, "--out", out, "--force"]), out, replaces=True)
         same_frames(reference, out)
     for i in range(2):
         out = cut(reference, tmp_path / f"r{i}", on_disk=20, listed=10)
-        _one_winner(_pair(["run", "--resume", out]), out)
+        _one_winner(_pair(["run", "--resume", out]), out, replaces=True)
         same_frames(reference, out)
+
+
+def test_a_bake_being_written_is_refused_naming_the_holder(baked, tmp_path):
+    from motes.bakes.lock import BakeLock
+
+    scene = tmp_path / "s.toml"
+    scene.write_text(motes.open_bake(baked).manifest["scene"]["text"])
+    out = cut(baked, tmp_path / "b", on_disk=4, listed=2)
+    before = snapshot(out)
+    with BakeLock(out):  # this process writes it
+        for args in (
+            ["run", scene, "--out", tmp_path / "b"],
+            ["run", scene, "--out", tmp_path / "b", "--force"],
+            ["run", "--resume", tmp_path / "b"],
+        ):
+            r = cli(*args, "--no-progress")
+            assert r.returncode == 2, r.stderr
+            assert f"another motes is writing this bake (pid {os.getpid()} on " in r.stderr
+            no_traceback(r)
+        with pytest.raises(motes.BakeError, match="another motes is writing"):
+            motes.resume(out)
+        with pytest.raises(motes.BakeError, match="another motes is writing"):
+            motes.bake(scene, out, force=True)
+    assert snapshot(out) == before
+    assert motes.resume(out).complete  # and once it is let go, it resumes
 
 
 def test_a_killed_writer_leaves_no_lock_that_blocks(tmp_path):

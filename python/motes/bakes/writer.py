@@ -165,10 +165,17 @@ def check_out(out: str | os.PathLike[str], scene: Scene, *, force: bool = False)
     it exists (and ``force`` is not given, or it is not a bake), it cannot be
     written, its disk lacks the room, or another process is writing it."""
     out = Path(out)
-    BakeLock(out).probe()
-    _prepare_folder(out, force, dry=True)
-    probe = out if out.exists() else next(p for p in out.absolute().parents if p.exists())
-    _check_space(probe, scene, scene.simulation.frames)
+    lock = BakeLock(out)
+    lock.probe()
+    try:
+        _prepare_folder(out, force, dry=True)
+        probe = out if out.exists() else next(p for p in out.absolute().parents if p.exists())
+        _check_space(probe, scene, scene.simulation.frames)
+    except (BakeError, OSError):
+        # a writer that began meanwhile changes the folder under our feet: say
+        # that it is there, rather than what it was in the middle of doing
+        lock.probe()
+        raise
 
 
 def _is_bake(out: Path) -> bool:
