@@ -21,6 +21,7 @@ import datetime
 import os
 import socket
 import sys
+import time
 from pathlib import Path
 from types import TracebackType
 
@@ -110,10 +111,16 @@ class BakeLock:
             os.close(fd)
 
     def _held(self, fd: int) -> BakeError:
-        holder = os.read(fd, 1000).decode("utf-8", "replace").strip() or "another process"
+        # the holder writes who it is just after it takes the lock: give it a moment
+        holder = ""
+        for _ in range(50):
+            holder = os.pread(fd, 1000, 0).decode("utf-8", "replace").strip()
+            if holder:
+                break
+            time.sleep(0.01)
         return BakeError(
-            f"{self.out}: another motes is writing this bake ({holder}); wait for it to end, "
-            "or stop it"
+            f"{self.out}: another motes is writing this bake ({holder or 'another process'}); "
+            "wait for it to end, or stop it"
         )
 
     def release(self) -> None:
