@@ -19,6 +19,7 @@ from pydantic import TypeAdapter, ValidationError
 from motes._sizes import human_bytes, memory_available
 from motes.scene import models
 from motes.scene.document import Document
+from motes.scene.limits import check_limits
 from motes.scene.problems import Problems
 
 __all__ = ["check", "count_springs", "valid_parts"]
@@ -63,7 +64,10 @@ def check(model: Any, doc: Document, out: Problems) -> None:
     sim = model.simulation
     raw = doc.data.get("particles") if isinstance(doc.data, dict) else None
     raw_names = (
-        {p.get("name") for p in raw if isinstance(p, dict)} if isinstance(raw, list) else set()
+        # only text names: a name that is a table or an array is reported by the type checks
+        {p.get("name") for p in raw if isinstance(p, dict) and isinstance(p.get("name"), str)}
+        if isinstance(raw, list)
+        else set()
     )
     dim = sim.dim
 
@@ -215,7 +219,8 @@ def check(model: Any, doc: Document, out: Problems) -> None:
     width = 4 if sim.dtype == "float32" else 8
     need = n * (width * dim * 8 + 8 * 4) + springs * (8 * 8 + width * dim)
     have = memory_available()
-    if have is not None and need > 0.8 * have:
+    too_big = have is not None and need > 0.8 * have
+    if too_big:
         path: tuple[str | int, ...] = ("particles",)
         biggest, big = max(_live(model.particles), key=lambda item: item[1].size(dim))
         key = "counts" if isinstance(big, models.GridSet) else "count"
@@ -227,6 +232,8 @@ def check(model: Any, doc: Document, out: Problems) -> None:
         )
     if sim.frames > 10_000_000:
         out.add(("simulation", "fps"), f"{sim.frames:,} frames is too many (at most 10,000,000)")
+    # what the build does with every number, and whether the run could finish
+    check_limits(model, out, n, dt_given=("simulation", "dt") in doc.values, sized=not too_big)
 
 
 _ADAPTERS: dict[str, TypeAdapter[Any]] = {

@@ -82,6 +82,27 @@ def parse_toml(text: str, source: str) -> Document:
 
 _WS = re.compile(r"[ \t\n\r]*")
 
+MAX_DEPTH = 64
+"""Arrays and tables nest at most this deep in a JSON scene (a scene needs 4;
+the TOML parser has a limit of its own): deeper nesting would exhaust
+Python's recursion limit in the decoder."""
+
+_JSON_TOKENS = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')
+
+
+def _json_too_deep(text: str) -> int | None:
+    """The offset of the first ``[`` or ``{`` nested deeper than MAX_DEPTH, else None."""
+    depth = 0
+    for m in _JSON_TOKENS.finditer(text):
+        c = m.group()
+        if c in "[{":
+            depth += 1
+            if depth > MAX_DEPTH:
+                return m.start()
+        elif c in "]}":
+            depth -= 1
+    return None
+
 
 def _reject_constant(name: str) -> Any:
     raise ValueError(f"{name} is not valid JSON (write a finite number)")
@@ -97,6 +118,12 @@ def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
 
 
 def parse_json(text: str, source: str) -> Document:
+    deep = _json_too_deep(text)
+    if deep is not None:
+        line, col = _line_col(text, deep)
+        raise SyntaxProblem(
+            f"invalid JSON: arrays and objects nested more than {MAX_DEPTH} deep", line, col
+        )
     try:
         data = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
     except json.JSONDecodeError as e:

@@ -17,7 +17,7 @@ from pydantic_core import ErrorDetails
 from motes.scene import models
 from motes.scene.document import Document
 
-__all__ = ["Problem", "Problems", "describe", "pydantic_problems"]
+__all__ = ["Problem", "Problems", "describe", "path_str", "pydantic_problems"]
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,8 @@ class Problem:
         return f"{where}: {self.path + ': ' if self.path else ''}{self.message}"
 
 
-def _path_str(path: tuple[str | int, ...]) -> str:
+def path_str(path: tuple[str | int, ...]) -> str:
+    """A key path as written in messages: ``forces[2].stiffness``."""
     out = ""
     for p in path:
         out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else p)
@@ -223,7 +224,7 @@ class Problems:
     def add(self, path: tuple[str | int, ...], message: str, *, key: bool = False) -> None:
         place = self.doc.place(path, key=key)
         line, col = place if place else (None, None)
-        self.items.append(Problem(self.doc.source, line, col, _path_str(path), message))
+        self.items.append(Problem(self.doc.source, line, col, path_str(path), message))
 
     def sorted(self) -> list[Problem]:
         return sorted(self.items, key=lambda p: (p.line or 0, p.column or 0))
