@@ -24,8 +24,14 @@ fn naive(text: &str, offset: usize) -> Place {
 
 fn check_place(text: &str, at: Place) {
     let lines: Vec<&str> = text.split('\n').collect();
-    assert!(at.0 >= 1 && at.0 <= lines.len(), "line {at:?} outside the text");
-    assert!(at.1 >= 1 && at.1 <= lines[at.0 - 1].chars().count() + 1, "column {at:?} outside its line");
+    assert!(
+        at.0 >= 1 && at.0 <= lines.len(),
+        "line {at:?} outside the text"
+    );
+    assert!(
+        at.1 >= 1 && at.1 <= lines[at.0 - 1].chars().count() + 1,
+        "column {at:?} outside its line"
+    );
 }
 
 fn check_node(text: &str, node: &Node) {

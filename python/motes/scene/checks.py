@@ -220,7 +220,7 @@ def check(model: Any, doc: Document, out: Problems) -> None:
     need = n * (width * dim * 8 + 8 * 4) + springs * (8 * 8 + width * dim)
     have = memory_available()
     too_big = have is not None and need > 0.8 * have
-    if too_big:
+    if have is not None and too_big:
         path: tuple[str | int, ...] = ("particles",)
         biggest, big = max(_live(model.particles), key=lambda item: item[1].size(dim))
         key = "counts" if isinstance(big, models.GridSet) else "count"

@@ -62,7 +62,8 @@ def step_estimate(sim: models.Simulation) -> float:
     own steps)."""
     if sim.integrator == "rk45":
         return 0.0
-    return float(math.ceil(sim.duration / sim.dt)) if sim.duration / sim.dt < 1e300 else math.inf
+    q = sim.duration / sim.dt
+    return float(math.ceil(q)) if math.isfinite(q) else math.inf
 
 
 def _live(items: Iterable[Any]) -> list[tuple[int, Any]]:
@@ -215,15 +216,17 @@ class _Limits:
     def kinds(self) -> None:
         from motes.scene import compile as _compile
 
-        for key, make in (("forces", _compile.force), ("colliders", _compile.collider)):
+        for key in ("forces", "colliders"):
             for i, part in _live(getattr(self.model, key)):
                 if self.has_problem((key, i)):
                     continue  # reported already (a vector's length, a 2-D axis)
                 params = [n for n in type(part).model_fields if n not in ("type", "name")]
                 try:
-                    kind = make(part, self.dim) if key == "forces" else make(part)
                     ps = self.empty_system()
-                    (ps.add_force if key == "forces" else ps.add_collider)(kind)
+                    if key == "forces":
+                        ps.add_force(_compile.force(part, self.dim))
+                    else:
+                        ps.add_collider(_compile.collider(part))
                 except _REFUSALS as e:
                     self.refused((key, i), params, e)
 
