@@ -125,6 +125,7 @@ def unchecked_build(text: str) -> None:
     Scene(model, text, "toml", "<unchecked>").build()
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the unchecked build overflows
 @pytest.mark.parametrize("case", sorted(REFUSED_BY_THE_BUILD))
 def test_validation_refuses_what_the_build_would_refuse_at_its_place(case):
     dtype, body, line, path = REFUSED_BY_THE_BUILD[case]

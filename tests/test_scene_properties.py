@@ -40,6 +40,7 @@ BOUNDED = settings(
     max_examples=120,
     deadline=timedelta(seconds=10),
     derandomize=True,
+    database=None,  # nothing written into the tree
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 
