@@ -147,7 +147,7 @@ class _Limits:
                 (*p, "velocity_spread"),
                 self.beyond(
                     f"a random velocity of {RANDOM_SIGMAS:g} standard deviations "
-                    f"({RANDOM_SIGMAS * s.velocity_spread:g} m/s)"
+                    f"({RANDOM_SIGMAS:g} × {s.velocity_spread:g} m/s)"
                 ),
             )
         if isinstance(s, models.GridSet):
