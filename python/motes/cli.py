@@ -266,6 +266,7 @@ def _run_scene(args: argparse.Namespace) -> int:
 
         BakeLock(Path(args.resume)).probe()  # refused at once while another writes it
         existing = bakes.open_bake(args.resume, verify=False)
+        bakes.check_resumable(args.resume, existing.manifest)
         total = existing.manifest["frames_planned"]
         print(f"motes run: resuming {args.resume} at frame {len(existing)} of {total}")
         bar, report = _progress_bar(args.no_progress, total, len(existing))

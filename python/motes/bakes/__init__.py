@@ -9,6 +9,15 @@ The layout is described in ``docs/bakes.md`` and in :mod:`motes.bakes.format`.
 """
 
 from motes.bakes.reader import Bake, Frame, open_bake
-from motes.bakes.writer import Progress, bake, check_out, resume
+from motes.bakes.writer import Progress, bake, check_out, check_resumable, resume
 
-__all__ = ["Bake", "Frame", "Progress", "bake", "check_out", "open_bake", "resume"]
+__all__ = [
+    "Bake",
+    "Frame",
+    "Progress",
+    "bake",
+    "check_out",
+    "check_resumable",
+    "open_bake",
+    "resume",
+]

@@ -17,6 +17,11 @@ renamed when complete, so a run killed at any moment leaves only whole frames.
 A frame holds the whole state (positions, velocities, clock and the rk45
 step size): it is a checkpoint, and ``motes run --resume`` continues from
 the last one, giving frames bitwise identical to a run never interrupted.
+
+Bakes of ``format_version`` 1 (the previous release's: no ``header_sha256``,
+no ``sha256`` in frame records) are read too, checked against their own
+schema (see :mod:`motes.bakes.schema`); they are not resumed
+(:func:`motes.bakes.writer.check_resumable`).
 """
 
 from __future__ import annotations
@@ -125,8 +130,9 @@ def seal_header(manifest: dict[str, Any]) -> None:
 
 
 def read_manifest(path: Path) -> dict[str, Any]:
-    """The manifest of the bake folder ``path``, checked against the schema
-    and its checksum; ``BakeError`` naming the key when it is none."""
+    """The manifest of the bake folder ``path`` (format version 1 or 2),
+    checked against the schema of its version and, for version 2, its
+    checksum; ``BakeError`` naming the key when it is none."""
     if not path.exists():
         raise BakeError(f"{path}: no such bake folder")
     if not path.is_dir():
@@ -135,12 +141,18 @@ def read_manifest(path: Path) -> dict[str, Any]:
         manifest = read_json(path, MANIFEST, MANIFEST_LIMIT, label=str(path / MANIFEST))
     except FileNotFoundError:
         raise BakeError(f"{path}: not a bake (no {MANIFEST})") from None
-    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
-        raise BakeError(f"{path / MANIFEST}: not a motes bake manifest")
-    if manifest.get("format_version") != FORMAT_VERSION:
+    if not isinstance(manifest, dict):
+        raise BakeError(f"{path / MANIFEST}: not a motes bake manifest (not a JSON object)")
+    if manifest.get("format") != FORMAT:
         raise BakeError(
-            f"{path}: bake format version {manifest.get('format_version')}; this motes reads "
-            f"version {FORMAT_VERSION}"
+            f"{path / MANIFEST}: not a motes bake manifest (format: {manifest.get('format')!r}, "
+            f"not {FORMAT!r})"
+        )
+    version = manifest.get("format_version")
+    if type(version) is not int or version not in schema.VERSIONS:
+        raise BakeError(
+            f"{path / MANIFEST}: format_version: {version!r}; this motes reads bake format "
+            f"versions {', '.join(map(str, schema.VERSIONS))}"
         )
     schema.check_manifest(str(path / MANIFEST), manifest)
     return manifest

@@ -232,6 +232,8 @@ def open_bake(path: str | os.PathLike[str], *, verify: bool = True) -> Bake:
     With ``verify`` (the default) every file's sha256 is checked against its
     record first, and a corrupted or truncated frame raises ``BakeError``
     naming it. Frames written by a run that was killed are all readable.
+    Bakes of format version 1 open too, with every check but the
+    checksums of the header and the frame records, which they lack.
     """
     p = Path(path)
     manifest = read_manifest(p)

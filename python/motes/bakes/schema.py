@@ -17,6 +17,13 @@ the frame list (each record of which carries its own checksum and must equal
 the frame's ``frame.json``); and ``static``, whose records are checked
 against the files they describe (sha256, shape, dtype) and which resume
 does not read (it rebuilds masses and springs from the scene).
+
+Format version 1 (the bakes of the previous release, before these checksums) has
+neither ``header_sha256`` nor the frame records' ``sha256``; its schema is
+otherwise the same, and is checked as strictly: a key missing, extra or of
+another type is refused, and a version-1 manifest holding a version-2 key is
+refused too. What version 1 still checks is the sha256 of each array file
+(in its frame record) and of the static files (in the manifest).
 """
 
 from __future__ import annotations
@@ -40,6 +47,7 @@ from motes._errors import BakeError
 
 __all__ = [
     "STATUSES",
+    "VERSIONS",
     "array_dtype",
     "check_frame_record",
     "check_manifest",
@@ -48,6 +56,8 @@ __all__ = [
 ]
 
 STATUSES = ("starting", "running", "complete", "interrupted", "failed")
+VERSIONS = (1, 2)
+"""The format versions this motes reads (it writes the last)."""
 
 _STRICT = ConfigDict(strict=True, extra="forbid")
 _Hex = Annotated[StrictStr, Field(pattern=r"^[0-9a-f]{64}$")]
@@ -68,12 +78,15 @@ class _Solver(BaseModel):
     rk45_step: Annotated[_Finite, Field(gt=0)] | None
 
 
-class _FrameRecord(BaseModel):
+class _FrameRecordV1(BaseModel):
     model_config = _STRICT
     index: _Count
     time: _Finite
     files: dict[StrictStr, _ArrayRecord]
     solver: _Solver
+
+
+class _FrameRecord(_FrameRecordV1):
     sha256: _Hex
 
 
@@ -92,10 +105,10 @@ class _SetRecord(BaseModel):
     particle_radius: Annotated[_Finite, Field(ge=0)] | None
 
 
-class _Manifest(BaseModel):
+class _ManifestV1(BaseModel):
     model_config = _STRICT
     format: Literal["motes-bake"]
-    format_version: StrictInt
+    format_version: Literal[1]
     motes_version: StrictStr
     created: StrictStr
     scene: _SceneRecord
@@ -108,8 +121,17 @@ class _Manifest(BaseModel):
     frames_planned: Annotated[StrictInt, Field(ge=1)]
     static: dict[StrictStr, _ArrayRecord]
     status: Literal[STATUSES]  # type: ignore[valid-type]
-    frames: list[_FrameRecord]
+    frames: list[_FrameRecordV1]
+
+
+class _Manifest(_ManifestV1):
+    format_version: Literal[2]  # type: ignore[assignment]
+    frames: list[_FrameRecord]  # type: ignore[assignment]
     header_sha256: _Hex
+
+
+_MANIFESTS: dict[int, type[_ManifestV1]] = {1: _ManifestV1, 2: _Manifest}
+_FRAME_RECORDS: dict[int, type[_FrameRecordV1]] = {1: _FrameRecordV1, 2: _FrameRecord}
 
 
 def _canonical_sha256(data: dict[str, Any], leave_out: tuple[str, ...]) -> str:
@@ -170,13 +192,15 @@ def _check_files(where: str, key: str, files: dict[str, Any], manifest: dict[str
 
 def check_frame_record(where: str, record: Any, index: int, manifest: dict[str, Any]) -> None:
     """Checks a frame record (from ``frame.json`` or the manifest's list)
-    against the schema, its checksum, its place ``index`` and the manifest's
+    against the schema of the manifest's format version, its checksum
+    (version 2; version 1 has none), its place ``index`` and the manifest's
     particles, dim, dtype and system; ``BakeError`` naming the key."""
+    version = manifest["format_version"]
     try:
-        _FrameRecord.model_validate(record)
+        _FRAME_RECORDS[version].model_validate(record)
     except ValidationError as e:
         raise _problem(where, e) from None
-    if record["sha256"] != record_sha256(record):
+    if version >= 2 and record["sha256"] != record_sha256(record):
         raise BakeError(f"{where}: the record does not match its sha256 (it was changed)")
     if record["index"] != index:
         raise BakeError(f"{where}: index: {record['index']}, but it is frame {index}")
@@ -189,14 +213,20 @@ def check_frame_record(where: str, record: Any, index: int, manifest: dict[str, 
 
 
 def check_manifest(where: str, manifest: Any) -> None:
-    """Checks a manifest against the schema, its header checksum and itself
-    (sets against particles, static records, the frame list); ``BakeError``
-    naming the key."""
+    """Checks a manifest against the schema of its format version, its
+    header checksum (version 2; version 1 has none) and itself (sets against
+    particles, static records, the frame list); ``BakeError`` naming the key."""
+    version = manifest.get("format_version") if isinstance(manifest, dict) else None
+    if type(version) is not int or version not in _MANIFESTS:
+        raise BakeError(
+            f"{where}: format_version: {version!r}; this motes reads versions "
+            f"{', '.join(map(str, VERSIONS))}"
+        )
     try:
-        _Manifest.model_validate(manifest)
+        _MANIFESTS[version].model_validate(manifest)
     except ValidationError as e:
         raise _problem(where, e) from None
-    if manifest["header_sha256"] != header_sha256(manifest):
+    if version >= 2 and manifest["header_sha256"] != header_sha256(manifest):
         raise BakeError(
             f"{where}: header_sha256: does not match the manifest's header (the scene, versions, "
             "sizes or static records were changed)"
@@ -214,11 +244,15 @@ def check_manifest(where: str, manifest: Any) -> None:
             raise BakeError(f"{where}: static: holds {sorted(static)}, not masses and springs")
         n = manifest["particles"]
         masses = static["masses"]
-        if masses["shape"] != [n] or masses["dtype"] not in ("<f8", "<f4"):
-            raise BakeError(f"{where}: static.masses: not a ({n},) float array")
+        if masses["shape"] != [n]:
+            raise BakeError(f"{where}: static.masses.shape: {masses['shape']}, not [{n}]")
+        if masses["dtype"] not in ("<f8", "<f4"):
+            raise BakeError(f"{where}: static.masses.dtype: {masses['dtype']!r}, not a float")
         springs = static["springs"]
-        if len(springs["shape"]) != 2 or springs["shape"][1] != 2 or springs["dtype"] != "<i8":
-            raise BakeError(f"{where}: static.springs: not an (m, 2) <i8 array")
+        if len(springs["shape"]) != 2 or springs["shape"][1] != 2:
+            raise BakeError(f"{where}: static.springs.shape: {springs['shape']}, not [m, 2]")
+        if springs["dtype"] != "<i8":
+            raise BakeError(f"{where}: static.springs.dtype: {springs['dtype']!r}, not '<i8'")
     if len(manifest["frames"]) > manifest["frames_planned"]:
         raise BakeError(
             f"{where}: frames: {len(manifest['frames'])} frames, more than frames_planned "

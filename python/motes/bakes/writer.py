@@ -27,6 +27,7 @@ from motes._sizes import human_bytes
 from motes.bakes.files import read_json
 from motes.bakes.format import (
     FORMAT,
+    FORMAT_VERSION,
     MANIFEST,
     MANIFEST_LIMIT,
     frame_dir,
@@ -42,7 +43,7 @@ from motes.bakes.schema import record_sha256
 from motes.runner import Progress, Runner
 from motes.scene import Scene
 
-__all__ = ["Progress", "bake", "check_out", "resume"]
+__all__ = ["Progress", "bake", "check_out", "check_resumable", "resume"]
 
 
 def _write_error(out: Path, what: str, path: Path, e: OSError) -> BakeWriteError:
@@ -413,6 +414,22 @@ def _clean_leftovers(out: Path) -> None:
         tmp.unlink(missing_ok=True)
 
 
+def check_resumable(out: str | os.PathLike[str], manifest: dict[str, Any]) -> None:
+    """Raises ``BakeError`` if the bake ``out`` of ``manifest`` is of a format
+    that cannot be resumed: version 1, whose scene text and frame records
+    (time, solver state) are covered by no checksum, so that a damaged one
+    would be continued without a word (its arrays' sha256 are checked when
+    it is read). Baking its scene again with ``--force`` gives a version-2 bake."""
+    version = manifest["format_version"]
+    if version < FORMAT_VERSION:
+        raise BakeError(
+            f"{out}: cannot be resumed: it is a bake of format version {version}, whose scene "
+            "text and frame records are not covered by checksums (a damaged one would go "
+            "unnoticed). Its frames still read and export. To finish it, bake its scene again "
+            f"with `motes run SCENE --out {out} --force` (the scene is its manifest's scene.text)"
+        )
+
+
 def resume(
     out: str | os.PathLike[str], *, progress: Callable[[Progress], None] | None = None
 ) -> Bake:
@@ -421,10 +438,12 @@ def resume(
     Every file is verified first; a corrupted one raises ``BakeError``
     naming its frame. The frames that follow are bitwise the same as those
     of a run that was never interrupted. Another process writing the same
-    bake makes it raise ``BakeError`` at once.
+    bake makes it raise ``BakeError`` at once, and so does a bake of format
+    version 1 (see :func:`check_resumable`).
     """
     out = Path(out)
-    read_manifest(out)  # a clear error for what is not a bake, before any lock file
+    # a clear error for what is not a bake or cannot be resumed, before any lock file
+    check_resumable(out, read_manifest(out))
     with BakeLock(out):
         _resume(out, progress)
     return open_bake(out, verify=False)
@@ -432,6 +451,7 @@ def resume(
 
 def _resume(out: Path, progress: Callable[[Progress], None] | None) -> None:
     manifest = read_manifest(out)
+    check_resumable(out, manifest)
     if manifest.get("status") == "starting" or not (out / frame_dir(0)).is_dir():
         # killed before its first frame: start it over from its own scene
         if manifest.get("motes_version") != _motes.__version__:
