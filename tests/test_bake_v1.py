@@ -137,6 +137,10 @@ def test_the_viewer_serves_and_checks_the_frames_of_a_format_version_1_bake(v1, 
         old.frame(4)
 
 
+@pytest.mark.skipif(
+    not (vserver.WEB / "index.html").exists(),
+    reason="the viewer's page is not built (npm ci && npm run build in web/)",
+)
 def test_motes_view_serves_a_format_version_1_bake_and_refuses_a_damaged_frame(v1, v2):
     server = vserver.Server(vsession.BakeSession(motes.open_bake(v1))).start()
     try:
