@@ -24,9 +24,12 @@ pub enum MotesError {
         /// The shape given, as text.
         got: String,
     },
-    /// A mass that is zero, negative or not finite.
+    /// A mass that is zero, negative, not finite, or subnormal (below the
+    /// float type's smallest normal number, where `1/m` overflows or loses
+    /// precision).
     #[error(
-        "masses[{index}] must be positive and finite, got {value} (pin a particle to make it immovable)"
+        "masses[{index}] must be positive and finite and not subnormal, got {} (pin a particle to make it immovable)",
+        short(*.value)
     )]
     NonPositiveMass {
         /// Index within the array given.
@@ -80,6 +83,23 @@ pub enum MotesError {
         /// What it reported.
         source: DerivativeError,
     },
+    /// A buffer sized by the input that the allocator could not give (or
+    /// larger than the address space). Nothing was changed.
+    #[error("{what} needs {bytes} bytes of memory, which could not be allocated")]
+    OutOfMemory {
+        /// What the memory was for (`"adding 1000000 particles"`).
+        what: String,
+        /// The size asked for (bytes); may exceed the address space.
+        bytes: u128,
+    },
+    /// A long call stopped because its interrupt check (see
+    /// [`World::set_interrupt`](crate::World::set_interrupt)) asked it to;
+    /// the state is that after the last completed step.
+    #[error("interrupted at t = {t} s")]
+    Interrupted {
+        /// Time reached (s).
+        t: f64,
+    },
     /// A particle left the finite numbers during a step.
     #[error(
         "particle {particle} has a non-finite position or velocity after the step to t = {t} s; \
@@ -93,7 +113,24 @@ pub enum MotesError {
     },
 }
 
+/// A number as text, in exponent form when plain digits would be long.
+fn short(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e16).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        x.to_string()
+    }
+}
+
 impl MotesError {
+    /// Shorthand for [`MotesError::OutOfMemory`] for `count` values of `T`.
+    pub fn out_of_memory<T>(what: impl Into<String>, count: u128) -> Self {
+        Self::OutOfMemory {
+            what: what.into(),
+            bytes: count.saturating_mul(std::mem::size_of::<T>() as u128),
+        }
+    }
+
     /// Shorthand for [`MotesError::Parameter`].
     pub fn parameter(
         what: impl Into<String>,
@@ -119,6 +156,10 @@ impl From<OdeError> for MotesError {
                     t: f64::NAN,
                     source: other,
                 }),
+            },
+            OdeError::OutOfMemory { what, bytes } => MotesError::OutOfMemory {
+                what: what.to_owned(),
+                bytes,
             },
             other => MotesError::Ode(other),
         }

@@ -151,6 +151,8 @@ impl<T: Real> OdeSystem<T> for FlowState<T> {
 pub struct FlowSystem<T: Real> {
     state: FlowState<T>,
     stepper: Stepper<T>,
+    /// Asked between blocks of steps of long calls (see [`crate::interrupt`]).
+    interrupt: Option<crate::Interrupt>,
 }
 
 impl<T: Real> FlowSystem<T> {
@@ -176,6 +178,7 @@ impl<T: Real> FlowSystem<T> {
                 field,
             },
             stepper: Stepper::default(),
+            interrupt: None,
         })
     }
 
@@ -255,7 +258,18 @@ impl<T: Real> FlowSystem<T> {
         if kind == IntegratorKind::Rk45 {
             check_duration(duration)?;
             self.stepper.rk45.invalidate();
-            let stats = self.stepper.rk45.advance(&mut self.state, t_end)?;
+            let mut poll = crate::interrupt::Poller::new(self.interrupt);
+            let stats = self
+                .stepper
+                .rk45
+                .advance_with(&mut self.state, t_end, |s, _| {
+                    if poll.stop() {
+                        return Err(MotesError::Interrupted {
+                            t: s.t.to_f64_lossy(),
+                        });
+                    }
+                    Ok(false)
+                })?;
             self.check()?;
             return Ok(stats);
         }
@@ -293,11 +307,29 @@ impl<T: Real> FlowSystem<T> {
                 name: kind.name(),
             }));
         }
+        crate::interrupt::check_steps(steps as f64, "steps")?;
         self.stepper.rk45.invalidate();
-        for _ in 0..steps {
-            self.stepper.step(kind, &mut self.state, dt)?;
-            self.check()?;
-        }
-        Ok(())
+        let check = self.interrupt;
+        let this = std::cell::RefCell::new(self);
+        crate::interrupt::in_blocks(
+            steps,
+            check,
+            |k| {
+                let mut f = this.borrow_mut();
+                for _ in 0..k {
+                    let FlowSystem { state, stepper, .. } = &mut *f;
+                    stepper.step(kind, state, dt)?;
+                    f.check()?;
+                }
+                Ok(())
+            },
+            || this.borrow().state.t.to_f64_lossy(),
+        )
+    }
+
+    /// Installs (or removes) the check that long calls ask between blocks
+    /// of steps (see [`World::set_interrupt`](crate::World::set_interrupt)).
+    pub fn set_interrupt(&mut self, check: Option<crate::Interrupt>) {
+        self.interrupt = check;
     }
 }

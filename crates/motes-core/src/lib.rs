@@ -39,6 +39,7 @@ mod error;
 mod flow;
 mod force;
 mod fused;
+pub mod interrupt;
 pub mod kinds;
 mod math;
 mod parallel;
@@ -51,8 +52,11 @@ pub use collide::{
 pub use error::MotesError;
 pub use flow::{FlowField, FlowSystem, RotationFlow, UniformFlow};
 pub use force::*;
+pub use interrupt::{Interrupt, MAX_STEPS, POLL_INTERVAL};
 pub use motes_ode::{AdaptiveStats, IntegratorKind, Real};
-pub use parallel::{num_threads, set_num_threads, threads_from_env, triad_bandwidth};
+pub use parallel::{
+    MAX_THREADS_CAP, max_threads, num_threads, set_num_threads, threads_from_env, triad_bandwidth,
+};
 pub use particles::{Masses, ParticleId, ParticleSystem, ParticleView, RADIUS, Remap};
 pub use world::{Model, Plan, Route, Stage, State, Workspace, World};
 

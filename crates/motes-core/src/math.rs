@@ -104,7 +104,9 @@ pub(crate) fn fixed_steps<T: Real>(
     if duration == T::zero() {
         return Ok((0, dt));
     }
-    let n = (duration / dt).ceil().to_f64_lossy().max(1.0) as u64;
+    let n = (duration / dt).ceil().to_f64_lossy().max(1.0);
+    crate::interrupt::check_steps(n, "duration / dt")?;
+    let n = n as u64;
     Ok((n, duration / T::lit(n as f64)))
 }
 

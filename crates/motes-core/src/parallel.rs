@@ -37,10 +37,10 @@ static POOL: RwLock<Option<Pool>> = RwLock::new(None);
 pub fn threads_from_env() -> Result<usize, MotesError> {
     match std::env::var("MOTES_NUM_THREADS") {
         Ok(s) => match s.trim().parse::<usize>() {
-            Ok(n) if n >= 1 => Ok(n),
+            Ok(n) if n >= 1 && n <= max_threads() => Ok(n),
             _ => Err(MotesError::parameter(
                 "MOTES_NUM_THREADS",
-                "must be a whole number >= 1",
+                format!("must be a whole number from 1 to {}", max_threads()),
                 format!("{s:?}"),
             )),
         },
@@ -64,10 +64,31 @@ fn build(threads: usize) -> Result<Pool, MotesError> {
     Ok(Pool { threads, pool })
 }
 
-/// Sets how many threads the engine uses (≥ 1). Results do not depend on it.
+/// The most threads [`set_num_threads`] accepts: 4 per core the system
+/// reports (more only adds switching; results do not depend on the count),
+/// and never more than [`MAX_THREADS_CAP`].
+pub fn max_threads() -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    cores.saturating_mul(4).clamp(4, MAX_THREADS_CAP)
+}
+
+/// The hard upper bound on the thread count, whatever the core count.
+pub const MAX_THREADS_CAP: usize = 1024;
+
+/// Sets how many threads the engine uses (≥ 1, ≤ [`max_threads`]); a count
+/// out of range is refused before any thread starts. Results do not depend
+/// on it.
 pub fn set_num_threads(threads: usize) -> Result<(), MotesError> {
     if threads == 0 {
         return Err(MotesError::parameter("threads", "must be >= 1", threads));
+    }
+    let max = max_threads();
+    if threads > max {
+        return Err(MotesError::parameter(
+            "threads",
+            format!("must be at most {max} (4 per core of this machine)"),
+            threads,
+        ));
     }
     let pool = build(threads)?;
     *POOL.write().unwrap_or_else(|e| e.into_inner()) = Some(pool);
@@ -173,12 +194,24 @@ pub(crate) fn particle_chunks<T: Send + Sync, R: Copy + Send + Sync>(
 /// Measures the memory bandwidth (bytes/s) with the STREAM triad
 /// `a = b + 3 c` over three arrays of `n` f64 on the engine's threads, the
 /// best of `repeats` runs; counts 24 bytes per element, as STREAM does.
-pub fn triad_bandwidth(n: usize, repeats: usize) -> f64 {
+/// Arrays the allocator cannot give are an [`MotesError::OutOfMemory`].
+pub fn triad_bandwidth(n: usize, repeats: usize) -> Result<f64, MotesError> {
     use rayon::prelude::*;
     let n = n.max(1);
-    let mut a = vec![0.0f64; n];
-    let b = vec![1.0f64; n];
-    let c = vec![2.0f64; n];
+    let array = |value: f64| -> Result<Vec<f64>, MotesError> {
+        let mut a = Vec::new();
+        a.try_reserve_exact(n).map_err(|_| {
+            MotesError::out_of_memory::<f64>(
+                format!("memory_bandwidth with n = {n} (three arrays)"),
+                3 * n as u128,
+            )
+        })?;
+        a.resize(n, value);
+        Ok(a)
+    };
+    let mut a = array(0.0)?;
+    let b = array(1.0)?;
+    let c = array(2.0)?;
     let triad = |a: &mut [f64], b: &[f64], c: &[f64]| {
         for ((a, &b), &c) in a.iter_mut().zip(b).zip(c) {
             *a = b + 3.0 * c;
@@ -201,5 +234,5 @@ pub fn triad_bandwidth(n: usize, repeats: usize) -> f64 {
         best = best.min(start.elapsed().as_secs_f64());
         std::hint::black_box(&a);
     }
-    24.0 * n as f64 / best
+    Ok(24.0 * n as f64 / best)
 }

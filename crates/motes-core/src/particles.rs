@@ -381,7 +381,7 @@ impl<T: Real> ParticleSystem<T> {
         };
         match masses {
             Masses::Uniform(m) => {
-                if !(m > T::zero() && m.is_finite()) {
+                if !valid_mass(m) {
                     return Err(bad_mass(0, m));
                 }
             }
@@ -393,13 +393,14 @@ impl<T: Real> ParticleSystem<T> {
                         got: format!("({},)", ms.len()),
                     });
                 }
-                if let Some(i) = ms.iter().position(|&m| !(m > T::zero() && m.is_finite())) {
+                if let Some(i) = ms.iter().position(|&m| !valid_mass(m)) {
                     return Err(bad_mass(i, ms[i]));
                 }
             }
         }
-        // all checked: append
+        // all checked: make room (failing cleanly, nothing changed), then append
         let start = self.len();
+        self.reserve(k)?;
         self.x.extend_from_slice(x);
         match v {
             Some(v) => self.v.extend_from_slice(v),
@@ -418,6 +419,35 @@ impl<T: Real> ParticleSystem<T> {
         }
         self.epoch += 1;
         Ok(start..start + k)
+    }
+
+    /// Makes room for `k` more particles in every per-particle column, or
+    /// fails with [`MotesError::OutOfMemory`] leaving the store as it was.
+    fn reserve(&mut self, k: usize) -> Result<(), MotesError> {
+        let d = self.dim;
+        let len = self.len();
+        let fail = |what: &str| {
+            let values = (len as u128 + k as u128) * d as u128;
+            MotesError::out_of_memory::<T>(format!("adding {k} particles ({what})"), values)
+        };
+        let vals = k.checked_mul(d).ok_or_else(|| fail("positions"))?;
+        self.x.try_reserve(vals).map_err(|_| fail("positions"))?;
+        self.v.try_reserve(vals).map_err(|_| fail("velocities"))?;
+        // the force accumulators are made on the first step; room now
+        let f_more = (self.x.len() + vals).saturating_sub(self.f.len());
+        self.f.try_reserve(f_more).map_err(|_| fail("forces"))?;
+        self.m.try_reserve(k).map_err(|_| fail("masses"))?;
+        self.w.try_reserve(k).map_err(|_| fail("inverse masses"))?;
+        self.ids.try_reserve(k).map_err(|_| fail("ids"))?;
+        for a in &mut self.attributes {
+            a.values.try_reserve(k).map_err(|_| {
+                MotesError::out_of_memory::<T>(
+                    format!("adding {k} particles (attribute {:?})", a.name),
+                    len as u128 + k as u128,
+                )
+            })?;
+        }
+        Ok(())
     }
 
     /// Removes the particles at `indices` (any order; repeats allowed); the
@@ -510,9 +540,14 @@ impl<T: Real> ParticleSystem<T> {
         if self.attributes.iter().any(|a| a.name == name) {
             return Ok(());
         }
+        let mut values = Vec::new();
+        values.try_reserve_exact(self.len()).map_err(|_| {
+            MotesError::out_of_memory::<T>(format!("attribute {name:?}"), self.len() as u128)
+        })?;
+        values.resize(self.len(), default);
         self.attributes.push(Attribute {
             name: name.to_owned(),
-            values: vec![default; self.len()],
+            values,
             default,
         });
         Ok(())
@@ -607,7 +642,7 @@ impl<T: Real> ParticleSystem<T> {
                 got: format!("({},)", m.len()),
             });
         }
-        if let Some(i) = m.iter().position(|&m| !(m > T::zero() && m.is_finite())) {
+        if let Some(i) = m.iter().position(|&m| !valid_mass(m)) {
             return Err(MotesError::NonPositiveMass {
                 index: i,
                 value: m[i].to_f64_lossy(),
@@ -671,4 +706,10 @@ impl<T: Real> ParticleSystem<T> {
             .zip(self.v.chunks_exact(d))
             .position(|(x, v)| x.iter().chain(v).any(|c| !c.is_finite()))
     }
+}
+
+/// Whether `m` (kg) may be a particle's mass: positive, finite and normal
+/// (a subnormal mass has an inverse that overflows or has lost digits).
+fn valid_mass<T: Real>(m: T) -> bool {
+    m >= T::min_positive_value() && m.is_finite()
 }

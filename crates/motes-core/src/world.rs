@@ -110,6 +110,8 @@ pub struct Model<T: Real> {
     tolerances: (T, T),
     /// Whether symplectic Euler may take the fused route.
     fused: bool,
+    /// Asked between blocks of steps of long calls (see [`crate::interrupt`]).
+    interrupt: Option<crate::Interrupt>,
 }
 
 /// Everything that evolves: the particles (positions, velocities, masses,
@@ -344,6 +346,7 @@ impl<T: Real> World<T> {
                     T::lit(DormandPrince45::<T>::DEFAULT_ATOL),
                 ),
                 fused: true,
+                interrupt: None,
             },
             state: State {
                 particles,
@@ -593,6 +596,14 @@ impl<T: Real> World<T> {
         )
     }
 
+    /// Installs (or removes) the check that long calls ask between blocks
+    /// of steps, about every [`POLL_INTERVAL`](crate::POLL_INTERVAL); when
+    /// it returns `true` they stop with [`MotesError::Interrupted`], the
+    /// state that of the last completed step.
+    pub fn set_interrupt(&mut self, check: Option<crate::Interrupt>) {
+        self.model.interrupt = check;
+    }
+
     /// Turns the fused kernel on (the default) or off. Both give bitwise the
     /// same result; off is for testing and profiling.
     pub fn set_fused(&mut self, on: bool) {
@@ -659,23 +670,38 @@ impl<T: Real> World<T> {
     /// is undone where the integrator can (a failing force), or the state is
     /// left as the failing step made it (non-finite values, reported with
     /// the particle).
+    ///
+    /// More than [`MAX_STEPS`](crate::MAX_STEPS) steps are refused up
+    /// front; long calls ask the [interrupt check](Self::set_interrupt)
+    /// between blocks of steps (the same bits as one call).
     pub fn step(&mut self, dt: T, kind: IntegratorKind, steps: u64) -> Result<(), MotesError> {
         if !(dt > T::zero() && dt.is_finite()) {
             return Err(MotesError::Ode(OdeError::InvalidStepSize {
                 dt: dt.to_f64_lossy(),
             }));
         }
+        crate::interrupt::check_steps(steps as f64, "steps")?;
         self.sync()?;
         // the state may have been edited since the last call
         self.work.stepper.invalidate();
         let plan = self.plan(kind);
-        if plan.route == Route::Fused {
-            return self.step_fused(&plan, dt, steps);
-        }
-        for _ in 0..steps {
-            self.run_stages(&plan, dt)?;
-        }
-        Ok(())
+        let check = self.model.interrupt;
+        let this = std::cell::RefCell::new(self);
+        crate::interrupt::in_blocks(
+            steps,
+            check,
+            |k| {
+                let mut w = this.borrow_mut();
+                if plan.route == Route::Fused {
+                    return w.step_fused(&plan, dt, k);
+                }
+                for _ in 0..k {
+                    w.run_stages(&plan, dt)?;
+                }
+                Ok(())
+            },
+            || this.borrow().state.particles.time().to_f64_lossy(),
+        )
     }
 
     fn step_fused(&mut self, plan: &Plan, dt: T, steps: u64) -> Result<(), MotesError> {
@@ -782,6 +808,7 @@ impl<T: Real> World<T> {
         rk45.set_next_step_size(self.state.rk45_next_step)
             .map_err(MotesError::Ode)?;
         let after = plan.after_integrate();
+        let mut poll = crate::interrupt::Poller::new(self.model.interrupt);
         let mut sys = dynamics(
             &mut self.state.particles,
             &self.model,
@@ -790,7 +817,15 @@ impl<T: Real> World<T> {
         );
         // colliders that ask for start-of-step positions are not planned
         // with rk45's internal steps (their positions are not kept)
-        let result = rk45.advance_with(&mut sys, t_end, |sys, h| sys.after_step(after, h, None));
+        let result = rk45.advance_with(&mut sys, t_end, |sys, h| {
+            let changed = sys.after_step(after, h, None)?;
+            if poll.stop() {
+                return Err(MotesError::Interrupted {
+                    t: sys.time().to_f64_lossy(),
+                });
+            }
+            Ok(changed)
+        });
         self.state.rk45_next_step = rk45.next_step_size();
         result.map(|_| ())
     }

@@ -97,7 +97,8 @@ impl<T: Real> DormandPrince45<T> {
     /// tolerance `atol` (in the units of each state component).
     pub fn new(rtol: T, atol: T) -> Result<Self, OdeError> {
         let ok = |x: T| x.is_finite() && x >= T::zero();
-        if !ok(rtol) || !ok(atol) || (rtol == T::zero() && atol == T::zero()) {
+        // an rtol of 1 or more asks for no correct digit at all
+        if !ok(rtol) || !ok(atol) || rtol >= T::one() || (rtol == T::zero() && atol == T::zero()) {
             return Err(OdeError::InvalidTolerance {
                 rtol: rtol.to_f64_lossy(),
                 atol: atol.to_f64_lossy(),
@@ -198,7 +199,7 @@ impl<T: Real> DormandPrince45<T> {
         (sum / T::lit(n.max(1) as f64)).sqrt()
     }
 
-    fn ensure_buffers(&mut self, n: usize) {
+    fn ensure_buffers(&mut self, n: usize) -> Result<(), OdeError> {
         if self.y0.len() != n {
             // the system grew or shrank (particles born or retired): the
             // cached derivative is stale, the step size still fits the
@@ -206,10 +207,11 @@ impl<T: Real> DormandPrince45<T> {
             self.fsal = false;
         }
         for k in &mut self.k {
-            ensure_len(k, n);
+            ensure_len(k, n)?;
         }
-        ensure_len(&mut self.y0, n);
-        ensure_len(&mut self.y1, n);
+        ensure_len(&mut self.y0, n)?;
+        ensure_len(&mut self.y1, n)?;
+        Ok(())
     }
 
     fn eval<S: OdeSystem<T> + ?Sized>(
@@ -284,7 +286,7 @@ impl<T: Real> DormandPrince45<T> {
     ) -> Result<T, OdeError> {
         check_dt(h_max)?;
         let n = sys.dim();
-        self.ensure_buffers(n);
+        self.ensure_buffers(n)?;
         let t0 = sys.time();
         sys.get_state(&mut self.y0);
         let fail = |sys: &mut S, y0: &[T], e| {

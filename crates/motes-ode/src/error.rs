@@ -25,9 +25,10 @@ pub enum OdeError {
         /// What the system reported.
         source: DerivativeError,
     },
-    /// Adaptive tolerances that are negative, not finite, or both zero.
+    /// Adaptive tolerances that are negative, not finite, or both zero, or
+    /// a relative tolerance of 1 or more (which asks for no accuracy).
     #[error(
-        "tolerances must be finite and non-negative and not both zero, got rtol={rtol}, atol={atol}"
+        "tolerances must be finite and non-negative and not both zero, and rtol below 1, got rtol={rtol}, atol={atol}"
     )]
     InvalidTolerance {
         /// Relative tolerance.
@@ -64,6 +65,15 @@ pub enum OdeError {
     NeedsSecondOrder {
         /// The integrator's name.
         name: &'static str,
+    },
+    /// A buffer of a size that cannot be allocated (more than the address
+    /// space, or more than the allocator could give).
+    #[error("{what} needs {bytes} bytes of memory, which could not be allocated")]
+    OutOfMemory {
+        /// What the buffer was for (`"rk45 stages"`).
+        what: &'static str,
+        /// The size asked for (bytes); may exceed the address space.
+        bytes: u128,
     },
     /// A state vector whose length is not the system's dimension.
     #[error("state vector has length {got}, the system's dimension is {expected}")]

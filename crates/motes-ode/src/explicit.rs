@@ -37,8 +37,8 @@ impl<T: Real> Integrator<T> for ExplicitEuler<T> {
     fn step(&mut self, sys: &mut dyn OdeSystem<T>, dt: T) -> Result<(), OdeError> {
         check_dt(dt)?;
         let n = sys.dim();
-        ensure_len(&mut self.y, n);
-        ensure_len(&mut self.k, n);
+        ensure_len(&mut self.y, n)?;
+        ensure_len(&mut self.k, n)?;
         let t0 = sys.time();
         sys.get_state(&mut self.y);
         sys.derivative(&mut self.k)
@@ -65,9 +65,9 @@ impl<T: Real> Integrator<T> for Midpoint<T> {
     fn step(&mut self, sys: &mut dyn OdeSystem<T>, dt: T) -> Result<(), OdeError> {
         check_dt(dt)?;
         let n = sys.dim();
-        ensure_len(&mut self.y0, n);
-        ensure_len(&mut self.y, n);
-        ensure_len(&mut self.k, n);
+        ensure_len(&mut self.y0, n)?;
+        ensure_len(&mut self.y, n)?;
+        ensure_len(&mut self.k, n)?;
         let t0 = sys.time();
         let half = T::lit(0.5) * dt;
         sys.get_state(&mut self.y0);
@@ -104,7 +104,7 @@ impl<T: Real> Integrator<T> for Rk4<T> {
         check_dt(dt)?;
         let n = sys.dim();
         for buf in [&mut self.y0, &mut self.y, &mut self.k, &mut self.sum] {
-            ensure_len(buf, n);
+            ensure_len(buf, n)?;
         }
         let t0 = sys.time();
         let half = T::lit(0.5) * dt;

@@ -68,11 +68,30 @@ pub use stepper::Stepper;
 pub use system::{Integrator, OdeSystem, SecondOrderSystem};
 
 /// Resizes a scratch buffer to `n` values; allocates only when `n` changes.
-pub(crate) fn ensure_len<T: Real>(buf: &mut Vec<T>, n: usize) {
+/// A size the allocator cannot give is an [`OdeError::OutOfMemory`], never
+/// an abort.
+pub(crate) fn ensure_len<T: Real>(buf: &mut Vec<T>, n: usize) -> Result<(), OdeError> {
     if buf.len() != n {
         buf.clear();
+        try_grow(buf, n, "integrator scratch buffers")?;
         buf.resize(n, T::zero());
     }
+    Ok(())
+}
+
+/// Makes room in `buf` for `additional` more values, failing with
+/// [`OdeError::OutOfMemory`] (naming `what` and the bytes asked for)
+/// instead of aborting the process when the allocator says no.
+pub fn try_grow<T>(
+    buf: &mut Vec<T>,
+    additional: usize,
+    what: &'static str,
+) -> Result<(), OdeError> {
+    buf.try_reserve_exact(additional)
+        .map_err(|_| OdeError::OutOfMemory {
+            what,
+            bytes: (buf.len() as u128 + additional as u128) * std::mem::size_of::<T>() as u128,
+        })
 }
 
 /// Checks that a step size is positive and finite.

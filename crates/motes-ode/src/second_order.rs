@@ -44,7 +44,7 @@ pub struct SymplecticEuler<T: Real> {
 impl<T: Real> SecondOrderIntegrator<T> for SymplecticEuler<T> {
     fn step(&mut self, sys: &mut dyn SecondOrderSystem<T>, dt: T) -> Result<(), OdeError> {
         check_dt(dt)?;
-        ensure_len(&mut self.a, sys.dim() / 2);
+        ensure_len(&mut self.a, sys.dim() / 2)?;
         let t0 = sys.time();
         // nothing has moved yet when the evaluation fails
         sys.acceleration(&mut self.a).map_err(|e| wrap(t0, e))?;
@@ -91,7 +91,7 @@ impl<T: Real> SecondOrderIntegrator<T> for VelocityVerlet<T> {
             self.carried = false;
         }
         for buf in [&mut self.a, &mut self.x0, &mut self.v0] {
-            ensure_len(buf, h);
+            ensure_len(buf, h)?;
         }
         let t0 = sys.time();
         let half = T::lit(0.5) * dt;

@@ -4,7 +4,6 @@
 use motes_core::kinds::{ColliderKind, ForceKind, Params};
 use motes_core::{Collider, Force, MotesError};
 use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyDict;
@@ -65,33 +64,62 @@ pub fn floats(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<f64>, Vec<usi
     floats_as::<f64>(obj, what)
 }
 
-/// A C-contiguous copy of `obj` as `T`, with its shape.
+/// `motes.InputError(message)` (also a `ValueError`): a value of the right
+/// type that is wrong.
+pub fn input_error(message: impl Into<String>) -> PyErr {
+    Python::attach(|py| crate::errors::raise(py, "InputError", message))
+}
+
+/// `motes.InputTypeError(message)` (also a `TypeError`): a wrong type or dtype.
+pub fn type_error(message: impl Into<String>) -> PyErr {
+    Python::attach(|py| crate::errors::raise(py, "InputTypeError", message))
+}
+
+/// A C-contiguous copy of `obj` as `T`, with its shape. Refuses what is
+/// not an array of real numbers rather than converting it: bool, string,
+/// complex, object, date arrays, and numpy masked arrays (whose hidden
+/// values would be used).
 pub fn floats_as<T: Float>(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<T>, Vec<usize>)> {
     let py = obj.py();
     if obj.is_none() {
-        return Err(PyTypeError::new_err(format!(
+        return Err(type_error(format!(
             "{what} must be an array of real numbers, got None"
+        )));
+    }
+    let np = numpy(py)?;
+    if obj.is_instance(&np.getattr("ma")?.getattr("MaskedArray")?)? {
+        return Err(type_error(format!(
+            "{what} must be an array of real numbers, got a masked array (fill it first: a.filled(value))"
+        )));
+    }
+    let plain = np.call_method1("asarray", (obj,)).map_err(|e| {
+        type_error(format!(
+            "{what} must be an array of real numbers, got {}: {e}",
+            type_name(obj)
+        ))
+    })?;
+    let dtype = plain.getattr("dtype")?;
+    let kind: String = dtype.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "f" | "i" | "u") {
+        return Err(type_error(format!(
+            "{what} must be an array of real numbers, got an array of {}",
+            dtype.str()?
         )));
     }
     let kwargs = PyDict::new(py);
     kwargs.set_item("dtype", T::DTYPE)?;
     kwargs.set_item("order", "C")?;
-    let arr = numpy(py)?
-        .call_method("asarray", (obj,), Some(&kwargs))
-        .map_err(|e| {
-            PyTypeError::new_err(format!(
-                "{what} must be an array of real numbers, got {}: {e}",
-                type_name(obj)
-            ))
-        })?;
+    let arr = np
+        .call_method("asarray", (plain,), Some(&kwargs))
+        .map_err(|e| type_error(format!("{what} must be an array of real numbers: {e}")))?;
     let arr = arr
         .cast_into::<PyArrayDyn<T>>()
-        .map_err(|_| PyTypeError::new_err(format!("{what} must be an array of real numbers")))?;
+        .map_err(|_| type_error(format!("{what} must be an array of real numbers")))?;
     let shape = arr.shape().to_vec();
     let ro = arr.readonly();
     let data = ro
         .as_slice()
-        .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))?
+        .map_err(|e| input_error(format!("{what}: {e}")))?
         .to_vec();
     Ok((data, shape))
 }
@@ -119,7 +147,7 @@ pub fn shape_str(shape: &[usize]) -> String {
 }
 
 fn shape_error(what: &str, expected: &str, got: &[usize]) -> PyErr {
-    PyValueError::new_err(format!(
+    input_error(format!(
         "{what} must have shape {expected}, got {}",
         shape_str(got)
     ))
@@ -182,7 +210,7 @@ pub fn indices(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<i64>> {
     let arr = numpy(obj.py())?.call_method1("asarray", (obj,))?;
     let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
     if kind != "i" && kind != "u" {
-        return Err(PyTypeError::new_err(format!(
+        return Err(type_error(format!(
             "{what} must be integers, got an array of {}",
             arr.getattr("dtype")?.str()?
         )));
@@ -194,11 +222,11 @@ pub fn indices(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<i64>> {
         .call_method("asarray", (arr,), Some(&kwargs))?
         .call_method0("ravel")?
         .cast_into::<PyArray1<i64>>()
-        .map_err(|_| PyTypeError::new_err(format!("{what} must be integers")))?;
+        .map_err(|_| type_error(format!("{what} must be integers")))?;
     Ok(arr
         .readonly()
         .as_slice()
-        .map_err(|e| PyValueError::new_err(e.to_string()))?
+        .map_err(|e| input_error(e.to_string()))?
         .to_vec())
 }
 
@@ -226,4 +254,65 @@ pub fn to_rows<'py, T: Float>(
 /// A new 1-D array holding a copy of `data`.
 pub fn to_vec<'py, T: Float>(py: Python<'py>, data: &[T]) -> Bound<'py, PyArray1<T>> {
     PyArray1::from_slice(py, data)
+}
+
+/// A Python integer of any size, as given (an int, or anything with
+/// `__index__` such as numpy's): arguments that are counts or indices take
+/// this, so that a negative or huge value is refused by [`AnyInt::within`]
+/// as an `InputError` naming the argument, never an `OverflowError`.
+#[derive(Clone, Copy, Debug)]
+pub enum AnyInt {
+    /// A value that fits in 64 bits.
+    Fits(i64),
+    /// A value that does not: its sign and size in bits.
+    Huge {
+        /// Whether it is below zero.
+        negative: bool,
+        /// `abs(value).bit_length()`.
+        bits: u64,
+    },
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for AnyInt {
+    type Error = PyErr;
+
+    fn extract(obj: pyo3::Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        if let Ok(v) = obj.extract::<i64>() {
+            return Ok(Self::Fits(v));
+        }
+        match obj.call_method0("__index__") {
+            Ok(i) => Ok(Self::Huge {
+                negative: i.lt(0)?,
+                bits: i.call_method0("bit_length")?.extract()?,
+            }),
+            Err(_) => Err(type_error(format!(
+                "must be an integer, got {}",
+                type_name(&obj.to_owned())
+            ))),
+        }
+    }
+}
+
+impl AnyInt {
+    /// The value, if it is in `[min, max]`; else an `InputError` naming
+    /// `what` (a huge value described by its size: printing it could fail).
+    pub fn within(self, what: &str, min: i64, max: i64) -> PyResult<i64> {
+        let (low, got) = match self {
+            Self::Fits(v) if (min..=max).contains(&v) => return Ok(v),
+            Self::Fits(v) => (v < min, v.to_string()),
+            Self::Huge { negative, bits } => (
+                negative,
+                format!(
+                    "an integer of {}{bits} bits",
+                    if negative { "-" } else { "" }
+                ),
+            ),
+        };
+        let rule = if low {
+            format!(">= {min}")
+        } else {
+            format!("<= {max}")
+        };
+        Err(input_error(format!("{what} must be {rule}, got {got}")))
+    }
 }

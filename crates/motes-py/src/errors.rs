@@ -8,20 +8,25 @@
 //! | index out of range                             | `ParticleIndexError` (an `IndexError`) |
 //! | a force or field failed                        | `ForceError`, cause attached    |
 //! | non-finite state, step size underflow, limits  | `SolverError`                   |
+//! | an argument of the wrong type or dtype         | `InputTypeError` (an `InputError` and a `TypeError`) |
+//! | a size the allocator cannot give               | `OutOfMemoryError` (a `MemoryError`) |
+//! | an interrupt (Ctrl-C) during a long call       | the signal handler's exception (`KeyboardInterrupt`) |
 //! | a Rust panic (a bug)                           | `MotesError`                    |
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use motes_core::MotesError;
 use motes_ode::OdeError;
-use pyo3::exceptions::{PyException, PyIndexError, PyValueError};
+use pyo3::exceptions::{
+    PyException, PyIndexError, PyKeyboardInterrupt, PyMemoryError, PyTypeError, PyValueError,
+};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyTuple, PyType};
 
 /// The classes of the tree, as (name, bases by name — `""` a built-in —,
 /// docstring).
-const TREE: [(&str, [&str; 2], &str); 5] = [
+const TREE: [(&str, [&str; 2], &str); 7] = [
     (
         "MotesError",
         ["", ""],
@@ -31,6 +36,16 @@ const TREE: [(&str, [&str; 2], &str); 5] = [
         "InputError",
         ["MotesError", "ValueError"],
         "An argument with a wrong shape, range or value.",
+    ),
+    (
+        "InputTypeError",
+        ["InputError", "TypeError"],
+        "An argument of the wrong type or dtype (also a TypeError).",
+    ),
+    (
+        "OutOfMemoryError",
+        ["MotesError", "MemoryError"],
+        "A size asked for (particles, a buffer) that memory cannot hold; nothing was changed.",
     ),
     (
         "ParticleIndexError",
@@ -61,6 +76,8 @@ fn make(py: Python<'_>) -> PyResult<Vec<Py<PyType>>> {
                 "" => {}
                 "ValueError" => b.push(py.get_type::<PyValueError>()),
                 "IndexError" => b.push(py.get_type::<PyIndexError>()),
+                "TypeError" => b.push(py.get_type::<PyTypeError>()),
+                "MemoryError" => b.push(py.get_type::<PyMemoryError>()),
                 own => {
                     let i = TREE
                         .iter()
@@ -113,25 +130,51 @@ pub fn to_py(py: Python<'_>, e: MotesError) -> PyErr {
     match e {
         MotesError::IndexOutOfRange { .. } => raise(py, "ParticleIndexError", message),
         MotesError::Force { source, .. } => {
-            let err = raise(py, "ForceError", message);
-            // a Python callback's own exception becomes the cause
+            // a Python callback's own exception becomes the cause; one that
+            // is not an Exception (KeyboardInterrupt, SystemExit) stays itself
             let mut inner: Option<PyErr> = None;
             if let Ok(pyerr) = source.downcast::<PyErr>() {
+                if !pyerr.is_instance_of::<PyException>(py) {
+                    return *pyerr;
+                }
                 inner = Some(*pyerr);
             }
+            let err = raise(py, "ForceError", message);
             err.set_cause(py, inner);
             err
         }
+        MotesError::OutOfMemory { .. } => raise(py, "OutOfMemoryError", message),
+        MotesError::Interrupted { .. } => interrupted(py),
         MotesError::NonFiniteState { .. } => raise(py, "SolverError", message),
         MotesError::Ode(ref ode) => match ode {
             OdeError::StepSizeUnderflow { .. } | OdeError::TooManySteps { .. } => {
                 raise(py, "SolverError", message)
             }
             OdeError::Derivative { .. } => raise(py, "ForceError", message),
+            OdeError::OutOfMemory { .. } => raise(py, "OutOfMemoryError", message),
             _ => raise(py, "InputError", message),
         },
         _ => raise(py, "InputError", message),
     }
+}
+
+/// The interrupt check installed in every world: runs Python's pending
+/// signal handlers (on the main thread; elsewhere there are none). When a
+/// handler raises (Ctrl-C: `KeyboardInterrupt`), its exception is left
+/// pending for [`interrupted`] and the call stops.
+pub fn check_signals() -> bool {
+    Python::attach(|py| match py.check_signals() {
+        Ok(()) => false,
+        Err(e) => {
+            e.restore(py);
+            true
+        }
+    })
+}
+
+/// The exception a signal handler raised during [`check_signals`].
+fn interrupted(py: Python<'_>) -> PyErr {
+    PyErr::take(py).unwrap_or_else(|| PyKeyboardInterrupt::new_err("interrupted"))
 }
 
 /// Extension to turn engine results into Python results.

@@ -2,7 +2,6 @@
 
 use motes_core::{FlowField, FlowSystem, MotesError, RotationFlow, UniformFlow};
 use numpy::PyArray2;
-use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
 use crate::convert::{floats, rows, shape_str, to_rows, type_name, vector};
@@ -137,7 +136,7 @@ impl PyFlowSystem {
         let dim = match shape[..] {
             [_, d] if d == 2 || d == 3 => d,
             _ => {
-                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                return Err(crate::convert::input_error(format!(
                     "positions must have shape (n, 2) or (n, 3), got {}",
                     shape_str(&shape)
                 )));
@@ -156,7 +155,7 @@ impl PyFlowSystem {
                 name: callable_name("flow field", field),
             })
         } else {
-            return Err(PyTypeError::new_err(format!(
+            return Err(crate::convert::type_error(format!(
                 "field must be UniformFlow, RotationFlow or a callable fn(positions, t) -> velocities, got {}",
                 type_name(field)
             )));
@@ -169,6 +168,7 @@ impl PyFlowSystem {
             ));
         }
         let mut inner = FlowSystem::new(dim, &x, boxed).py_err(py)?;
+        inner.set_interrupt(Some(crate::errors::check_signals));
         inner.set_time(time);
         Ok(Self {
             inner,
@@ -236,18 +236,18 @@ impl PyFlowSystem {
     }
 
     /// Advances by `steps` steps of `dt` (s).
-    #[pyo3(signature = (dt, integrator="rk4", steps=1, *, rtol=None, atol=None))]
+    #[pyo3(signature = (dt, integrator="rk4", steps=crate::convert::AnyInt::Fits(1), *, rtol=None, atol=None))]
     fn step(
         &mut self,
         py: Python<'_>,
         dt: f64,
         integrator: &str,
-        steps: i64,
+        steps: crate::convert::AnyInt,
         rtol: Option<f64>,
         atol: Option<f64>,
     ) -> PyResult<()> {
         let kind = kind(py, integrator)?;
-        let steps = step_count(py, steps)?;
+        let steps = step_count(steps)?;
         if let Some((rtol, atol)) = tolerances(rtol, atol) {
             self.inner.set_tolerances(rtol, atol).py_err(py)?;
         }

@@ -4,7 +4,6 @@
 
 use motes_core::kinds::{COLLIDERS, FORCES};
 use motes_core::{Collider, Force, MotesError, ParticleView, Scratch};
-use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
 use crate::convert::{Float, floats_as, shape_str, to_rows, type_name};
@@ -32,7 +31,7 @@ impl PyForceField {
     #[new]
     fn new(func: &Bound<'_, PyAny>) -> PyResult<Self> {
         if !func.is_callable() {
-            return Err(PyTypeError::new_err(format!(
+            return Err(crate::convert::type_error(format!(
                 "ForceField needs a callable fn(positions, velocities, t) -> forces, got {}",
                 type_name(func)
             )));
@@ -167,7 +166,7 @@ pub fn build_force<T: Float>(
                 .map(|k| k.spec.name)
                 .chain(["ForceField", "a callable"]),
         );
-        Err(PyTypeError::new_err(format!(
+        Err(crate::convert::type_error(format!(
             "add_force takes {kinds}, got {}",
             type_name(force)
         )))
@@ -190,7 +189,7 @@ pub fn build_collider<T: Float>(
         }
     }
     let kinds = names(COLLIDERS.iter().map(|k| k.spec.name));
-    Err(PyTypeError::new_err(format!(
+    Err(crate::convert::type_error(format!(
         "add_collider takes a {kinds}, got {}",
         type_name(collider)
     )))

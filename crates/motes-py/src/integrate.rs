@@ -4,11 +4,10 @@
 use std::cell::RefCell;
 
 use motes_ode::{DerivativeError, OdeError, OdeSystem, Stepper};
-use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
 use crate::convert::{floats, shape_str, type_name};
-use crate::errors::{guard, raise, to_py};
+use crate::errors::{guard, to_py};
 use crate::system::{PyStats, kind, step_count};
 
 /// A Python object with `dim()`, `get_state()`, `set_state(y)`,
@@ -32,7 +31,7 @@ impl PySystem<'_> {
     fn vector(&self, obj: PyResult<Bound<'_, PyAny>>, what: &str) -> PyResult<Vec<f64>> {
         let (y, shape) = floats(&obj?, what)?;
         if shape != [self.dim] {
-            return Err(PyValueError::new_err(format!(
+            return Err(crate::convert::input_error(format!(
                 "{what} must have shape ({},) to match dim(), got {}",
                 self.dim,
                 shape_str(&shape)
@@ -84,12 +83,12 @@ impl OdeSystem<f64> for PySystem<'_> {
 
 /// Advances any Python object that follows the solver interface.
 #[pyfunction]
-#[pyo3(signature = (system, dt, steps=1, integrator="rk4", *, rtol=1e-6, atol=1e-9))]
+#[pyo3(signature = (system, dt, steps=crate::convert::AnyInt::Fits(1), integrator="rk4", *, rtol=1e-6, atol=1e-9))]
 pub fn integrate(
     py: Python<'_>,
     system: &Bound<'_, PyAny>,
     dt: f64,
-    steps: i64,
+    steps: crate::convert::AnyInt,
     integrator: &str,
     rtol: f64,
     atol: f64,
@@ -100,24 +99,18 @@ pub fn integrate(
         .filter(|m| !system.hasattr(*m).unwrap_or(false))
         .collect();
     if !missing.is_empty() {
-        return Err(PyTypeError::new_err(format!(
+        return Err(crate::convert::type_error(format!(
             "integrate() needs an object with dim(), get_state(), set_state(y), derivative() and a time attribute; {} lacks {}",
             type_name(system),
             missing.join(", ")
         )));
     }
-    let steps = step_count(py, steps)?;
-    let dim: i64 = system
+    let steps = step_count(steps)?;
+    let dim: crate::convert::AnyInt = system
         .call_method0("dim")?
         .extract()
-        .map_err(|_| PyTypeError::new_err("dim() must return an integer"))?;
-    if dim < 0 {
-        return Err(raise(
-            py,
-            "InputError",
-            format!("dim() must be >= 0, got {dim}"),
-        ));
-    }
+        .map_err(|_| crate::convert::type_error("dim() must return an integer"))?;
+    let dim = dim.within("dim()", 0, i64::MAX)?;
     let mut stepper = Stepper::<f64>::default();
     stepper
         .rk45
@@ -131,6 +124,8 @@ pub fn integrate(
     guard(py, || {
         let mut evaluations = 0;
         for _ in 0..steps {
+            // Ctrl-C: the GIL is held here, so ask Python between steps
+            py.check_signals()?;
             let before = stepper.rk45.stats().evaluations;
             let result = stepper.step(kind, &mut sys, dt);
             if let Some(e) = sys.pending.borrow_mut().take() {
@@ -141,7 +136,7 @@ pub fn integrate(
                 Err(OdeError::Derivative { source, .. }) => {
                     return Err(match source.downcast::<PyErr>() {
                         Ok(e) => *e,
-                        Err(other) => PyValueError::new_err(other.to_string()),
+                        Err(other) => crate::convert::input_error(other.to_string()),
                     });
                 }
                 Err(e) => return Err(to_py(py, e.into())),

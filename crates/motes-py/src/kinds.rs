@@ -7,7 +7,7 @@
 use motes_core::kinds::{
     COLLIDERS, Category, FORCES, ParamDefault, ParamKind, Params, Spec, Value,
 };
-use pyo3::exceptions::{PyAttributeError, PyTypeError};
+use pyo3::exceptions::PyAttributeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -84,7 +84,7 @@ fn value(spec: &Spec, kind: ParamKind, name: &str, obj: &Bound<'_, PyAny>) -> Py
     }
     Ok(match kind {
         ParamKind::Number => Value::Number(obj.extract::<f64>().map_err(|_| {
-            PyTypeError::new_err(format!("{what} must be a number, got {}", type_name(obj)))
+            crate::convert::type_error(format!("{what} must be a number, got {}", type_name(obj)))
         })?),
         ParamKind::Vector => Value::Numbers(crate::convert::vector(obj, &what)?),
         ParamKind::PerItem => {
@@ -93,7 +93,7 @@ fn value(spec: &Spec, kind: ParamKind, name: &str, obj: &Bound<'_, PyAny>) -> Py
                 [] => Value::Number(data[0]),
                 [_] => Value::Numbers(data),
                 _ => {
-                    return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    return Err(crate::convert::input_error(format!(
                         "{what} must have shape (m,) or a scalar, got {}",
                         crate::convert::shape_str(&shape)
                     )));
@@ -102,10 +102,10 @@ fn value(spec: &Spec, kind: ParamKind, name: &str, obj: &Bound<'_, PyAny>) -> Py
         }
         ParamKind::Pairs => Value::Pairs(pairs(obj, &what)?),
         ParamKind::Index => Value::Index(obj.extract::<i64>().map_err(|_| {
-            PyTypeError::new_err(format!("{what} must be an integer, got {}", type_name(obj)))
+            crate::convert::type_error(format!("{what} must be an integer, got {}", type_name(obj)))
         })?),
         ParamKind::Choice(_) => Value::Choice(obj.extract::<String>().map_err(|_| {
-            PyTypeError::new_err(format!("{what} must be a string, got {}", type_name(obj)))
+            crate::convert::type_error(format!("{what} must be a string, got {}", type_name(obj)))
         })?),
     })
 }
@@ -145,14 +145,15 @@ impl PyKind {
     /// engine's object once.
     #[new]
     fn new(py: Python<'_>, kind: &str, params: &Bound<'_, PyDict>) -> PyResult<Self> {
-        let spec = spec_named(kind)
-            .ok_or_else(|| PyTypeError::new_err(format!("no force or collider kind {kind:?}")))?;
+        let spec = spec_named(kind).ok_or_else(|| {
+            crate::convert::type_error(format!("no force or collider kind {kind:?}"))
+        })?;
         let mut given = Vec::new();
         for (name, obj) in params.iter() {
             let name: String = name.extract()?;
             let Some(p) = spec.param(&name) else {
                 let valid: Vec<&str> = spec.params.iter().map(|p| p.name).collect();
-                return Err(PyTypeError::new_err(format!(
+                return Err(crate::convert::type_error(format!(
                     "{} got an unexpected parameter {name:?} (valid: {})",
                     spec.name,
                     valid.join(", ")
@@ -221,7 +222,7 @@ impl PyKind {
                 _ => None,
             })
             .ok_or_else(|| {
-                PyTypeError::new_err(format!(
+                crate::convert::type_error(format!(
                     "object of type '{}' has no len()",
                     self.params.spec().name
                 ))

@@ -48,18 +48,17 @@ fn _motes(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-/// Sets how many threads motes uses (>= 1). Results are bitwise the same for
-/// any count; large systems run faster on more.
+/// Sets how many threads motes uses (from 1 to `motes_core::max_threads()`,
+/// 4 per core; a count out of range is refused before any thread starts).
+/// Results are bitwise the same for any count; large systems run faster on
+/// more.
 #[pyfunction]
-fn set_num_threads(py: Python<'_>, threads: i64) -> PyResult<()> {
-    if threads < 1 {
-        return Err(errors::raise(
-            py,
-            "InputError",
-            format!("threads must be >= 1, got {threads}"),
-        ));
-    }
-    motes_core::set_num_threads(threads as usize).map_err(|e| errors::to_py(py, e))
+fn set_num_threads(py: Python<'_>, threads: convert::AnyInt) -> PyResult<()> {
+    let max = motes_core::max_threads();
+    let threads = threads.within("threads", 1, max as i64)?;
+    errors::guard(py, || {
+        motes_core::set_num_threads(threads as usize).map_err(|e| errors::to_py(py, e))
+    })
 }
 
 /// How many threads motes uses: `set_num_threads`, else the
@@ -69,10 +68,19 @@ fn get_num_threads() -> usize {
     motes_core::num_threads()
 }
 
+/// The most repeats `memory_bandwidth` takes (each one pass over the arrays).
+const MAX_REPEATS: i64 = 1000;
+
 /// Measured memory bandwidth (bytes/s): the STREAM triad over three arrays
-/// of `n` float64 on motes' threads, best of `repeats`.
+/// of `n` float64 on motes' threads, best of `repeats` (1 to 1000). Arrays
+/// that memory cannot hold raise `motes.OutOfMemoryError`.
 #[pyfunction]
-#[pyo3(signature = (n=20_000_000, repeats=5))]
-fn memory_bandwidth(py: Python<'_>, n: usize, repeats: usize) -> f64 {
-    py.detach(|| motes_core::triad_bandwidth(n, repeats))
+#[pyo3(signature = (n=convert::AnyInt::Fits(20_000_000), repeats=convert::AnyInt::Fits(5)))]
+fn memory_bandwidth(py: Python<'_>, n: convert::AnyInt, repeats: convert::AnyInt) -> PyResult<f64> {
+    let n = n.within("n", 0, i64::MAX)? as usize;
+    let repeats = repeats.within("repeats", 1, MAX_REPEATS)? as usize;
+    let r = errors::guard(py, || {
+        Ok(py.detach(|| motes_core::triad_bandwidth(n, repeats)))
+    })?;
+    r.map_err(|e| errors::to_py(py, e))
 }

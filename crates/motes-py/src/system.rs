@@ -6,7 +6,7 @@ use motes_core::{
 use numpy::PyArray1;
 use pyo3::prelude::*;
 
-use crate::convert::{Float, rows_as, scalar_or_vec_as, to_rows, to_vec};
+use crate::convert::{AnyInt, Float, rows_as, scalar_or_vec_as, to_rows, to_vec};
 use crate::errors::{IntoPy, guard, raise, to_py};
 use crate::forces::{build_collider, build_force};
 
@@ -54,11 +54,26 @@ pub fn tolerances(rtol: Option<f64>, atol: Option<f64>) -> Option<(f64, f64)> {
     })
 }
 
-/// Checks a step count.
-pub fn step_count(py: Python<'_>, steps: i64) -> PyResult<u64> {
-    u64::try_from(steps).map_err(|_| {
-        crate::errors::raise(py, "InputError", format!("steps must be >= 0, got {steps}"))
-    })
+/// Checks a step count: from 0 to [`motes_core::MAX_STEPS`].
+pub fn step_count(steps: AnyInt) -> PyResult<u64> {
+    steps
+        .within("steps", 0, motes_core::MAX_STEPS as i64)
+        .map(|s| s as u64)
+}
+
+/// Checks an index into a list of `len` things (forces, colliders).
+fn list_index(index: AnyInt, what: &str, len: usize) -> PyResult<usize> {
+    let max = len as i64 - 1;
+    if max < 0 {
+        let got = match index {
+            AnyInt::Fits(i) => i.to_string(),
+            AnyInt::Huge { .. } => "a huge integer".into(),
+        };
+        return Err(crate::convert::input_error(format!(
+            "{what} {got} names nothing: the list is empty"
+        )));
+    }
+    index.within(what, 0, max).map(|i| i as usize)
 }
 
 /// Parses an integrator name (the engine's error lists the valid ones).
@@ -128,6 +143,13 @@ fn run<W: Send, R: Send>(
     result.py_err(py)
 }
 
+/// A world whose long calls stop on Ctrl-C (see `errors::check_signals`).
+fn interruptible<T: Real>(particles: ParticleSystem<T>) -> World<T> {
+    let mut w = World::new(particles);
+    w.set_interrupt(Some(crate::errors::check_signals));
+    w
+}
+
 /// Adds particles to a world of float type `T`; returns the range added.
 fn add_particles<T: Float>(
     py: Python<'_>,
@@ -182,9 +204,13 @@ impl PyParticleSystem {
 #[pymethods]
 impl PyParticleSystem {
     #[new]
-    #[pyo3(signature = (dim=3, dtype=None))]
-    fn new(py: Python<'_>, dim: i64, dtype: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
-        let dim = usize::try_from(dim).unwrap_or(usize::MAX);
+    #[pyo3(signature = (dim=AnyInt::Fits(3), dtype=None))]
+    fn new(py: Python<'_>, dim: AnyInt, dtype: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        // any value outside [0, 2^63) is refused below as "dim must be 2 or 3"
+        let dim = match dim {
+            AnyInt::Fits(d) => usize::try_from(d).unwrap_or(usize::MAX),
+            AnyInt::Huge { .. } => usize::MAX,
+        };
         let name = match dtype {
             None => "float64".to_owned(),
             Some(d) => crate::convert::numpy(py)?
@@ -200,8 +226,8 @@ impl PyParticleSystem {
                 })?,
         };
         let world = match name.as_str() {
-            "float64" => AnyWorld::F64(World::new(ParticleSystem::new(dim).py_err(py)?)),
-            "float32" => AnyWorld::F32(World::new(ParticleSystem::new(dim).py_err(py)?)),
+            "float64" => AnyWorld::F64(interruptible(ParticleSystem::new(dim).py_err(py)?)),
+            "float32" => AnyWorld::F32(interruptible(ParticleSystem::new(dim).py_err(py)?)),
             other => {
                 return Err(raise(
                     py,
@@ -348,8 +374,10 @@ impl PyParticleSystem {
         velocities: Option<&Bound<'py, PyAny>>,
         masses: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<i64>>> {
-        let range =
-            with_world!(mut self, w => add_particles(py, w, positions, velocities, masses))?;
+        let range = guard(
+            py,
+            || with_world!(mut self, w => add_particles(py, w, positions, velocities, masses)),
+        )?;
         Ok(PyArray1::from_vec(py, range.map(|i| i as i64).collect()))
     }
 
@@ -470,9 +498,10 @@ impl PyParticleSystem {
     fn set_force(
         &mut self,
         py: Python<'_>,
-        index: usize,
+        index: AnyInt,
         force: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
+        let index = list_index(index, "set_force index", self.kinds.len())?;
         let d = self.dim();
         let callback = with_world!(mut self, w => {
             let built = build_force(py, force, d)?;
@@ -485,7 +514,8 @@ impl PyParticleSystem {
     }
 
     /// Removes the force at `index`; the forces after it move down one.
-    fn remove_force(&mut self, py: Python<'_>, index: usize) -> PyResult<()> {
+    fn remove_force(&mut self, py: Python<'_>, index: AnyInt) -> PyResult<()> {
+        let index = list_index(index, "remove_force index", self.kinds.len())?;
         with_world!(mut self, w => w.remove_force(index).py_err(py).map(drop))?;
         self.kinds.remove(index);
         self.recount();
@@ -502,9 +532,11 @@ impl PyParticleSystem {
     fn set_collider(
         &mut self,
         py: Python<'_>,
-        index: usize,
+        index: AnyInt,
         collider: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
+        let n = with_world!(self, w => w.colliders().len());
+        let index = list_index(index, "set_collider index", n)?;
         let d = self.dim();
         with_world!(mut self, w => {
             let c = build_collider(py, collider, d)?;
@@ -522,18 +554,18 @@ impl PyParticleSystem {
     }
 
     /// Advances by `steps` steps of `dt` (s) with the named integrator.
-    #[pyo3(signature = (dt, integrator="symplectic_euler", steps=1, *, rtol=None, atol=None))]
+    #[pyo3(signature = (dt, integrator="symplectic_euler", steps=AnyInt::Fits(1), *, rtol=None, atol=None))]
     fn step(
         &mut self,
         py: Python<'_>,
         dt: f64,
         integrator: &str,
-        steps: i64,
+        steps: AnyInt,
         rtol: Option<f64>,
         atol: Option<f64>,
     ) -> PyResult<()> {
         let kind = kind(py, integrator)?;
-        let steps = step_count(py, steps)?;
+        let steps = step_count(steps)?;
         let work = (self.len() as u64).saturating_mul(steps);
         let keep = self.has_callbacks;
         with_world!(mut self, w => {
