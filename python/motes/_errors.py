@@ -7,6 +7,13 @@ built-in exception fits, the motes class derives from it too, so
 - :class:`InputError` (also ``ValueError``): a bad argument — wrong dimension,
   array shape, non-positive mass, non-finite value, parameter out of range,
   unknown integrator name, ``dt <= 0``.
+- :class:`InputTypeError` (an ``InputError`` and a ``TypeError``): an
+  argument of the wrong type or dtype — ``None``, a bool, string, complex or
+  object array, or a numpy masked array where real numbers belong.
+- :class:`OutOfMemoryError` (also ``MemoryError``): a size asked for (particles,
+  an integrator's buffers, ``memory_bandwidth``'s arrays) that memory or the
+  address space cannot hold; the message names the bytes asked for, and
+  nothing was changed.
 - :class:`SceneError` (an ``InputError``): a scene file with problems; it
   holds every problem found, each with its file, line, column and key path.
 - :class:`BakeError` (an ``InputError``): a bake folder that is missing,
@@ -18,15 +25,27 @@ built-in exception fits, the motes class derives from it too, so
 - :class:`SolverError`: the integration could not go on — a particle's state
   became non-finite, or the adaptive step size underflowed.
 
-Wrong argument *types* (a string where a number belongs) raise the built-in
-``TypeError``.
+Wrong argument *types* of plain parameters (a string where a number belongs)
+raise the built-in ``TypeError``; arrays of the wrong kind raise
+``InputTypeError``, which is one too. Counts and indices of any size that
+are out of range (``steps=2**63``, ``remove_force(-1)``) are ``InputError``,
+never ``OverflowError``. A ``KeyboardInterrupt`` (Ctrl-C during a long call,
+or raised inside a force callback) stays a ``KeyboardInterrupt``.
 
 The classes the engine raises are made by the compiled module
 (``motes._motes``) and re-exported here; the scene and bake errors, raised
 by the Python layer only, derive from them.
 """
 
-from motes._motes import ForceError, InputError, MotesError, ParticleIndexError, SolverError
+from motes._motes import (
+    ForceError,
+    InputError,
+    InputTypeError,
+    MotesError,
+    OutOfMemoryError,
+    ParticleIndexError,
+    SolverError,
+)
 
 
 class SceneError(InputError):
@@ -44,6 +63,8 @@ class BakeError(InputError):
 __all__ = [
     "MotesError",
     "InputError",
+    "InputTypeError",
+    "OutOfMemoryError",
     "SceneError",
     "BakeError",
     "ParticleIndexError",

@@ -22,6 +22,8 @@ __all__ = [
     "Stats",
     "MotesError",
     "InputError",
+    "InputTypeError",
+    "OutOfMemoryError",
     "ParticleIndexError",
     "ForceError",
     "SolverError",
@@ -55,6 +57,12 @@ class MotesError(Exception):
 
 class InputError(MotesError, ValueError):
     """An argument with a wrong shape, range or value."""
+
+class InputTypeError(InputError, TypeError):
+    """An argument of the wrong type or dtype (also a TypeError)."""
+
+class OutOfMemoryError(MotesError, MemoryError):
+    """A size asked for (particles, a buffer) that memory cannot hold; nothing was changed."""
 
 class ParticleIndexError(MotesError, IndexError):
     """An index that names no particle."""

@@ -32,7 +32,7 @@ pub const POLL_INTERVAL: Duration = Duration::from_millis(25);
 pub const MAX_STEPS: u64 = 1 << 48;
 
 /// Refuses a step count above [`MAX_STEPS`], saying what was asked.
-pub(crate) fn check_steps(steps: f64, what: &str) -> Result<(), MotesError> {
+pub fn check_steps(steps: f64, what: &str) -> Result<(), MotesError> {
     if steps <= MAX_STEPS as f64 {
         Ok(())
     } else {

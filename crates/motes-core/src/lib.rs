@@ -52,7 +52,7 @@ pub use collide::{
 pub use error::MotesError;
 pub use flow::{FlowField, FlowSystem, RotationFlow, UniformFlow};
 pub use force::*;
-pub use interrupt::{Interrupt, MAX_STEPS, POLL_INTERVAL};
+pub use interrupt::{Interrupt, MAX_STEPS, POLL_INTERVAL, check_steps};
 pub use motes_ode::{AdaptiveStats, IntegratorKind, Real};
 pub use parallel::{
     MAX_THREADS_CAP, max_threads, num_threads, set_num_threads, threads_from_env, triad_bandwidth,

@@ -117,11 +117,34 @@ pub fn floats_as<T: Float>(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<
         .map_err(|_| type_error(format!("{what} must be an array of real numbers")))?;
     let shape = arr.shape().to_vec();
     let ro = arr.readonly();
-    let data = ro
-        .as_slice()
-        .map_err(|e| input_error(format!("{what}: {e}")))?
-        .to_vec();
+    let data = copy(
+        ro.as_slice()
+            .map_err(|e| input_error(format!("{what}: {e}")))?,
+        what,
+    )?;
     Ok((data, shape))
+}
+
+/// `motes.OutOfMemoryError` for a copy of `what` of `bytes` bytes.
+fn out_of_memory(what: &str, bytes: u128) -> PyErr {
+    Python::attach(|py| {
+        crate::errors::to_py(
+            py,
+            motes_core::MotesError::OutOfMemory {
+                what: format!("a copy of {what}"),
+                bytes,
+            },
+        )
+    })
+}
+
+/// A copy of `data`, or `motes.OutOfMemoryError` when memory cannot hold it.
+fn copy<T: Copy>(data: &[T], what: &str) -> PyResult<Vec<T>> {
+    let mut out = Vec::new();
+    out.try_reserve_exact(data.len())
+        .map_err(|_| out_of_memory(what, std::mem::size_of_val(data) as u128))?;
+    out.extend_from_slice(data);
+    Ok(out)
 }
 
 /// The Python type name of `obj`, for messages.
@@ -223,11 +246,12 @@ pub fn indices(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<i64>> {
         .call_method0("ravel")?
         .cast_into::<PyArray1<i64>>()
         .map_err(|_| type_error(format!("{what} must be integers")))?;
-    Ok(arr
-        .readonly()
-        .as_slice()
-        .map_err(|e| input_error(e.to_string()))?
-        .to_vec())
+    copy(
+        arr.readonly()
+            .as_slice()
+            .map_err(|e| input_error(e.to_string()))?,
+        what,
+    )
 }
 
 /// Integer pairs, shape `(m, 2)`.
@@ -239,7 +263,11 @@ pub fn pairs(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[i64; 2]>> {
         return Err(shape_error(what, "(m, 2)", &shape));
     }
     let flat = indices(&arr, what)?;
-    Ok(flat.chunks_exact(2).map(|p| [p[0], p[1]]).collect())
+    let mut out = Vec::new();
+    out.try_reserve_exact(flat.len() / 2)
+        .map_err(|_| out_of_memory(what, flat.len() as u128 * 8))?;
+    out.extend(flat.chunks_exact(2).map(|p| [p[0], p[1]]));
+    Ok(out)
 }
 
 /// A new `(n, dim)` array holding a copy of `data`.

@@ -56,9 +56,20 @@ pub fn tolerances(rtol: Option<f64>, atol: Option<f64>) -> Option<(f64, f64)> {
 
 /// Checks a step count: from 0 to [`motes_core::MAX_STEPS`].
 pub fn step_count(steps: AnyInt) -> PyResult<u64> {
-    steps
-        .within("steps", 0, motes_core::MAX_STEPS as i64)
-        .map(|s| s as u64)
+    let too_many = |n: f64| {
+        motes_core::check_steps(n, "steps")
+            .map_err(|e| Python::attach(|py| to_py(py, e)))
+            .map(|_| 0)
+    };
+    match steps {
+        // at least 2^(bits-1)
+        AnyInt::Huge {
+            negative: false,
+            bits,
+        } => too_many(2f64.powi(bits.min(1024) as i32 - 1)),
+        AnyInt::Fits(v) if v > motes_core::MAX_STEPS as i64 => too_many(v as f64),
+        _ => steps.within("steps", 0, i64::MAX).map(|s| s as u64),
+    }
 }
 
 /// Checks an index into a list of `len` things (forces, colliders).
