@@ -9,6 +9,7 @@ fails the test (exit 134) instead of killing pytest.
 from __future__ import annotations
 
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -217,6 +218,9 @@ def test_long_calls_stop_on_sigint_with_a_valid_state(setup, call):
         time.sleep(0.5)
         sent = time.monotonic()
         p.send_signal(signal.SIGINT)
+        # a call that ignores SIGINT would block readline() for ever
+        answered, _, _ = select.select([p.stdout], [], [], 10.0)
+        assert answered, "no answer to SIGINT within 10 s"
         line = p.stdout.readline().strip()
         took = time.monotonic() - sent
         # read on from the same buffered stream (communicate() would miss
