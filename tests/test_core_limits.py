@@ -60,8 +60,6 @@ def outcome(code: str) -> str:
     return r.stdout.strip().splitlines()[-1]
 
 
-
-
 # -- 9: failed allocations ---------------------------------------------------
 
 
@@ -80,7 +78,7 @@ def test_memory_bandwidth_beyond_memory_raises_out_of_memory_error_not_abort(n):
 
 def test_integrate_on_a_huge_dim_raises_out_of_memory_error_not_abort():
     line = outcome(
-        f"""
+        """
         import numpy as np, motes
         class Huge:
             time = 0.0
@@ -100,7 +98,7 @@ def test_integrate_on_a_huge_dim_raises_out_of_memory_error_not_abort():
 def test_adding_particles_beyond_memory_raises_out_of_memory_error_and_keeps_the_system():
     # the positions exist (720 MB); the limit leaves room for less than one copy
     line = outcome(
-        f"""
+        """
         import numpy as np, motes
         ps = motes.ParticleSystem()
         ps.add_particles(np.ones((3, 3)))
@@ -117,7 +115,7 @@ def test_adding_particles_beyond_memory_raises_out_of_memory_error_and_keeps_the
 
 def test_a_failed_add_names_the_size_asked_for():
     r = child(
-        f"""
+        """
         import numpy as np, motes
         ps = motes.ParticleSystem()
         x = np.zeros((30_000_000, 3))
@@ -195,7 +193,10 @@ fs = motes.FlowSystem(np.zeros((4, 3)), motes.UniformFlow([1.0, 0.0, 0.0]))
 
 @pytest.mark.parametrize("setup,call", CALLS, ids=[f"{s}: {c}" for s, c in CALLS])
 def test_long_calls_stop_on_sigint_with_a_valid_state(setup, call):
-    code = PRELUDE + SETUP.get(setup, "ps = None") + textwrap.dedent(f"""
+    code = (
+        PRELUDE
+        + SETUP.get(setup, "ps = None")
+        + textwrap.dedent(f"""
         print("ready", flush=True)
         try:
             {call}
@@ -209,6 +210,7 @@ def test_long_calls_stop_on_sigint_with_a_valid_state(setup, call):
                 assert ps.time > t
             print("valid", flush=True)
         """)
+    )
     p = subprocess.Popen(
         [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )

@@ -14,9 +14,7 @@ def memory_available() -> int | None:
     MemAvailable; elsewhere the free physical pages), what this process's
     address-space limit (``RLIMIT_AS``, ``ulimit -v``) leaves above its
     current size, and what its cgroup's ``memory.max`` leaves (containers)."""
-    known = [
-        b for b in (_machine_available(), _rlimit_left(), _cgroup_left()) if b is not None
-    ]
+    known = [b for b in (_machine_available(), _rlimit_left(), _cgroup_left()) if b is not None]
     return min(known) if known else None
 
 

@@ -236,7 +236,10 @@ impl PyFlowSystem {
     }
 
     /// Advances by `steps` steps of `dt` (s).
-    #[pyo3(signature = (dt, integrator="rk4", steps=crate::convert::AnyInt::Fits(1), *, rtol=None, atol=None))]
+    #[pyo3(
+        signature = (dt, integrator="rk4", steps=crate::convert::AnyInt::Fits(1), *, rtol=None, atol=None),
+        text_signature = "($self, dt, integrator='rk4', steps=1, *, rtol=None, atol=None)"
+    )]
     fn step(
         &mut self,
         py: Python<'_>,

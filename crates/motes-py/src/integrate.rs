@@ -83,7 +83,10 @@ impl OdeSystem<f64> for PySystem<'_> {
 
 /// Advances any Python object that follows the solver interface.
 #[pyfunction]
-#[pyo3(signature = (system, dt, steps=crate::convert::AnyInt::Fits(1), integrator="rk4", *, rtol=1e-6, atol=1e-9))]
+#[pyo3(
+    signature = (system, dt, steps=crate::convert::AnyInt::Fits(1), integrator="rk4", *, rtol=1e-6, atol=1e-9),
+    text_signature = "(system, dt, steps=1, integrator='rk4', *, rtol=1e-06, atol=1e-09)"
+)]
 pub fn integrate(
     py: Python<'_>,
     system: &Bound<'_, PyAny>,

@@ -75,7 +75,10 @@ const MAX_REPEATS: i64 = 1000;
 /// of `n` float64 on motes' threads, best of `repeats` (1 to 1000). Arrays
 /// that memory cannot hold raise `motes.OutOfMemoryError`.
 #[pyfunction]
-#[pyo3(signature = (n=convert::AnyInt::Fits(20_000_000), repeats=convert::AnyInt::Fits(5)))]
+#[pyo3(
+    signature = (n=convert::AnyInt::Fits(20_000_000), repeats=convert::AnyInt::Fits(5)),
+    text_signature = "(n=20000000, repeats=5)"
+)]
 fn memory_bandwidth(py: Python<'_>, n: convert::AnyInt, repeats: convert::AnyInt) -> PyResult<f64> {
     let n = n.within("n", 0, i64::MAX)? as usize;
     let repeats = repeats.within("repeats", 1, MAX_REPEATS)? as usize;

@@ -215,7 +215,7 @@ impl PyParticleSystem {
 #[pymethods]
 impl PyParticleSystem {
     #[new]
-    #[pyo3(signature = (dim=AnyInt::Fits(3), dtype=None))]
+    #[pyo3(signature = (dim=AnyInt::Fits(3), dtype=None), text_signature = "(dim=3, dtype=None)")]
     fn new(py: Python<'_>, dim: AnyInt, dtype: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
         // any value outside [0, 2^63) is refused below as "dim must be 2 or 3"
         let dim = match dim {
@@ -565,7 +565,10 @@ impl PyParticleSystem {
     }
 
     /// Advances by `steps` steps of `dt` (s) with the named integrator.
-    #[pyo3(signature = (dt, integrator="symplectic_euler", steps=AnyInt::Fits(1), *, rtol=None, atol=None))]
+    #[pyo3(
+        signature = (dt, integrator="symplectic_euler", steps=AnyInt::Fits(1), *, rtol=None, atol=None),
+        text_signature = "($self, dt, integrator='symplectic_euler', steps=1, *, rtol=None, atol=None)"
+    )]
     fn step(
         &mut self,
         py: Python<'_>,
