@@ -218,3 +218,67 @@ fn cloth_on_the_run_kernel_is_bitwise_identical_across_thread_counts() {
     assert_eq!(run(2), reference);
     assert_eq!(run(3), reference);
 }
+
+/// An interrupt check that never stops: only splits the steps into blocks.
+fn never() -> bool {
+    false
+}
+
+#[test]
+fn steps_in_interruptible_blocks_give_the_same_bits_as_one_call() {
+    for dim in [2, 3] {
+        let mut plain = rain(20_000, dim);
+        let mut blocked = rain(20_000, dim);
+        blocked.set_interrupt(Some(never));
+        plain
+            .step(1e-3, IntegratorKind::SymplecticEuler, 400)
+            .unwrap();
+        blocked
+            .step(1e-3, IntegratorKind::SymplecticEuler, 400)
+            .unwrap();
+        assert_eq!(
+            plain.state().particles.positions(),
+            blocked.state().particles.positions()
+        );
+        assert_eq!(
+            plain.particles().time().to_bits(),
+            blocked.particles().time().to_bits()
+        );
+    }
+}
+
+static ASKED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// Stops at the third time it is asked.
+fn third() -> bool {
+    ASKED.fetch_add(1, std::sync::atomic::Ordering::SeqCst) >= 2
+}
+
+#[test]
+fn an_interrupt_stops_a_long_step_between_steps_and_too_many_steps_are_refused() {
+    let mut w = rain(100, 3);
+    w.set_interrupt(Some(third));
+    let dt = 1e-3;
+    let err = w
+        .step(dt, IntegratorKind::SymplecticEuler, 1 << 40)
+        .unwrap_err();
+    assert!(matches!(err, MotesError::Interrupted { .. }), "{err}");
+    // three blocks ran (of 1, 2 and 4 steps when each is shorter than the
+    // poll interval, fewer on a stalled machine): the clock is a whole
+    // number of steps, 3 to 7
+    let t = w.particles().time();
+    let mut clock = 0.0;
+    let whole = (1..=7).any(|k| {
+        clock += dt;
+        k >= 3 && clock == t
+    });
+    assert!(whole, "t = {t}");
+    let err = w
+        .step(
+            dt,
+            IntegratorKind::SymplecticEuler,
+            motes_core::MAX_STEPS + 1,
+        )
+        .unwrap_err();
+    assert!(err.to_string().contains("2^48"), "{err}");
+}
