@@ -310,10 +310,12 @@ impl<T: Real> FlowSystem<T> {
         crate::interrupt::check_steps(steps as f64, "steps")?;
         self.stepper.rk45.invalidate();
         let check = self.interrupt;
+        let mut block = 1;
         let this = std::cell::RefCell::new(self);
         crate::interrupt::in_blocks(
             steps,
             check,
+            &mut block,
             |k| {
                 let mut f = this.borrow_mut();
                 for _ in 0..k {

@@ -2,13 +2,21 @@
 //!
 //! A caller (the Python binding: Ctrl-C) installs an [`Interrupt`] check;
 //! stepping loops run their steps in blocks and ask it between blocks, so
-//! that a block takes about [`POLL_INTERVAL`]: one clock read and one check
-//! per block, nothing per step, and the hot loop runs as before. The block
-//! doubles from one step while it takes less than the interval and halves
-//! when it takes more than twice it, so the check is asked within about
-//! `2 × POLL_INTERVAL` of a request (or one step, if a single step takes
-//! longer). Stopping happens between steps: the state is that of the last
-//! completed step, with its time.
+//! that a block takes from one to two [`POLL_INTERVAL`]s: one clock read
+//! and one check per block, nothing per step. The block doubles (from one
+//! step, or from the size the last call of the same world ended with)
+//! while it takes less than the interval and halves when it takes more
+//! than twice it, so the check is asked within about `2 × POLL_INTERVAL`
+//! of a request (or one step, if a single step takes longer). Stopping
+//! happens between steps: the state is that of the last completed step,
+//! with its time.
+//!
+//! The cost: the fused kernel streams a large system through memory once
+//! per call, so blocks mean one pass per block instead of one per call.
+//! The interval is a compromise between that and the latency: a million
+//! particles stepped 200 times on one core (a pass of several ms) lose
+//! about 10 % (measured 8–27 % on a busy shared machine); systems that
+//! stay in cache (10,000 particles), nothing measurable (±1 %).
 
 use std::time::{Duration, Instant};
 
@@ -18,11 +26,11 @@ use crate::MotesError;
 /// [`MotesError::Interrupted`]. A plain function, so worlds stay `Send`.
 pub type Interrupt = fn() -> bool;
 
-/// How long a block of steps runs between two checks, at most about twice
-/// this (25 ms: well inside the 100 ms in which Ctrl-C should be obeyed,
-/// and long enough that the fused kernel keeps streaming many steps per
-/// pass over memory).
-pub const POLL_INTERVAL: Duration = Duration::from_millis(25);
+/// How long a block of steps runs at least between two checks, at most
+/// about twice this (40 ms: Ctrl-C is obeyed within about 80 ms, inside
+/// the 100 ms asked for, and the fused kernel keeps streaming many steps
+/// per pass over memory).
+pub const POLL_INTERVAL: Duration = Duration::from_millis(40);
 
 /// The most steps one call may ask for: 2⁴⁸ ≈ 2.8 × 10¹⁴. The cheapest step
 /// motes has (one particle, no force) takes about 1 ns, so a call beyond
@@ -49,20 +57,26 @@ pub fn check_steps(steps: f64, what: &str) -> Result<(), MotesError> {
 
 /// Runs `steps` steps as `run(k)` calls on blocks of `k` steps, asking
 /// `check` between blocks; `time` gives the time reached, for the error.
-/// Without a check it is one call with every step.
+/// `block` is the block size to start with (at least 1), and is left at
+/// the size reached, for the next call. Without a check, or for one step,
+/// it is one call with every step.
 pub(crate) fn in_blocks(
     steps: u64,
     check: Option<Interrupt>,
+    block: &mut u64,
     mut run: impl FnMut(u64) -> Result<(), MotesError>,
     time: impl Fn() -> f64,
 ) -> Result<(), MotesError> {
-    let Some(check) = check else {
+    let Some(check) = check.filter(|_| steps > 1) else {
         return run(steps);
     };
     let mut done = 0u64;
-    let mut block = 1u64;
+    let block = {
+        *block = (*block).max(1);
+        block
+    };
     while done < steps {
-        let k = block.min(steps - done);
+        let k = (*block).min(steps - done);
         let start = Instant::now();
         run(k)?;
         done += k;
@@ -70,10 +84,13 @@ pub(crate) fn in_blocks(
             return Err(MotesError::Interrupted { t: time() });
         }
         let took = start.elapsed();
-        if took < POLL_INTERVAL {
-            block = block.saturating_mul(2);
-        } else if took > 2 * POLL_INTERVAL {
-            block = (block / 2).max(1);
+        // only a full block says how long one takes
+        if k == *block {
+            if took < POLL_INTERVAL {
+                *block = block.saturating_mul(2);
+            } else if took > 2 * POLL_INTERVAL {
+                *block = (*block / 2).max(1);
+            }
         }
     }
     Ok(())

@@ -138,6 +138,9 @@ pub struct Workspace<T: Real> {
     /// Positions at the start of the step, for colliders that ask.
     x_prev: Vec<T>,
     evaluations: u64,
+    /// Steps per block between interrupt checks, as the last call left it,
+    /// with the particle count and integrator it was learned for.
+    block: (u64, usize, IntegratorKind),
 }
 
 /// A particle system with its force objects and colliders: what a scene
@@ -359,6 +362,7 @@ impl<T: Real> World<T> {
                 bound_epoch: None,
                 x_prev: Vec::new(),
                 evaluations: 0,
+                block: (1, 0, IntegratorKind::SymplecticEuler),
             },
         }
     }
@@ -686,10 +690,16 @@ impl<T: Real> World<T> {
         self.work.stepper.invalidate();
         let plan = self.plan(kind);
         let check = self.model.interrupt;
-        let this = std::cell::RefCell::new(self);
-        crate::interrupt::in_blocks(
+        let n = self.state.particles.len();
+        let mut block = match self.work.block {
+            (b, m, k) if m == n && k == kind => b,
+            _ => 1,
+        };
+        let this = std::cell::RefCell::new(&mut *self);
+        let result = crate::interrupt::in_blocks(
             steps,
             check,
+            &mut block,
             |k| {
                 let mut w = this.borrow_mut();
                 if plan.route == Route::Fused {
@@ -701,7 +711,9 @@ impl<T: Real> World<T> {
                 Ok(())
             },
             || this.borrow().state.particles.time().to_f64_lossy(),
-        )
+        );
+        self.work.block = (block, n, kind);
+        result
     }
 
     fn step_fused(&mut self, plan: &Plan, dt: T, steps: u64) -> Result<(), MotesError> {
