@@ -197,6 +197,7 @@ def test_long_calls_stop_on_sigint_with_a_valid_state(setup, call):
         PRELUDE
         + SETUP.get(setup, "ps = None")
         + textwrap.dedent(f"""
+        x0 = None if ps is None else ps.positions.copy()
         print("ready", flush=True)
         try:
             {call}
@@ -204,7 +205,12 @@ def test_long_calls_stop_on_sigint_with_a_valid_state(setup, call):
         except KeyboardInterrupt:
             print("interrupted", flush=True)
             if ps is not None:
-                assert ps.time > 0 and np.isfinite(ps.positions).all()
+                if {setup.startswith("fused")!r}:
+                    # a stopped fused call puts the state back as it was
+                    assert ps.time == 0 and (ps.positions == x0).all()
+                else:
+                    # others stop between steps, at the last completed one
+                    assert ps.time > 0 and np.isfinite(ps.positions).all()
                 t = ps.time
                 ps.step(1e-3)  # the system goes on
                 assert ps.time > t

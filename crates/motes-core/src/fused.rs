@@ -16,6 +16,8 @@
 //! the same as [`World::step`](crate::World::step) would give without
 //! fusion, for any block size and thread count.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use motes_ode::{Real, symplectic_euler_update};
 
 use crate::collide::{Contact, ContactBlock};
@@ -43,6 +45,20 @@ pub(crate) struct Job<'a, T: Real> {
     pub stages: &'a [Stage],
     pub forces: &'a [Box<dyn Force<T>>],
     pub colliders: &'a [Box<dyn Collider<T>>],
+    /// Set by the caller to stop the job early (Ctrl-C): blocks look at it
+    /// every [`STOP_EVERY`] steps and leave their particles where they
+    /// are, so a stopped job's state is mixed and must be discarded.
+    pub stop: Option<&'a AtomicBool>,
+}
+
+/// Steps between two looks of a block at [`Job::stop`] (a relaxed load
+/// every 64 steps of 256 particles: nothing measurable).
+pub(crate) const STOP_EVERY: u64 = 64;
+
+impl<T: Real> Job<'_, T> {
+    fn stopped(&self) -> bool {
+        self.stop.is_some_and(|s| s.load(Ordering::Relaxed))
+    }
 }
 
 /// Runs the job on all particles.
@@ -168,6 +184,9 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
     // the clock advances by repeated addition, as the plain path's does
     let mut t = job.t0;
     for s in 0..job.steps {
+        if s % STOP_EVERY == 0 && job.stopped() {
+            return None;
+        }
         for stage in job.stages {
             match stage {
                 Stage::Forces => {

@@ -11,12 +11,10 @@
 //! happens between steps: the state is that of the last completed step,
 //! with its time.
 //!
-//! The cost: the fused kernel streams a large system through memory once
-//! per call, so blocks mean one pass per block instead of one per call.
-//! The interval is a compromise between that and the latency: a million
-//! particles stepped 200 times on one core (a pass of several ms) lose
-//! about 10 % (measured 8–27 % on a busy shared machine); systems that
-//! stay in cache (10,000 particles), nothing measurable (±1 %).
+//! The fused kernel is not cut into blocks (it would stream a large system
+//! through memory once per block instead of once per call): `World::step`
+//! watches a long fused call from the calling thread instead, and puts the
+//! state back as it was before the call when it is stopped.
 
 use std::time::{Duration, Instant};
 

@@ -12,6 +12,11 @@ use crate::force::Scratch;
 use crate::math::{check_duration, fixed_steps};
 use crate::{Collider, Force, MotesError, ParticleSystem};
 
+/// Fused calls of fewer particle-steps than this (about 10 ms at the
+/// fused kernel's few ns a particle-step) run without a Ctrl-C check;
+/// longer ones are watched (`World::step_fused_watched`).
+const WATCHED_MIN: u64 = 1 << 22;
+
 /// The stages of a step, in the order they run (as Box2D's solver stages).
 /// A [`Plan`] lists the ones that have work; the others cost nothing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -137,6 +142,9 @@ pub struct Workspace<T: Real> {
     bound_epoch: Option<u64>,
     /// Positions at the start of the step, for colliders that ask.
     x_prev: Vec<T>,
+    /// Positions and velocities before a watched fused call, to put back
+    /// when it is stopped (see `World::step_fused_watched`).
+    saved: (Vec<T>, Vec<T>),
     evaluations: u64,
     /// Steps per block between interrupt checks, as the last call left it,
     /// with the particle count and integrator it was learned for.
@@ -361,6 +369,7 @@ impl<T: Real> World<T> {
                 plan: None,
                 bound_epoch: None,
                 x_prev: Vec::new(),
+                saved: (Vec::new(), Vec::new()),
                 evaluations: 0,
                 block: (1, 0, IntegratorKind::SymplecticEuler),
             },
@@ -691,6 +700,16 @@ impl<T: Real> World<T> {
         let plan = self.plan(kind);
         let check = self.model.interrupt;
         let n = self.state.particles.len();
+        if plan.route == Route::Fused {
+            // one pass over memory per call, as without a check: a long
+            // call is watched from this thread instead of cut into blocks
+            return match check {
+                Some(check) if steps > 1 && (n as u64).saturating_mul(steps) >= WATCHED_MIN => {
+                    self.step_fused_watched(&plan, dt, steps, check)
+                }
+                _ => self.step_fused(&plan, dt, steps, None),
+            };
+        }
         let mut block = match self.work.block {
             (b, m, k) if m == n && k == kind => b,
             _ => 1,
@@ -702,9 +721,6 @@ impl<T: Real> World<T> {
             &mut block,
             |k| {
                 let mut w = this.borrow_mut();
-                if plan.route == Route::Fused {
-                    return w.step_fused(&plan, dt, k);
-                }
                 for _ in 0..k {
                     w.run_stages(&plan, dt)?;
                 }
@@ -716,7 +732,79 @@ impl<T: Real> World<T> {
         result
     }
 
-    fn step_fused(&mut self, plan: &Plan, dt: T, steps: u64) -> Result<(), MotesError> {
+    /// A long fused call that stops on `check`: the kernel runs on a
+    /// thread of its own, in one pass over memory as without a check,
+    /// while this thread (the caller's: Python's signal handlers run only
+    /// there) asks `check` every [`POLL_INTERVAL`](crate::POLL_INTERVAL).
+    /// On a stop the kernel's blocks stop within
+    /// [`STOP_EVERY`](crate::fused::STOP_EVERY) steps, and the state is put
+    /// back as it was before the call, from a copy of the positions and
+    /// velocities taken first (one copy per call; the kernel writes nothing
+    /// else).
+    fn step_fused_watched(
+        &mut self,
+        plan: &Plan,
+        dt: T,
+        steps: u64,
+        check: crate::Interrupt,
+    ) -> Result<(), MotesError> {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let t0 = self.state.particles.time();
+        let evaluations = self.work.evaluations;
+        let mut saved = std::mem::take(&mut self.work.saved);
+        for (copy, from) in [
+            (&mut saved.0, self.state.particles.positions()),
+            (&mut saved.1, self.state.particles.velocities()),
+        ] {
+            copy.clear();
+            copy.try_reserve_exact(from.len()).map_err(|_| {
+                MotesError::out_of_memory::<T>("a copy of the state for Ctrl-C", from.len() as u128)
+            })?;
+            copy.extend_from_slice(from);
+        }
+        let stop = AtomicBool::new(false);
+        let (done_tx, done_rx) = std::sync::mpsc::sync_channel::<()>(1);
+        let result = std::thread::scope(|scope| {
+            let this = &mut *self;
+            let stop = &stop;
+            let kernel = scope.spawn(move || {
+                let result = this.step_fused(plan, dt, steps, Some(stop));
+                let _ = done_tx.send(());
+                result
+            });
+            use std::sync::mpsc::RecvTimeoutError;
+            while let Err(RecvTimeoutError::Timeout) = done_rx.recv_timeout(crate::POLL_INTERVAL) {
+                if !stop.load(Ordering::Relaxed) && check() {
+                    stop.store(true, Ordering::Relaxed);
+                }
+            }
+            kernel
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+        });
+        let result = if stop.load(Ordering::Relaxed) {
+            let cols = self.state.particles.columns_mut(false);
+            cols.x.copy_from_slice(&saved.0);
+            cols.v.copy_from_slice(&saved.1);
+            self.state.particles.set_time(t0);
+            self.work.evaluations = evaluations;
+            Err(MotesError::Interrupted {
+                t: t0.to_f64_lossy(),
+            })
+        } else {
+            result
+        };
+        self.work.saved = saved;
+        result
+    }
+
+    fn step_fused(
+        &mut self,
+        plan: &Plan,
+        dt: T,
+        steps: u64,
+        stop: Option<&std::sync::atomic::AtomicBool>,
+    ) -> Result<(), MotesError> {
         let t0 = self.state.particles.time();
         let job = crate::fused::Job {
             t0,
@@ -725,8 +813,13 @@ impl<T: Real> World<T> {
             stages: plan.stages(),
             forces: &self.model.forces,
             colliders: &self.model.colliders,
+            stop,
         };
         let bad = crate::fused::run(&job, self.state.particles.columns_mut(false));
+        if stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed)) {
+            // a stopped job's state is discarded by the caller
+            return Ok(());
+        }
         self.work.evaluations += steps;
         // the clock of the last completed step, by repeated addition
         let done = bad.map_or(steps, |(s, _)| s + 1);

@@ -247,17 +247,58 @@ fn steps_in_interruptible_blocks_give_the_same_bits_as_one_call() {
     }
 }
 
-static ASKED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// Stops at the third time it is asked.
-fn third() -> bool {
-    ASKED.fetch_add(1, std::sync::atomic::Ordering::SeqCst) >= 2
+static ASKED_FUSED: AtomicUsize = AtomicUsize::new(0);
+static ASKED_SPLIT: AtomicUsize = AtomicUsize::new(0);
+
+/// Stops at the third time it is asked (one counter per test: tests run
+/// on threads of their own).
+fn third_fused() -> bool {
+    ASKED_FUSED.fetch_add(1, Ordering::SeqCst) >= 2
+}
+
+fn third_split() -> bool {
+    ASKED_SPLIT.fetch_add(1, Ordering::SeqCst) >= 2
 }
 
 #[test]
-fn an_interrupt_stops_a_long_step_between_steps_and_too_many_steps_are_refused() {
+fn an_interrupt_stops_a_long_fused_call_and_leaves_the_state_as_before_it() {
+    let dt = 1e-3;
     let mut w = rain(100, 3);
-    w.set_interrupt(Some(third));
+    let before = (
+        w.particles().positions().to_vec(),
+        w.particles().velocities().to_vec(),
+    );
+    w.set_interrupt(Some(third_fused));
+    let err = w
+        .step(dt, IntegratorKind::SymplecticEuler, 1 << 40)
+        .unwrap_err();
+    assert!(
+        matches!(err, MotesError::Interrupted { t } if t == 0.0),
+        "{err}"
+    );
+    assert!(ASKED_FUSED.load(Ordering::SeqCst) >= 3);
+    assert_eq!(w.particles().positions(), &before.0[..]);
+    assert_eq!(w.particles().velocities(), &before.1[..]);
+    assert_eq!(w.particles().time(), 0.0);
+    // and the world goes on as if the call had never been made
+    w.set_interrupt(None);
+    let mut fresh = rain(100, 3);
+    w.step(dt, IntegratorKind::SymplecticEuler, 50).unwrap();
+    fresh.step(dt, IntegratorKind::SymplecticEuler, 50).unwrap();
+    assert_eq!(w.particles().positions(), fresh.particles().positions());
+}
+
+#[test]
+fn an_interrupt_stops_a_long_unfused_call_between_steps_and_too_many_steps_are_refused() {
+    // a spring is not a local force: the call runs stage by stage
+    let mut w = rain(100, 3);
+    w.add_force(Box::new(
+        DampedSprings::new(&[[0, 1]], &[10.0], &[0.0], None).unwrap(),
+    ))
+    .unwrap();
+    w.set_interrupt(Some(third_split));
     let dt = 1e-3;
     let err = w
         .step(dt, IntegratorKind::SymplecticEuler, 1 << 40)
