@@ -12,6 +12,11 @@ use crate::force::Scratch;
 use crate::math::{check_duration, fixed_steps};
 use crate::{Collider, Force, MotesError, ParticleSystem};
 
+/// Fused calls of fewer particle-steps than this (about 10 ms at the
+/// fused kernel's few ns a particle-step) run without a Ctrl-C check;
+/// longer ones are watched (`World::step_fused_watched`).
+const WATCHED_MIN: u64 = 1 << 22;
+
 /// The stages of a step, in the order they run (as Box2D's solver stages).
 /// A [`Plan`] lists the ones that have work; the others cost nothing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -110,6 +115,8 @@ pub struct Model<T: Real> {
     tolerances: (T, T),
     /// Whether symplectic Euler may take the fused route.
     fused: bool,
+    /// Asked between blocks of steps of long calls (see [`crate::interrupt`]).
+    interrupt: Option<crate::Interrupt>,
 }
 
 /// Everything that evolves: the particles (positions, velocities, masses,
@@ -135,7 +142,13 @@ pub struct Workspace<T: Real> {
     bound_epoch: Option<u64>,
     /// Positions at the start of the step, for colliders that ask.
     x_prev: Vec<T>,
+    /// Positions and velocities before a watched fused call, to put back
+    /// when it is stopped (see `World::step_fused_watched`).
+    saved: (Vec<T>, Vec<T>),
     evaluations: u64,
+    /// Steps per block between interrupt checks, as the last call left it,
+    /// with the particle count and integrator it was learned for.
+    block: (u64, usize, IntegratorKind),
 }
 
 /// A particle system with its force objects and colliders: what a scene
@@ -344,6 +357,7 @@ impl<T: Real> World<T> {
                     T::lit(DormandPrince45::<T>::DEFAULT_ATOL),
                 ),
                 fused: true,
+                interrupt: None,
             },
             state: State {
                 particles,
@@ -355,7 +369,9 @@ impl<T: Real> World<T> {
                 plan: None,
                 bound_epoch: None,
                 x_prev: Vec::new(),
+                saved: (Vec::new(), Vec::new()),
                 evaluations: 0,
+                block: (1, 0, IntegratorKind::SymplecticEuler),
             },
         }
     }
@@ -593,6 +609,14 @@ impl<T: Real> World<T> {
         )
     }
 
+    /// Installs (or removes) the check that long calls ask between blocks
+    /// of steps, about every [`POLL_INTERVAL`](crate::POLL_INTERVAL); when
+    /// it returns `true` they stop with [`MotesError::Interrupted`], the
+    /// state that of the last completed step.
+    pub fn set_interrupt(&mut self, check: Option<crate::Interrupt>) {
+        self.model.interrupt = check;
+    }
+
     /// Turns the fused kernel on (the default) or off. Both give bitwise the
     /// same result; off is for testing and profiling.
     pub fn set_fused(&mut self, on: bool) {
@@ -659,26 +683,128 @@ impl<T: Real> World<T> {
     /// is undone where the integrator can (a failing force), or the state is
     /// left as the failing step made it (non-finite values, reported with
     /// the particle).
+    ///
+    /// More than [`MAX_STEPS`](crate::MAX_STEPS) steps are refused up
+    /// front; long calls ask the [interrupt check](Self::set_interrupt)
+    /// between blocks of steps (the same bits as one call).
     pub fn step(&mut self, dt: T, kind: IntegratorKind, steps: u64) -> Result<(), MotesError> {
         if !(dt > T::zero() && dt.is_finite()) {
             return Err(MotesError::Ode(OdeError::InvalidStepSize {
                 dt: dt.to_f64_lossy(),
             }));
         }
+        crate::interrupt::check_steps(steps as f64, "steps")?;
         self.sync()?;
         // the state may have been edited since the last call
         self.work.stepper.invalidate();
         let plan = self.plan(kind);
+        let check = self.model.interrupt;
+        let n = self.state.particles.len();
         if plan.route == Route::Fused {
-            return self.step_fused(&plan, dt, steps);
+            // one pass over memory per call, as without a check: a long
+            // call is watched from this thread instead of cut into blocks
+            return match check {
+                Some(check) if steps > 1 && (n as u64).saturating_mul(steps) >= WATCHED_MIN => {
+                    self.step_fused_watched(&plan, dt, steps, check)
+                }
+                _ => self.step_fused(&plan, dt, steps, None),
+            };
         }
-        for _ in 0..steps {
-            self.run_stages(&plan, dt)?;
-        }
-        Ok(())
+        let mut block = match self.work.block {
+            (b, m, k) if m == n && k == kind => b,
+            _ => 1,
+        };
+        let this = std::cell::RefCell::new(&mut *self);
+        let result = crate::interrupt::in_blocks(
+            steps,
+            check,
+            &mut block,
+            |k| {
+                let mut w = this.borrow_mut();
+                for _ in 0..k {
+                    w.run_stages(&plan, dt)?;
+                }
+                Ok(())
+            },
+            || this.borrow().state.particles.time().to_f64_lossy(),
+        );
+        self.work.block = (block, n, kind);
+        result
     }
 
-    fn step_fused(&mut self, plan: &Plan, dt: T, steps: u64) -> Result<(), MotesError> {
+    /// A long fused call that stops on `check`: the kernel runs on a
+    /// thread of its own, in one pass over memory as without a check,
+    /// while this thread (the caller's: Python's signal handlers run only
+    /// there) asks `check` every [`POLL_INTERVAL`](crate::POLL_INTERVAL).
+    /// On a stop the kernel's blocks stop within
+    /// [`STOP_EVERY`](crate::fused::STOP_EVERY) steps, and the state is put
+    /// back as it was before the call, from a copy of the positions and
+    /// velocities taken first (one copy per call; the kernel writes nothing
+    /// else).
+    fn step_fused_watched(
+        &mut self,
+        plan: &Plan,
+        dt: T,
+        steps: u64,
+        check: crate::Interrupt,
+    ) -> Result<(), MotesError> {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let t0 = self.state.particles.time();
+        let evaluations = self.work.evaluations;
+        let mut saved = std::mem::take(&mut self.work.saved);
+        for (copy, from) in [
+            (&mut saved.0, self.state.particles.positions()),
+            (&mut saved.1, self.state.particles.velocities()),
+        ] {
+            copy.clear();
+            copy.try_reserve_exact(from.len()).map_err(|_| {
+                MotesError::out_of_memory::<T>("a copy of the state for Ctrl-C", from.len() as u128)
+            })?;
+            copy.extend_from_slice(from);
+        }
+        let stop = AtomicBool::new(false);
+        let (done_tx, done_rx) = std::sync::mpsc::sync_channel::<()>(1);
+        let result = std::thread::scope(|scope| {
+            let this = &mut *self;
+            let stop = &stop;
+            let kernel = scope.spawn(move || {
+                let result = this.step_fused(plan, dt, steps, Some(stop));
+                let _ = done_tx.send(());
+                result
+            });
+            use std::sync::mpsc::RecvTimeoutError;
+            while let Err(RecvTimeoutError::Timeout) = done_rx.recv_timeout(crate::POLL_INTERVAL) {
+                if !stop.load(Ordering::Relaxed) && check() {
+                    stop.store(true, Ordering::Relaxed);
+                }
+            }
+            kernel
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+        });
+        let result = if stop.load(Ordering::Relaxed) {
+            let cols = self.state.particles.columns_mut(false);
+            cols.x.copy_from_slice(&saved.0);
+            cols.v.copy_from_slice(&saved.1);
+            self.state.particles.set_time(t0);
+            self.work.evaluations = evaluations;
+            Err(MotesError::Interrupted {
+                t: t0.to_f64_lossy(),
+            })
+        } else {
+            result
+        };
+        self.work.saved = saved;
+        result
+    }
+
+    fn step_fused(
+        &mut self,
+        plan: &Plan,
+        dt: T,
+        steps: u64,
+        stop: Option<&std::sync::atomic::AtomicBool>,
+    ) -> Result<(), MotesError> {
         let t0 = self.state.particles.time();
         let job = crate::fused::Job {
             t0,
@@ -687,8 +813,13 @@ impl<T: Real> World<T> {
             stages: plan.stages(),
             forces: &self.model.forces,
             colliders: &self.model.colliders,
+            stop,
         };
         let bad = crate::fused::run(&job, self.state.particles.columns_mut(false));
+        if stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed)) {
+            // a stopped job's state is discarded by the caller
+            return Ok(());
+        }
         self.work.evaluations += steps;
         // the clock of the last completed step, by repeated addition
         let done = bad.map_or(steps, |(s, _)| s + 1);
@@ -782,6 +913,7 @@ impl<T: Real> World<T> {
         rk45.set_next_step_size(self.state.rk45_next_step)
             .map_err(MotesError::Ode)?;
         let after = plan.after_integrate();
+        let mut poll = crate::interrupt::Poller::new(self.model.interrupt);
         let mut sys = dynamics(
             &mut self.state.particles,
             &self.model,
@@ -790,7 +922,15 @@ impl<T: Real> World<T> {
         );
         // colliders that ask for start-of-step positions are not planned
         // with rk45's internal steps (their positions are not kept)
-        let result = rk45.advance_with(&mut sys, t_end, |sys, h| sys.after_step(after, h, None));
+        let result = rk45.advance_with(&mut sys, t_end, |sys, h| {
+            let changed = sys.after_step(after, h, None)?;
+            if poll.stop() {
+                return Err(MotesError::Interrupted {
+                    t: sys.time().to_f64_lossy(),
+                });
+            }
+            Ok(changed)
+        });
         self.state.rk45_next_step = rk45.next_step_size();
         result.map(|_| ())
     }
