@@ -152,6 +152,42 @@ def test_validate_refuses_a_scene_larger_than_the_address_space_limit(tmp_path):
     assert f"{scene}:" in out  # located
 
 
+_PEAK = """
+import resource, sys
+import motes
+from motes.scene import Scene
+from motes.scene.checks import count_springs
+
+scene = Scene.load(sys.argv[1])
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+ps = scene.build()
+after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+print(len(ps.positions), count_springs(scene.model), after - before)
+"""
+
+
+@pytest.mark.parametrize("counts", [(700, 700), (1000, 1000)])
+def test_the_validators_memory_estimate_is_within_20_percent_of_a_builds_peak(tmp_path, counts):
+    # the memory the validator checks against what is free must be what a
+    # build takes: measured as the growth of the peak resident size of a
+    # process that only builds the scene
+    from motes.scene.checks import memory_needed
+
+    text = open(os.path.join(os.path.dirname(__file__), "..", "scenes", "cloth.toml")).read()
+    scene = tmp_path / "big.toml"
+    scene.write_text(
+        text.replace("counts = [48, 1, 48]", f"counts = [{counts[0]}, 1, {counts[1]}]")
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", _PEAK, str(scene)], capture_output=True, text=True, timeout=300
+    )
+    assert r.returncode == 0, r.stderr
+    n, springs, peak = (int(v) for v in r.stdout.split())
+    assert n == counts[0] * counts[1]
+    estimate = memory_needed(n, springs, 3, "float64")
+    assert 0.8 <= estimate / peak <= 1.2, (estimate, peak, estimate / peak)
+
+
 # -- 10: long calls stop on Ctrl-C, endless ones are refused --------------------
 
 SETUP = {

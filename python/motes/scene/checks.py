@@ -58,6 +58,17 @@ def _live(items: list[Any]) -> list[tuple[int, Any]]:
     return [(i, x) for i, x in enumerate(items) if x is not None]
 
 
+def memory_needed(particles: int, springs: int, dim: int, dtype: str) -> int:
+    """Bytes a scene's build peaks at: per particle, eight arrays of `dim`
+    values (state, forces, the integrators' buffers) and four of 8 bytes;
+    per spring, the pairs, rest lengths and coefficients and the build's
+    transient index tables (measured on cloth builds in float64: about 111
+    bytes a spring; tests/test_core_limits.py checks the whole estimate
+    against a build's measured peak)."""
+    width = 4 if dtype == "float32" else 8
+    return particles * (width * dim * 8 + 8 * 4) + springs * (8 * 11 + width * dim)
+
+
 def check(model: Any, doc: Document, out: Problems) -> None:
     """Checks that need the whole scene. ``model`` is a ``SceneModel``, or
     after type errors a stand-in whose failed parts are None."""
@@ -216,8 +227,7 @@ def check(model: Any, doc: Document, out: Problems) -> None:
     # the size of it all, before anything is allocated
     n = sum(s.size(dim) for _, s in _live(model.particles))
     springs = count_springs(model)
-    width = 4 if sim.dtype == "float32" else 8
-    need = n * (width * dim * 8 + 8 * 4) + springs * (8 * 8 + width * dim)
+    need = memory_needed(n, springs, dim, sim.dtype)
     have = memory_available()
     too_big = have is not None and need > 0.8 * have
     if have is not None and too_big:
