@@ -425,6 +425,16 @@ def test_a_keyboard_interrupt_in_a_force_callback_stays_a_keyboard_interrupt(ps)
     assert isinstance(e.value.__cause__, ZeroDivisionError)
 
 
+@pytest.mark.parametrize("theta", [-1.0, float("nan"), float("inf")])
+@pytest.mark.parametrize("method", [None, "all_pairs", "barnes_hut"])
+def test_nbody_theta_negative_or_nan_is_refused_whatever_the_method(theta, method):
+    # the release before accepted theta = -1 or NaN when the method was all
+    # pairs (the default), where theta is not used, and kept it
+    kwargs = {} if method is None else {"method": method}
+    with pytest.raises(motes.InputError, match="theta"):
+        motes.NBodyGravity(theta=theta, **kwargs)
+
+
 @pytest.mark.parametrize("rtol", [1.0, 2.0, float("inf")])
 def test_rk45_relative_tolerances_of_one_or_more_are_refused(ps, rtol):
     with pytest.raises(motes.InputError, match="rtol below 1"):
