@@ -159,18 +159,21 @@ from motes.scene import Scene
 from motes.scene.checks import count_springs
 
 scene = Scene.load(sys.argv[1])
-before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+# what is resident now (not the peak so far, which loading may have raised)
+with open("/proc/self/statm") as f:
+    before = int(f.read().split()[1]) * resource.getpagesize()
 ps = scene.build()
 after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 print(len(ps.positions), count_springs(scene.model), after - before)
 """
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc/self/statm")
 @pytest.mark.parametrize("counts", [(700, 700), (1000, 1000)])
 def test_the_validators_memory_estimate_is_within_20_percent_of_a_builds_peak(tmp_path, counts):
     # the memory the validator checks against what is free must be what a
     # build takes: measured as the growth of the peak resident size of a
-    # process that only builds the scene
+    # process over what it holds before the build (Linux: /proc/self/statm)
     from motes.scene.checks import memory_needed
 
     text = open(os.path.join(os.path.dirname(__file__), "..", "scenes", "cloth.toml")).read()
@@ -423,6 +426,22 @@ def test_a_keyboard_interrupt_in_a_force_callback_stays_a_keyboard_interrupt(ps)
     with pytest.raises(motes.ForceError) as e:
         ps.step(1e-3)
     assert isinstance(e.value.__cause__, ZeroDivisionError)
+
+
+@pytest.mark.parametrize(
+    "ids,next_id",
+    [([0, -1], None), ([0, 2**64], None), ([0, 1], -1), ([0, 1], 2**70)],
+)
+def test_state_from_arrays_refuses_negative_or_huge_ids_with_input_error(ids, next_id):
+    x = np.zeros((2, 3))
+    with pytest.raises(motes.InputError, match="ids|next_id"):
+        motes.State.from_arrays(x, x, 1.0, ids=ids, next_id=next_id)
+
+
+def test_state_from_arrays_takes_ids_as_a_numpy_array():
+    x = np.arange(6.0).reshape(2, 3)
+    s = motes.State.from_arrays(x, x, 1.0, ids=np.array([3, 7], dtype=np.uint64), next_id=8)
+    assert s.ids.tolist() == [3, 7] and s.next_id == 8
 
 
 @pytest.mark.parametrize("theta", [-1.0, float("nan"), float("inf")])

@@ -794,6 +794,29 @@ fn state_from<T: Float>(
     })
 }
 
+/// Particle ids for a `State`: whole numbers from 0 to 2^63 - 1; a negative
+/// or huge one is an `InputError` naming it, never an `OverflowError`.
+fn state_ids(obj: &Bound<'_, PyAny>) -> PyResult<Vec<u64>> {
+    if let Ok(ids) = obj.extract::<Vec<u64>>() {
+        if ids.iter().all(|&i| i <= i64::MAX as u64) {
+            return Ok(ids);
+        }
+    }
+    let each: Vec<AnyInt> = obj.extract().map_err(|_| {
+        crate::convert::type_error(format!(
+            "State ids must be a sequence of integers, got {}",
+            crate::convert::type_name(obj)
+        ))
+    })?;
+    each.into_iter()
+        .enumerate()
+        .map(|(k, i)| {
+            i.within(&format!("State ids[{k}]"), 0, i64::MAX)
+                .map(|i| i as u64)
+        })
+        .collect()
+}
+
 #[pymethods]
 impl PyState {
     /// A checkpoint from its arrays (what `state()` holds, e.g. read back
@@ -809,12 +832,17 @@ impl PyState {
         velocities: &Bound<'_, PyAny>,
         masses: &Bound<'_, PyAny>,
         pinned: Option<&Bound<'_, PyAny>>,
-        ids: Option<Vec<u64>>,
-        next_id: Option<u64>,
+        ids: Option<&Bound<'_, PyAny>>,
+        next_id: Option<AnyInt>,
         time: f64,
         rk45_step: Option<f64>,
         dtype: &str,
     ) -> PyResult<Self> {
+        let ids = ids.map(state_ids).transpose()?;
+        let next_id = next_id
+            .map(|i| i.within("State next_id", 0, i64::MAX))
+            .transpose()?
+            .map(|i| i as u64);
         let state = match dtype {
             "float64" => AnyState::F64(state_from(
                 py, positions, velocities, masses, pinned, ids, next_id, time, rk45_step,
