@@ -797,10 +797,10 @@ fn state_from<T: Float>(
 /// Particle ids for a `State`: whole numbers from 0 to 2^63 - 1; a negative
 /// or huge one is an `InputError` naming it, never an `OverflowError`.
 fn state_ids(obj: &Bound<'_, PyAny>) -> PyResult<Vec<u64>> {
-    if let Ok(ids) = obj.extract::<Vec<u64>>() {
-        if ids.iter().all(|&i| i <= i64::MAX as u64) {
-            return Ok(ids);
-        }
+    if let Ok(ids) = obj.extract::<Vec<u64>>()
+        && ids.iter().all(|&i| i <= i64::MAX as u64)
+    {
+        return Ok(ids);
     }
     let each: Vec<AnyInt> = obj.extract().map_err(|_| {
         crate::convert::type_error(format!(
