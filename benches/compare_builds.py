@@ -9,7 +9,8 @@ median time of each and their ratio. Both builds must give the same final
 state; the script says so for every scene.
 
     python benches/compare_builds.py --baseline /path/to/old/venv/bin/python \\
-        [--current .venv/bin/python] [--rounds 7] [--quick]
+        [--current .venv/bin/python] [--rounds 7] [--quick] [--best] \\
+        [--threads 1] [--scenes "rain f32;step1"]
 
 A ratio above 1 means the current build is faster. Only timings measured in
 one run of this script, on one machine, are comparable.
@@ -132,10 +133,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="timed runs per process")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
-    parser.add_argument("--scenes", default="", help="comma-separated labels (default: all)")
+    parser.add_argument(
+        "--scenes", default="", help="labels separated by ';' or ',' (default: all)"
+    )
+    parser.add_argument(
+        "--best",
+        action="store_true",
+        help="keep the fastest of each process's repeats, then the median over"
+        " rounds (less sensitive to other work on a shared machine)",
+    )
     parser.add_argument("--json", help="also write the results here")
     args = parser.parse_args(argv)
-    wanted = [s for s in SCENES if not args.scenes or s[1] in args.scenes.split(",")]
+    asked = [a.strip() for a in args.scenes.replace(";", ",").split(",") if a.strip()]
+    wanted = [s for s in SCENES if not asked or s[1] in asked or s[0] in asked]
     builds = {"baseline": args.baseline, "current": args.current}
     results = []
     print(f"{'scene':24} {'baseline (s)':>13} {'current (s)':>13} {'ratio':>7}  same state")
@@ -147,7 +157,10 @@ def main(argv: list[str] | None = None) -> int:
             order = list(builds) if r % 2 == 0 else list(reversed(builds))
             for b in order:
                 got = run(builds[b], scene, label, args.quick, args.repeats, args.threads)
-                times[b].extend(got["times"])
+                if args.best:
+                    times[b].append(min(got["times"]))
+                else:
+                    times[b].extend(got["times"])
                 finals[b].add(got["final"])
         med = {b: statistics.median(t) for b, t in times.items()}
         ratio = med["baseline"] / med["current"]
@@ -160,7 +173,8 @@ def main(argv: list[str] | None = None) -> int:
         Path(args.json).write_text(json.dumps(results, indent=1))
     digest = hashlib.sha256(json.dumps(results).encode()).hexdigest()[:8]
     print(
-        f"({args.rounds} rounds x {args.repeats} repeats per build, {args.threads} threads; {digest})"
+        f"({args.rounds} rounds x {args.repeats} repeats per build, {args.threads} threads"
+        f"{', fastest repeat per process' if args.best else ''}; {digest})"
     )
     return 0
 
