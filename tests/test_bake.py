@@ -18,6 +18,15 @@ import pytest
 
 import motes
 
+
+def sigint_as_at_a_terminal() -> None:
+    """In the child, before exec: SIGINT back to its default disposition, so
+    that Python installs its Ctrl-C handler even when this test run was
+    started in the background (where the shell ignores SIGINT, and children
+    inherit that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 ROOT = Path(__file__).resolve().parents[1]
 
 SMALL = """
@@ -356,6 +365,7 @@ def test_ctrl_c_keeps_the_frames_and_marks_the_bake_interrupted(tmp_path):
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=sigint_as_at_a_terminal,
     )
     deadline = time.monotonic() + 60
     while not (out / "frames" / "000005").exists() and time.monotonic() < deadline:

@@ -21,6 +21,15 @@ import pytest
 
 import motes
 
+
+def sigint_as_at_a_terminal() -> None:
+    """In the child, before exec: SIGINT back to its default disposition, so
+    that Python installs its Ctrl-C handler even when this test run was
+    started in the background (where the shell ignores SIGINT, and children
+    inherit that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 # sets an address-space limit of `headroom` bytes above the child's current size
 LIMIT = """
 import resource
@@ -257,7 +266,11 @@ def test_long_calls_stop_on_sigint_with_a_valid_state(setup, call):
         """)
     )
     p = subprocess.Popen(
-        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [sys.executable, "-c", code],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=sigint_as_at_a_terminal,
     )
     try:
         assert p.stdout is not None
