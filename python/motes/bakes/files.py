@@ -32,7 +32,7 @@ import numpy as np
 
 from motes._errors import BakeError
 
-__all__ = ["open_in", "read_array", "read_json"]
+__all__ = ["open_in", "read_array", "read_json", "read_npy_header"]
 
 _CLOEXEC = getattr(os, "O_CLOEXEC", 0)
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
@@ -104,6 +104,24 @@ def read_json(root: Path, rel: str, limit: int, label: str | None = None) -> Any
         raise BakeError(f"{label}: unreadable or corrupted ({str(e)[:200]})") from None
 
 
+def read_npy_header(f: IO[bytes], label: str) -> tuple[tuple[int, ...], bool, np.dtype[Any]]:
+    """The (shape, Fortran order, dtype) of the ``.npy`` header at the start
+    of ``f`` (numpy's own reader, versions 1.0 and 2.0), leaving ``f`` at
+    the first byte of the data; ``BakeError`` naming ``label`` when it is
+    not one."""
+    try:
+        version = np.lib.format.read_magic(f)
+        if version == (1, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_1_0(f)
+        elif version == (2, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
+        else:
+            raise ValueError(f"npy format version {version[0]}.{version[1]}")
+    except (ValueError, SyntaxError, TypeError, OverflowError, MemoryError, EOFError) as e:
+        raise BakeError(f"{label}: not a .npy array file ({str(e)[:200]})") from None
+    return tuple(shape), bool(fortran), dtype
+
+
 def read_array(
     root: Path,
     rel: str,
@@ -126,16 +144,7 @@ def read_array(
     label = label or str(root / rel)
     with open_in(root, rel, label) as f:
         size = os.fstat(f.fileno()).st_size
-        try:
-            version = np.lib.format.read_magic(f)
-            if version == (1, 0):
-                got_shape, fortran, got_dtype = np.lib.format.read_array_header_1_0(f)
-            elif version == (2, 0):
-                got_shape, fortran, got_dtype = np.lib.format.read_array_header_2_0(f)
-            else:
-                raise ValueError(f"npy format version {version[0]}.{version[1]}")
-        except (ValueError, SyntaxError, TypeError, OverflowError, MemoryError) as e:
-            raise BakeError(f"{label}: not a .npy array file ({str(e)[:200]})") from None
+        got_shape, fortran, got_dtype = read_npy_header(f, label)
         if got_dtype.hasobject or fortran:
             raise BakeError(f"{label}: not an array as motes writes it (objects or Fortran order)")
         if tuple(got_shape) != tuple(shape) or got_dtype.str != dtype:

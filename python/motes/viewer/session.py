@@ -79,18 +79,19 @@ class BakeSession:
         if not 0 <= i < len(self.bake):
             return None
         f = self.bake[i]
-        folder = self.bake.path / frame_dir(f.index)
-        what = f"{self.bake.path}: frame {f.index} ({frame_dir(f.index)})"
+        folder = frame_dir(f.index)
+        what = f"{self.bake.path}: frame {f.index} ({folder})"
         try:
             files = dict(f.record["files"])
             x_info = files["positions"]
-            x_path = folder / x_info["file"]
+            x_rel = f"{folder}/{x_info['file']}"
             v_info = files.get("velocities")
-            v_path = None if v_info is None else folder / v_info["file"]
+            v_rel = None if v_info is None else f"{folder}/{v_info['file']}"
         except (KeyError, TypeError):
             raise BakeError(f"{what}: frame.json does not name its files") from None
-        x = self.arrays.read(x_path, x_info, what)
-        v = None if v_path is None or v_info is None else self.arrays.read(v_path, v_info, what)
+        root = self.bake.path
+        x = self.arrays.read(root, x_rel, x_info, what)
+        v = None if v_rel is None or v_info is None else self.arrays.read(root, v_rel, v_info, what)
         return frame_bytes(f.index, f.time, x, v)
 
 

@@ -1,8 +1,9 @@
 """Reading a bake's frame arrays for the viewer, checked: the bake was
 verified when it was opened, but the server runs for hours and the files
 can change under it. :class:`VerifiedArrays` reads a frame file only if it
-is a regular file (not a link, a FIFO or a device: no read that never
-ends) of a plausible size, and checks its sha256 against the frame's
+is a regular file below the bake folder (opened as every bake file is, by
+:func:`motes.bakes.files.open_in`: no link, FIFO or device, so no read
+that never ends) of a plausible size, and checks its sha256 against the frame's
 record before the bytes it read are served — once per version of the file
 (its inode, size and modification time): a file rewritten after it was
 checked is checked again. A file that fails raises ``BakeError`` naming it.
@@ -13,14 +14,14 @@ from __future__ import annotations
 import hashlib
 import io
 import os
-import stat
 import threading
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import Any
 
 import numpy as np
 
 from motes._errors import BakeError
+from motes.bakes.files import open_in, read_npy_header
 
 __all__ = ["VerifiedArrays"]
 
@@ -38,62 +39,48 @@ class VerifiedArrays:
         """path -> (device, inode, size in bytes, mtime in ns) of the version whose sha256 matched."""
         self._lock = threading.Lock()
 
-    def read(self, path: Path, info: dict[str, Any], what: str) -> np.ndarray:
-        """The array of the file ``path`` of record ``info`` (``file``,
-        ``sha256``); ``what`` names the frame in errors."""
-        name = path.name
+    def read(self, root: Path, rel: str, info: dict[str, Any], what: str) -> np.ndarray:
+        """The array of the file ``root/rel`` (``rel`` below the bake folder
+        ``root``, opened by :func:`motes.bakes.files.open_in`: no link, no
+        special file) of record ``info`` (``file``, ``sha256``); ``what``
+        names the frame in errors."""
+        name = PurePosixPath(rel).name
+        label = f"{what}: {name}"
         limit = self.n * self.dim * 8 + HEADER_ROOM
         try:
-            fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0))
-        except FileNotFoundError:
-            raise BakeError(f"{what}: {name} is missing") from None
-        except OSError as e:
-            raise BakeError(f"{what}: {name} cannot be read ({e.strerror})") from None
-        try:
-            st = os.fstat(fd)
-            if not stat.S_ISREG(st.st_mode):
-                raise BakeError(f"{what}: {name} is not a regular file")
-            if st.st_size > limit:
-                raise BakeError(
-                    f"{what}: {name} is {st.st_size} bytes, more than a frame of "
-                    f"{self.n} particles in {self.dim}-D can be"
-                )
-            with os.fdopen(fd, "rb", closefd=False) as f:
+            with open_in(root, rel, label) as f:
+                st = os.fstat(f.fileno())
+                if st.st_size > limit:
+                    raise BakeError(
+                        f"{label} is {st.st_size} bytes, more than a frame of "
+                        f"{self.n} particles in {self.dim}-D can be"
+                    )
                 data = f.read(limit + 1)
+        except FileNotFoundError:
+            raise BakeError(f"{label} is missing") from None
         except OSError as e:
-            raise BakeError(f"{what}: {name} cannot be read ({e.strerror})") from None
-        finally:
-            os.close(fd)
+            raise BakeError(f"{label} cannot be read ({e.strerror})") from None
         version = (st.st_dev, st.st_ino, len(data), st.st_mtime_ns)
-        key = str(path)
+        key = str(root / rel)
         with self._lock:
             known = self._checked.get(key) == version
         if not known:
             if hashlib.sha256(data).hexdigest() != info.get("sha256"):
-                raise BakeError(
-                    f"{what}: {name} is corrupted (its sha256 does not match the record)"
-                )
+                raise BakeError(f"{label} is corrupted (its sha256 does not match the record)")
             with self._lock:
                 self._checked[key] = version
-        return self._array(data, what, name)
+        return self._array(data, label)
 
-    def _array(self, data: bytes, what: str, name: str) -> np.ndarray:
+    def _array(self, data: bytes, label: str) -> np.ndarray:
         """The (n, dim) array of the .npy bytes ``data``, without a copy."""
         f = io.BytesIO(data)
-        try:
-            version = np.lib.format.read_magic(f)
-            if version == (1, 0):
-                shape, fortran, dtype = np.lib.format.read_array_header_1_0(f)
-            else:
-                shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
-        except (ValueError, OSError, EOFError) as e:
-            raise BakeError(f"{what}: {name} is not a .npy array ({e})") from None
-        if tuple(shape) != (self.n, self.dim) or dtype.kind != "f" or fortran:
+        shape, fortran, dtype = read_npy_header(f, label)
+        if shape != (self.n, self.dim) or dtype.kind != "f" or fortran:
             raise BakeError(
-                f"{what}: {name} holds a {dtype} array of shape {tuple(shape)}, "
+                f"{label} holds a {dtype} array of shape {shape}, "
                 f"not ({self.n}, {self.dim}) numbers in C order"
             )
         if len(data) - f.tell() != self.n * self.dim * dtype.itemsize:
-            raise BakeError(f"{what}: {name} is {len(data)} bytes, not what its header says")
+            raise BakeError(f"{label} is {len(data)} bytes, not what its header says")
         array: np.ndarray = np.frombuffer(data, dtype=dtype, offset=f.tell()).reshape(shape)
         return array
