@@ -56,6 +56,10 @@ pub struct ContactBlock<'a, T> {
     /// The forces of the last evaluation (N), `k × dim`, which tell pressing
     /// contact from impact.
     pub f: &'a [T],
+    /// Impact counts (the [`HITS`](crate::HITS) attribute), `k`, writable,
+    /// when the system keeps them: a collider adds one per impact, and sets
+    /// `inf` on a particle it kills (the Retire stage removes it).
+    pub hits: Option<&'a mut [T]>,
 }
 
 /// Something particles bounce off.
@@ -76,6 +80,13 @@ pub trait Collider<T: Real>: Send + Sync {
     /// Whether [`Contact::x_prev`] is needed (the world then keeps the
     /// positions of the start of each step, and does not fuse the step).
     fn needs_previous_positions(&self) -> bool {
+        false
+    }
+
+    /// Whether the collider counts impacts or kills particles (the world
+    /// then keeps the [`HITS`](crate::HITS) attribute and retires the
+    /// particles marked dead).
+    fn counts_hits(&self) -> bool {
         false
     }
 }
@@ -141,6 +152,9 @@ pub trait Shape<T: Real>: Send + Sync {
 ///   `Δv_N` buys a tangential slow-down of at most `μ Δv_N`, never past zero,
 ///   so friction slows a sliding particle but never reverses it. Under
 ///   gravity `g` in resting contact this is the deceleration `μ g`.
+///
+/// The [`Reaction`] chooses between this bounce, sticking and killing; a
+/// bounce may kill on the particle's `kill_on_hit`-th impact.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Response<T> {
     /// Restitution `k_r ∈ [0, 1]`.
@@ -149,6 +163,47 @@ pub struct Response<T> {
     pub friction: T,
     /// Contact distance ε (m, ≥ 0).
     pub epsilon: T,
+    /// What a particle in contact does.
+    pub reaction: Reaction,
+    /// The impact (counted over every collider, in the [`HITS`](crate::HITS)
+    /// attribute) on which a bouncing particle dies: 3 kills it on its
+    /// third bounce; 0 never.
+    pub kill_on_hit: u32,
+}
+
+/// What a particle within ε of a collider does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reaction {
+    /// Witkin's response: `v' = v_T − k_r v_N`, resting contact, friction.
+    Bounce,
+    /// Stops dead (`v = 0`) on the surface.
+    Stick,
+    /// Dies at the end of the step (its hits are set to `inf`).
+    Kill,
+}
+
+impl Reaction {
+    /// The names users give, in the order of the variants.
+    pub const NAMES: [&'static str; 3] = ["bounce", "stick", "kill"];
+
+    /// The reaction named `name`.
+    pub fn from_name(name: &str) -> Result<Self, MotesError> {
+        match name {
+            "bounce" => Ok(Self::Bounce),
+            "stick" => Ok(Self::Stick),
+            "kill" => Ok(Self::Kill),
+            other => Err(MotesError::parameter(
+                "response",
+                "must be 'bounce', 'stick' or 'kill'",
+                format!("{other:?}"),
+            )),
+        }
+    }
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
 }
 
 impl<T: Real> Response<T> {
@@ -170,7 +225,22 @@ impl<T: Real> Response<T> {
             restitution,
             friction,
             epsilon: T::lit(Self::DEFAULT_EPSILON),
+            reaction: Reaction::Bounce,
+            kill_on_hit: 0,
         })
+    }
+
+    /// The same response with `reaction`, killing a bouncing particle on
+    /// its `kill_on_hit`-th impact (0: never).
+    pub fn with_reaction(mut self, reaction: Reaction, kill_on_hit: u32) -> Self {
+        self.reaction = reaction;
+        self.kill_on_hit = kill_on_hit;
+        self
+    }
+
+    /// Whether it counts impacts or kills.
+    pub fn counts_hits(&self) -> bool {
+        self.reaction == Reaction::Kill || self.kill_on_hit > 0
     }
 
     /// The response to `shape` of the particles of `block`.
@@ -180,7 +250,15 @@ impl<T: Real> Response<T> {
         block: ContactBlock<'_, T>,
         contact: &Contact<'_, T>,
     ) -> usize {
-        let ContactBlock { x, v, w, f, .. } = block;
+        let ContactBlock {
+            x,
+            v,
+            w,
+            f,
+            mut hits,
+            ..
+        } = block;
+        let kill_at = T::lit(self.kill_on_hit as f64);
         let radius = contact
             .radius
             .map(|r| &r[contact.first..contact.first + w.len()]);
@@ -217,6 +295,29 @@ impl<T: Real> Response<T> {
                 }
                 let r = k * D..(k + 1) * D;
                 let (xi, vi, fi) = (&mut xg[r.clone()], &mut vg[r.clone()], &fg[r]);
+                let hit = hits.as_deref_mut().map(|h| &mut h[g * GROUP + k]);
+                match self.reaction {
+                    Reaction::Kill => {
+                        // dies where it is, at the end of the step
+                        if let Some(h) = hit {
+                            *h = T::infinity();
+                        }
+                        touched += 1;
+                        continue;
+                    }
+                    Reaction::Stick => {
+                        let n = normal(xi.as_ref().try_into().expect("a row"));
+                        vi.fill(T::zero());
+                        if d < T::zero() {
+                            for c in 0..D {
+                                xi[c] -= d * n[c];
+                            }
+                        }
+                        touched += 1;
+                        continue;
+                    }
+                    Reaction::Bounce => {}
+                }
                 let n = normal(xi.as_ref().try_into().expect("a row"));
                 let mut changed = false;
 
@@ -233,6 +334,13 @@ impl<T: Real> Response<T> {
                         .max(T::zero())
                         .sqrt();
                     let resting = approach <= rest_dt * press;
+                    // an impact counts; the kill_on_hit-th kills
+                    if let (false, Some(h)) = (resting, hit) {
+                        *h += T::one();
+                        if self.kill_on_hit > 0 && *h >= kill_at {
+                            *h = T::infinity();
+                        }
+                    }
                     let vn_new = if resting {
                         T::zero()
                     } else {
@@ -351,6 +459,10 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
             _ => self.response.resolve::<S, 3>(&self.shape, block, contact),
         }
     }
+
+    fn counts_hits(&self) -> bool {
+        self.response.counts_hits()
+    }
 }
 
 /// The plane through `point` P with unit normal N; the side N points to is
@@ -468,13 +580,17 @@ impl<T: Real> ShapeCollider<Plane<T>, T> {
     /// The same plane in another float type (checked again there).
     pub fn cast<U: Real>(&self) -> Result<PlaneCollider<U>, MotesError> {
         use crate::math::{cast, cast_all};
-        PlaneCollider::new(
+        let mut c = PlaneCollider::new(
             &cast_all(self.point()),
             &cast_all(self.normal()),
             cast(self.restitution()),
             cast(self.friction()),
         )?
-        .with_epsilon(cast(self.epsilon()))
+        .with_epsilon(cast(self.epsilon()))?;
+        c.response = c
+            .response
+            .with_reaction(self.response.reaction, self.response.kill_on_hit);
+        Ok(c)
     }
 
     /// A point on the plane (m).
@@ -500,7 +616,7 @@ impl<T: Real> Declared for PlaneCollider<T> {
         scene_type: "plane",
         category: Category::Collider,
         in_scenes: true,
-        doc: "A collision plane through a point with a normal; outside is where the normal points. Witkin's response with resting contact and Coulomb friction.",
+        doc: "A collision plane through a point with a normal; outside is where the normal points. Witkin's response with resting contact and Coulomb friction; or particles stick to it, or die on it, or die on their kill_on_hit-th bounce.",
         params: &[
             Param::new("point", ParamKind::Vector, "m", "a point on the plane"),
             Param::new(
@@ -531,18 +647,45 @@ impl<T: Real> Declared for PlaneCollider<T> {
             Param::new("epsilon", ParamKind::Number, "m", "contact distance")
                 .default(ParamDefault::Number(Response::<f64>::DEFAULT_EPSILON))
                 .min(0.0),
+            Param::new(
+                "response",
+                ParamKind::Choice(&Reaction::NAMES),
+                "",
+                "what a particle in contact does: bounce, stick (stop on the surface) or kill (die at the end of the step)",
+            )
+            .default(ParamDefault::Choice("bounce")),
+            Param::new(
+                "kill_on_hit",
+                ParamKind::Number,
+                "",
+                "the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never",
+            )
+            .default(ParamDefault::Number(0.0))
+            .min(0.0)
+            .max(1e9),
         ],
     };
 
     fn from_params(p: &Params, _dim: usize) -> Result<Self, MotesError> {
         let point = p.numbers::<T>("point").unwrap_or_default();
         let normal = p.numbers::<T>("normal").unwrap_or_default();
-        Self::new(
+        let kill_on_hit: f64 = p.number("kill_on_hit");
+        if kill_on_hit.fract() != 0.0 {
+            return Err(MotesError::parameter(
+                "Plane kill_on_hit",
+                "must be a whole number",
+                kill_on_hit,
+            ));
+        }
+        let reaction = Reaction::from_name(p.choice("response"))?;
+        let mut c = Self::new(
             &point,
             &normal,
             p.number("restitution"),
             p.number("friction"),
         )?
-        .with_epsilon(p.number("epsilon"))
+        .with_epsilon(p.number("epsilon"))?;
+        c.response = c.response.with_reaction(reaction, kill_on_hit as u32);
+        Ok(c)
     }
 }

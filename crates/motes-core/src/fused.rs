@@ -22,7 +22,7 @@ use motes_ode::{Real, symplectic_euler_update};
 
 use crate::collide::{Contact, ContactBlock};
 use crate::parallel::{BLOCK, FUSED_CHUNK as CHUNK, Rows};
-use crate::particles::Columns;
+use crate::particles::{Attributes, Columns};
 use crate::{Collider, Force, ParticleView, Stage};
 
 /// The first non-finite particle found: `(step within the call, index)`.
@@ -71,30 +71,36 @@ pub(crate) fn run<T: Real>(job: &Job<'_, T>, cols: Columns<'_, T>) -> Bad {
         w,
         ids,
         radius,
+        hits,
+        attributes,
         ..
     } = cols;
     let n = w.len();
     crate::parallel::run_above(2 * CHUNK, n, |split| {
-        let chunk = |k: usize, x: &mut [T], v: &mut [T], m: &[T], w: &[T]| {
-            let first = k * CHUNK;
-            let rows = BlockRows {
-                first,
-                x,
-                v,
-                m,
-                w,
-                ids: &ids[first..first + w.len()],
-                radius,
+        let chunk =
+            |k: usize, x: &mut [T], v: &mut [T], hits: Option<&mut [T]>, m: &[T], w: &[T]| {
+                let first = k * CHUNK;
+                let rows = BlockRows {
+                    first,
+                    x,
+                    v,
+                    m,
+                    w,
+                    ids: &ids[first..first + w.len()],
+                    radius,
+                    hits,
+                    attributes,
+                };
+                match dim {
+                    2 => run_chunk::<T, 2>(job, rows),
+                    _ => run_chunk::<T, 3>(job, rows),
+                }
             };
-            match dim {
-                2 => run_chunk::<T, 2>(job, rows),
-                _ => run_chunk::<T, 3>(job, rows),
-            }
-        };
         let rows = Rows {
             dim,
             x,
             v,
+            c: hits,
             a: (m, 1),
             b: (w, 1),
         };
@@ -111,6 +117,8 @@ struct BlockRows<'a, T> {
     w: &'a [T],
     ids: &'a [crate::ParticleId],
     radius: Option<&'a [T]>,
+    hits: Option<&'a mut [T]>,
+    attributes: Attributes<'a, T>,
 }
 
 /// One chunk: block by block, every step of a block before the next block.
@@ -118,6 +126,7 @@ fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) 
     let mut f = [T::zero(); BLOCK * 3];
     let mut wx = [T::zero(); BLOCK * 3];
     let mut bad: Bad = None;
+    let mut hits = rows.hits.map(|h| h.chunks_mut(BLOCK));
     for (b, ((((x, v), m), w), ids)) in rows
         .x
         .chunks_mut(BLOCK * D)
@@ -143,6 +152,8 @@ fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) 
             wx,
             ids,
             radius: rows.radius,
+            hits: hits.as_mut().and_then(|h| h.next()),
+            attributes: rows.attributes.slice(first, first + w.len()),
             f,
         };
         if let Some((s, i)) = steps_block::<T, D>(job, block) {
@@ -163,6 +174,8 @@ struct Block<'a, T> {
     wx: &'a [T],
     ids: &'a [crate::ParticleId],
     radius: Option<&'a [T]>,
+    hits: Option<&'a mut [T]>,
+    attributes: Attributes<'a, T>,
     f: &'a mut [T],
 }
 
@@ -179,6 +192,8 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
         wx,
         ids,
         radius,
+        mut hits,
+        attributes,
         f,
     } = b;
     // the clock advances by repeated addition, as the plain path's does
@@ -200,6 +215,7 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
                         m,
                         w,
                         ids,
+                        attributes,
                     };
                     let mut local = job.forces.iter().filter_map(|force| force.as_local());
                     match local.next() {
@@ -225,7 +241,14 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
                         radius,
                     };
                     for collider in job.colliders {
-                        let block = ContactBlock { dim: D, x, v, w, f };
+                        let block = ContactBlock {
+                            dim: D,
+                            x,
+                            v,
+                            w,
+                            f,
+                            hits: hits.as_deref_mut(),
+                        };
                         collider.resolve(block, &contact);
                     }
                 }

@@ -11,7 +11,9 @@
 use motes_ode::Real;
 
 pub use crate::collide::COLLIDERS;
+pub use crate::emit::emitter::{EMITTERS, EmitterKind};
 pub use crate::force::FORCES;
+pub use crate::life::{KILLS, KillKind};
 use crate::{Collider, Force, MotesError};
 
 /// What a parameter holds.
@@ -129,6 +131,10 @@ pub enum Category {
     Force,
     /// A collider.
     Collider,
+    /// An emitter.
+    Emitter,
+    /// A kill rule.
+    Kill,
 }
 
 /// A kind's declaration.
@@ -404,6 +410,16 @@ pub fn force_kind(name: &str) -> Option<&'static ForceKind> {
     FORCES
         .iter()
         .find(|k| k.spec.name == name || k.spec.scene_type == name)
+}
+
+/// Every declaration: forces, colliders, emitters, kill rules.
+pub fn all_specs() -> impl Iterator<Item = &'static Spec> {
+    FORCES
+        .iter()
+        .map(|k| k.spec)
+        .chain(COLLIDERS.iter().map(|k| k.spec))
+        .chain(EMITTERS.iter().map(|k| k.spec))
+        .chain(KILLS.iter().map(|k| k.spec))
 }
 
 /// The collider kind called `name` (its class name or its scene type).

@@ -35,29 +35,36 @@
 //! ```
 
 mod collide;
+pub mod emit;
 mod error;
 mod flow;
 mod force;
 mod fused;
 pub mod interrupt;
 pub mod kinds;
+mod life;
 mod math;
 mod parallel;
 mod particles;
 mod world;
 
 pub use collide::{
-    Collider, Contact, ContactBlock, Plane, PlaneCollider, Response, Shape, ShapeCollider,
+    Collider, Contact, ContactBlock, Plane, PlaneCollider, Reaction, Response, Shape, ShapeCollider,
 };
+pub use emit::emitter::{DeathSource, Emitter, Progress};
 pub use error::MotesError;
 pub use flow::{FlowField, FlowSystem, RotationFlow, UniformFlow};
 pub use force::*;
 pub use interrupt::{Interrupt, MAX_STEPS, POLL_INTERVAL, check_steps};
+pub use life::{KillRule, Region, default_max_particles};
 pub use motes_ode::{AdaptiveStats, IntegratorKind, Real};
 pub use parallel::{
     MAX_THREADS_CAP, max_threads, num_threads, set_num_threads, threads_from_env, triad_bandwidth,
 };
-pub use particles::{Masses, ParticleId, ParticleSystem, ParticleView, RADIUS, Remap};
+pub use particles::{
+    AGE, Attributes, BUILT_IN, COLOR, EMITTER, HITS, LIFETIME, MAX_ATTRIBUTE_WIDTH, Masses,
+    ParticleId, ParticleSystem, ParticleView, RADIUS, Remap, check_attribute_name,
+};
 pub use world::{Model, Plan, Route, Stage, State, Workspace, World};
 
 /// The names most programs need.

@@ -138,8 +138,8 @@ pub(crate) fn run_above<R: Send>(min: usize, items: usize, f: impl FnOnce(bool) 
 }
 
 /// Per-particle arrays cut into chunks by [`particle_chunks`]: two to write
-/// (`dim` values a particle) and two to read (`a.1` and `b.1` values a
-/// particle).
+/// (`dim` values a particle), an optional third (one value a particle) and
+/// two to read (`a.1` and `b.1` values a particle).
 pub(crate) struct Rows<'a, T> {
     /// Values a particle of `x` and `v`.
     pub dim: usize,
@@ -147,21 +147,23 @@ pub(crate) struct Rows<'a, T> {
     pub x: &'a mut [T],
     /// Second array to write (velocities).
     pub v: &'a mut [T],
+    /// An optional third array to write, one value a particle (impact counts).
+    pub c: Option<&'a mut [T]>,
     /// First array to read, and its values per particle.
     pub a: (&'a [T], usize),
     /// Second array to read, and its values per particle.
     pub b: (&'a [T], usize),
 }
 
-/// `rows` cut into chunks of `chunk` particles; `op(k, x, v, a, b)` runs on
-/// chunk `k`, in parallel when `split` (else in chunk order on this
-/// thread), and the results are combined with `reduce` from `identity`.
-/// Every particle sees the same operations either way.
+/// `rows` cut into chunks of `chunk` particles; `op(k, x, v, c, a, b)`
+/// runs on chunk `k`, in parallel when `split` (else in chunk order on
+/// this thread), and the results are combined with `reduce` from
+/// `identity`. Every particle sees the same operations either way.
 pub(crate) fn particle_chunks<T: Send + Sync, R: Copy + Send + Sync>(
     split: bool,
     chunk: usize,
     rows: Rows<'_, T>,
-    op: impl Fn(usize, &mut [T], &mut [T], &[T], &[T]) -> R + Sync + Send,
+    op: impl Fn(usize, &mut [T], &mut [T], Option<&mut [T]>, &[T], &[T]) -> R + Sync + Send,
     (identity, reduce): (R, impl Fn(R, R) -> R + Sync + Send),
 ) -> R {
     use rayon::prelude::*;
@@ -169,16 +171,39 @@ pub(crate) fn particle_chunks<T: Send + Sync, R: Copy + Send + Sync>(
         dim: d,
         x,
         v,
+        c,
         a: (a, da),
         b: (b, db),
     } = rows;
+    if let Some(c) = c {
+        // the same, with the third array cut alongside
+        return if split {
+            x.par_chunks_mut(chunk * d)
+                .zip(v.par_chunks_mut(chunk * d))
+                .zip(c.par_chunks_mut(chunk))
+                .zip(a.par_chunks(chunk * da))
+                .zip(b.par_chunks(chunk * db))
+                .enumerate()
+                .map(|(k, ((((x, v), c), a), b))| op(k, x, v, Some(c), a, b))
+                .reduce(|| identity, &reduce)
+        } else {
+            x.chunks_mut(chunk * d)
+                .zip(v.chunks_mut(chunk * d))
+                .zip(c.chunks_mut(chunk))
+                .zip(a.chunks(chunk * da))
+                .zip(b.chunks(chunk * db))
+                .enumerate()
+                .map(|(k, ((((x, v), c), a), b))| op(k, x, v, Some(c), a, b))
+                .fold(identity, &reduce)
+        };
+    }
     if split {
         x.par_chunks_mut(chunk * d)
             .zip(v.par_chunks_mut(chunk * d))
             .zip(a.par_chunks(chunk * da))
             .zip(b.par_chunks(chunk * db))
             .enumerate()
-            .map(|(k, (((x, v), a), b))| op(k, x, v, a, b))
+            .map(|(k, (((x, v), a), b))| op(k, x, v, None, a, b))
             .reduce(|| identity, &reduce)
     } else {
         x.chunks_mut(chunk * d)
@@ -186,7 +211,7 @@ pub(crate) fn particle_chunks<T: Send + Sync, R: Copy + Send + Sync>(
             .zip(a.chunks(chunk * da))
             .zip(b.chunks(chunk * db))
             .enumerate()
-            .map(|(k, (((x, v), a), b))| op(k, x, v, a, b))
+            .map(|(k, (((x, v), a), b))| op(k, x, v, None, a, b))
             .fold(identity, &reduce)
     }
 }

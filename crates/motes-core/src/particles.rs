@@ -63,14 +63,68 @@ impl Remap {
     }
 }
 
-/// A named per-particle scalar column (age, lifetime, radius, …), in the
-/// units its name documents.
+/// A named per-particle column of `width` values a particle (age,
+/// lifetime, radius, colour, …), in the units its name documents.
 #[derive(Debug, Clone, PartialEq)]
-struct Attribute<T> {
+pub(crate) struct Attribute<T> {
     name: String,
+    /// Values per particle (1 for a scalar, 3 for a colour).
+    width: usize,
+    /// `n × width`, row-major.
     values: Vec<T>,
-    /// The value new particles get.
-    default: T,
+    /// The values new particles get, `width`.
+    default: Vec<T>,
+}
+
+/// The attributes of some particles, read-only: what forces see
+/// ([`ParticleView::attributes`]). The attribute [`HITS`], which colliders
+/// write during a step, is not among them.
+#[derive(Debug, Clone, Copy)]
+pub struct Attributes<'a, T> {
+    /// The columns, in two runs (the store's list less [`HITS`]).
+    runs: [&'a [Attribute<T>]; 2],
+    /// The first particle of the view and how many it holds.
+    start: usize,
+    len: usize,
+}
+
+impl<'a, T> Attributes<'a, T> {
+    /// No attributes at all (a view made by hand).
+    pub fn none() -> Self {
+        Self {
+            runs: [&[], &[]],
+            start: 0,
+            len: 0,
+        }
+    }
+
+    fn find(&self, name: &str) -> Option<&'a Attribute<T>> {
+        self.runs
+            .iter()
+            .flat_map(|r| r.iter())
+            .find(|a| a.name == name)
+    }
+
+    /// The values of attribute `name` of the view's particles, `len × width`.
+    pub fn get(&self, name: &str) -> Option<&'a [T]> {
+        self.find(name).map(|a| {
+            let w = a.width;
+            &a.values[self.start * w..(self.start + self.len) * w]
+        })
+    }
+
+    /// The number of values a particle of attribute `name` has.
+    pub fn width(&self, name: &str) -> Option<usize> {
+        self.find(name).map(|a| a.width)
+    }
+
+    pub(crate) fn slice(&self, start: usize, end: usize) -> Self {
+        Self {
+            runs: self.runs,
+            start: self.start + start,
+            len: end - start,
+        }
+    }
 }
 
 /// `n` point masses in 2-D or 3-D, stored as whole arrays (structure of
@@ -114,6 +168,51 @@ pub struct ParticleSystem<T: Real> {
 /// The name of the attribute that holds each particle's radius (m), which
 /// colliders keep off their surfaces; without it particles are points.
 pub const RADIUS: &str = "radius";
+/// The attribute of each particle's age (s): advanced by `dt` every step
+/// of a world that retires particles.
+pub const AGE: &str = "age";
+/// The attribute of each particle's lifetime (s; `inf`: immortal): it dies
+/// at the end of the step in which its age reaches it.
+pub const LIFETIME: &str = "lifetime";
+/// The attribute of each particle's colour (RGB in [0, 1], width 3).
+pub const COLOR: &str = "color";
+/// The attribute counting each particle's impacts on colliders (bounces;
+/// resting contact is no impact); `inf` marks a particle a collider killed.
+pub const HITS: &str = "hits";
+/// The attribute naming the emitter that made each particle: its index
+/// plus one (0: not born of an emitter).
+pub const EMITTER: &str = "emitter";
+
+/// The built-in attributes and their widths: a user attribute of one of
+/// these names must have that width.
+pub const BUILT_IN: &[(&str, usize)] = &[
+    (AGE, 1),
+    (LIFETIME, 1),
+    (RADIUS, 1),
+    (COLOR, 3),
+    (HITS, 1),
+    (EMITTER, 1),
+];
+
+/// The most values a particle an attribute may have.
+pub const MAX_ATTRIBUTE_WIDTH: usize = 64;
+
+/// Checks an attribute name: `[a-z][a-z0-9_]{0,63}`.
+pub fn check_attribute_name(name: &str) -> Result<(), MotesError> {
+    let mut chars = name.chars();
+    let ok = name.len() <= 64
+        && chars.next().is_some_and(|c| c.is_ascii_lowercase())
+        && chars.all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+    if ok {
+        Ok(())
+    } else {
+        Err(MotesError::parameter(
+            "attribute name",
+            "must match [a-z][a-z0-9_]{0,63}",
+            format!("{name:?}"),
+        ))
+    }
+}
 
 /// Every column of the store, positions and velocities writable: what
 /// integrators and colliders work on.
@@ -134,16 +233,22 @@ pub(crate) struct Columns<'a, T> {
     pub ids: &'a [ParticleId],
     /// Radii (m), `n`, when the store has a [`RADIUS`] attribute.
     pub radius: Option<&'a [T]>,
+    /// Impact counts, `n`, writable, when the store has a [`HITS`] attribute.
+    pub hits: Option<&'a mut [T]>,
+    /// Every other attribute, read-only.
+    pub attributes: Attributes<'a, T>,
 }
 
 impl<'a, T> Columns<'a, T> {
-    /// Positions and velocities to write, inverse masses and forces to
-    /// read, for [`particle_chunks`](crate::parallel::particle_chunks).
+    /// Positions, velocities and impact counts to write, inverse masses
+    /// and forces to read, for
+    /// [`particle_chunks`](crate::parallel::particle_chunks).
     pub fn rows(self) -> crate::parallel::Rows<'a, T> {
         crate::parallel::Rows {
             dim: self.dim,
             x: self.x,
             v: self.v,
+            c: self.hits,
             a: (self.w, 1),
             b: (self.f, self.dim),
         }
@@ -165,6 +270,8 @@ pub struct ParticleView<'a, T> {
     pub w: &'a [T],
     /// The particles' ids, ascending, `n`.
     pub ids: &'a [ParticleId],
+    /// The particles' attributes (by name; [`HITS`] is not among them).
+    pub attributes: Attributes<'a, T>,
 }
 
 impl<'a, T> ParticleView<'a, T> {
@@ -178,7 +285,13 @@ impl<'a, T> ParticleView<'a, T> {
             m: &self.m[start..end],
             w: &self.w[start..end],
             ids: &self.ids[start..end],
+            attributes: self.attributes.slice(start, end),
         }
+    }
+
+    /// The values of attribute `name` of the view's particles (`n × width`).
+    pub fn attribute(&self, name: &str) -> Option<&'a [T]> {
+        self.attributes.get(name)
     }
 
     /// The index of the particle with id `id`, if it is in the view.
@@ -291,6 +404,7 @@ impl<T: Real> ParticleSystem<T> {
             m: &self.m,
             w: &self.w,
             ids: &self.ids,
+            attributes: attributes_view(&self.attributes, self.m.len()),
         }
     }
 
@@ -314,6 +428,7 @@ impl<T: Real> ParticleSystem<T> {
                 m: &self.m,
                 w: &self.w,
                 ids: &self.ids,
+                attributes: attributes_view(&self.attributes, self.m.len()),
             },
             &mut self.f,
         )
@@ -327,11 +442,22 @@ impl<T: Real> ParticleSystem<T> {
         if with_forces {
             self.ensure_forces();
         }
-        let radius = self
-            .attributes
-            .iter()
-            .find(|a| a.name == RADIUS)
-            .map(|a| &a.values[..]);
+        let n = self.m.len();
+        // the hits column is written by colliders; the others are read
+        let (before, hits, after) = match self.attributes.iter().position(|a| a.name == HITS) {
+            Some(h) => {
+                let (before, rest) = self.attributes.split_at_mut(h);
+                let (hits, after) = rest.split_first_mut().expect("at h");
+                (&*before, Some(&mut hits.values[..]), &*after)
+            }
+            None => (&self.attributes[..], None, &[][..]),
+        };
+        let attributes = Attributes {
+            runs: [before, after],
+            start: 0,
+            len: n,
+        };
+        let radius = attributes.get(RADIUS);
         Columns {
             dim: self.dim,
             x: &mut self.x,
@@ -341,6 +467,8 @@ impl<T: Real> ParticleSystem<T> {
             w: &self.w,
             ids: &self.ids,
             radius,
+            hits,
+            attributes,
         }
     }
 
@@ -415,7 +543,64 @@ impl<T: Real> ParticleSystem<T> {
             .extend((self.next_id..self.next_id + k as u64).map(ParticleId));
         self.next_id += k as u64;
         for a in &mut self.attributes {
-            a.values.resize(start + k, a.default);
+            if a.width == 1 {
+                a.values.resize(start + k, a.default[0]);
+            } else {
+                for _ in 0..k {
+                    a.values.extend_from_slice(&a.default);
+                }
+            }
+        }
+        self.epoch += 1;
+        Ok(start..start + k)
+    }
+
+    /// Appends `k` particles of mass `mass` (kg), positions and velocities
+    /// written by `fill(j, x, v)` for the `j`-th, attributes at their
+    /// defaults: what emitters call (no per-call allocation once the
+    /// columns have grown). Refused, nothing added, when a value is not
+    /// finite.
+    pub(crate) fn append_rows(
+        &mut self,
+        k: usize,
+        mass: T,
+        mut fill: impl FnMut(usize, &mut [T], &mut [T]),
+    ) -> Result<Range<usize>, MotesError> {
+        if !valid_mass(mass) {
+            return Err(MotesError::NonPositiveMass {
+                index: 0,
+                value: mass.to_f64_lossy(),
+            });
+        }
+        let start = self.len();
+        self.reserve(k)?;
+        let d = self.dim;
+        self.x.resize((start + k) * d, T::zero());
+        self.v.resize((start + k) * d, T::zero());
+        for j in 0..k {
+            let r = (start + j) * d..(start + j + 1) * d;
+            fill(j, &mut self.x[r.clone()], &mut self.v[r]);
+        }
+        if let Err(e) = check_finite("born positions", &self.x[start * d..], d)
+            .and_then(|_| check_finite("born velocities", &self.v[start * d..], d))
+        {
+            self.x.truncate(start * d);
+            self.v.truncate(start * d);
+            return Err(e);
+        }
+        self.m.resize(start + k, mass);
+        self.w.resize(start + k, T::one() / mass);
+        self.ids
+            .extend((self.next_id..self.next_id + k as u64).map(ParticleId));
+        self.next_id += k as u64;
+        for a in &mut self.attributes {
+            if a.width == 1 {
+                a.values.resize(start + k, a.default[0]);
+            } else {
+                for _ in 0..k {
+                    a.values.extend_from_slice(&a.default);
+                }
+            }
         }
         self.epoch += 1;
         Ok(start..start + k)
@@ -440,10 +625,10 @@ impl<T: Real> ParticleSystem<T> {
         self.w.try_reserve(k).map_err(|_| fail("inverse masses"))?;
         self.ids.try_reserve(k).map_err(|_| fail("ids"))?;
         for a in &mut self.attributes {
-            a.values.try_reserve(k).map_err(|_| {
+            a.values.try_reserve(k * a.width).map_err(|_| {
                 MotesError::out_of_memory::<T>(
                     format!("adding {k} particles (attribute {:?})", a.name),
-                    len as u128 + k as u128,
+                    (len as u128 + k as u128) * a.width as u128,
                 )
             })?;
         }
@@ -483,7 +668,7 @@ impl<T: Real> ParticleSystem<T> {
         rows(&mut self.m, 1);
         rows(&mut self.w, 1);
         for a in &mut self.attributes {
-            rows(&mut a.values, 1);
+            rows(&mut a.values, a.width);
         }
         let mut it = keep.iter();
         self.ids
@@ -492,6 +677,29 @@ impl<T: Real> ParticleSystem<T> {
         self.f.clear();
         self.epoch += 1;
         Ok(Remap { new })
+    }
+
+    /// Removes the particles at `dead` (ascending, each once, in range),
+    /// compacting every column in place: the survivors keep their order,
+    /// and nothing is allocated. What the Retire stage calls.
+    pub(crate) fn remove_sorted(&mut self, dead: &[usize]) {
+        if dead.is_empty() {
+            return;
+        }
+        debug_assert!(dead.windows(2).all(|p| p[0] < p[1]));
+        debug_assert!(dead.last().is_some_and(|&i| i < self.len()));
+        let n = self.len();
+        let d = self.dim;
+        compact(&mut self.x, d, dead, n);
+        compact(&mut self.v, d, dead, n);
+        compact(&mut self.m, 1, dead, n);
+        compact(&mut self.w, 1, dead, n);
+        compact(&mut self.ids, 1, dead, n);
+        for a in &mut self.attributes {
+            compact(&mut a.values, a.width, dead, n);
+        }
+        self.f.truncate(self.x.len());
+        self.epoch += 1;
     }
 
     /// Gives the particles the ids `ids` (ascending, one per particle) and
@@ -530,29 +738,61 @@ impl<T: Real> ParticleSystem<T> {
     /// Adds a named per-particle column whose value is `default` for every
     /// particle, present and future. An existing column keeps its values.
     pub fn add_attribute(&mut self, name: &str, default: T) -> Result<(), MotesError> {
-        if name.is_empty() {
+        self.add_attribute_wide(name, &[default])
+    }
+
+    /// Adds a named per-particle column of `default.len()` values a
+    /// particle (1 to [`MAX_ATTRIBUTE_WIDTH`]), `default` for every
+    /// particle, present and future. An existing column of that width
+    /// keeps its values; another width is refused, as is a built-in name
+    /// ([`BUILT_IN`]) with the wrong width.
+    pub fn add_attribute_wide(&mut self, name: &str, default: &[T]) -> Result<(), MotesError> {
+        check_attribute_name(name)?;
+        let width = default.len();
+        if !(1..=MAX_ATTRIBUTE_WIDTH).contains(&width) {
             return Err(MotesError::parameter(
-                "attribute name",
-                "must not be empty",
-                "''",
+                format!("attribute {name:?} width"),
+                format!("must be from 1 to {MAX_ATTRIBUTE_WIDTH}"),
+                width,
             ));
         }
-        if self.attributes.iter().any(|a| a.name == name) {
-            return Ok(());
+        if let Some(&(_, w)) = BUILT_IN.iter().find(|(b, _)| *b == name)
+            && w != width
+        {
+            return Err(MotesError::parameter(
+                format!("attribute {name:?}"),
+                format!("is built in with width {w} (a different attribute needs another name)"),
+                format!("width {width}"),
+            ));
         }
+        check_finite_or_inf(name, default, width)?;
+        if let Some(a) = self.attributes.iter().find(|a| a.name == name) {
+            if a.width == width {
+                return Ok(());
+            }
+            return Err(MotesError::parameter(
+                format!("attribute {name:?}"),
+                format!("exists with width {}", a.width),
+                format!("width {width}"),
+            ));
+        }
+        let count = self.len().saturating_mul(width);
         let mut values = Vec::new();
-        values.try_reserve_exact(self.len()).map_err(|_| {
-            MotesError::out_of_memory::<T>(format!("attribute {name:?}"), self.len() as u128)
+        values.try_reserve_exact(count).map_err(|_| {
+            MotesError::out_of_memory::<T>(format!("attribute {name:?}"), count as u128)
         })?;
-        values.resize(self.len(), default);
+        for _ in 0..self.len() {
+            values.extend_from_slice(default);
+        }
         self.attributes.push(Attribute {
             name: name.to_owned(),
+            width,
             values,
-            default,
+            default: default.to_vec(),
         });
         Ok(())
     }
-    /// The values of attribute `name`, one per particle.
+    /// The values of attribute `name`, `n × width` (row-major).
     pub fn attribute(&self, name: &str) -> Option<&[T]> {
         self.attributes
             .iter()
@@ -566,9 +806,74 @@ impl<T: Real> ParticleSystem<T> {
             .find(|a| a.name == name)
             .map(|a| &mut a.values[..])
     }
+    /// The number of values a particle of attribute `name` has.
+    pub fn attribute_width(&self, name: &str) -> Option<usize> {
+        self.attributes
+            .iter()
+            .find(|a| a.name == name)
+            .map(|a| a.width)
+    }
     /// The attributes' names, in the order they were added.
     pub fn attribute_names(&self) -> impl Iterator<Item = &str> {
         self.attributes.iter().map(|a| a.name.as_str())
+    }
+
+    /// Replaces the attributes by `columns` (name, width, values `n ×
+    /// width`; a checkpoint's), in that order; checked first, nothing
+    /// changes on an error. The defaults of existing columns are kept.
+    pub fn set_attributes(
+        &mut self,
+        columns: Vec<(String, usize, Vec<T>)>,
+    ) -> Result<(), MotesError> {
+        let n = self.len();
+        let mut new = Vec::new();
+        new.try_reserve_exact(columns.len())
+            .map_err(|_| MotesError::out_of_memory::<T>("attributes", columns.len() as u128))?;
+        for (name, width, values) in columns {
+            check_attribute_name(&name)?;
+            if new.iter().any(|a: &Attribute<T>| a.name == name) {
+                return Err(MotesError::parameter(
+                    format!("attribute {name:?}"),
+                    "is given twice",
+                    "twice",
+                ));
+            }
+            if let Some(&(_, w)) = BUILT_IN.iter().find(|(b, _)| *b == name)
+                && w != width
+            {
+                return Err(MotesError::parameter(
+                    format!("attribute {name:?}"),
+                    format!("is built in with width {w}"),
+                    format!("width {width}"),
+                ));
+            }
+            if !(1..=MAX_ATTRIBUTE_WIDTH).contains(&width) || values.len() != n * width {
+                return Err(MotesError::Shape {
+                    what: format!("attribute {name:?}"),
+                    expected: if width == 1 {
+                        format!("({n},)")
+                    } else {
+                        format!("({n}, {width})")
+                    },
+                    got: format!("{} values", values.len()),
+                });
+            }
+            check_finite_or_inf(&name, &values, width)?;
+            let default = self
+                .attributes
+                .iter()
+                .find(|a| a.name == name && a.width == width)
+                .map(|a| a.default.clone())
+                .unwrap_or_else(|| built_in_default(&name, width));
+            new.push(Attribute {
+                name,
+                width,
+                values,
+                default,
+            });
+        }
+        self.attributes = new;
+        Ok(())
     }
 
     fn check_index(&self, what: &str, i: i64) -> Result<usize, MotesError> {
@@ -705,6 +1010,53 @@ impl<T: Real> ParticleSystem<T> {
             .chunks_exact(d)
             .zip(self.v.chunks_exact(d))
             .position(|(x, v)| x.iter().chain(v).any(|c| !c.is_finite()))
+    }
+}
+
+/// The view of the attributes of all `n` particles.
+fn attributes_view<T>(columns: &[Attribute<T>], n: usize) -> Attributes<'_, T> {
+    Attributes {
+        runs: [columns, &[]],
+        start: 0,
+        len: n,
+    }
+}
+
+/// Removes the rows `dead` (ascending) of `a` (`n` rows of `width`),
+/// moving each run of survivors down once.
+fn compact<T: Copy>(a: &mut Vec<T>, width: usize, dead: &[usize], n: usize) {
+    let mut to = dead[0];
+    for (k, &d) in dead.iter().enumerate() {
+        let next = dead.get(k + 1).copied().unwrap_or(n);
+        a.copy_within((d + 1) * width..next * width, to * width);
+        to += next - d - 1;
+    }
+    a.truncate(to * width);
+}
+
+/// The default of a built-in attribute restored from a checkpoint: what
+/// the engine gives new particles (immortal; white; no hits).
+fn built_in_default<T: Real>(name: &str, width: usize) -> Vec<T> {
+    match name {
+        LIFETIME => vec![T::infinity()],
+        COLOR => vec![T::one(); 3],
+        _ => vec![T::zero(); width],
+    }
+}
+
+/// Attribute values are finite, except that `lifetime` may be `inf` and
+/// `hits` `inf` (killed); NaN never.
+fn check_finite_or_inf<T: Real>(name: &str, values: &[T], width: usize) -> Result<(), MotesError> {
+    let inf_ok = name == LIFETIME || name == HITS;
+    match values.iter().position(|v| {
+        v.is_nan() || (!inf_ok && !v.is_finite()) || (inf_ok && *v == T::neg_infinity())
+    }) {
+        None => Ok(()),
+        Some(i) => Err(MotesError::NonFinite {
+            what: format!("attribute {name:?}"),
+            index: i / width,
+            value: values[i].to_f64_lossy(),
+        }),
     }
 }
 

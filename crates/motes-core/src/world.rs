@@ -8,8 +8,11 @@ use motes_ode::{
 };
 
 use crate::collide::{Contact, ContactBlock};
+use crate::emit::emitter::{Emitter, Progress};
 use crate::force::Scratch;
+use crate::life::{KillRule, Life, LifeScratch};
 use crate::math::{check_duration, fixed_steps};
+use crate::particles::{AGE, HITS, LIFETIME};
 use crate::{Collider, Force, MotesError, ParticleSystem};
 
 /// Fused calls of fewer particle-steps than this (about 10 ms at the
@@ -21,8 +24,6 @@ const WATCHED_MIN: u64 = 1 << 22;
 /// A [`Plan`] lists the ones that have work; the others cost nothing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Stage {
-    /// Emitters add particles (none yet).
-    Emit,
     /// Neighbour grids are rebuilt (none yet).
     Neighbours,
     /// The force objects are summed into the accumulators: derivEval's
@@ -39,14 +40,18 @@ pub enum Stage {
     Collide,
     /// Positions and velocities are checked to be finite.
     Check,
-    /// Particles past their lifetime are removed (none yet).
+    /// Ages advance by `dt`; particles past their lifetime, killed by a
+    /// collider or named by a kill rule are removed (compacted in place);
+    /// emitters that answer their deaths emit.
     Retire,
+    /// Emitters add the particles born during the step (each advanced by
+    /// the rest of the step from its birth time).
+    Emit,
 }
 
 impl Stage {
     /// Every stage, in the order a step runs them.
     pub const ALL: [Stage; 8] = [
-        Stage::Emit,
         Stage::Neighbours,
         Stage::Forces,
         Stage::Constraints,
@@ -54,6 +59,7 @@ impl Stage {
         Stage::Collide,
         Stage::Check,
         Stage::Retire,
+        Stage::Emit,
     ];
 }
 
@@ -88,6 +94,8 @@ pub struct Plan {
     len: usize,
     /// The system was large enough to be split over threads.
     large: bool,
+    /// Retire (and Emit) are planned: the population may change.
+    living: bool,
 }
 
 impl Plan {
@@ -117,6 +125,15 @@ pub struct Model<T: Real> {
     fused: bool,
     /// Asked between blocks of steps of long calls (see [`crate::interrupt`]).
     interrupt: Option<crate::Interrupt>,
+    /// The emitters, in the order they were added.
+    emitters: Vec<Emitter>,
+    /// The kill rules.
+    kills: Vec<KillRule>,
+    /// The seed of every random draw of the emitters.
+    seed: u64,
+    /// Emitters stop emitting (with a count of the refused births) at this
+    /// many particles.
+    max_particles: usize,
 }
 
 /// Everything that evolves: the particles (positions, velocities, masses,
@@ -130,6 +147,11 @@ pub struct State<T: Real> {
     /// The step size (s) rk45 tries first on its next step, once it has
     /// taken one.
     pub rk45_next_step: Option<T>,
+    /// How far each emitter has got (rate births and bursts made), one per
+    /// emitter; empty when there are none. A state whose list is empty
+    /// while the world has emitters takes every birth due before its time
+    /// as made ([`Emitter::progress_at`]).
+    pub emitters: Vec<Progress>,
 }
 
 /// All scratch: the integrators' buffers, the forces' [`Scratch`], the
@@ -149,6 +171,8 @@ pub struct Workspace<T: Real> {
     /// Steps per block between interrupt checks, as the last call left it,
     /// with the particle count and integrator it was learned for.
     block: (u64, usize, IntegratorKind),
+    /// The Retire and Emit stages' scratch.
+    life: LifeScratch,
 }
 
 /// A particle system with its force objects and colliders: what a scene
@@ -164,10 +188,36 @@ pub struct World<T: Real> {
 /// `[v, f/m]`; and the stages after Integrate, for rk45's hook.
 struct Dynamics<'a, T: Real> {
     p: &'a mut ParticleSystem<T>,
-    forces: &'a [Box<dyn Force<T>>],
+    forces: &'a mut [Box<dyn Force<T>>],
     scratch: &'a mut [Scratch],
     colliders: &'a [Box<dyn Collider<T>>],
     evaluations: &'a mut u64,
+    /// The Retire and Emit stages' parts, for rk45's hook.
+    living: Option<Living<'a>>,
+}
+
+/// What the Retire and Emit stages change besides the particles.
+struct Living<'a> {
+    life: Life<'a>,
+    progress: &'a mut [Progress],
+    scratch: &'a mut LifeScratch,
+    bound_epoch: &'a mut Option<u64>,
+}
+
+/// Rebinds `forces` to the particles (by id) after the population changed.
+fn rebind<T: Real>(
+    p: &ParticleSystem<T>,
+    forces: &mut [Box<dyn Force<T>>],
+    scratch: &mut [Scratch],
+    bound_epoch: &mut Option<u64>,
+) -> Result<(), MotesError> {
+    let view = p.view();
+    for (force, scratch) in forces.iter_mut().zip(scratch.iter_mut()) {
+        force.rebind(&view)?;
+        force.prepare(&view, scratch);
+    }
+    *bound_epoch = Some(p.epoch());
+    Ok(())
 }
 
 impl<T: Real> Dynamics<'_, T> {
@@ -202,11 +252,28 @@ impl<T: Real> Dynamics<'_, T> {
         x_prev: Option<&[T]>,
     ) -> Result<bool, MotesError> {
         let mut changed = false;
+        let epoch = self.p.epoch();
         for stage in stages {
             match stage {
                 Stage::Collide => changed |= collide(self.p, self.colliders, dt, x_prev) > 0,
                 Stage::Check => check(self.p)?,
+                Stage::Retire => {
+                    if let Some(l) = &mut self.living {
+                        crate::life::retire(self.p, dt, &l.life, l.scratch)?;
+                    }
+                }
+                Stage::Emit => {
+                    if let Some(l) = &mut self.living {
+                        crate::life::emit(self.p, &l.life, l.progress, l.scratch)?;
+                    }
+                }
                 _ => {}
+            }
+        }
+        if self.p.epoch() != epoch {
+            changed = true;
+            if let Some(l) = &mut self.living {
+                rebind(self.p, self.forces, self.scratch, l.bound_epoch)?;
             }
         }
         Ok(changed)
@@ -276,16 +343,17 @@ impl<T: Real> SecondOrderSystem<T> for Dynamics<'_, T> {
 /// forces and colliders, the forces' scratch and the evaluation counter.
 fn dynamics<'a, T: Real>(
     p: &'a mut ParticleSystem<T>,
-    model: &'a Model<T>,
+    model: &'a mut Model<T>,
     scratch: &'a mut [Scratch],
     evaluations: &'a mut u64,
 ) -> Dynamics<'a, T> {
     Dynamics {
         p,
-        forces: &model.forces,
+        forces: &mut model.forces,
         scratch,
         colliders: &model.colliders,
         evaluations,
+        living: None,
     }
 }
 
@@ -306,7 +374,13 @@ fn collide<T: Real>(
     let c = p.columns_mut(true);
     let (d, radius) = (c.dim, c.radius);
     let ch = crate::parallel::CHUNK;
-    let resolve = |k: usize, x: &mut [T], v: &mut [T], w: &[T], f: &[T]| -> usize {
+    let resolve = |k: usize,
+                   x: &mut [T],
+                   v: &mut [T],
+                   mut hits: Option<&mut [T]>,
+                   w: &[T],
+                   f: &[T]|
+     -> usize {
         let contact = Contact {
             t,
             dt,
@@ -323,6 +397,7 @@ fn collide<T: Real>(
                     v: &mut *v,
                     w,
                     f,
+                    hits: hits.as_deref_mut(),
                 };
                 c.resolve(block, &contact)
             })
@@ -358,10 +433,15 @@ impl<T: Real> World<T> {
                 ),
                 fused: true,
                 interrupt: None,
+                emitters: Vec::new(),
+                kills: Vec::new(),
+                seed: 0,
+                max_particles: crate::life::default_max_particles(),
             },
             state: State {
                 particles,
                 rk45_next_step: None,
+                emitters: Vec::new(),
             },
             work: Workspace {
                 stepper: Stepper::default(),
@@ -372,6 +452,7 @@ impl<T: Real> World<T> {
                 saved: (Vec::new(), Vec::new()),
                 evaluations: 0,
                 block: (1, 0, IntegratorKind::SymplecticEuler),
+                life: LifeScratch::default(),
             },
         }
     }
@@ -395,7 +476,9 @@ impl<T: Real> World<T> {
 
     /// Restores a checkpoint from [`state`](Self::state) (of this world or
     /// one built the same way); the forces find their particles again by id.
-    pub fn set_state(&mut self, state: State<T>) -> Result<(), MotesError> {
+    /// A state with no emitter progress takes every birth due before its
+    /// time as made; one with progress must have one per emitter.
+    pub fn set_state(&mut self, mut state: State<T>) -> Result<(), MotesError> {
         let dim = self.state.particles.dim();
         if state.particles.dim() != dim {
             return Err(MotesError::Shape {
@@ -410,6 +493,24 @@ impl<T: Real> World<T> {
             return Err(MotesError::Ode(OdeError::InvalidStepSize {
                 dt: h.to_f64_lossy(),
             }));
+        }
+        let emitters = &self.model.emitters;
+        if state.emitters.is_empty() {
+            let t = state.particles.time().to_f64_lossy();
+            state.emitters = emitters.iter().map(|e| e.progress_at(t)).collect();
+        } else if state.emitters.len() != emitters.len() {
+            return Err(MotesError::Shape {
+                what: "state emitter progress".into(),
+                expected: format!("({},) (one per emitter) or none", emitters.len()),
+                got: format!("({},)", state.emitters.len()),
+            });
+        }
+        // what the model's emitters and colliders write must be there
+        for e in emitters {
+            e.prepare(&mut state.particles)?;
+        }
+        if self.model.colliders.iter().any(|c| c.counts_hits()) {
+            state.particles.add_attribute(HITS, T::zero())?;
         }
         self.state = state;
         self.work.bound_epoch = None;
@@ -503,20 +604,106 @@ impl<T: Real> World<T> {
             "colliders",
         )?;
         collider.bind(self.state.particles.dim())?;
+        if collider.counts_hits() {
+            self.state.particles.add_attribute(HITS, T::zero())?;
+        }
         self.model.colliders[index] = collider;
         self.work.plan = None;
         Ok(())
     }
 
-    /// Adds a collider after checking its dimension. Returns its index.
+    /// Adds a collider after checking its dimension. Returns its index. A
+    /// collider that counts impacts or kills gives the particles the
+    /// [`HITS`] attribute (and the world retires the particles it kills).
     pub fn add_collider(
         &mut self,
         mut collider: Box<dyn Collider<T>>,
     ) -> Result<usize, MotesError> {
         collider.bind(self.state.particles.dim())?;
+        if collider.counts_hits() {
+            self.state.particles.add_attribute(HITS, T::zero())?;
+        }
         self.model.colliders.push(collider);
         self.work.plan = None;
         Ok(self.model.colliders.len() - 1)
+    }
+
+    /// Adds an emitter (made for this world's dimension); returns its
+    /// index. The particles get the attributes it writes (age, lifetime,
+    /// emitter, and radius, colour and its own ones when it sets them), and
+    /// it starts with every birth due before the current time made.
+    pub fn add_emitter(&mut self, emitter: Emitter) -> Result<usize, MotesError> {
+        let dim = self.state.particles.dim();
+        crate::math::check_dim("Emitter position", emitter.dim(), dim)?;
+        if let Some(crate::DeathSource::Emitter(k)) = emitter.death_source()
+            && *k > self.model.emitters.len()
+        {
+            return Err(MotesError::parameter(
+                "Emitter on_death_of",
+                format!(
+                    "names emitter {k}, but there are {} (an emitter may answer its own deaths)",
+                    self.model.emitters.len()
+                ),
+                *k,
+            ));
+        }
+        emitter.prepare(&mut self.state.particles)?;
+        let t = self.state.particles.time().to_f64_lossy();
+        if self.state.emitters.len() != self.model.emitters.len() {
+            self.state.emitters = self
+                .model
+                .emitters
+                .iter()
+                .map(|e| e.progress_at(t))
+                .collect();
+        }
+        self.state.emitters.push(emitter.progress_at(t));
+        self.model.emitters.push(emitter);
+        self.work.plan = None;
+        Ok(self.model.emitters.len() - 1)
+    }
+
+    /// The emitters, in the order they were added.
+    pub fn emitters(&self) -> &[Emitter] {
+        &self.model.emitters
+    }
+
+    /// Adds a kill rule (of this world's dimension); returns its index.
+    pub fn add_kill_rule(&mut self, rule: KillRule) -> Result<usize, MotesError> {
+        crate::math::check_dim("Kill", rule.dim(), self.state.particles.dim())?;
+        self.model.kills.push(rule);
+        self.work.plan = None;
+        Ok(self.model.kills.len() - 1)
+    }
+
+    /// The kill rules, in the order they were added.
+    pub fn kill_rules(&self) -> &[KillRule] {
+        &self.model.kills
+    }
+
+    /// Sets the seed of the emitters' random draws.
+    pub fn set_seed(&mut self, seed: u64) {
+        self.model.seed = seed;
+    }
+    /// The seed of the emitters' random draws.
+    pub fn seed(&self) -> u64 {
+        self.model.seed
+    }
+
+    /// Sets the particle count at which emitters stop emitting (the births
+    /// past it are refused and counted by [`dropped`](Self::dropped)).
+    pub fn set_max_particles(&mut self, max: usize) {
+        self.model.max_particles = max;
+    }
+    /// The particle count at which emitters stop emitting (default
+    /// [`default_max_particles`](crate::default_max_particles)).
+    pub fn max_particles(&self) -> usize {
+        self.model.max_particles
+    }
+    /// Births refused because the system was at
+    /// [`max_particles`](Self::max_particles), since the world was made.
+    pub fn dropped(&self) -> u64 {
+        self.work.life.dropped
     }
 
     /// The force objects, in the order they were added.
@@ -603,7 +790,7 @@ impl<T: Real> World<T> {
     fn dynamics(&mut self) -> Dynamics<'_, T> {
         dynamics(
             &mut self.state.particles,
-            &self.model,
+            &mut self.model,
             &mut self.work.scratch,
             &mut self.work.evaluations,
         )
@@ -628,9 +815,11 @@ impl<T: Real> World<T> {
     /// particle count: made when one of them changed, kept otherwise.
     pub fn plan(&mut self, kind: IntegratorKind) -> Plan {
         let large = self.state.particles.len() >= crate::parallel::PARALLEL_MIN;
+        let living = self.living();
         if let Some(p) = self.work.plan
             && p.integrator == kind
             && p.large == large
+            && p.living == living
         {
             return p;
         }
@@ -654,8 +843,10 @@ impl<T: Real> World<T> {
         let mut len = 0;
         for stage in Stage::ALL {
             let planned = match stage {
-                // nothing emits, meets neighbours, constrains or retires yet
-                Stage::Emit | Stage::Neighbours | Stage::Constraints | Stage::Retire => false,
+                // nothing meets neighbours or constrains yet
+                Stage::Neighbours | Stage::Constraints => false,
+                Stage::Retire => living,
+                Stage::Emit => m.emitters.iter().any(|e| !e.emits_on_death()),
                 Stage::Forces => matches!(route, Route::Fused | Route::Split),
                 Stage::Integrate | Stage::Check => true,
                 Stage::Collide => !m.colliders.is_empty(),
@@ -671,9 +862,22 @@ impl<T: Real> World<T> {
             stages,
             len,
             large,
+            living,
         };
         self.work.plan = Some(plan);
         plan
+    }
+
+    /// Whether the population may change in a step: emitters, kill rules,
+    /// colliders that kill, or particles that age.
+    fn living(&self) -> bool {
+        let m = &self.model;
+        let p = &self.state.particles;
+        !m.emitters.is_empty()
+            || !m.kills.is_empty()
+            || p.attribute(AGE).is_some()
+            || p.attribute(LIFETIME).is_some()
+            || p.attribute(HITS).is_some()
     }
 
     /// Advances the world by `steps` steps of `dt` (s) with `kind`, each
@@ -700,7 +904,7 @@ impl<T: Real> World<T> {
         let plan = self.plan(kind);
         let check = self.model.interrupt;
         let n = self.state.particles.len();
-        if plan.route == Route::Fused {
+        if plan.route == Route::Fused && !plan.living {
             // one pass over memory per call, as without a check: a long
             // call is watched from this thread instead of cut into blocks
             return match check {
@@ -839,6 +1043,12 @@ impl<T: Real> World<T> {
 
     /// One step of `dt`: the plan's stages in order.
     fn run_stages(&mut self, plan: &Plan, dt: T) -> Result<(), MotesError> {
+        if plan.route == Route::Fused {
+            // the population may change: one fused step, then the stages
+            // after Check on the whole system
+            self.step_fused(plan, dt, 1, None)?;
+            return self.live(plan, dt);
+        }
         let keep_prev = self
             .model
             .colliders
@@ -857,7 +1067,7 @@ impl<T: Real> World<T> {
                     let t0 = self.state.particles.time();
                     let mut sys = dynamics(
                         &mut self.state.particles,
-                        &self.model,
+                        &mut self.model,
                         &mut self.work.scratch,
                         &mut self.work.evaluations,
                     );
@@ -876,7 +1086,7 @@ impl<T: Real> World<T> {
                     Route::Solver => {
                         let mut sys = dynamics(
                             &mut self.state.particles,
-                            &self.model,
+                            &mut self.model,
                             &mut self.work.scratch,
                             &mut self.work.evaluations,
                         );
@@ -898,8 +1108,45 @@ impl<T: Real> World<T> {
                     }
                 }
                 Stage::Check => check(&self.state.particles)?,
-                Stage::Emit | Stage::Neighbours | Stage::Constraints | Stage::Retire => {}
+                Stage::Neighbours | Stage::Constraints | Stage::Retire | Stage::Emit => {}
             }
+        }
+        if plan.living {
+            self.live(plan, dt)?;
+        }
+        Ok(())
+    }
+
+    /// The Retire and Emit stages after a step of `dt` (s), when planned;
+    /// the forces are rebound when the population changed.
+    fn live(&mut self, plan: &Plan, dt: T) -> Result<(), MotesError> {
+        let epoch = self.state.particles.epoch();
+        let m = &self.model;
+        let life = Life {
+            emitters: &m.emitters,
+            kills: &m.kills,
+            seed: m.seed,
+            max_particles: m.max_particles,
+        };
+        let p = &mut self.state.particles;
+        if self.state.emitters.len() != m.emitters.len() {
+            let t = p.time().to_f64_lossy();
+            self.state.emitters = m.emitters.iter().map(|e| e.progress_at(t)).collect();
+        }
+        for &stage in plan.stages() {
+            match stage {
+                Stage::Retire => {
+                    crate::life::retire(p, dt, &life, &mut self.work.life)?;
+                }
+                Stage::Emit => {
+                    crate::life::emit(p, &life, &mut self.state.emitters, &mut self.work.life)?;
+                }
+                _ => {}
+            }
+        }
+        if self.state.particles.epoch() != epoch {
+            self.work.stepper.invalidate();
+            self.sync()?;
         }
         Ok(())
     }
@@ -914,12 +1161,43 @@ impl<T: Real> World<T> {
             .map_err(MotesError::Ode)?;
         let after = plan.after_integrate();
         let mut poll = crate::interrupt::Poller::new(self.model.interrupt);
-        let mut sys = dynamics(
-            &mut self.state.particles,
-            &self.model,
-            &mut self.work.scratch,
-            &mut self.work.evaluations,
-        );
+        let t = self.state.particles.time().to_f64_lossy();
+        if self.state.emitters.len() != self.model.emitters.len() {
+            self.state.emitters = self
+                .model
+                .emitters
+                .iter()
+                .map(|e| e.progress_at(t))
+                .collect();
+        }
+        let Model {
+            forces,
+            colliders,
+            emitters,
+            kills,
+            seed,
+            max_particles,
+            ..
+        } = &mut self.model;
+        let living = plan.living.then(|| Living {
+            life: Life {
+                emitters,
+                kills,
+                seed: *seed,
+                max_particles: *max_particles,
+            },
+            progress: &mut self.state.emitters,
+            scratch: &mut self.work.life,
+            bound_epoch: &mut self.work.bound_epoch,
+        });
+        let mut sys = Dynamics {
+            p: &mut self.state.particles,
+            forces,
+            scratch: &mut self.work.scratch,
+            colliders,
+            evaluations: &mut self.work.evaluations,
+            living,
+        };
         // colliders that ask for start-of-step positions are not planned
         // with rk45's internal steps (their positions are not kept)
         let result = rk45.advance_with(&mut sys, t_end, |sys, h| {
@@ -990,7 +1268,8 @@ fn symplectic_euler_parallel<T: Real>(p: &mut ParticleSystem<T>, dt: T) {
     let rows = c.rows();
     crate::parallel::run(n, |split| {
         let ch = crate::parallel::CHUNK;
-        let op = |_, x: &mut [T], v: &mut [T], w: &[T], f: &[T]| update(x, v, w, f);
+        let op =
+            |_, x: &mut [T], v: &mut [T], _: Option<&mut [T]>, w: &[T], f: &[T]| update(x, v, w, f);
         crate::parallel::particle_chunks(split, ch, rows, op, ((), |_, _| ()))
     });
     p.set_time(t0 + dt);

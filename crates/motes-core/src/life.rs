@@ -1,0 +1,393 @@
+//! How the population changes during a step: the Retire stage (ages, kill
+//! rules, particles colliders killed, emission on death) and the Emit stage
+//! (rate and burst births), and the kill rules, declared once here.
+//!
+//! Both stages run on the whole system between steps of the kernels (after
+//! Check: Retire, then Emit), so the kernels themselves never see the count
+//! change within a step. Removal compacts every column in place, keeping
+//! the survivors' order; births append. The scratch they use lives in the
+//! world's workspace and only grows, so a steady population allocates
+//! nothing per step.
+
+use motes_ode::Real;
+
+use crate::emit::emitter::{Birth, Emitter, Progress};
+use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec, Value};
+use crate::math::check_dim;
+use crate::particles::{AGE, EMITTER, HITS, LIFETIME};
+use crate::{MotesError, ParticleId, ParticleSystem};
+
+/// A kill-rule kind: its declaration and its constructor.
+pub struct KillKind {
+    /// The declaration.
+    pub spec: &'static Spec,
+    /// Makes an instance for a system of a dimension.
+    pub make: fn(&Params, usize) -> Result<KillRule, MotesError>,
+}
+
+/// Every kill-rule kind (one, with its regions).
+pub static KILLS: &[KillKind] = &[KillKind {
+    spec: &KillRule::SPEC,
+    make: KillRule::from_params,
+}];
+
+/// Where a kill rule kills.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Region {
+    /// Inside the box from `lo` to `hi` (m).
+    InsideBox([f64; 3], [f64; 3]),
+    /// Outside it.
+    OutsideBox([f64; 3], [f64; 3]),
+    /// Inside the sphere of centre and radius (m).
+    InsideSphere([f64; 3], f64),
+    /// Outside it.
+    OutsideSphere([f64; 3], f64),
+    /// Behind the plane through a point with a unit normal: `(x − p)·n < 0`.
+    BelowPlane([f64; 3], [f64; 3]),
+    /// Slower than a speed (m/s).
+    SlowerThan(f64),
+}
+
+/// A rule that kills the particles it names at the end of every step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KillRule {
+    dim: usize,
+    region: Region,
+}
+
+const REGIONS: [&str; 6] = [
+    "inside_box",
+    "outside_box",
+    "inside_sphere",
+    "outside_sphere",
+    "below_plane",
+    "slower_than",
+];
+
+impl KillRule {
+    /// The rule.
+    pub fn new(dim: usize, region: Region) -> Self {
+        Self { dim, region }
+    }
+    /// Its dimension (2 or 3).
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+    /// Where it kills.
+    pub fn region(&self) -> &Region {
+        &self.region
+    }
+
+    /// Whether a particle at `x` (m) moving at `v` (m/s) dies.
+    pub fn kills(&self, x: &[f64], v: &[f64]) -> bool {
+        let d = self.dim;
+        let inside_box =
+            |lo: &[f64; 3], hi: &[f64; 3]| (0..d).all(|c| x[c] >= lo[c] && x[c] <= hi[c]);
+        let dist2 = |c0: &[f64; 3]| (0..d).map(|c| (x[c] - c0[c]) * (x[c] - c0[c])).sum::<f64>();
+        match &self.region {
+            Region::InsideBox(lo, hi) => inside_box(lo, hi),
+            Region::OutsideBox(lo, hi) => !inside_box(lo, hi),
+            Region::InsideSphere(c, r) => dist2(c) < r * r,
+            Region::OutsideSphere(c, r) => dist2(c) > r * r,
+            Region::BelowPlane(p, n) => (0..d).map(|c| (x[c] - p[c]) * n[c]).sum::<f64>() < 0.0,
+            Region::SlowerThan(s) => v[..d].iter().map(|c| c * c).sum::<f64>() < s * s,
+        }
+    }
+}
+
+impl Declared for KillRule {
+    const SPEC: Spec = Spec {
+        name: "Kill",
+        scene_type: "kill",
+        category: Category::Kill,
+        in_scenes: true,
+        doc: "A kill rule: at the end of every step, the particles inside or outside a box (min, max) or a sphere (center, radius), behind a plane (point, normal), or slower than speed die.",
+        params: &[
+            Param::new(
+                "region",
+                ParamKind::Choice(&REGIONS),
+                "",
+                "which particles die",
+            ),
+            Param::new("min", ParamKind::Vector, "m", "the box's lowest corner")
+                .default(ParamDefault::Derived("required for a box")),
+            Param::new("max", ParamKind::Vector, "m", "the box's highest corner")
+                .default(ParamDefault::Derived("required for a box")),
+            Param::new("center", ParamKind::Vector, "m", "the sphere's centre")
+                .default(ParamDefault::Derived("required for a sphere")),
+            Param::new("radius", ParamKind::Number, "m", "the sphere's radius")
+                .default(ParamDefault::Derived("required for a sphere"))
+                .min(0.0),
+            Param::new("point", ParamKind::Vector, "m", "a point on the plane")
+                .default(ParamDefault::Derived("required for a plane")),
+            Param::new(
+                "normal",
+                ParamKind::Vector,
+                "",
+                "the plane's normal, pointing to where particles live",
+            )
+            .default(ParamDefault::Derived("required for a plane")),
+            Param::new(
+                "speed",
+                ParamKind::Number,
+                "m/s",
+                "particles slower than this die",
+            )
+            .default(ParamDefault::Derived("required for slower_than"))
+            .min(0.0),
+        ],
+    };
+
+    fn from_params(p: &Params, dim: usize) -> Result<Self, MotesError> {
+        let region = p.choice("region").to_owned();
+        let need = |name: &str| -> Result<[f64; 3], MotesError> {
+            let v = p.numbers::<f64>(name).ok_or_else(|| {
+                MotesError::parameter(
+                    format!("Kill {name}"),
+                    format!("is required for region '{region}'"),
+                    "nothing",
+                )
+            })?;
+            check_dim(&format!("Kill {name}"), v.len(), dim)?;
+            let mut out = [0.0; 3];
+            out[..dim].copy_from_slice(&v);
+            Ok(out)
+        };
+        let number = |name: &str| -> Result<f64, MotesError> {
+            match p.get(name) {
+                Value::Number(x) => Ok(*x),
+                _ => Err(MotesError::parameter(
+                    format!("Kill {name}"),
+                    format!("is required for region '{region}'"),
+                    "nothing",
+                )),
+            }
+        };
+        let corners = || -> Result<([f64; 3], [f64; 3]), MotesError> {
+            let (lo, hi) = (need("min")?, need("max")?);
+            if let Some(c) = (0..dim).find(|&c| lo[c] > hi[c]) {
+                return Err(MotesError::parameter(
+                    format!("Kill max[{c}]"),
+                    format!("must not be below min[{c}] ({})", lo[c]),
+                    hi[c],
+                ));
+            }
+            Ok((lo, hi))
+        };
+        let region = match region.as_str() {
+            "inside_box" => {
+                let (lo, hi) = corners()?;
+                Region::InsideBox(lo, hi)
+            }
+            "outside_box" => {
+                let (lo, hi) = corners()?;
+                Region::OutsideBox(lo, hi)
+            }
+            "inside_sphere" => Region::InsideSphere(need("center")?, number("radius")?),
+            "outside_sphere" => Region::OutsideSphere(need("center")?, number("radius")?),
+            "below_plane" => {
+                let (pt, n) = (need("point")?, need("normal")?);
+                let len = n.iter().map(|c| c * c).sum::<f64>().sqrt();
+                if !(len > 0.0) {
+                    return Err(MotesError::parameter(
+                        "Kill normal",
+                        "must have non-zero length",
+                        "0",
+                    ));
+                }
+                Region::BelowPlane(pt, n.map(|c| c / len))
+            }
+            _ => Region::SlowerThan(number("speed")?),
+        };
+        Ok(Self { dim, region })
+    }
+}
+
+/// The scratch of the Retire and Emit stages (grown, never shrunk).
+#[derive(Debug, Default)]
+pub(crate) struct LifeScratch {
+    /// Indices of the particles that die this step, ascending.
+    dead: Vec<usize>,
+    /// The dead that emitters answer: positions, velocities (`dim` each),
+    /// ids and emitter tags.
+    dead_x: Vec<f64>,
+    dead_v: Vec<f64>,
+    dead_id: Vec<ParticleId>,
+    dead_tag: Vec<f64>,
+    /// Birth times of one emitter in one step.
+    times: Vec<f64>,
+    births: Vec<Birth>,
+    /// Births refused by the particle limit, since the world was made.
+    pub dropped: u64,
+}
+
+/// What the two stages read from the model.
+pub(crate) struct Life<'a> {
+    pub emitters: &'a [Emitter],
+    pub kills: &'a [KillRule],
+    pub seed: u64,
+    pub max_particles: usize,
+}
+
+/// The Retire stage after a step of `dt` (s): ages advance by `dt`; the
+/// particles whose age reached their lifetime, that a collider killed
+/// (hits = `inf`) or that a kill rule names are removed; emitters that
+/// answer their deaths emit. Returns whether the population changed.
+pub(crate) fn retire<T: Real>(
+    p: &mut ParticleSystem<T>,
+    dt: T,
+    life: &Life<'_>,
+    s: &mut LifeScratch,
+) -> Result<bool, MotesError> {
+    if let Some(age) = p.attribute_mut(AGE) {
+        for a in age {
+            *a += dt;
+        }
+    }
+    // who dies
+    s.dead.clear();
+    let d = p.dim();
+    {
+        let age = p.attribute(AGE);
+        let lifetime = p.attribute(LIFETIME);
+        let hits = p.attribute(HITS);
+        let (x, v) = (p.positions(), p.velocities());
+        let inf = T::infinity();
+        let mut xi = [0.0; 3];
+        let mut vi = [0.0; 3];
+        for i in 0..p.len() {
+            let mut dies = match (age, lifetime) {
+                (Some(a), Some(l)) => a[i] >= l[i],
+                _ => false,
+            };
+            if let Some(h) = hits {
+                dies |= h[i] == inf;
+            }
+            if !dies && !life.kills.is_empty() {
+                for c in 0..d {
+                    xi[c] = x[i * d + c].to_f64_lossy();
+                    vi[c] = v[i * d + c].to_f64_lossy();
+                }
+                dies = life.kills.iter().any(|k| k.kills(&xi[..d], &vi[..d]));
+            }
+            if dies {
+                s.dead.push(i);
+            }
+        }
+    }
+    if s.dead.is_empty() {
+        return Ok(false);
+    }
+    // the dead that emitters answer, before they go
+    let on_death = life.emitters.iter().any(Emitter::emits_on_death);
+    s.dead_x.clear();
+    s.dead_v.clear();
+    s.dead_id.clear();
+    s.dead_tag.clear();
+    if on_death {
+        let tags = p.attribute(EMITTER);
+        for &i in &s.dead {
+            let (id, tag) = (p.ids()[i], tags.map_or(0.0, |t| t[i].to_f64_lossy()));
+            if life.emitters.iter().any(|e| e.answers(id, tag)) {
+                s.dead_x.extend(
+                    p.positions()[i * d..(i + 1) * d]
+                        .iter()
+                        .map(|c| c.to_f64_lossy()),
+                );
+                s.dead_v.extend(
+                    p.velocities()[i * d..(i + 1) * d]
+                        .iter()
+                        .map(|c| c.to_f64_lossy()),
+                );
+                s.dead_id.push(id);
+                s.dead_tag.push(tag);
+            }
+        }
+    }
+    p.remove_sorted(&s.dead);
+    // emission on death, at the end of the step
+    if !s.dead_id.is_empty() {
+        let t1 = p.time().to_f64_lossy();
+        for (index, e) in life.emitters.iter().enumerate() {
+            if !e.emits_on_death() {
+                continue;
+            }
+            s.births.clear();
+            let first = p.next_id().0;
+            for (r, (&id, &tag)) in s.dead_id.iter().zip(&s.dead_tag).enumerate() {
+                if !e.answers(id, tag) {
+                    continue;
+                }
+                let (x, v) = (&s.dead_x[r * d..(r + 1) * d], &s.dead_v[r * d..(r + 1) * d]);
+                for _ in 0..e.per_death() {
+                    let id = ParticleId(first + s.births.len() as u64);
+                    s.births
+                        .push(e.draw(life.seed, index, id, t1, t1, Some((x, v))));
+                }
+            }
+            add(p, e, index, life.max_particles, s)?;
+        }
+    }
+    Ok(true)
+}
+
+/// The Emit stage at the end of a step: each emitter's rate and burst
+/// births due by now that it has not made (`progress`, one per emitter).
+/// Returns whether particles were born.
+pub(crate) fn emit<T: Real>(
+    p: &mut ParticleSystem<T>,
+    life: &Life<'_>,
+    progress: &mut [Progress],
+    s: &mut LifeScratch,
+) -> Result<bool, MotesError> {
+    let t1 = p.time().to_f64_lossy();
+    let before = p.next_id();
+    for (index, (e, progress)) in life.emitters.iter().zip(progress.iter_mut()).enumerate() {
+        if e.emits_on_death() {
+            continue;
+        }
+        s.times.clear();
+        e.schedule(progress, t1, &mut s.times);
+        if s.times.is_empty() {
+            continue;
+        }
+        s.births.clear();
+        let first = p.next_id().0;
+        for (j, &tb) in s.times.iter().enumerate() {
+            let id = ParticleId(first + j as u64);
+            s.births.push(e.draw(life.seed, index, id, tb, t1, None));
+        }
+        add(p, e, index, life.max_particles, s)?;
+    }
+    Ok(p.next_id() != before)
+}
+
+/// Adds the births in `s.births` of emitter `index`, as many as the
+/// particle limit leaves room for; counts the others as dropped.
+fn add<T: Real>(
+    p: &mut ParticleSystem<T>,
+    e: &Emitter,
+    index: usize,
+    max: usize,
+    s: &mut LifeScratch,
+) -> Result<(), MotesError> {
+    let room = max.saturating_sub(p.len());
+    let added = e.add(p, index, &s.births, room)?;
+    s.dropped += (s.births.len() - added) as u64;
+    Ok(())
+}
+
+/// The default particle limit: as many particles of 128 bytes as fit in
+/// half the machine's memory (`/proc/meminfo`), or 2^27 where that is not
+/// known.
+pub fn default_max_particles() -> usize {
+    let total = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
+        m.lines()
+            .find(|l| l.starts_with("MemTotal:"))
+            .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+    });
+    match total {
+        Some(kib) => ((kib.saturating_mul(1024) / 2) / 128).max(1024) as usize,
+        None => 1 << 27,
+    }
+}
