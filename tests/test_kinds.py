@@ -21,10 +21,18 @@ SPECS = {s["name"]: s for s in motes._motes.KINDS}
 
 def sample(spec):
     """Valid values for the required parameters of a 3-D kind."""
-    values = {"vector": [0.5, 0.0, 0.0], "pairs": [[0, 1]], "index": 1, "number": 1.0}
+    values = {
+        "vector": [0.5, 0.0, 0.0],
+        "pairs": [[0, 1]],
+        "index": 1,
+        "number": 1.0,
+        "choice": None,
+    }
     out = {p["name"]: values[p["kind"]] for p in spec["params"] if p["required"]}
     if spec["name"] == "Plane":
         out["normal"] = [0.0, 1.0, 0.0]
+    if spec["name"] == "Kill":
+        out.update(region="slower_than", speed=0.1)
     return out
 
 
@@ -69,8 +77,12 @@ def test_each_kind_is_made_read_back_and_added(name):
     ps.add_particles(np.array([[0.0, 1.0, 0.0], [1.0, 1.0, 0.0]]))
     if spec["category"] == "force":
         ps.add_force(k)
-    else:
+    elif spec["category"] == "collider":
         ps.add_collider(k)
+    elif spec["category"] == "emitter":
+        ps.add_emitter(k)
+    else:
+        ps.add_kill_rule(k)
     ps.step(1e-3, "rk4", steps=2)
     assert np.isfinite(ps.positions).all()
 

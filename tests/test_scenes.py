@@ -51,7 +51,7 @@ CORPUS = {
     "misspelt_stiffness.toml": (11, "unknown key `stifness`; did you mean `stiffness`?"),
     "nan_drag.toml": (10, "forces[0].k: expected a finite number"),
     "negative_mass.toml": (7, "particles[0].mass: must be > 0"),
-    "no_particles.toml": (1, "missing required key `particles`"),
+    "no_particles.toml": (1, "a scene needs particle sets or emitters"),
     "nul_byte.toml": (2, "NUL byte"),
     "only_comments.toml": (1, "the scene is empty"),
     "pair_out_of_range.toml": (11, "springs[0].pairs[1][1]: index -11 is out of range"),

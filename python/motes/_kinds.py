@@ -31,6 +31,7 @@ _PY_TYPES = {
     "pairs": "_ArrayLike",
     "index": "int",
     "choice": "str",
+    "name": "str",
 }
 
 
@@ -131,8 +132,8 @@ __all__ = list(CLASSES)
 
 
 def by_scene_type(category: str) -> dict[str, dict[str, Any]]:
-    """The declarations that scene files list, in ``category`` ("force" or
-    "collider"), by their scene ``type``."""
+    """The declarations that scene files list, in ``category`` ("force",
+    "collider", "emitter" or "kill"), by their scene ``type``."""
     return {s["scene_type"]: s for s in KINDS if s["category"] == category and s["in_scenes"]}
 
 

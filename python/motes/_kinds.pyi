@@ -14,7 +14,7 @@ from motes._motes import Kind
 _ArrayLike = npt.ArrayLike
 _Vector = Sequence[float] | npt.NDArray[np.float64]
 
-__all__ = ['Gravity', 'Drag', 'Springs', 'Attractor', 'Vortex', 'NBodyGravity', 'MouseSpring', 'Wind', 'Plane']
+__all__ = ['Gravity', 'Drag', 'Springs', 'Attractor', 'Vortex', 'NBodyGravity', 'MouseSpring', 'Wind', 'Buoyancy', 'Plane', 'Emitter', 'Kill']
 
 KINDS: list[dict[str, Any]]
 CLASSES: dict[str, type[Kind]]
@@ -177,8 +177,29 @@ class Wind(Kind):
     def period(self) -> float: ...
 
 
+class Buoyancy(Kind):
+    """Buoyancy: f = strength (a − ambient) ê along direction ê, a the particle's attribute (temperature); particles without it feel nothing.
+
+    Args:
+        strength: force per unit of the attribute above ambient (N).
+        ambient: the attribute's ambient value.
+        attribute: the scalar attribute it reads.
+        direction: the direction of the force; default: +y.
+    """
+
+    def __new__(cls, strength: float = 1.0, ambient: float = 0.0, attribute: str = 'temperature', direction: _Vector | None = None) -> Self: ...
+    @property
+    def strength(self) -> float: ...
+    @property
+    def ambient(self) -> float: ...
+    @property
+    def attribute(self) -> str: ...
+    @property
+    def direction(self) -> Any | None: ...
+
+
 class Plane(Kind):
-    """A collision plane through a point with a normal; outside is where the normal points. Witkin's response with resting contact and Coulomb friction.
+    """A collision plane through a point with a normal; outside is where the normal points. Witkin's response with resting contact and Coulomb friction; or particles stick to it, or die on it, or die on their kill_on_hit-th bounce.
 
     Args:
         point: a point on the plane (m).
@@ -186,9 +207,11 @@ class Plane(Kind):
         restitution: coefficient of restitution k_r; >= 0 and <= 1.
         friction: Coulomb friction coefficient μ; >= 0.
         epsilon: contact distance (m); >= 0.
+        response: what a particle in contact does: bounce, stick (stop on the surface) or kill (die at the end of the step); one of 'bounce', 'stick', 'kill'.
+        kill_on_hit: the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never; >= 0 and <= 1e+09.
     """
 
-    def __new__(cls, point: _Vector, normal: _Vector, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09) -> Self: ...
+    def __new__(cls, point: _Vector, normal: _Vector, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0) -> Self: ...
     @property
     def point(self) -> Any: ...
     @property
@@ -199,4 +222,134 @@ class Plane(Kind):
     def friction(self) -> float: ...
     @property
     def epsilon(self) -> float: ...
+    @property
+    def response(self) -> str: ...
+    @property
+    def kill_on_hit(self) -> float: ...
     def distance(self, points: _ArrayLike) -> npt.NDArray[np.float64]: ...
+
+
+class Emitter(Kind):
+    """A source of particles: a rate (the j-th born at start + j/rate, never drifting) and bursts, from a point, sphere, box, disc or segment that may move, launched in a cone at a speed; with a mass, radius, lifetime, colour and attributes. With per_death > 0 it emits where the particles it answers die, inheriting their velocity.
+
+    Args:
+        rate: particles born per second (1/s); >= 0.
+        start: when emission starts (s).
+        stop: when emission stops (s); default: never.
+        burst_times: times of bursts after start, ascending, within one period (s); >= 0; default: no bursts.
+        burst_counts: particles of each burst (one for all, or one per time); >= 0.
+        burst_period: bursts repeat with this period (0: once) (s); >= 0.
+        source: where particles are born: at position, in (or on) a sphere or disc of radius size, in a box of half_extents, on the segment from position to end; one of 'point', 'sphere', 'box', 'disc', 'segment'.
+        position: the point, the centre of the sphere, box or disc, or the segment's start (for emission on death: the offset from the dead particle) (m); default: the origin.
+        end: the segment's end (m); default: required for a segment.
+        size: radius of the sphere or disc (m); >= 0.
+        half_extents: half the box's sides (m); default: required for a box.
+        surface: a sphere's volume or surface; one of 'volume', 'surface'.
+        normal: the disc's normal; default: +y.
+        direction: the launch direction; default: +y.
+        cone: half-angle of the cone of launch directions (π: every direction) (rad); >= 0 and <= 3.14159.
+        speed: mean launch speed (m/s); >= 0.
+        speed_spread: spread of the launch speed (m/s); >= 0.
+        speed_distribution: of the speed: constant, uniform (mean ± spread) or normal (standard deviation spread); one of 'constant', 'uniform', 'normal'.
+        launch: launch about direction, or about the source's surface normal; one of 'direction', 'normal'.
+        inherit: fraction of the emitter's velocity (or the dead particle's) added to the launch.
+        velocity: the emitter's own velocity: the source moves with it from start (m/s); default: at rest.
+        mass: mass of each particle (kg); >= 0.
+        particle_radius: radius of each particle (m); >= 0; default: none.
+        lifetime: mean lifetime (s); >= 0; default: immortal.
+        lifetime_spread: spread of the lifetime (s); >= 0.
+        lifetime_distribution: of the lifetime: constant, uniform (mean ± spread) or normal (standard deviation spread, at most the mean); one of 'constant', 'uniform', 'normal'.
+        color: RGB colour of each particle, in [0, 1]; >= 0 and <= 1; default: none.
+        per_death: particles born where each particle it answers dies (0: emits by rate and bursts); >= 0.
+    """
+
+    def __new__(cls, rate: float = 0.0, start: float = 0.0, stop: float | None = None, burst_times: float | _ArrayLike | None = None, burst_counts: float | _ArrayLike = 1.0, burst_period: float = 0.0, source: str = 'point', position: _Vector | None = None, end: _Vector | None = None, size: float = 0.0, half_extents: _Vector | None = None, surface: str = 'volume', normal: _Vector | None = None, direction: _Vector | None = None, cone: float = 0.0, speed: float = 0.0, speed_spread: float = 0.0, speed_distribution: str = 'uniform', launch: str = 'direction', inherit: float = 0.0, velocity: _Vector | None = None, mass: float = 1.0, particle_radius: float | None = None, lifetime: float | None = None, lifetime_spread: float = 0.0, lifetime_distribution: str = 'constant', color: float | _ArrayLike | None = None, per_death: float = 0.0) -> Self: ...
+    @property
+    def rate(self) -> float: ...
+    @property
+    def start(self) -> float: ...
+    @property
+    def stop(self) -> float | None: ...
+    @property
+    def burst_times(self) -> Any | None: ...
+    @property
+    def burst_counts(self) -> Any: ...
+    @property
+    def burst_period(self) -> float: ...
+    @property
+    def source(self) -> str: ...
+    @property
+    def position(self) -> Any | None: ...
+    @property
+    def end(self) -> Any | None: ...
+    @property
+    def size(self) -> float: ...
+    @property
+    def half_extents(self) -> Any | None: ...
+    @property
+    def surface(self) -> str: ...
+    @property
+    def normal(self) -> Any | None: ...
+    @property
+    def direction(self) -> Any | None: ...
+    @property
+    def cone(self) -> float: ...
+    @property
+    def speed(self) -> float: ...
+    @property
+    def speed_spread(self) -> float: ...
+    @property
+    def speed_distribution(self) -> str: ...
+    @property
+    def launch(self) -> str: ...
+    @property
+    def inherit(self) -> float: ...
+    @property
+    def velocity(self) -> Any | None: ...
+    @property
+    def mass(self) -> float: ...
+    @property
+    def particle_radius(self) -> float | None: ...
+    @property
+    def lifetime(self) -> float | None: ...
+    @property
+    def lifetime_spread(self) -> float: ...
+    @property
+    def lifetime_distribution(self) -> str: ...
+    @property
+    def color(self) -> Any | None: ...
+    @property
+    def per_death(self) -> float: ...
+
+
+class Kill(Kind):
+    """A kill rule: at the end of every step, the particles inside or outside a box (min, max) or a sphere (center, radius), behind a plane (point, normal), or slower than speed die.
+
+    Args:
+        region: which particles die; one of 'inside_box', 'outside_box', 'inside_sphere', 'outside_sphere', 'below_plane', 'slower_than'.
+        min: the box's lowest corner (m); default: required for a box.
+        max: the box's highest corner (m); default: required for a box.
+        center: the sphere's centre (m); default: required for a sphere.
+        radius: the sphere's radius (m); >= 0; default: required for a sphere.
+        point: a point on the plane (m); default: required for a plane.
+        normal: the plane's normal, pointing to where particles live; default: required for a plane.
+        speed: particles slower than this die (m/s); >= 0; default: required for slower_than.
+    """
+
+    def __new__(cls, region: str, min: _Vector | None = None, max: _Vector | None = None, center: _Vector | None = None, radius: float | None = None, point: _Vector | None = None, normal: _Vector | None = None, speed: float | None = None) -> Self: ...
+    @property
+    def region(self) -> str: ...
+    @property
+    def min(self) -> Any | None: ...
+    @property
+    def max(self) -> Any | None: ...
+    @property
+    def center(self) -> Any | None: ...
+    @property
+    def radius(self) -> float | None: ...
+    @property
+    def point(self) -> Any | None: ...
+    @property
+    def normal(self) -> Any | None: ...
+    @property
+    def speed(self) -> float | None: ...

@@ -20,6 +20,7 @@ __all__ = [
     "ParticleSystem",
     "State",
     "Stats",
+    "Attributes",
     "MotesError",
     "InputError",
     "InputTypeError",
@@ -157,19 +158,69 @@ class ParticleSystem:
         """Removes particles; the others keep their order and ids, and springs
         to removed particles are dropped. Returns, for each particle before
         the call, its index after it (-1: removed)."""
-    def add_attribute(self, name: str, default: float = 0.0) -> None:
-        """Adds a named per-particle column (new particles get ``default``);
-        ``"radius"`` (m) keeps particles that far from collider surfaces."""
+    def add_attribute(self, name: str, default: float | Sequence[float] | None = None) -> None:
+        """Adds a named per-particle column (new particles get ``default``,
+        0 when None): a scalar default makes one value a particle, a
+        sequence ``len(default)`` values (``color``: 3). Names match
+        ``[a-z][a-z0-9_]{0,63}``; the built-in ``age``, ``lifetime``,
+        ``radius``, ``color`` (width 3), ``hits`` and ``emitter`` keep their
+        widths. ``"radius"`` (m) keeps particles that far from collider
+        surfaces."""
     @property
     def attribute_names(self) -> list[str]:
         """The attributes' names, in the order they were added."""
     def attribute(self, name: str) -> npt.NDArray[np.float64]:
-        """The values of attribute ``name``, a new (n,) array."""
+        """The values of attribute ``name``, a new (n,) array ((n, width) for a wider one)."""
     def set_attribute(self, name: str, values: float | _ArrayLike) -> None:
-        """Replaces the values of attribute ``name`` (a scalar or (n,))."""
+        """Replaces the values of attribute ``name`` (a scalar, one row of
+        ``width`` values, or (n,) / (n, width))."""
+    @property
+    def attributes(self) -> Attributes:
+        """The attributes as a mapping, name -> a new array; assigning an item writes it."""
+    @property
+    def ages(self) -> npt.NDArray[np.float64]:
+        """(n,) each particle's age (s); zeros when nothing ages."""
+    @property
+    def lifetimes(self) -> npt.NDArray[np.float64]:
+        """(n,) each particle's lifetime (s; inf: immortal)."""
+    def add_emitter(
+        self,
+        emitter: Kind,
+        *,
+        attributes: dict[str, float | Sequence[float]] | None = None,
+        on_death_of: int | _ArrayLike | None = None,
+    ) -> int:
+        """Adds an ``Emitter``; returns its index.
+
+        Args:
+            emitter: a ``motes.Emitter``.
+            attributes: initial values of other attributes of its particles
+                (name -> value or values); the attributes are made (zero
+                for the other particles) when missing. Built-in names are refused.
+            on_death_of: for an emitter with ``per_death > 0``: the index of
+                the emitter whose particles' deaths it answers, or the ids
+                of particles alive now (a set); default every death.
+        """
+    @property
+    def n_emitters(self) -> int:
+        """Number of emitters."""
+    def add_kill_rule(self, rule: Kind) -> int:
+        """Adds a ``Kill`` rule; returns its index."""
+    @property
+    def n_kill_rules(self) -> int:
+        """Number of kill rules."""
+    seed: int
+    """The seed of the emitters' random draws (each keyed by seed, emitter
+    index, particle id and draw number: the same bits for any thread count)."""
+    max_particles: int
+    """Emitters stop at this many particles (a RuntimeWarning says how many
+    births were refused); by default from the machine's memory."""
+    @property
+    def dropped(self) -> int:
+        """Births refused at max_particles so far."""
     def state(self) -> State:
         """A complete checkpoint: positions, velocities, masses, pins, ids,
-        time and rk45's next step size."""
+        attributes, time, rk45's next step size and the emitters' progress."""
     def set_state(self, state: State) -> None:
         """Restores a checkpoint (from ``state()`` or ``State.from_arrays``);
         the forces find their particles again by id."""
@@ -291,6 +342,8 @@ class State:
         time: float = 0.0,
         rk45_step: float | None = None,
         dtype: str = "float64",
+        attributes: dict[str, _ArrayLike] | None = None,
+        carry: _ArrayLike | None = None,
     ) -> State:
         """A checkpoint from its arrays (e.g. read back from a bake).
 
@@ -302,6 +355,11 @@ class State:
             next_id: the id the next particle added gets; default last + 1.
             time: s. rk45_step: s, or None.
             dtype: ``"float64"`` or ``"float32"``, as the system's.
+            attributes: name -> (n,) or (n, width) array; replaces the
+                attributes (default: none).
+            carry: the emitters' progress, ``State.carry`` (two whole
+                numbers per emitter); None: every birth due before
+                ``time`` counts as made.
         """
     @property
     def n(self) -> int: ...
@@ -322,6 +380,27 @@ class State:
     def time(self) -> float: ...
     @property
     def rk45_step(self) -> float | None: ...
+    @property
+    def attributes(self) -> dict[str, npt.NDArray[np.float64]]:
+        """Name -> a new (n,) or (n, width) array."""
+    @property
+    def carry(self) -> npt.NDArray[np.float64] | None:
+        """The emitters' progress: two whole numbers per emitter (rate
+        births made, bursts made), or None without emitters."""
+
+@final
+class Attributes:
+    """``ParticleSystem.attributes``: name -> a new array; setting an item writes it."""
+
+    def __getitem__(self, name: str) -> npt.NDArray[np.float64]: ...
+    def __setitem__(self, name: str, values: float | _ArrayLike) -> None: ...
+    def __contains__(self, name: object) -> bool: ...
+    def __len__(self) -> int: ...
+    def __iter__(self) -> Any: ...
+    def keys(self) -> list[str]: ...
+    def items(self) -> list[tuple[str, npt.NDArray[np.float64]]]: ...
+    def values(self) -> list[npt.NDArray[np.float64]]: ...
+    def get(self, name: str, default: Any = None) -> Any: ...
 
 @final
 class UniformFlow:

@@ -31,6 +31,9 @@ pub enum ParamKind {
     Index,
     /// One of a few names.
     Choice(&'static [&'static str]),
+    /// A name (an attribute's: `[a-z][a-z0-9_]{0,63}`); its default is a
+    /// [`ParamDefault::Choice`].
+    Name,
 }
 
 impl ParamKind {
@@ -43,6 +46,7 @@ impl ParamKind {
             Self::Pairs => "pairs",
             Self::Index => "index",
             Self::Choice(_) => "choice",
+            Self::Name => "name",
         }
     }
 }
@@ -177,6 +181,8 @@ pub enum Value {
     Index(i64),
     /// A choice.
     Choice(String),
+    /// A name.
+    Name(String),
 }
 
 /// The parameters of one instance of a kind, complete (defaults filled in)
@@ -211,6 +217,7 @@ impl Params {
                     | (ParamKind::Pairs, Value::Pairs(_))
                     | (ParamKind::Index, Value::Index(_))
                     | (ParamKind::Choice(_), Value::Choice(_))
+                    | (ParamKind::Name, Value::Name(_))
             ) || (value == Value::Unset
                 && matches!(p.default, ParamDefault::Derived(_)));
             if !fits {
@@ -250,6 +257,9 @@ impl Params {
                     Ok(Value::Numbers(vec![x]))
                 }
                 (None, ParamDefault::Number(x)) => Ok(Value::Number(x)),
+                (None, ParamDefault::Choice(c)) if p.kind == ParamKind::Name => {
+                    Ok(Value::Name(c.to_owned()))
+                }
                 (None, ParamDefault::Choice(c)) => Ok(Value::Choice(c.to_owned())),
             })
             .collect::<Result<_, _>>()?;

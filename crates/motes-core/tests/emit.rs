@@ -499,3 +499,50 @@ fn a_plane_kills_on_the_third_bounce_sticks_or_kills_on_contact() {
     assert!(ps.positions().chunks_exact(3).all(|x| x[1].abs() < 1e-12));
     assert!(ps.velocities().iter().all(|&v| v == 0.0));
 }
+
+#[test]
+fn buoyancy_pushes_along_its_axis_by_the_attribute_above_ambient() {
+    let mut ps = ParticleSystem::new(3).unwrap();
+    let n = 3000;
+    let x: Vec<f64> = (0..3 * n).map(|i| i as f64 * 1e-3).collect();
+    ps.add_particles(&x, None, Masses::Uniform(2.0)).unwrap();
+    ps.add_attribute("temperature", 0.0).unwrap();
+    let temps: Vec<f64> = (0..n).map(|i| 280.0 + (i % 50) as f64).collect();
+    ps.attribute_mut("temperature")
+        .unwrap()
+        .copy_from_slice(&temps);
+    let make = || {
+        Box::new(
+            motes_core::Buoyancy::new(Some(&[0.0, 0.0, 2.0]), 0.5, 293.0, "temperature").unwrap(),
+        )
+    };
+    let mut w = World::new(ps.clone());
+    w.add_force(make()).unwrap();
+    let f = w.compute_forces().unwrap().to_vec();
+    for i in 0..n {
+        assert_eq!(f[3 * i], 0.0);
+        assert_eq!(f[3 * i + 2], 0.5 * (temps[i] - 293.0));
+    }
+    // the fused kernel reads the attribute block by block: the same bits
+    let mut plain = World::new(ps);
+    plain.add_force(make()).unwrap();
+    plain.set_fused(false);
+    w.step(1e-3, IntegratorKind::SymplecticEuler, 20).unwrap();
+    plain
+        .step(1e-3, IntegratorKind::SymplecticEuler, 20)
+        .unwrap();
+    assert_eq!(fingerprint_xv(&w), fingerprint_xv(&plain));
+    assert_eq!(
+        w.plan(IntegratorKind::SymplecticEuler).route,
+        motes_core::Route::Fused
+    );
+}
+
+fn fingerprint_xv(w: &World<f64>) -> Vec<u64> {
+    let p = w.particles();
+    p.positions()
+        .iter()
+        .chain(p.velocities())
+        .map(|v| v.to_bits())
+        .collect()
+}

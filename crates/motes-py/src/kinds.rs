@@ -5,7 +5,8 @@
 //! new instance when it is added to a system.
 
 use motes_core::kinds::{
-    COLLIDERS, Category, FORCES, ParamDefault, ParamKind, Params, Spec, Value,
+    COLLIDERS, Category, EMITTERS, FORCES, KILLS, ParamDefault, ParamKind, Params, Spec, Value,
+    all_specs,
 };
 use pyo3::exceptions::PyAttributeError;
 use pyo3::prelude::*;
@@ -14,16 +15,13 @@ use pyo3::types::{PyDict, PyList};
 use crate::convert::{floats, pairs, type_name};
 use crate::errors::IntoPy;
 
-/// Every declared kind, forces first: `[{"name", "scene_type", "category",
+/// Every declared kind, forces first, then colliders, emitters and kill
+/// rules: `[{"name", "scene_type", "category",
 /// "in_scenes", "doc", "params": [{"name", "kind", "choices", "required",
 /// "default", "derived", "min", "max", "unit", "doc", "tunable"}]}]`.
 pub fn table(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     let out = PyList::empty(py);
-    let specs = FORCES
-        .iter()
-        .map(|k| k.spec)
-        .chain(COLLIDERS.iter().map(|k| k.spec));
-    for spec in specs {
+    for spec in all_specs() {
         let d = PyDict::new(py);
         d.set_item("name", spec.name)?;
         d.set_item("scene_type", spec.scene_type)?;
@@ -32,6 +30,8 @@ pub fn table(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
             match spec.category {
                 Category::Force => "force",
                 Category::Collider => "collider",
+                Category::Emitter => "emitter",
+                Category::Kill => "kill",
             },
         )?;
         d.set_item("in_scenes", spec.in_scenes)?;
@@ -69,11 +69,7 @@ pub fn table(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
 }
 
 fn spec_named(name: &str) -> Option<&'static Spec> {
-    FORCES
-        .iter()
-        .map(|k| k.spec)
-        .chain(COLLIDERS.iter().map(|k| k.spec))
-        .find(|s| s.name == name)
+    all_specs().find(|s| s.name == name)
 }
 
 /// A Python value as the parameter's kind wants it.
@@ -107,6 +103,17 @@ fn value(spec: &Spec, kind: ParamKind, name: &str, obj: &Bound<'_, PyAny>) -> Py
         ParamKind::Choice(_) => Value::Choice(obj.extract::<String>().map_err(|_| {
             crate::convert::type_error(format!("{what} must be a string, got {}", type_name(obj)))
         })?),
+        ParamKind::Name => {
+            let name = obj.extract::<String>().map_err(|_| {
+                crate::convert::type_error(format!(
+                    "{what} must be a string, got {}",
+                    type_name(obj)
+                ))
+            })?;
+            motes_core::check_attribute_name(&name)
+                .map_err(|e| crate::convert::input_error(format!("{what}: {e}")))?;
+            Value::Name(name)
+        }
     })
 }
 
@@ -127,7 +134,7 @@ fn to_py<'py>(py: Python<'py>, kind: ParamKind, v: &Value) -> PyResult<Bound<'py
                 .into_any()
         }
         Value::Index(i) => i.into_pyobject(py)?.into_any(),
-        Value::Choice(c) => c.into_pyobject(py)?.into_any(),
+        Value::Choice(c) | Value::Name(c) => c.into_pyobject(py)?.into_any(),
     })
 }
 
@@ -146,7 +153,7 @@ impl PyKind {
     #[new]
     fn new(py: Python<'_>, kind: &str, params: &Bound<'_, PyDict>) -> PyResult<Self> {
         let spec = spec_named(kind).ok_or_else(|| {
-            crate::convert::type_error(format!("no force or collider kind {kind:?}"))
+            crate::convert::type_error(format!("no force, collider, emitter or kill kind {kind:?}"))
         })?;
         let mut given = Vec::new();
         for (name, obj) in params.iter() {
@@ -181,6 +188,14 @@ impl PyKind {
             Category::Collider => {
                 let kind = COLLIDERS.iter().find(|k| std::ptr::eq(k.spec, spec));
                 kind.map(|k| (k.f64)(&params, dim).map(drop))
+            }
+            Category::Emitter => {
+                let kind = EMITTERS.iter().find(|k| std::ptr::eq(k.spec, spec));
+                kind.map(|k| (k.make)(&params, dim).map(drop))
+            }
+            Category::Kill => {
+                let kind = KILLS.iter().find(|k| std::ptr::eq(k.spec, spec));
+                kind.map(|k| (k.make)(&params, dim).map(drop))
             }
         }
         .transpose()

@@ -33,6 +33,7 @@ fn _motes(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<system::PyParticleSystem>()?;
     m.add_class::<system::PyStats>()?;
     m.add_class::<system::PyState>()?;
+    m.add_class::<system::PyAttributes>()?;
     m.add_class::<kinds::PyKind>()?;
     m.add("KINDS", kinds::table(m.py())?)?;
     m.add("STANDARD_GRAVITY", motes_core::Gravity::<f64>::STANDARD)?;

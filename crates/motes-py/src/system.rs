@@ -1,10 +1,12 @@
 //! `motes.ParticleSystem`: the engine's `World` seen from Python.
 
 use motes_core::{
-    IntegratorKind, Masses, MotesError, ParticleId, ParticleSystem, Real, State, World,
+    DeathSource, IntegratorKind, Masses, MotesError, ParticleId, ParticleSystem, Progress, Real,
+    State, World,
 };
 use numpy::PyArray1;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::convert::{AnyInt, Float, rows_as, scalar_or_vec_as, to_rows, to_vec};
 use crate::errors::{IntoPy, guard, raise, to_py};
@@ -207,6 +209,22 @@ impl PyParticleSystem {
         with_world!(self, w => w.particles().dim())
     }
 
+    /// A RuntimeWarning when births were refused since `before`.
+    fn warn_dropped(&self, py: Python<'_>, before: u64) -> PyResult<()> {
+        let now = self.dropped();
+        if now > before {
+            let category = py.get_type::<pyo3::exceptions::PyRuntimeWarning>();
+            let message = std::ffi::CString::new(format!(
+                "max_particles ({}) reached: {} births refused (emitters go on when particles die)",
+                self.max_particles(),
+                now - before
+            ))
+            .unwrap_or_default();
+            PyErr::warn(py, &category, &message, 1)?;
+        }
+        Ok(())
+    }
+
     fn len(&self) -> usize {
         with_world!(self, w => w.particles().len())
     }
@@ -294,20 +312,170 @@ impl PyParticleSystem {
         PyArray1::from_vec(py, ids)
     }
 
-    /// Adds a named per-particle column (one float per particle, present
-    /// and future; new particles get `default`). `"radius"` (m) keeps
-    /// particles that far from collider surfaces. An existing column keeps
-    /// its values.
-    #[pyo3(signature = (name, default=0.0))]
-    fn add_attribute(&mut self, py: Python<'_>, name: &str, default: f64) -> PyResult<()> {
-        if !default.is_finite() {
+    /// Adds a named per-particle column (present and future particles;
+    /// new ones get `default`): one float a particle for a scalar
+    /// `default`, or `len(default)` floats (`color`: 3). Names match
+    /// `[a-z][a-z0-9_]{0,63}`; the built-in ones (`age`, `lifetime`,
+    /// `radius`, `color`, `hits`, `emitter`) must keep their widths.
+    /// `"radius"` (m) keeps particles that far from collider surfaces. An
+    /// existing column of the same width keeps its values.
+    #[pyo3(signature = (name, default=None))]
+    fn add_attribute(
+        &mut self,
+        py: Python<'_>,
+        name: &str,
+        default: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let values = match default {
+            None => vec![0.0],
+            Some(d) => attribute_values(d, &format!("attribute {name:?} default"))?,
+        };
+        if let Some(bad) = values
+            .iter()
+            .find(|v| v.is_nan() || (name != "lifetime" && !v.is_finite()))
+        {
             return Err(raise(
                 py,
                 "InputError",
-                format!("attribute {name:?} default must be finite, got {default}"),
+                format!("attribute {name:?} default must be finite, got {bad}"),
             ));
         }
-        with_world!(mut self, w => w.particles_mut().add_attribute(name, Real::lit(default)).py_err(py))
+        with_world!(mut self, w => {
+            let d: Vec<_> = values.iter().map(|&v| Real::lit(v)).collect();
+            w.particles_mut().add_attribute_wide(name, &d).py_err(py)
+        })
+    }
+
+    /// The attributes, a mapping name -> a new array ((n,) or (n, width));
+    /// assigning an item writes the attribute.
+    #[getter]
+    fn attributes(slf: Bound<'_, Self>) -> PyAttributes {
+        PyAttributes {
+            system: slf.unbind(),
+        }
+    }
+
+    /// Each particle's age (s), a new (n,) array (zeros when nothing ages).
+    #[getter]
+    fn ages<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        with_world!(self, w => column_or(py, w.particles(), motes_core::AGE, 0.0))
+    }
+
+    /// Each particle's lifetime (s; inf: immortal), a new (n,) array.
+    #[getter]
+    fn lifetimes<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        with_world!(self, w => column_or(py, w.particles(), motes_core::LIFETIME, f64::INFINITY))
+    }
+
+    /// Adds an emitter (`motes.Emitter`); returns its index. `attributes`
+    /// gives its particles initial values of other attributes (name ->
+    /// value or values; made with zeros for the other particles when
+    /// missing). `on_death_of` makes an emitter with `per_death > 0` answer
+    /// the deaths of the particles of an emitter (its index) or of the
+    /// particles with the given ids (alive now); by default every death.
+    #[pyo3(signature = (emitter, *, attributes=None, on_death_of=None))]
+    fn add_emitter(
+        &mut self,
+        py: Python<'_>,
+        emitter: &Bound<'_, PyAny>,
+        attributes: Option<&Bound<'_, PyDict>>,
+        on_death_of: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<usize> {
+        let d = self.dim();
+        let mut e = build_emitter(py, emitter, d)?;
+        if let Some(attrs) = attributes {
+            let mut list = Vec::new();
+            for (k, v) in attrs.iter() {
+                let name: String = k.extract().map_err(|_| {
+                    crate::convert::type_error("add_emitter attributes: names must be strings")
+                })?;
+                let values = attribute_values(&v, &format!("Emitter attribute {name:?}"))?;
+                list.push((name, values));
+            }
+            e = e.with_attributes(list).py_err(py)?;
+        }
+        if let Some(src) = on_death_of {
+            let source = if let Ok(i) = src.extract::<AnyInt>() {
+                let n = with_world!(self, w => w.emitters().len());
+                DeathSource::Emitter(i.within("add_emitter on_death_of", 0, n as i64)? as usize)
+            } else {
+                let ids = state_ids(src).map_err(|_| {
+                    crate::convert::type_error(
+                        "add_emitter on_death_of must be an emitter index or a sequence of particle ids",
+                    )
+                })?;
+                let mut ids: Vec<ParticleId> = ids.into_iter().map(ParticleId).collect();
+                ids.sort_unstable();
+                ids.dedup();
+                let unknown = with_world!(self, w => ids.iter().find(|i| w.particles().index_of(**i).is_none()).copied());
+                if let Some(u) = unknown {
+                    return Err(raise(
+                        py,
+                        "InputError",
+                        format!(
+                            "add_emitter on_death_of: id {} is not a particle of the system",
+                            u.0
+                        ),
+                    ));
+                }
+                DeathSource::Ids(ids)
+            };
+            e = e.on_death_of(source).py_err(py)?;
+        }
+        with_world!(mut self, w => w.add_emitter(e).py_err(py))
+    }
+
+    /// Number of emitters.
+    #[getter]
+    fn n_emitters(&self) -> usize {
+        with_world!(self, w => w.emitters().len())
+    }
+
+    /// Adds a kill rule (`motes.Kill`); returns its index.
+    fn add_kill_rule(&mut self, py: Python<'_>, rule: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let d = self.dim();
+        let r = build_kill(py, rule, d)?;
+        with_world!(mut self, w => w.add_kill_rule(r).py_err(py))
+    }
+
+    /// Number of kill rules.
+    #[getter]
+    fn n_kill_rules(&self) -> usize {
+        with_world!(self, w => w.kill_rules().len())
+    }
+
+    /// The seed of the emitters' random draws (a draw is keyed by seed,
+    /// emitter index, particle id and draw number).
+    #[getter]
+    fn seed(&self) -> u64 {
+        with_world!(self, w => w.seed())
+    }
+
+    #[setter]
+    fn set_seed(&mut self, seed: AnyInt) -> PyResult<()> {
+        let seed = seed.within("seed", 0, i64::MAX)? as u64;
+        with_world!(mut self, w => w.set_seed(seed));
+        Ok(())
+    }
+
+    /// The particle count at which emitters stop emitting (with a
+    /// RuntimeWarning); by default from the machine's memory.
+    #[getter]
+    fn max_particles(&self) -> usize {
+        with_world!(self, w => w.max_particles())
+    }
+
+    #[setter]
+    fn set_max_particles(&mut self, max: AnyInt) -> PyResult<()> {
+        let max = max.within("max_particles", 0, i64::MAX)? as usize;
+        with_world!(mut self, w => w.set_max_particles(max));
+        Ok(())
+    }
+
+    /// Births refused because the system was at max_particles, so far.
+    #[getter]
+    fn dropped(&self) -> u64 {
+        with_world!(self, w => w.dropped())
     }
 
     /// The names of the per-particle attributes, in the order they were added.
@@ -316,15 +484,14 @@ impl PyParticleSystem {
         with_world!(self, w => w.particles().attribute_names().map(str::to_owned).collect())
     }
 
-    /// The values of attribute `name`, a new (n,) array.
+    /// The values of attribute `name`, a new (n,) array ((n, width) for a
+    /// wider one).
     fn attribute<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
-        with_world!(self, w => match w.particles().attribute(name) {
-            Some(a) => Ok(to_vec(py, a).into_any()),
-            None => Err(no_attribute(py, name, w.particles().attribute_names())),
-        })
+        with_world!(self, w => attribute_array(py, w.particles(), name))
     }
 
-    /// Replaces the values of attribute `name` (a scalar, or (n,) finite values).
+    /// Replaces the values of attribute `name` (a scalar, one row of
+    /// `width` values for all, or (n,) / (n, width) finite values).
     fn set_attribute(
         &mut self,
         py: Python<'_>,
@@ -582,10 +749,13 @@ impl PyParticleSystem {
         let steps = step_count(steps)?;
         let work = (self.len() as u64).saturating_mul(steps);
         let keep = self.has_callbacks;
-        with_world!(mut self, w => {
+        let dropped = self.dropped();
+        let result = with_world!(mut self, w => {
             set_tolerances(py, w, rtol, atol)?;
             run(py, w, keep, work, |w| w.step(Real::lit(dt), kind, steps))
-        })
+        });
+        self.warn_dropped(py, dropped)?;
+        result
     }
 
     /// Advances by `duration` (s); rk45 picks its own steps, fixed-step
@@ -602,11 +772,14 @@ impl PyParticleSystem {
     ) -> PyResult<PyStats> {
         let kind = kind(py, integrator)?;
         let keep = self.has_callbacks;
-        with_world!(mut self, w => {
+        let dropped = self.dropped();
+        let result = with_world!(mut self, w => {
             set_tolerances(py, w, rtol, atol)?;
             run(py, w, keep, u64::MAX, |w| w.advance(Real::lit(duration), kind, dt.map(Real::lit)))
                 .map(PyStats::from)
-        })
+        });
+        self.warn_dropped(py, dropped)?;
+        result
     }
 
     /// Sum of all forces (N) at the current state, a new (n, dim) array.
@@ -661,18 +834,40 @@ fn set_attribute<T: Float>(
     values: &Bound<'_, PyAny>,
 ) -> PyResult<()> {
     let n = w.particles().len();
-    let mut v: Vec<T> = scalar_or_vec_as(values, &format!("attribute {name:?}"), n)?;
-    if v.len() == 1 && n != 1 {
-        v = vec![v[0]; n];
-    }
-    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+    let names: Vec<String> = w.particles().attribute_names().map(str::to_owned).collect();
+    let Some(width) = w.particles().attribute_width(name) else {
+        return Err(no_attribute(py, name, names.iter().map(String::as_str)));
+    };
+    let what = format!("attribute {name:?}");
+    let (data, shape) = crate::convert::floats_as::<T>(values, &what)?;
+    let v: Vec<T> = match (width, &shape[..]) {
+        (_, []) => vec![data[0]; n * width],
+        (1, [k]) if *k == n => data,
+        (w, [k]) if *k == w => (0..n).flat_map(|_| data.iter().copied()).collect(),
+        (w, [k, j]) if *k == n && *j == w => data,
+        _ => {
+            let expected = if width == 1 {
+                format!("({n},) or a scalar")
+            } else {
+                format!("({n}, {width}), ({width},) or a scalar")
+            };
+            return Err(crate::convert::input_error(format!(
+                "{what} must have shape {expected}, got {}",
+                crate::convert::shape_str(&shape)
+            )));
+        }
+    };
+    let inf_ok = name == motes_core::LIFETIME || name == motes_core::HITS;
+    if let Some(i) = v
+        .iter()
+        .position(|x| x.is_nan() || (!inf_ok && !x.is_finite()))
+    {
         return Err(raise(
             py,
             "InputError",
-            format!("attribute {name:?}[{i}] is not finite"),
+            format!("attribute {name:?}[{}] is not finite", i / width),
         ));
     }
-    let names: Vec<String> = w.particles().attribute_names().map(str::to_owned).collect();
     match w.particles_mut().attribute_mut(name) {
         Some(a) => {
             a.copy_from_slice(&v);
@@ -733,6 +928,8 @@ fn state_from<T: Float>(
     next_id: Option<u64>,
     time: f64,
     rk45_step: Option<f64>,
+    attributes: Option<&Bound<'_, PyDict>>,
+    carry: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<State<T>> {
     let shape: Vec<usize> = positions.getattr("shape")?.extract().unwrap_or_default();
     let dim = match shape.as_slice() {
@@ -788,9 +985,54 @@ fn state_from<T: Float>(
         ));
     }
     p.set_time(T::lit(time));
+    if let Some(attrs) = attributes {
+        let mut columns = Vec::new();
+        for (k, v) in attrs.iter() {
+            let name: String = k.extract().map_err(|_| {
+                crate::convert::type_error("State attributes: names must be strings")
+            })?;
+            let what = format!("State attribute {name:?}");
+            let (data, shape) = crate::convert::floats_as::<T>(&v, &what)?;
+            let width = match shape[..] {
+                [k] if k == n => 1,
+                [k, w] if k == n && w >= 1 => w,
+                _ => {
+                    return Err(crate::convert::input_error(format!(
+                        "{what} must have shape ({n},) or ({n}, width), got {}",
+                        crate::convert::shape_str(&shape)
+                    )));
+                }
+            };
+            columns.push((name, width, data));
+        }
+        p.set_attributes(columns).py_err(py)?;
+    }
+    let emitters = match carry {
+        None => Vec::new(),
+        Some(c) => {
+            let (data, shape) = crate::convert::floats(c, "State carry")?;
+            let ok = matches!(shape[..], [k] if k % 2 == 0)
+                && data
+                    .iter()
+                    .all(|&x| x >= 0.0 && x.fract() == 0.0 && x < 2f64.powi(53));
+            if !ok {
+                return Err(crate::convert::input_error(format!(
+                    "State carry must be a 1-D array of whole numbers >= 0, two per emitter (rate births, bursts made), got shape {}",
+                    crate::convert::shape_str(&shape)
+                )));
+            }
+            data.chunks_exact(2)
+                .map(|p| Progress {
+                    born: p[0] as u64,
+                    bursts: p[1] as u64,
+                })
+                .collect()
+        }
+    };
     Ok(State {
         particles: p,
         rk45_next_step: rk45_step.map(T::lit),
+        emitters,
     })
 }
 
@@ -823,8 +1065,12 @@ impl PyState {
     /// from a bake): positions (m, (n, dim)), velocities (m/s), masses (kg,
     /// scalar or (n,)), which are pinned, ids (ascending; default 0..n), the
     /// id the next particle gets, the time (s) and rk45's next step (s).
+    /// `attributes` (name -> (n,) or (n, width) array) replaces the
+    /// particles' attributes; `carry` (float64, two whole numbers per
+    /// emitter: rate births and bursts made) is the emitters' progress
+    /// (None: every birth due before `time` counts as made).
     #[staticmethod]
-    #[pyo3(signature = (positions, velocities, masses, *, pinned=None, ids=None, next_id=None, time=0.0, rk45_step=None, dtype="float64"))]
+    #[pyo3(signature = (positions, velocities, masses, *, pinned=None, ids=None, next_id=None, time=0.0, rk45_step=None, dtype="float64", attributes=None, carry=None))]
     #[allow(clippy::too_many_arguments)]
     fn from_arrays(
         py: Python<'_>,
@@ -837,6 +1083,8 @@ impl PyState {
         time: f64,
         rk45_step: Option<f64>,
         dtype: &str,
+        attributes: Option<&Bound<'_, PyDict>>,
+        carry: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let ids = ids.map(state_ids).transpose()?;
         let next_id = next_id
@@ -846,9 +1094,11 @@ impl PyState {
         let state = match dtype {
             "float64" => AnyState::F64(state_from(
                 py, positions, velocities, masses, pinned, ids, next_id, time, rk45_step,
+                attributes, carry,
             )?),
             "float32" => AnyState::F32(state_from(
                 py, positions, velocities, masses, pinned, ids, next_id, time, rk45_step,
+                attributes, carry,
             )?),
             other => {
                 return Err(raise(
@@ -921,8 +1171,196 @@ impl PyState {
         with_state!(self, s => s.rk45_next_step.map(|h| h.to_f64_lossy()))
     }
 
+    /// The attributes, a new dict name -> array ((n,) or (n, width)).
+    #[getter]
+    fn attributes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        with_state!(self, s => attribute_dict(py, &s.particles))
+    }
+
+    /// The emitters' progress: a float64 array of two whole numbers per
+    /// emitter (rate births made, bursts made), or None without emitters.
+    #[getter]
+    fn carry<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        with_state!(self, s => (!s.emitters.is_empty()).then(|| {
+            let flat: Vec<f64> = s.emitters.iter().flat_map(|p| [p.born as f64, p.bursts as f64]).collect();
+            PyArray1::from_vec(py, flat)
+        }))
+    }
+
     fn __repr__(&self) -> String {
         let (n, t) = with_state!(self, s => (s.particles.len(), s.particles.time().to_f64_lossy()));
         format!("State(n={n}, time={t})")
+    }
+}
+
+/// An attribute's values as Python sees them: a scalar or a 1-D array.
+fn attribute_values(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
+    let (data, shape) = crate::convert::floats(obj, what)?;
+    match shape[..] {
+        [] | [_] if !data.is_empty() => Ok(data),
+        _ => Err(crate::convert::input_error(format!(
+            "{what} must be a number or a 1-D sequence of numbers, got shape {}",
+            crate::convert::shape_str(&shape)
+        ))),
+    }
+}
+
+/// Attribute `name` of `p` as a new (n,) or (n, width) array.
+fn attribute_array<'py, T: Float>(
+    py: Python<'py>,
+    p: &ParticleSystem<T>,
+    name: &str,
+) -> PyResult<Bound<'py, PyAny>> {
+    match (p.attribute(name), p.attribute_width(name)) {
+        (Some(a), Some(1)) => Ok(to_vec(py, a).into_any()),
+        (Some(a), Some(w)) => Ok(to_rows(py, a, w)?.into_any()),
+        _ => Err(no_attribute(py, name, p.attribute_names())),
+    }
+}
+
+/// Every attribute of `p`, name -> a new array.
+fn attribute_dict<'py, T: Float>(
+    py: Python<'py>,
+    p: &ParticleSystem<T>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for name in p.attribute_names() {
+        d.set_item(name, attribute_array(py, p, name)?)?;
+    }
+    Ok(d)
+}
+
+/// The engine's emitter for a `motes.Emitter`.
+fn build_emitter(
+    py: Python<'_>,
+    obj: &Bound<'_, PyAny>,
+    dim: usize,
+) -> PyResult<motes_core::Emitter> {
+    use motes_core::kinds::EMITTERS;
+    if let Ok(k) = obj.cast::<crate::kinds::PyKind>() {
+        let params = &k.get().params;
+        if let Some(kind) = EMITTERS
+            .iter()
+            .find(|e| std::ptr::eq(e.spec, params.spec()))
+        {
+            return (kind.make)(params, dim).py_err(py);
+        }
+    }
+    Err(crate::convert::type_error(format!(
+        "add_emitter takes an Emitter, got {}",
+        crate::convert::type_name(obj)
+    )))
+}
+
+/// The engine's kill rule for a `motes.Kill`.
+fn build_kill(
+    py: Python<'_>,
+    obj: &Bound<'_, PyAny>,
+    dim: usize,
+) -> PyResult<motes_core::KillRule> {
+    use motes_core::kinds::KILLS;
+    if let Ok(k) = obj.cast::<crate::kinds::PyKind>() {
+        let params = &k.get().params;
+        if let Some(kind) = KILLS.iter().find(|e| std::ptr::eq(e.spec, params.spec())) {
+            return (kind.make)(params, dim).py_err(py);
+        }
+    }
+    Err(crate::convert::type_error(format!(
+        "add_kill_rule takes a Kill, got {}",
+        crate::convert::type_name(obj)
+    )))
+}
+
+/// `ParticleSystem.attributes`: the attributes as a mapping, name -> a new
+/// array; setting an item writes the attribute (it must exist).
+#[pyclass(name = "Attributes", module = "motes")]
+pub struct PyAttributes {
+    system: Py<PyParticleSystem>,
+}
+
+#[pymethods]
+impl PyAttributes {
+    fn __getitem__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        let s = self.system.bind(py).try_borrow()?;
+        with_world!(s, w => match w.particles().attribute(name) {
+            Some(_) => attribute_array(py, w.particles(), name),
+            None => Err(pyo3::exceptions::PyKeyError::new_err(name.to_owned())),
+        })
+    }
+
+    fn __setitem__(&self, py: Python<'_>, name: &str, values: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut s = self.system.bind(py).try_borrow_mut()?;
+        with_world!(mut s, w => set_attribute(py, w, name, values))
+    }
+
+    fn __contains__(&self, py: Python<'_>, name: &str) -> PyResult<bool> {
+        let s = self.system.bind(py).try_borrow()?;
+        Ok(with_world!(s, w => w.particles().attribute(name).is_some()))
+    }
+
+    fn __len__(&self, py: Python<'_>) -> PyResult<usize> {
+        Ok(self.keys(py)?.len())
+    }
+
+    fn __iter__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.keys(py)?
+            .into_pyobject(py)?
+            .into_any()
+            .try_iter()
+            .map(Bound::into_any)
+    }
+
+    /// The names, in the order the attributes were added.
+    fn keys(&self, py: Python<'_>) -> PyResult<Vec<String>> {
+        let s = self.system.bind(py).try_borrow()?;
+        Ok(with_world!(s, w => w.particles().attribute_names().map(str::to_owned).collect()))
+    }
+
+    /// (name, values) pairs.
+    fn items<'py>(&self, py: Python<'py>) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
+        self.keys(py)?
+            .into_iter()
+            .map(|k| {
+                let v = self.__getitem__(py, &k)?;
+                Ok((k, v))
+            })
+            .collect()
+    }
+
+    /// The arrays.
+    fn values<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyAny>>> {
+        Ok(self.items(py)?.into_iter().map(|(_, v)| v).collect())
+    }
+
+    /// The values of `name`, or `default`.
+    #[pyo3(signature = (name, default=None))]
+    fn get<'py>(
+        &self,
+        py: Python<'py>,
+        name: &str,
+        default: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if self.__contains__(py, name)? {
+            self.__getitem__(py, name)
+        } else {
+            Ok(default.unwrap_or_else(|| py.None().into_bound(py)))
+        }
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(format!("Attributes({})", self.keys(py)?.join(", ")))
+    }
+}
+
+/// A scalar attribute of `p` as a new (n,) array, or `fill` everywhere.
+fn column_or<'py, T: Float>(
+    py: Python<'py>,
+    p: &ParticleSystem<T>,
+    name: &str,
+    fill: f64,
+) -> Bound<'py, PyAny> {
+    match p.attribute(name) {
+        Some(a) => to_vec(py, a).into_any(),
+        None => to_vec(py, &vec![T::lit(fill); p.len()]).into_any(),
     }
 }

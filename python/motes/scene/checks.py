@@ -22,6 +22,9 @@ from motes.scene.document import Document
 from motes.scene.limits import check_limits
 from motes.scene.problems import Problems
 
+BUILT_IN_ATTRIBUTES = ("age", "lifetime", "radius", "color", "hits", "emitter")
+"""The attributes the engine defines (their widths are fixed)."""
+
 __all__ = ["check", "count_springs", "valid_parts"]
 
 
@@ -181,10 +184,45 @@ def check(model: Any, doc: Document, out: Problems) -> None:
             for j, k in enumerate(p.indices):
                 index_ok(("pins", i, "indices", j), k, s)
     unique("pins", model.pins)
-    for key, items in (("forces", model.forces), ("colliders", model.colliders)):
+    for key, items in (
+        ("forces", model.forces),
+        ("colliders", model.colliders),
+        ("emitters", model.emitters),
+        ("kill", model.kill),
+    ):
         for i, part in _live(items):
             vectors((key, i), part)
         unique(key, items)
+    emitter_names = {e.name: i for i, e in _live(model.emitters) if e.name is not None}
+    for i, e in _live(model.emitters):
+        for name in e.attributes:
+            if name in BUILT_IN_ATTRIBUTES:
+                out.add(
+                    ("emitters", i, "attributes", name),
+                    f"`{name}` clashes with a built-in attribute (the emitter's own "
+                    "parameters set age, lifetime, radius and color; hits and emitter are the engine's)",
+                )
+        src = e.on_death_of
+        if src is None:
+            continue
+        if e.per_death == 0:
+            out.add(("emitters", i, "on_death_of"), "answers deaths only with `per_death` > 0")
+        elif src in emitter_names and emitter_names[src] > i:
+            out.add(
+                ("emitters", i, "on_death_of"),
+                f"emitter `{src}` comes later: an emitter answers the deaths of itself or an earlier one",
+            )
+        elif src not in emitter_names and src not in sets and src not in raw_names:
+            choices = names + list(emitter_names)
+            close = difflib.get_close_matches(src, choices, n=1, cutoff=0.5)
+            hint = f"; did you mean `{close[0]}`?" if close else ""
+            out.add(
+                ("emitters", i, "on_death_of"),
+                f"no particle set or emitter is named `{src}`{hint}",
+            )
+    raw_sets = doc.data.get("particles") if isinstance(doc.data, dict) else None
+    if not model.particles and not model.emitters and not raw_sets:
+        out.add(("particles",), "a scene needs particle sets or emitters")
     for i, c in _live(model.colliders):
         normal = getattr(c, "normal", None)
         if normal is not None and len(normal) == dim and not any(normal):
@@ -211,7 +249,7 @@ def check(model: Any, doc: Document, out: Problems) -> None:
                 out.add(("flow", "angular_velocity"), "in 2-D the angular velocity is a number")
             if isinstance(w, float) and dim == 3:
                 pass  # about +y
-        for key in ("springs", "pins", "forces", "colliders"):
+        for key in ("springs", "pins", "forces", "colliders", "emitters", "kill"):
             if getattr(model, key):
                 out.add(
                     (key,), f"a `flow` system has no {key}: its particles only follow the field"
@@ -230,7 +268,7 @@ def check(model: Any, doc: Document, out: Problems) -> None:
     need = memory_needed(n, springs, dim, sim.dtype)
     have = memory_available()
     too_big = have is not None and need > 0.8 * have
-    if have is not None and too_big:
+    if have is not None and too_big and _live(model.particles):
         path: tuple[str | int, ...] = ("particles",)
         biggest, big = max(_live(model.particles), key=lambda item: item[1].size(dim))
         key = "counts" if isinstance(big, models.GridSet) else "count"
@@ -252,6 +290,8 @@ _ADAPTERS: dict[str, TypeAdapter[Any]] = {
     "pins": TypeAdapter(models.Pin),
     "forces": TypeAdapter(models.Force),
     "colliders": TypeAdapter(models.Collider),
+    "emitters": TypeAdapter(models.Emitter),
+    "kill": TypeAdapter(models.Kill),
 }
 
 

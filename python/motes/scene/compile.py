@@ -231,6 +231,25 @@ def collider(c: models.Collider) -> _motes.Kind:
     return _declared(c, "collider")
 
 
+def _declared_one(part: Any, category: str) -> _motes.Kind:
+    """The engine object of an ``[[emitters]]`` or ``[[kill]]`` part (one kind each)."""
+    (spec,) = _kinds.by_scene_type(category).values()
+    params = {p["name"]: getattr(part, p["name"]) for p in spec["params"]}
+    kind: _motes.Kind = _kinds.CLASSES[spec["name"]](**params)
+    return kind
+
+
+def emitter(e: models.Emitter) -> _motes.Kind:
+    """The engine's ``Emitter`` for an ``[[emitters]]`` part (its
+    ``attributes`` and ``on_death_of`` go to ``add_emitter``)."""
+    return _declared_one(e, "emitter")
+
+
+def kill(k: models.Kill) -> _motes.Kind:
+    """The engine's ``Kill`` rule for a ``[[kill]]`` part."""
+    return _declared_one(k, "kill")
+
+
 def engine_indices(scene: Scene) -> dict[tuple[str, int], int]:
     """Where the parts of ``scene`` are in the system :func:`build` makes:
     ``("forces", i)`` and ``("springs", j)`` map to force indices (a spring
@@ -278,4 +297,20 @@ def build(scene: Scene) -> System:
             ps.add_force(springs(pairs, g))
     for c in model.colliders:
         ps.add_collider(collider(c))
+    ps.seed = model.simulation.seed
+    if model.simulation.max_particles is not None:
+        ps.max_particles = model.simulation.max_particles
+    for k in model.kill:
+        ps.add_kill_rule(kill(k))
+    emitter_index = {e.name: i for i, e in enumerate(model.emitters) if e.name is not None}
+    ids = ps.ids
+    for e in model.emitters:
+        source: Any = None
+        if e.on_death_of is not None:
+            if e.on_death_of in emitter_index:
+                source = emitter_index[e.on_death_of]
+            else:
+                s = layout[e.on_death_of]
+                source = ids[s.start : s.start + s.count]
+        ps.add_emitter(emitter(e), attributes=dict(e.attributes) or None, on_death_of=source)
     return ps

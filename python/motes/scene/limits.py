@@ -216,8 +216,8 @@ class _Limits:
     def kinds(self) -> None:
         from motes.scene import compile as _compile
 
-        for key in ("forces", "colliders"):
-            for i, part in _live(getattr(self.model, key)):
+        for key in ("forces", "colliders", "emitters", "kill"):
+            for i, part in _live(getattr(self.model, key, [])):
                 if self.has_problem((key, i)):
                     continue  # reported already (a vector's length, a 2-D axis)
                 params = [n for n in type(part).model_fields if n not in ("type", "name")]
@@ -225,8 +225,14 @@ class _Limits:
                     ps = self.empty_system()
                     if key == "forces":
                         ps.add_force(_compile.force(part, self.dim))
-                    else:
+                    elif key == "colliders":
                         ps.add_collider(_compile.collider(part))
+                    elif key == "emitters":
+                        ps.add_emitter(
+                            _compile.emitter(part), attributes=dict(part.attributes) or None
+                        )
+                    else:
+                        ps.add_kill_rule(_compile.kill(part))
                 except _REFUSALS as e:
                     self.refused((key, i), params, e)
 

@@ -30,6 +30,8 @@ def _f(default: Any = ..., doc: str = "", unit: str | None = None, **kw: Any) ->
 
 
 Name = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_.-]*$", max_length=64)]
+AttributeName = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]{0,63}$")]
+"""A per-particle attribute's name (``temperature``)."""
 Number = Annotated[float, Field(allow_inf_nan=False)]
 Vector = Annotated[list[Number], Field(min_length=2, max_length=3)]
 
@@ -95,7 +97,16 @@ class Simulation(Part):
     fps: Number = _f(
         60.0, "output frames per simulated second (frame 0 is the start)", "1/s", gt=0, le=1e6
     )
-    seed: int = _f(0, "seed of every random placement and velocity", ge=0, lt=2**63)
+    seed: int = _f(
+        0, "seed of every random placement and velocity, and of the emitters' draws", ge=0, lt=2**63
+    )
+    max_particles: int | None = _f(
+        None,
+        "emitters stop emitting (with a warning) at this many particles "
+        "(default: from the machine's memory)",
+        ge=1,
+        le=MAX_COUNT,
+    )
 
     @property
     def frames(self) -> int:
@@ -274,6 +285,10 @@ def _kind_field(p: dict[str, Any]) -> tuple[Any, Any]:
         t = Vector
     elif p["kind"] == "choice":
         t = Literal[tuple(p["choices"])]
+    elif p["kind"] == "name":
+        t = AttributeName
+    elif p["kind"] == "per_item":
+        t = Number | list[Number]
     else:
         raise AssertionError(f"a scene cannot hold a {p['kind']} parameter ({p['name']})")
     doc = p["doc"] + (f" (default: {p['derived']})" if p["derived"] else "")
@@ -290,15 +305,21 @@ def _kind_field(p: dict[str, Any]) -> tuple[Any, Any]:
     return t, _f(default, doc, p["unit"] or None, **limits)
 
 
-def _kind_model(spec: dict[str, Any], suffix: str) -> type[Part]:
-    """The model of a ``[[forces]]`` or ``[[colliders]]`` part of one kind."""
-    fields: dict[str, Any] = {
-        "type": (Literal[spec["scene_type"]], ...),
-        "name": (Name | None, _f(None, "name (default: the type)")),
-    }
+def _kind_model(
+    spec: dict[str, Any], suffix: str, typed: bool = True, **extra: tuple[Any, Any]
+) -> type[Part]:
+    """The model of a ``[[forces]]`` or ``[[colliders]]`` part of one kind
+    (``typed``: with its ``type``), or of an ``[[emitters]]`` or ``[[kill]]``
+    part (one kind each), with ``extra`` fields."""
+    fields: dict[str, Any] = {}
+    if typed:
+        fields["type"] = (Literal[spec["scene_type"]], ...)
+    fields["name"] = (Name | None, _f(None, "name (default: the type)" if typed else "name"))
     for p in spec["params"]:
         fields[p["name"]] = _kind_field(p)
-    doc = spec["doc"].replace("`", "``").rstrip(".") + f' (``type = "{spec["scene_type"]}"``).'
+    fields.update(extra)
+    doc = spec["doc"].replace("`", "``").rstrip(".")
+    doc += f' (``type = "{spec["scene_type"]}"``).' if typed else "."
     model: type[Part] = create_model(
         spec["name"] + suffix, __base__=Part, __doc__=doc, __module__=__name__, **fields
     )
@@ -317,10 +338,35 @@ COLLIDER_MODELS: dict[str, type[Part]] = {
 
 VortexForce = FORCE_MODELS["vortex"]  # the scene checks look at its axis
 
+EmitterPart: type[Part] = _kind_model(
+    by_scene_type("emitter")["emitter"],
+    "Part",
+    typed=False,
+    attributes=(
+        dict[AttributeName, Number | list[Number]],
+        _f({}, "initial values of other attributes of its particles (name = value or values)"),
+    ),
+    on_death_of=(
+        Name | None,
+        _f(
+            None,
+            "with `per_death` > 0: the particle set or the emitter (this one or an earlier one) "
+            "whose particles' deaths it answers (default: every death)",
+        ),
+    ),
+)
+"""An ``[[emitters]]`` part, from the engine's declaration of ``Emitter``."""
+KillPart: type[Part] = _kind_model(by_scene_type("kill")["kill"], "Part", typed=False)
+"""A ``[[kill]]`` part, from the engine's declaration of ``Kill``."""
+
 if TYPE_CHECKING:  # the parts of the declared kinds: fields made at import
     Force = Any
     Collider = Any
+    Emitter = Any
+    Kill = Any
 else:
+    Emitter = EmitterPart
+    Kill = KillPart
     Force = Annotated[Union[tuple(FORCE_MODELS.values())], Field(discriminator="type")]  # noqa: UP007
     Collider = Annotated[Union[tuple(COLLIDER_MODELS.values())], Field(discriminator="type")]  # noqa: UP007
 
@@ -360,9 +406,11 @@ class SceneModel(Part):
     title: str | None = _f(None, "a title, for people", max_length=200)
     description: str | None = _f(None, "a description, for people", max_length=10_000)
     simulation: Simulation = _f(Simulation(), "settings of the run")
-    particles: list[ParticleSet] = _f(doc="the particle sets", min_length=1)
+    particles: list[ParticleSet] = _f([], "the particle sets (a scene needs sets or emitters)")
     springs: list[SpringGroup] = _f([], "groups of damped springs")
     pins: list[Pin] = _f([], "pinned particles")
     forces: list[Force] = _f([], "force objects; each acts on every particle")
     colliders: list[Collider] = _f([], "collision objects")
+    emitters: list[Emitter] = _f([], "sources of particles born during the run")
+    kill: list[Kill] = _f([], "rules that kill particles at the end of every step")
     flow: FlowField | None = _f(None, "the velocity field of a `flow` system")

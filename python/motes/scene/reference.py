@@ -91,6 +91,8 @@ def reference_markdown() -> str:
             (f'[[colliders]] type = "{t}"', defs[m.__name__])
             for t, m in models.COLLIDER_MODELS.items()
         ],
+        ("[[emitters]]", defs[models.EmitterPart.__name__]),
+        ("[[kill]]", defs[models.KillPart.__name__]),
         ('[flow] type = "uniform"', defs["UniformFlowField"]),
         ('[flow] type = "rotation"', defs["RotationFlowField"]),
     ]
@@ -109,7 +111,7 @@ def reference_markdown() -> str:
                 default = prop["default"]
                 shown = "—" if default is None else f"`{_toml(default)}`"
                 if isinstance(default, dict):
-                    shown = "(defaults)"
+                    shown = "(defaults)" if default else "`{}`"
             else:
                 shown = "**required**" if key in required else "—"
             unit = prop.get("unit", "")

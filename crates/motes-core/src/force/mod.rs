@@ -5,6 +5,7 @@
 //! (gravity, drag, fields) touch each particle once; n-ary ones (springs)
 //! touch the particles they join.
 
+mod buoyancy;
 mod drag;
 mod fields;
 mod gravity;
@@ -12,6 +13,7 @@ mod mouse;
 mod nbody;
 mod springs;
 
+pub use buoyancy::Buoyancy;
 pub use drag::Drag;
 pub use fields::{Attractor, Vortex, Wind};
 pub use gravity::Gravity;
@@ -39,6 +41,7 @@ pub static FORCES: &[ForceKind] = kinds!(
     NBodyGravity,
     MouseSpring,
     Wind,
+    Buoyancy,
 );
 
 /// The scratch space of one force object: buffers and trees it reuses from
