@@ -926,7 +926,7 @@ impl<T: Real> World<T> {
             |k| {
                 let mut w = this.borrow_mut();
                 for _ in 0..k {
-                    w.run_stages(&plan, dt)?;
+                    w.run_stages(&plan, dt, None)?;
                 }
                 Ok(())
             },
@@ -1041,12 +1041,17 @@ impl<T: Real> World<T> {
         }
     }
 
-    /// One step of `dt`: the plan's stages in order.
-    fn run_stages(&mut self, plan: &Plan, dt: T) -> Result<(), MotesError> {
+    /// One step of `dt`: the plan's stages in order; the clock is set to
+    /// `end` (s) before Retire and Emit when given (the last step of an
+    /// `advance`).
+    fn run_stages(&mut self, plan: &Plan, dt: T, end: Option<T>) -> Result<(), MotesError> {
         if plan.route == Route::Fused {
             // the population may change: one fused step, then the stages
             // after Check on the whole system
             self.step_fused(plan, dt, 1, None)?;
+            if let Some(t) = end {
+                self.state.particles.set_time(t);
+            }
             return self.live(plan, dt);
         }
         let keep_prev = self
@@ -1112,6 +1117,9 @@ impl<T: Real> World<T> {
             }
         }
         if plan.living {
+            if let Some(t) = end {
+                self.state.particles.set_time(t);
+            }
             self.live(plan, dt)?;
         }
         Ok(())
@@ -1239,7 +1247,16 @@ impl<T: Real> World<T> {
             });
         }
         let (n, h) = fixed_steps(duration, kind, dt)?;
-        if n > 0 {
+        if n > 0 && self.living() {
+            // the last step ends on t_end exactly before Retire and Emit
+            // run, so that what is due at t_end is born in this call
+            self.step(h, kind, n - 1)?;
+            self.sync()?;
+            self.work.stepper.invalidate();
+            let plan = self.plan(kind);
+            self.run_stages(&plan, h, Some(t_end))?;
+            self.state.particles.set_time(t_end);
+        } else if n > 0 {
             self.step(h, kind, n)?;
             self.state.particles.set_time(t_end);
         }

@@ -288,7 +288,10 @@ def _kind_field(p: dict[str, Any]) -> tuple[Any, Any]:
     elif p["kind"] == "name":
         t = AttributeName
     elif p["kind"] == "per_item":
-        t = Number | list[Number]
+        # the limits hold for each value
+        bounds = {k: v for k, v in (("ge", p["min"]), ("le", p["max"])) if v is not None}
+        one = Annotated[float, Field(allow_inf_nan=False, **bounds)]
+        t = one | list[one]
     else:
         raise AssertionError(f"a scene cannot hold a {p['kind']} parameter ({p['name']})")
     doc = p["doc"] + (f" (default: {p['derived']})" if p["derived"] else "")
@@ -296,6 +299,8 @@ def _kind_field(p: dict[str, Any]) -> tuple[Any, Any]:
     if p["derived"]:
         t = t | None
     limits = {k: v for k, v in (("ge", p["min"]), ("le", p["max"])) if v is not None}
+    if p["kind"] == "per_item":
+        limits = {}
     if p["tunable"]:
         panel = Tunable(
             min=None if p["min"] is not None else -PANEL_LIMIT,

@@ -1,0 +1,67 @@
+"""Scene files with emitters and kill rules: what they build, and the
+located errors of bad ones (file:line:column, key path, exit 2)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import motes
+
+HERE = Path(__file__).resolve().parent / "scenes_living"
+
+
+def test_a_reeves_firework_bursts_each_shell_into_its_sparks():
+    scene = motes.Scene.load(HERE / "fireworks.toml")
+    ps = scene.build()
+    sparks_per_shell = scene.model.emitters[1].per_death
+    tag = "emitter"
+    ps.advance(3.0, "symplectic_euler", dt=scene.simulation.dt)
+    # the shells' bursts: 3 at 0 s, 2 at 0.5 s, 3 at 1 s, 2 at 1.5 s (stop 1.9 s)
+    assert int(ps.state().carry[1]) == 4
+    born = int(ps.state().next_id)
+    shells = 3 + 2 + 3 + 2
+    # every shell was born, every one died (lifetime 1.0-1.4 s, last born at 1.5 s),
+    # and each death made its sparks
+    assert born == shells + shells * sparks_per_shell
+    alive = ps.attributes[tag]
+    assert set(np.unique(alive)) <= {1.0, 2.0}
+    # sparks are coloured as their emitter says
+    colours = ps.attributes["color"][alive == 2.0]
+    np.testing.assert_allclose(colours, [[1.0, 0.3, 0.1]] * len(colours))
+    # none is below the ground: the kill rule took them
+    assert (ps.positions[:, 1] >= 0.0).all()
+
+
+def test_sparks_die_on_their_third_bounce():
+    scene = motes.Scene.load(HERE / "sparks.toml")
+    ps = scene.build()
+    hits_seen = set()
+    for _ in range(60):
+        ps.advance(1 / 30, "symplectic_euler", dt=scene.simulation.dt)
+        hits_seen |= set(np.unique(ps.attributes["hits"]).tolist())
+        assert (ps.attributes["hits"] < 3).all()
+    assert {0.0, 1.0, 2.0} <= hits_seen
+    assert int(ps.state().next_id) == 1000  # 2000/s for 0.5 s
+    assert ps.n < 1000  # some have bounced thrice
+
+
+def test_bad_emitters_are_refused_with_their_places():
+    path = HERE / "bad_emitters.toml"
+    r = subprocess.run(
+        [sys.executable, "-m", "motes", "validate", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert "Traceback" not in r.stderr
+    for where in (
+        "bad_emitters.toml:10:8: emitters[0].rate: must be >= 0.0",
+        "bad_emitters.toml:13:12: emitters[1].lifetime: refused by the engine: Emitter lifetime spread must not exceed the mean",
+        "bad_emitters.toml:19:15: emitters[2].on_death_of: no particle set or emitter is named `shels`; did you mean `shells`?",
+        "bad_emitters.toml:20:22: emitters[2].attributes.age: `age` clashes with a built-in attribute",
+        "kill[0].region: refused by the engine: Kill max is required",
+    ):
+        assert where in r.stderr, r.stderr
