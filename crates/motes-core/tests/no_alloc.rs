@@ -114,3 +114,65 @@ fn flow_stepping_allocates_nothing_after_warm_up() {
         assert_eq!(allocations() - before, 0, "{kind}");
     }
 }
+
+/// A fountain in steady state (rate × lifetime particles) with a collider
+/// that kills on the third bounce and a kill rule: births, deaths and
+/// compaction every step.
+fn living_world(fused: bool) -> World<f64> {
+    use motes_core::kinds::{EMITTERS, KILLS, Params, Value};
+    let given = |spec, kv: &[(&str, Value)]| {
+        Params::new(
+            spec,
+            kv.iter().map(|(k, v)| (k.to_string(), v.clone())).collect(),
+        )
+        .unwrap()
+    };
+    let e = given(
+        EMITTERS[0].spec,
+        &[
+            ("rate", Value::Number(20_000.0)),
+            ("speed", Value::Number(3.0)),
+            ("cone", Value::Number(0.5)),
+            ("lifetime", Value::Number(0.1)),
+            ("lifetime_spread", Value::Number(0.02)),
+            ("lifetime_distribution", Value::Choice("uniform".into())),
+            ("position", Value::Numbers(vec![0.0, 0.1, 0.0])),
+        ],
+    );
+    let k = given(
+        KILLS[0].spec,
+        &[
+            ("region", Value::Choice("slower_than".into())),
+            ("speed", Value::Number(0.01)),
+        ],
+    );
+    let mut w = World::new(ParticleSystem::new(3).unwrap());
+    w.set_fused(fused);
+    w.add_force(Box::new(Gravity::new(&[0.0, -9.81, 0.0]).unwrap()))
+        .unwrap();
+    w.add_collider(Box::new(
+        PlaneCollider::new(&[0.0; 3], &[0.0, 1.0, 0.0], 0.5, 0.0).unwrap(),
+    ))
+    .unwrap();
+    w.add_emitter((EMITTERS[0].make)(&e, 3).unwrap()).unwrap();
+    w.add_kill_rule((KILLS[0].make)(&k, 3).unwrap()).unwrap();
+    w
+}
+
+#[test]
+fn a_steady_living_population_allocates_nothing_per_step() {
+    for fused in [true, false] {
+        let mut w = living_world(fused);
+        // warm-up: the population and every buffer reach their steady size
+        w.step(1e-3, IntegratorKind::SymplecticEuler, 400).unwrap();
+        let n = w.particles().len();
+        assert!((1500..=2500).contains(&n), "{n} alive");
+        let before = allocations();
+        w.step(1e-3, IntegratorKind::SymplecticEuler, 200).unwrap();
+        let made = allocations() - before;
+        assert_eq!(
+            made, 0,
+            "fused {fused}: {made} allocations in 200 living steps"
+        );
+    }
+}
