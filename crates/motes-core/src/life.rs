@@ -14,7 +14,7 @@ use motes_ode::Real;
 use crate::emit::emitter::{Birth, Emitter, Progress};
 use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec, Value};
 use crate::math::check_dim;
-use crate::particles::{AGE, EMITTER, HITS, LIFETIME};
+use crate::particles::{EMITTER, LIFETIME};
 use crate::{MotesError, ParticleId, ParticleSystem};
 
 /// A kill-rule kind: its declaration and its constructor.
@@ -219,6 +219,21 @@ pub(crate) struct LifeScratch {
     births: Vec<Birth>,
     /// Births refused by the particle limit, since the world was made.
     pub dropped: u64,
+    /// Dead particles not removed yet (deferred removal, see [`retire`]),
+    /// marked by a lifetime of `−inf`.
+    pending: Vec<usize>,
+}
+
+/// Removes the dead particles whose removal was deferred; returns whether
+/// there were any.
+pub(crate) fn flush<T: Real>(p: &mut ParticleSystem<T>, s: &mut LifeScratch) -> bool {
+    if s.pending.is_empty() {
+        return false;
+    }
+    s.pending.sort_unstable();
+    p.remove_sorted(&s.pending);
+    s.pending.clear();
+    true
 }
 
 /// What the two stages read from the model.
@@ -231,48 +246,87 @@ pub(crate) struct Life<'a> {
 
 /// The Retire stage after a step of `dt` (s): ages advance by `dt`; the
 /// particles whose age reached their lifetime, that a collider killed
-/// (hits = `inf`) or that a kill rule names are removed; emitters that
-/// answer their deaths emit. Returns whether the population changed.
+/// (hits = `inf`) or that a kill rule names die; emitters that answer their
+/// deaths emit. Returns whether the population changed.
+///
+/// With `defer` (the fused route, where every force is local, so a dead
+/// particle left in the arrays changes nobody else's motion) the dead are
+/// only marked (lifetime `−inf`) and removed together once they are a
+/// sixteenth of the system, or at the end of the call ([`flush`]): the
+/// columns are then compacted once per many steps instead of every step.
+/// What the caller sees is the same, bit for bit: removal keeps order,
+/// births append, and the marked are skipped by every later test and
+/// count for nothing against `max_particles`.
 pub(crate) fn retire<T: Real>(
     p: &mut ParticleSystem<T>,
     dt: T,
     life: &Life<'_>,
     s: &mut LifeScratch,
+    defer: bool,
 ) -> Result<bool, MotesError> {
-    if let Some(age) = p.attribute_mut(AGE) {
-        for a in age {
-            *a += dt;
-        }
-    }
-    // who dies
+    let defer = defer && p.attribute(LIFETIME).is_some();
+    // ages advance, and who dies (the marked died before), in one pass
     s.dead.clear();
     let d = p.dim();
     {
-        let age = p.attribute(AGE);
-        let lifetime = p.attribute(LIFETIME);
-        let hits = p.attribute(HITS);
-        let (x, v) = (p.positions(), p.velocities());
-        let inf = T::infinity();
-        let mut xi = [0.0; 3];
-        let mut vi = [0.0; 3];
-        for i in 0..p.len() {
-            let mut dies = match (age, lifetime) {
-                (Some(a), Some(l)) => a[i] >= l[i],
-                _ => false,
-            };
-            if let Some(h) = hits {
-                dies |= h[i] == inf;
+        let (inf, gone) = (T::infinity(), T::neg_infinity());
+        match p.life_columns() {
+            (Some(a), Some(l), Some(h)) => {
+                for (i, ((a, &l), &h)) in a.iter_mut().zip(l).zip(h).enumerate() {
+                    *a += dt;
+                    if ((*a >= l) | (h == inf)) & (l != gone) {
+                        s.dead.push(i);
+                    }
+                }
             }
-            if !dies && !life.kills.is_empty() {
+            (Some(a), Some(l), None) => {
+                for (i, (a, &l)) in a.iter_mut().zip(l).enumerate() {
+                    *a += dt;
+                    if (*a >= l) & (l != gone) {
+                        s.dead.push(i);
+                    }
+                }
+            }
+            (a, l, h) => {
+                if let Some(a) = a {
+                    for a in a {
+                        *a += dt;
+                    }
+                }
+                if let Some(h) = h {
+                    for (i, &h) in h.iter().enumerate() {
+                        if h == inf && l.is_none_or(|l| l[i] != gone) {
+                            s.dead.push(i);
+                        }
+                    }
+                }
+            }
+        }
+        let lifetime = p.attribute(LIFETIME);
+        if !life.kills.is_empty() {
+            // the kill rules, on the others
+            let (x, v) = (p.positions(), p.velocities());
+            let mut xi = [0.0; 3];
+            let mut vi = [0.0; 3];
+            let found = s.dead.len();
+            let mut next = 0;
+            for i in 0..p.len() {
+                if next < found && s.dead[next] == i {
+                    next += 1;
+                    continue;
+                }
+                if lifetime.is_some_and(|l| l[i] == gone) {
+                    continue;
+                }
                 for c in 0..d {
                     xi[c] = x[i * d + c].to_f64_lossy();
                     vi[c] = v[i * d + c].to_f64_lossy();
                 }
-                dies = life.kills.iter().any(|k| k.kills(&xi[..d], &vi[..d]));
+                if life.kills.iter().any(|k| k.kills(&xi[..d], &vi[..d])) {
+                    s.dead.push(i);
+                }
             }
-            if dies {
-                s.dead.push(i);
-            }
+            s.dead.sort_unstable();
         }
     }
     if s.dead.is_empty() {
@@ -304,7 +358,18 @@ pub(crate) fn retire<T: Real>(
             }
         }
     }
-    p.remove_sorted(&s.dead);
+    if defer {
+        let l = p.attribute_mut(LIFETIME).expect("checked above");
+        for &i in &s.dead {
+            l[i] = T::neg_infinity();
+        }
+        s.pending.extend_from_slice(&s.dead);
+        if s.pending.len() * 16 > p.len() {
+            flush(p, s);
+        }
+    } else {
+        p.remove_sorted(&s.dead);
+    }
     // emission on death, at the end of the step
     if !s.dead_id.is_empty() {
         let t1 = p.time().to_f64_lossy();
@@ -371,7 +436,8 @@ fn add<T: Real>(
     max: usize,
     s: &mut LifeScratch,
 ) -> Result<(), MotesError> {
-    let room = max.saturating_sub(p.len());
+    // the marked dead take no room
+    let room = max.saturating_sub(p.len() - s.pending.len());
     let added = e.add(p, index, &s.births, room)?;
     s.dropped += (s.births.len() - added) as u64;
     Ok(())

@@ -813,6 +813,22 @@ impl<T: Real> ParticleSystem<T> {
             .find(|a| a.name == name)
             .map(|a| a.width)
     }
+    /// The `age` column writable with the `lifetime` and `hits` columns,
+    /// for the Retire stage's one pass.
+    #[allow(clippy::type_complexity)]
+    pub(crate) fn life_columns(&mut self) -> (Option<&mut [T]>, Option<&[T]>, Option<&[T]>) {
+        let (mut age, mut lifetime, mut hits) = (None, None, None);
+        for a in self.attributes.iter_mut() {
+            match a.name.as_str() {
+                AGE => age = Some(&mut a.values[..]),
+                LIFETIME => lifetime = Some(&a.values[..]),
+                HITS => hits = Some(&a.values[..]),
+                _ => {}
+            }
+        }
+        (age, lifetime, hits)
+    }
+
     /// The attributes' names, in the order they were added.
     pub fn attribute_names(&self) -> impl Iterator<Item = &str> {
         self.attributes.iter().map(|a| a.name.as_str())

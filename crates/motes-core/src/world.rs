@@ -259,7 +259,7 @@ impl<T: Real> Dynamics<'_, T> {
                 Stage::Check => check(self.p)?,
                 Stage::Retire => {
                     if let Some(l) = &mut self.living {
-                        crate::life::retire(self.p, dt, &l.life, l.scratch)?;
+                        crate::life::retire(self.p, dt, &l.life, l.scratch, false)?;
                     }
                 }
                 Stage::Emit => {
@@ -919,7 +919,7 @@ impl<T: Real> World<T> {
             _ => 1,
         };
         let this = std::cell::RefCell::new(&mut *self);
-        let result = crate::interrupt::in_blocks(
+        let mut result = crate::interrupt::in_blocks(
             steps,
             check,
             &mut block,
@@ -933,7 +933,22 @@ impl<T: Real> World<T> {
             || this.borrow().state.particles.time().to_f64_lossy(),
         );
         self.work.block = (block, n, kind);
+        if let Err(e) = self.flush_dead()
+            && result.is_ok()
+        {
+            result = Err(e);
+        }
         result
+    }
+
+    /// Removes the dead whose removal the fused route deferred (at the end
+    /// of every call: what callers see never holds them).
+    fn flush_dead(&mut self) -> Result<(), MotesError> {
+        if crate::life::flush(&mut self.state.particles, &mut self.work.life) {
+            self.work.stepper.invalidate();
+            self.sync()?;
+        }
+        Ok(())
     }
 
     /// A long fused call that stops on `check`: the kernel runs on a
@@ -1144,7 +1159,9 @@ impl<T: Real> World<T> {
         for &stage in plan.stages() {
             match stage {
                 Stage::Retire => {
-                    crate::life::retire(p, dt, &life, &mut self.work.life)?;
+                    // the fused route's forces are all local: removal may wait
+                    let defer = plan.route == Route::Fused;
+                    crate::life::retire(p, dt, &life, &mut self.work.life, defer)?;
                 }
                 Stage::Emit => {
                     crate::life::emit(p, &life, &mut self.state.emitters, &mut self.work.life)?;
@@ -1254,7 +1271,9 @@ impl<T: Real> World<T> {
             self.sync()?;
             self.work.stepper.invalidate();
             let plan = self.plan(kind);
-            self.run_stages(&plan, h, Some(t_end))?;
+            let result = self.run_stages(&plan, h, Some(t_end));
+            self.flush_dead()?;
+            result?;
             self.state.particles.set_time(t_end);
         } else if n > 0 {
             self.step(h, kind, n)?;
