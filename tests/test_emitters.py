@@ -316,3 +316,22 @@ def test_bad_calls_are_input_errors():
         motes.State.from_arrays(
             np.zeros((2, 3)), np.zeros((2, 3)), 1.0, attributes={"age": np.zeros(3)}
         )
+
+
+def test_a_mesh_of_the_wrong_shape_or_a_missing_one_is_an_input_error():
+    ps = motes.ParticleSystem(dim=3)
+    with pytest.raises(motes.InputError, match="needs a mesh"):
+        ps.add_emitter(motes.Emitter(rate=1.0, source="points"))
+    with pytest.raises(motes.InputError, match=r"mesh_points must have shape \(n, 3\)"):
+        ps.add_emitter(motes.Emitter(rate=1.0, source="points"), mesh_points=np.zeros((4, 2)))
+    with pytest.raises(motes.InputError, match=r"mesh_triangles must have shape \(m, 3\)"):
+        ps.add_emitter(
+            motes.Emitter(rate=1.0, source="triangles"),
+            mesh_vertices=np.zeros((3, 3)),
+            mesh_triangles=np.zeros((2, 2), dtype=np.int64),
+        )
+    with pytest.raises(motes.InputError, match="together"):
+        ps.add_emitter(motes.Emitter(rate=1.0, source="triangles"), mesh_vertices=np.zeros((3, 3)))
+    with pytest.raises(motes.InputError, match="source = 'points'"):
+        ps.add_emitter(motes.Emitter(rate=1.0), mesh_points=np.zeros((4, 3)))
+    assert ps.n_emitters == 0

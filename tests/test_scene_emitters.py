@@ -65,3 +65,26 @@ def test_bad_emitters_are_refused_with_their_places():
         "kill[0].region: refused by the engine: Kill max is required",
     ):
         assert where in r.stderr, r.stderr
+
+
+def test_every_living_example_validates_and_runs():
+    for path in sorted(HERE.glob("*.toml")):
+        if path.name.startswith("bad"):
+            continue
+        scene = motes.Scene.load(path)
+        ps = scene.build()
+        for _ in range(10):
+            ps.advance(
+                1 / scene.simulation.fps, scene.simulation.integrator, dt=scene.simulation.dt
+            )
+        assert ps.n > 0, path.name
+        assert np.isfinite(ps.positions).all()
+
+
+def test_smoke_rises_by_buoyancy():
+    scene = motes.Scene.load(HERE / "smoke.toml")
+    ps = scene.build()
+    ps.advance(1.0, "symplectic_euler", dt=scene.simulation.dt)
+    # net upward force per particle: 0.05 (600 - 293) - 9.80665 > 0, so the mean height rises
+    assert ps.positions[:, 1].mean() > 0.2
+    np.testing.assert_array_equal(ps.attributes["temperature"], 600.0)

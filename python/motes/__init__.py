@@ -70,6 +70,18 @@ def _check_thread_variable() -> None:
 
 _check_thread_variable()
 
+
+def _register_attributes() -> None:
+    """``ParticleSystem.attributes`` is a mutable mapping (name -> array)."""
+    from collections.abc import MutableMapping
+
+    from motes import _motes
+
+    MutableMapping.register(_motes.Attributes)
+
+
+_register_attributes()
+
 # scenes and bakes import pydantic; load them on first use
 _LAZY = {
     "Scene": ("motes.scene", "Scene"),

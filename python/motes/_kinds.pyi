@@ -239,7 +239,7 @@ class Emitter(Kind):
         burst_times: times of bursts after start, ascending, within one period (s); >= 0; default: no bursts.
         burst_counts: particles of each burst (one for all, or one per time); >= 0.
         burst_period: bursts repeat with this period (0: once) (s); >= 0.
-        source: where particles are born: at position, in (or on) a sphere or disc of radius size, in a box of half_extents, on the segment from position to end; one of 'point', 'sphere', 'box', 'disc', 'segment'.
+        source: where particles are born: at position, in (or on) a sphere or disc of radius size, in a box of half_extents, on the segment from position to end, at a mesh's points or on its triangles (area-weighted; the mesh is given to add_emitter, or as mesh_points / mesh_vertices and mesh_triangles in scenes); one of 'point', 'sphere', 'box', 'disc', 'segment', 'points', 'triangles'.
         position: the point, the centre of the sphere, box or disc, or the segment's start (for emission on death: the offset from the dead particle) (m); default: the origin.
         end: the segment's end (m); default: required for a segment.
         size: radius of the sphere or disc (m); >= 0.

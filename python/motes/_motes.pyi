@@ -189,6 +189,9 @@ class ParticleSystem:
         *,
         attributes: dict[str, float | Sequence[float]] | None = None,
         on_death_of: int | _ArrayLike | None = None,
+        mesh_points: _ArrayLike | None = None,
+        mesh_vertices: _ArrayLike | None = None,
+        mesh_triangles: _ArrayLike | None = None,
     ) -> int:
         """Adds an ``Emitter``; returns its index.
 
@@ -200,6 +203,9 @@ class ParticleSystem:
             on_death_of: for an emitter with ``per_death > 0``: the index of
                 the emitter whose particles' deaths it answers, or the ids
                 of particles alive now (a set); default every death.
+            mesh_points: (k, dim) points (m) of a ``source="points"`` emitter.
+            mesh_vertices, mesh_triangles: (k, 3) vertices (m) and (m, 3)
+                vertex indices of a ``source="triangles"`` emitter (3-D).
         """
     @property
     def n_emitters(self) -> int:

@@ -635,6 +635,15 @@ impl<T: Real> World<T> {
     pub fn add_emitter(&mut self, emitter: Emitter) -> Result<usize, MotesError> {
         let dim = self.state.particles.dim();
         crate::math::check_dim("Emitter position", emitter.dim(), dim)?;
+        if let Some(mesh) = emitter.needs_mesh() {
+            return Err(MotesError::parameter(
+                "Emitter source",
+                format!(
+                    "'{mesh}' needs a mesh (add_emitter(..., mesh_points=...) or mesh_vertices= and mesh_triangles=)"
+                ),
+                mesh,
+            ));
+        }
         if let Some(crate::DeathSource::Emitter(k)) = emitter.death_source()
             && *k > self.model.emitters.len()
         {

@@ -373,16 +373,48 @@ impl PyParticleSystem {
     /// missing). `on_death_of` makes an emitter with `per_death > 0` answer
     /// the deaths of the particles of an emitter (its index) or of the
     /// particles with the given ids (alive now); by default every death.
-    #[pyo3(signature = (emitter, *, attributes=None, on_death_of=None))]
+    /// `mesh_points` ((k, dim), m) are the points of a `points` source;
+    /// `mesh_vertices` ((k, 3), m) and `mesh_triangles` ((m, 3) vertex
+    /// indices) the mesh of a `triangles` source.
+    #[pyo3(signature = (emitter, *, attributes=None, on_death_of=None, mesh_points=None, mesh_vertices=None, mesh_triangles=None))]
+    #[allow(clippy::too_many_arguments)]
     fn add_emitter(
         &mut self,
         py: Python<'_>,
         emitter: &Bound<'_, PyAny>,
         attributes: Option<&Bound<'_, PyDict>>,
         on_death_of: Option<&Bound<'_, PyAny>>,
+        mesh_points: Option<&Bound<'_, PyAny>>,
+        mesh_vertices: Option<&Bound<'_, PyAny>>,
+        mesh_triangles: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<usize> {
         let d = self.dim();
         let mut e = build_emitter(py, emitter, d)?;
+        if let Some(x) = mesh_points {
+            let (x, _) = crate::convert::rows(x, "mesh_points", d, None)?;
+            e = e.with_points(&x).py_err(py)?;
+        }
+        match (mesh_vertices, mesh_triangles) {
+            (None, None) => {}
+            (Some(v), Some(t)) => {
+                let (v, _) = crate::convert::rows(v, "mesh_vertices", 3, None)?;
+                let tri = crate::convert::numpy(py)?.call_method1("asarray", (t,))?;
+                let shape: Vec<usize> = tri.getattr("shape")?.extract()?;
+                if !matches!(shape[..], [_, 3]) {
+                    return Err(crate::convert::input_error(format!(
+                        "mesh_triangles must have shape (m, 3), got {}",
+                        crate::convert::shape_str(&shape)
+                    )));
+                }
+                let t = crate::convert::indices(&tri, "mesh_triangles")?;
+                e = e.with_triangles(&v, &t).py_err(py)?;
+            }
+            _ => {
+                return Err(crate::convert::input_error(
+                    "add_emitter needs mesh_vertices and mesh_triangles together",
+                ));
+            }
+        }
         if let Some(attrs) = attributes {
             let mut list = Vec::new();
             for (k, v) in attrs.iter() {

@@ -195,6 +195,35 @@ def check(model: Any, doc: Document, out: Problems) -> None:
         unique(key, items)
     emitter_names = {e.name: i for i, e in _live(model.emitters) if e.name is not None}
     for i, e in _live(model.emitters):
+        for j, row in enumerate(e.mesh_points or []):
+            if len(row) != dim:
+                out.add(
+                    ("emitters", i, "mesh_points", j),
+                    f"expected {dim} components (dim = {dim}), got {len(row)}",
+                )
+        if (e.mesh_vertices is None) != (e.mesh_triangles is None):
+            out.add(("emitters", i), "`mesh_vertices` and `mesh_triangles` go together")
+        elif e.mesh_vertices is not None:
+            if dim != 3:
+                out.add(("emitters", i, "mesh_vertices"), "a triangle mesh needs dim = 3")
+            for j, tri in enumerate(e.mesh_triangles or []):
+                for k, v in enumerate(tri):
+                    if v >= len(e.mesh_vertices):
+                        out.add(
+                            ("emitters", i, "mesh_triangles", j, k),
+                            f"vertex {v} is out of range for {len(e.mesh_vertices)} vertices",
+                        )
+        want = {"points": e.mesh_points is not None, "triangles": e.mesh_vertices is not None}
+        if e.source in want and not want[e.source]:
+            out.add(
+                ("emitters", i, "source"),
+                f"`{e.source}` needs "
+                + (
+                    "`mesh_points`"
+                    if e.source == "points"
+                    else "`mesh_vertices` and `mesh_triangles`"
+                ),
+            )
         for name in e.attributes:
             if name in BUILT_IN_ATTRIBUTES:
                 out.add(

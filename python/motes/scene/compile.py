@@ -245,6 +245,18 @@ def emitter(e: models.Emitter) -> _motes.Kind:
     return _declared_one(e, "emitter")
 
 
+def emitter_extras(e: models.Emitter) -> dict[str, Any]:
+    """The keyword arguments of ``add_emitter`` an ``[[emitters]]`` part
+    gives besides the emitter: its attributes and its mesh."""
+    out: dict[str, Any] = {"attributes": dict(e.attributes) or None}
+    if e.mesh_points is not None:
+        out["mesh_points"] = np.asarray(e.mesh_points, dtype=np.float64)
+    if e.mesh_vertices is not None:
+        out["mesh_vertices"] = np.asarray(e.mesh_vertices, dtype=np.float64)
+        out["mesh_triangles"] = np.asarray(e.mesh_triangles or [], dtype=np.int64).reshape(-1, 3)
+    return out
+
+
 def kill(k: models.Kill) -> _motes.Kind:
     """The engine's ``Kill`` rule for a ``[[kill]]`` part."""
     return _declared_one(k, "kill")
@@ -312,5 +324,5 @@ def build(scene: Scene) -> System:
             else:
                 s = layout[e.on_death_of]
                 source = ids[s.start : s.start + s.count]
-        ps.add_emitter(emitter(e), attributes=dict(e.attributes) or None, on_death_of=source)
+        ps.add_emitter(emitter(e), on_death_of=source, **emitter_extras(e))
     return ps

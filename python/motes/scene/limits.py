@@ -228,9 +228,7 @@ class _Limits:
                     elif key == "colliders":
                         ps.add_collider(_compile.collider(part))
                     elif key == "emitters":
-                        ps.add_emitter(
-                            _compile.emitter(part), attributes=dict(part.attributes) or None
-                        )
+                        ps.add_emitter(_compile.emitter(part), **_compile.emitter_extras(part))
                     else:
                         ps.add_kill_rule(_compile.kill(part))
                 except _REFUSALS as e:

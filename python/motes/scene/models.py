@@ -351,6 +351,19 @@ EmitterPart: type[Part] = _kind_model(
         dict[AttributeName, Number | list[Number]],
         _f({}, "initial values of other attributes of its particles (name = value or values)"),
     ),
+    mesh_points=(
+        list[Vector] | None,
+        _f(None, 'the points of a `source = "points"` emitter', "m"),
+    ),
+    mesh_vertices=(
+        list[Annotated[list[Number], Field(min_length=3, max_length=3)]] | None,
+        _f(None, 'the vertices of a `source = "triangles"` emitter (3-D)', "m"),
+    ),
+    mesh_triangles=(
+        list[Annotated[list[Annotated[int, Field(ge=0)]], Field(min_length=3, max_length=3)]]
+        | None,
+        _f(None, "the triangles of the mesh: three indices into `mesh_vertices` each"),
+    ),
     on_death_of=(
         Name | None,
         _f(

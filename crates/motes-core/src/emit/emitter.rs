@@ -120,6 +120,8 @@ pub struct Emitter {
     per_death: u64,
     death: Option<DeathSource>,
     attributes: Vec<(String, Vec<f64>)>,
+    /// The mesh a `points` or `triangles` source still needs.
+    needs_mesh: Option<&'static str>,
 }
 
 fn whole(what: &str, x: f64) -> Result<u64, MotesError> {
@@ -220,6 +222,47 @@ impl Emitter {
         }
         self.attributes = attributes;
         Ok(self)
+    }
+
+    /// The same emitter born from the points `x` (m, `k × dim`, one chosen
+    /// uniformly per birth) of a mesh: for `source = "points"`.
+    pub fn with_points(mut self, x: &[f64]) -> Result<Self, MotesError> {
+        if self.needs_mesh != Some("points") {
+            return Err(MotesError::parameter(
+                "Emitter mesh points",
+                "need source = 'points'",
+                "given",
+            ));
+        }
+        self.source = Source::points(x, self.dim)?;
+        self.needs_mesh = None;
+        Ok(self)
+    }
+
+    /// The same emitter born on the triangles `triangles` (vertex indices,
+    /// `m × 3`) of the mesh with `vertices` (m, `k × 3`), area-weighted:
+    /// for `source = "triangles"` (3-D).
+    pub fn with_triangles(
+        mut self,
+        vertices: &[f64],
+        triangles: &[i64],
+    ) -> Result<Self, MotesError> {
+        if self.needs_mesh != Some("triangles") {
+            return Err(MotesError::parameter(
+                "Emitter mesh triangles",
+                "need source = 'triangles'",
+                "given",
+            ));
+        }
+        self.source = Source::triangles(vertices, triangles, self.dim)?;
+        self.needs_mesh = None;
+        Ok(self)
+    }
+
+    /// The mesh a `points` or `triangles` source still needs (`"points"`,
+    /// `"triangles"`), if any.
+    pub fn needs_mesh(&self) -> Option<&'static str> {
+        self.needs_mesh
     }
 
     /// The same emitter, answering the deaths of `source` (only for an
@@ -485,9 +528,17 @@ impl Declared for Emitter {
             .min(0.0),
             Param::new(
                 "source",
-                ParamKind::Choice(&["point", "sphere", "box", "disc", "segment"]),
+                ParamKind::Choice(&[
+                    "point",
+                    "sphere",
+                    "box",
+                    "disc",
+                    "segment",
+                    "points",
+                    "triangles",
+                ]),
                 "",
-                "where particles are born: at position, in (or on) a sphere or disc of radius size, in a box of half_extents, on the segment from position to end",
+                "where particles are born: at position, in (or on) a sphere or disc of radius size, in a box of half_extents, on the segment from position to end, at a mesh's points or on its triangles (area-weighted; the mesh is given to add_emitter, or as mesh_points / mesh_vertices and mesh_triangles in scenes)",
             )
             .default(ParamDefault::Choice("point")),
             Param::new(
@@ -658,7 +709,14 @@ impl Declared for Emitter {
         // where
         let position = vector("position", &zero)?;
         let size: f64 = p.number("size");
+        let needs_mesh = match p.choice("source") {
+            "points" => Some("points"),
+            "triangles" => Some("triangles"),
+            _ => None,
+        };
         let source = match p.choice("source") {
+            // the mesh comes later (with_points, with_triangles)
+            "points" | "triangles" => Source::point(&position)?,
             "point" => Source::point(&position)?,
             "sphere" => Source::sphere(&position, size, p.choice("surface") == "surface")?,
             "box" => {
@@ -779,6 +837,7 @@ impl Declared for Emitter {
             per_death,
             death: None,
             attributes: Vec::new(),
+            needs_mesh,
         })
     }
 }
