@@ -61,8 +61,15 @@ impl<T: Real> Job<'_, T> {
     }
 }
 
-/// Runs the job on all particles.
-pub(crate) fn run<T: Real>(job: &Job<'_, T>, cols: Columns<'_, T>) -> Bad {
+/// Runs the job on all particles: in place, or, with `from`, out of place
+/// — each block starts from its rows of `from`'s positions and velocities
+/// (m, m/s; the same lengths as the columns') and is written to the
+/// columns, `from` only read.
+pub(crate) fn run<T: Real>(
+    job: &Job<'_, T>,
+    cols: Columns<'_, T>,
+    from: Option<(&[T], &[T])>,
+) -> Bad {
     let Columns {
         dim,
         x,
@@ -77,8 +84,13 @@ pub(crate) fn run<T: Real>(job: &Job<'_, T>, cols: Columns<'_, T>) -> Bad {
     crate::parallel::run_above(2 * CHUNK, n, |split| {
         let chunk = |k: usize, x: &mut [T], v: &mut [T], m: &[T], w: &[T]| {
             let first = k * CHUNK;
+            let from = from.map(|(fx, fv)| {
+                let rows = first * dim..first * dim + x.len();
+                (&fx[rows.clone()], &fv[rows])
+            });
             let rows = BlockRows {
                 first,
+                from,
                 x,
                 v,
                 m,
@@ -105,6 +117,9 @@ pub(crate) fn run<T: Real>(job: &Job<'_, T>, cols: Columns<'_, T>) -> Bad {
 /// The particles of one chunk, and where they start in the system.
 struct BlockRows<'a, T> {
     first: usize,
+    /// Where the chunk's positions and velocities start from, when not
+    /// from `x` and `v` themselves.
+    from: Option<(&'a [T], &'a [T])>,
     x: &'a mut [T],
     v: &'a mut [T],
     m: &'a [T],
@@ -118,6 +133,9 @@ fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) 
     let mut f = [T::zero(); BLOCK * 3];
     let mut wx = [T::zero(); BLOCK * 3];
     let mut bad: Bad = None;
+    let mut from = rows
+        .from
+        .map(|(x, v)| (x.chunks(BLOCK * D), v.chunks(BLOCK * D)));
     for (b, ((((x, v), m), w), ids)) in rows
         .x
         .chunks_mut(BLOCK * D)
@@ -127,6 +145,12 @@ fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) 
         .zip(rows.ids.chunks(BLOCK))
         .enumerate()
     {
+        if let Some((fx, fv)) = &mut from {
+            // out of place: the block's start, read once, while it goes
+            // into cache anyway
+            x.copy_from_slice(fx.next().unwrap_or_default());
+            v.copy_from_slice(fv.next().unwrap_or_default());
+        }
         let f = &mut f[..w.len() * D];
         // inverse masses spread over the components, for a flat update loop
         let wx = &mut wx[..w.len() * D];

@@ -344,6 +344,14 @@ impl<T: Real> ParticleSystem<T> {
         }
     }
 
+    /// Swaps the positions and velocities with `x` and `v`, which must
+    /// have their lengths (`n × dim` each).
+    pub(crate) fn swap_motion(&mut self, x: &mut Vec<T>, v: &mut Vec<T>) {
+        assert!(x.len() == self.x.len() && v.len() == self.v.len());
+        std::mem::swap(&mut self.x, x);
+        std::mem::swap(&mut self.v, v);
+    }
+
     fn check_rows(&self, what: &str, a: &[T], rows: Option<usize>) -> Result<usize, MotesError> {
         let d = self.dim;
         let ok = a.len().is_multiple_of(d) && rows.is_none_or(|r| a.len() == r * d);

@@ -142,9 +142,10 @@ pub struct Workspace<T: Real> {
     bound_epoch: Option<u64>,
     /// Positions at the start of the step, for colliders that ask.
     x_prev: Vec<T>,
-    /// Positions and velocities before a watched fused call, to put back
-    /// when it is stopped (see `World::step_fused_watched`).
-    saved: (Vec<T>, Vec<T>),
+    /// The positions and velocities a watched fused call writes while the
+    /// state's are only read (see `World::step_fused_watched`); after the
+    /// call, the buffers of the state before it.
+    spare: (Vec<T>, Vec<T>),
     evaluations: u64,
     /// Steps per block between interrupt checks, as the last call left it,
     /// with the particle count and integrator it was learned for.
@@ -369,7 +370,7 @@ impl<T: Real> World<T> {
                 plan: None,
                 bound_epoch: None,
                 x_prev: Vec::new(),
-                saved: (Vec::new(), Vec::new()),
+                spare: (Vec::new(), Vec::new()),
                 evaluations: 0,
                 block: (1, 0, IntegratorKind::SymplecticEuler),
             },
@@ -707,7 +708,7 @@ impl<T: Real> World<T> {
                 Some(check) if steps > 1 && (n as u64).saturating_mul(steps) >= WATCHED_MIN => {
                     self.step_fused_watched(&plan, dt, steps, check)
                 }
-                _ => self.step_fused(&plan, dt, steps, None),
+                _ => self.step_fused(&plan, dt, steps, None, None),
             };
         }
         let mut block = match self.work.block {
@@ -736,11 +737,14 @@ impl<T: Real> World<T> {
     /// thread of its own, in one pass over memory as without a check,
     /// while this thread (the caller's: Python's signal handlers run only
     /// there) asks `check` every [`POLL_INTERVAL`](crate::POLL_INTERVAL).
-    /// On a stop the kernel's blocks stop within
-    /// [`STOP_EVERY`](crate::fused::STOP_EVERY) steps, and the state is put
-    /// back as it was before the call, from a copy of the positions and
-    /// velocities taken first (one copy per call; the kernel writes nothing
-    /// else).
+    ///
+    /// The kernel runs out of place: it reads the positions and velocities
+    /// of the state and writes the workspace's spare buffers, which then
+    /// become the state's (the old ones become the spare: nothing is
+    /// copied, and a world stepped again allocates nothing). On a stop the
+    /// kernel's blocks stop within [`STOP_EVERY`](crate::fused::STOP_EVERY)
+    /// steps and what they wrote is dropped: the state is as before the
+    /// call.
     fn step_fused_watched(
         &mut self,
         plan: &Plan,
@@ -751,24 +755,23 @@ impl<T: Real> World<T> {
         use std::sync::atomic::{AtomicBool, Ordering};
         let t0 = self.state.particles.time();
         let evaluations = self.work.evaluations;
-        let mut saved = std::mem::take(&mut self.work.saved);
-        for (copy, from) in [
-            (&mut saved.0, self.state.particles.positions()),
-            (&mut saved.1, self.state.particles.velocities()),
-        ] {
-            copy.clear();
-            copy.try_reserve_exact(from.len()).map_err(|_| {
-                MotesError::out_of_memory::<T>("a copy of the state for Ctrl-C", from.len() as u128)
-            })?;
-            copy.extend_from_slice(from);
+        let len = self.state.particles.positions().len();
+        let mut spare = std::mem::take(&mut self.work.spare);
+        for buffer in [&mut spare.0, &mut spare.1] {
+            if buffer.len() != len {
+                *buffer = zeroed::<T>(len)?;
+            }
         }
+        // the spare becomes the state's; the kernel starts from the old one
+        self.state.particles.swap_motion(&mut spare.0, &mut spare.1);
         let stop = AtomicBool::new(false);
         let (done_tx, done_rx) = std::sync::mpsc::sync_channel::<()>(1);
         let result = std::thread::scope(|scope| {
             let this = &mut *self;
             let stop = &stop;
+            let from = (&spare.0[..], &spare.1[..]);
             let kernel = scope.spawn(move || {
-                let result = this.step_fused(plan, dt, steps, Some(stop));
+                let result = this.step_fused(plan, dt, steps, Some(stop), Some(from));
                 let _ = done_tx.send(());
                 result
             });
@@ -783,9 +786,8 @@ impl<T: Real> World<T> {
                 .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
         });
         let result = if stop.load(Ordering::Relaxed) {
-            let cols = self.state.particles.columns_mut(false);
-            cols.x.copy_from_slice(&saved.0);
-            cols.v.copy_from_slice(&saved.1);
+            // the state before the call is the spare's: swap it back
+            self.state.particles.swap_motion(&mut spare.0, &mut spare.1);
             self.state.particles.set_time(t0);
             self.work.evaluations = evaluations;
             Err(MotesError::Interrupted {
@@ -794,7 +796,7 @@ impl<T: Real> World<T> {
         } else {
             result
         };
-        self.work.saved = saved;
+        self.work.spare = spare;
         result
     }
 
@@ -804,6 +806,7 @@ impl<T: Real> World<T> {
         dt: T,
         steps: u64,
         stop: Option<&std::sync::atomic::AtomicBool>,
+        from: Option<(&[T], &[T])>,
     ) -> Result<(), MotesError> {
         let t0 = self.state.particles.time();
         let job = crate::fused::Job {
@@ -815,7 +818,7 @@ impl<T: Real> World<T> {
             colliders: &self.model.colliders,
             stop,
         };
-        let bad = crate::fused::run(&job, self.state.particles.columns_mut(false));
+        let bad = crate::fused::run(&job, self.state.particles.columns_mut(false), from);
         if stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed)) {
             // a stopped job's state is discarded by the caller
             return Ok(());
@@ -1023,5 +1026,32 @@ fn check_index(what: &str, index: usize, n: usize, of: &str) -> Result<(), Motes
             format!("must be below the number of {of} ({n})"),
             index,
         ))
+    }
+}
+
+/// `len` zeros from the allocator's zeroed memory (for large sizes, pages
+/// the kernel maps on first write: no pass to clear them), or an
+/// [`MotesError::OutOfMemory`].
+#[allow(unsafe_code)] // a fallible zeroed allocation, which safe Rust lacks
+fn zeroed<T: Real>(len: usize) -> Result<Vec<T>, MotesError> {
+    let oom = || {
+        MotesError::out_of_memory::<T>(
+            "the positions and velocities a long step writes",
+            len as u128,
+        )
+    };
+    if len == 0 {
+        return Ok(Vec::new());
+    }
+    let layout = std::alloc::Layout::array::<T>(len).map_err(|_| oom())?;
+    // SAFETY: the layout is non-zero in size; all-zero bits are 0.0 for
+    // f32 and f64, the only `Real`s; the Vec gets the allocation with the
+    // layout it was made with (length = capacity = len).
+    unsafe {
+        let p = std::alloc::alloc_zeroed(layout).cast::<T>();
+        if p.is_null() {
+            return Err(oom());
+        }
+        Ok(Vec::from_raw_parts(p, len, len))
     }
 }

@@ -323,3 +323,72 @@ fn an_interrupt_stops_a_long_unfused_call_between_steps_and_too_many_steps_are_r
         .unwrap_err();
     assert!(err.to_string().contains("2^48"), "{err}");
 }
+
+static ASKED_AFTER: AtomicUsize = AtomicUsize::new(0);
+
+/// Never stops for the first two calls' checks, then stops.
+fn stop_when_armed() -> bool {
+    ASKED_AFTER.load(Ordering::SeqCst) > 0
+}
+
+#[test]
+fn watched_fused_calls_out_of_place_give_the_bits_of_plain_calls_and_a_stop_restores_the_last_call()
+{
+    // watched calls (at least 2^22 particle-steps) run out of place and swap
+    // buffers with the workspace; a stop after completed calls must give
+    // back the state those calls left, not the spare's older one
+    for threads in [1, 2] {
+        set_num_threads(threads).unwrap();
+        let dt = 1e-3;
+        let mut plain = rain(20_000, 3);
+        let mut watched = rain(20_000, 3);
+        watched.set_interrupt(Some(stop_when_armed));
+        for grow in [false, true, false] {
+            if grow {
+                // a new length: the spare buffers are made again
+                let x = [0.25, 0.5, 0.75];
+                for w in [&mut plain, &mut watched] {
+                    w.particles_mut()
+                        .add_particles(&x, None, Masses::Uniform(1.0))
+                        .unwrap();
+                }
+            }
+            plain
+                .step(dt, IntegratorKind::SymplecticEuler, 300)
+                .unwrap();
+            watched
+                .step(dt, IntegratorKind::SymplecticEuler, 300)
+                .unwrap();
+            assert_eq!(
+                plain.particles().positions(),
+                watched.particles().positions()
+            );
+            assert_eq!(
+                plain.particles().velocities(),
+                watched.particles().velocities()
+            );
+            assert_eq!(
+                plain.particles().time().to_bits(),
+                watched.particles().time().to_bits()
+            );
+        }
+        ASKED_AFTER.store(1, Ordering::SeqCst);
+        let err = watched
+            .step(dt, IntegratorKind::SymplecticEuler, 1 << 40)
+            .unwrap_err();
+        ASKED_AFTER.store(0, Ordering::SeqCst);
+        assert!(matches!(err, MotesError::Interrupted { .. }), "{err}");
+        assert_eq!(
+            plain.particles().positions(),
+            watched.particles().positions()
+        );
+        assert_eq!(
+            plain.particles().velocities(),
+            watched.particles().velocities()
+        );
+        assert_eq!(
+            plain.particles().time().to_bits(),
+            watched.particles().time().to_bits()
+        );
+    }
+}
