@@ -35,6 +35,7 @@
 //! ```
 
 mod collide;
+pub mod emit;
 mod error;
 mod flow;
 mod force;
