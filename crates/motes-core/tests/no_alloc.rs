@@ -62,6 +62,10 @@ fn busy_world(dim: usize) -> World<f64> {
     let axis = if dim == 3 { Some(&up[..]) } else { None };
     w.add_force(Box::new(Vortex::new(&zero, axis, 0.3, 1.0, 0.1).unwrap()))
         .unwrap();
+    w.add_force(Box::new(
+        motes_core::Turbulence::new(0.5, 1.0, 1.0, 0.05, 1.0).unwrap(),
+    ))
+    .unwrap();
     w.add_collider(Box::new(PlaneCollider::new(&zero, &up, 0.5, 0.2).unwrap()))
         .unwrap();
     w

@@ -11,6 +11,7 @@ mod gravity;
 mod mouse;
 mod nbody;
 mod springs;
+mod turbulence;
 
 pub use drag::Drag;
 pub use fields::{Attractor, Vortex, Wind};
@@ -18,6 +19,7 @@ pub use gravity::Gravity;
 pub use mouse::MouseSpring;
 pub use nbody::{NBodyGravity, NBodyMethod};
 pub use springs::DampedSprings;
+pub use turbulence::Turbulence;
 
 use std::any::Any;
 
@@ -39,6 +41,7 @@ pub static FORCES: &[ForceKind] = kinds!(
     NBodyGravity,
     MouseSpring,
     Wind,
+    Turbulence,
 );
 
 /// The scratch space of one force object: buffers and trees it reuses from

@@ -1,0 +1,571 @@
+//! Turbulence from curl noise (Bridson, Houriham and Nordenstam 2007,
+//! "Curl-noise for procedural fluid flow"): air moving at a velocity field
+//! `u(x, t) = ∇ × ψ(x, t)` that is divergence-free by construction — so it
+//! swirls particles about without sources or sinks where they would clump
+//! or thin out — drags each particle toward it, `f = k (u(x, t) − v)`.
+//!
+//! **The potential.** `ψ = (A L / C) N(x / L, t / τ)`: three (3-D) or one
+//! (2-D) seeded simplex-noise fields `N` over space and time (4-D noise in
+//! 3-D, 3-D noise in 2-D, so the field evolves in time rather than
+//! translating), with analytic gradients, so
+//!
+//! - 3-D: `u = ∇ × ψ = (A / C) (∂₁N₂ − ∂₂N₁, ∂₂N₀ − ∂₀N₂, ∂₀N₁ − ∂₁N₀)`,
+//! - 2-D: `u = (∂ψ/∂y, −∂ψ/∂x) = (A / C) (∂₁N, −∂₀N)`,
+//!
+//! the derivatives taken in the scaled coordinates `ξ = x / L`. `A` is the
+//! amplitude (m/s): `C` is the root-mean-square of one component of
+//! `∇ × N` (measured once over 10⁶ points; the constants below), so each
+//! component of `u` has an RMS of about `A` over space and time. `L` (m) is
+//! the size of the eddies: the field at `x` with length scale `L` is the
+//! field of length scale 1 at `x / L`. `τ` (s) is how long the field takes
+//! to change: the field at `t` with time scale `τ` is that of time scale
+//! 1 at `t / τ`.
+//!
+//! **The noise.** Simplex noise (Perlin 2001, in the form of Gustavson
+//! 2005) in `n = dim + 1` dimensions: skew the point onto the simplex
+//! lattice, find its simplex by ranking the offsets, and sum over its
+//! `n + 1` corners the kernel `(½ − r²)⁴ (g · r)` (`r` the offset from the
+//! corner, `g` the corner's gradient). The radius `½` is the height of the
+//! lattice's simplices, so a corner's kernel vanishes, with three
+//! derivatives, before the simplices that share it end: the noise is C³,
+//! the velocity C². A corner's gradient is one of the `2ⁿ⁻¹ n` vectors
+//! with one zero and the other components ±1, chosen by a hash of the
+//! corner's lattice coordinates and the seed (SplitMix64's finaliser), the
+//! same on every machine.
+//!
+//! **Why a drag toward the field and not an acceleration.** It is how air
+//! moves particles (as [`Wind`](crate::Wind)): light particles
+//! (`k/m` large) follow the flow as tracers, heavy ones lag and smooth it,
+//! and no particle is pushed faster than the air, however long it stays
+//! in an eddy — a direct acceleration `a = u` would pump energy in without
+//! bound. `k` (kg/s) is the drag coefficient; `f` is in N.
+
+use motes_ode::Real;
+
+use crate::force::{LocalForce, local_force};
+use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
+use crate::math::check_at_least;
+use crate::{Force, MotesError, ParticleView};
+
+/// The RMS of one component of `∇ × N` in 3-D (4-D noise, three fields),
+/// measured over 10⁶ points uniform in a cube of side 1000 in space and
+/// time, seed 0 (the three components agreed to 0.1 %).
+const RMS_3D: f64 = 0.02484;
+/// The RMS of one component of `(∂₁N, −∂₀N)` in 2-D (3-D noise).
+const RMS_2D: f64 = 0.02285;
+
+/// The largest seed: seeds are whole numbers that an `f64` holds exactly.
+const MAX_SEED: f64 = 9_007_199_254_740_991.0; // 2⁵³ − 1
+
+/// SplitMix64's finaliser: a bijection of `u64` with full avalanche.
+#[inline(always)]
+fn mix(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The golden-ratio increment of SplitMix64.
+const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
+
+/// `F` seeded simplex-noise fields in `N` dimensions evaluated at one
+/// point, with their gradients: `(values, gradients)`. The fields share
+/// the lattice geometry and differ in their corner gradients (`keys`).
+#[inline]
+fn simplex<const N: usize, const F: usize>(
+    keys: &[u64; F],
+    p: &[f64; N],
+) -> ([f64; F], [[f64; N]; F]) {
+    let n = N as f64;
+    // skew (F) and unskew (G) factors of the n-simplex lattice
+    let skew = ((n + 1.0).sqrt() - 1.0) / n;
+    let unskew = (1.0 - 1.0 / (n + 1.0).sqrt()) / n;
+
+    // the cell: the lattice point below p in skewed coordinates
+    let s = p.iter().sum::<f64>() * skew;
+    let mut cell = [0i64; N];
+    let mut cell_sum = 0i64;
+    for (c, &x) in cell.iter_mut().zip(p) {
+        *c = (x + s).floor() as i64;
+        cell_sum = cell_sum.wrapping_add(*c);
+    }
+    let t = cell_sum as f64 * unskew;
+    let mut x0 = [0.0; N];
+    for k in 0..N {
+        x0[k] = p[k] - (cell[k] as f64 - t);
+    }
+
+    // the simplex: step along the axes in decreasing order of x0 (ties by
+    // axis, which is continuous: the tied simplices share that face)
+    let mut order = [0usize; N];
+    for (k, o) in order.iter_mut().enumerate() {
+        *o = k;
+    }
+    for i in 1..N {
+        let mut j = i;
+        while j > 0 && x0[order[j]] > x0[order[j - 1]] {
+            order.swap(j, j - 1);
+            j -= 1;
+        }
+    }
+
+    let mut value = [0.0; F];
+    let mut grad = [[0.0; N]; F];
+    let mut corner = cell;
+    let mut r = x0;
+    for step in 0..=N {
+        if step > 0 {
+            let axis = order[step - 1];
+            corner[axis] = corner[axis].wrapping_add(1);
+            // r = x0 − (offset) + step · G
+            for (k, r) in r.iter_mut().enumerate() {
+                *r += unskew - if k == axis { 1.0 } else { 0.0 };
+            }
+        }
+        let r2: f64 = r.iter().map(|r| r * r).sum();
+        let w = 0.5 - r2;
+        if w <= 0.0 {
+            continue;
+        }
+        let (w2, w3) = (w * w, w * w * w);
+        let w4 = w2 * w2;
+        let mut h = GOLDEN;
+        for &c in &corner {
+            h = mix(h.wrapping_add(c as u64).wrapping_mul(GOLDEN));
+        }
+        for f in 0..F {
+            // gradient: one zero component, the others ±1
+            let g = mix(h ^ keys[f]);
+            let zero = (g % N as u64) as usize;
+            let mut gr = [0.0; N];
+            let mut signs = g >> 32;
+            let mut dot = 0.0;
+            for k in 0..N {
+                if k != zero {
+                    gr[k] = if signs & 1 == 0 { 1.0 } else { -1.0 };
+                    signs >>= 1;
+                    dot += gr[k] * r[k];
+                }
+            }
+            // n = w⁴ (g·r): ∇n = w⁴ g − 8 w³ (g·r) r
+            value[f] += w4 * dot;
+            for k in 0..N {
+                grad[f][k] += w4 * gr[k] - 8.0 * w3 * dot * r[k];
+            }
+        }
+    }
+    (value, grad)
+}
+
+/// Turbulence: air moving at a divergence-free curl-noise velocity field
+/// `u(x, t)` drags every particle toward it, `f = k (u(x, t) − v)`. See
+/// the module documentation for the field.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Turbulence<T> {
+    /// Amplitude `A` (m/s), ≥ 0: each component's RMS over space and time.
+    pub amplitude: T,
+    /// Length scale `L` (m), > 0: the size of the eddies.
+    pub length_scale: T,
+    /// Time scale `τ` (s), > 0: how long the field takes to change.
+    pub time_scale: T,
+    /// Drag coefficient `k` (kg/s), ≥ 0.
+    pub k: T,
+    /// The seed: a whole number in `[0, 2⁵³ − 1]`.
+    seed: u64,
+    /// The noise fields' keys, from the seed.
+    keys: [u64; 3],
+}
+
+impl<T: Real> Turbulence<T> {
+    /// Turbulence of `amplitude` (m/s), `length_scale` (m) and `time_scale`
+    /// (s), dragging with coefficient `k` (kg/s), with noise seeded by
+    /// `seed` (a whole number in `[0, 2⁵³ − 1]`, a float so that scene files
+    /// and Python give it as a number).
+    pub fn new(
+        amplitude: T,
+        length_scale: T,
+        time_scale: T,
+        k: T,
+        seed: f64,
+    ) -> Result<Self, MotesError> {
+        check_at_least("Turbulence amplitude", amplitude, 0.0)?;
+        for (what, x) in [
+            ("Turbulence length_scale", length_scale),
+            ("Turbulence time_scale", time_scale),
+        ] {
+            if !(x > T::zero() && x.is_finite()) {
+                return Err(MotesError::parameter(what, "must be finite and > 0", x));
+            }
+        }
+        check_at_least("Turbulence k", k, 0.0)?;
+        if !((0.0..=MAX_SEED).contains(&seed) && seed.fract() == 0.0) {
+            return Err(MotesError::parameter(
+                "Turbulence seed",
+                "must be a whole number in [0, 2^53 - 1]",
+                seed,
+            ));
+        }
+        let seed = seed as u64;
+        let base = mix(seed.wrapping_add(GOLDEN) ^ 0x7475_7262_756c_656e); // "turbulen"
+        let keys = [mix(base ^ 1), mix(base ^ 2), mix(base ^ 3)];
+        Ok(Self {
+            amplitude,
+            length_scale,
+            time_scale,
+            k,
+            seed,
+            keys,
+        })
+    }
+
+    /// The seed.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The same force in another float type (checked again there).
+    pub fn cast<U: Real>(&self) -> Result<Turbulence<U>, MotesError> {
+        use crate::math::cast;
+        Turbulence::new(
+            cast(self.amplitude),
+            cast(self.length_scale),
+            cast(self.time_scale),
+            cast(self.k),
+            self.seed as f64,
+        )
+    }
+
+    /// The air's velocity `u` (m/s) at position `x` (m; 2 or 3 components)
+    /// and time `t` (s), into `u[..x.len()]`. Computed in `f64` whatever
+    /// `T` is.
+    pub fn velocity(&self, x: &[f64], t: f64, u: &mut [f64]) {
+        let inv_l = 1.0 / self.length_scale.to_f64_lossy();
+        let s = t / self.time_scale.to_f64_lossy();
+        let a = self.amplitude.to_f64_lossy();
+        if x.len() == 2 {
+            let (_, g) = simplex::<3, 1>(&[self.keys[0]], &[x[0] * inv_l, x[1] * inv_l, s]);
+            let scale = a / RMS_2D;
+            u[0] = scale * g[0][1];
+            u[1] = -(scale * g[0][0]);
+        } else {
+            let (_, g) =
+                simplex::<4, 3>(&self.keys, &[x[0] * inv_l, x[1] * inv_l, x[2] * inv_l, s]);
+            let scale = a / RMS_3D;
+            u[0] = scale * (g[2][1] - g[1][2]);
+            u[1] = scale * (g[0][2] - g[2][0]);
+            u[2] = scale * (g[1][0] - g[0][1]);
+        }
+    }
+}
+
+impl<T: Real> Force<T> for Turbulence<T> {
+    fn name(&self) -> String {
+        "Turbulence".into()
+    }
+
+    local_force!();
+}
+
+impl<T: Real> LocalForce<T> for Turbulence<T> {
+    fn apply_local(&self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) {
+        let (k, d, t) = (self.k, p.dim, t.to_f64_lossy());
+        let (mut x, mut u) = ([0.0; 3], [0.0; 3]);
+        for ((f, xp), v) in f
+            .chunks_exact_mut(d)
+            .zip(p.x.chunks_exact(d))
+            .zip(p.v.chunks_exact(d))
+        {
+            for c in 0..d {
+                x[c] = xp[c].to_f64_lossy();
+            }
+            self.velocity(&x[..d], t, &mut u);
+            for c in 0..d {
+                f[c] += k * (T::lit(u[c]) - v[c]);
+            }
+        }
+    }
+}
+
+impl<T: Real> Declared for Turbulence<T> {
+    const SPEC: Spec = Spec {
+        name: "Turbulence",
+        scene_type: "turbulence",
+        category: Category::Force,
+        in_scenes: true,
+        doc: "Turbulence: drag toward a divergence-free curl-noise flow, `f = k (u(x, t) − v)`, `u = ∇ × ψ` with `ψ` seeded simplex noise of length scale `length_scale` and time scale `time_scale`, each component of `u` of RMS `amplitude` (Bridson et al. 2007).",
+        params: &[
+            Param::new(
+                "amplitude",
+                ParamKind::Number,
+                "m/s",
+                "RMS of each component of the flow velocity",
+            )
+            .default(ParamDefault::Number(1.0))
+            .min(0.0)
+            .tunable(),
+            Param::new("length_scale", ParamKind::Number, "m", "size of the eddies")
+                .default(ParamDefault::Number(1.0))
+                .min(1e-9),
+            Param::new(
+                "time_scale",
+                ParamKind::Number,
+                "s",
+                "how long the flow takes to change",
+            )
+            .default(ParamDefault::Number(1.0))
+            .min(1e-9),
+            Param::new("k", ParamKind::Number, "kg/s", "drag coefficient")
+                .default(ParamDefault::Number(0.1))
+                .min(0.0)
+                .tunable(),
+            Param::new(
+                "seed",
+                ParamKind::Number,
+                "",
+                "noise seed, a whole number in [0, 2^53 - 1]",
+            )
+            .default(ParamDefault::Number(0.0))
+            .min(0.0)
+            .max(MAX_SEED),
+        ],
+    };
+
+    fn from_params(p: &Params, _dim: usize) -> Result<Self, MotesError> {
+        Self::new(
+            p.number("amplitude"),
+            p.number("length_scale"),
+            p.number("time_scale"),
+            p.number("k"),
+            p.number::<f64>("seed"),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A counter-based uniform in [0, 1) for test points (SplitMix64).
+    fn uniform(i: u64) -> f64 {
+        (mix(i.wrapping_mul(GOLDEN).wrapping_add(GOLDEN)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn points(n: usize, dim: usize, span: f64, salt: u64) -> Vec<Vec<f64>> {
+        (0..n)
+            .map(|i| {
+                (0..=dim)
+                    .map(|c| span * (uniform(salt << 40 | (i * 4 + c) as u64) - 0.5))
+                    .collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_noise_gradient_is_the_derivative_of_the_noise() {
+        // the analytic gradient against central differences of the value
+        let keys = [11, 12, 13];
+        let h = 1e-6;
+        for p in points(2000, 3, 20.0, 1) {
+            let p: [f64; 4] = [p[0], p[1], p[2], p[3]];
+            let (_, g) = simplex::<4, 3>(&keys, &p);
+            for k in 0..4 {
+                let (mut a, mut b) = (p, p);
+                a[k] += h;
+                b[k] -= h;
+                let (va, vb) = (simplex::<4, 3>(&keys, &a).0, simplex::<4, 3>(&keys, &b).0);
+                for f in 0..3 {
+                    let num = (va[f] - vb[f]) / (2.0 * h);
+                    assert!(
+                        (num - g[f][k]).abs() < 1e-6,
+                        "{p:?} {k} {f}: {num} vs {}",
+                        g[f][k]
+                    );
+                }
+            }
+        }
+        for p in points(2000, 2, 20.0, 2) {
+            let p: [f64; 3] = [p[0], p[1], p[2]];
+            let (_, g) = simplex::<3, 1>(&[5], &p);
+            for k in 0..3 {
+                let (mut a, mut b) = (p, p);
+                a[k] += h;
+                b[k] -= h;
+                let num =
+                    (simplex::<3, 1>(&[5], &a).0[0] - simplex::<3, 1>(&[5], &b).0[0]) / (2.0 * h);
+                assert!((num - g[0][k]).abs() < 1e-6);
+            }
+        }
+    }
+
+    /// The numerical divergence `Σ ∂uᵢ/∂xᵢ` by central differences, and the
+    /// size of the velocity gradient `|∇u|` (Frobenius), at `x`.
+    fn divergence(w: &Turbulence<f64>, x: &[f64], t: f64, h: f64) -> (f64, f64) {
+        let d = x.len();
+        let (mut div, mut norm2) = (0.0, 0.0);
+        for j in 0..d {
+            let (mut a, mut b) = (x.to_vec(), x.to_vec());
+            a[j] += h;
+            b[j] -= h;
+            let (mut ua, mut ub) = ([0.0; 3], [0.0; 3]);
+            w.velocity(&a, t, &mut ua);
+            w.velocity(&b, t, &mut ub);
+            for i in 0..d {
+                let dij = (ua[i] - ub[i]) / (2.0 * h);
+                norm2 += dij * dij;
+                if i == j {
+                    div += dij;
+                }
+            }
+        }
+        (div, norm2.sqrt())
+    }
+
+    #[test]
+    fn the_flow_is_divergence_free() {
+        for dim in [2, 3] {
+            let w = Turbulence::new(2.0, 0.7, 0.5, 1.0, 3.0).unwrap();
+            let mut worst: f64 = 0.0;
+            let mut typical = 0.0;
+            let pts = points(3000, dim, 10.0, 3);
+            for p in &pts {
+                let (div, grad) = divergence(&w, &p[..dim], p[dim], 1e-5);
+                worst = worst.max(div.abs() / grad.max(1e-300));
+                typical += grad / pts.len() as f64;
+            }
+            // central differences of a C² field: error O(h²) plus rounding
+            // (~1e-11 relative); a field with a divergent part would give
+            // O(1) (checked below)
+            assert!(worst < 1e-6, "{dim}-D: |div u| / |∇u| up to {worst}");
+            assert!(typical > 0.5, "{dim}-D: |∇u| {typical}");
+        }
+        // the check can fail: the gradient of the same noise (∇N, not its
+        // curl) has a divergence of the order of its gradient
+        let keys = [1, 2, 3];
+        let mut big = 0;
+        for p in points(200, 3, 10.0, 4) {
+            let h = 1e-5;
+            let mut div = 0.0;
+            for j in 0..3 {
+                let (mut a, mut b) = ([p[0], p[1], p[2], p[3]], [p[0], p[1], p[2], p[3]]);
+                a[j] += h;
+                b[j] -= h;
+                div += (simplex::<4, 3>(&keys, &a).1[0][j] - simplex::<4, 3>(&keys, &b).1[0][j])
+                    / (2.0 * h);
+            }
+            big += usize::from(div.abs() > 0.1);
+        }
+        assert!(big > 100, "{big}");
+    }
+
+    fn field(w: &Turbulence<f64>, pts: &[Vec<f64>], dim: usize) -> Vec<u64> {
+        pts.iter()
+            .flat_map(|p| {
+                let mut u = [0.0; 3];
+                w.velocity(&p[..dim], p[dim], &mut u);
+                u[..dim].iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_field_and_another_seed_another() {
+        for dim in [2, 3] {
+            let pts = points(500, dim, 8.0, 5);
+            let a = Turbulence::new(1.0, 1.0, 1.0, 0.1, 7.0).unwrap();
+            let b = Turbulence::new(1.0, 1.0, 1.0, 0.1, 7.0).unwrap();
+            let c = Turbulence::new(1.0, 1.0, 1.0, 0.1, 8.0).unwrap();
+            assert_eq!(field(&a, &pts, dim), field(&b, &pts, dim));
+            let (fa, fc) = (field(&a, &pts, dim), field(&c, &pts, dim));
+            let same = fa.iter().zip(&fc).filter(|(x, y)| x == y).count();
+            assert!(
+                same < fa.len() / 100,
+                "{dim}-D: {same} of {} equal",
+                fa.len()
+            );
+            // and uncorrelated
+            let x: Vec<f64> = fa.iter().map(|&b| f64::from_bits(b)).collect();
+            let y: Vec<f64> = fc.iter().map(|&b| f64::from_bits(b)).collect();
+            let r = crate::emit::rng::stats::correlation(&x, &y);
+            assert!(r.abs() < 0.15, "{dim}-D: correlation {r}");
+        }
+    }
+
+    /// The RMS of each component of `u` over `n` points spread over many
+    /// eddies and times.
+    fn rms(w: &Turbulence<f64>, dim: usize, span: f64, salt: u64) -> Vec<f64> {
+        let n = 20_000;
+        let mut s = vec![0.0; dim];
+        for p in points(n, dim, span, salt) {
+            let mut u = [0.0; 3];
+            w.velocity(&p[..dim], p[dim] * 10.0, &mut u);
+            for c in 0..dim {
+                s[c] += u[c] * u[c];
+            }
+        }
+        s.iter().map(|s| (s / n as f64).sqrt()).collect()
+    }
+
+    #[test]
+    fn amplitude_and_scales_scale_the_field_as_documented() {
+        for dim in [2, 3] {
+            // each component's RMS is about the amplitude (other points and
+            // seed than the constants were measured with)
+            let w = Turbulence::new(2.5, 1.0, 1.0, 0.1, 1234.0).unwrap();
+            for (c, r) in rms(&w, dim, 200.0, 6).iter().enumerate() {
+                assert!(
+                    (r / 2.5 - 1.0).abs() < 0.05,
+                    "{dim}-D component {c}: RMS {r}"
+                );
+            }
+            // u is linear in A; with L and τ it is u₁(x / L, t / τ) (powers
+            // of two: the scaled arguments are exact)
+            let one = Turbulence::new(1.0, 1.0, 1.0, 0.1, 9.0).unwrap();
+            let scaled = Turbulence::new(3.0, 4.0, 0.5, 0.1, 9.0).unwrap();
+            for p in points(300, dim, 10.0, 7) {
+                let (mut u1, mut u2) = ([0.0; 3], [0.0; 3]);
+                one.velocity(&p[..dim], p[dim], &mut u1);
+                let x: Vec<f64> = p[..dim].iter().map(|x| 4.0 * x).collect();
+                scaled.velocity(&x, 0.5 * p[dim], &mut u2);
+                for c in 0..dim {
+                    assert!(
+                        (u2[c] - 3.0 * u1[c]).abs() <= 1e-14 * u1[c].abs().max(1.0),
+                        "{u1:?} {u2:?}"
+                    );
+                }
+            }
+            // the field changes over the time scale: correlation of u at
+            // times far apart is small, at close times near 1
+            let w = Turbulence::new(1.0, 1.0, 0.5, 0.1, 2.0).unwrap();
+            let corr_at = |dt: f64| {
+                let (mut a, mut b) = (vec![], vec![]);
+                for p in points(4000, dim, 50.0, 8) {
+                    let (mut u, mut v) = ([0.0; 3], [0.0; 3]);
+                    w.velocity(&p[..dim], 0.0, &mut u);
+                    w.velocity(&p[..dim], dt, &mut v);
+                    a.push(u[0]);
+                    b.push(v[0]);
+                }
+                crate::emit::rng::stats::correlation(&a, &b)
+            };
+            assert!(corr_at(0.01) > 0.99);
+            assert!(corr_at(5.0).abs() < 0.1);
+        }
+    }
+
+    #[test]
+    fn bad_parameters_are_refused_with_the_parameter_named() {
+        let msg = |a: f64, l: f64, t: f64, k: f64, s: f64| {
+            Turbulence::<f64>::new(a, l, t, k, s)
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(msg(-1.0, 1.0, 1.0, 0.1, 0.0).contains("amplitude"));
+        assert!(msg(1.0, 0.0, 1.0, 0.1, 0.0).contains("length_scale"));
+        assert!(msg(1.0, f64::INFINITY, 1.0, 0.1, 0.0).contains("length_scale"));
+        assert!(msg(1.0, 1.0, -2.0, 0.1, 0.0).contains("time_scale"));
+        assert!(msg(1.0, 1.0, 1.0, f64::NAN, 0.0).contains("Turbulence k"));
+        assert!(msg(1.0, 1.0, 1.0, 0.1, 1.5).contains("seed"));
+        assert!(msg(1.0, 1.0, 1.0, 0.1, -1.0).contains("seed"));
+        assert!(msg(1.0, 1.0, 1.0, 0.1, 1e17).contains("seed"));
+    }
+}
