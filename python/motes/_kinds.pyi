@@ -14,7 +14,7 @@ from motes._motes import Kind
 _ArrayLike = npt.ArrayLike
 _Vector = Sequence[float] | npt.NDArray[np.float64]
 
-__all__ = ['Gravity', 'Drag', 'Springs', 'Attractor', 'Vortex', 'NBodyGravity', 'MouseSpring', 'Wind', 'Plane']
+__all__ = ['Gravity', 'Drag', 'Springs', 'Attractor', 'Vortex', 'NBodyGravity', 'MouseSpring', 'Wind', 'Turbulence', 'Plane']
 
 KINDS: list[dict[str, Any]]
 CLASSES: dict[str, type[Kind]]
@@ -175,6 +175,30 @@ class Wind(Kind):
     def gust(self) -> float: ...
     @property
     def period(self) -> float: ...
+
+
+class Turbulence(Kind):
+    """Turbulence: drag toward a divergence-free curl-noise flow, ``f = k (u(x, t) − v)``, ``u = ∇ × ψ`` with ``ψ`` seeded simplex noise of length scale ``length_scale`` and time scale ``time_scale``, each component of ``u`` of RMS ``amplitude`` (Bridson et al. 2007).
+
+    Args:
+        amplitude: RMS of each component of the flow velocity (m/s); >= 0.
+        length_scale: size of the eddies (m); >= 1e-09.
+        time_scale: how long the flow takes to change (s); >= 1e-09.
+        k: drag coefficient (kg/s); >= 0.
+        seed: noise seed, a whole number in [0, 2^53 - 1]; >= 0 and <= 9.0072e+15.
+    """
+
+    def __new__(cls, amplitude: float = 1.0, length_scale: float = 1.0, time_scale: float = 1.0, k: float = 0.1, seed: float = 0.0) -> Self: ...
+    @property
+    def amplitude(self) -> float: ...
+    @property
+    def length_scale(self) -> float: ...
+    @property
+    def time_scale(self) -> float: ...
+    @property
+    def k(self) -> float: ...
+    @property
+    def seed(self) -> float: ...
 
 
 class Plane(Kind):
