@@ -575,6 +575,8 @@ pub struct Launch {
     /// `direction`'s orthonormal complement (3-D).
     span: [[f64; 3]; 2],
     cone: f64,
+    /// `1 − cos cone`: the cap's height on the unit sphere.
+    cap: f64,
     speed: Distribution,
     along_normal: bool,
     inherit: f64,
@@ -615,6 +617,7 @@ impl Launch {
             direction: dir,
             span: basis(&dir),
             cone,
+            cap: 1.0 - cone.cos(),
             speed,
             along_normal,
             inherit,
@@ -667,10 +670,10 @@ impl Launch {
             dir[1] = s * axis[0] + c * axis[1];
         } else {
             // the cap's area above θ grows as 1 − cos θ: cos θ uniform
-            let cos_theta = 1.0 - draws.uniform() * (1.0 - self.cone.cos());
+            let cos_theta = 1.0 - draws.uniform() * self.cap;
             let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
-            let phi = TAU * draws.uniform();
-            let (a, b) = (sin_theta * phi.cos(), sin_theta * phi.sin());
+            let (sin_phi, cos_phi) = (TAU * draws.uniform()).sin_cos();
+            let (a, b) = (sin_theta * cos_phi, sin_theta * sin_phi);
             for c in 0..3 {
                 dir[c] = cos_theta * axis[c] + a * span[0][c] + b * span[1][c];
             }

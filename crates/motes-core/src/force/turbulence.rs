@@ -28,10 +28,14 @@
 //! corner, `g` the corner's gradient). The radius `½` is the height of the
 //! lattice's simplices, so a corner's kernel vanishes, with three
 //! derivatives, before the simplices that share it end: the noise is C³,
-//! the velocity C². A corner's gradient is one of the `2ⁿ⁻¹ n` vectors
-//! with one zero and the other components ±1, chosen by a hash of the
-//! corner's lattice coordinates and the seed (SplitMix64's finaliser), the
-//! same on every machine.
+//! the velocity C². A corner's gradient is one of a fixed set (3-D noise:
+//! the 12 cube edges; 4-D: the 32 vectors with one zero and three ±1),
+//! chosen by 16 bits of the corner's hash `mix(key + Σ cₖ Pₖ)` (SplitMix64's
+//! finaliser of the lattice coordinates `cₖ` times odd constants, the key
+//! made from the seed), the same on every machine; the three 3-D fields
+//! take different bits of the same hash. Only the derivatives the curl
+//! needs are summed ([`curl_3d`], [`curl_2d`]; the tests check them
+//! against the full gradients of [`simplex`]).
 //!
 //! **Why a drag toward the field and not an acceleration.** It is how air
 //! moves particles (as [`Wind`](crate::Wind)): light particles
@@ -68,93 +72,171 @@ fn mix(mut z: u64) -> u64 {
 /// The golden-ratio increment of SplitMix64.
 const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
 
-/// `F` seeded simplex-noise fields in `N` dimensions evaluated at one
-/// point, with their gradients: `(values, gradients)`. The fields share
-/// the lattice geometry and differ in their corner gradients (`keys`).
-#[inline]
-fn simplex<const N: usize, const F: usize>(
-    keys: &[u64; F],
-    p: &[f64; N],
-) -> ([f64; F], [[f64; N]; F]) {
+/// Odd multipliers of the lattice coordinates in a corner's hash
+/// `mix(key + Σ cₖ Pₖ)` (from xxHash and SplitMix); a step along axis `k`
+/// adds `Pₖ`.
+const P: [u64; 4] = [
+    0x9E37_79B9_7F4A_7C15,
+    0xC2B2_AE3D_27D4_EB4F,
+    0x1656_67B1_9E37_79F9,
+    0xD6E8_FEB8_6659_FD93,
+];
+
+/// The corner gradients of 3-D noise: the 12 edge midpoints of the cube.
+const GRAD3: [[f64; 3]; 12] = [
+    [1.0, 1.0, 0.0],
+    [-1.0, 1.0, 0.0],
+    [1.0, -1.0, 0.0],
+    [-1.0, -1.0, 0.0],
+    [1.0, 0.0, 1.0],
+    [-1.0, 0.0, 1.0],
+    [1.0, 0.0, -1.0],
+    [-1.0, 0.0, -1.0],
+    [0.0, 1.0, 1.0],
+    [0.0, -1.0, 1.0],
+    [0.0, 1.0, -1.0],
+    [0.0, -1.0, -1.0],
+];
+
+/// The corner gradients of 4-D noise: the 32 vectors with one zero and
+/// three components ±1.
+const GRAD4: [[f64; 4]; 32] = {
+    let mut g = [[0.0; 4]; 32];
+    let mut i = 0;
+    while i < 32 {
+        let zero = i / 8;
+        let mut k = 0;
+        let mut bit = 0;
+        while k < 4 {
+            if k != zero {
+                g[i][k] = if (i >> bit) & 1 == 0 { 1.0 } else { -1.0 };
+                bit += 1;
+            }
+            k += 1;
+        }
+        i += 1;
+    }
+    g
+};
+
+/// Walks the `N + 1` corners of the simplex of the `N`-D simplex lattice
+/// that holds `p`, calling `visit(w, r, bits)` for each: `r` the offset of
+/// `p` from the corner, `w = max(½ − |r|², 0)` its kernel's base, `bits`
+/// the corner's 64-bit hash under `key`.
+#[inline(always)]
+fn corners<const N: usize>(key: u64, p: &[f64; N], mut visit: impl FnMut(f64, &[f64; N], u64)) {
     let n = N as f64;
     // skew (F) and unskew (G) factors of the n-simplex lattice
     let skew = ((n + 1.0).sqrt() - 1.0) / n;
     let unskew = (1.0 - 1.0 / (n + 1.0).sqrt()) / n;
 
-    // the cell: the lattice point below p in skewed coordinates
+    // the cell: the lattice point below p in skewed coordinates, and the
+    // hash of its corner
     let s = p.iter().sum::<f64>() * skew;
-    let mut cell = [0i64; N];
-    let mut cell_sum = 0i64;
-    for (c, &x) in cell.iter_mut().zip(p) {
-        *c = (x + s).floor() as i64;
-        cell_sum = cell_sum.wrapping_add(*c);
-    }
-    let t = cell_sum as f64 * unskew;
-    let mut x0 = [0.0; N];
+    let mut cell = [0.0; N];
+    let mut h = key;
     for k in 0..N {
-        x0[k] = p[k] - (cell[k] as f64 - t);
+        cell[k] = (p[k] + s).floor();
+        h = h.wrapping_add((cell[k] as i64 as u64).wrapping_mul(P[k]));
+    }
+    let t = cell.iter().sum::<f64>() * unskew;
+    let mut r = [0.0; N];
+    for k in 0..N {
+        r[k] = p[k] - (cell[k] - t);
     }
 
-    // the simplex: step along the axes in decreasing order of x0 (ties by
-    // axis, which is continuous: the tied simplices share that face)
+    // the simplex: step along the axes in decreasing order of the offset
+    // (ties by axis, which is continuous: the tied simplices share that
+    // face)
     let mut order = [0usize; N];
-    for (k, o) in order.iter_mut().enumerate() {
-        *o = k;
-    }
-    for i in 1..N {
-        let mut j = i;
-        while j > 0 && x0[order[j]] > x0[order[j - 1]] {
-            order.swap(j, j - 1);
-            j -= 1;
+    for k in 0..N {
+        let mut rank = 0;
+        for j in 0..N {
+            rank += usize::from(r[j] > r[k] || (r[j] == r[k] && j < k));
         }
+        order[rank] = k;
     }
 
-    let mut value = [0.0; F];
-    let mut grad = [[0.0; N]; F];
-    let mut corner = cell;
-    let mut r = x0;
     for step in 0..=N {
         if step > 0 {
-            let axis = order[step - 1];
-            corner[axis] = corner[axis].wrapping_add(1);
             // r = x0 − (offset) + step · G
+            let axis = order[step - 1];
+            h = h.wrapping_add(P[axis]);
             for (k, r) in r.iter_mut().enumerate() {
                 *r += unskew - if k == axis { 1.0 } else { 0.0 };
             }
         }
         let r2: f64 = r.iter().map(|r| r * r).sum();
-        let w = 0.5 - r2;
-        if w <= 0.0 {
-            continue;
-        }
-        let (w2, w3) = (w * w, w * w * w);
-        let w4 = w2 * w2;
-        let mut h = GOLDEN;
-        for &c in &corner {
-            h = mix(h.wrapping_add(c as u64).wrapping_mul(GOLDEN));
-        }
+        visit((0.5 - r2).max(0.0), &r, mix(h));
+    }
+}
+
+/// Field `f`'s gradient at a corner of hash `bits`: its own 16 bits,
+/// reduced to an index into `grads` by multiply-shift.
+#[inline(always)]
+fn gradient<const N: usize>(grads: &[[f64; N]], bits: u64, f: usize) -> &[f64; N] {
+    &grads[((((bits >> (16 * f)) & 0xFFFF) * grads.len() as u64) >> 16) as usize]
+}
+
+/// `F ≤ 4` seeded simplex-noise fields in `N` dimensions at the point `p`,
+/// with their gradients: `(values, gradients)`, each field the sum over
+/// the corners of `w⁴ (g · r)`. The fields share the lattice geometry and
+/// differ in their corner gradients. The general form, of which
+/// [`curl_3d`] and [`curl_2d`] keep only the derivatives they need.
+#[cfg_attr(not(test), allow(dead_code))]
+fn simplex<const N: usize, const F: usize>(
+    key: u64,
+    grads: &[[f64; N]],
+    p: &[f64; N],
+) -> ([f64; F], [[f64; N]; F]) {
+    let mut value = [0.0; F];
+    let mut grad = [[0.0; N]; F];
+    corners(key, p, |w, r, bits| {
+        let (w3, w4) = (w * w * w, w * w * w * w);
         for f in 0..F {
-            // gradient: one zero component, the others ±1
-            let g = mix(h ^ keys[f]);
-            let zero = (g % N as u64) as usize;
-            let mut gr = [0.0; N];
-            let mut signs = g >> 32;
-            let mut dot = 0.0;
-            for k in 0..N {
-                if k != zero {
-                    gr[k] = if signs & 1 == 0 { 1.0 } else { -1.0 };
-                    signs >>= 1;
-                    dot += gr[k] * r[k];
-                }
-            }
+            let g = gradient(grads, bits, f);
+            let dot: f64 = (0..N).map(|k| g[k] * r[k]).sum();
             // n = w⁴ (g·r): ∇n = w⁴ g − 8 w³ (g·r) r
             value[f] += w4 * dot;
             for k in 0..N {
-                grad[f][k] += w4 * gr[k] - 8.0 * w3 * dot * r[k];
+                grad[f][k] += w4 * g[k] - 8.0 * w3 * dot * r[k];
             }
         }
-    }
+    });
     (value, grad)
+}
+
+/// The curl in space of three 4-D noise fields `N₀, N₁, N₂` at `p`
+/// (`p[3]` is time): `(∂₁N₂ − ∂₂N₁, ∂₂N₀ − ∂₀N₂, ∂₀N₁ − ∂₁N₀)`, summed
+/// corner by corner from `∂ₖNf = w⁴ gₖ − 8 w³ (g·r) rₖ`.
+#[inline]
+fn curl_3d(key: u64, p: &[f64; 4]) -> [f64; 3] {
+    let mut c = [0.0; 3];
+    corners(key, p, |w, r, bits| {
+        let (w3, w4) = (w * w * w, w * w * w * w);
+        let g = [0, 1, 2].map(|f| gradient(&GRAD4, bits, f));
+        let d = g.map(|g| g[0] * r[0] + g[1] * r[1] + g[2] * r[2] + g[3] * r[3]);
+        let e = 8.0 * w3;
+        c[0] += w4 * (g[2][1] - g[1][2]) - e * (d[2] * r[1] - d[1] * r[2]);
+        c[1] += w4 * (g[0][2] - g[2][0]) - e * (d[0] * r[2] - d[2] * r[0]);
+        c[2] += w4 * (g[1][0] - g[0][1]) - e * (d[1] * r[0] - d[0] * r[1]);
+    });
+    c
+}
+
+/// The 2-D curl `(∂₁N, −∂₀N)` of one 3-D noise field at `p` (`p[2]` is
+/// time).
+#[inline]
+fn curl_2d(key: u64, p: &[f64; 3]) -> [f64; 2] {
+    let mut c = [0.0; 2];
+    corners(key, p, |w, r, bits| {
+        let (w3, w4) = (w * w * w, w * w * w * w);
+        let g = gradient(&GRAD3, bits, 0);
+        let e = 8.0 * w3 * (g[0] * r[0] + g[1] * r[1] + g[2] * r[2]);
+        c[0] += w4 * g[1] - e * r[1];
+        c[1] -= w4 * g[0] - e * r[0];
+    });
+    c
 }
 
 /// Turbulence: air moving at a divergence-free curl-noise velocity field
@@ -172,8 +254,8 @@ pub struct Turbulence<T> {
     pub k: T,
     /// The seed: a whole number in `[0, 2⁵³ − 1]`.
     seed: u64,
-    /// The noise fields' keys, from the seed.
-    keys: [u64; 3],
+    /// The noise's key, from the seed.
+    key: u64,
 }
 
 impl<T: Real> Turbulence<T> {
@@ -206,15 +288,14 @@ impl<T: Real> Turbulence<T> {
             ));
         }
         let seed = seed as u64;
-        let base = mix(seed.wrapping_add(GOLDEN) ^ 0x7475_7262_756c_656e); // "turbulen"
-        let keys = [mix(base ^ 1), mix(base ^ 2), mix(base ^ 3)];
+        let key = mix(mix(seed.wrapping_add(GOLDEN)) ^ 0x7475_7262_756c_656e); // "turbulen"
         Ok(Self {
             amplitude,
             length_scale,
             time_scale,
             k,
             seed,
-            keys,
+            key,
         })
     }
 
@@ -243,17 +324,16 @@ impl<T: Real> Turbulence<T> {
         let s = t / self.time_scale.to_f64_lossy();
         let a = self.amplitude.to_f64_lossy();
         if x.len() == 2 {
-            let (_, g) = simplex::<3, 1>(&[self.keys[0]], &[x[0] * inv_l, x[1] * inv_l, s]);
+            let c = curl_2d(self.key, &[x[0] * inv_l, x[1] * inv_l, s]);
             let scale = a / RMS_2D;
-            u[0] = scale * g[0][1];
-            u[1] = -(scale * g[0][0]);
+            u[0] = scale * c[0];
+            u[1] = scale * c[1];
         } else {
-            let (_, g) =
-                simplex::<4, 3>(&self.keys, &[x[0] * inv_l, x[1] * inv_l, x[2] * inv_l, s]);
+            let c = curl_3d(self.key, &[x[0] * inv_l, x[1] * inv_l, x[2] * inv_l, s]);
             let scale = a / RMS_3D;
-            u[0] = scale * (g[2][1] - g[1][2]);
-            u[1] = scale * (g[0][2] - g[2][0]);
-            u[2] = scale * (g[1][0] - g[0][1]);
+            for (u, c) in u.iter_mut().zip(c) {
+                *u = scale * c;
+            }
         }
     }
 }
@@ -363,16 +443,19 @@ mod tests {
     #[test]
     fn the_noise_gradient_is_the_derivative_of_the_noise() {
         // the analytic gradient against central differences of the value
-        let keys = [11, 12, 13];
+        let key = 11;
         let h = 1e-6;
         for p in points(2000, 3, 20.0, 1) {
             let p: [f64; 4] = [p[0], p[1], p[2], p[3]];
-            let (_, g) = simplex::<4, 3>(&keys, &p);
+            let (_, g) = simplex::<4, 3>(key, &GRAD4, &p);
             for k in 0..4 {
                 let (mut a, mut b) = (p, p);
                 a[k] += h;
                 b[k] -= h;
-                let (va, vb) = (simplex::<4, 3>(&keys, &a).0, simplex::<4, 3>(&keys, &b).0);
+                let (va, vb) = (
+                    simplex::<4, 3>(key, &GRAD4, &a).0,
+                    simplex::<4, 3>(key, &GRAD4, &b).0,
+                );
                 for f in 0..3 {
                     let num = (va[f] - vb[f]) / (2.0 * h);
                     assert!(
@@ -385,15 +468,34 @@ mod tests {
         }
         for p in points(2000, 2, 20.0, 2) {
             let p: [f64; 3] = [p[0], p[1], p[2]];
-            let (_, g) = simplex::<3, 1>(&[5], &p);
+            let (_, g) = simplex::<3, 1>(5, &GRAD3, &p);
             for k in 0..3 {
                 let (mut a, mut b) = (p, p);
                 a[k] += h;
                 b[k] -= h;
-                let num =
-                    (simplex::<3, 1>(&[5], &a).0[0] - simplex::<3, 1>(&[5], &b).0[0]) / (2.0 * h);
+                let num = (simplex::<3, 1>(5, &GRAD3, &a).0[0]
+                    - simplex::<3, 1>(5, &GRAD3, &b).0[0])
+                    / (2.0 * h);
                 assert!((num - g[0][k]).abs() < 1e-6);
             }
+        }
+    }
+
+    #[test]
+    fn the_curls_are_those_of_the_general_noise_gradients() {
+        // a second form of the same sums: the curl of the full gradients
+        for p in points(2000, 3, 20.0, 9) {
+            let q = [p[0], p[1], p[2], p[3]];
+            let (_, g) = simplex::<4, 3>(77, &GRAD4, &q);
+            let want = [g[2][1] - g[1][2], g[0][2] - g[2][0], g[1][0] - g[0][1]];
+            let got = curl_3d(77, &q);
+            for c in 0..3 {
+                assert!((got[c] - want[c]).abs() < 1e-15, "{got:?} vs {want:?}");
+            }
+            let q = [p[0], p[1], p[2]];
+            let (_, g) = simplex::<3, 1>(78, &GRAD3, &q);
+            let got = curl_2d(78, &q);
+            assert!((got[0] - g[0][1]).abs() < 1e-15 && (got[1] + g[0][0]).abs() < 1e-15);
         }
     }
 
@@ -440,7 +542,7 @@ mod tests {
         }
         // the check can fail: the gradient of the same noise (∇N, not its
         // curl) has a divergence of the order of its gradient
-        let keys = [1, 2, 3];
+        let key = 1;
         let mut big = 0;
         for p in points(200, 3, 10.0, 4) {
             let h = 1e-5;
@@ -449,7 +551,8 @@ mod tests {
                 let (mut a, mut b) = ([p[0], p[1], p[2], p[3]], [p[0], p[1], p[2], p[3]]);
                 a[j] += h;
                 b[j] -= h;
-                div += (simplex::<4, 3>(&keys, &a).1[0][j] - simplex::<4, 3>(&keys, &b).1[0][j])
+                div += (simplex::<4, 3>(key, &GRAD4, &a).1[0][j]
+                    - simplex::<4, 3>(key, &GRAD4, &b).1[0][j])
                     / (2.0 * h);
             }
             big += usize::from(div.abs() > 0.1);
@@ -476,9 +579,11 @@ mod tests {
             let c = Turbulence::new(1.0, 1.0, 1.0, 0.1, 8.0).unwrap();
             assert_eq!(field(&a, &pts, dim), field(&b, &pts, dim));
             let (fa, fc) = (field(&a, &pts, dim), field(&c, &pts, dim));
+            // (a point whose few nearby corners drew the same gradients by
+            // chance — about (1/12)² of them in 2-D — has the same value)
             let same = fa.iter().zip(&fc).filter(|(x, y)| x == y).count();
             assert!(
-                same < fa.len() / 100,
+                same < fa.len() / 20,
                 "{dim}-D: {same} of {} equal",
                 fa.len()
             );
