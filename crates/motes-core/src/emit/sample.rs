@@ -110,6 +110,21 @@ fn length(what: &str, r: f64) -> Result<f64, MotesError> {
     Ok(r)
 }
 
+/// Checks that a shape of extent `reach` (m, per axis) about `center`
+/// stays within the finite numbers, so no birth can overflow.
+fn within(what: &str, center: &[f64], reach: &[f64]) -> Result<(), MotesError> {
+    for (c, r) in center.iter().zip(reach) {
+        if !((c + r).is_finite() && (c - r).is_finite()) {
+            return Err(MotesError::parameter(
+                what,
+                "must stay within the finite numbers (center ± size overflows)",
+                format!("center {center:?}, size {r}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// `a` scaled to unit length; refused when zero.
 fn unit(what: &str, a: &[f64]) -> Result<[f64; 3], MotesError> {
     let mut v = vector(what, a)?;
@@ -173,9 +188,12 @@ impl Source {
     /// A ball (disk in 2-D) of `radius` (m) about `center` (m), or with
     /// `surface`, its sphere (circle).
     pub fn sphere(center: &[f64], radius: f64, surface: bool) -> Result<Self, MotesError> {
+        let c = vector("sphere source center", center)?;
+        let r = length("sphere source radius", radius)?;
+        within("sphere source", center, &[r; 3])?;
         Ok(Self::Sphere {
-            center: vector("sphere source center", center)?,
-            radius: length("sphere source radius", radius)?,
+            center: c,
+            radius: r,
             surface,
             dim: center.len(),
         })
@@ -189,6 +207,7 @@ impl Source {
         for (i, &x) in half_extents.iter().enumerate() {
             length(&format!("box source half_extents[{i}]"), x)?;
         }
+        within("box source", center, half_extents)?;
         Ok(Self::Box {
             center: c,
             half_extents: h,
@@ -209,20 +228,33 @@ impl Source {
         } else {
             basis(&n)
         };
+        let r = length("disc source radius", radius)?;
+        within("disc source", center, &[r; 3])?;
         Ok(Self::Disc {
             center: c,
             normal: n,
             span,
-            radius: length("disc source radius", radius)?,
+            radius: r,
             dim,
         })
     }
 
     /// The segment from `a` to `b` (m).
     pub fn segment(a: &[f64], b: &[f64]) -> Result<Self, MotesError> {
+        let (pa, pb) = (
+            vector("segment source a", a)?,
+            same_dim("segment source b", b, a.len())?,
+        );
+        if pa.iter().zip(&pb).any(|(a, b)| !(b - a).is_finite()) {
+            return Err(MotesError::parameter(
+                "segment source",
+                "must stay within the finite numbers (b − a overflows)",
+                format!("a {a:?}, b {b:?}"),
+            ));
+        }
         Ok(Self::Segment {
-            a: vector("segment source a", a)?,
-            b: same_dim("segment source b", b, a.len())?,
+            a: pa,
+            b: pb,
             dim: a.len(),
         })
     }
@@ -291,7 +323,7 @@ impl Source {
         normals.try_reserve_exact(m).map_err(oom)?;
         cumulative.try_reserve_exact(m).map_err(oom)?;
         let mut total = 0.0;
-        for t in triangles.chunks_exact(3) {
+        for (i, t) in triangles.chunks_exact(3).enumerate() {
             let p = |j: i64| {
                 let j = j as usize * 3;
                 [vertices[j], vertices[j + 1], vertices[j + 2]]
@@ -301,8 +333,15 @@ impl Source {
             let ac = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
             let n = cross(&ab, &ac);
             let twice_area = crate::math::norm(&n);
+            if !twice_area.is_finite() {
+                return Err(MotesError::parameter(
+                    format!("mesh source triangles[{i}]"),
+                    "must have a finite area (its corners are too far apart)",
+                    format!("{t:?}"),
+                ));
+            }
             let area = 0.5 * twice_area;
-            let normal = if twice_area > 0.0 && twice_area.is_finite() {
+            let normal = if twice_area > 0.0 {
                 [n[0] / twice_area, n[1] / twice_area, n[2] / twice_area]
             } else {
                 [0.0; 3]
@@ -906,6 +945,10 @@ mod tests {
         let mut nan = v.clone();
         nan[4] = f64::NAN;
         assert!(msg(Source::triangles(&nan, &t, 3)).contains("mesh source vertices[1]"));
+        let mut far = v.clone();
+        far[3] = 1e300;
+        far[7] = 1e300;
+        assert!(msg(Source::triangles(&far, &t, 3)).contains("mesh source triangles[0]"));
         assert!(msg(Source::sphere(&[0.0; 3], -1.0, false)).contains("sphere source radius"));
         assert!(msg(Source::sphere(&[0.0; 3], f64::INFINITY, true)).contains("radius"));
         assert!(msg(Source::sphere(&[0.0; 4], 1.0, true)).contains("center"));
@@ -918,6 +961,11 @@ mod tests {
         assert!(msg(Source::point(&[0.0, f64::NAN])).contains("point source position"));
         assert!(msg(Source::segment(&[0.0; 2], &[1.0; 3])).contains("segment source b"));
         assert!(msg(Source::points(&[0.0; 5], 2)).contains("points source positions"));
+        // finite parameters whose births would overflow
+        assert!(msg(Source::sphere(&[1e308, 0.0], 1e308, false)).contains("sphere source"));
+        assert!(msg(Source::cuboid(&[0.0, -1e308], &[1.0, 1e308])).contains("box source"));
+        assert!(msg(Source::disc(&[0.0, 1e308], &[1.0, 0.0], 1e308)).contains("disc source"));
+        assert!(msg(Source::segment(&[-1e308, 0.0], &[1e308, 0.0])).contains("segment source"));
         assert!(msg(Source::points(&[], 3)).contains("points source positions"));
         assert!(msg(Source::points(&[0.0, f64::INFINITY], 2)).contains("positions[0]"));
     }
