@@ -1,4 +1,4 @@
-//! Turbulence from curl noise (Bridson, Houriham and Nordenstam 2007,
+//! Turbulence from curl noise (Bridson, Hourihan and Nordenstam 2007,
 //! "Curl-noise for procedural fluid flow"): air moving at a velocity field
 //! `u(x, t) = ∇ × ψ(x, t)` that is divergence-free by construction — so it
 //! swirls particles about without sources or sinks where they would clump
@@ -40,9 +40,10 @@
 //! **Why a drag toward the field and not an acceleration.** It is how air
 //! moves particles (as [`Wind`](crate::Wind)): light particles
 //! (`k/m` large) follow the flow as tracers, heavy ones lag and smooth it,
-//! and no particle is pushed faster than the air, however long it stays
-//! in an eddy — a direct acceleration `a = u` would pump energy in without
-//! bound. `k` (kg/s) is the drag coefficient; `f` is in N.
+//! and the drag alone never speeds a particle beyond the fastest air it
+//! has met, however long it stays in an eddy — a direct acceleration
+//! `a = u` would pump energy in without bound. `k` (kg/s) is the drag
+//! coefficient; `f` is in N.
 
 use motes_ode::Real;
 
