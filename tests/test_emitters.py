@@ -335,3 +335,29 @@ def test_a_mesh_of_the_wrong_shape_or_a_missing_one_is_an_input_error():
     with pytest.raises(motes.InputError, match="source = 'points'"):
         ps.add_emitter(motes.Emitter(rate=1.0), mesh_points=np.zeros((4, 3)))
     assert ps.n_emitters == 0
+
+
+def test_mesh_sources_give_births_at_the_points_and_area_weighted_on_triangles():
+    ps = motes.ParticleSystem(dim=3)
+    pts = np.array([[0.0, 1.0, 0.0], [2.0, 0.5, 1.0], [-1.0, 3.0, 2.0]])
+    ps.add_emitter(
+        motes.Emitter(burst_times=[0.0], burst_counts=[300], source="points"), mesh_points=pts
+    )
+    # two triangles in the plane y = 0: areas 1/2 (x in [0, 1]) and 3/2 (x in [1, 4])
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 0, 1], [1, 0, 0], [4, 0, 0], [1, 0, 1]], dtype=float)
+    t = np.array([[0, 1, 2], [3, 4, 5]])
+    ps.add_emitter(
+        motes.Emitter(burst_times=[0.0], burst_counts=[4000], source="triangles"),
+        mesh_vertices=v,
+        mesh_triangles=t,
+    )
+    ps.step(1e-3)
+    tag = ps.attributes["emitter"]
+    at_points = ps.positions[tag == 1]
+    assert all(np.any(np.all(p == pts, axis=1)) for p in at_points)
+    assert len({tuple(p) for p in at_points}) == 3
+    on = ps.positions[tag == 2]
+    assert (on[:, 1] == 0.0).all()
+    share = np.mean(on[:, 0] > 1.0)
+    # binomial: 3/4 of the births on the larger triangle, within 4 standard deviations
+    assert abs(share - 0.75) < 4 * np.sqrt(0.75 * 0.25 / 4000)

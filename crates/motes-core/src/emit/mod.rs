@@ -2,7 +2,7 @@
 //! random numbers and sampling they use.
 
 pub mod emitter;
-mod stand_in;
+pub mod rng;
+pub mod sample;
 
 pub use emitter::{DeathSource, EMITTERS, Emitter, EmitterKind, Progress};
-pub use stand_in::{rng, sample};

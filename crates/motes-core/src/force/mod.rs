@@ -12,6 +12,7 @@ mod gravity;
 mod mouse;
 mod nbody;
 mod springs;
+mod turbulence;
 
 pub use buoyancy::Buoyancy;
 pub use drag::Drag;
@@ -20,6 +21,7 @@ pub use gravity::Gravity;
 pub use mouse::MouseSpring;
 pub use nbody::{NBodyGravity, NBodyMethod};
 pub use springs::DampedSprings;
+pub use turbulence::Turbulence;
 
 use std::any::Any;
 
@@ -41,6 +43,7 @@ pub static FORCES: &[ForceKind] = kinds!(
     NBodyGravity,
     MouseSpring,
     Wind,
+    Turbulence,
     Buoyancy,
 );
 
