@@ -361,3 +361,20 @@ def test_mesh_sources_give_births_at_the_points_and_area_weighted_on_triangles()
     share = np.mean(on[:, 0] > 1.0)
     # binomial: 3/4 of the births on the larger triangle, within 4 standard deviations
     assert abs(share - 0.75) < 4 * np.sqrt(0.75 * 0.25 / 4000)
+
+
+def test_a_spring_to_a_particle_that_dies_goes_with_it():
+    ps = motes.ParticleSystem(dim=3)
+    ps.add_particles(np.array([[0.0, 1.0, 0.0], [0.5, 1.0, 0.0], [1.0, 1.0, 0.0], [1.5, 1.0, 0]]))
+    ps.add_force(motes.Springs([[0, 1], [1, 2], [2, 3]], stiffness=50.0))
+    ps.add_force(motes.Gravity())
+    ps.add_attribute("age", 0.0)
+    ps.add_attribute("lifetime", np.inf)
+    ps.attributes["lifetime"] = [np.inf, 0.0105, np.inf, np.inf]
+    ps.step(1e-3, steps=10)
+    assert ps.n == 4 and ps.n_springs == 3
+    ps.step(1e-3, steps=1)
+    assert ps.n == 3 and ps.n_springs == 1
+    np.testing.assert_array_equal(ps.ids, [0, 2, 3])
+    with pytest.raises(motes.InputError, match="not finite"):
+        ps.attributes["lifetime"] = -np.inf

@@ -550,8 +550,9 @@ impl PyParticleSystem {
     }
 
     /// A complete checkpoint of the evolving state (positions, velocities,
-    /// masses, pins, ids, time, rk45's next step size): `set_state` with it
-    /// continues bitwise as if never stopped.
+    /// masses, pins, ids, next id, attributes, time, rk45's next step size,
+    /// the emitters' progress): `set_state` with it continues bitwise as if
+    /// never stopped.
     fn state(&self) -> PyState {
         PyState {
             state: match &self.world {
@@ -890,9 +891,11 @@ fn set_attribute<T: Float>(
         }
     };
     let inf_ok = name == motes_core::LIFETIME || name == motes_core::HITS;
+    // lifetime and hits may be +inf (immortal, killed), never -inf (the
+    // engine's mark of the dead awaiting removal)
     if let Some(i) = v
         .iter()
-        .position(|x| x.is_nan() || (!inf_ok && !x.is_finite()))
+        .position(|x| x.is_nan() || (!inf_ok && !x.is_finite()) || *x == T::neg_infinity())
     {
         return Err(raise(
             py,
