@@ -546,3 +546,39 @@ fn fingerprint_xv(w: &World<f64>) -> Vec<u64> {
         .map(|v| v.to_bits())
         .collect()
 }
+
+#[test]
+fn a_world_without_emitters_keeps_its_route_and_stages() {
+    use motes_core::{Route, Stage};
+    let mut ps = ParticleSystem::new(3).unwrap();
+    ps.add_particles(&[0.0, 1.0, 0.0], None, Masses::Uniform(1.0))
+        .unwrap();
+    ps.add_attribute(motes_core::RADIUS, 0.1).unwrap();
+    let mut w = World::new(ps);
+    w.add_force(Box::new(Gravity::new(&[0.0, -9.81, 0.0]).unwrap()))
+        .unwrap();
+    w.add_collider(Box::new(
+        PlaneCollider::new(&[0.0; 3], &[0.0, 1.0, 0.0], 0.5, 0.0).unwrap(),
+    ))
+    .unwrap();
+    let still = [
+        Stage::Forces,
+        Stage::Integrate,
+        Stage::Collide,
+        Stage::Check,
+    ];
+    let plan = w.plan(IntegratorKind::SymplecticEuler);
+    assert_eq!((plan.route, plan.stages()), (Route::Fused, &still[..]));
+    // an emitter adds Retire and Emit and keeps the route
+    w.add_emitter(emitter(3, &[("rate", num(10.0))])).unwrap();
+    let plan = w.plan(IntegratorKind::SymplecticEuler);
+    let living = [
+        Stage::Forces,
+        Stage::Integrate,
+        Stage::Collide,
+        Stage::Check,
+        Stage::Retire,
+        Stage::Emit,
+    ];
+    assert_eq!((plan.route, plan.stages()), (Route::Fused, &living[..]));
+}
