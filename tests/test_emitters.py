@@ -378,3 +378,31 @@ def test_a_spring_to_a_particle_that_dies_goes_with_it():
     np.testing.assert_array_equal(ps.ids, [0, 2, 3])
     with pytest.raises(motes.InputError, match="not finite"):
         ps.attributes["lifetime"] = -np.inf
+
+
+def test_a_keyframed_emitter_leaves_its_particles_along_its_path():
+    # a point source moved by keyframes, particles launched at rest and no
+    # forces: each stays where the source was at its birth
+    times = np.array([0.0, 1.0, 2.0])
+    path = np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 0.0], [1.0, 2.0, -3.0]])
+    ps = motes.ParticleSystem(dim=3)
+    ps.add_emitter(
+        motes.Emitter(rate=50.0, stop=2.5), keyframe_times=times, keyframe_positions=path
+    )
+    ps.advance(2.5, "symplectic_euler", dt=1e-3)
+    born = np.arange(1, ps.n + 1) / 50.0
+    expected = np.stack([np.interp(born, times, path[:, c]) for c in range(3)], axis=1)
+    np.testing.assert_allclose(ps.positions, expected, atol=1e-12)
+    # launched inheriting the path's velocity: the slope of its segment
+    ps = motes.ParticleSystem(dim=3)
+    ps.add_emitter(
+        motes.Emitter(burst_times=[0.5, 1.5], burst_counts=[1, 1], inherit=1.0),
+        keyframe_times=times,
+        keyframe_positions=path,
+    )
+    ps.advance(2.0, "symplectic_euler", dt=1e-3)
+    np.testing.assert_allclose(ps.velocities, [[1.0, 2.0, 0.0], [0.0, 0.0, -3.0]])
+    with pytest.raises(motes.InputError, match="keyframe_times"):
+        ps.add_emitter(
+            motes.Emitter(rate=1.0), keyframe_times=[1.0, 0.5], keyframe_positions=np.zeros((2, 3))
+        )

@@ -192,6 +192,8 @@ class ParticleSystem:
         mesh_points: _ArrayLike | None = None,
         mesh_vertices: _ArrayLike | None = None,
         mesh_triangles: _ArrayLike | None = None,
+        keyframe_times: _ArrayLike | None = None,
+        keyframe_positions: _ArrayLike | None = None,
     ) -> int:
         """Adds an ``Emitter``; returns its index.
 
@@ -206,6 +208,10 @@ class ParticleSystem:
             mesh_points: (k, dim) points (m) of a ``source="points"`` emitter.
             mesh_vertices, mesh_triangles: (k, 3) vertices (m) and (m, 3)
                 vertex indices of a ``source="triangles"`` emitter (3-D).
+            keyframe_times, keyframe_positions: (k,) times (s, ascending) and
+                (k, dim) offsets (m) of the source, linear between them and
+                held outside; launches inherit their slope as the emitter's
+                velocity.
         """
     @property
     def n_emitters(self) -> int:

@@ -375,8 +375,10 @@ impl PyParticleSystem {
     /// particles with the given ids (alive now); by default every death.
     /// `mesh_points` ((k, dim), m) are the points of a `points` source;
     /// `mesh_vertices` ((k, 3), m) and `mesh_triangles` ((m, 3) vertex
-    /// indices) the mesh of a `triangles` source.
-    #[pyo3(signature = (emitter, *, attributes=None, on_death_of=None, mesh_points=None, mesh_vertices=None, mesh_triangles=None))]
+    /// indices) the mesh of a `triangles` source. `keyframe_times` ((k,),
+    /// s) and `keyframe_positions` ((k, dim), m) move the source: its
+    /// offset, linear between keyframes.
+    #[pyo3(signature = (emitter, *, attributes=None, on_death_of=None, mesh_points=None, mesh_vertices=None, mesh_triangles=None, keyframe_times=None, keyframe_positions=None))]
     #[allow(clippy::too_many_arguments)]
     fn add_emitter(
         &mut self,
@@ -387,9 +389,30 @@ impl PyParticleSystem {
         mesh_points: Option<&Bound<'_, PyAny>>,
         mesh_vertices: Option<&Bound<'_, PyAny>>,
         mesh_triangles: Option<&Bound<'_, PyAny>>,
+        keyframe_times: Option<&Bound<'_, PyAny>>,
+        keyframe_positions: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<usize> {
         let d = self.dim();
         let mut e = build_emitter(py, emitter, d)?;
+        match (keyframe_times, keyframe_positions) {
+            (None, None) => {}
+            (Some(t), Some(x)) => {
+                let (t, shape) = crate::convert::floats(t, "keyframe_times")?;
+                if shape.len() != 1 {
+                    return Err(crate::convert::input_error(format!(
+                        "keyframe_times must have shape (k,), got {}",
+                        crate::convert::shape_str(&shape)
+                    )));
+                }
+                let (x, _) = crate::convert::rows(x, "keyframe_positions", d, Some(t.len()))?;
+                e = e.with_keyframes(&t, &x).py_err(py)?;
+            }
+            _ => {
+                return Err(crate::convert::input_error(
+                    "add_emitter needs keyframe_times and keyframe_positions together",
+                ));
+            }
+        }
         if let Some(x) = mesh_points {
             let (x, _) = crate::convert::rows(x, "mesh_points", d, None)?;
             e = e.with_points(&x).py_err(py)?;

@@ -195,6 +195,14 @@ def check(model: Any, doc: Document, out: Problems) -> None:
         unique(key, items)
     emitter_names = {e.name: i for i, e in _live(model.emitters) if e.name is not None}
     for i, e in _live(model.emitters):
+        for j, row in enumerate(e.keyframes or []):
+            if len(row) != dim + 1:
+                out.add(
+                    ("emitters", i, "keyframes", j),
+                    f"expected a time and {dim} components (dim = {dim}), got {len(row)} numbers",
+                )
+            elif j > 0 and row[0] <= e.keyframes[j - 1][0]:
+                out.add(("emitters", i, "keyframes", j, 0), "keyframe times must ascend")
         for j, row in enumerate(e.mesh_points or []):
             if len(row) != dim:
                 out.add(

@@ -254,6 +254,10 @@ def emitter_extras(e: models.Emitter) -> dict[str, Any]:
     if e.mesh_vertices is not None:
         out["mesh_vertices"] = np.asarray(e.mesh_vertices, dtype=np.float64)
         out["mesh_triangles"] = np.asarray(e.mesh_triangles or [], dtype=np.int64).reshape(-1, 3)
+    if e.keyframes is not None:
+        k = np.asarray(e.keyframes, dtype=np.float64)
+        out["keyframe_times"] = k[:, 0]
+        out["keyframe_positions"] = k[:, 1:]
     return out
 
 

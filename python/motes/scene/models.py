@@ -364,6 +364,15 @@ EmitterPart: type[Part] = _kind_model(
         | None,
         _f(None, "the triangles of the mesh: three indices into `mesh_vertices` each"),
     ),
+    keyframes=(
+        list[Annotated[list[Number], Field(min_length=3, max_length=4)]] | None,
+        _f(
+            None,
+            "the source's offset over time: rows [time, x, y(, z)], times ascending; "
+            "linear between them, held outside",
+            "s, m",
+        ),
+    ),
     on_death_of=(
         Name | None,
         _f(

@@ -122,6 +122,9 @@ pub struct Emitter {
     attributes: Vec<(String, Vec<f64>)>,
     /// The mesh a `points` or `triangles` source still needs.
     needs_mesh: Option<&'static str>,
+    /// Keyframes of the source's displacement: (time (s), offset (m)),
+    /// times ascending.
+    keyframes: Vec<(f64, [f64; 3])>,
 }
 
 fn whole(what: &str, x: f64) -> Result<u64, MotesError> {
@@ -259,6 +262,68 @@ impl Emitter {
         Ok(self)
     }
 
+    /// The same emitter with its source displaced by keyframes: at `times`
+    /// (s, ascending) the offsets `positions` (m, `k × dim`), linear between
+    /// them and held before the first and after the last (added to the
+    /// motion of `velocity`); its velocity, which launches inherit, gains
+    /// the slope of the segment it is in.
+    pub fn with_keyframes(mut self, times: &[f64], positions: &[f64]) -> Result<Self, MotesError> {
+        let d = self.dim;
+        if times.is_empty() || positions.len() != times.len() * d {
+            return Err(MotesError::Shape {
+                what: "Emitter keyframe_positions".into(),
+                expected: format!("({}, {d}) like keyframe_times", times.len()),
+                got: format!("{} values", positions.len()),
+            });
+        }
+        if let Some(i) = (0..positions.len()).find(|&i| !positions[i].is_finite()) {
+            return Err(MotesError::NonFinite {
+                what: "Emitter keyframe_positions".into(),
+                index: i / d,
+                value: positions[i],
+            });
+        }
+        if let Some(k) =
+            (0..times.len()).find(|&k| !times[k].is_finite() || (k > 0 && times[k] <= times[k - 1]))
+        {
+            return Err(MotesError::parameter(
+                format!("Emitter keyframe_times[{k}]"),
+                "must be finite and above the time before it (times ascend)",
+                times[k],
+            ));
+        }
+        self.keyframes = times
+            .iter()
+            .zip(positions.chunks_exact(d))
+            .map(|(&t, p)| {
+                let mut x = [0.0; 3];
+                x[..d].copy_from_slice(p);
+                (t, x)
+            })
+            .collect();
+        Ok(self)
+    }
+
+    /// The keyframed offset (m) at `t` (s) and its rate (m/s).
+    fn keyframed(&self, t: f64) -> ([f64; 3], [f64; 3]) {
+        let k = &self.keyframes;
+        match k.iter().position(|(tk, _)| *tk > t) {
+            None => (k.last().map_or([0.0; 3], |l| l.1), [0.0; 3]),
+            Some(0) => (k[0].1, [0.0; 3]),
+            Some(i) => {
+                let ((t0, a), (t1, b)) = (k[i - 1], k[i]);
+                let s = (t - t0) / (t1 - t0);
+                let mut x = [0.0; 3];
+                let mut v = [0.0; 3];
+                for c in 0..3 {
+                    x[c] = a[c] + s * (b[c] - a[c]);
+                    v[c] = (b[c] - a[c]) / (t1 - t0);
+                }
+                (x, v)
+            }
+        }
+    }
+
     /// The mesh a `points` or `triangles` source still needs (`"points"`,
     /// `"triangles"`), if any.
     pub fn needs_mesh(&self) -> Option<&'static str> {
@@ -368,6 +433,7 @@ impl Emitter {
         let mut normal = [0.0; 3];
         self.source
             .sample(&mut draws, &mut b.x[..d], &mut normal[..d]);
+        let mut moving = [0.0; 3];
         let base = match dead {
             Some((x, v)) => {
                 for c in 0..d {
@@ -377,10 +443,12 @@ impl Emitter {
             }
             None => {
                 let moved = t_b - self.start;
+                let (offset, rate) = self.keyframed(t_b);
                 for c in 0..d {
-                    b.x[c] += self.velocity[c] * moved;
+                    b.x[c] += self.velocity[c] * moved + offset[c];
+                    moving[c] = self.velocity[c] + rate[c];
                 }
-                &self.velocity[..d]
+                &moving[..d]
             }
         };
         self.launch
@@ -838,6 +906,7 @@ impl Declared for Emitter {
             death: None,
             attributes: Vec::new(),
             needs_mesh,
+            keyframes: Vec::new(),
         })
     }
 }
