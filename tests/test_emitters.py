@@ -406,3 +406,24 @@ def test_a_keyframed_emitter_leaves_its_particles_along_its_path():
         ps.add_emitter(
             motes.Emitter(rate=1.0), keyframe_times=[1.0, 0.5], keyframe_positions=np.zeros((2, 3))
         )
+
+
+def test_a_float32_fountain_is_the_same_with_one_and_two_threads():
+    def run(threads):
+        motes.set_num_threads(threads)
+        ps = motes.ParticleSystem(dim=3, dtype="float32")
+        ps.add_force(motes.Gravity())
+        ps.add_collider(motes.Plane(point=(0, 0, 0), normal=(0, 1, 0), response="stick"))
+        ps.add_emitter(
+            motes.Emitter(rate=40_000.0, speed=4.0, cone=0.5, lifetime=0.5, color=[1, 0, 0])
+        )
+        ps.advance(0.4, "symplectic_euler", dt=1e-3)
+        return ps
+
+    threads = motes.get_num_threads()
+    try:
+        a, b = run(1), run(2)
+    finally:
+        motes.set_num_threads(threads)
+    assert a.dtype == np.float32 and a.attributes["color"].dtype == np.float32
+    assert a.n == 16_000 and frame(a) == frame(b)
