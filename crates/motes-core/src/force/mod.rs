@@ -5,19 +5,23 @@
 //! (gravity, drag, fields) touch each particle once; n-ary ones (springs)
 //! touch the particles they join.
 
+mod buoyancy;
 mod drag;
 mod fields;
 mod gravity;
 mod mouse;
 mod nbody;
 mod springs;
+mod turbulence;
 
+pub use buoyancy::Buoyancy;
 pub use drag::Drag;
 pub use fields::{Attractor, Vortex, Wind};
 pub use gravity::Gravity;
 pub use mouse::MouseSpring;
 pub use nbody::{NBodyGravity, NBodyMethod};
 pub use springs::DampedSprings;
+pub use turbulence::Turbulence;
 
 use std::any::Any;
 
@@ -39,6 +43,8 @@ pub static FORCES: &[ForceKind] = kinds!(
     NBodyGravity,
     MouseSpring,
     Wind,
+    Turbulence,
+    Buoyancy,
 );
 
 /// The scratch space of one force object: buffers and trees it reuses from
