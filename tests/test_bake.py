@@ -114,21 +114,33 @@ def test_layout_is_readable_with_numpy_and_json_alone(tmp_path):
     assert manifest["motes_version"] == motes.__version__
     assert manifest["scene"]["text"] == scene.text
     assert manifest["frames_planned"] == 21 == len(manifest["frames"])
+    assert manifest["format_version"] == 3 and manifest["particles"] == 306
+    shapes = {"positions": [306, 3], "velocities": [306, 3], "ids": [306], "masses": [306]}
+    dtypes = {"positions": "<f8", "velocities": "<f8", "ids": "<u8", "masses": "<f8"}
     for record in manifest["frames"]:
         folder = root / "frames" / f"{record['index']:06d}"
         assert json.loads((folder / "frame.json").read_text()) == record
-        for info in record["files"].values():
+        assert record["particles"] == 306 and record["next_id"] == 306
+        assert sorted(record["files"]) == sorted(shapes)
+        assert sorted(p.name for p in folder.iterdir()) == sorted(
+            [f"{name}.npy" for name in shapes] + ["frame.json"]
+        )
+        for name, info in record["files"].items():
             data = (folder / info["file"]).read_bytes()
             assert hashlib.sha256(data).hexdigest() == info["sha256"]
             a = np.load(folder / info["file"])
-            assert list(a.shape) == info["shape"] == [306, 3]
-            assert a.dtype.str == info["dtype"]
+            assert list(a.shape) == info["shape"] == shapes[name]
+            assert a.dtype.str == info["dtype"] == dtypes[name]
+        # the scene's particles, numbered in the order the scene lists them
+        assert np.load(folder / "ids.npy").tolist() == list(range(306))
+        masses = np.load(folder / "masses.npy")
+        assert masses[300] == np.inf and masses[301] == 0.05 and masses[0] == 1.0
     times = [r["time"] for r in manifest["frames"]]
     assert np.allclose(times, np.arange(21) / 50, rtol=0, atol=1e-12)
+    assert sorted(p.name for p in (root / "static").iterdir()) == ["springs.npy"]
     springs = np.load(root / "static" / "springs.npy")
+    assert springs.dtype == np.uint64
     assert springs.tolist() == [[300 + i, 301 + i] for i in range(5)]
-    masses = np.load(root / "static" / "masses.npy")
-    assert masses[300] == np.inf and masses[301] == 0.05 and masses[0] == 1.0
 
 
 @pytest.mark.parametrize(

@@ -9,7 +9,7 @@ release (motes 0.1.0 before format version 2) from ``tests/data/v1_chain.toml``
     cd tests/data && motes run v1_chain.toml --out v1_bake
 
 Its frames are compared with a bake of the same scene file made now (format
-version 2): the engine gives the same bits, so they must be equal.
+version 3): the engine gives the same bits, so they must be equal.
 """
 
 from __future__ import annotations
@@ -43,9 +43,9 @@ def _cli(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 @pytest.fixture(scope="module")
-def v2(tmp_path_factory) -> motes.Bake:
-    """The same scene file baked now, in format version 2."""
-    return motes.bake(SCENE, tmp_path_factory.mktemp("v2") / "chain.bake")
+def now(tmp_path_factory) -> motes.Bake:
+    """The same scene file baked now, in the format version this motes writes."""
+    return motes.bake(SCENE, tmp_path_factory.mktemp("now") / "chain.bake")
 
 
 @pytest.fixture
@@ -87,30 +87,30 @@ def test_bakes_of_format_version_1_still_open(verify):
     assert np.array_equal(bake.springs, np.load(V1 / "static" / "springs.npy"))
 
 
-def test_frames_of_a_format_version_1_bake_equal_those_baked_now(v2):
+def test_frames_of_a_format_version_1_bake_equal_those_baked_now(now):
     old = motes.open_bake(V1)
-    assert v2.manifest["format_version"] == 2
-    assert len(old) == len(v2) == FRAMES
-    assert old.times.tolist() == v2.times.tolist()
-    for a, b in zip(old, v2, strict=True):
+    assert now.manifest["format_version"] == 3
+    assert len(old) == len(now) == FRAMES
+    assert old.times.tolist() == now.times.tolist()
+    for a, b in zip(old, now, strict=True):
         assert a.time == b.time
         assert np.array_equal(a.positions, b.positions)
         assert np.array_equal(a.velocities, b.velocities)
         assert a.positions.dtype == b.positions.dtype
         assert a.record["solver"] == b.record["solver"]
-    assert np.array_equal(old.masses, v2.masses)
-    assert np.array_equal(old.springs, v2.springs)
+    assert np.array_equal(old.masses, now.masses)
+    assert np.array_equal(old.springs, now.springs)
 
 
 @pytest.mark.parametrize(
     "fmt, name", [("vtk", "vtk"), ("ply", "ply"), ("csv", "c.csv"), ("usd", "c.usda")]
 )
-def test_format_version_1_bakes_export_in_every_format(v2, tmp_path, fmt, name):
+def test_format_version_1_bakes_export_in_every_format(now, tmp_path, fmt, name):
     """``motes export`` of the version-1 bake writes what it writes for the
     same frames baked now, byte for byte (the export's marker, which names
     its source, aside)."""
     out1, out2 = tmp_path / "1" / name, tmp_path / "2" / name
-    for bake, out in ((V1, out1), (v2.path, out2)):
+    for bake, out in ((V1, out1), (now.path, out2)):
         out.parent.mkdir()
         r = _cli("export", str(bake), "--format", fmt, "--out", str(out))
         assert r.returncode == 0, r.stderr
@@ -122,9 +122,9 @@ def test_format_version_1_bakes_export_in_every_format(v2, tmp_path, fmt, name):
         assert got1[k] == got2[k], k
 
 
-def test_the_viewer_serves_and_checks_the_frames_of_a_format_version_1_bake(v1, v2):
+def test_the_viewer_serves_and_checks_the_frames_of_a_format_version_1_bake(v1, now):
     old = vsession.BakeSession(motes.open_bake(v1))
-    new = vsession.BakeSession(v2)
+    new = vsession.BakeSession(now)
     assert old.info["frames"] == FRAMES and old.info["times"] == new.info["times"]
     for i in range(FRAMES):
         assert old.frame(i) == new.frame(i)
@@ -141,7 +141,7 @@ def test_the_viewer_serves_and_checks_the_frames_of_a_format_version_1_bake(v1, 
     not (vserver.WEB / "index.html").exists(),
     reason="the viewer's page is not built (npm ci && npm run build in web/)",
 )
-def test_motes_view_serves_a_format_version_1_bake_and_refuses_a_damaged_frame(v1, v2):
+def test_motes_view_serves_a_format_version_1_bake_and_refuses_a_damaged_frame(v1, now):
     server = vserver.Server(vsession.BakeSession(motes.open_bake(v1))).start()
     try:
 
@@ -154,7 +154,7 @@ def test_motes_view_serves_a_format_version_1_bake_and_refuses_a_damaged_frame(v
 
         r = get("/api/frames/2")
         assert r.status_code == 200
-        assert r.content == vsession.BakeSession(v2).frame(2)
+        assert r.content == vsession.BakeSession(now).frame(2)
         f = v1 / "frames" / "000005" / "positions.npy"
         data = bytearray(f.read_bytes())
         data[-8] ^= 0x20
@@ -176,7 +176,7 @@ def _cut(bake: Path, keep: int) -> None:
     (bake / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
 
 
-def test_resuming_a_format_version_1_bake_is_refused_saying_why_and_what_to_do(v1, v2):
+def test_resuming_a_format_version_1_bake_is_refused_saying_why_and_what_to_do(v1, now):
     _cut(v1, 3)
     before = _tree(v1)
     r = _cli("run", "--resume", str(v1), "--no-progress")
@@ -193,8 +193,8 @@ def test_resuming_a_format_version_1_bake_is_refused_saying_why_and_what_to_do(v
     r = _cli("run", str(SCENE), "--out", str(v1), "--force", "--no-progress")
     assert r.returncode == 0, r.stderr
     again = motes.open_bake(v1)
-    assert again.manifest["format_version"] == 2 and len(again) == FRAMES
-    assert all(np.array_equal(a.positions, b.positions) for a, b in zip(again, v2, strict=True))
+    assert again.manifest["format_version"] == 3 and len(again) == FRAMES
+    assert all(np.array_equal(a.positions, b.positions) for a, b in zip(again, now, strict=True))
 
 
 # -- a damaged version-1 bake ------------------------------------------------------
@@ -291,11 +291,11 @@ def test_a_format_version_1_manifest_with_a_key_it_never_had_is_a_bake_error(v1)
         motes.open_bake(v1)
 
 
-def test_a_format_version_2_bake_relabelled_version_1_is_a_bake_error(v2, tmp_path):
+def test_a_format_version_2_bake_relabelled_version_1_is_a_bake_error(tmp_path):
     """Turning a version-2 bake into a version 1 (to skip its checksums)
     takes more than its version number: its checksum keys are refused, in
     the manifest and in each frame.json."""
-    bake = Path(shutil.copytree(v2.path, tmp_path / "relabelled"))
+    bake = Path(shutil.copytree(DATA / "v2_bake", tmp_path / "relabelled"))
     manifest = _manifest(bake)
     manifest["format_version"] = 1
     (bake / "manifest.json").write_text(json.dumps(manifest))
@@ -310,10 +310,12 @@ def test_a_format_version_2_bake_relabelled_version_1_is_a_bake_error(v2, tmp_pa
         motes.open_bake(bake)
 
 
-@pytest.mark.parametrize("version", [0, 3, "1", True, None, 1.0])
+@pytest.mark.parametrize("version", [0, 4, "1", True, None, 1.0])
 def test_a_bake_of_a_format_version_this_motes_does_not_read_is_refused_naming_it(v1, version):
     manifest = _manifest(v1)
     manifest["format_version"] = version
     (v1 / "manifest.json").write_text(json.dumps(manifest))
-    with pytest.raises(motes.BakeError, match=r"format_version: .*reads bake format versions 1, 2"):
+    with pytest.raises(
+        motes.BakeError, match=r"format_version: .*reads bake format versions 1, 2, 3"
+    ):
         motes.open_bake(v1)

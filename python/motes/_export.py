@@ -1,18 +1,29 @@
 """Exports of a bake to the formats other tools read.
 
+Each frame is written with its own particles (in a bake of format version
+3 they are born and die from frame to frame): their ids, and every
+attribute the frame holds.
+
 - ``vtk``: a VTK XML PolyData file (``.vtp``) per frame and a ``.pvd``
   collection with the frame times, for ParaView; particles are vertices,
-  springs are lines; point data ``velocity``, ``speed`` and ``id``.
+  springs are lines; point data ``velocity``, ``speed``, ``id`` (UInt64)
+  and one array per attribute (k components for an (n, k) one).
 - ``ply``: a binary PLY file per frame (Blender, MeshLab): ``vertex`` with
-  x, y, z, vx, vy, vz, id, and ``edge`` (vertex1, vertex2) for the springs.
+  x, y, z, vx, vy, vz, id and a property per attribute component
+  (``NAME``, or ``NAME[j]``), and ``edge`` (vertex1, vertex2) for the springs.
 - ``csv``: one file, a row per particle and frame:
-  ``frame,time,id,x,y,z,vx,vy,vz`` (full precision).
+  ``frame,time,id,x,y,z,vx,vy,vz`` and a column per attribute component
+  (full precision; empty in a frame without that attribute).
 - ``usd``: one stage with a ``UsdGeomPoints`` prim whose points and
-  velocities are time-sampled (one time code per frame), ids, widths where
-  the sets have a radius, and springs as linear ``BasisCurves``; written by
+  velocities are time-sampled (one time code per frame), ids (time-sampled
+  when the particles change), widths from the ``radius`` attribute or the
+  sets' radius, a primvar per attribute (``color`` also as
+  ``displayColor``), and springs as linear ``BasisCurves``; written by
   Pixar's ``usd-core`` (the ``usd`` extra).
 
-Points are 3-D in every format: 2-D bakes get z = 0.
+Points are 3-D in every format: 2-D bakes get z = 0. An attribute whose
+name is one of a format's own columns (``id``, ``x``, ...) is written there
+as ``attribute.NAME``.
 
 Every export is marked as such: a folder export holds ``.motes-export.json``
 (its format and the files it writes), a file export has
@@ -36,7 +47,7 @@ from typing import Any
 import numpy as np
 
 from motes import _motes
-from motes._errors import InputError
+from motes._errors import BakeError, InputError
 from motes.bakes.reader import Bake, open_bake
 
 __all__ = ["FORMATS", "export"]
@@ -165,9 +176,50 @@ def _prepare(
         _write_marker(out, fmt, folder, source, sha256=None)
 
 
+# -- what every format writes of a frame ----------------------------------------
+
+RESERVED = {
+    "vtk": {"velocity", "speed", "id"},
+    "ply": {"x", "y", "z", "vx", "vy", "vz", "id"},
+    "csv": {"frame", "time", "id", "x", "y", "z", "vx", "vy", "vz"},
+    "usd": set(),
+}
+"""The names each format gives its own columns; an attribute of one of
+these names is written as ``attribute.NAME`` (an attribute's own name has
+no dot, so this never clashes)."""
+
+
+def _column(fmt: str, name: str) -> str:
+    return f"attribute.{name}" if name in RESERVED[fmt] else name
+
+
+def _attribute_widths(bake: Bake) -> dict[str, int]:
+    """Every attribute of the bake's frames, in the order they first appear,
+    with its number of components (1 for (n,)); ``BakeError`` if one has
+    different widths in two frames."""
+    widths: dict[str, int] = {}
+    for f in bake:
+        for key, info in f.record["files"].items():
+            if not key.startswith("attribute."):
+                continue
+            name = key[len("attribute.") :]
+            k = 1 if len(info["shape"]) == 1 else int(info["shape"][1])
+            if widths.setdefault(name, k) != k:
+                raise BakeError(
+                    f"{bake.path}: frame {f.index}: attribute {name!r} has {k} components, "
+                    f"{widths[name]} in an earlier frame"
+                )
+    return widths
+
+
+def _components(a: np.ndarray) -> np.ndarray:
+    """(n, k) view of an (n,) or (n, k) attribute."""
+    return a.reshape(len(a), -1)
+
+
 # -- VTK -----------------------------------------------------------------
 
-_VTK_TYPES = {"<f8": "Float64", "<f4": "Float32", "<i8": "Int64"}
+_VTK_TYPES = {"<f8": "Float64", "<f4": "Float32", "<i8": "Int64", "<u8": "UInt64"}
 
 
 def _vtk_array(a: np.ndarray, name: str | None, components: int = 1) -> str:
@@ -183,10 +235,24 @@ def _vtk_array(a: np.ndarray, name: str | None, components: int = 1) -> str:
     )
 
 
-def _vtp(x: np.ndarray, v: np.ndarray, springs: np.ndarray) -> str:
+def _vtp(
+    x: np.ndarray,
+    v: np.ndarray,
+    ids: np.ndarray,
+    springs: np.ndarray,
+    attributes: dict[str, np.ndarray],
+) -> str:
     n, m = len(x), len(springs)
-    ids = np.arange(n, dtype=np.int64)
+    cells = np.arange(n, dtype=np.int64)
     speed = np.sqrt(np.einsum("ij,ij->i", v, v))
+    point_data = [
+        _vtk_array(v, "velocity", 3),
+        _vtk_array(speed, "speed"),
+        _vtk_array(np.asarray(ids, dtype=np.uint64), "id"),
+    ]
+    for name, a in attributes.items():
+        c = _components(np.asarray(a))
+        point_data.append(_vtk_array(c, _column("vtk", name), c.shape[1]))
     return "\n".join(
         [
             '<?xml version="1.0"?>',
@@ -195,16 +261,14 @@ def _vtp(x: np.ndarray, v: np.ndarray, springs: np.ndarray) -> str:
             f'<Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="{m}" '
             'NumberOfStrips="0" NumberOfPolys="0">',
             '<PointData Scalars="speed" Vectors="velocity">',
-            _vtk_array(v, "velocity", 3),
-            _vtk_array(speed, "speed"),
-            _vtk_array(ids, "id"),
+            *point_data,
             "</PointData>",
             "<Points>",
             _vtk_array(x, "Points", 3),
             "</Points>",
             "<Verts>",
-            _vtk_array(ids, "connectivity"),
-            _vtk_array(ids + 1, "offsets"),
+            _vtk_array(cells, "connectivity"),
+            _vtk_array(cells + 1, "offsets"),
             "</Verts>",
             "<Lines>",
             _vtk_array(springs.astype(np.int64).ravel(), "connectivity"),
@@ -219,13 +283,13 @@ def _vtp(x: np.ndarray, v: np.ndarray, springs: np.ndarray) -> str:
 
 
 def _export_vtk(bake: Bake, out: Path) -> Path:
-    springs = bake.springs
+    _attribute_widths(bake)
     entries = []
     for f in bake:
         name = f"frame_{f.index:06d}.vtp"
-        x = _xyz(f.positions, bake.n)
-        v = _xyz(f.velocities, bake.n).astype(x.dtype)
-        (out / name).write_text(_vtp(x, v, springs))
+        x = _xyz(f.positions, f.n)
+        v = _xyz(f.velocities, f.n).astype(x.dtype)
+        (out / name).write_text(_vtp(x, v, f.ids, f.springs, f.attributes))
         entries.append(f'<DataSet timestep="{f.time!r}" part="0" file="{name}"/>')
     pvd = "\n".join(
         [
@@ -244,22 +308,40 @@ def _export_vtk(bake: Bake, out: Path) -> Path:
 
 # -- PLY -----------------------------------------------------------------
 
+_PLY_TYPES = {"<f8": "double", "<f4": "float", "<i4": "int"}
+
+
+def _ply_id_type(bake: Bake) -> str:
+    """``<i4`` (PLY ``int``) when every id fits, else ``<f8`` (PLY ``double``,
+    exact below 2**53): PLY has no 64-bit integers."""
+    top = max((int(f.ids[-1]) for f in bake if f.n), default=0)
+    return "<i4" if top < 2**31 else "<f8"
+
 
 def _export_ply(bake: Bake, out: Path) -> Path:
-    springs = bake.springs.astype("<i4")
+    id_type = _ply_id_type(bake)
+    _attribute_widths(bake)
     for f in bake:
-        x = _xyz(f.positions, bake.n)
-        v = _xyz(f.velocities, bake.n).astype(x.dtype)
-        kind = "double" if x.dtype == np.float64 else "float"
+        n = f.n
+        x = _xyz(f.positions, n)
+        v = _xyz(f.velocities, n).astype(x.dtype)
         t = "<f8" if x.dtype == np.float64 else "<f4"
-        vertex = np.empty(
-            bake.n,
-            dtype=[(c, t) for c in ("x", "y", "z", "vx", "vy", "vz")] + [("id", "<i4")],
-        )
+        fields: list[tuple[str, str, np.ndarray]] = []
         for i, c in enumerate("xyz"):
-            vertex[c] = x[:, i]
-            vertex["v" + c] = v[:, i]
-        vertex["id"] = np.arange(bake.n)
+            fields.append((c, t, x[:, i]))
+        for i, c in enumerate("xyz"):
+            fields.append(("v" + c, t, v[:, i]))
+        fields.append(("id", id_type, np.asarray(f.ids)))
+        for name, a in f.attributes.items():
+            c = _components(np.asarray(a))
+            column = _column("ply", name)
+            for j in range(c.shape[1]):
+                label = column if c.shape[1] == 1 else f"{column}[{j}]"
+                fields.append((label, c.dtype.newbyteorder("<").str, c[:, j]))
+        vertex = np.empty(n, dtype=[(label, kind) for label, kind, _ in fields])
+        for label, _, values in fields:
+            vertex[label] = values
+        springs = f.springs.astype("<i4")
         edge = np.empty(len(springs), dtype=[("vertex1", "<i4"), ("vertex2", "<i4")])
         edge["vertex1"], edge["vertex2"] = springs[:, 0], springs[:, 1]
         header = "\n".join(
@@ -267,9 +349,8 @@ def _export_ply(bake: Bake, out: Path) -> Path:
                 "ply",
                 "format binary_little_endian 1.0",
                 f"comment motes bake frame {f.index} time {f.time!r}",
-                f"element vertex {bake.n}",
-                *(f"property {kind} {c}" for c in ("x", "y", "z", "vx", "vy", "vz")),
-                "property int id",
+                f"element vertex {n}",
+                *(f"property {_PLY_TYPES[kind]} {label}" for label, kind, _ in fields),
                 f"element edge {len(springs)}",
                 "property int vertex1",
                 "property int vertex2",
@@ -290,33 +371,74 @@ def _export_ply(bake: Bake, out: Path) -> Path:
 def _export_csv(bake: Bake, out: Path) -> Path:
     axes = "xyz"[: bake.dim]
     has_v = bake.manifest["system"] == "particles"
-    cols = ["frame", "time", "id", *axes] + ([f"v{a}" for a in axes] if has_v else [])
-    ids = np.arange(bake.n)
-    digits = 9 if bake.manifest["dtype"] == "float32" else 17
+    widths = _attribute_widths(bake)
+    extra = []
+    for name, k in widths.items():
+        column = _column("csv", name)
+        extra += [column] if k == 1 else [f"{column}[{j}]" for j in range(k)]
+    cols = ["frame", "time", "id", *axes] + ([f"v{a}" for a in axes] if has_v else []) + extra
+    number = f"%.{9 if bake.manifest['dtype'] == 'float32' else 17}g"
     with open(out, "w") as fh:
         fh.write(",".join(cols) + "\n")
         for f in bake:
-            parts = [np.full(bake.n, f.index), np.full(bake.n, f.time), ids]
-            data = np.column_stack(
-                [np.asarray(f.positions, dtype=np.float64)]
-                + ([np.asarray(f.velocities, dtype=np.float64)] if has_v else [])
-            )
-            fmt = ["%d", "%.17g", "%d"] + [f"%.{digits}g"] * data.shape[1]
-            np.savetxt(fh, np.column_stack(parts + [data]), fmt=fmt, delimiter=",")
+            n = f.n
+            attributes = f.attributes
+            columns = [np.asarray(f.positions, dtype=np.float64).reshape(n, -1)]
+            if has_v:
+                columns.append(np.asarray(f.velocities, dtype=np.float64).reshape(n, -1))
+            cells = [number] * (len(axes) * (2 if has_v else 1))
+            for name, k in widths.items():
+                if name in attributes:  # a frame without it leaves its cells empty
+                    columns.append(_components(np.asarray(attributes[name], dtype=np.float64)))
+                    cells += [number] * k
+                else:
+                    cells += [""] * k
+            data = np.concatenate(columns, axis=1)
+            row = f"{f.index},{'%.17g' % f.time},%d," + ",".join(cells) + "\n"
+            ids = np.asarray(f.ids).tolist()  # Python ints: every digit of a uint64
+            for i in range(n):
+                fh.write(row % (ids[i], *data[i]))
     return out
 
 
 # -- USD -----------------------------------------------------------------
 
 
+def _same_over_frames(arrays: list[np.ndarray]) -> bool:
+    return all(np.array_equal(a, arrays[0]) for a in arrays[1:])
+
+
+def _widths_of_sets(bake: Bake, ids: np.ndarray) -> np.ndarray | None:
+    """2 × each particle's ``particle_radius`` (m) from its set (the particles
+    the scene made: ids below the count at frame 0; others 0), or None if no
+    set has one."""
+    radius = np.zeros(bake.n)
+    has_radius = False
+    for s in bake.sets:
+        if s["particle_radius"] is not None:
+            radius[s["start"] : s["start"] + s["count"]] = s["particle_radius"]
+            has_radius = True
+    if not has_radius:
+        return None
+    inside = ids < bake.n
+    out = np.zeros(len(ids))
+    out[inside] = radius[ids[inside].astype(np.int64)]
+    return 2 * out
+
+
+_USD_TYPES = {1: ("FloatArray", "FloatArray"), 2: ("Float2Array", "Vec2fArray")}
+_USD_TYPES |= {3: ("Float3Array", "Vec3fArray"), 4: ("Float4Array", "Vec4fArray")}
+"""Components -> (the Sdf value type name, the Vt array type) of a primvar."""
+
+
 def _export_usd(bake: Bake, out: Path) -> Path:
     try:
-        from pxr import Gf, Sdf, Usd, UsdGeom, Vt
+        from pxr import Sdf, Usd, UsdGeom, Vt
     except ImportError:
         raise InputError(
             "USD export needs Pixar's usd-core: pip install 'motes[usd]' (or pip install usd-core)"
         ) from None
-    del Gf
+    widths_of = _attribute_widths(bake)
     stage = Usd.Stage.CreateNew(str(out))
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
     UsdGeom.SetStageMetersPerUnit(stage, 1.0)
@@ -328,37 +450,69 @@ def _export_usd(bake: Bake, out: Path) -> Path:
     root = UsdGeom.Xform.Define(stage, "/motes")
     stage.SetDefaultPrim(root.GetPrim())
     points = UsdGeom.Points.Define(stage, "/motes/particles")
-    points.CreateIdsAttr(Vt.Int64Array.FromNumpy(np.arange(bake.n, dtype=np.int64)))
-    radius = np.zeros(bake.n)
-    has_radius = False
-    for s in bake.sets:
-        if s["particle_radius"] is not None:
-            radius[s["start"] : s["start"] + s["count"]] = s["particle_radius"]
-            has_radius = True
-    if has_radius:
-        points.CreateWidthsAttr(Vt.FloatArray.FromNumpy((2 * radius).astype(np.float32)))
-    springs = bake.springs
-    curves = None
-    if len(springs):
+    frames = list(bake)
+    ids = [np.asarray(f.ids) for f in frames]
+    springs = [f.springs for f in frames]
+    # the same particles in every frame: ids, widths and spring counts written once,
+    # as before populations changed; else one time sample per frame
+    constant = _same_over_frames(ids)
+    sampled_widths = not constant or "radius" in widths_of
+    ids_attr = points.CreateIdsAttr()
+    widths_attr = None
+    curves = counts_attr = None
+    if any(len(s) for s in springs):
         curves = UsdGeom.BasisCurves.Define(stage, "/motes/springs")
         curves.CreateTypeAttr(UsdGeom.Tokens.linear)
-        curves.CreateCurveVertexCountsAttr(
-            Vt.IntArray.FromNumpy(np.full(len(springs), 2, dtype=np.int32))
-        )
+        counts_attr = curves.CreateCurveVertexCountsAttr()
     p_attr = points.CreatePointsAttr()
     v_attr = points.CreateVelocitiesAttr()
     prim = points.GetPrim()
     t_attr = prim.CreateAttribute("motes:time", Sdf.ValueTypeNames.Double)
-    for f in bake:
-        x = _xyz(f.positions, bake.n).astype(np.float32)
+    primvars = UsdGeom.PrimvarsAPI(prim)
+    made: dict[str, Any] = {}
+    for name, k in widths_of.items():
+        if k in _USD_TYPES:  # USD has no float arrays of more components (docs/bakes.md)
+            kind = getattr(Sdf.ValueTypeNames, _USD_TYPES[k][0])
+            made[name] = primvars.CreatePrimvar(name, kind, UsdGeom.Tokens.vertex)
+    display = None
+    if widths_of.get("color") == 3:
+        display = points.CreateDisplayColorPrimvar(UsdGeom.Tokens.vertex)
+    default = Usd.TimeCode.Default()
+    for i, f in enumerate(frames):
+        once = default if constant else f.index
+        n = f.n
+        x = _xyz(f.positions, n).astype(np.float32)
         p_attr.Set(Vt.Vec3fArray.FromNumpy(x), f.index)
         if f.velocities is not None:
-            v_attr.Set(
-                Vt.Vec3fArray.FromNumpy(_xyz(f.velocities, bake.n).astype(np.float32)), f.index
-            )
+            v_attr.Set(Vt.Vec3fArray.FromNumpy(_xyz(f.velocities, n).astype(np.float32)), f.index)
         t_attr.Set(float(f.time), f.index)
-        if curves is not None:
-            curves.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(x[springs.ravel()]), f.index)
+        if not constant or i == 0:
+            ids_attr.Set(Vt.Int64Array.FromNumpy(ids[i].astype(np.int64)), once)
+        attributes = f.attributes
+        if sampled_widths or i == 0:
+            radius = attributes.get("radius")
+            w = (
+                2 * np.asarray(radius, dtype=np.float64)
+                if radius is not None
+                else _widths_of_sets(bake, ids[i])
+            )
+            if w is not None:
+                widths_attr = widths_attr or points.CreateWidthsAttr()
+                at = f.index if sampled_widths else default
+                widths_attr.Set(Vt.FloatArray.FromNumpy(w.astype(np.float32)), at)
+        for name, primvar in made.items():
+            if name in attributes:
+                a = np.asarray(attributes[name], dtype=np.float32)
+                primvar.Set(getattr(Vt, _USD_TYPES[widths_of[name]][1]).FromNumpy(a), f.index)
+        if display is not None and "color" in attributes:
+            color = np.asarray(attributes["color"], dtype=np.float32)
+            display.Set(Vt.Vec3fArray.FromNumpy(color), f.index)
+        if curves is not None and counts_attr is not None:
+            pairs = springs[i]
+            if not constant or i == 0:
+                counts = np.full(len(pairs), 2, dtype=np.int32)
+                counts_attr.Set(Vt.IntArray.FromNumpy(counts), once)
+            curves.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(x[pairs.ravel()]), f.index)
     stage.GetRootLayer().Save()
     return out
 

@@ -1,26 +1,37 @@
 """The bake format: its layout, its manifest and the checksums of its files.
 
-Layout of a bake folder (``format_version`` 2)::
+Layout of a bake folder (``format_version`` 3)::
 
     manifest.json              the scene as given, versions, sets, frames, checksums
-    static/masses.npy          (n,) masses in kg (pinned particles: inf)
-    static/springs.npy         (m, 2) int64 particle index pairs
+    static/springs.npy         (m, 2) uint64 the springs' ends, as particle ids
     frames/000000/positions.npy    (n, dim) positions in m, the system's dtype
     frames/000000/velocities.npy   (n, dim) velocities in m/s (particle systems)
-    frames/000000/frame.json       index, time, sha256 of each file, solver state,
-                                   sha256 of the record itself
+    frames/000000/ids.npy          (n,) uint64 each particle's id, ascending
+    frames/000000/masses.npy       (n,) float64 masses in kg (pinned: inf; particle systems)
+    frames/000000/attribute.NAME.npy  (n,) or (n, k) one per attribute, the system's dtype
+    frames/000000/carry.npy        (c,) float64 state carried between steps, if any
+    frames/000000/frame.json       index, time, particles (n), next_id, sha256 of each
+                                   file, solver state, sha256 of the record itself
     frames/000001/...
+
+n is the frame's own: particles are born and die between frames, and each
+frame lists the ids of those alive in it (the manifest's ``particles`` is
+n at frame 0). A spring whose ends are not both alive in a frame is not in
+that frame.
 
 Every ``.npy`` is a plain numpy array file (``numpy.load`` reads it, memory
 mapped if asked). Each frame folder is written under a temporary name and
 renamed when complete, so a run killed at any moment leaves only whole frames.
-A frame holds the whole state (positions, velocities, clock and the rk45
-step size): it is a checkpoint, and ``motes run --resume`` continues from
-the last one, giving frames bitwise identical to a run never interrupted.
+A frame holds the whole state (positions, velocities, ids, the next id,
+masses, attributes, the clock, the rk45 step size and any carried state):
+it is a checkpoint, and ``motes run --resume`` continues from the last one,
+giving frames bitwise identical to a run never interrupted.
 
-Bakes of ``format_version`` 1 (the previous release's: no ``header_sha256``,
-no ``sha256`` in frame records) are read too, checked against their own
-schema (see :mod:`motes.bakes.schema`); they are not resumed
+Bakes of ``format_version`` 2 (a fixed n: frames of positions and
+velocities, ``static/masses.npy``, springs as index pairs) and 1 (version 2
+without its checksums: no ``header_sha256``, no ``sha256`` in frame records)
+are read too, each checked against its own schema (see
+:mod:`motes.bakes.schema`); they are not resumed
 (:func:`motes.bakes.writer.check_resumable`).
 """
 
@@ -60,7 +71,7 @@ __all__ = [
 ]
 
 FORMAT = "motes-bake"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 MANIFEST = "manifest.json"
 MANIFEST_LIMIT = 1 << 30
 """The largest manifest read (bytes): about two million frame records."""
@@ -130,8 +141,8 @@ def seal_header(manifest: dict[str, Any]) -> None:
 
 
 def read_manifest(path: Path) -> dict[str, Any]:
-    """The manifest of the bake folder ``path`` (format version 1 or 2),
-    checked against the schema of its version and, for version 2, its
+    """The manifest of the bake folder ``path`` (format version 1, 2 or 3),
+    checked against the schema of its version and, from version 2, its
     checksum; ``BakeError`` naming the key when it is none."""
     if not path.exists():
         raise BakeError(f"{path}: no such bake folder")

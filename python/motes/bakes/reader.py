@@ -17,7 +17,7 @@ import numpy as np
 from motes._errors import BakeError
 from motes.bakes.files import read_array, read_json
 from motes.bakes.format import FRAME_JSON_LIMIT, frame_dir, read_manifest, verify_file
-from motes.bakes.schema import check_frame_record
+from motes.bakes.schema import attribute_name, check_arrays, check_frame_record
 from motes.scene import Scene
 
 __all__ = ["Bake", "Frame", "open_bake"]
@@ -25,7 +25,12 @@ __all__ = ["Bake", "Frame", "open_bake"]
 
 @dataclass(frozen=True)
 class Frame:
-    """One frame of a bake. Arrays are read when first asked for, memory mapped."""
+    """One frame of a bake. Arrays are read when first asked for, memory mapped.
+
+    In a bake of format version 3 each frame has its own n (particles are
+    born and die between frames) and its own ids; in versions 1 and 2 every
+    frame has the manifest's n and the ids 0..n-1, and no attributes.
+    """
 
     bake: Bake
     index: int
@@ -33,11 +38,15 @@ class Frame:
     """Simulated time (s)."""
     record: dict[str, Any]
 
+    @property
+    def _where(self) -> str:
+        return f"{self.bake.path}: frame {self.index} ({frame_dir(self.index)})"
+
     def _array(self, name: str) -> np.ndarray | None:
         info = self.record["files"].get(name)
         if info is None:
             return None
-        where = f"{self.bake.path}: frame {self.index} ({frame_dir(self.index)})"
+        where = self._where
         try:
             return read_array(
                 self.bake.path,
@@ -51,6 +60,11 @@ class Frame:
             raise BakeError(f"{where}: {info['file']} is missing") from None
 
     @property
+    def n(self) -> int:
+        """Number of particles alive in this frame."""
+        return int(self.record.get("particles", self.bake.n))
+
+    @property
     def positions(self) -> np.ndarray:
         """(n, dim) positions (m), read-only and memory mapped."""
         a = self._array("positions")
@@ -62,8 +76,73 @@ class Frame:
         """(n, dim) velocities (m/s); None for flow systems, which have none."""
         return self._array("velocities")
 
+    @property
+    def ids(self) -> np.ndarray:
+        """(n,) uint64 the particles' ids, ascending: a particle keeps its id
+        from birth to death, and no id is given twice. Versions 1 and 2:
+        0..n-1. ``BakeError`` if the file's ids are not ascending and unique."""
+        ids = self._array("ids")
+        if ids is None:
+            return np.arange(self.n, dtype=np.uint64)
+        check_arrays(self._where, self.record, {"ids": ids})
+        return ids
+
+    @property
+    def next_id(self) -> int:
+        """The id the next particle born gets (above every id so far)."""
+        return int(self.record.get("next_id", self.n))
+
+    @property
+    def masses(self) -> np.ndarray | None:
+        """(n,) float64 masses (kg), inf for pinned particles; None for flow
+        systems. Versions 1 and 2: the bake's ``static/masses.npy``."""
+        if self.bake.manifest["system"] != "particles":
+            return None
+        if self.bake.version < 3:
+            return self.bake._static("masses")
+        masses = self._array("masses")
+        check_arrays(self._where, self.record, {"masses": masses})  # type: ignore[dict-item]
+        return masses
+
+    @property
+    def attributes(self) -> dict[str, np.ndarray]:
+        """Each attribute's values in this frame, by name: (n,), or (n, k)
+        for an attribute of k components; memory mapped. Empty for versions
+        1 and 2, which store none."""
+        out = {}
+        for key in self.record["files"]:
+            name = attribute_name(key)
+            if name is not None:
+                a = self._array(key)
+                assert a is not None
+                out[name] = a
+        return out
+
+    @property
+    def ages(self) -> np.ndarray | None:
+        """(n,) each particle's age (s): the attribute ``age``; None without it."""
+        return self.attributes.get("age")
+
+    @property
+    def carry(self) -> np.ndarray | None:
+        """(c,) float64 what the system carries from step to step besides
+        its particles (emitters' fractional births), or None."""
+        return self._array("carry")
+
+    @property
+    def springs(self) -> np.ndarray:
+        """(m, 2) int64 index pairs into this frame's arrays: the bake's
+        springs whose ends are both alive in this frame, in the bake's order."""
+        pairs = self.bake.spring_ids
+        ids = self.ids
+        if not len(pairs):
+            return np.zeros((0, 2), dtype=np.int64)
+        at = np.searchsorted(ids, pairs).clip(0, max(len(ids) - 1, 0))
+        alive = (ids[at] == pairs).all(axis=1) if len(ids) else np.zeros(len(pairs), bool)
+        return at[alive].astype(np.int64)
+
     def __repr__(self) -> str:
-        return f"Frame({self.index}, time={self.time:g})"
+        return f"Frame({self.index}, time={self.time:g}, n={self.n})"
 
 
 class Bake:
@@ -112,8 +191,14 @@ class Bake:
         return int(self.manifest["dim"])
 
     @property
+    def version(self) -> int:
+        """The bake's ``format_version``: 1, 2 or 3."""
+        return int(self.manifest["format_version"])
+
+    @property
     def n(self) -> int:
-        """Number of particles."""
+        """Number of particles at frame 0 (each frame's is ``frame.n``:
+        in a bake of format version 3 particles are born and die)."""
         return int(self.manifest["particles"])
 
     @property
@@ -137,14 +222,33 @@ class Bake:
             raise BakeError(f"{self.path}: static/{info['file']} is missing") from None
 
     @property
+    def spring_ids(self) -> np.ndarray:
+        """(m, 2) uint64 the springs' ends as particle ids (versions 1 and 2
+        store index pairs, which are the ids there)."""
+        pairs = self._static("springs")
+        return pairs if self.version >= 3 else pairs.astype(np.uint64)
+
+    @property
     def springs(self) -> np.ndarray:
-        """(m, 2) particle index pairs of the springs."""
-        return self._static("springs")
+        """(m, 2) int64 particle index pairs of the springs at frame 0 (each
+        frame's are ``frame.springs``)."""
+        if self.version < 3:
+            return self._static("springs")
+        if len(self):
+            return self[0].springs
+        return self.spring_ids.astype(np.int64)  # frame 0's ids are 0..n-1
 
     @property
     def masses(self) -> np.ndarray:
-        """(n,) masses (kg); pinned particles have inf."""
-        return self._static("masses")
+        """(n,) masses (kg) at frame 0; pinned particles have inf (each
+        frame's are ``frame.masses``). Flow bakes: zeros."""
+        if self.version < 3:
+            return self._static("masses")
+        if self.manifest["system"] != "particles" or not len(self):
+            return np.zeros(self.n)
+        masses = self[0].masses
+        assert masses is not None
+        return masses
 
     @property
     def scene(self) -> Scene:
@@ -222,6 +326,9 @@ def frame_records(path: Path, manifest: dict[str, Any], verify: bool) -> list[di
         if verify:
             for info in record["files"].values():
                 verify_file(path, frame_dir(index), info, what)
+            if manifest["format_version"] >= 3:
+                frame = Frame(Bake(path, manifest, []), index, record["time"], record)
+                _ = frame.ids, frame.masses  # what they hold is checked as they are read
         records.append(record)
     return records
 
@@ -231,9 +338,11 @@ def open_bake(path: str | os.PathLike[str], *, verify: bool = True) -> Bake:
 
     With ``verify`` (the default) every file's sha256 is checked against its
     record first, and a corrupted or truncated frame raises ``BakeError``
-    naming it. Frames written by a run that was killed are all readable.
-    Bakes of format version 1 open too, with every check but the
-    checksums of the header and the frame records, which they lack.
+    naming it, and so do ids that are not ascending and unique, or masses
+    that are not positive. Frames written by a run that was killed are all
+    readable. Bakes of format versions 1 and 2 open too (version 1 with
+    every check but the checksums of the header and the frame records,
+    which it lacks).
     """
     p = Path(path)
     manifest = read_manifest(p)

@@ -18,18 +18,32 @@ the frame's ``frame.json``); and ``static``, whose records are checked
 against the files they describe (sha256, shape, dtype) and which resume
 does not read (it rebuilds masses and springs from the scene).
 
-Format version 1 (the bakes of the previous release, before these checksums) has
-neither ``header_sha256`` nor the frame records' ``sha256``; its schema is
-otherwise the same, and is checked as strictly: a key missing, extra or of
-another type is refused, and a version-1 manifest holding a version-2 key is
-refused too. What version 1 still checks is the sha256 of each array file
-(in its frame record) and of the static files (in the manifest).
+Format version 3 (frames of changing n) adds to each frame record
+``particles`` (the frame's n) and ``next_id`` (the id the next particle
+born gets), and to each frame the files ``ids.npy`` (uint64, ascending),
+``masses.npy`` (float64, inf for pinned particles), one
+``attribute.NAME.npy`` per attribute ((n,) or (n, k), k >= 2, in the bake's
+dtype) and ``carry.npy`` (float64, 1-D) when the system carries state
+between steps; ``static/`` holds only ``springs.npy``, whose ends are ids
+(uint64). What an array holds is checked too (:func:`check_arrays`): the
+ids ascending, unique and below ``next_id``, the masses positive.
+
+Format version 2 is version 3 without those keys and files (its frames
+hold positions and velocities only, of a fixed n; ``static/`` holds the
+masses and the springs as index pairs). Format version 1 (the bakes of an
+earlier release, before these checksums) has neither ``header_sha256`` nor
+the frame records' ``sha256``; its schema is otherwise version 2's, and is
+checked as strictly: a key missing, extra or of another type is refused,
+and a manifest holding a key of a later version is refused too. What
+version 1 still checks is the sha256 of each array file (in its frame
+record) and of the static files (in the manifest).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import re
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -46,9 +60,11 @@ from pydantic import (
 from motes._errors import BakeError
 
 __all__ = [
+    "ATTRIBUTE_NAME",
     "STATUSES",
     "VERSIONS",
     "array_dtype",
+    "check_arrays",
     "check_frame_record",
     "check_manifest",
     "header_sha256",
@@ -56,8 +72,11 @@ __all__ = [
 ]
 
 STATUSES = ("starting", "running", "complete", "interrupted", "failed")
-VERSIONS = (1, 2)
+VERSIONS = (1, 2, 3)
 """The format versions this motes reads (it writes the last)."""
+ATTRIBUTE_NAME = re.compile(r"[a-z][a-z0-9_]{0,63}")
+"""The names an attribute may have (a frame's file ``attribute.NAME.npy``)."""
+ATTRIBUTE_PREFIX = "attribute."
 
 _STRICT = ConfigDict(strict=True, extra="forbid")
 _Hex = Annotated[StrictStr, Field(pattern=r"^[0-9a-f]{64}$")]
@@ -71,6 +90,12 @@ class _ArrayRecord(BaseModel):
     sha256: _Hex
     shape: list[_Count]
     dtype: StrictStr
+
+
+class _ArrayRecordV3(_ArrayRecord):
+    file: Annotated[  # type: ignore[assignment]
+        StrictStr, Field(pattern=r"^(?:[a-z_]+|attribute\.[a-z][a-z0-9_]{0,63})\.npy$")
+    ]
 
 
 class _Solver(BaseModel):
@@ -88,6 +113,12 @@ class _FrameRecordV1(BaseModel):
 
 class _FrameRecord(_FrameRecordV1):
     sha256: _Hex
+
+
+class _FrameRecordV3(_FrameRecord):
+    particles: _Count
+    next_id: _Count
+    files: dict[StrictStr, _ArrayRecordV3]  # type: ignore[assignment]
 
 
 class _SceneRecord(BaseModel):
@@ -130,8 +161,17 @@ class _Manifest(_ManifestV1):
     header_sha256: _Hex
 
 
-_MANIFESTS: dict[int, type[_ManifestV1]] = {1: _ManifestV1, 2: _Manifest}
-_FRAME_RECORDS: dict[int, type[_FrameRecordV1]] = {1: _FrameRecordV1, 2: _FrameRecord}
+class _ManifestV3(_Manifest):
+    format_version: Literal[3]  # type: ignore[assignment]
+    frames: list[_FrameRecordV3]  # type: ignore[assignment]
+
+
+_MANIFESTS: dict[int, type[_ManifestV1]] = {1: _ManifestV1, 2: _Manifest, 3: _ManifestV3}
+_FRAME_RECORDS: dict[int, type[_FrameRecordV1]] = {
+    1: _FrameRecordV1,
+    2: _FrameRecord,
+    3: _FrameRecordV3,
+}
 
 
 def _canonical_sha256(data: dict[str, Any], leave_out: tuple[str, ...]) -> str:
@@ -169,6 +209,7 @@ def array_dtype(manifest: dict[str, Any]) -> str:
 
 
 def _check_files(where: str, key: str, files: dict[str, Any], manifest: dict[str, Any]) -> None:
+    """Versions 1 and 2: positions (and velocities) of shape (particles, dim)."""
     names = {"positions", "velocities"} if manifest["system"] == "particles" else {"positions"}
     if set(files) != names:
         raise BakeError(
@@ -190,11 +231,102 @@ def _check_files(where: str, key: str, files: dict[str, Any], manifest: dict[str
             )
 
 
+def attribute_name(key: str) -> str | None:
+    """The attribute a frame's file key ``attribute.NAME`` holds; None for other keys."""
+    return key[len(ATTRIBUTE_PREFIX) :] if key.startswith(ATTRIBUTE_PREFIX) else None
+
+
+def _check_files_v3(where: str, record: dict[str, Any], manifest: dict[str, Any]) -> None:
+    """Version 3: every file of the frame against the frame's n (``particles``)."""
+    files = record["files"]
+    n, dim, dtype = record["particles"], manifest["dim"], array_dtype(manifest)
+    particles = manifest["system"] == "particles"
+    need = {"positions", "velocities", "ids", "masses"} if particles else {"positions", "ids"}
+    missing = need - set(files)
+    if missing:
+        raise BakeError(
+            f"{where}: files: lacks {sorted(missing)}; a {manifest['system']} bake's frames hold "
+            f"{sorted(need)}"
+            + (", an attribute.NAME per attribute and carry if any" if particles else "")
+        )
+    for name, info in files.items():
+        what = f"{where}: files.{name}"
+        attribute = attribute_name(name)
+        if attribute is not None:
+            if not particles:
+                raise BakeError(f"{what}: a flow bake's frames hold no attributes")
+            if not ATTRIBUTE_NAME.fullmatch(attribute):
+                raise BakeError(
+                    f"{what}: {attribute!r} is not an attribute name (a lowercase letter, then "
+                    "up to 63 lowercase letters, digits or _)"
+                )
+            shapes = "[n] or [n, k] with k >= 2"
+            ok = info["shape"][:1] == [n] and (
+                len(info["shape"]) == 1 or (len(info["shape"]) == 2 and info["shape"][1] >= 2)
+            )
+            want = dtype
+        elif name in ("positions", "velocities") and name in need:
+            shapes, ok, want = f"[{n}, {dim}]", info["shape"] == [n, dim], dtype
+        elif name == "ids":
+            shapes, ok, want = f"[{n}]", info["shape"] == [n], "<u8"
+        elif name == "masses" and particles:
+            shapes, ok, want = f"[{n}]", info["shape"] == [n], "<f8"
+        elif name == "carry" and particles:
+            shapes, ok, want = "[c]", len(info["shape"]) == 1, "<f8"
+        else:
+            raise BakeError(
+                f"{what}: not a file of a {manifest['system']} bake's frame (they hold "
+                f"{', '.join(sorted(need))}"
+                + (", attribute.NAME and carry)" if particles else ")")
+            )
+        if info["file"] != f"{name}.npy":
+            raise BakeError(f"{what}.file: {info['file']!r}, not {name}.npy")
+        if not ok:
+            raise BakeError(
+                f"{what}.shape: {info['shape']}, but the frame's particles and dim give {shapes}"
+            )
+        if info["dtype"] != want:
+            raise BakeError(f"{what}.dtype: {info['dtype']!r}, not {want!r}")
+
+
+def check_arrays(where: str, record: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+    """Checks what the arrays of a version-3 frame hold (their shapes and
+    dtypes are the record's, checked on reading): ``ids`` strictly
+    ascending (so unique) and below the record's ``next_id``; ``masses``
+    positive (inf: pinned), not NaN. ``where`` names the frame; the
+    message names the file. Arrays not given are not checked."""
+    ids = arrays.get("ids")
+    if ids is not None and len(ids):
+        steps = np.diff(ids)
+        if np.any(ids[1:] <= ids[:-1]):
+            i = int(np.argmax(ids[1:] <= ids[:-1]))
+            kind = "a duplicate" if steps[i] == 0 else "not ascending"
+            raise BakeError(
+                f"{where}: ids.npy: ids[{i + 1}] = {int(ids[i + 1])} after {int(ids[i])}: "
+                f"{kind} (a frame's ids are ascending and unique)"
+            )
+        if int(ids[-1]) >= record["next_id"]:
+            raise BakeError(
+                f"{where}: ids.npy: id {int(ids[-1])} is not below the record's next_id "
+                f"({record['next_id']})"
+            )
+    masses = arrays.get("masses")
+    if masses is not None and len(masses):
+        bad = ~(masses > 0)
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise BakeError(
+                f"{where}: masses.npy: masses[{i}] = {float(masses[i])!r}; masses are positive "
+                "(inf for a pinned particle)"
+            )
+
+
 def check_frame_record(where: str, record: Any, index: int, manifest: dict[str, Any]) -> None:
     """Checks a frame record (from ``frame.json`` or the manifest's list)
     against the schema of the manifest's format version, its checksum
-    (version 2; version 1 has none), its place ``index`` and the manifest's
-    particles, dim, dtype and system; ``BakeError`` naming the key."""
+    (versions 2 and 3; version 1 has none), its place ``index`` and the
+    manifest's particles, dim, dtype and system (version 3: every file
+    against the frame's own ``particles``); ``BakeError`` naming the key."""
     version = manifest["format_version"]
     try:
         _FRAME_RECORDS[version].model_validate(record)
@@ -209,7 +341,17 @@ def check_frame_record(where: str, record: Any, index: int, manifest: dict[str, 
             f"{where}: frame {index} is beyond the {manifest['frames_planned']} frames planned "
             "(frames_planned)"
         )
-    _check_files(where, "files", record["files"], manifest)
+    if version < 3:
+        _check_files(where, "files", record["files"], manifest)
+        return
+    if (index == 0 or manifest["system"] == "flow") and record["particles"] != manifest[
+        "particles"
+    ]:
+        raise BakeError(
+            f"{where}: particles: {record['particles']}, but the manifest's particles (the count "
+            f"{'at frame 0' if index == 0 else 'of a flow bake'}) is {manifest['particles']}"
+        )
+    _check_files_v3(where, record, manifest)
 
 
 def check_manifest(where: str, manifest: Any) -> None:
@@ -239,7 +381,19 @@ def check_manifest(where: str, manifest: Any) -> None:
     if start != manifest["particles"]:
         raise BakeError(f"{where}: particles: {manifest['particles']}, but the sets hold {start}")
     static = manifest["static"]
-    if manifest["status"] != "starting" or static:
+    if version >= 3 and (manifest["status"] != "starting" or static):
+        if set(static) != {"springs"}:
+            raise BakeError(f"{where}: static: holds {sorted(static)}, not springs alone")
+        springs = static["springs"]
+        if springs["file"] != "springs.npy":
+            raise BakeError(f"{where}: static.springs.file: {springs['file']!r}, not springs.npy")
+        if len(springs["shape"]) != 2 or springs["shape"][1] != 2:
+            raise BakeError(f"{where}: static.springs.shape: {springs['shape']}, not [m, 2]")
+        if springs["dtype"] != "<u8":
+            raise BakeError(
+                f"{where}: static.springs.dtype: {springs['dtype']!r}, not '<u8' (particle ids)"
+            )
+    elif manifest["status"] != "starting" or static:
         if set(static) != {"masses", "springs"}:
             raise BakeError(f"{where}: static: holds {sorted(static)}, not masses and springs")
         n = manifest["particles"]

@@ -15,13 +15,14 @@ import shutil
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from motes import _motes
-from motes._errors import BakeError, BakeWriteError, SceneError
+from motes._errors import BakeError, BakeWriteError, InputError, SceneError
 from motes._motes import FlowSystem, ParticleSystem
 from motes._sizes import human_bytes
 from motes.bakes.files import read_json
@@ -39,7 +40,7 @@ from motes.bakes.format import (
 )
 from motes.bakes.lock import BakeLock
 from motes.bakes.reader import Bake, Frame, frame_records, open_bake
-from motes.bakes.schema import record_sha256
+from motes.bakes.schema import ATTRIBUTE_NAME, record_sha256
 from motes.runner import Progress, Runner
 from motes.scene import Scene
 
@@ -74,12 +75,10 @@ class _Writer:
         self.thread = threading.Thread(target=self._run, name="motes-bake-writer", daemon=True)
         self.thread.start()
 
-    def put(
-        self, index: int, t: float, arrays: dict[str, np.ndarray], solver: dict[str, Any]
-    ) -> None:
+    def put(self, index: int, t: float, snapshot: _Snapshot) -> None:
         if self.error is not None:
             raise self.error
-        self.queue.put((index, t, arrays, solver))
+        self.queue.put((index, t, snapshot))
 
     def _run(self) -> None:
         while True:
@@ -95,9 +94,7 @@ class _Writer:
             except BaseException as e:  # reported on the next put or at close
                 self.error = e
 
-    def _write(
-        self, index: int, t: float, arrays: dict[str, np.ndarray], solver: dict[str, Any]
-    ) -> dict[str, Any]:
+    def _write(self, index: int, t: float, snapshot: _Snapshot) -> dict[str, Any]:
         final = self.path / frame_dir(index)
         tmp = final.with_name(f".{final.name}.partial")
         current = tmp
@@ -106,10 +103,17 @@ class _Writer:
                 shutil.rmtree(tmp)
             tmp.mkdir(parents=True)
             files = {}
-            for name, a in arrays.items():
+            for name, a in snapshot.arrays.items():
                 current = tmp / f"{name}.npy"
                 files[name] = save_array(current, a)
-            record: dict[str, Any] = {"index": index, "time": t, "files": files, "solver": solver}
+            record: dict[str, Any] = {
+                "index": index,
+                "time": t,
+                "particles": snapshot.particles,
+                "next_id": snapshot.next_id,
+                "files": files,
+                "solver": snapshot.solver,
+            }
             record["sha256"] = record_sha256(record)
             current = tmp / "frame.json"
             write_json(current, record)
@@ -126,39 +130,134 @@ class _Writer:
             raise self.error
 
 
-def _state(system: ParticleSystem | FlowSystem) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+@dataclass
+class _Snapshot:
+    """What a frame stores: its arrays by file key, n, the next id, the solver's carry."""
+
+    arrays: dict[str, np.ndarray]
+    particles: int
+    next_id: int
+    solver: dict[str, Any]
+
+
+def _attribute_names(system: ParticleSystem) -> list[str]:
+    names = system.attribute_names
+    return list(names() if callable(names) else names)
+
+
+def _attributes(system: ParticleSystem, state: Any) -> dict[str, np.ndarray]:
+    """Every attribute of ``system`` by name: (n,) or (n, k) arrays, from the
+    checkpoint where it has them (``State.attributes``), else from the system."""
+    found = getattr(state, "attributes", None)
+    if found is None:
+        found = getattr(system, "attributes", None)
+    if found is None:
+        found = {name: system.attribute(name) for name in _attribute_names(system)}
+    return dict(found)
+
+
+def _state(system: ParticleSystem | FlowSystem) -> _Snapshot:
     """What a frame stores of the system's checkpoint (``ParticleSystem.state()``):
-    positions, velocities and the solver's carry; the masses, pins and ids
-    are the scene's, in ``static/``."""
+    positions, velocities, ids, the next id, masses (inf: pinned), every
+    attribute, the carried state if any, and rk45's next step."""
     if isinstance(system, _motes.ParticleSystem):
         state = system.state()
-        arrays = {"positions": state.positions, "velocities": state.velocities}
-        return arrays, {"rk45_step": state.rk45_step}
-    return {"positions": system.positions}, {"rk45_step": system.rk45_step}
+        dtype = system.dtype
+        arrays = {
+            "positions": state.positions,
+            "velocities": state.velocities,
+            "ids": np.asarray(state.ids, dtype=np.uint64),
+            "masses": np.where(state.pinned, np.inf, state.masses).astype(np.float64),
+        }
+        for name, values in _attributes(system, state).items():
+            if not ATTRIBUTE_NAME.fullmatch(name):
+                raise BakeError(
+                    f"attribute {name!r}: a bake stores attributes named by a lowercase letter, "
+                    "then up to 63 lowercase letters, digits or _; rename it"
+                )
+            arrays[f"attribute.{name}"] = np.asarray(values, dtype=dtype)
+        carry = getattr(state, "carry", None)
+        if carry is not None:
+            arrays["carry"] = np.asarray(carry, dtype=np.float64).reshape(-1)
+        return _Snapshot(arrays, state.n, int(state.next_id), {"rk45_step": state.rk45_step})
+    n = system.n
+    arrays = {"positions": system.positions, "ids": np.arange(n, dtype=np.uint64)}
+    return _Snapshot(arrays, n, n, {"rk45_step": system.rk45_step})
+
+
+def _accepts(function: Any, keyword: str) -> bool:
+    """Whether the built-in ``function`` takes the keyword argument ``keyword``."""
+    return keyword in (getattr(function, "__text_signature__", None) or "")
 
 
 def _restore(system: ParticleSystem | FlowSystem, frame: Frame) -> None:
-    """Puts ``system`` (built from the bake's scene) in the state of ``frame``."""
+    """Puts ``system`` (built from the bake's scene) in the state of ``frame``
+    (a frame of format version 3): every particle alive in it with its id,
+    mass, pin and attributes, the next id, the clock, rk45's step and the
+    carried state. ``BakeError`` naming the frame if its arrays cannot be
+    a state."""
     rk45_step = frame.record["solver"].get("rk45_step")
-    if isinstance(system, _motes.ParticleSystem):
-        scene = system.state()  # the masses, pins and ids the scene gives
-        velocities = frame.velocities if frame.velocities is not None else scene.velocities
+    if not isinstance(system, _motes.ParticleSystem):
+        system.positions = np.array(frame.positions)
+        system.time = frame.time
+        system.rk45_step = rk45_step
+        return
+    ids = np.array(frame.ids)
+    masses = frame.masses
+    assert masses is not None and frame.velocities is not None
+    pinned = np.isinf(masses)
+    # a pinned particle's own mass (given back if it is unpinned) is not in
+    # the frame: the scene's for the particles it made, else 1 kg
+    scene_ids = system.ids
+    at = np.searchsorted(scene_ids, ids).clip(0, max(len(scene_ids) - 1, 0))
+    known = scene_ids[at] == ids if len(scene_ids) else np.zeros(len(ids), bool)
+    masses = np.array(masses)
+    masses[pinned] = np.where(known, system.masses[at] if len(scene_ids) else 1.0, 1.0)[pinned]
+    attributes = {name: np.array(a) for name, a in frame.attributes.items()}
+    carry = frame.carry
+    kwargs: dict[str, Any] = {}
+    if _accepts(_motes.State.from_arrays, "attributes"):
+        kwargs["attributes"] = attributes
+    if carry is not None:
+        if not _accepts(_motes.State.from_arrays, "carry"):
+            raise BakeError(f"{frame._where}: carry.npy: this motes has no carried state")
+        kwargs["carry"] = np.array(carry)
+    try:
         state = _motes.State.from_arrays(
             np.array(frame.positions),
-            np.array(velocities),
-            scene.masses,
-            pinned=scene.pinned,
-            ids=scene.ids.tolist(),
-            next_id=scene.next_id,
+            np.array(frame.velocities),
+            masses,
+            pinned=pinned,
+            ids=ids.tolist(),
+            next_id=frame.next_id,
             time=frame.time,
             rk45_step=rk45_step,
             dtype=str(system.dtype),
+            **kwargs,
         )
+        defaults = {} if "attributes" in kwargs else _defaults(system)
         system.set_state(state)
-        return
-    system.positions = np.array(frame.positions)
-    system.time = frame.time
-    system.rk45_step = rk45_step
+        if "attributes" not in kwargs:
+            for name, values in attributes.items():
+                if name not in _attribute_names(system):
+                    system.add_attribute(name, defaults.get(name, 0.0))
+                system.set_attribute(name, values)
+    except InputError as e:
+        raise BakeError(f"{frame._where}: its arrays are not a state to resume from: {e}") from None
+
+
+def _defaults(system: ParticleSystem) -> dict[str, float]:
+    """The value each attribute of ``system`` gives a particle added without
+    one (read off a particle added and removed again; the state restored
+    next replaces everything else)."""
+    names = _attribute_names(system)
+    if not names:
+        return {}
+    index = system.n
+    system.add_particles(np.zeros((1, system.dim)))
+    defaults = {name: float(np.asarray(system.attribute(name))[index]) for name in names}
+    system.remove_particles([index])
+    return defaults
 
 
 def check_out(out: str | os.PathLike[str], scene: Scene, *, force: bool = False) -> None:
@@ -225,9 +324,13 @@ def _prepare_folder(out: Path, force: bool, dry: bool = False) -> None:
 
 
 def _bytes_per_frame(scene: Scene) -> int:
+    """The size of a frame of the scene's particles at the start (ids and
+    masses included; attributes and births are not foreseen)."""
     width = 4 if scene.simulation.dtype == "float32" else 8
     arrays = 1 if scene.simulation.system == "flow" else 2
-    return scene.n_particles * scene.dim * width * arrays + 2048
+    ids_and_masses = 8 if scene.simulation.system == "flow" else 16
+    per_particle = scene.dim * width * arrays + ids_and_masses
+    return scene.n_particles * per_particle + 4096
 
 
 def _check_space(out: Path, scene: Scene, frames: int) -> None:
@@ -268,25 +371,24 @@ def _run(
             save_manifest("running")
 
     writer.on_written = written
-    n = scene.n_particles
     runner = Runner.for_simulation(system, sim, frame=max(first - 1, 0))
     start = time.perf_counter()
     status = "failed"
     error: BaseException | None = None
+    particle_steps = 0
     try:
         if first == 0:
-            arrays, solver = _state(system)
-            writer.put(0, system.time, arrays, solver)
+            writer.put(0, system.time, _state(system))
             first = 1
             if progress:
                 progress(Progress(0, frames, system.time, 0, time.perf_counter() - start))
         for k in range(first, frames):
-            runner.to_frame(k)
-            arrays, solver = _state(system)
-            writer.put(k, system.time, arrays, solver)
+            # the count at the frame's end stands for the whole frame's (it changes within)
+            particle_steps += runner.to_frame(k) * system.n
+            writer.put(k, system.time, _state(system))
             if progress:
                 progress(
-                    Progress(k, frames, system.time, runner.steps * n, time.perf_counter() - start)
+                    Progress(k, frames, system.time, particle_steps, time.perf_counter() - start)
                 )
         status = "complete"
     except BaseException as e:
@@ -356,15 +458,16 @@ def _start(
 ) -> None:
     """Writes the static files and every frame, from frame 0."""
     if isinstance(system, _motes.ParticleSystem):
-        masses = np.where(system.pinned, np.inf, system.masses)
+        # the scene's springs join particles by index; the bake names them by id
+        springs = np.asarray(system.ids, dtype=np.uint64)[np.asarray(scene.springs())]
     else:
-        masses = np.zeros(scene.n_particles)
+        springs = np.zeros((0, 2), dtype=np.uint64)
     current = out / "static"
     try:
         for sub in ("static", "frames"):
             (out / sub).mkdir(exist_ok=True)
         static = {}
-        for name, array in (("masses", masses), ("springs", scene.springs())):
+        for name, array in (("springs", springs.reshape(-1, 2)),):
             current = out / "static" / f"{name}.npy"
             static[name] = save_array(current, array)
     except OSError as e:
@@ -419,8 +522,19 @@ def check_resumable(out: str | os.PathLike[str], manifest: dict[str, Any]) -> No
     that cannot be resumed: version 1, whose scene text and frame records
     (time, solver state) are covered by no checksum, so that a damaged one
     would be continued without a word (its arrays' sha256 are checked when
-    it is read). Baking its scene again with ``--force`` gives a version-2 bake."""
+    it is read); version 2, whose frames lack the ids, masses and attributes
+    that version 3 frames hold, so that its frames and the new ones would
+    not be one format. Baking its scene again with ``--force`` gives a
+    version-3 bake."""
     version = manifest["format_version"]
+    if version == 2:
+        raise BakeError(
+            f"{out}: cannot be resumed: it is a bake of format version 2, whose frames hold no "
+            f"ids, masses or attributes; this motes writes version {FORMAT_VERSION} and does not "
+            "mix versions in one bake. Its frames still read and export. To finish it, bake its "
+            f"scene again with `motes run SCENE --out {out} --force` (the scene is its "
+            "manifest's scene.text)"
+        )
     if version < FORMAT_VERSION:
         raise BakeError(
             f"{out}: cannot be resumed: it is a bake of format version {version}, whose scene "
