@@ -1,0 +1,102 @@
+"""A population that changes between frames by a fixed rule, for testing
+bakes of changing n before emitters exist.
+
+:class:`LivingRunner` advances each frame in two halves and, halfway,
+changes the population by :func:`change` — a rule of the frame index and
+the particles' ids alone: every particle ages, :data:`BIRTHS` are born with
+closed-form positions, velocities, masses and attributes, and some die. A
+run resumed at any frame makes the same changes, so its frames must be
+bitwise those of a run never interrupted.
+
+Run as a script it is ``motes`` with that runner in place of the frame
+driver: ``python tests/living.py run SCENE --out DIR`` (and ``--resume``),
+so that a test can kill a real process in the middle of such a bake.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import motes
+from motes.runner import Runner
+
+BIRTHS = 8
+"""Particles born per frame."""
+AGE_STEP = 0.01
+"""What each change adds to every particle's ``age`` (s)."""
+
+
+def dies(ids: np.ndarray, k: int) -> np.ndarray:
+    """Whether each particle of ``ids`` dies in the change before frame ``k``:
+    about one in twenty, a different set each frame."""
+    return (ids.astype(np.uint64) * np.uint64(2654435761) + np.uint64(k)) % np.uint64(20) == 0
+
+
+def temperature(k: int, j: int) -> float:
+    """The temperature given to the ``j``-th particle born before frame ``k``."""
+    return 300.0 + 10.0 * k + j
+
+
+def newborns(k: int, dim: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Positions (m), velocities (m/s) and masses (kg) of the particles born
+    before frame ``k``."""
+    j = np.arange(BIRTHS, dtype=np.float64)
+    x = np.stack([0.1 * j, 1.0 + 0.01 * k + 0 * j, 0.05 * np.sin(j)], axis=1)[:, :dim]
+    v = np.stack([0.3 + 0 * j, 1.5 - 0.1 * j, -0.2 * j], axis=1)[:, :dim]
+    return x, v, 0.5 + 0.1 * j
+
+
+def change(ps: motes.ParticleSystem, k: int) -> None:
+    """The change before frame ``k`` (k >= 1)."""
+    for name in ("age", "temperature", "radius"):
+        if name not in ps.attribute_names:
+            ps.add_attribute(name, 0.0)
+    ps.set_attribute("age", ps.attribute("age") + AGE_STEP)
+    x, v, m = newborns(k, ps.dim)
+    new = ps.add_particles(x, v, m)
+    t = ps.attribute("temperature")
+    t[new] = [temperature(k, j) for j in range(BIRTHS)]
+    ps.set_attribute("temperature", t)
+    r = ps.attribute("radius")
+    r[new] = 0.02
+    ps.set_attribute("radius", r)
+    a = ps.attribute("age")
+    a[new] = 0.0
+    ps.set_attribute("age", a)
+    # then the deaths, newborns included: the newest id may be gone at once
+    gone = np.flatnonzero(dies(ps.ids, k))
+    if len(gone):
+        ps.remove_particles(gone)
+
+
+class LivingRunner(Runner):
+    """The frame driver, with :func:`change` halfway through each frame."""
+
+    def to_frame(self, k: int) -> int:
+        if k <= self.frame:
+            return 0
+        taken = self.advance_to((self.time_of(k - 1) + self.time_of(k)) / 2)
+        assert isinstance(self.system, motes.ParticleSystem)
+        change(self.system, k)
+        taken += self.advance_to(self.time_of(k))
+        self.frame = k
+        return taken
+
+
+def install() -> None:
+    """Makes bakes (``motes.bake``, ``motes.resume``, ``motes run``) use
+    :class:`LivingRunner`."""
+    from motes.bakes import writer
+
+    writer.Runner = LivingRunner  # type: ignore[misc]
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    install()
+    from motes.cli import main
+
+    sys.exit(main(sys.argv[1:]))
