@@ -100,3 +100,42 @@ if __name__ == "__main__":
     from motes.cli import main
 
     sys.exit(main(sys.argv[1:]))
+
+
+def rewrite_frame(
+    bake: Path, index: int, arrays: dict[str, np.ndarray | None], **record_keys: object
+) -> None:
+    """Replaces, adds (or, for None, removes) files of frame ``index`` of the
+    bake folder ``bake`` by key (``"ids"``, ``"attribute.color"``), written
+    with ``numpy.save``, and makes the frame's record say so — its files'
+    sha256, shape and dtype, any ``record_keys``, and the record's own
+    checksum as docs/bakes.md gives it — in ``frame.json`` and in the
+    manifest's copy. What a bake's writer would have written, done without it."""
+    import hashlib
+    import json
+
+    folder = bake / "frames" / f"{index:06d}"
+    record = json.loads((folder / "frame.json").read_text())
+    for key, a in arrays.items():
+        name = record["files"][key]["file"] if key in record["files"] else f"{key}.npy"
+        if a is None:
+            (folder / name).unlink()
+            del record["files"][key]
+            continue
+        a = np.ascontiguousarray(a)
+        np.save(folder / name, a, allow_pickle=False)
+        record["files"][key] = {
+            "file": name,
+            "sha256": hashlib.sha256((folder / name).read_bytes()).hexdigest(),
+            "shape": list(a.shape),
+            "dtype": a.dtype.str,
+        }
+    record.update(record_keys)
+    body = {k: v for k, v in record.items() if k != "sha256"}
+    canonical = json.dumps(body, sort_keys=True, separators=(",", ":"))
+    record["sha256"] = hashlib.sha256(canonical.encode()).hexdigest()
+    (folder / "frame.json").write_text(json.dumps(record, indent=1))
+    manifest = json.loads((bake / "manifest.json").read_text())
+    if index < len(manifest["frames"]):
+        manifest["frames"][index] = record
+        (bake / "manifest.json").write_text(json.dumps(manifest, indent=1))

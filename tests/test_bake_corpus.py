@@ -302,3 +302,177 @@ def test_special_files_do_not_hang_the_command_line(corpus, tmp_path, rel, how):
         )
         assert r.returncode == 2 and rel.split("/")[-1] in r.stderr, r.stderr
         assert "Traceback" not in r.stderr and "internal error" not in r.stderr
+
+
+# -- version 3: frames that contradict themselves, with every checksum right ----
+
+
+@pytest.fixture(scope="module")
+def living_cut(tmp_path_factory):
+    """A bake of a changing population (``tests/living.py``) with attributes,
+    cut as the corpus's: 4 frames on disk, of which the manifest lists 2."""
+    import living
+
+    from motes.bakes import writer
+
+    root = tmp_path_factory.mktemp("living")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(writer, "Runner", living.LivingRunner)
+        motes.bake(small(duration=0.1), root / "full")
+    cut = shutil.copytree(root / "full", root / "cut")
+    for folder in sorted((cut / "frames").iterdir())[4:]:
+        shutil.rmtree(folder)
+    manifest = json.loads((cut / "manifest.json").read_text())
+    manifest["frames"] = manifest["frames"][:2]
+    manifest["status"] = "running"
+    (cut / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
+    return cut
+
+
+def _arrays(bake: Path, index: int) -> dict[str, np.ndarray]:
+    folder = bake / "frames" / f"{index:06d}"
+    return {p.name[: -len(".npy")]: np.load(p) for p in folder.glob("*.npy")}
+
+
+def _swap_ids(a: dict[str, np.ndarray]) -> dict[str, Any]:
+    ids = a["ids"].copy()
+    ids[[3, 4]] = ids[[4, 3]]
+    return {"arrays": {"ids": ids}}
+
+
+def _duplicate_id(a: dict[str, np.ndarray]) -> dict[str, Any]:
+    ids = a["ids"].copy()
+    ids[5] = ids[4]
+    return {"arrays": {"ids": ids}}
+
+
+def _rename_file(key: str, file: str) -> Callable[[Path, int], None]:
+    """A record whose attribute ``temperature`` is listed as ``key`` with ``file``."""
+
+    def apply(bake: Path, index: int) -> None:
+        for rel in (f"frames/{index:06d}/frame.json",):
+            record = json.loads((bake / rel).read_text())
+            info = record["files"].pop("attribute.temperature")
+            record["files"][key] = dict(info, file=file)
+            (bake / rel).write_text(json.dumps(record))
+        import living
+
+        living.rewrite_frame(bake, index, {})  # the record's checksum made right again
+
+    return apply
+
+
+# (name, the change, what the error must name); frames 3 (not in the manifest's
+# list) and 1 (in it) are changed in turn
+V3_CASES: list[tuple[str, Any, str]] = [
+    (
+        "ids.npy one shorter than positions",
+        lambda a: {"arrays": {"ids": a["ids"][:-1]}},
+        r"files\.ids \(ids\.npy\): shape \[\d+\], but the frame's particles",
+    ),
+    (
+        "every array one shorter but positions",
+        lambda a: {
+            "arrays": {k: v[:-1] for k, v in a.items() if k != "positions"},
+            "particles": len(a["ids"]) - 1,
+        },
+        r"files\.positions \(positions\.npy\): shape",
+    ),
+    ("ids not ascending", _swap_ids, r"ids\.npy: ids\[4\] = \d+ after \d+: not ascending"),
+    ("an id twice", _duplicate_id, r"ids\.npy: ids\[5\] = \d+ after \d+: a duplicate"),
+    (
+        "an id not below next_id",
+        lambda a: {"next_id": int(a["ids"][-1])},
+        r"ids\.npy: id \d+ is not below the record's next_id",
+    ),
+    ("ids as int64", lambda a: {"arrays": {"ids": a["ids"].astype(np.int64)}}, r"ids\.npy.*'<u8'"),
+    (
+        "an attribute one shorter",
+        lambda a: {"arrays": {"attribute.temperature": a["attribute.temperature"][:-1]}},
+        r"attribute\.temperature\.npy\): shape \[\d+\], but the frame's particles",
+    ),
+    (
+        "an attribute of shape (n, 1)",
+        lambda a: {"arrays": {"attribute.age": a["attribute.age"][:, None]}},
+        r"attribute\.age\.npy\): shape \[\d+, 1\]",
+    ),
+    (
+        "an attribute in float32",
+        lambda a: {"arrays": {"attribute.age": a["attribute.age"].astype(np.float32)}},
+        r"attribute\.age\.npy\): dtype '<f4', not '<f8'",
+    ),
+    (
+        "a mass of zero",
+        lambda a: {
+            "arrays": {"masses": np.where(np.arange(len(a["masses"])) == 2, 0.0, a["masses"])}
+        },
+        r"masses\.npy: masses\[2\] = 0\.0",
+    ),
+    (
+        "a mass of NaN",
+        lambda a: {
+            "arrays": {"masses": np.where(np.arange(len(a["masses"])) == 1, np.nan, a["masses"])}
+        },
+        r"masses\.npy: masses\[1\] = nan",
+    ),
+    ("no ids.npy", lambda a: {"arrays": {"ids": None}}, r"lacks \['ids'\]"),
+    (
+        "a file of no kind",
+        lambda a: {"arrays": {"extra": a["ids"]}},
+        r"files\.extra \(extra\.npy\): not a file",
+    ),
+    (
+        "attribute.../x.npy",
+        _rename_file("attribute.../x", "attribute.../x.npy"),
+        r"attribute\.\.\./x",
+    ),
+    (
+        "attribute.Temp.npy",
+        _rename_file("attribute.Temp", "attribute.Temp.npy"),
+        r"attribute\.Temp",
+    ),
+    (
+        "an attribute's file that is another's",
+        _rename_file("attribute.temperature", "attribute.age.npy"),
+        r"files\.attribute\.temperature \(attribute\.age\.npy\): file 'attribute\.age\.npy', not",
+    ),
+    (
+        "a file outside the frame",
+        _rename_file("attribute.temperature", "../../manifest.json"),
+        r"attribute\.temperature\.file: String should match pattern",
+    ),
+]
+
+
+@pytest.mark.parametrize("index", [3, 1])
+@pytest.mark.parametrize("name,change,match", V3_CASES, ids=[c[0] for c in V3_CASES])
+def test_a_version_3_frame_that_contradicts_itself_is_a_bake_error_naming_the_file(
+    living_cut, tmp_path, name, change, match, index
+):
+    """Each change is made with every checksum right (as someone editing a
+    bake would), so only the checks of the arrays against the record and of
+    what they hold can find it: open_bake, unverified reading of the frame,
+    export and resume must each end in ``BakeError`` naming the file."""
+    import living
+
+    bake = Path(shutil.copytree(living_cut, tmp_path / "b"))
+    if callable(change) and change.__name__ == "apply":
+        change(bake, index)
+    else:
+        edit = change(_arrays(bake, index))
+        living.rewrite_frame(bake, index, edit.pop("arrays", {}), **edit)
+    with pytest.raises(motes.BakeError, match=match) as e:
+        motes.open_bake(bake)
+    assert f"frame {index}" in str(e.value) or f"frames[{index}]" in str(e.value)
+
+    def lazily() -> None:
+        f = motes.open_bake(bake, verify=False)[index]
+        _ = f.ids, f.masses, f.positions, f.attributes
+
+    for run in (
+        lazily,
+        lambda: motes.export(bake, "csv", tmp_path / "x.csv"),
+        lambda: motes.resume(bake),
+    ):
+        with pytest.raises(motes.BakeError, match=match):
+            run()

@@ -333,11 +333,11 @@ def _export_ply(bake: Bake, out: Path) -> Path:
             fields.append(("v" + c, t, v[:, i]))
         fields.append(("id", id_type, np.asarray(f.ids)))
         for name, a in f.attributes.items():
-            c = _components(np.asarray(a))
+            parts = _components(np.asarray(a))
             column = _column("ply", name)
-            for j in range(c.shape[1]):
-                label = column if c.shape[1] == 1 else f"{column}[{j}]"
-                fields.append((label, c.dtype.newbyteorder("<").str, c[:, j]))
+            for j in range(parts.shape[1]):
+                label = column if parts.shape[1] == 1 else f"{column}[{j}]"
+                fields.append((label, parts.dtype.newbyteorder("<").str, parts[:, j]))
         vertex = np.empty(n, dtype=[(label, kind) for label, kind, _ in fields])
         for label, _, values in fields:
             vertex[label] = values
@@ -394,7 +394,7 @@ def _export_csv(bake: Bake, out: Path) -> Path:
                 else:
                     cells += [""] * k
             data = np.concatenate(columns, axis=1)
-            row = f"{f.index},{'%.17g' % f.time},%d," + ",".join(cells) + "\n"
+            row = f"{f.index},{f.time:.17g},%d," + ",".join(cells) + "\n"
             ids = np.asarray(f.ids).tolist()  # Python ints: every digit of a uint64
             for i in range(n):
                 fh.write(row % (ids[i], *data[i]))

@@ -139,7 +139,8 @@ class Frame:
             return np.zeros((0, 2), dtype=np.int64)
         at = np.searchsorted(ids, pairs).clip(0, max(len(ids) - 1, 0))
         alive = (ids[at] == pairs).all(axis=1) if len(ids) else np.zeros(len(pairs), bool)
-        return at[alive].astype(np.int64)
+        out: np.ndarray = at[alive].astype(np.int64)
+        return out
 
     def __repr__(self) -> str:
         return f"Frame({self.index}, time={self.time:g}, n={self.n})"

@@ -93,9 +93,7 @@ class _ArrayRecord(BaseModel):
 
 
 class _ArrayRecordV3(_ArrayRecord):
-    file: Annotated[  # type: ignore[assignment]
-        StrictStr, Field(pattern=r"^(?:[a-z_]+|attribute\.[a-z][a-z0-9_]{0,63})\.npy$")
-    ]
+    file: Annotated[StrictStr, Field(pattern=r"^(?:[a-z_]+|attribute\.[a-z][a-z0-9_]{0,63})\.npy$")]
 
 
 class _Solver(BaseModel):
@@ -250,7 +248,7 @@ def _check_files_v3(where: str, record: dict[str, Any], manifest: dict[str, Any]
             + (", an attribute.NAME per attribute and carry if any" if particles else "")
         )
     for name, info in files.items():
-        what = f"{where}: files.{name}"
+        what = f"{where}: files.{name} ({info['file']})"
         attribute = attribute_name(name)
         if attribute is not None:
             if not particles:
@@ -276,17 +274,16 @@ def _check_files_v3(where: str, record: dict[str, Any], manifest: dict[str, Any]
         else:
             raise BakeError(
                 f"{what}: not a file of a {manifest['system']} bake's frame (they hold "
-                f"{', '.join(sorted(need))}"
-                + (", attribute.NAME and carry)" if particles else ")")
+                f"{', '.join(sorted(need))}" + (", attribute.NAME and carry)" if particles else ")")
             )
         if info["file"] != f"{name}.npy":
-            raise BakeError(f"{what}.file: {info['file']!r}, not {name}.npy")
+            raise BakeError(f"{what}: file {info['file']!r}, not {name}.npy")
         if not ok:
             raise BakeError(
-                f"{what}.shape: {info['shape']}, but the frame's particles and dim give {shapes}"
+                f"{what}: shape {info['shape']}, but the frame's particles and dim give {shapes}"
             )
         if info["dtype"] != want:
-            raise BakeError(f"{what}.dtype: {info['dtype']!r}, not {want!r}")
+            raise BakeError(f"{what}: dtype {info['dtype']!r}, not {want!r}")
 
 
 def check_arrays(where: str, record: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
