@@ -49,10 +49,16 @@ def newborns(k: int, dim: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return x, v, 0.5 + 0.1 * j
 
 
+def attribute_names(ps: motes.ParticleSystem) -> list[str]:
+    """``ps.attribute_names``, a property now, a method in the contract to come."""
+    names = ps.attribute_names
+    return list(names() if callable(names) else names)
+
+
 def change(ps: motes.ParticleSystem, k: int) -> None:
     """The change before frame ``k`` (k >= 1)."""
     for name in ("age", "temperature", "radius"):
-        if name not in ps.attribute_names:
+        if name not in attribute_names(ps):
             ps.add_attribute(name, 0.0)
     ps.set_attribute("age", ps.attribute("age") + AGE_STEP)
     x, v, m = newborns(k, ps.dim)

@@ -117,7 +117,7 @@ def test_living_frames_are_the_states_of_a_plain_run(tmp_path, living_bakes, int
         assert np.array_equal(f.positions, ps.positions), f"frame {k}"
         assert np.array_equal(f.velocities, ps.velocities)
         assert np.array_equal(f.masses, np.where(ps.pinned, np.inf, ps.masses))
-        assert sorted(f.attributes) == sorted(ps.attribute_names)
+        assert sorted(f.attributes) == sorted(living.attribute_names(ps))
         for name, a in f.attributes.items():
             assert a.dtype == np.dtype(dtype)
             assert np.array_equal(a, ps.attribute(name))
@@ -214,7 +214,7 @@ def test_kill_9_in_a_living_bake_then_resume_gives_the_same_bits(tmp_path):
 def test_an_attribute_name_a_bake_cannot_store_stops_the_bake_naming_it(tmp_path, monkeypatch):
     class Bad(Runner):
         def to_frame(self, k: int) -> int:
-            if "Heat Index" not in self.system.attribute_names:
+            if "Heat Index" not in living.attribute_names(self.system):
                 self.system.add_attribute("Heat Index", 1.0)
             return super().to_frame(k)
 
