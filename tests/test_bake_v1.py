@@ -1,15 +1,21 @@
-"""Bakes of format version 1, as the previous release wrote them: they open,
-read, export and show in the viewer, checked as far as version 1 allows
-(the schema, every array's sha256); resuming one is refused, saying why.
+"""Bakes of format versions 1 and 2, as earlier releases wrote them: they
+open, read, export and show in the viewer, checked as far as their version
+allows (version 1: the schema, every array's sha256); resuming one is
+refused, saying why.
 
-``tests/data/v1_bake/`` is a real version-1 bake, made by the previous
+``tests/data/v1_bake/`` is a real version-1 bake, made by an earlier
 release (motes 0.1.0 before format version 2) from ``tests/data/v1_chain.toml``
 (``scenes/chain.toml`` cut to 0.1 s, 7 frames)::
 
     cd tests/data && motes run v1_chain.toml --out v1_bake
 
-Its frames are compared with a bake of the same scene file made now (format
-version 3): the engine gives the same bits, so they must be equal.
+``tests/data/v2_bake/`` is the same, made by the release that wrote format
+version 2 (the last before version 3).
+
+Their frames are compared with a bake of the same scene file made now
+(format version 3): the engine gives the same bits, so they must be equal,
+and so must what is read of them through version 3's accessors (ids,
+masses, springs).
 """
 
 from __future__ import annotations
@@ -32,6 +38,9 @@ from motes.viewer import session as vsession
 
 DATA = Path(__file__).resolve().parent / "data"
 V1 = DATA / "v1_bake"
+V2 = DATA / "v2_bake"
+"""A version-2 bake of the same scene, made by the release that wrote version 2."""
+OLD = [V1, V2]
 SCENE = DATA / "v1_chain.toml"
 FRAMES = 7
 
@@ -72,23 +81,44 @@ def test_the_committed_bake_is_of_format_version_1_without_its_checksums():
     assert manifest["scene"]["text"] == SCENE.read_text()
 
 
+def test_the_committed_version_2_bake_is_of_format_version_2():
+    manifest = _manifest(V2)
+    assert manifest["format_version"] == 2 and "header_sha256" in manifest
+    assert sorted(manifest["static"]) == ["masses", "springs"]
+    record = json.loads((V2 / "frames" / "000003" / "frame.json").read_text())
+    assert set(record) == {"index", "time", "files", "solver", "sha256"}
+    assert sorted(record["files"]) == ["positions", "velocities"]
+    assert manifest["scene"]["text"] == SCENE.read_text()
+
+
+@pytest.mark.parametrize("old", OLD, ids=["v1", "v2"])
 @pytest.mark.parametrize("verify", [True, False])
-def test_bakes_of_format_version_1_still_open(verify):
-    bake = motes.open_bake(V1, verify=verify)
-    assert len(bake) == FRAMES and bake.complete
+def test_bakes_of_format_versions_1_and_2_still_open(verify, old):
+    bake = motes.open_bake(old, verify=verify)
+    assert len(bake) == FRAMES and bake.complete and bake.version == int(old.name[1])
     assert bake.n == 21 and bake.dim == 3
     assert bake.scene.simulation.frames == FRAMES
+    masses = np.load(old / "static" / "masses.npy")
+    springs = np.load(old / "static" / "springs.npy")
     for frame in bake:
         # numpy's own reader of the file the record names
-        raw = np.load(V1 / "frames" / f"{frame.index:06d}" / "positions.npy")
+        raw = np.load(old / "frames" / f"{frame.index:06d}" / "positions.npy")
         assert np.array_equal(frame.positions, raw)
         assert frame.velocities is not None and frame.velocities.shape == (21, 3)
-    assert np.array_equal(bake.masses, np.load(V1 / "static" / "masses.npy"))
-    assert np.array_equal(bake.springs, np.load(V1 / "static" / "springs.npy"))
+        # what version 3 frames hold, as these bakes imply it: n fixed, ids 0..n-1
+        assert frame.n == 21 and frame.ids.tolist() == list(range(21))
+        assert frame.ids.dtype == np.uint64 and frame.next_id == 21
+        assert np.array_equal(frame.masses, masses)
+        assert frame.attributes == {} and frame.ages is None and frame.carry is None
+        assert np.array_equal(frame.springs, springs)
+    assert np.array_equal(bake.masses, masses)
+    assert np.array_equal(bake.springs, springs)
+    assert np.array_equal(bake.spring_ids, springs.astype(np.uint64))
 
 
-def test_frames_of_a_format_version_1_bake_equal_those_baked_now(now):
-    old = motes.open_bake(V1)
+@pytest.mark.parametrize("where", OLD, ids=["v1", "v2"])
+def test_frames_of_format_version_1_and_2_bakes_equal_those_baked_now(now, where):
+    old = motes.open_bake(where)
     assert now.manifest["format_version"] == 3
     assert len(old) == len(now) == FRAMES
     assert old.times.tolist() == now.times.tolist()
@@ -98,19 +128,23 @@ def test_frames_of_a_format_version_1_bake_equal_those_baked_now(now):
         assert np.array_equal(a.velocities, b.velocities)
         assert a.positions.dtype == b.positions.dtype
         assert a.record["solver"] == b.record["solver"]
+        assert np.array_equal(a.ids, b.ids) and np.array_equal(a.masses, b.masses)
+        assert np.array_equal(a.springs, b.springs)
     assert np.array_equal(old.masses, now.masses)
     assert np.array_equal(old.springs, now.springs)
+    assert np.array_equal(old.spring_ids, now.spring_ids)
 
 
+@pytest.mark.parametrize("where", OLD, ids=["v1", "v2"])
 @pytest.mark.parametrize(
     "fmt, name", [("vtk", "vtk"), ("ply", "ply"), ("csv", "c.csv"), ("usd", "c.usda")]
 )
-def test_format_version_1_bakes_export_in_every_format(now, tmp_path, fmt, name):
-    """``motes export`` of the version-1 bake writes what it writes for the
-    same frames baked now, byte for byte (the export's marker, which names
-    its source, aside)."""
+def test_format_version_1_and_2_bakes_export_in_every_format(now, tmp_path, fmt, name, where):
+    """``motes export`` of the version-1 or -2 bake writes what it writes for
+    the same frames baked now, byte for byte (the export's marker, which
+    names its source, aside)."""
     out1, out2 = tmp_path / "1" / name, tmp_path / "2" / name
-    for bake, out in ((V1, out1), (now.path, out2)):
+    for bake, out in ((where, out1), (now.path, out2)):
         out.parent.mkdir()
         r = _cli("export", str(bake), "--format", fmt, "--out", str(out))
         assert r.returncode == 0, r.stderr
