@@ -255,7 +255,11 @@ def _defaults(system: ParticleSystem) -> dict[str, float]:
         return {}
     index = system.n
     system.add_particles(np.zeros((1, system.dim)))
-    defaults = {name: float(np.asarray(system.attribute(name))[index]) for name in names}
+    defaults = {}
+    for name in names:
+        value = np.asarray(system.attribute(name))[index]
+        if value.ndim == 0:  # add_attribute takes one number
+            defaults[name] = float(value)
     system.remove_particles([index])
     return defaults
 
