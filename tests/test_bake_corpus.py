@@ -437,6 +437,11 @@ V3_CASES: list[tuple[str, Any, str]] = [
         r"files\.attribute\.temperature \(attribute\.age\.npy\): file 'attribute\.age\.npy', not",
     ),
     (
+        "a key with a terminal's control characters",
+        _rename_file("attribute.\x1b[2J", "attribute.temperature.npy"),
+        r"files\.'attribute\.\\x1b\[2J' \(attribute\.temperature\.npy\)",
+    ),
+    (
         "a file outside the frame",
         _rename_file("attribute.temperature", "../../manifest.json"),
         r"attribute\.temperature\.file: String should match pattern",

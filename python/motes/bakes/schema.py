@@ -248,7 +248,8 @@ def _check_files_v3(where: str, record: dict[str, Any], manifest: dict[str, Any]
             + (", an attribute.NAME per attribute and carry if any" if particles else "")
         )
     for name, info in files.items():
-        what = f"{where}: files.{name} ({info['file']})"
+        shown = name if name.isascii() and name.isprintable() else repr(name)
+        what = f"{where}: files.{shown} ({info['file']})"
         attribute = attribute_name(name)
         if attribute is not None:
             if not particles:
