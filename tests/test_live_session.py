@@ -76,7 +76,7 @@ def _session() -> LiveSession:
 
 def _set(session: LiveSession, key: str, value: object) -> None:
     raw = json.dumps({"type": "set", "key": key, "value": value})
-    session.handle(parse_command(raw, session.n, session.dim, session.params))
+    session.handle(parse_command(raw, session.dim, session.params))
 
 
 def test_the_panel_lists_every_tunable_part_of_the_scene():
@@ -110,12 +110,11 @@ def test_every_value_the_panel_takes_is_one_the_scene_format_takes():
             inside = bound - side * max(abs(bound), 1.0) * 1e-9 if exclusive else bound
             outside = bound + side * max(abs(bound), 1.0) * 1e-9 if not exclusive else bound
             parse_command(
-                json.dumps({"type": "set", "key": key, "value": inside}), 1, 3, session.params
+                json.dumps({"type": "set", "key": key, "value": inside}), 3, session.params
             )
             with pytest.raises(CommandError, match="must be in"):
                 parse_command(
                     json.dumps({"type": "set", "key": key, "value": outside}),
-                    1,
                     3,
                     session.params,
                 )
@@ -199,9 +198,9 @@ def test_the_mouse_spring_refuses_a_pinned_particle():
     session = _session()
     assert session.system.pinned[0]
     with pytest.raises(CommandError, match="particle 0 is pinned"):
-        session.handle({"type": "grab", "particle": 0, "point": [0.0, 2.5, 0.0]})
+        session.handle({"type": "grab", "id": 0, "point": [0.0, 2.5, 0.0]})
     assert session.mouse is None and session.system.n_forces == 4
-    session.handle({"type": "grab", "particle": 5, "point": [0.5, 2.5, 0.0]})
+    session.handle({"type": "grab", "id": 5, "point": [0.5, 2.5, 0.0]})
     assert session.mouse == 4 and session.grabbed == 5
 
 

@@ -92,18 +92,29 @@ def test_frame_bytes_follow_the_documented_layout():
     x = np.arange(12, dtype=np.float64).reshape(4, 3) / 7
     v = -x
     data = protocol.frame_bytes(5, 0.25, x, v)
-    magic, version, index, n, dim, flags, t = struct.unpack_from("<4sIIIIId", data)
-    assert (magic, version, index, n, dim, flags, t) == (b"MOTF", 1, 5, 4, 3, 1, 0.25)
-    body = np.frombuffer(data, dtype="<f4", offset=32)
+    magic, version, index, n, dim, flags, t, k, zero = struct.unpack_from("<4sIIIIIdII", data)
+    assert (magic, version, index, n, dim, flags, t, k, zero) == (
+        b"MOTF",
+        2,
+        5,
+        4,
+        3,
+        1,
+        0.25,
+        0,
+        0,
+    )
+    body = np.frombuffer(data, dtype="<f4", offset=40)
     assert np.array_equal(body[:12], x.ravel().astype(np.float32))
     assert np.array_equal(body[12:], v.ravel().astype(np.float32))
-    assert len(protocol.frame_bytes(0, 0.0, x[:, :2], None)) == 32 + 4 * 8
+    assert len(protocol.frame_bytes(0, 0.0, x[:, :2], None)) == 40 + 4 * 8
 
 
-def test_topology_bytes():
-    data = protocol.topology_bytes(5, np.array([[0, 1], [3, 4]]))
-    assert struct.unpack_from("<4sIII", data) == (b"MOTT", 1, 5, 2)
-    assert np.frombuffer(data, dtype="<u4", offset=16).tolist() == [0, 1, 3, 4]
+def test_topology_bytes_carry_the_ids_of_the_ends():
+    data = protocol.topology_bytes(np.array([[0, 1], [3, 2**40 + 4]], dtype=np.uint64))
+    assert struct.unpack_from("<4sIII", data) == (b"MOTT", 2, 2, 0)
+    assert np.frombuffer(data, dtype="<u8", offset=16).tolist() == [0, 1, 3, 2**40 + 4]
+    assert len(data) == 16 + 2 * 16
 
 
 # -- commands ------------------------------------------------------------------
@@ -121,14 +132,14 @@ PARAMS = {
 
 
 def cmd(m):
-    return parse_command(m if isinstance(m, (str, bytes)) else json.dumps(m), 10, 3, PARAMS)
+    return parse_command(m if isinstance(m, (str, bytes)) else json.dumps(m), 3, PARAMS)
 
 
 def test_valid_commands_pass():
     assert cmd({"type": "pause"}) == {"type": "pause"}
-    assert cmd({"type": "grab", "particle": 9, "point": [0, 1, 2.5]}) == {
+    assert cmd({"type": "grab", "id": 2**53 - 1, "point": [0, 1, 2.5]}) == {
         "type": "grab",
-        "particle": 9,
+        "id": 2**53 - 1,
         "point": [0.0, 1.0, 2.5],
     }
     assert cmd({"type": "set", "key": "forces.0.k", "value": 2})["value"] == 2.0
@@ -149,11 +160,12 @@ def test_valid_commands_pass():
         (b"\x00\x01", "not binary"),
         ({"type": "explode"}, "unknown command type"),
         ({"type": "pause", "now": True}, "unknown field"),
-        ({"type": "grab", "point": [0, 0, 0]}, "missing field 'particle'"),
-        ({"type": "grab", "particle": 10, "point": [0, 0, 0]}, "index in [0, 10)"),
-        ({"type": "grab", "particle": -1, "point": [0, 0, 0]}, "index"),
-        ({"type": "grab", "particle": True, "point": [0, 0, 0]}, "index"),
-        ({"type": "grab", "particle": 1.5, "point": [0, 0, 0]}, "index"),
+        ({"type": "grab", "point": [0, 0, 0]}, "missing field 'id'"),
+        ({"type": "grab", "id": 2**53, "point": [0, 0, 0]}, "an integer in [0, 2"),
+        ({"type": "grab", "id": -1, "point": [0, 0, 0]}, "particle id"),
+        ({"type": "grab", "id": True, "point": [0, 0, 0]}, "particle id"),
+        ({"type": "grab", "id": 1.5, "point": [0, 0, 0]}, "particle id"),
+        ({"type": "grab", "particle": 1, "point": [0, 0, 0]}, "unknown field 'particle'"),
         ({"type": "drag", "point": [0, 0]}, "list of 3 numbers"),
         ({"type": "drag", "point": [0, "a", 0]}, "finite number"),
         ('{"type": "drag", "point": [0, NaN, 0]}', "finite number"),
@@ -190,10 +202,10 @@ def test_bake_routes_serve_info_topology_and_frames(bake_server, cloth_bake):
     assert status == 200 and info["mode"] == "bake" and info["frames"] == len(cloth_bake)
     assert info["colliders"][0]["normal"] == [0.0, 1.0, 0.0]
     status, body = _get(bake_server, "/api/topology")
-    assert struct.unpack_from("<4sIII", body)[3] == len(cloth_bake.springs)
+    assert struct.unpack_from("<4sIII", body)[2] == len(cloth_bake.springs)
     status, body = _get(bake_server, "/api/frames/7")
     assert status == 200
-    x = np.frombuffer(body, dtype="<f4", offset=32, count=cloth_bake.n * 3).reshape(-1, 3)
+    x = np.frombuffer(body, dtype="<f4", offset=40, count=cloth_bake.n * 3).reshape(-1, 3)
     assert np.array_equal(x, cloth_bake[7].positions.astype(np.float32))
     assert _get(bake_server, f"/api/frames/{len(cloth_bake)}")[0] == 404
     assert _get(bake_server, "/")[0] == 200
@@ -246,7 +258,7 @@ def test_mouse_spring_over_the_websocket_pulls_the_particle(live_server):
     x0 = session.positions()[i].copy()
     target = (x0 + [0.3, 0.4, 0.0]).tolist()
     with connect(url, max_size=None) as ws:
-        ws.send(json.dumps({"type": "grab", "particle": i, "point": x0.tolist()}))
+        ws.send(json.dumps({"type": "grab", "id": i, "point": x0.tolist()}))
         ws.send(json.dumps({"type": "drag", "point": target}))
         time.sleep(1.5)
         near = np.linalg.norm(session.positions()[i] - target)
@@ -372,7 +384,7 @@ def test_a_malformed_message_from_the_page_leaves_the_server_running(browser, li
         """() => new Promise((resolve) => {
             const ws = new WebSocket(
               new URL('ws' + location.search, location.href).href.replace('http', 'ws'));
-            ws.onopen = () => ws.send('{"type": "grab", "particle": 1e9, "point": "here"}');
+            ws.onopen = () => ws.send('{"type": "grab", "id": 1e99, "point": "here"}');
             ws.onmessage = (e) => {
               if (typeof e.data === 'string') {
                 const m = JSON.parse(e.data);
@@ -381,7 +393,7 @@ def test_a_malformed_message_from_the_page_leaves_the_server_running(browser, li
             };
         })"""
     )
-    assert "grab: particle must be an index" in reply
+    assert "grab: id must be a particle id" in reply
     frame = page.evaluate("__motes.frameIndex")
     page.wait_for_function(f"__motes.frameIndex > {frame}", timeout=10_000)
     assert _get(live_server, "/api/info")[0] == 200

@@ -237,7 +237,7 @@ def test_a_websocket_from_a_foreign_origin_is_refused_and_obeys_nothing(live_ser
     with pytest.raises(InvalidStatus) as e:
         with ws_connect(live_server, origin=origin) as ws:
             ws.send(json.dumps({"type": "pause"}))
-            ws.send(json.dumps({"type": "grab", "particle": 0, "point": [5.0, 5.0, 5.0]}))
+            ws.send(json.dumps({"type": "grab", "id": 0, "point": [5.0, 5.0, 5.0]}))
             session.wait_idle()
     assert e.value.response.status_code == 403
     assert "not this server's page" in e.value.response.body.decode()
@@ -467,7 +467,7 @@ def test_the_cli_logs_a_bad_frame_in_one_line_without_a_traceback(own_bake):
 
 HUGE = "1" * 400
 HOSTILE = [
-    (f'{{"type": "grab", "particle": {HUGE}, "point": [0, 0, 0]}}', "particle must be an index"),
+    (f'{{"type": "grab", "id": {HUGE}, "point": [0, 0, 0]}}', "id must be a particle id"),
     (f'{{"type": "drag", "point": [{HUGE}, 0, 0]}}', "finite number"),
     (f'{{"type": "set", "key": "simulation.dt", "value": {HUGE}}}', "finite number"),
     (f'{{"type": "set", "key": "simulation.dt", "value": -{HUGE}}}', "finite number"),
@@ -476,8 +476,24 @@ HOSTILE = [
     ('[{"":' * 580 + "1" + "}]" * 580, "nested too deep"),  # 1,160 deep in 4,061 bytes
     ('{"type": 5}', 'with a "type"'),
     ('{"type": ["pause"]}', 'with a "type"'),
-    ('{"type": "grab", "particle": "0", "point": null}', "particle must be an index"),
-    ('{"type": "grab", "particle": 0, "point": {"x": 1}}', "list of 3 numbers"),
+    ('{"type": "grab", "id": "0", "point": null}', "id must be a particle id"),
+    ('{"type": "grab", "id": 0, "point": {"x": 1}}', "list of 3 numbers"),
+    ('{"type": "include", "velocities": 1, "speed": true, "attributes": []}', "true or false"),
+    ('{"type": "include", "velocities": false, "speed": true, "attributes": "age"}', "a list"),
+    (
+        '{"type": "include", "velocities": false, "speed": true, "attributes": ["Age"]}',
+        "not an attribute name",
+    ),
+    (
+        '{"type": "include", "velocities": false, "speed": true, "attributes": ["a", "a"]}',
+        "named twice",
+    ),
+    (
+        '{"type": "include", "velocities": false, "speed": true, "attributes": '
+        + json.dumps(["a" + str(i) for i in range(17)])
+        + "}",
+        "at most 16",
+    ),
     ('{"type": "set", "key": ["a"], "value": {}}', "unknown parameter"),
     ('{"type": "set", "key": {"a": [[[]]]}, "value": 1}', "unknown parameter"),
     ('{"type": "set", "key": "simulation.integrator", "value": {"a": 1}}', "expected one of"),
@@ -496,7 +512,7 @@ def _hostile_id(case):
 def test_a_hostile_command_gets_only_a_command_error(message, why):
     params = vsession.live_session_for_scene(motes.Scene.from_toml(FIELD)).params
     with pytest.raises(CommandError, match=why.replace("[", r"\[")):
-        parse_command(message, 16, 3, params)
+        parse_command(message, 3, params)
 
 
 @pytest.mark.parametrize("message,why", HOSTILE, ids=[_hostile_id(c) for c in HOSTILE])
@@ -528,13 +544,13 @@ def test_random_messages_get_a_command_error_or_a_command():
     hypothesis = pytest.importorskip("hypothesis")
     st = hypothesis.strategies
     params = vsession.live_session_for_scene(motes.Scene.from_toml(FIELD)).params
-    keys = [*params, "type", "particle", "point", "key", "value"]
+    keys = [*params, "type", "id", "point", "key", "value", "attributes", "speed"]
     json_values = st.recursive(
         st.none()
         | st.booleans()
         | st.integers(min_value=-(10**500), max_value=10**500)
         | st.floats(allow_nan=True, allow_infinity=True)
-        | st.sampled_from(["play", "pause", "grab", "drag", "set", *params])
+        | st.sampled_from(["play", "pause", "grab", "drag", "set", "include", "age", *params])
         | st.text(max_size=20),
         lambda inner: (
             st.lists(inner, max_size=4) | st.dictionaries(st.sampled_from(keys), inner, max_size=4)
@@ -542,8 +558,11 @@ def test_random_messages_get_a_command_error_or_a_command():
         max_leaves=20,
     )
     commands = st.fixed_dictionaries(
-        {"type": st.sampled_from(["play", "grab", "drag", "set", "step"])},
-        optional={k: json_values for k in ("particle", "point", "key", "value")},
+        {"type": st.sampled_from(["play", "grab", "drag", "set", "step", "include"])},
+        optional={
+            k: json_values
+            for k in ("id", "point", "key", "value", "velocities", "speed", "attributes")
+        },
     )
 
     def text_of(x):
@@ -563,11 +582,21 @@ def test_random_messages_get_a_command_error_or_a_command():
     @hypothesis.given(messages)
     def check(raw):
         try:
-            c = parse_command(raw, 16, 3, params)
+            c = parse_command(raw, 3, params)
         except CommandError as e:
             assert str(e) and len(str(e)) < 300
         else:
-            assert c["type"] in {"play", "pause", "step", "reset", "release", "grab", "drag", "set"}
+            assert c["type"] in {
+                "play",
+                "pause",
+                "step",
+                "reset",
+                "release",
+                "grab",
+                "drag",
+                "set",
+                "include",
+            }
 
     check()
 

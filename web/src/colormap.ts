@@ -48,7 +48,7 @@ export function categorical(k: number): [number, number, number] {
 /** |v| of each particle from n·dim velocities. */
 export function speeds(velocities: Float32Array, dim: number, out?: Float32Array): Float32Array {
   const n = velocities.length / dim;
-  const s = out && out.length === n ? out : new Float32Array(n);
+  const s = out && out.length >= n ? out : new Float32Array(n);
   for (let i = 0; i < n; i++) {
     let sum = 0;
     for (let k = 0; k < dim; k++) {
@@ -63,7 +63,7 @@ export function speeds(velocities: Float32Array, dim: number, out?: Float32Array
 /** One component (0 = x, 1 = y, 2 = z) of each particle. */
 export function component(values: Float32Array, dim: number, k: number, out?: Float32Array): Float32Array {
   const n = values.length / dim;
-  const s = out && out.length === n ? out : new Float32Array(n);
+  const s = out && out.length >= n ? out : new Float32Array(n);
   for (let i = 0; i < n; i++) s[i] = values[i * dim + k];
   return s;
 }
@@ -83,10 +83,10 @@ export function range(values: Float32Array): [number, number] {
   return [lo, hi];
 }
 
-/** RGB (n·3) of values mapped through viridis over [lo, hi]. */
+/** RGB (n·3) of values mapped through viridis over [lo, hi], into the start of `out` when it is long enough. */
 export function colorize(values: Float32Array, lo: number, hi: number, out?: Float32Array): Float32Array {
   const n = values.length;
-  const rgb = out && out.length === 3 * n ? out : new Float32Array(3 * n);
+  const rgb = out && out.length >= 3 * n ? out : new Float32Array(3 * n);
   const scale = hi > lo ? 1 / (hi - lo) : 0;
   for (let i = 0; i < n; i++) {
     const c = viridis((values[i] - lo) * scale);
@@ -94,16 +94,6 @@ export function colorize(values: Float32Array, lo: number, hi: number, out?: Flo
     rgb[3 * i + 1] = c[1];
     rgb[3 * i + 2] = c[2];
   }
-  return rgb;
-}
-
-/** RGB (n·3) with one palette colour per set; sets are {start, count}. */
-export function colorBySet(n: number, sets: { start: number; count: number }[], out?: Float32Array): Float32Array {
-  const rgb = out && out.length === 3 * n ? out : new Float32Array(3 * n);
-  sets.forEach((s, k) => {
-    const c = categorical(k);
-    for (let i = s.start; i < Math.min(n, s.start + s.count); i++) rgb.set(c, 3 * i);
-  });
   return rgb;
 }
 

@@ -8,8 +8,10 @@
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import "./style.css";
-import { colorBySet, colorize, component, cssGradient, categorical, range, speeds } from "./colormap";
-import { decodeFrame, decodeTopology, toXYZ, type Frame } from "./frame";
+import { GrowableArrays, GrowableIndices } from "./buffers";
+import { colorModes, includeFor, Painter, parseMode, sizesOf, type AttributeInfo, type Legend } from "./coloring";
+import { cssGradient } from "./colormap";
+import { decodeFrame, decodeTopology, idAt, indexOfId, springIndices, toXYZ, type Frame } from "./frame";
 import { dragTarget, pickParticle, project, type Vec3 } from "./picking";
 import { socketUrl, tokenOf, withToken } from "./token";
 import type { FromWorker, ToWorker } from "./worker";
@@ -43,6 +45,9 @@ interface Info {
   sets: SetInfo[];
   springs: number;
   velocities: boolean;
+  attributes?: AttributeInfo[];
+  /** (bake) the particles of each frame */
+  particles?: number[];
   colliders: { type: string; point: number[]; normal: number[] }[];
   parameters?: Param[];
   running?: boolean;
@@ -60,8 +65,24 @@ const hooks = {
   drawn: 0,
   receivedPerSecond: 0,
   drawnPerSecond: 0,
+  /** Particles drawn (the draw range), the buffers' capacity and how often they grew. */
+  particles: 0,
+  capacity: 0,
+  reallocations: 0,
+  /** Springs drawn (those with both ends alive). */
+  springs: 0,
+  /** The colour mode (the value of the panel's menu). */
+  colorBy: "",
   /** Pixel position (CSS px, origin top left of the canvas) of particle i. */
   screen: (_i: number): [number, number] | null => null,
+  /** The id, colour (RGB in [0, 1]) and point size (m) of the particle drawn i-th. */
+  id: (_i: number): number => -1,
+  tint: (_i: number): number[] => [],
+  size: (_i: number): number => NaN,
+  /** The index drawn of the particle of id `id` (−1: not in this frame). */
+  indexOf: (_id: number): number => -1,
+  /** The id the mouse spring holds (−1: none). */
+  grabbed: -1,
   error: "",
 };
 (window as unknown as { __motes: typeof hooks }).__motes = hooks;
@@ -127,8 +148,8 @@ async function main(): Promise<void> {
   hooks.mode = info.mode;
   $("title").textContent = info.title;
   document.title = `motes · ${info.title}`;
-  const n = info.n;
   const dim = info.dim;
+  let attributes: AttributeInfo[] = info.attributes ?? [];
 
   // -- scene ---------------------------------------------------------------
   const canvas = $<HTMLCanvasElement>("view");
@@ -136,15 +157,17 @@ async function main(): Promise<void> {
   renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
   const scene = new THREE.Scene();
   scene.background = new THREE.Color(0x15171c);
-  const xyz = new Float32Array(3 * n);
-  const tint = new Float32Array(3 * n).fill(0.8);
-  const sizes = new Float32Array(n);
+  // positions, colours and sizes of the particles of a frame: buffers that
+  // grow geometrically; the first n are drawn (drawRange)
+  const buffers = new GrowableArrays([3, 3, 1]);
+  let xyz = new Float32Array(0);
+  let tint = new Float32Array(0);
+  let sizes = new Float32Array(0);
+  let setScratch = new Int32Array(0);
   const geometry = new THREE.BufferGeometry();
-  const positionAttr = new THREE.BufferAttribute(xyz, 3).setUsage(THREE.DynamicDrawUsage);
-  const tintAttr = new THREE.BufferAttribute(tint, 3).setUsage(THREE.DynamicDrawUsage);
-  geometry.setAttribute("position", positionAttr);
-  geometry.setAttribute("tint", tintAttr);
-  geometry.setAttribute("size", new THREE.BufferAttribute(sizes, 1));
+  let positionAttr = new THREE.BufferAttribute(xyz, 3);
+  let tintAttr = positionAttr;
+  let sizeAttr = positionAttr;
   const material = new THREE.ShaderMaterial({
     vertexShader: POINT_VERTEX,
     fragmentShader: POINT_FRAGMENT,
@@ -154,14 +177,46 @@ async function main(): Promise<void> {
   points.frustumCulled = false;
   scene.add(points);
 
+  // springs: index pairs into the particles of the frame, of those whose
+  // two ends are alive in it (the topology names the ends by id)
+  const springIndex = new GrowableIndices();
+  springIndex.ensure(2 * topology.m);
+  const lineGeometry = new THREE.BufferGeometry();
+  const lineIndex = new THREE.BufferAttribute(springIndex.array, 1).setUsage(THREE.DynamicDrawUsage);
+  lineGeometry.setIndex(lineIndex);
+  lineGeometry.setDrawRange(0, 0);
   let lines: THREE.LineSegments | null = null;
-  if (topology.pairs.length) {
-    const lg = new THREE.BufferGeometry();
-    lg.setAttribute("position", positionAttr);
-    lg.setIndex(new THREE.BufferAttribute(topology.pairs, 1));
-    lines = new THREE.LineSegments(lg, new THREE.LineBasicMaterial({ color: 0x8899aa, transparent: true, opacity: 0.6 }));
+  if (topology.m) {
+    lines = new THREE.LineSegments(lineGeometry, new THREE.LineBasicMaterial({ color: 0x8899aa, transparent: true, opacity: 0.6 }));
     lines.frustumCulled = false;
     scene.add(lines);
+  }
+  let springIds: Uint32Array | null = null; // the ids the spring indices were found for
+  let springN = -1;
+
+  function grow(n: number): void {
+    if (!buffers.ensure(n)) return;
+    [xyz, tint, sizes] = buffers.arrays;
+    setScratch = new Int32Array(buffers.capacity);
+    geometry.dispose(); // the old buffers' GPU memory
+    lineGeometry.dispose();
+    positionAttr = new THREE.BufferAttribute(xyz, 3).setUsage(THREE.DynamicDrawUsage);
+    tintAttr = new THREE.BufferAttribute(tint, 3).setUsage(THREE.DynamicDrawUsage);
+    sizeAttr = new THREE.BufferAttribute(sizes, 1).setUsage(THREE.DynamicDrawUsage);
+    geometry.setAttribute("position", positionAttr);
+    geometry.setAttribute("tint", tintAttr);
+    geometry.setAttribute("size", sizeAttr);
+    lineGeometry.setAttribute("position", positionAttr);
+    hooks.capacity = buffers.capacity;
+    hooks.reallocations = buffers.reallocations;
+  }
+  grow(Math.max(info.n, 1));
+
+  /** Marks the first `count` values of `attr` to be uploaded (not the whole capacity). */
+  function upload(attr: THREE.BufferAttribute, count: number): void {
+    attr.clearUpdateRanges();
+    attr.addUpdateRange(0, count);
+    attr.needsUpdate = true;
   }
 
   const mouseLine = new THREE.Line(
@@ -202,8 +257,11 @@ async function main(): Promise<void> {
   }
   window.addEventListener("resize", resize);
 
-  function fit(): void {
-    const box = new THREE.Box3().setFromBufferAttribute(positionAttr);
+  /** Points the camera at the particles of the first frame that has some. */
+  function fit(n: number): void {
+    const box = new THREE.Box3();
+    const p = new THREE.Vector3();
+    for (let i = 0; i < n; i++) box.expandByPoint(p.set(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
     const center = box.getCenter(new THREE.Vector3());
     const size = box.getSize(new THREE.Vector3());
     extent = Math.max(size.x, size.y, size.z, 1e-3);
@@ -220,13 +278,6 @@ async function main(): Promise<void> {
     }
     controls.target.copy(center);
     controls.update();
-    // sizes: from the sets' radii, else a fraction of the scene
-    const fallback = extent / 150;
-    for (const s of info.sets) {
-      const d = s.particle_radius ? 2 * s.particle_radius : fallback;
-      sizes.fill(d, s.start, s.start + s.count);
-    }
-    (geometry.getAttribute("size") as THREE.BufferAttribute).needsUpdate = true;
     addColliders(center, radius);
     resize();
   }
@@ -255,74 +306,114 @@ async function main(): Promise<void> {
 
   // -- colour ----------------------------------------------------------------
   const colorBy = $<HTMLSelectElement>("colorby");
-  const modes = [...(info.velocities ? ["speed"] : []), "set", "x", "y", ...(dim === 3 ? ["z"] : [])];
-  for (const m of modes) colorBy.add(new Option(m === "set" ? "particle set" : m, m));
-  let speedMax = 0;
+  let painter = new Painter({ kind: "constant" }, info.sets);
+  let modeValue = "";
   let last: Frame | null = null;
-  colorBy.onchange = () => last && recolor(last);
 
-  function legend(lo: number, hi: number, unit: string): void {
-    $("bar").style.background = cssGradient();
-    $("bar").hidden = false;
-    $("ticks").hidden = false;
-    $("lo").textContent = `${lo.toPrecision(3)} ${unit}`;
-    $("hi").textContent = `${hi.toPrecision(3)} ${unit}`;
+  function fillModes(): void {
+    const current = colorBy.value;
+    colorBy.innerHTML = "";
+    const modes = colorModes(info.velocities, dim, attributes);
+    for (const [value, label] of modes) colorBy.add(new Option(label, value));
+    const values = modes.map((m) => m[0]);
+    colorBy.value = values.includes(current) ? current : values.includes("age") ? "age" : values[0];
+    if (colorBy.value !== modeValue) choose();
+  }
+  colorBy.onchange = () => choose();
+
+  /** Takes the mode of the menu: a new painter, and frames carrying what it needs. */
+  function choose(): void {
+    modeValue = colorBy.value;
+    painter = new Painter(parseMode(modeValue), info.sets);
+    hooks.colorBy = modeValue;
+    const wanted = includeFor(painter.mode, attributes);
+    include = { type: "include", velocities: false, speed: wanted.speed, attributes: wanted.attributes };
+    if (info.mode === "live") send({ type: "send", message: include });
+    else if (requested >= 0) request(requested, true);
+    if (last) recolor(last); // with what it carries; the next frame carries the rest
+  }
+
+  function legend(l: Legend): void {
+    const bar = l.kind === "bar";
+    $("bar").hidden = !bar;
+    $("ticks").hidden = !bar;
     $("swatches").innerHTML = "";
+    $("note").textContent = l.kind === "none" ? l.note : bar && l.label ? l.label : "";
+    if (l.kind === "bar") {
+      $("bar").style.background = cssGradient();
+      $("lo").textContent = `${l.lo.toPrecision(3)}${l.unit ? ` ${l.unit}` : ""}`;
+      $("hi").textContent = `${l.hi.toPrecision(3)}${l.unit ? ` ${l.unit}` : ""}`;
+    } else if (l.kind === "swatches") {
+      for (const item of l.items) {
+        const span = document.createElement("span");
+        const swatch = document.createElement("i");
+        const [r, g, b] = item.rgb.map((x) => Math.round(255 * x));
+        swatch.style.background = `rgb(${r}, ${g}, ${b})`;
+        span.append(swatch, item.name); // a set's name as text, never as HTML
+        $("swatches").appendChild(span);
+      }
+    }
   }
 
   function recolor(frame: Frame): void {
-    const mode = colorBy.value;
-    if (mode === "set") {
-      colorBySet(n, info.sets, tint);
-      $("bar").hidden = true;
-      $("ticks").hidden = true;
-      $("swatches").innerHTML = info.sets
-        .map((s, k) => {
-          const [r, g, b] = categorical(k).map((x) => Math.round(255 * x));
-          return `<span><i style="background: rgb(${r}, ${g}, ${b})"></i>${s.name}</span>`;
-        })
-        .join("");
-    } else if (mode === "speed" && frame.velocities) {
-      const s = speeds(frame.velocities, dim);
-      speedMax = Math.max(speedMax, range(s)[1]);
-      colorize(s, 0, speedMax, tint);
-      legend(0, speedMax, "m/s");
-    } else {
-      const k = { x: 0, y: 1, z: 2 }[mode] ?? 1;
-      const values = component(frame.positions, dim, k);
-      const [lo, hi] = range(values);
-      colorize(values, lo, hi, tint);
-      legend(lo, hi, "m");
-    }
-    tintAttr.needsUpdate = true;
+    legend(painter.paint(frame, tint));
+    upload(tintAttr, 3 * frame.n);
   }
 
   // -- frames ----------------------------------------------------------------
   const worker = new Worker(new URL("./worker.ts", import.meta.url), { type: "module" });
   const send = (m: ToWorker) => worker.postMessage(m);
+  let include = { type: "include", velocities: false, speed: false, attributes: [] as string[] };
   let drawnCount = 0;
   let receivedCount = 0;
   let fresh = false;
 
+  /** Finds the springs of `frame` whose ends are alive, when its ids differ from the last frame's. */
+  function relink(frame: Frame): void {
+    if (!topology.m) return;
+    const ids = frame.idWords;
+    const same =
+      frame.n === springN &&
+      (ids === null ? springIds === null : springIds !== null && springIds.length === ids.length && springIds.every((w, i) => w === ids[i]));
+    if (same) return;
+    const count = springIndices(frame, topology, springIndex.array);
+    springIds = ids ? ids.slice() : null;
+    springN = frame.n;
+    lineIndex.clearUpdateRanges();
+    lineIndex.addUpdateRange(0, count);
+    lineIndex.needsUpdate = true;
+    lineGeometry.setDrawRange(0, count);
+    hooks.springs = count / 2;
+  }
+
   function show(frame: Frame): void {
-    if (frame.n !== n || frame.dim !== dim) {
-      showError(`frame of ${frame.n} particles in ${frame.dim}-D, expected ${n} in ${dim}-D`);
+    if (frame.dim !== dim) {
+      showError(`frame in ${frame.dim}-D, expected ${dim}-D`);
       return;
     }
+    const n = frame.n;
+    grow(n);
     toXYZ(frame.positions, dim, xyz);
-    positionAttr.needsUpdate = true;
+    upload(positionAttr, 3 * n);
+    if (!fitted && n > 0) {
+      fit(n);
+      fitted = true;
+    }
+    sizesOf(frame, info.sets, extent / 150, setScratch, sizes);
+    upload(sizeAttr, n);
+    geometry.setDrawRange(0, n);
+    relink(frame);
     last = frame;
     fresh = true;
     recolor(frame);
-    if (!fitted) {
-      fit();
-      fitted = true;
-    }
+    hooks.particles = n;
     hooks.frameIndex = frame.index;
     hooks.time = frame.time;
     const total = info.frames ? ` / ${info.frames - 1}` : "";
-    $("readout").textContent = `frame ${frame.index}${total} · t = ${frame.time.toFixed(3)} s · ${n.toLocaleString()} particles`;
+    $("readout").textContent = `frame ${frame.index}${total} · t = ${frame.time.toFixed(3)} s · ${n.toLocaleString("en")} particles`;
+    canvas.dataset.particles = String(n);
     if (info.mode === "bake") $<HTMLInputElement>("timeline").value = String(frame.index);
+    if (grabbedId >= 0 && indexOfId(frame, grabbedId) < 0) endGrab(); // it died
     hooks.ready = true;
   }
 
@@ -337,9 +428,21 @@ async function main(): Promise<void> {
         showError(String(e));
       }
     } else if (m.type === "message") {
-      const data = m.data as { type?: string; message?: string; running?: boolean };
-      if (data.type === "error") showError(data.message ?? "error");
+      const data = m.data as { type?: string; message?: string; running?: boolean; id?: number; attributes?: unknown };
+      if (data.type === "error") showError(String(data.message ?? "error"));
       if (data.type === "state" && typeof data.running === "boolean") setRunning(data.running);
+      if (data.type === "released" && data.id === grabbedId) {
+        endGrab();
+        showError(String(data.message ?? "released"));
+      }
+      if (data.type === "attributes" && Array.isArray(data.attributes)) {
+        attributes = data.attributes.filter(
+          (a): a is AttributeInfo => typeof a?.name === "string" && Number.isInteger(a?.width),
+        );
+        fillModes();
+      }
+    } else if (m.type === "status" && m.connected) {
+      send({ type: "send", message: include }); // what this page's frames must carry
     } else if (m.type === "status" && !m.connected) {
       showError(`disconnected from the server: ${m.reason ?? ""}`);
     }
@@ -354,10 +457,14 @@ async function main(): Promise<void> {
   let requested = -1;
   const times = info.times ?? [];
 
-  function request(index: number): void {
-    if (index !== requested) {
+  function request(index: number, again = false): void {
+    if (index !== requested || again) {
       requested = index;
-      send({ type: "fetch", url: api(`api/frames/${index}`) });
+      const url = new URL(api(`api/frames/${index}`));
+      url.searchParams.set("velocities", "0");
+      if (include.speed) url.searchParams.set("speed", "1");
+      if (include.attributes.length) url.searchParams.set("attributes", include.attributes.join(","));
+      send({ type: "fetch", url: url.href });
     }
   }
   function frameAt(t: number): number {
@@ -388,6 +495,7 @@ async function main(): Promise<void> {
       play.textContent = playing ? "pause" : "play";
       if (playing && clock >= times[times.length - 1]) clock = 0;
     };
+    fillModes();
     request(0);
   } else {
     timeline.hidden = true;
@@ -403,6 +511,7 @@ async function main(): Promise<void> {
     $("reset").onclick = () => send({ type: "send", message: { type: "reset" } });
     buildParams(info.parameters ?? []);
     send({ type: "connect", url: socketUrl("ws", document.baseURI, token) });
+    fillModes(); // its include goes out again when the socket opens
   }
 
   function buildParams(params: Param[]): void {
@@ -437,9 +546,10 @@ async function main(): Promise<void> {
   }
 
   // -- the mouse spring (live) -------------------------------------------------
-  let grabbed = -1;
+  let grabbedId = -1; // the mouse spring holds a particle by id: indices change
   let grabPoint: Vec3 = [0, 0, 0];
   let pendingDrag: Vec3 | null = null;
+  let pointer = -1;
   const raycaster = new THREE.Raycaster();
 
   function viewProj(): THREE.Matrix4 {
@@ -447,10 +557,15 @@ async function main(): Promise<void> {
     return new THREE.Matrix4().multiplyMatrices(camera.projectionMatrix, camera.matrixWorldInverse);
   }
   hooks.screen = (i: number) => {
+    if (!last || !(i >= 0 && i < last.n)) return null;
     const rect = canvas.getBoundingClientRect();
     const s = project([xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]], viewProj().elements, rect.width, rect.height);
     return s ? [s[0], s[1]] : null;
   };
+  hooks.id = (i: number) => (last && i >= 0 && i < last.n ? idAt(last, i) : -1);
+  hooks.indexOf = (id: number) => (last ? indexOfId(last, id) : -1);
+  hooks.tint = (i: number) => (last && i >= 0 && i < last.n ? Array.from(tint.subarray(3 * i, 3 * i + 3)) : []);
+  hooks.size = (i: number) => (last && i >= 0 && i < last.n ? sizes[i] : NaN);
   const dimPoint = (p: Vec3) => (dim === 3 ? p : [p[0], p[1]]);
 
   function cursorTarget(event: PointerEvent): Vec3 | null {
@@ -467,31 +582,40 @@ async function main(): Promise<void> {
     return t && dim === 2 ? [t[0], t[1], 0] : t;
   }
 
+  /** Ends a drag on this side (the server released the spring, or will). */
+  function endGrab(): void {
+    grabbedId = -1;
+    hooks.grabbed = -1;
+    pendingDrag = null;
+    mouseLine.visible = false;
+    controls.enabled = true;
+    if (pointer >= 0 && canvas.hasPointerCapture(pointer)) canvas.releasePointerCapture(pointer);
+    pointer = -1;
+  }
+
   if (info.mode === "live") {
     canvas.addEventListener("pointerdown", (event) => {
-      if (event.button !== 0) return;
+      if (event.button !== 0 || !last) return;
       const rect = canvas.getBoundingClientRect();
-      const i = pickParticle(xyz, viewProj().elements, rect.width, rect.height, event.clientX - rect.left, event.clientY - rect.top, 10);
+      const i = pickParticle(xyz, viewProj().elements, rect.width, rect.height, event.clientX - rect.left, event.clientY - rect.top, 10, last.n);
       if (i < 0) return;
-      grabbed = i;
+      grabbedId = idAt(last, i);
+      hooks.grabbed = grabbedId;
       grabPoint = [xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]];
       controls.enabled = false;
+      pointer = event.pointerId;
       canvas.setPointerCapture(event.pointerId);
-      send({ type: "send", message: { type: "grab", particle: i, point: dimPoint(grabPoint) } });
+      send({ type: "send", message: { type: "grab", id: grabbedId, point: dimPoint(grabPoint) } });
       event.preventDefault();
     });
     canvas.addEventListener("pointermove", (event) => {
-      if (grabbed < 0) return;
+      if (grabbedId < 0) return;
       const t = cursorTarget(event);
       if (t) pendingDrag = t;
     });
-    const release = (event: PointerEvent) => {
-      if (grabbed < 0) return;
-      grabbed = -1;
-      pendingDrag = null;
-      mouseLine.visible = false;
-      controls.enabled = true;
-      if (canvas.hasPointerCapture(event.pointerId)) canvas.releasePointerCapture(event.pointerId);
+    const release = () => {
+      if (grabbedId < 0) return;
+      endGrab();
       send({ type: "send", message: { type: "release" } });
     };
     canvas.addEventListener("pointerup", release);
@@ -513,10 +637,11 @@ async function main(): Promise<void> {
     }
     if (info.mode === "live") {
       send({ type: "want" });
-      if (grabbed >= 0 && pendingDrag) {
+      const k = last && grabbedId >= 0 ? indexOfId(last, grabbedId) : -1;
+      if (k >= 0 && pendingDrag) {
         send({ type: "send", message: { type: "drag", point: dimPoint(pendingDrag) } });
         const a = mouseLine.geometry.getAttribute("position") as THREE.BufferAttribute;
-        a.setXYZ(0, xyz[3 * grabbed], xyz[3 * grabbed + 1], xyz[3 * grabbed + 2]);
+        a.setXYZ(0, xyz[3 * k], xyz[3 * k + 1], xyz[3 * k + 2]);
         a.setXYZ(1, pendingDrag[0], pendingDrag[1], pendingDrag[2]);
         a.needsUpdate = true;
         mouseLine.visible = true;

@@ -17,8 +17,9 @@ export function project(p: Vec3, viewProj: ArrayLike<number>, width: number, hei
   return [((x / w + 1) / 2) * width, ((1 - y / w) / 2) * height, z / w];
 }
 
-/** The particle drawn nearest to pixel (px, py), within `radius` pixels;
- * among several, the one nearest the camera. Returns -1 when none. */
+/** The particle drawn nearest to pixel (px, py), within `radius` pixels,
+ * among the first `count` of `xyz` (default: all); among several, the one
+ * nearest the camera. Returns -1 when none. */
 export function pickParticle(
   xyz: Float32Array,
   viewProj: ArrayLike<number>,
@@ -27,8 +28,9 @@ export function pickParticle(
   px: number,
   py: number,
   radius: number,
+  count = xyz.length / 3,
 ): number {
-  const n = xyz.length / 3;
+  const n = Math.min(count, xyz.length / 3);
   let best = -1;
   let bestDepth = Infinity;
   const r2 = radius * radius;

@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { categorical, colorBySet, colorize, component, cssGradient, range, speeds, viridis } from "../src/colormap";
+import { categorical, colorize, component, cssGradient, range, speeds, viridis } from "../src/colormap";
 
 describe("viridis", () => {
   it("has matplotlib's end points and middle", () => {
@@ -40,15 +40,15 @@ describe("attributes", () => {
     expect(Array.from(rgb.slice(0, 3))).toEqual(viridis(0).map(Math.fround));
     expect(Array.from(rgb.slice(3))).toEqual(viridis(1).map(Math.fround));
   });
-  it("sets get distinct palette colours", () => {
-    const rgb = colorBySet(3, [
-      { start: 0, count: 2 },
-      { start: 2, count: 1 },
-    ]);
-    expect(Array.from(rgb.slice(0, 3))).toEqual(Array.from(rgb.slice(3, 6)));
-    expect(Array.from(rgb.slice(6))).toEqual(categorical(1).map(Math.fround));
+  it("sets get distinct palette colours, repeating after ten", () => {
     expect(categorical(0)).not.toEqual(categorical(1));
     expect(categorical(10)).toEqual(categorical(0));
+  });
+  it("colorize writes into the start of a longer buffer", () => {
+    const out = new Float32Array(12).fill(-1);
+    expect(colorize(new Float32Array([0]), 0, 1, out)).toBe(out);
+    expect(Array.from(out.slice(0, 3))).toEqual(viridis(0).map(Math.fround));
+    expect(out[3]).toBe(-1);
   });
   it("the legend gradient runs through the map", () => {
     expect(cssGradient(2)).toBe(

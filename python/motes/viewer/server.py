@@ -28,6 +28,7 @@ import sys
 import threading
 import time
 import webbrowser
+from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
@@ -47,7 +48,7 @@ from motes import _motes
 from motes._errors import BakeError, InputError
 from motes._motes import FlowSystem, ParticleSystem
 from motes.viewer.guard import WILDCARD, Guard, allowed_hosts, new_token
-from motes.viewer.protocol import CommandError, parse_command
+from motes.viewer.protocol import CommandError, parse_command, parse_include_query
 from motes.viewer.session import BakeSession, LiveSession, live_session_for_scene
 
 if TYPE_CHECKING:
@@ -124,7 +125,11 @@ def make_app(
         if not FRAME_INDEX.fullmatch(text):
             return Response("no such frame", status_code=404)
         try:
-            data = await run_in_threadpool(session.frame, int(text))
+            include = parse_include_query(request.query_params)
+        except CommandError as e:
+            return Response(f"{e}\n", status_code=400)
+        try:
+            data = await run_in_threadpool(session.frame, int(text), include)
         except BakeError as e:
             log.warning("motes view: cannot serve frame %s: %s", text, e)
             return Response(f"cannot serve frame {text}: {e}\n", status_code=500)
@@ -145,6 +150,7 @@ def make_app(
             live.listeners.append((loop, event))
             live.clients += 1
             seen_messages = live.message_count
+        client = id(event)  # this page's, while it is connected
         live.ever_connected.set()
         event.set()
 
@@ -180,13 +186,18 @@ def make_app(
                 if raw is None:
                     raw = message.get("bytes") or b""
                 try:
-                    live.command(parse_command(raw, live.n, live.dim, live.params))
+                    c = parse_command(raw, live.dim, live.params)
                 except CommandError as e:
                     await send_json({"type": "error", "message": str(e)})
+                    continue
+                if c["type"] == "include":
+                    c["client"] = client
+                live.command(c)
         except WebSocketDisconnect:
             pass
         finally:
             task.cancel()
+            live.command({"type": "leave", "client": client})
             with live.lock:
                 live.listeners.remove((loop, event))
                 live.clients -= 1
@@ -356,10 +367,10 @@ def _warn_host(host: str) -> None:
 
 
 def serve_bake(path: str, host: str, port: int, open_browser: bool) -> None:
-    from motes.bakes.reader import open_bake
+    from motes.viewer.living_bake import open_for_view
 
     _warn_host(host)
-    server = Server(BakeSession(open_bake(path)), host, port).start()
+    server = Server(BakeSession(open_for_view(path)), host, port).start()
     _serve_until_done(server, open_browser, until_closed=False)
 
 
@@ -383,6 +394,7 @@ def view(
     open_browser: bool = True,
     block: bool = True,
     springs: npt.ArrayLike | None = None,
+    on_frame: Callable[[ParticleSystem | FlowSystem], object] | None = None,
 ) -> Server | None:
     """Serves a live view of ``system`` (a ParticleSystem or FlowSystem, or a
     ``motes.Scene``) and opens it in the browser.
@@ -394,7 +406,10 @@ def view(
     returns when the page is closed or on Ctrl-C, leaving ``system`` in the
     state it reached; with ``block=False`` it returns the running server
     (``.url``, ``.stop()``). ``springs`` ((m, 2) index pairs) are drawn as
-    lines.
+    lines. ``on_frame(system)``, if given, is called after each frame on
+    the simulation's thread: it may add and remove particles (the page
+    draws the particles of each frame, and a spring whose end died
+    disappears).
     """
     from motes.scene import Scene
 
@@ -406,6 +421,7 @@ def view(
         raise InputError("dt and fps must be positive numbers")
     if isinstance(system, Scene):
         session = live_session_for_scene(system)
+        session.on_frame = on_frame
     else:
         if not isinstance(system, (_motes.ParticleSystem, _motes.FlowSystem)):
             raise TypeError(
@@ -418,7 +434,13 @@ def view(
         ):
             integrator = "rk4"  # a flow system is first order
         session = LiveSession(
-            system, title=title, fps=fps, integrator=integrator, dt=dt, springs=pairs
+            system,
+            title=title,
+            fps=fps,
+            integrator=integrator,
+            dt=dt,
+            springs=pairs,
+            on_frame=on_frame,
         )
     _warn_host(host)
     server = Server(session, host, port).start()

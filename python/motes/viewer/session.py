@@ -10,16 +10,19 @@ browser drops frames instead of slowing the simulation.
 from __future__ import annotations
 
 import asyncio
+import logging
 import math
 import queue
+import re
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from pydantic import ValidationError
 
-from motes._errors import BakeError, MotesError
+from motes._errors import BakeError, InputError, MotesError
 from motes._kinds import MouseSpring
 from motes._motes import FlowSystem, ParticleSystem
 from motes.bakes.format import frame_dir
@@ -27,11 +30,22 @@ from motes.bakes.reader import Bake
 from motes.runner import Runner
 from motes.scene import Scene
 from motes.scene import compile as _compile
+from motes.viewer.living_bake import LivingBake
 from motes.viewer.parameters import Param, scene_params, simulation_params
-from motes.viewer.protocol import CommandError, frame_bytes, topology_bytes
+from motes.viewer.protocol import (
+    DEFAULT_INCLUDE,
+    MAX_WIDTH,
+    CommandError,
+    FrameError,
+    Include,
+    frame_bytes,
+    topology_bytes,
+)
 from motes.viewer.verified import VerifiedArrays
 
 __all__ = ["BakeSession", "LiveSession", "live_session_for_scene"]
+
+log = logging.getLogger("motes.viewer")
 
 
 # ---------------------------------------------------------------------------
@@ -44,17 +58,41 @@ def _colliders_of(scene: Scene | None) -> list[dict[str, Any]]:
     return [{"type": c.type, "point": c.point, "normal": c.normal} for c in scene.model.colliders]
 
 
+def _attribute_of(name: str) -> str | None:
+    """The attribute an ``attribute.NAME.npy`` frame file holds, or None."""
+    m = re.fullmatch(r"attribute\.([a-z][a-z0-9_]{0,63})\.npy", name)
+    return m.group(1) if m else None
+
+
+def _width(shape: Any, n: int) -> int | None:
+    """The width k of an attribute of ``shape`` [n] or [n, k] (None if neither)."""
+    if not isinstance(shape, list) or not shape or shape[0] != n or len(shape) > 2:
+        return None
+    k = 1 if len(shape) == 1 else shape[1]
+    return k if isinstance(k, int) and 1 <= k <= MAX_WIDTH else None
+
+
 class BakeSession:
-    """Serves the frames of one bake."""
+    """Serves the frames of one bake: format versions 1 and 2 (a fixed set
+    of particles, ids 0..n-1) and 3 (frames of changing n, each with its
+    particles' ids and attributes; springs named by id)."""
 
     mode = "bake"
 
-    def __init__(self, bake: Bake) -> None:
+    def __init__(self, bake: Bake | LivingBake) -> None:
         self.bake = bake
+        self.version = int(bake.manifest["format_version"])
         try:
             scene = bake.scene
         except MotesError:
             scene = None
+        self.records = [bake[i].record for i in range(len(bake))]
+        attributes: dict[str, int] = {}
+        for r in self.records:
+            for info in r["files"].values():
+                name, width = _attribute_of(info["file"]), _width(info["shape"], self._n(r))
+                if name is not None and width is not None:
+                    attributes.setdefault(name, width)
         self.info = {
             "mode": "bake",
             "title": (scene.model.title if scene else None) or bake.path.name,
@@ -63,36 +101,127 @@ class BakeSession:
             "fps": bake.manifest["fps"],
             "frames": len(bake),
             "times": bake.times.tolist(),
+            "particles": [self._n(r) for r in self.records],
             "sets": bake.sets,
             "springs": int(len(bake.springs)),
             "velocities": bake.manifest["system"] == "particles",
+            "attributes": [{"name": k, "width": w} for k, w in attributes.items()],
             "colliders": _colliders_of(scene),
         }
-        self.topology = topology_bytes(bake.n, bake.springs)
-        self.arrays = VerifiedArrays(bake.n, bake.dim)
+        self.topology = self._topology()
+        self.arrays = VerifiedArrays()
 
-    def frame(self, i: int) -> bytes | None:
-        """Frame ``i`` as a frame message; None when the bake has no frame
-        ``i``. Each file is checked against its sha256 before it is first
-        served (``BakeError`` naming it when it does not match, is missing,
-        truncated, or not a regular file)."""
+    def _n(self, record: dict[str, Any]) -> int:
+        """The particles of a frame: its own count in version 3, else the bake's."""
+        return int(record["particles"]) if self.version >= 3 else self.bake.n
+
+    def _topology(self) -> bytes:
+        springs = self.bake.springs
+        where = f"{self.bake.path}: static/springs.npy"
+        if (
+            self.version < 3
+            and len(springs)
+            and (springs.min() < 0 or springs.max() >= self.bake.n)
+        ):
+            # indices into the fixed set of particles, whose ids are 0..n-1
+            raise BakeError(f"{where}: a spring names a particle out of [0, {self.bake.n})")
+        try:
+            return topology_bytes(springs)
+        except FrameError as e:
+            raise BakeError(f"{where}: {e}") from None
+
+    def frame(self, i: int, include: Include | None = None) -> bytes | None:
+        """Frame ``i`` as a frame message carrying what ``include`` asks for
+        (attributes the frame lacks are left out); None when the bake has no
+        frame ``i`` (``include`` None: ``DEFAULT_INCLUDE``). Each file is checked against its sha256 before it is
+        first served (``BakeError`` naming it when it does not match, is
+        missing, truncated, not a regular file, or of a shape other than the
+        frame's particles give)."""
         if not 0 <= i < len(self.bake):
             return None
+        include = include or DEFAULT_INCLUDE
         f = self.bake[i]
         folder = frame_dir(f.index)
         what = f"{self.bake.path}: frame {f.index} ({folder})"
         try:
-            files = dict(f.record["files"])
-            x_info = files["positions"]
-            x_rel = f"{folder}/{x_info['file']}"
-            v_info = files.get("velocities")
-            v_rel = None if v_info is None else f"{folder}/{v_info['file']}"
-        except (KeyError, TypeError):
+            n = self._n(f.record)
+            files = {info["file"]: info for info in f.record["files"].values()}
+        except (KeyError, TypeError, ValueError):
             raise BakeError(f"{what}: frame.json does not name its files") from None
-        root = self.bake.path
-        x = self.arrays.read(root, x_rel, x_info, what)
-        v = None if v_rel is None or v_info is None else self.arrays.read(root, v_rel, v_info, what)
-        return frame_bytes(f.index, f.time, x, v)
+        dim, root = self.bake.dim, self.bake.path
+
+        def read(name: str, shape: tuple[int, ...], kind: str = "f") -> np.ndarray | None:
+            info = files.get(name)
+            if info is None:
+                return None
+            return self.arrays.read(root, f"{folder}/{name}", info, what, shape, kind)
+
+        x = read("positions.npy", (n, dim))
+        if x is None:
+            raise BakeError(f"{what}: frame.json does not name its positions")
+        v = read("velocities.npy", (n, dim)) if include.velocities or include.speed else None
+        ids = None
+        if self.version >= 3:
+            ids = read("ids.npy", (n,), "u")
+            if ids is None:
+                raise BakeError(f"{what}: frame.json does not name its ids (ids.npy)")
+        attributes = {}
+        for name in include.attributes:
+            info = files.get(f"attribute.{name}.npy")
+            if info is None:
+                continue
+            width = _width(info["shape"], n)
+            if width is None:
+                raise BakeError(
+                    f"{what}: attribute.{name}.npy: shape {info['shape']}, not [{n}] or "
+                    f"[{n}, k] with k <= {MAX_WIDTH}"
+                )
+            shape = (n,) if len(info["shape"]) == 1 else (n, width)
+            a = read(f"attribute.{name}.npy", shape)
+            assert a is not None
+            attributes[name] = a
+        speeds = _speeds(v) if include.speed and v is not None else None
+        try:
+            return frame_bytes(
+                f.index,
+                f.time,
+                x,
+                v if include.velocities else None,
+                ids=ids,
+                speeds=speeds,
+                attributes=attributes,
+            )
+        except FrameError as e:
+            raise BakeError(f"{what}: {e}") from None
+
+
+def _speeds(v: np.ndarray) -> np.ndarray:
+    """|v| of each row of ``v`` (m/s), float32."""
+    w = np.asarray(v, dtype=np.float64)
+    out: np.ndarray = np.sqrt(np.einsum("ij,ij->i", w, w)).astype(np.float32)
+    return out
+
+
+def _attribute_names(system: ParticleSystem | FlowSystem) -> list[str]:
+    """The names of ``system``'s attributes (a flow system has none)."""
+    names = getattr(system, "attribute_names", None)
+    if names is None:
+        return []
+    return list(names() if callable(names) else names)
+
+
+def _attribute_arrays(
+    system: ParticleSystem | FlowSystem, names: list[str]
+) -> dict[str, np.ndarray]:
+    """The values of the attributes ``names`` of ``system``, each (n,) or
+    (n, k): from ``system.attributes`` (name -> array) where the system has
+    that mapping, else one ``system.attribute(name)`` each."""
+    if not names:
+        return {}
+    mapping = getattr(system, "attributes", None)
+    if mapping is not None and not callable(mapping):
+        return {k: np.asarray(mapping[k]) for k in names}
+    return {k: np.asarray(system.attribute(k)) for k in names if isinstance(system, ParticleSystem)}
 
 
 class LiveSession:
@@ -100,10 +229,15 @@ class LiveSession:
 
     The system advances ``1/fps`` s of simulated time per frame through a
     :class:`~motes.runner.Runner` (``integrator``, ``dt`` in s, rk45's
-    ``rtol``/``atol``), no faster than real time. With a ``scene``, the panel
-    also changes the scene's forces, spring groups and colliders: each change
-    replaces that one engine object (``set_force``, ``set_collider``) and the
-    state goes on.
+    ``rtol``/``atol``), no faster than real time; ``on_frame(system)``, if
+    given, is called on that thread after each frame (to add and remove
+    particles, say). With a ``scene``, the panel also changes the scene's
+    forces, spring groups and colliders: each change replaces that one
+    engine object (``set_force``, ``set_collider``) and the state goes on.
+
+    The particles may change from frame to frame: each frame carries their
+    ids, and what the pages ask for (the union of every page's ``include``).
+    The mouse spring holds a particle by id and lets go when it dies.
     """
 
     mode = "live"
@@ -121,6 +255,7 @@ class LiveSession:
         atol: float = 1e-9,
         sets: list[dict[str, Any]] | None = None,
         springs: np.ndarray | None = None,
+        on_frame: Callable[[ParticleSystem | FlowSystem], object] | None = None,
     ) -> None:
         self.runner = Runner(
             system,
@@ -133,21 +268,32 @@ class LiveSession:
         )
         self.scene = scene
         self.fps = fps
-        self.dim, self.n = system.dim, system.n
+        self.on_frame = on_frame
+        self.dim = system.dim
         self.particles = isinstance(system, ParticleSystem)
         self.initial = self._state()
-        """(positions, velocities or None, time) when the session began; reset returns there."""
+        """(positions, velocities or None, time) when the session began."""
+        self._initial_state = system.state() if isinstance(system, ParticleSystem) else None
+        """The whole checkpoint a reset of a system built in code returns to (ids, attributes)."""
+        self.initial_ids = self._ids()
         self.lock = threading.Lock()
         self.commands: queue.Queue[dict[str, Any]] = queue.Queue()
         self.running = True
         self.latest = b""
         self._shown = self.initial[0]
+        self._shown_ids = self.initial_ids
         self.version = 0
         self.listeners: list[tuple[asyncio.AbstractEventLoop, asyncio.Event]] = []
         self.mouse: int | None = None  # index of the mouse spring among the forces
         self.grabbed: int | None = None
+        """The id of the particle the mouse spring holds."""
         self.stopping = threading.Event()
         self.clients = 0
+        self.includes: dict[int, Include] = {}
+        """What each page asked its frames to carry (by client)."""
+        self.include = DEFAULT_INCLUDE
+        """The union of ``includes`` (``DEFAULT_INCLUDE`` while there are
+        none): what every frame carries."""
         # the last JSON messages for the pages, numbered: each sender sends
         # those numbered above the last it sent
         self.messages: list[tuple[int, dict[str, Any]]] = []
@@ -158,21 +304,30 @@ class LiveSession:
         if scene is not None:
             self.params.update(scene_params(scene))
         springs = springs if springs is not None else np.zeros((0, 2), dtype=np.int64)
+        n = system.n
+        last = int(self.initial_ids[-1]) + 1 if n else 0
+        self.attributes = self._attribute_list()
         self.info = {
             "mode": "live",
             "title": title,
             "dim": self.dim,
-            "n": self.n,
+            "n": n,
             "fps": fps,
+            # a set is a range of the ids of the particles when the session began
             "sets": sets
-            or [{"name": "particles", "start": 0, "count": self.n, "particle_radius": None}],
+            or [{"name": "particles", "start": 0, "count": last, "particle_radius": None}],
             "springs": int(len(springs)),
             "velocities": self.particles,
+            "attributes": self.attributes,
             "colliders": _colliders_of(scene),
             "parameters": list(self.params.values()),
             "running": True,
         }
-        self.topology = topology_bytes(self.n, springs)
+        # springs arrive as indices of the particles now; the page gets their ids
+        springs = np.asarray(springs, dtype=np.int64).reshape(-1, 2)
+        if len(springs) and (springs.min() < 0 or springs.max() >= n):
+            raise InputError(f"springs: a spring names a particle out of [0, {n})")
+        self.topology = topology_bytes(self.initial_ids[springs])
         self._publish()
         self.thread = threading.Thread(target=self._loop, name="motes-live", daemon=True)
 
@@ -188,12 +343,33 @@ class LiveSession:
         with self.lock:
             return self._shown.copy()
 
+    def shown_ids(self) -> np.ndarray:
+        """The ids of the particles of the frame published last (any thread)."""
+        with self.lock:
+            return self._shown_ids.copy()
+
     @property
     def frame_index(self) -> int:
         """Frames since the start (or the last reset)."""
         return self.runner.frame
 
     # -- parameters ---------------------------------------------------------
+
+    def _springs_now(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The index pairs now of the springs ``pairs`` (indices of the
+        particles when the session began) whose ends are both alive, and
+        positions from which their rest lengths are measured (those of the
+        start, each at its particle's index now)."""
+        ids = self._ids()
+        x0 = self.initial[0]
+        if np.array_equal(ids, self.initial_ids):
+            return pairs, x0
+        wanted = self.initial_ids[pairs]
+        at = np.minimum(np.searchsorted(ids, wanted), max(len(ids) - 1, 0))
+        alive = (ids[at] == wanted).all(axis=1) if len(ids) else np.zeros(len(pairs), bool)
+        x = np.zeros((len(ids), self.dim))
+        x[at[alive]] = x0[pairs[alive]]
+        return at[alive], x
 
     def _apply_set(self, key: str, value: Any) -> None:
         head, _, field = key.partition(".")
@@ -216,8 +392,8 @@ class LiveSession:
             if kind == "forces":
                 system.set_force(where, _compile.force(new, self.dim))
             elif kind == "springs":
-                pairs = scene.spring_groups()[i][0]
-                system.set_force(where, _compile.springs(pairs, new, self.initial[0]))
+                pairs, x = self._springs_now(scene.spring_groups()[i][0])
+                system.set_force(where, _compile.springs(pairs, new, x))
             else:
                 system.set_collider(where, _compile.collider(new))
         parts[i] = new
@@ -230,26 +406,69 @@ class LiveSession:
         s = self.system
         return s.positions, (s.velocities if isinstance(s, ParticleSystem) else None), s.time
 
+    def _ids(self) -> np.ndarray:
+        s = self.system
+        return s.ids if isinstance(s, ParticleSystem) else np.arange(s.n, dtype=np.uint64)
+
+    def _attribute_list(self) -> list[dict[str, Any]]:
+        """Each attribute of the system now: name and width."""
+        names = _attribute_names(self.system)
+        arrays = _attribute_arrays(self.system, names)
+        return [
+            {"name": k, "width": 1 if a.ndim == 1 else int(a.shape[1])} for k, a in arrays.items()
+        ]
+
     def _publish(self) -> None:
-        x, v, t = self._state()
-        data = frame_bytes(self.frame_index, t, x, v)
+        """Publishes the system's state now as the newest frame, with what
+        the pages asked for; ``FrameError`` when it cannot be a frame."""
+        s = self.system
+        x, t = s.positions, s.time
+        ids = self._ids()
+        include = self.include
+        v = None
+        if isinstance(s, ParticleSystem) and (include.velocities or include.speed):
+            v = s.velocities
+        names = _attribute_names(s)
+        if [a["name"] for a in self.attributes] != names:
+            self.attributes = self._attribute_list()
+            self.notify({"type": "attributes", "attributes": self.attributes})
+        wanted = [k for k in include.attributes if k in names]
+        data = frame_bytes(
+            self.frame_index,
+            t,
+            x,
+            v if include.velocities else None,
+            ids=ids,
+            speeds=_speeds(v) if include.speed and v is not None else None,
+            attributes=_attribute_arrays(s, wanted),
+        )
         with self.lock:
             self.latest = data
             self._shown = x
+            self._shown_ids = ids
             self.version += 1
             listeners = list(self.listeners)
         for loop, event in listeners:
             loop.call_soon_threadsafe(event.set)
 
+    def _index_of(self, particle: int) -> int | None:
+        """The index now of the particle of id ``particle``; None if it is not alive."""
+        ids = self._ids()
+        k = int(np.searchsorted(ids, np.uint64(particle)))
+        return k if k < len(ids) and int(ids[k]) == particle else None
+
     def _grab(self, particle: int, point: list[float]) -> None:
         system = self.system
         if not isinstance(system, ParticleSystem):
             raise CommandError("a flow system's particles have no mass to pull")
-        if system.pinned[particle]:
+        k = self._index_of(particle)
+        if k is None:
+            raise CommandError(f"particle {particle} is not alive")
+        if system.pinned[k]:
             raise CommandError(f"particle {particle} is pinned")
-        m = float(system.masses[particle])
+        m = float(system.masses[k])
         omega = 2 * math.pi * 1.5  # rad/s: the particle follows within a fraction of a second
-        spring = MouseSpring(particle, point, stiffness=m * omega**2, damping=m * omega)
+        spring = MouseSpring(k, point, stiffness=m * omega**2, damping=m * omega)
         if self.mouse is None:
             self.mouse = system.add_force(spring)
         else:
@@ -262,32 +481,61 @@ class LiveSession:
             system.remove_force(self.mouse)
         self.mouse = self.grabbed = None
 
+    def _let_go_of_the_dead(self) -> None:
+        """Releases the mouse spring if the particle it holds died."""
+        held = self.grabbed
+        if held is not None and self._index_of(held) is None:
+            self._release()
+            self.notify(
+                {"type": "released", "id": held, "message": f"particle {held} died: let go"}
+            )
+
+    def _next_frame(self) -> None:
+        self.runner.next_frame()
+        if self.on_frame is not None:
+            self.on_frame(self.system)
+        self._let_go_of_the_dead()
+        self._publish()
+
+    def _set_include(self, client: int, include: Include | None) -> None:
+        if include is None:
+            self.includes.pop(client, None)
+        else:
+            self.includes[client] = include
+        union = DEFAULT_INCLUDE if not self.includes else Include()
+        for one in self.includes.values():
+            union = union.union(one)
+        if union != self.include:
+            self.include = union
+            self._publish()
+
     def handle(self, c: dict[str, Any]) -> None:
-        """Applies one command (checked by ``parse_command``); the simulation
-        thread calls it between frames. Raises ``CommandError`` (or a
-        ``MotesError``) with a message for the page."""
+        """Applies one command (checked by ``parse_command``; ``include``
+        and ``leave`` carry the ``client`` the server gave the page); the
+        simulation thread calls it between frames. Raises ``CommandError``
+        (or a ``MotesError``) with a message for the page."""
         kind = c["type"]
         if kind in ("play", "pause"):
             self.running = kind == "play"
             self.notify({"type": "state", "running": self.running})
         elif kind == "step":
             self.running = False
-            self.runner.next_frame()
-            self._publish()
+            self._next_frame()
             self.notify({"type": "state", "running": False})
         elif kind == "reset":
             self._release()
+            system = self.system
             if self.scene is not None:
                 self.runner.system = self.scene.build()
+            elif self._initial_state is not None and isinstance(system, ParticleSystem):
+                system.set_state(self._initial_state)
             else:
-                x, v, t = self.initial
-                self.system.positions, self.system.time = x, t
-                if v is not None and isinstance(self.system, ParticleSystem):
-                    self.system.velocities = v
+                x, _, t = self.initial
+                system.positions, system.time = x, t
             self.runner.restart()
             self._publish()
         elif kind == "grab":
-            self._grab(c["particle"], c["point"])
+            self._grab(c["id"], c["point"])
         elif kind == "drag":
             if self.grabbed is None:
                 raise CommandError("drag without a grabbed particle")
@@ -296,6 +544,10 @@ class LiveSession:
             self._release()
         elif kind == "set":
             self._apply_set(c["key"], c["value"])
+        elif kind == "include":
+            self._set_include(c.get("client", 0), c["include"])
+        elif kind == "leave":
+            self._set_include(c["client"], None)
 
     def _loop(self) -> None:
         start = time.perf_counter()
@@ -315,18 +567,24 @@ class LiveSession:
                 start, frames = time.perf_counter(), 0
                 continue
             try:
-                self.runner.next_frame()
+                self._next_frame()
             except MotesError as e:
-                self.running = False
-                self.notify({"type": "error", "message": f"the simulation stopped: {e}"})
-                self.notify({"type": "state", "running": False})
+                self._stop_with(f"the simulation stopped: {e}")
                 continue
-            self._publish()
+            except Exception as e:  # from on_frame, the user's code
+                log.warning("motes view: on_frame failed: %r", e)
+                self._stop_with(f"on_frame failed: {type(e).__name__}: {e}")
+                continue
             frames += 1
             # keep to real time when the simulation is faster than that
             ahead = start + frames / self.fps - time.perf_counter()
             if ahead > 0:
                 self.stopping.wait(ahead)
+
+    def _stop_with(self, message: str) -> None:
+        self.running = False
+        self.notify({"type": "error", "message": message})
+        self.notify({"type": "state", "running": False})
 
     def notify(self, message: dict[str, Any]) -> None:
         """Sends a JSON message to every page (from any thread)."""

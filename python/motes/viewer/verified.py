@@ -3,7 +3,7 @@ verified when it was opened, but the server runs for hours and the files
 can change under it. :class:`VerifiedArrays` reads a frame file only if it
 is a regular file below the bake folder (opened as every bake file is, by
 :func:`motes.bakes.files.open_in`: no link, FIFO or device, so no read
-that never ends) of a plausible size, and checks its sha256 against the frame's
+that never ends) of a plausible size (of the shape its frame gives), and checks its sha256 against the frame's
 record before the bytes it read are served — once per version of the file
 (its inode, size and modification time): a file rewritten after it was
 checked is checked again. A file that fails raises ``BakeError`` naming it.
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import io
+import math
 import os
 import threading
 from pathlib import Path, PurePosixPath
@@ -30,30 +31,38 @@ HEADER_ROOM = 1 << 16
 
 
 class VerifiedArrays:
-    """Reads the (n, dim) arrays of one bake's frames, each file checked
-    against the sha256 of its record once per version of the file."""
+    """Reads the arrays of one bake's frames, each file checked against the
+    sha256 of its record once per version of the file."""
 
-    def __init__(self, n: int, dim: int) -> None:
-        self.n, self.dim = n, dim
+    def __init__(self) -> None:
         self._checked: dict[str, tuple[int, int, int, int]] = {}
         """path -> (device, inode, size in bytes, mtime in ns) of the version whose sha256 matched."""
         self._lock = threading.Lock()
 
-    def read(self, root: Path, rel: str, info: dict[str, Any], what: str) -> np.ndarray:
+    def read(
+        self,
+        root: Path,
+        rel: str,
+        info: dict[str, Any],
+        what: str,
+        shape: tuple[int, ...],
+        kind: str = "f",
+    ) -> np.ndarray:
         """The array of the file ``root/rel`` (``rel`` below the bake folder
         ``root``, opened by :func:`motes.bakes.files.open_in`: no link, no
-        special file) of record ``info`` (``file``, ``sha256``); ``what``
-        names the frame in errors."""
+        special file) of record ``info`` (``file``, ``sha256``), which must
+        hold numbers of numpy kind ``kind`` (``"f"`` floats, ``"u"``
+        unsigned integers) of 8 bytes at most in C order and of ``shape``;
+        ``what`` names the frame in errors."""
         name = PurePosixPath(rel).name
         label = f"{what}: {name}"
-        limit = self.n * self.dim * 8 + HEADER_ROOM
+        limit = math.prod(shape) * 8 + HEADER_ROOM
         try:
             with open_in(root, rel, label) as f:
                 st = os.fstat(f.fileno())
                 if st.st_size > limit:
                     raise BakeError(
-                        f"{label} is {st.st_size} bytes, more than a frame of "
-                        f"{self.n} particles in {self.dim}-D can be"
+                        f"{label} is {st.st_size} bytes, more than an array of shape {shape} can be"
                     )
                 data = f.read(limit + 1)
         except FileNotFoundError:
@@ -69,18 +78,18 @@ class VerifiedArrays:
                 raise BakeError(f"{label} is corrupted (its sha256 does not match the record)")
             with self._lock:
                 self._checked[key] = version
-        return self._array(data, label)
+        return self._array(data, label, shape, kind)
 
-    def _array(self, data: bytes, label: str) -> np.ndarray:
-        """The (n, dim) array of the .npy bytes ``data``, without a copy."""
+    def _array(self, data: bytes, label: str, shape: tuple[int, ...], kind: str) -> np.ndarray:
+        """The array of the .npy bytes ``data``, without a copy."""
         f = io.BytesIO(data)
-        shape, fortran, dtype = read_npy_header(f, label)
-        if shape != (self.n, self.dim) or dtype.kind != "f" or fortran:
+        got, fortran, dtype = read_npy_header(f, label)
+        if got != shape or dtype.kind != kind or dtype.itemsize > 8 or fortran:
+            what = "numbers" if kind == "f" else "unsigned integers"
             raise BakeError(
-                f"{label} holds a {dtype} array of shape {shape}, "
-                f"not ({self.n}, {self.dim}) numbers in C order"
+                f"{label} holds a {dtype} array of shape {got}, not {shape} {what} in C order"
             )
-        if len(data) - f.tell() != self.n * self.dim * dtype.itemsize:
+        if len(data) - f.tell() != math.prod(shape) * dtype.itemsize:
             raise BakeError(f"{label} is {len(data)} bytes, not what its header says")
         array: np.ndarray = np.frombuffer(data, dtype=dtype, offset=f.tell()).reshape(shape)
         return array
