@@ -758,3 +758,241 @@ def test_over_the_websocket_each_frame_s_count_and_ids_are_those_of_its_frame():
         assert {f.n for f in seen.values()} >= {6}
     finally:
         server.stop()
+
+
+# -- end to end: the page in Chromium ----------------------------------------------
+
+CHROMIUM = "/usr/bin/chromium"
+BACKGROUND = (0x15, 0x17, 0x1C)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if not Path(CHROMIUM).exists():
+        pytest.skip(f"no Chromium at {CHROMIUM}")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=vserver.CHROMIUM_ARGS, headless=True)
+        yield b
+        b.close()
+
+
+def _open(browser, url):
+    page = browser.new_page(viewport={"width": 800, "height": 600})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(url)
+    page.wait_for_function("window.__motes && window.__motes.ready", timeout=30_000)
+    page.errors = errors  # type: ignore[attr-defined]
+    return page
+
+
+def _scrub(page, k):
+    page.evaluate(
+        "(i) => { const t = document.getElementById('timeline'); t.value = String(i);"
+        " t.dispatchEvent(new Event('input')); }",
+        k,
+    )
+    page.wait_for_function(f"__motes.frameIndex === {k}", timeout=20_000)
+
+
+@pytest.fixture
+def jet_server(jet_bake):
+    server = vserver.Server(vsession.BakeSession(open_for_view(jet_bake))).start()
+    yield server
+    server.stop()
+
+
+@needs_page
+@pytest.mark.browser
+def test_the_page_draws_each_frame_s_particles_of_a_version_3_bake(browser, jet_server):
+    page = _open(browser, jet_server.url)
+    for k in (0, 3, 10, FRAMES - 1, 2):
+        _scrub(page, k)
+        expected = jet_frame(k)
+        n = len(expected["ids"])
+        got = page.evaluate(
+            "() => { const m = __motes; const ids = [], sizes = [];"
+            " for (let i = 0; i < m.particles; i++) { ids.push(m.id(i)); sizes.push(m.size(i)); }"
+            " return { n: m.particles, drawn: document.getElementById('view').dataset.particles,"
+            " springs: m.springs, ids, sizes, readout: document.getElementById('readout').textContent }; }"
+        )
+        assert got["n"] == n and got["drawn"] == str(n), k
+        assert got["ids"] == expected["ids"].tolist()
+        assert got["springs"] == springs_alive(k)
+        assert f"· {n} particles" in got["readout"]
+        # sizes: a diameter of twice each particle's radius attribute
+        np.testing.assert_allclose(got["sizes"], 2 * expected["radius"], rtol=1e-6)
+    # 3 to 45 particles: the first buffers held them all
+    assert page.evaluate("__motes.reallocations") == 1
+    assert not page.errors and page.evaluate("__motes.error") == ""
+    page.close()
+
+
+def _pixels(page):
+    from io import BytesIO
+
+    from PIL import Image
+
+    shot = page.locator("#view").screenshot()
+    return np.asarray(Image.open(BytesIO(shot)).convert("RGB")).astype(int)
+
+
+# at frame 8, particles whose age / lifetime is one of VIRIDIS's points
+AGES_AT_8 = {
+    6: 0.75,  # source 0, born at frame 2: 0.6 s of 0.8
+    12: 0.5,
+    18: 0.25,
+    16: 0.75,  # source 1, born at frame 5: 0.3 s of 0.4
+    19: 0.5,
+    22: 0.25,
+    25: 0.0,
+    2: 0.5,  # source 2, born at frame 0: 0.8 s of 1.6
+    14: 0.25,
+}
+
+
+@needs_page
+@pytest.mark.browser
+def test_colour_by_age_is_viridis_of_age_over_lifetime_on_screen(browser, jet_server):
+    expected = jet_frame(8)
+    for i, t in AGES_AT_8.items():  # the table above, checked against the closed form
+        k = int(np.searchsorted(expected["ids"], i))
+        assert expected["ids"][k] == i
+        assert expected["age"][k] / expected["lifetime"][k] == pytest.approx(t)
+    page = _open(browser, jet_server.url)
+    _scrub(page, 8)
+    page.select_option("#colorby", "age")
+    page.wait_for_function(
+        "__motes.colorBy === 'age' && document.getElementById('note').textContent === 'age / lifetime'",
+        timeout=20_000,
+    )
+    time.sleep(0.3)  # the frame asked for again, now with ages, is drawn
+    tints = page.evaluate(
+        "(ids) => ids.map((id) => __motes.tint(__motes.indexOf(id)))", list(AGES_AT_8)
+    )
+    for (i, t), tint in zip(AGES_AT_8.items(), tints, strict=True):
+        np.testing.assert_allclose(tint, VIRIDIS[t], atol=0.006, err_msg=f"particle {i}")
+    # and on screen: at the centre of each particle that no other covers
+    img = _pixels(page)
+    where = page.evaluate(
+        "() => Array.from({length: __motes.particles}, (_, i) => __motes.screen(i))"
+    )
+    xy = np.array(where, dtype=float)
+    checked = 0
+    for i, t in AGES_AT_8.items():
+        k = int(np.searchsorted(expected["ids"], i))
+        others = np.delete(xy, k, axis=0)
+        if np.min(np.linalg.norm(others - xy[k], axis=1)) < 12:
+            continue
+        x, y = int(round(xy[k][0])), int(round(xy[k][1]))
+        if not (0 <= x < img.shape[1] and 0 <= y < img.shape[0]):
+            continue
+        pixel = img[y, x] / 255
+        np.testing.assert_allclose(pixel, VIRIDIS[t], atol=0.015, err_msg=f"pixel of {i}")
+        checked += 1
+    assert checked >= 3, "enough particles stand alone on screen to be checked"
+    assert "0.00" in page.text_content("#lo") and "1.00" in page.text_content("#hi")
+    page.close()
+
+
+class Tide:
+    """Between frames: 100 particles added in each of frames 1..15, then 100
+    of the oldest removed in each of frames 16..30, and so on."""
+
+    def __init__(self) -> None:
+        self.frame = 0
+
+    @staticmethod
+    def count(k: int) -> int:
+        up = sum(1 for j in range(1, k + 1) if (j - 1) // 15 % 2 == 0)
+        return 4 + 100 * (up - (k - up))
+
+    def __call__(self, ps: motes.ParticleSystem) -> None:
+        self.frame += 1
+        if (self.frame - 1) // 15 % 2 == 0:
+            rng = np.random.default_rng(self.frame)
+            ps.add_particles(rng.normal(size=(100, 3)))
+        else:
+            ps.remove_particles(np.arange(100))
+
+
+@needs_page
+@pytest.mark.browser
+def test_a_live_population_rising_and_falling_is_drawn_frame_by_frame(browser):
+    assert [Tide.count(k) for k in (0, 1, 15, 16, 30, 31)] == [4, 104, 1504, 1404, 4, 104]
+    ps = motes.ParticleSystem(dim=3)
+    ps.add_particles(np.random.default_rng(0).normal(size=(4, 3)))
+    server = vserver.Server(vsession.LiveSession(ps, fps=30, on_frame=Tide())).start()
+    try:
+        page = _open(browser, server.url)
+        samples = set()
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and len({n for _, n in samples}) < 12:
+            samples.add(tuple(page.evaluate("[__motes.frameIndex, __motes.particles]")))
+            time.sleep(0.02)
+        for k, n in samples:
+            assert n == Tide.count(k), (k, n)
+        counts = {n for _, n in samples}
+        assert len(counts) >= 12 and max(counts) > 1024, sorted(counts)
+        # from 1,024 to more than 1,504, doubling: at most two more buffers
+        assert page.evaluate("__motes.reallocations") <= 3
+        assert page.evaluate("__motes.capacity") >= max(counts)
+        assert not page.errors
+        page.close()
+    finally:
+        server.stop()
+
+
+@needs_page
+@pytest.mark.browser
+def test_the_mouse_spring_follows_its_particle_by_id_and_lets_go_when_it_dies(browser):
+    ps = motes.ParticleSystem(dim=3)
+    grid = np.array([[x, y, 0.0] for y in (0.0, 0.5, 1.0) for x in (0.0, 0.5, 1.0)])
+    ps.add_particles(grid)
+    doomed: set[int] = set()
+
+    def kill(system: motes.ParticleSystem) -> None:
+        if doomed:
+            system.remove_particles(np.flatnonzero(np.isin(system.ids, list(doomed))))
+            doomed.clear()
+
+    session = vsession.LiveSession(ps, fps=30, on_frame=kill)
+    server = vserver.Server(session).start()
+    try:
+        page = _open(browser, server.url)
+        held = 4  # the middle one
+        sx, sy = page.evaluate(f"__motes.screen(__motes.indexOf({held}))")
+        box = page.locator("#view").bounding_box()
+        page.mouse.move(box["x"] + sx, box["y"] + sy)
+        page.mouse.down()
+        deadline = time.monotonic() + 10
+        while session.grabbed is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert session.grabbed == held and page.evaluate("__motes.grabbed") == held
+        doomed.update({0, 1})  # two die: the held particle moves from index 4 to 2
+        for k in range(1, 11):
+            page.mouse.move(box["x"] + sx + 10 * k, box["y"] + sy - 5 * k)
+            time.sleep(0.05)
+        time.sleep(1.0)
+        ids = session.shown_ids().tolist()
+        assert ids == [2, 3, 4, 5, 6, 7, 8]
+        moved = session.positions()[ids.index(held)] - grid[held]
+        assert moved[0] > 0.1 and moved[1] > 0.05, "pulled right and up, as the cursor went"
+        still = [i for i in ids if i != held]
+        assert np.allclose(session.positions()[[ids.index(i) for i in still]], grid[still])
+        doomed.add(held)
+        page.wait_for_function("__motes.grabbed === -1", timeout=10_000)
+        deadline = time.monotonic() + 10
+        while session.mouse is not None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert session.mouse is None and session.system.n_forces == 0
+        assert "particle 4 died" in page.evaluate("__motes.error")
+        page.mouse.up()
+        frame = page.evaluate("__motes.frameIndex")
+        page.wait_for_function(f"__motes.frameIndex > {frame}", timeout=10_000)
+        assert page.evaluate("__motes.particles") == 6 and not page.errors
+        page.close()
+    finally:
+        server.stop()

@@ -257,11 +257,23 @@ async function main(): Promise<void> {
   }
   window.addEventListener("resize", resize);
 
-  /** Points the camera at the particles of the first frame that has some. */
-  function fit(n: number): void {
+  // the camera frames the particles of the first frame that has some, and
+  // widens as they spread (a fountain starts as a point) until the user
+  // moves it
+  const fittedBox = new THREE.Box3();
+  let autoFit = true;
+  controls.addEventListener("start", () => {
+    autoFit = false;
+  });
+
+  function boxOf(n: number): THREE.Box3 {
     const box = new THREE.Box3();
     const p = new THREE.Vector3();
     for (let i = 0; i < n; i++) box.expandByPoint(p.set(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
+    return box;
+  }
+
+  function fit(box: THREE.Box3): void {
     const center = box.getCenter(new THREE.Vector3());
     const size = box.getSize(new THREE.Vector3());
     extent = Math.max(size.x, size.y, size.z, 1e-3);
@@ -278,8 +290,20 @@ async function main(): Promise<void> {
     }
     controls.target.copy(center);
     controls.update();
-    addColliders(center, radius);
+    if (!fitted) addColliders(center, radius);
     resize();
+  }
+
+  /** Frames the first `n` particles: the first time, or when they left the box framed. */
+  function frameParticles(n: number): void {
+    if (n === 0 || (fitted && !autoFit)) return;
+    const box = boxOf(n);
+    if (fitted && fittedBox.containsBox(box)) return;
+    fittedBox.union(box);
+    // leave room to spread into, so that a growing cloud refits only now and then
+    if (fitted) fittedBox.expandByScalar(0.25 * Math.max(...fittedBox.getSize(new THREE.Vector3()).toArray()));
+    fit(fittedBox);
+    fitted = true;
   }
 
   function addColliders(center: THREE.Vector3, radius: number): void {
@@ -395,10 +419,7 @@ async function main(): Promise<void> {
     grow(n);
     toXYZ(frame.positions, dim, xyz);
     upload(positionAttr, 3 * n);
-    if (!fitted && n > 0) {
-      fit(n);
-      fitted = true;
-    }
+    frameParticles(n);
     sizesOf(frame, info.sets, extent / 150, setScratch, sizes);
     upload(sizeAttr, n);
     geometry.setDrawRange(0, n);
@@ -601,6 +622,7 @@ async function main(): Promise<void> {
       if (i < 0) return;
       grabbedId = idAt(last, i);
       hooks.grabbed = grabbedId;
+      autoFit = false; // the view holds still under the user's hand
       grabPoint = [xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]];
       controls.enabled = false;
       pointer = event.pointerId;
