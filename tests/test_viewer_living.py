@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import queue
 import struct
 import time
 from pathlib import Path
@@ -951,12 +952,11 @@ def test_the_mouse_spring_follows_its_particle_by_id_and_lets_go_when_it_dies(br
     ps = motes.ParticleSystem(dim=3)
     grid = np.array([[x, y, 0.0] for y in (0.0, 0.5, 1.0) for x in (0.0, 0.5, 1.0)])
     ps.add_particles(grid)
-    doomed: set[int] = set()
+    doomed: queue.Queue[list[int]] = queue.Queue()  # ids to remove, from the test's thread
 
     def kill(system: motes.ParticleSystem) -> None:
-        if doomed:
-            system.remove_particles(np.flatnonzero(np.isin(system.ids, list(doomed))))
-            doomed.clear()
+        while not doomed.empty():
+            system.remove_particles(np.flatnonzero(np.isin(system.ids, doomed.get())))
 
     session = vsession.LiveSession(ps, fps=30, on_frame=kill)
     server = vserver.Server(session).start()
@@ -971,7 +971,7 @@ def test_the_mouse_spring_follows_its_particle_by_id_and_lets_go_when_it_dies(br
         while session.grabbed is None and time.monotonic() < deadline:
             time.sleep(0.05)
         assert session.grabbed == held and page.evaluate("__motes.grabbed") == held
-        doomed.update({0, 1})  # two die: the held particle moves from index 4 to 2
+        doomed.put([0, 1])  # two die: the held particle moves from index 4 to 2
         for k in range(1, 11):
             page.mouse.move(box["x"] + sx + 10 * k, box["y"] + sy - 5 * k)
             time.sleep(0.05)
@@ -982,7 +982,7 @@ def test_the_mouse_spring_follows_its_particle_by_id_and_lets_go_when_it_dies(br
         assert moved[0] > 0.1 and moved[1] > 0.05, "pulled right and up, as the cursor went"
         still = [i for i in ids if i != held]
         assert np.allclose(session.positions()[[ids.index(i) for i in still]], grid[still])
-        doomed.add(held)
+        doomed.put([held])
         page.wait_for_function("__motes.grabbed === -1", timeout=10_000)
         deadline = time.monotonic() + 10
         while session.mouse is not None and time.monotonic() < deadline:
@@ -993,6 +993,51 @@ def test_the_mouse_spring_follows_its_particle_by_id_and_lets_go_when_it_dies(br
         frame = page.evaluate("__motes.frameIndex")
         page.wait_for_function(f"__motes.frameIndex > {frame}", timeout=10_000)
         assert page.evaluate("__motes.particles") == 6 and not page.errors
+        page.close()
+    finally:
+        server.stop()
+
+
+def _inject(session: vsession.LiveSession, data: bytes) -> None:
+    """Publishes ``data`` as the newest frame, as a broken server would."""
+    with session.lock:
+        session.latest = data
+        session.version += 1
+        listeners = list(session.listeners)
+    for loop, event in listeners:
+        loop.call_soon_threadsafe(event.set)
+
+
+@needs_page
+@pytest.mark.browser
+def test_a_broken_frame_from_the_server_is_refused_by_the_page_which_goes_on(browser):
+    conveyor = Conveyor()
+    session = vsession.LiveSession(conveyor.system(), fps=30, on_frame=conveyor)
+    server = vserver.Server(session).start()
+    good = frame_bytes(0, 0.0, np.zeros((2, 3)), ids=np.array([5, 9]))
+    header = struct.pack("<4sIIIIIdII", b"MOTF", 2, 0, 4_000_000_000, 3, 0, 0.0, 0, 0)
+    unordered = bytearray(good)
+    unordered[40 + 24 : 40 + 32] = struct.pack("<Q", 99)  # the first id above the second
+    cases = [
+        (header, "4,000,000,000 particles: more than this viewer draws"),
+        (bytes(unordered), "is not above the one before it"),
+        (good[:-4], "ends inside its ids"),
+        (b"MOTX" + good[4:], "bad magic"),
+    ]
+    try:
+        page = _open(browser, server.url)
+        session.command({"type": "pause"})
+        session.wait_idle()
+        for data, why in cases:
+            shown = page.evaluate("__motes.particles")
+            _inject(session, data)
+            page.wait_for_function(f"__motes.error.includes({json.dumps(why)})", timeout=10_000)
+            assert page.evaluate("__motes.particles") == shown
+        frame = page.evaluate("__motes.frameIndex")
+        session.command({"type": "step"})
+        page.wait_for_function(f"__motes.frameIndex === {frame + 1}", timeout=10_000)
+        assert page.evaluate("__motes.particles") == len(Conveyor.ids_after(frame + 1))
+        assert not page.errors
         page.close()
     finally:
         server.stop()

@@ -11,7 +11,7 @@ import "./style.css";
 import { GrowableArrays, GrowableIndices } from "./buffers";
 import { colorModes, includeFor, Painter, parseMode, sizesOf, type AttributeInfo, type Legend } from "./coloring";
 import { cssGradient } from "./colormap";
-import { decodeFrame, decodeTopology, idAt, indexOfId, springIndices, toXYZ, type Frame } from "./frame";
+import { decodeFrame, decodeTopology, idAt, indexOfId, MAX_PARTICLES, springIndices, toXYZ, type Frame } from "./frame";
 import { dragTarget, pickParticle, project, type Vec3 } from "./picking";
 import { socketUrl, tokenOf, withToken } from "./token";
 import type { FromWorker, ToWorker } from "./worker";
@@ -210,7 +210,7 @@ async function main(): Promise<void> {
     hooks.capacity = buffers.capacity;
     hooks.reallocations = buffers.reallocations;
   }
-  grow(Math.max(info.n, 1));
+  grow(Math.min(Math.max(Number(info.n) || 1, 1), MAX_PARTICLES)); // the first frame's count, as the server said
 
   /** Marks the first `count` values of `attr` to be uploaded (not the whole capacity). */
   function upload(attr: THREE.BufferAttribute, count: number): void {

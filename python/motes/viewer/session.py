@@ -87,6 +87,7 @@ class BakeSession:
         except MotesError:
             scene = None
         self.records = [bake[i].record for i in range(len(bake))]
+        springs = bake.springs
         attributes: dict[str, int] = {}
         for r in self.records:
             for info in r["files"].values():
@@ -103,20 +104,21 @@ class BakeSession:
             "times": bake.times.tolist(),
             "particles": [self._n(r) for r in self.records],
             "sets": bake.sets,
-            "springs": int(len(bake.springs)),
+            "springs": int(len(springs)),
             "velocities": bake.manifest["system"] == "particles",
             "attributes": [{"name": k, "width": w} for k, w in attributes.items()],
             "colliders": _colliders_of(scene),
         }
-        self.topology = self._topology()
+        self.topology = self._topology(springs)
         self.arrays = VerifiedArrays()
 
     def _n(self, record: dict[str, Any]) -> int:
         """The particles of a frame: its own count in version 3, else the bake's."""
         return int(record["particles"]) if self.version >= 3 else self.bake.n
 
-    def _topology(self) -> bytes:
-        springs = self.bake.springs
+    def _topology(self, springs: np.ndarray) -> bytes:
+        """The topology message of the springs (v1, v2: indices, which are
+        the ids there; v3: ids)."""
         where = f"{self.bake.path}: static/springs.npy"
         if (
             self.version < 3
@@ -132,14 +134,15 @@ class BakeSession:
 
     def frame(self, i: int, include: Include | None = None) -> bytes | None:
         """Frame ``i`` as a frame message carrying what ``include`` asks for
-        (attributes the frame lacks are left out); None when the bake has no
-        frame ``i`` (``include`` None: ``DEFAULT_INCLUDE``). Each file is checked against its sha256 before it is
-        first served (``BakeError`` naming it when it does not match, is
-        missing, truncated, not a regular file, or of a shape other than the
-        frame's particles give)."""
+        (default ``DEFAULT_INCLUDE``; attributes the frame lacks are left
+        out); None when the bake has no frame ``i``. Each file is checked
+        against its sha256 before it is first served (``BakeError`` naming
+        it when it does not match, is missing, truncated, not a regular
+        file, or of a shape other than the frame's particles give)."""
         if not 0 <= i < len(self.bake):
             return None
-        include = include or DEFAULT_INCLUDE
+        if include is None:
+            include = DEFAULT_INCLUDE
         f = self.bake[i]
         folder = frame_dir(f.index)
         what = f"{self.bake.path}: frame {f.index} ({folder})"
