@@ -554,6 +554,32 @@ def test_the_bake_route_serves_what_the_page_asks_for(jet_bake):
         server.stop()
 
 
+@needs_page
+def test_motes_view_plays_a_version_3_bake(jet_bake):
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "motes", "view", str(jet_bake), "--no-browser"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        line = proc.stdout.readline()  # type: ignore[union-attr]
+        assert line.startswith("motes view: serving http://127.0.0.1:"), line
+        url = line.split()[3]
+        base, query = url.split("?")
+        info = httpx.get(f"{base}api/info?{query}", timeout=10).json()
+        assert info["particles"] == [len(jet_frame(k)["ids"]) for k in range(FRAMES)]
+        r = httpx.get(f"{base}api/frames/{FRAMES - 1}?{query}&velocities=0", timeout=10)
+        assert np.array_equal(decode_frame(r.content).ids, jet_frame(FRAMES - 1)["ids"])
+    finally:
+        proc.terminate()
+        _, err = proc.communicate(timeout=20)
+    assert "Traceback" not in err
+
+
 # -- live sessions of changing populations -----------------------------------------
 
 
