@@ -150,7 +150,8 @@ class LivingBake:
     def springs(self) -> np.ndarray:
         """(m, 2) uint64: the ids of each spring's ends."""
         where = f"{self.path}: static"
-        info = self.manifest["static"].get("springs")
+        found = [i for i in self.manifest["static"].values() if i["file"] == "springs.npy"]
+        info = found[0] if found else None
         if info is None:
             return np.zeros((0, 2), dtype=np.uint64)
         if info["dtype"] != "<u8" or len(info["shape"]) != 2 or info["shape"][1] != 2:
