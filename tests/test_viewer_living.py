@@ -23,7 +23,7 @@ import motes
 from motes.viewer import protocol
 from motes.viewer import server as vserver
 from motes.viewer import session as vsession
-from motes.viewer.living_bake import LivingBake, open_for_view
+from motes.bakes.reader import open_bake
 from motes.viewer.protocol import (
     MAX_PARTICLES,
     CommandError,
@@ -156,6 +156,7 @@ def write_v3_bake(path: Path) -> Path:
             "index": k,
             "time": k / FPS,
             "particles": len(f["ids"]),
+            "next_id": 3 * (k + 1),
             "files": files,
             "solver": {"rk45_step": None},
         }
@@ -419,8 +420,8 @@ def test_include_commands_from_the_page():
 
 
 def test_a_version_3_bake_opens_for_the_viewer_with_its_counts_and_attributes(jet_bake):
-    bake = open_for_view(jet_bake)
-    assert isinstance(bake, LivingBake)
+    bake = open_bake(jet_bake)
+    assert bake.version == 3
     session = vsession.BakeSession(bake)
     info = session.info
     assert info["particles"] == [len(jet_frame(k)["ids"]) for k in range(FRAMES)]
@@ -437,7 +438,7 @@ def test_a_version_3_bake_opens_for_the_viewer_with_its_counts_and_attributes(je
 
 @pytest.mark.parametrize("k", [0, 5, 12, FRAMES - 1])
 def test_a_version_3_frame_carries_the_closed_form_s_particles(jet_bake, k):
-    session = vsession.BakeSession(open_for_view(jet_bake))
+    session = vsession.BakeSession(open_bake(jet_bake))
     want = Include(False, True, ("age", "lifetime", "radius", "color", "missing"))
     f = decode_frame(session.frame(k, want))
     expected = jet_frame(k)
@@ -456,7 +457,7 @@ def test_a_version_3_frame_carries_the_closed_form_s_particles(jet_bake, k):
 def test_frames_of_versions_1_and_2_keep_their_ids_0_to_n_minus_1(tmp_path):
     scene = motes.Scene.from_toml(JET)
     bake = motes.bake(scene, tmp_path / "v2.bake")
-    session = vsession.BakeSession(open_for_view(bake.path))
+    session = vsession.BakeSession(open_bake(bake.path))
     f = decode_frame(session.frame(4))
     assert f.ids.tolist() == [0, 1, 2]
     assert np.array_equal(f.velocities, bake[4].velocities.astype(np.float32))
@@ -478,26 +479,29 @@ def _rewrite(bake: Path, k: int, name: str, array: np.ndarray, *, record_shape=N
     (bake / "manifest.json").write_text(json.dumps(manifest))
 
 
+def _served(bake: Path, k: int, include: Include | None = None) -> bytes | None:
+    """Frame k of the bake as the viewer serves it: opened (every file and
+    record checked by the bake reader), then read for the page."""
+    return vsession.BakeSession(open_bake(bake)).frame(k, include)
+
+
 def test_a_version_3_frame_with_ids_out_of_order_is_refused(jet_bake):
     ids = jet_frame(6)["ids"].copy()
     ids[[0, 1]] = ids[[1, 0]]
     _rewrite(jet_bake, 6, "ids.npy", ids)
-    session = vsession.BakeSession(open_for_view(jet_bake))
-    with pytest.raises(motes.BakeError, match=r"frame 6 .*strictly ascending"):
-        session.frame(6)
+    with pytest.raises(motes.BakeError, match=r"frame 6 .*ids\.npy.*not ascending"):
+        _served(jet_bake, 6)
 
 
 def test_a_version_3_attribute_of_the_wrong_length_is_refused(jet_bake):
     n = len(jet_frame(7)["ids"])
     _rewrite(jet_bake, 7, "attribute.age.npy", np.zeros(n + 1))
-    session = vsession.BakeSession(open_for_view(jet_bake))
-    with pytest.raises(motes.BakeError, match=r"attribute\.age\.npy: shape \[\d+\], not \[\d+\]"):
-        session.frame(7, Include(attributes=("age",)))
-    decode_frame(session.frame(7))  # what was not asked for is not read
+    with pytest.raises(motes.BakeError, match=r"attribute\.age\.npy.*shape \[\d+\]"):
+        _served(jet_bake, 7, Include(attributes=("age",)))
 
 
 def test_a_damaged_version_3_attribute_file_is_never_served(jet_bake):
-    session = vsession.BakeSession(open_for_view(jet_bake))
+    session = vsession.BakeSession(open_bake(jet_bake))
     f = jet_bake / "frames" / "000004" / "attribute.color.npy"
     data = bytearray(f.read_bytes())
     data[-3] ^= 0x40
@@ -512,10 +516,10 @@ def test_a_version_3_record_that_was_changed_is_refused_at_open(jet_bake):
     record["particles"] += 1
     path.write_text(json.dumps(record))
     with pytest.raises(motes.BakeError, match="does not match its sha256"):
-        open_for_view(jet_bake)
+        open_bake(jet_bake)
 
 
-def test_a_version_3_record_whose_count_is_not_its_files_is_refused_when_served(jet_bake):
+def test_a_version_3_record_whose_count_is_not_its_files_is_refused(jet_bake):
     path = jet_bake / "frames" / "000003" / "frame.json"
     record = json.loads(path.read_text())
     record["particles"] -= 1
@@ -524,14 +528,13 @@ def test_a_version_3_record_whose_count_is_not_its_files_is_refused_when_served(
     manifest = json.loads((jet_bake / "manifest.json").read_text())
     manifest["frames"][3] = record
     (jet_bake / "manifest.json").write_text(json.dumps(manifest))
-    session = vsession.BakeSession(open_for_view(jet_bake))
-    with pytest.raises(motes.BakeError, match=r"positions\.npy holds .* not \(11, 3\)"):
-        session.frame(3)
+    with pytest.raises(motes.BakeError, match=r"positions.*shape \[12, 3\].*\[11, 3\]"):
+        _served(jet_bake, 3)
 
 
 @needs_page
 def test_the_bake_route_serves_what_the_page_asks_for(jet_bake):
-    server = vserver.Server(vsession.BakeSession(open_for_view(jet_bake))).start()
+    server = vserver.Server(vsession.BakeSession(open_bake(jet_bake))).start()
     try:
 
         def get(path, **params):
@@ -826,7 +829,7 @@ def _scrub(page, k):
 
 @pytest.fixture
 def jet_server(jet_bake):
-    server = vserver.Server(vsession.BakeSession(open_for_view(jet_bake))).start()
+    server = vserver.Server(vsession.BakeSession(open_bake(jet_bake))).start()
     yield server
     server.stop()
 

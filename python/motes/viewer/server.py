@@ -367,10 +367,10 @@ def _warn_host(host: str) -> None:
 
 
 def serve_bake(path: str, host: str, port: int, open_browser: bool) -> None:
-    from motes.viewer.living_bake import open_for_view
+    from motes.bakes.reader import open_bake
 
     _warn_host(host)
-    server = Server(BakeSession(open_for_view(path)), host, port).start()
+    server = Server(BakeSession(open_bake(path)), host, port).start()
     _serve_until_done(server, open_browser, until_closed=False)
 
 

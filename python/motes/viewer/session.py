@@ -30,7 +30,6 @@ from motes.bakes.reader import Bake
 from motes.runner import Runner
 from motes.scene import Scene
 from motes.scene import compile as _compile
-from motes.viewer.living_bake import LivingBake
 from motes.viewer.parameters import Param, scene_params, simulation_params
 from motes.viewer.protocol import (
     DEFAULT_INCLUDE,
@@ -79,7 +78,7 @@ class BakeSession:
 
     mode = "bake"
 
-    def __init__(self, bake: Bake | LivingBake) -> None:
+    def __init__(self, bake: Bake) -> None:
         self.bake = bake
         self.version = int(bake.manifest["format_version"])
         try:
@@ -87,7 +86,8 @@ class BakeSession:
         except MotesError:
             scene = None
         self.records = [bake[i].record for i in range(len(bake))]
-        springs = bake.springs
+        # v1, v2: index pairs, which are the ids there; v3: ids
+        springs = bake.spring_ids if self.version >= 3 else bake.springs
         attributes: dict[str, int] = {}
         for r in self.records:
             for info in r["files"].values():
