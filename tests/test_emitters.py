@@ -427,3 +427,15 @@ def test_a_float32_fountain_is_the_same_with_one_and_two_threads():
         motes.set_num_threads(threads)
     assert a.dtype == np.float32 and a.attributes["color"].dtype == np.float32
     assert a.n == 16_000 and frame(a) == frame(b)
+
+
+def test_an_emitter_answering_every_death_does_not_feed_on_its_own_particles():
+    # sparks born below a kill plane die at once; without a source the
+    # emitter answers every death but its own particles', so no chain
+    ps = motes.ParticleSystem(dim=2)
+    ps.add_particles(np.array([[0.0, 0.5], [1.0, 0.5]]))
+    ps.add_force(motes.Gravity())
+    ps.add_collider(motes.Plane(point=(0, 0), normal=(0, 1), response="kill"))
+    ps.add_emitter(motes.Emitter(per_death=5))
+    ps.advance(1.0, "symplectic_euler", dt=1e-3)
+    assert int(ps.state().next_id) == 2 + 2 * 5 and ps.n == 0

@@ -88,3 +88,44 @@ def test_smoke_rises_by_buoyancy():
     # net upward force per particle: 0.05 (600 - 293) - 9.80665 > 0, so the mean height rises
     assert ps.positions[:, 1].mean() > 0.2
     np.testing.assert_array_equal(ps.attributes["temperature"], 600.0)
+
+
+def test_a_set_dying_on_a_kill_plane_emits_where_it_dies():
+    scene = motes.Scene.from_toml(
+        """
+[simulation]
+dim = 2
+dt = 0.001
+[[particles]]
+name = "drops"
+shape = "points"
+positions = [[0.0, 1.0], [1.0, 2.0]]
+[[particles]]
+name = "others"
+shape = "points"
+positions = [[5.0, 1.0]]
+[[forces]]
+type = "gravity"
+[[colliders]]
+type = "plane"
+point = [0.0, 0.0]
+normal = [0.0, 1.0]
+response = "kill"
+[[emitters]]
+name = "splash"
+per_death = 7
+on_death_of = "drops"
+position = [0.0, 0.05]
+speed = 1.0
+cone = 1.0
+"""
+    )
+    ps = scene.build()
+    # the drops die on the plane at sqrt(2 h / g): 0.45 s and 0.64 s; the
+    # other set's particle too (at 0.45 s), but it is no drop: no splash
+    ps.advance(0.66, "symplectic_euler", dt=1e-3)
+    assert int(ps.state().next_id) == 3 + 2 * 7
+    splash = ps.positions[ps.attributes["emitter"] == 1]
+    # the second drop's splash, born 5 cm above where it died (x = 1)
+    assert len(splash) >= 7
+    assert np.all(np.abs(splash[-7:, 0] - 1.0) < 0.05)

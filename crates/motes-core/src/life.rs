@@ -342,7 +342,8 @@ pub(crate) fn retire<T: Real>(
         let tags = p.attribute(EMITTER);
         for &i in &s.dead {
             let (id, tag) = (p.ids()[i], tags.map_or(0.0, |t| t[i].to_f64_lossy()));
-            if life.emitters.iter().any(|e| e.answers(id, tag)) {
+            let answered = life.emitters.iter().enumerate();
+            if answered.clone().any(|(k, e)| e.answers(k, id, tag)) {
                 s.dead_x.extend(
                     p.positions()[i * d..(i + 1) * d]
                         .iter()
@@ -380,7 +381,7 @@ pub(crate) fn retire<T: Real>(
             s.births.clear();
             let first = p.next_id().0;
             for (r, (&id, &tag)) in s.dead_id.iter().zip(&s.dead_tag).enumerate() {
-                if !e.answers(id, tag) {
+                if !e.answers(index, id, tag) {
                     continue;
                 }
                 let (x, v) = (&s.dead_x[r * d..(r + 1) * d], &s.dead_v[r * d..(r + 1) * d]);

@@ -58,7 +58,7 @@ pub static EMITTERS: &[EmitterKind] = &[EmitterKind {
 /// Whose deaths an emitter with `per_death > 0` answers.
 #[derive(Debug, Clone, PartialEq)]
 pub enum DeathSource {
-    /// Every particle that dies.
+    /// Every particle that dies, but the emitter's own.
     Any,
     /// The particles born of the emitter with this index.
     Emitter(usize),
@@ -539,14 +539,15 @@ impl Emitter {
     }
 
     /// Whether a particle that died (`id`, emitter tag `tag`) makes this
-    /// emitter emit.
-    pub(crate) fn answers(&self, id: ParticleId, tag: f64) -> bool {
-        self.per_death > 0
-            && self
-                .death
-                .as_ref()
-                .unwrap_or(&DeathSource::Any)
-                .holds(id, tag)
+    /// emitter (of index `index`) emit. With no source given it answers
+    /// every death but those of its own particles (which would feed on
+    /// themselves); naming itself makes it answer those too.
+    pub(crate) fn answers(&self, index: usize, id: ParticleId, tag: f64) -> bool {
+        match &self.death {
+            _ if self.per_death == 0 => false,
+            None | Some(DeathSource::Any) => tag != (index + 1) as f64,
+            Some(source) => source.holds(id, tag),
+        }
     }
 
     /// Particles born at each death it answers.
