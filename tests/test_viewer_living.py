@@ -20,10 +20,10 @@ import pytest
 from websockets.sync.client import connect
 
 import motes
+from motes.bakes.reader import open_bake
 from motes.viewer import protocol
 from motes.viewer import server as vserver
 from motes.viewer import session as vsession
-from motes.bakes.reader import open_bake
 from motes.viewer.protocol import (
     MAX_PARTICLES,
     CommandError,
