@@ -3,7 +3,7 @@ bakes of changing n before emitters exist.
 
 :class:`LivingRunner` advances each frame in two halves and, halfway,
 changes the population by :func:`change` — a rule of the frame index and
-the particles' ids alone: every particle ages, :data:`BIRTHS` are born with
+the particles' ids alone: :data:`BIRTHS` are born with
 closed-form positions, velocities, masses and attributes, and some die. A
 run resumed at any frame makes the same changes, so its frames must be
 bitwise those of a run never interrupted.
@@ -25,8 +25,6 @@ from motes.runner import Runner
 
 BIRTHS = 8
 """Particles born per frame."""
-AGE_STEP = 0.01
-"""What each change adds to every particle's ``age`` (s)."""
 
 
 def dies(ids: np.ndarray, k: int) -> np.ndarray:
@@ -57,10 +55,11 @@ def attribute_names(ps: motes.ParticleSystem) -> list[str]:
 
 def change(ps: motes.ParticleSystem, k: int) -> None:
     """The change before frame ``k`` (k >= 1)."""
+    # `age` is the engine's: from the first change on, every step adds its
+    # length to every particle's
     for name in ("age", "temperature", "radius"):
         if name not in attribute_names(ps):
             ps.add_attribute(name, 0.0)
-    ps.set_attribute("age", ps.attribute("age") + AGE_STEP)
     x, v, m = newborns(k, ps.dim)
     new = ps.add_particles(x, v, m)
     t = ps.attribute("temperature")

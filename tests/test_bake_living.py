@@ -28,7 +28,6 @@ from test_bake import same_frames, small
 
 import motes
 from motes.bakes import writer
-from motes.runner import Runner
 
 TESTS = Path(__file__).resolve().parent
 N0 = 306
@@ -85,9 +84,13 @@ def test_each_frame_holds_the_ids_and_attributes_of_the_particles_alive_in_it(
         assert t.shape == (n,) and t.dtype == np.float64
         for i, value in zip(ids[k], t.tolist(), strict=True):
             assert value == (living.temperature(*born(i)) if i >= N0 else 0.0)
-        # every change adds AGE_STEP; a newborn starts at 0 at its first change
-        first = np.array([born(i)[0] if i >= N0 else 0 for i in ids[k]])
-        assert np.allclose(frame.ages, living.AGE_STEP * (k - first), rtol=0, atol=1e-12)
+        # the engine ages every particle from its birth (at 0), or, for those
+        # of frame 0, from the change that gave them an age: halfway to frame
+        # `first`
+        first = np.array([born(i)[0] if i >= N0 else 1 for i in ids[k]])
+        times = bake.times
+        since = times[k] - (times[first - 1] + times[first]) / 2
+        assert np.allclose(frame.ages, since, rtol=0, atol=1e-9)
         masses = frame.masses
         for i, m in zip(ids[k], masses.tolist(), strict=True):
             if i >= N0:
@@ -211,18 +214,17 @@ def test_kill_9_in_a_living_bake_then_resume_gives_the_same_bits(tmp_path):
     same_frames(whole, out)
 
 
-def test_an_attribute_name_a_bake_cannot_store_stops_the_bake_naming_it(tmp_path, monkeypatch):
-    class Bad(Runner):
-        def to_frame(self, k: int) -> int:
-            if "Heat Index" not in living.attribute_names(self.system):
-                self.system.add_attribute("Heat Index", 1.0)
-            return super().to_frame(k)
-
-    monkeypatch.setattr(writer, "Runner", Bad)
-    with pytest.raises(motes.BakeError, match="attribute 'Heat Index': a bake stores attributes"):
-        motes.bake(small(duration=0.1), tmp_path / "b")
-    b = motes.open_bake(tmp_path / "b")
-    assert len(b) == 1 and b.manifest["status"] == "failed"  # frame 0, before the attribute
+def test_an_attribute_name_a_bake_cannot_store_is_refused_where_it_is_added():
+    # bakes name files after attributes (attribute.NAME.npy): a name that is
+    # not a plain lowercase word never gets as far as a bake
+    ps = motes.ParticleSystem(dim=3)
+    ps.add_particles(np.zeros((2, 3)))
+    for bad in ("Heat Index", "a.b", "../x", "x" * 65, ""):
+        with pytest.raises(motes.InputError, match="attribute"):
+            ps.add_attribute(bad, 1.0)
+    assert "heat_index" not in ps.attribute_names
+    ps.add_attribute("heat_index", 1.0)
+    assert ps.attribute("heat_index").tolist() == [1.0, 1.0]
 
 
 def test_resuming_a_format_version_2_bake_is_refused_saying_why_and_what_to_do(tmp_path):

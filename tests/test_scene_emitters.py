@@ -62,7 +62,10 @@ def test_bad_emitters_are_refused_with_their_places():
         "bad_emitters.toml:13:12: emitters[1].lifetime: refused by the engine: Emitter lifetime spread must not exceed the mean",
         "bad_emitters.toml:19:15: emitters[2].on_death_of: no particle set or emitter is named `shels`; did you mean `shells`?",
         "bad_emitters.toml:20:22: emitters[2].attributes.age: `age` clashes with a built-in attribute",
-        "kill[0].region: refused by the engine: Kill max is required",
+        "kill[0].max: refused by the engine: Kill max is required",
+        # the parameter the engine's message names first, not a later word
+        # that is also a parameter's name (`normal`, a distribution here)
+        "bad_emitters.toml:30:19: emitters[3].lifetime_spread: refused by the engine",
     ):
         assert where in r.stderr, r.stderr
 

@@ -197,12 +197,18 @@ class _Limits:
     # -- the parts the engine makes ----------------------------------------
 
     def refused(self, path: Path, params: Iterable[str], e: Exception) -> None:
-        """A part the engine refused: at the parameter its message names."""
+        """A part the engine refused: at the parameter its message names
+        first (the engine names the parameter, then what it needs, which may
+        mention others or values that are also parameters' names)."""
         message = str(e)
+        named = []
         for name in params:
-            if re.search(rf"\b{re.escape(name)}\b", message):
-                self.out.add((*path, name), f"refused by the engine: {message}")
-                return
+            m = re.search(rf"\b{re.escape(name)}\b", message)
+            if m:
+                named.append((m.start(), -len(name), name))
+        if named:
+            self.out.add((*path, min(named)[2]), f"refused by the engine: {message}")
+            return
         self.out.add(path, f"refused by the engine: {message}")
 
     def empty_system(self, particles: int = 0) -> _motes.ParticleSystem:
