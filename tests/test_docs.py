@@ -15,8 +15,13 @@ def _blocks(lang: str) -> list[str]:
     return re.findall(rf"```{lang}\n(.*?)```", text, flags=re.S)
 
 
+def _main_example() -> list[str]:
+    """The Python examples of "In Python" (the living system's is apart)."""
+    return [b for b in _blocks("python") if "ParticleSystem" in b and "add_emitter" not in b]
+
+
 def test_readme_python_example_runs(capsys):
-    blocks = [b for b in _blocks("python") if "ParticleSystem" in b]
+    blocks = _main_example()
     assert blocks, "the README has a Python example"
     assert len(blocks[0].strip().splitlines()) <= 20
     exec(compile(blocks[0], "README.md", "exec"), {})
@@ -45,10 +50,23 @@ def test_readme_bake_example_runs(tmp_path, monkeypatch, capsys):
 
 
 def test_readme_checkpoint_example_runs_after_the_first(capsys):
-    first = [b for b in _blocks("python") if "ParticleSystem" in b][0]
+    first = _main_example()[0]
     (code,) = [b for b in _blocks("python") if "ps.state()" in b]
     scope: dict = {}
     exec(compile(first, "README.md", "exec"), scope)
     n, springs = scope["ps"].n, scope["ps"].n_springs
     exec(compile(code, "README.md", "exec"), scope)
     assert scope["ps"].n == n - 1 and scope["ps"].n_springs == springs
+
+
+def test_readme_living_example_runs_and_prints_what_it_says(capsys):
+    (code,) = [b for b in _blocks("python") if "add_emitter" in b]
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    jet = scope["jet"]
+    ids = jet.ids
+    # the j-th particle is born at j / (1000/s): j = 0..1499 within 1.5 s;
+    # the first fell below the ground and are gone
+    assert ids[-1] == 1499 and ids[0] > 0 and (ids[1:] > ids[:-1]).all()
+    assert 0 < jet.n < 1500 and 1.0 < jet.ages.max() <= 1.5
+    assert capsys.readouterr().out.split()[0] == str(jet.n)
