@@ -395,7 +395,7 @@ def test_each_frame_file_is_hashed_once_while_it_is_unchanged(bake_server, monke
 
     monkeypatch.setattr(verified.hashlib, "sha256", counting)
     first = [http(bake_server, "/api/frames/2").content for _ in range(3)]
-    assert len(calls) == 2, "positions and velocities, each hashed once"
+    assert len(calls) == 3, "positions, velocities and ids, each hashed once"
     assert first[0] == first[1] == first[2]
 
 
