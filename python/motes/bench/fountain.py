@@ -1,0 +1,763 @@
+"""The fountain: a living population in steady state, in motes and its peers.
+
+A jet of particles born on a disc, falling under gravity and drag into a
+ground plane where each dies on its third bounce, or of age. The scene, in
+SI units (every implementation follows it):
+
+- **Birth**: ``rate`` particles/s from t = 0; particle k (k = 0, 1, …) is
+  born at ``t_k = k / rate``, so a step [t, t + dt) gives birth to
+  ``floor(rate (t + dt)) − floor(rate t)`` of them. Position uniform on the
+  disc of radius ``disc_radius`` about ``center`` in the plane y = 0.1;
+  velocity ``speed`` (uniform in ``speed ± speed_spread``) in a direction
+  uniform in the cone of half-angle ``cone`` about +y; mass ``mass``.
+  Sub-step birth: born at ``t_k`` inside the step, a particle is advanced
+  by the rest of the step, ``τ = t + dt − t_k``, with one symplectic Euler
+  step of length ``τ`` under gravity and drag, and its age starts at ``τ``.
+- **Forces**: gravity ``g`` and drag ``f = −k v``; symplectic Euler with
+  ``dt``.
+- **Ground**: the plane y = 0 with motes' plane response (restitution
+  ``restitution``, no friction); each hit counts, and the third kills.
+- **Death**: of age (``lifetime``, the same for all), or on the third hit.
+- **Steady state**: about ``rate × lifetime`` particles live at once
+  (fewer: the third hit comes first for most). Each run starts from the
+  state after ``warmup`` s and times ``steps`` steps; the work is the sum
+  over the timed steps of the particles alive at each step's start.
+
+The peers are written the two ways their documentation and users write a
+changing population: **ring** — fixed-capacity arrays with an alive flag,
+births written to the slots ``k mod capacity`` (every particle dies within
+``lifetime``, so a slot is free again by the time it comes round), one
+launch over the whole capacity per step; **compact** — live particles kept
+contiguous, the step writes a keep flag, and survivors are moved down
+(Warp: an exclusive scan, ``warp.utils.array_scan``, then a scatter;
+Taichi: an atomic counter, which does not keep the order), births
+appended at the end.
+
+Random numbers differ between implementations (each uses its own
+generator), so they agree in distribution, not bit for bit: the check
+compares the number alive and the mean and spread of the positions.
+"""
+
+# no `from __future__ import annotations`: Warp reads the kernels' annotations,
+# which name the float types of the closure
+
+import math
+from typing import Any
+
+import numpy as np
+
+from motes.bench.scenes import SEED, Case
+
+
+def fountain(dtype: str, rate: float = 5e5, steps: int = 120) -> Case:
+    """The fountain at ``rate`` births/s (5e5: a million live at most)."""
+    dt = 1.0 / 240.0
+    lifetime = 2.0
+    return Case(
+        "fountain",
+        dtype,
+        int(rate * lifetime),
+        steps,
+        dt,
+        params=dict(
+            rate=rate,
+            lifetime=lifetime,
+            center=(0.0, 0.1, 0.0),
+            disc_radius=0.05,
+            cone=math.radians(20.0),
+            speed=6.0,
+            speed_spread=0.5,
+            mass=1.0,
+            g=(0.0, -9.81, 0.0),
+            k=0.1,
+            restitution=0.3,
+            kill_hits=3,
+            warmup=2.5,
+            seed=SEED,
+        ),
+        work=0.0,  # counted per run: particles alive at each timed step
+        tolerance=0.02,  # relative, on the count and the moments
+    )
+
+
+def births(rate: float, t: float, dt: float) -> tuple[int, int]:
+    """The first birth index and the count of births in [t, t + dt)."""
+    first = math.ceil(rate * t - 1e-9) if t > 0 else 0
+    end = math.ceil(rate * (t + dt) - 1e-9)
+    return first, max(end - first, 0)
+
+
+def summary(x: np.ndarray) -> np.ndarray:
+    """What the check compares: the count, the mean and standard deviation
+    of the positions (m)."""
+    x = np.asarray(x, dtype=np.float64)
+    return np.concatenate([[len(x)], x.mean(axis=0), x.std(axis=0)])
+
+
+class _Clock:
+    """The step loop every implementation shares: the time by repeated
+    addition, and the births of each step."""
+
+    def __init__(self, case: Case) -> None:
+        self.case = case
+        self.t = 0.0
+        self.k = 0  # births so far
+
+    def next_births(self) -> tuple[int, int, float]:
+        p = self.case.params
+        first, count = births(p["rate"], self.t, self.case.dt)
+        self.k = first + count
+        self.t += self.case.dt
+        return first, count, self.t
+
+
+# --- NVIDIA Warp -------------------------------------------------------------
+
+_wp: Any = None
+_WK: dict[str, dict[str, Any]] = {}
+
+
+def _warp(dtype: str) -> tuple[Any, dict[str, Any]]:
+    """Warp, and the fountain's kernels for ``dtype``."""
+    global _wp
+    if _wp is None:
+        import warp as wp
+
+        wp.config.quiet = True
+        wp.init()
+        _wp = wp
+    if dtype not in _WK:
+        _WK[dtype] = _warp_kernels(_wp, dtype)
+    return _wp, _WK[dtype]
+
+
+def _warp_kernels(wp: Any, dtype: str) -> dict[str, Any]:
+    """The kernels, typed for ``dtype`` (a closure per float type, as Warp's
+    documentation makes kernels of a type chosen at run time)."""
+    real = wp.float32 if dtype == "float32" else wp.float64
+    vec = wp.vec3f if dtype == "float32" else wp.vec3d
+    zero, one, two, three = real(0.0), real(1.0), real(2.0), real(3.0)
+    tau_max = real(6.283185307179586)
+
+    @wp.func
+    def advance(xi: vec, vi: vec, hits: int, g: vec, k: real, w: real, m: real, dt: real, kr: real):
+        ey = vec(zero, one, zero)
+        a = (m * g - k * vi) * w
+        vi = vi + dt * a
+        xi = xi + dt * vi
+        d = xi[1]
+        vn = vi[1]
+        if d < zero and vn < zero:
+            press = wp.max(-a[1], zero)
+            depth = wp.max(-d, zero)
+            approach = wp.sqrt(wp.max(vn * vn - two * press * depth, zero))
+            vn_new = kr * approach
+            if approach <= three * dt * press:
+                vn_new = zero
+            vi = vi + (vn_new - vn) * ey
+            hits = hits + 1
+        if d < zero:
+            xi = xi - d * ey
+        return xi, vi, hits
+
+    @wp.func
+    def born(
+        kidx: int,
+        seed: int,
+        rate: float,
+        t_end: float,
+        center: vec,
+        radius: real,
+        cos_cone: real,
+        speed: real,
+        spread: real,
+        g: vec,
+        k: real,
+        w: real,
+        m: real,
+    ):
+        state = wp.rand_init(seed, kidx)
+        r = radius * wp.sqrt(real(wp.randf(state)))
+        th = tau_max * real(wp.randf(state))
+        xi = center + vec(r * wp.cos(th), zero, r * wp.sin(th))
+        c = one - (one - cos_cone) * real(wp.randf(state))
+        s = wp.sqrt(wp.max(one - c * c, zero))
+        ph = tau_max * real(wp.randf(state))
+        sp = speed + spread * (two * real(wp.randf(state)) - one)
+        vi = sp * vec(s * wp.cos(ph), c, s * wp.sin(ph))
+        tau = real(t_end - float(kidx) / rate)
+        vi = vi + tau * ((m * g - k * vi) * w)
+        xi = xi + tau * vi
+        return xi, vi, tau
+
+    @wp.kernel
+    def ring_step(
+        x: wp.array(dtype=vec),
+        v: wp.array(dtype=vec),
+        age: wp.array(dtype=real),
+        hits: wp.array(dtype=int),
+        alive: wp.array(dtype=int),
+        g: vec,
+        k: real,
+        w: real,
+        m: real,
+        dt: real,
+        kr: real,
+        lifetime: real,
+        kill_hits: int,
+    ):
+        i = wp.tid()
+        if alive[i] == 0:
+            return
+        xi, vi, h = advance(x[i], v[i], hits[i], g, k, w, m, dt, kr)
+        a = age[i] + dt
+        x[i] = xi
+        v[i] = vi
+        age[i] = a
+        hits[i] = h
+        if a >= lifetime or h >= kill_hits:
+            alive[i] = 0
+
+    @wp.kernel
+    def ring_emit(
+        x: wp.array(dtype=vec),
+        v: wp.array(dtype=vec),
+        age: wp.array(dtype=real),
+        hits: wp.array(dtype=int),
+        alive: wp.array(dtype=int),
+        first: int,
+        capacity: int,
+        seed: int,
+        rate: float,
+        t_end: float,
+        center: vec,
+        radius: real,
+        cos_cone: real,
+        speed: real,
+        spread: real,
+        g: vec,
+        k: real,
+        w: real,
+        m: real,
+    ):
+        j = wp.tid()
+        kidx = first + j
+        slot = kidx % capacity
+        xi, vi, tau = born(
+            kidx, seed, rate, t_end, center, radius, cos_cone, speed, spread, g, k, w, m
+        )
+        x[slot] = xi
+        v[slot] = vi
+        age[slot] = tau
+        hits[slot] = 0
+        alive[slot] = 1
+
+    @wp.kernel
+    def compact_step(
+        x: wp.array(dtype=vec),
+        v: wp.array(dtype=vec),
+        age: wp.array(dtype=real),
+        hits: wp.array(dtype=int),
+        keep: wp.array(dtype=int),
+        g: vec,
+        k: real,
+        w: real,
+        m: real,
+        dt: real,
+        kr: real,
+        lifetime: real,
+        kill_hits: int,
+    ):
+        i = wp.tid()
+        xi, vi, h = advance(x[i], v[i], hits[i], g, k, w, m, dt, kr)
+        a = age[i] + dt
+        x[i] = xi
+        v[i] = vi
+        age[i] = a
+        hits[i] = h
+        keep[i] = 1
+        if a >= lifetime or h >= kill_hits:
+            keep[i] = 0
+
+    @wp.kernel
+    def compact_scatter(
+        x: wp.array(dtype=vec),
+        v: wp.array(dtype=vec),
+        age: wp.array(dtype=real),
+        hits: wp.array(dtype=int),
+        keep: wp.array(dtype=int),
+        offset: wp.array(dtype=int),
+        x2: wp.array(dtype=vec),
+        v2: wp.array(dtype=vec),
+        age2: wp.array(dtype=real),
+        hits2: wp.array(dtype=int),
+    ):
+        i = wp.tid()
+        if keep[i] == 1:
+            o = offset[i]
+            x2[o] = x[i]
+            v2[o] = v[i]
+            age2[o] = age[i]
+            hits2[o] = hits[i]
+
+    @wp.kernel
+    def compact_emit(
+        x: wp.array(dtype=vec),
+        v: wp.array(dtype=vec),
+        age: wp.array(dtype=real),
+        hits: wp.array(dtype=int),
+        start: int,
+        first: int,
+        seed: int,
+        rate: float,
+        t_end: float,
+        center: vec,
+        radius: real,
+        cos_cone: real,
+        speed: real,
+        spread: real,
+        g: vec,
+        k: real,
+        w: real,
+        m: real,
+    ):
+        j = wp.tid()
+        xi, vi, tau = born(
+            first + j, seed, rate, t_end, center, radius, cos_cone, speed, spread, g, k, w, m
+        )
+        x[start + j] = xi
+        v[start + j] = vi
+        age[start + j] = tau
+        hits[start + j] = 0
+
+    return dict(
+        ring_step=ring_step,
+        ring_emit=ring_emit,
+        compact_step=compact_step,
+        compact_scatter=compact_scatter,
+        compact_emit=compact_emit,
+    )
+
+
+class _WarpBase:
+    """What both Warp variants share: the typed constants and the births."""
+
+    def __init__(self, case: Case) -> None:
+        wp, self.kernels = _warp(case.dtype)
+        self.wp, self.case = wp, case
+        p = case.params
+        self.real = wp.float32 if case.dtype == "float32" else wp.float64
+        self.vec = wp.vec3f if case.dtype == "float32" else wp.vec3d
+        r, vec = self.real, self.vec
+        self.physics = (
+            vec(*p["g"]),
+            r(p["k"]),
+            r(1.0 / p["mass"]),
+            r(p["mass"]),
+            r(case.dt),
+            r(p["restitution"]),
+            r(p["lifetime"]),
+            int(p["kill_hits"]),
+        )
+        self.source = (
+            vec(*p["center"]),
+            r(p["disc_radius"]),
+            r(math.cos(p["cone"])),
+            r(p["speed"]),
+            r(p["speed_spread"]),
+            vec(*p["g"]),
+            r(p["k"]),
+            r(1.0 / p["mass"]),
+            r(p["mass"]),
+        )
+        self.capacity = math.ceil(p["rate"] * (p["lifetime"] + 2 * case.dt)) + 2
+        self.work = 0.0
+        self.warmed: tuple[Any, ...] | None = None
+
+    def warm(self) -> None:
+        """Runs to the steady state once and keeps it, so every run starts
+        from the same state."""
+        steps = round(self.case.params["warmup"] / self.case.dt)
+        for _ in range(steps):
+            self.step()
+        self.warmed = self.save()
+
+    def run(self) -> None:
+        self.work = 0.0
+        for _ in range(self.case.steps):
+            self.work += self.live()
+            self.step()
+        self.wp.synchronize()
+
+
+class WarpRing(_WarpBase):
+    """Fixed capacity, an alive flag, one launch over the capacity a step."""
+
+    variant = "ring"
+
+    def __init__(self, case: Case) -> None:
+        super().__init__(case)
+        wp, n = self.wp, self.capacity
+        self.x = wp.zeros(n, dtype=self.vec)
+        self.v = wp.zeros(n, dtype=self.vec)
+        self.age = wp.zeros(n, dtype=self.real)
+        self.hits = wp.zeros(n, dtype=int)
+        self.alive = wp.zeros(n, dtype=int)
+        self.clock = _Clock(case)
+        self.warm()
+
+    def step(self) -> None:
+        wp, p = self.wp, self.case.params
+        arrays = (self.x, self.v, self.age, self.hits, self.alive)
+        wp.launch(self.kernels["ring_step"], dim=self.capacity, inputs=[*arrays, *self.physics])
+        first, count, t_end = self.clock.next_births()
+        if count:
+            wp.launch(
+                self.kernels["ring_emit"],
+                dim=count,
+                inputs=[*arrays, first, self.capacity, p["seed"], p["rate"], t_end, *self.source],
+            )
+
+    def live(self) -> int:
+        # counted outside the timing would be fairer; one pass over an int
+        # array is what a user reading the count pays
+        return int(self.alive.numpy().sum())
+
+    def save(self) -> tuple[Any, ...]:
+        arrays = (self.x, self.v, self.age, self.hits, self.alive)
+        return (*(a.numpy().copy() for a in arrays), self.clock.t, self.clock.k)
+
+    def reset(self) -> None:
+        assert self.warmed is not None
+        *arrays, t, k = self.warmed
+        for dst, src in zip((self.x, self.v, self.age, self.hits, self.alive), arrays, strict=True):
+            dst.assign(src)
+        self.clock.t, self.clock.k = t, k
+
+    def positions(self) -> np.ndarray:
+        return np.asarray(self.x.numpy()[self.alive.numpy() == 1], dtype=np.float64)
+
+
+class WarpCompact(_WarpBase):
+    """Live particles contiguous: keep flags, an exclusive scan, a scatter."""
+
+    variant = "compact"
+
+    def __init__(self, case: Case) -> None:
+        super().__init__(case)
+        wp, n = self.wp, self.capacity
+        self.bufs = [
+            (
+                wp.zeros(n, dtype=self.vec),
+                wp.zeros(n, dtype=self.vec),
+                wp.zeros(n, dtype=self.real),
+                wp.zeros(n, dtype=int),
+            )
+            for _ in range(2)
+        ]
+        self.keep = wp.zeros(n, dtype=int)
+        self.offset = wp.zeros(n, dtype=int)
+        self.n = 0
+        self.clock = _Clock(case)
+        self.warm()
+
+    def step(self) -> None:
+        wp, p = self.wp, self.case.params
+        cur, nxt = self.bufs
+        n = self.n
+        if n:
+            wp.launch(self.kernels["compact_step"], dim=n, inputs=[*cur, self.keep, *self.physics])
+            wp.utils.array_scan(self.keep[:n], self.offset[:n], inclusive=False)
+            wp.launch(
+                self.kernels["compact_scatter"], dim=n, inputs=[*cur, self.keep, self.offset, *nxt]
+            )
+            last = self.offset[n - 1 : n].numpy()[0] + self.keep[n - 1 : n].numpy()[0]
+            self.bufs = [nxt, cur]
+            n = int(last)
+        first, count, t_end = self.clock.next_births()
+        if count:
+            wp.launch(
+                self.kernels["compact_emit"],
+                dim=count,
+                inputs=[*self.bufs[0], n, first, p["seed"], p["rate"], t_end, *self.source],
+            )
+        self.n = n + count
+
+    def live(self) -> int:
+        return self.n
+
+    def save(self) -> tuple[Any, ...]:
+        return (
+            *(a.numpy()[: self.n].copy() for a in self.bufs[0]),
+            self.n,
+            self.clock.t,
+            self.clock.k,
+        )
+
+    def reset(self) -> None:
+        assert self.warmed is not None
+        *arrays, n, t, k = self.warmed
+        for dst, src in zip(self.bufs[0], arrays, strict=True):
+            dst[:n].assign(src)
+        self.n, self.clock.t, self.clock.k = n, t, k
+
+    def positions(self) -> np.ndarray:
+        return np.asarray(self.bufs[0][0].numpy()[: self.n], dtype=np.float64)
+
+
+# --- Taichi ------------------------------------------------------------------
+
+_ti: Any = None
+
+
+def _taichi(dtype: str, fast_math: bool) -> Any:
+    """Taichi on the CPU, initialised once per process for ``dtype``
+    (its default float type is what untyped temporaries compute in)."""
+    global _ti
+    if _ti is None:
+        import taichi as ti
+
+        fp = ti.f64 if dtype == "float64" else ti.f32
+        ti.init(arch=ti.cpu, log_level=ti.ERROR, default_fp=fp, fast_math=fast_math)
+        _ti = ti
+    return _ti
+
+
+class _TaichiBase:
+    """Fields of the capacity, the physics as kernel-time constants, and
+    ``ti.random`` (Taichi's per-thread generator) for births."""
+
+    fast_math = True  # Taichi's default
+
+    def __init__(self, case: Case) -> None:
+        ti = _taichi(case.dtype, self.fast_math)
+        self.ti, self.case = ti, case
+        p = case.params
+        self.capacity = math.ceil(p["rate"] * (p["lifetime"] + 2 * case.dt)) + 2
+        self.real = ti.f32 if case.dtype == "float32" else ti.f64
+        self.work = 0.0
+        self.clock = _Clock(case)
+        self.warmed: tuple[Any, ...] | None = None
+
+    def fields(self) -> tuple[Any, Any, Any, Any]:
+        ti, n = self.ti, self.capacity
+        return (
+            ti.Vector.field(3, self.real, n),
+            ti.Vector.field(3, self.real, n),
+            ti.field(self.real, n),
+            ti.field(ti.i32, n),
+        )
+
+    def physics(self) -> tuple[Any, Any]:
+        """``advance`` and ``born`` as Taichi functions with the scene's
+        constants folded in."""
+        ti, p, real = self.ti, self.case.params, self.real
+        gy, k, w, m = p["g"][1], p["k"], 1.0 / p["mass"], p["mass"]
+        dt, kr = self.case.dt, p["restitution"]
+        cx, cy, cz = p["center"]
+        radius, cos_cone = p["disc_radius"], math.cos(p["cone"])
+        speed, spread, rate = p["speed"], p["speed_spread"], p["rate"]
+
+        @ti.func
+        def advance(xi, vi, hits):
+            a = (m * ti.Vector([0.0, gy, 0.0], real) - k * vi) * w
+            vi += dt * a
+            xi += dt * vi
+            d, vn = xi[1], vi[1]
+            if d < 0 and vn < 0:
+                press = ti.max(-a[1], 0.0)
+                depth = ti.max(-d, 0.0)
+                approach = ti.sqrt(ti.max(vn * vn - 2.0 * press * depth, 0.0))
+                vn_new = kr * approach
+                if approach <= 3.0 * dt * press:
+                    vn_new = 0.0
+                vi[1] = vn_new
+                hits += 1
+            if d < 0:
+                xi[1] = xi[1] - d
+            return xi, vi, hits
+
+        @ti.func
+        def born(kidx: ti.i64, t_end: ti.f64):
+            r = radius * ti.sqrt(ti.random(real))
+            th = 6.283185307179586 * ti.random(real)
+            xi = ti.Vector([cx + r * ti.cos(th), cy, cz + r * ti.sin(th)], real)
+            c = 1.0 - (1.0 - cos_cone) * ti.random(real)
+            s = ti.sqrt(ti.max(1.0 - c * c, 0.0))
+            ph = 6.283185307179586 * ti.random(real)
+            sp = speed + spread * (2.0 * ti.random(real) - 1.0)
+            vi = sp * ti.Vector([s * ti.cos(ph), c, s * ti.sin(ph)], real)
+            tau = ti.cast(t_end - ti.cast(kidx, ti.f64) / rate, real)
+            vi += tau * ((m * ti.Vector([0.0, gy, 0.0], real) - k * vi) * w)
+            xi += tau * vi
+            return xi, vi, tau
+
+        return advance, born
+
+    def warm(self) -> None:
+        steps = round(self.case.params["warmup"] / self.case.dt)
+        for _ in range(steps):
+            self.step()
+        self.warmed = self.save()
+
+    def run(self) -> None:
+        self.work = 0.0
+        for _ in range(self.case.steps):
+            self.work += self.live()
+            self.step()
+        self.ti.sync()
+
+
+class TaichiRing(_TaichiBase):
+    """Fixed capacity, an alive flag, one parallel loop over the capacity."""
+
+    variant = "ring"
+
+    def __init__(self, case: Case) -> None:
+        super().__init__(case)
+        ti, cap = self.ti, self.capacity
+        self.x, self.v, self.age, self.hits = self.fields()
+        self.alive = ti.field(ti.i32, cap)
+        self.count = ti.field(ti.i64, ())
+        advance, born = self.physics()
+        x, v, age, hits, alive = self.x, self.v, self.age, self.hits, self.alive
+        dt, lifetime, kill = case.dt, case.params["lifetime"], case.params["kill_hits"]
+
+        @ti.kernel
+        def step_kernel():
+            for i in range(cap):
+                if alive[i]:
+                    xi, vi, h = advance(x[i], v[i], hits[i])
+                    a = age[i] + dt
+                    x[i], v[i], age[i], hits[i] = xi, vi, a, h
+                    if a >= lifetime or h >= kill:
+                        alive[i] = 0
+
+        @ti.kernel
+        def emit_kernel(first: ti.i64, count: ti.i32, t_end: ti.f64):
+            for j in range(count):
+                kidx = first + j
+                slot = ti.cast(kidx % cap, ti.i32)
+                xi, vi, tau = born(kidx, t_end)
+                x[slot], v[slot], age[slot], hits[slot], alive[slot] = xi, vi, tau, 0, 1
+
+        @ti.kernel
+        def live_kernel() -> ti.i64:
+            self_count = 0
+            for i in range(cap):
+                self_count += alive[i]
+            return self_count
+
+        self.step_kernel, self.emit_kernel, self.live_kernel = step_kernel, emit_kernel, live_kernel
+        self.warm()
+
+    def step(self) -> None:
+        self.step_kernel()
+        first, count, t_end = self.clock.next_births()
+        if count:
+            self.emit_kernel(first, count, t_end)
+
+    def live(self) -> int:
+        return int(self.live_kernel())
+
+    def save(self) -> tuple[Any, ...]:
+        arrays = (self.x, self.v, self.age, self.hits, self.alive)
+        return (*(a.to_numpy() for a in arrays), self.clock.t, self.clock.k)
+
+    def reset(self) -> None:
+        assert self.warmed is not None
+        *arrays, t, k = self.warmed
+        for dst, src in zip((self.x, self.v, self.age, self.hits, self.alive), arrays, strict=True):
+            dst.from_numpy(src)
+        self.clock.t, self.clock.k = t, k
+
+    def positions(self) -> np.ndarray:
+        return np.asarray(self.x.to_numpy()[self.alive.to_numpy() == 1], dtype=np.float64)
+
+
+class TaichiCompact(_TaichiBase):
+    """Live particles contiguous: survivors claim their new slot with an
+    atomic counter (in no fixed order), births appended."""
+
+    variant = "compact"
+
+    def __init__(self, case: Case) -> None:
+        super().__init__(case)
+        ti = self.ti
+        self.bufs = [self.fields(), self.fields()]
+        self.counter = ti.field(ti.i32, ())
+        self.n = 0
+        advance, born = self.physics()
+        counter = self.counter
+        dt, lifetime, kill = case.dt, case.params["lifetime"], case.params["kill_hits"]
+
+        @ti.kernel
+        def step_kernel(
+            n: ti.i32,
+            x: ti.template(),
+            v: ti.template(),
+            age: ti.template(),
+            hits: ti.template(),
+            x2: ti.template(),
+            v2: ti.template(),
+            age2: ti.template(),
+            hits2: ti.template(),
+        ) -> ti.i32:
+            counter[None] = 0
+            for i in range(n):
+                xi, vi, h = advance(x[i], v[i], hits[i])
+                a = age[i] + dt
+                if a < lifetime and h < kill:
+                    o = ti.atomic_add(counter[None], 1)
+                    x2[o], v2[o], age2[o], hits2[o] = xi, vi, a, h
+            return counter[None]
+
+        @ti.kernel
+        def emit_kernel(
+            start: ti.i32,
+            first: ti.i64,
+            count: ti.i32,
+            t_end: ti.f64,
+            x: ti.template(),
+            v: ti.template(),
+            age: ti.template(),
+            hits: ti.template(),
+        ):
+            for j in range(count):
+                xi, vi, tau = born(first + j, t_end)
+                x[start + j], v[start + j], age[start + j], hits[start + j] = xi, vi, tau, 0
+
+        self.step_kernel, self.emit_kernel = step_kernel, emit_kernel
+        self.warm()
+
+    def step(self) -> None:
+        cur, nxt = self.bufs
+        n = int(self.step_kernel(self.n, *cur, *nxt)) if self.n else 0
+        self.bufs = [nxt, cur]
+        first, count, t_end = self.clock.next_births()
+        if count:
+            self.emit_kernel(n, first, count, t_end, *self.bufs[0])
+        self.n = n + count
+
+    def live(self) -> int:
+        return self.n
+
+    def save(self) -> tuple[Any, ...]:
+        return (
+            *(a.to_numpy()[: self.n] for a in self.bufs[0]),
+            self.n,
+            self.clock.t,
+            self.clock.k,
+        )
+
+    def reset(self) -> None:
+        assert self.warmed is not None
+        *arrays, n, t, k = self.warmed
+        for dst, src in zip(self.bufs[0], arrays, strict=True):
+            full = dst.to_numpy()
+            full[:n] = src
+            dst.from_numpy(full)
+        self.n, self.clock.t, self.clock.k = n, t, k
+
+    def positions(self) -> np.ndarray:
+        return np.asarray(self.bufs[0][0].to_numpy()[: self.n], dtype=np.float64)
