@@ -4,19 +4,26 @@ A jet of particles born on a disc, falling under gravity and drag into a
 ground plane where each dies on its third bounce, or of age. The scene, in
 SI units (every implementation follows it):
 
-- **Birth**: ``rate`` particles/s from t = 0; particle k (k = 0, 1, …) is
-  born at ``t_k = k / rate``, so a step [t, t + dt) gives birth to
-  ``floor(rate (t + dt)) − floor(rate t)`` of them. Position uniform on the
-  disc of radius ``disc_radius`` about ``center`` in the plane y = 0.1;
-  velocity ``speed`` (uniform in ``speed ± speed_spread``) in a direction
-  uniform in the cone of half-angle ``cone`` about +y; mass ``mass``.
-  Sub-step birth: born at ``t_k`` inside the step, a particle is advanced
-  by the rest of the step, ``τ = t + dt − t_k``, with one symplectic Euler
-  step of length ``τ`` under gravity and drag, and its age starts at ``τ``.
-- **Forces**: gravity ``g`` and drag ``f = −k v``; symplectic Euler with
-  ``dt``.
+- **Birth** (motes' rule, ``docs/architecture.md``): ``rate``
+  particles/s from t = 0; the j-th (j = 1, 2, …) is born at
+  ``t_j = j / rate``, so that a step ending at ``t1`` makes the births
+  ``j ≤ ⌊rate · t1⌋`` not made yet. Position uniform on the disc of radius
+  ``disc_radius`` about ``center`` in the plane y = 0.1; velocity
+  ``speed`` (uniform in ``speed ± speed_spread``) in a direction uniform
+  in the cone of half-angle ``cone`` about +y; mass ``mass``. Sub-step
+  birth: born at ``t_j`` inside the step, a particle drifts ballistically
+  over the rest of the step, ``x = x_b + τ v_b`` with ``τ = t1 − t_j``,
+  keeps ``v_b``, and its age is ``τ``; the forces act on it from the next
+  step on. Births come after the step's deaths.
+- **Forces**: gravity ``g``, drag ``f = −k v`` and motes' turbulence
+  ``f = k_t (u(x, t) − v)`` (``motes.Turbulence``: ``u`` the curl of seeded
+  simplex noise, amplitude ``turb_amplitude``, length scale
+  ``turb_length``, time scale ``turb_time``, seed ``turb_seed``; ported
+  bit for bit in :mod:`motes.bench.curl`), evaluated at the step's start
+  time ``t``; symplectic Euler with ``dt``.
 - **Ground**: the plane y = 0 with motes' plane response (restitution
-  ``restitution``, no friction); each hit counts, and the third kills.
+  ``restitution``, no friction); each impact that bounces counts (a
+  resting contact does not), and the third kills at the end of the step.
 - **Death**: of age (``lifetime``, the same for all), or on the third hit.
 - **Steady state**: about ``rate × lifetime`` particles live at once
   (fewer: the third hit comes first for most). Each run starts from the
@@ -32,6 +39,12 @@ contiguous, the step writes a keep flag, and survivors are moved down
 (Warp: an exclusive scan, ``warp.utils.array_scan``, then a scatter;
 Taichi: an atomic counter, which does not keep the order), births
 appended at the end.
+
+Warp has a third way to make the flow, its built-in ``wp.curlnoise``
+(the curl of Perlin noise, float32), scaled to the same amplitude: the
+``*-curlnoise`` variants (the same statistics, not the same field). Taichi
+runs without fast math (``ti.init(fast_math=False)``) so that the port of
+the noise is exact; the ``*-fast`` variants turn it on, as Taichi's default.
 
 Random numbers differ between implementations (each uses its own
 generator), so they agree in distribution, not bit for bit: the check
@@ -70,6 +83,13 @@ def fountain(dtype: str, rate: float = 5e5, steps: int = 120) -> Case:
             mass=1.0,
             g=(0.0, -9.81, 0.0),
             k=0.1,
+            # turbulence: eddies of 0.5 m changing over 1 s, flow of RMS
+            # 1 m/s per component, k_t / m = 0.05 /s (a light pull)
+            turb_amplitude=1.0,
+            turb_length=0.5,
+            turb_time=1.0,
+            turb_k=0.05,
+            turb_seed=7,
             restitution=0.3,
             kill_hits=3,
             warmup=2.5,
@@ -80,11 +100,12 @@ def fountain(dtype: str, rate: float = 5e5, steps: int = 120) -> Case:
     )
 
 
-def births(rate: float, t: float, dt: float) -> tuple[int, int]:
-    """The first birth index and the count of births in [t, t + dt)."""
-    first = math.ceil(rate * t - 1e-9) if t > 0 else 0
-    end = math.ceil(rate * (t + dt) - 1e-9)
-    return first, max(end - first, 0)
+def births(rate: float, born: int, t1: float) -> tuple[int, int]:
+    """motes' rule: the first new birth index and the count of the births
+    due by ``t1`` (the j-th at ``j / rate``, j = 1, 2, …) beyond the
+    ``born`` already made."""
+    due = math.floor(rate * t1) if t1 > 0 else 0
+    return born + 1, max(due - born, 0)
 
 
 def summary(x: np.ndarray) -> np.ndarray:
@@ -104,21 +125,22 @@ class _Clock:
         self.k = 0  # births so far
 
     def next_births(self) -> tuple[int, int, float]:
-        p = self.case.params
-        first, count = births(p["rate"], self.t, self.case.dt)
-        self.k = first + count
+        """Advances the clock by a step: (first index, count, step's end)."""
         self.t += self.case.dt
+        first, count = births(self.case.params["rate"], self.k, self.t)
+        self.k = first + count - 1
         return first, count, self.t
 
 
 # --- NVIDIA Warp -------------------------------------------------------------
 
 _wp: Any = None
-_WK: dict[str, dict[str, Any]] = {}
+_WK: dict[tuple[str, str], dict[str, Any]] = {}
 
 
-def _warp(dtype: str) -> tuple[Any, dict[str, Any]]:
-    """Warp, and the fountain's kernels for ``dtype``."""
+def _warp(case: Case, noise: str) -> tuple[Any, dict[str, Any]]:
+    """Warp, and the fountain's kernels for the case's float type and the
+    flow ``noise`` ("motes": the exact port; "curlnoise": ``wp.curlnoise``)."""
     global _wp
     if _wp is None:
         import warp as wp
@@ -126,23 +148,48 @@ def _warp(dtype: str) -> tuple[Any, dict[str, Any]]:
         wp.config.quiet = True
         wp.init()
         _wp = wp
-    if dtype not in _WK:
-        _WK[dtype] = _warp_kernels(_wp, dtype)
-    return _wp, _WK[dtype]
+    key = (case.dtype, noise)
+    if key not in _WK:
+        _WK[key] = _warp_kernels(_wp, case, noise)
+    return _wp, _WK[key]
 
 
-def _warp_kernels(wp: Any, dtype: str) -> dict[str, Any]:
-    """The kernels, typed for ``dtype`` (a closure per float type, as Warp's
-    documentation makes kernels of a type chosen at run time)."""
-    real = wp.float32 if dtype == "float32" else wp.float64
-    vec = wp.vec3f if dtype == "float32" else wp.vec3d
+def _warp_kernels(wp: Any, case: Case, noise: str) -> dict[str, Any]:
+    """The kernels, typed for the case's float type (a closure per float
+    type, as Warp's documentation makes kernels of a type chosen at run
+    time), with the flow ``noise``."""
+    from motes.bench import curl
+
+    p = case.params
+    real = wp.float32 if case.dtype == "float32" else wp.float64
+    vec = wp.vec3f if case.dtype == "float32" else wp.vec3d
     zero, one, two, three = real(0.0), real(1.0), real(2.0), real(3.0)
     tau_max = real(6.283185307179586)
+    kt = real(p["turb_k"])
+    turb = (p["turb_seed"], p["turb_amplitude"], p["turb_length"], p["turb_time"])
+
+    if noise == "motes":
+        flow64 = curl.warp_flow(wp, *turb)
+
+        @wp.func
+        def air(xi: vec, t: wp.float64):
+            u = flow64(wp.vec3d(wp.float64(xi[0]), wp.float64(xi[1]), wp.float64(xi[2])), t)
+            return vec(real(u[0]), real(u[1]), real(u[2]))
+
+    else:
+        flow32 = curl.warp_curlnoise_flow(wp, *turb)
+
+        @wp.func
+        def air(xi: vec, t: wp.float64):
+            u = flow32(wp.vec3f(wp.float32(xi[0]), wp.float32(xi[1]), wp.float32(xi[2])), wp.float32(t))
+            return vec(real(u[0]), real(u[1]), real(u[2]))
 
     @wp.func
-    def advance(xi: vec, vi: vec, hits: int, g: vec, k: real, w: real, m: real, dt: real, kr: real):
+    def advance(
+        xi: vec, vi: vec, hits: int, g: vec, k: real, w: real, m: real, dt: real, kr: real, t: wp.float64
+    ):
         ey = vec(zero, one, zero)
-        a = (m * g - k * vi) * w
+        a = (m * g - k * vi + kt * (air(xi, t) - vi)) * w
         vi = vi + dt * a
         xi = xi + dt * vi
         d = xi[1]
@@ -153,9 +200,10 @@ def _warp_kernels(wp: Any, dtype: str) -> dict[str, Any]:
             approach = wp.sqrt(wp.max(vn * vn - two * press * depth, zero))
             vn_new = kr * approach
             if approach <= three * dt * press:
-                vn_new = zero
+                vn_new = zero  # a resting contact: no impact
+            else:
+                hits = hits + 1
             vi = vi + (vn_new - vn) * ey
-            hits = hits + 1
         if d < zero:
             xi = xi - d * ey
         return xi, vi, hits
@@ -164,17 +212,13 @@ def _warp_kernels(wp: Any, dtype: str) -> dict[str, Any]:
     def born(
         kidx: int,
         seed: int,
-        rate: float,
-        t_end: float,
+        rate: wp.float64,
+        t_end: wp.float64,
         center: vec,
         radius: real,
         cos_cone: real,
         speed: real,
         spread: real,
-        g: vec,
-        k: real,
-        w: real,
-        m: real,
     ):
         state = wp.rand_init(seed, kidx)
         r = radius * wp.sqrt(real(wp.randf(state)))
@@ -185,9 +229,8 @@ def _warp_kernels(wp: Any, dtype: str) -> dict[str, Any]:
         ph = tau_max * real(wp.randf(state))
         sp = speed + spread * (two * real(wp.randf(state)) - one)
         vi = sp * vec(s * wp.cos(ph), c, s * wp.sin(ph))
-        tau = real(t_end - float(kidx) / rate)
-        vi = vi + tau * ((m * g - k * vi) * w)
-        xi = xi + tau * vi
+        tau = real(t_end - wp.float64(kidx) / rate)
+        xi = xi + tau * vi  # the rest of the step, ballistically
         return xi, vi, tau
 
     @wp.kernel
@@ -205,11 +248,12 @@ def _warp_kernels(wp: Any, dtype: str) -> dict[str, Any]:
         kr: real,
         lifetime: real,
         kill_hits: int,
+        t: wp.float64,
     ):
         i = wp.tid()
         if alive[i] == 0:
             return
-        xi, vi, h = advance(x[i], v[i], hits[i], g, k, w, m, dt, kr)
+        xi, vi, h = advance(x[i], v[i], hits[i], g, k, w, m, dt, kr, t)
         a = age[i] + dt
         x[i] = xi
         v[i] = vi
@@ -228,23 +272,19 @@ def _warp_kernels(wp: Any, dtype: str) -> dict[str, Any]:
         first: int,
         capacity: int,
         seed: int,
-        rate: float,
-        t_end: float,
+        rate: wp.float64,
+        t_end: wp.float64,
         center: vec,
         radius: real,
         cos_cone: real,
         speed: real,
         spread: real,
-        g: vec,
-        k: real,
-        w: real,
-        m: real,
     ):
         j = wp.tid()
         kidx = first + j
         slot = kidx % capacity
         xi, vi, tau = born(
-            kidx, seed, rate, t_end, center, radius, cos_cone, speed, spread, g, k, w, m
+            kidx, seed, rate, t_end, center, radius, cos_cone, speed, spread
         )
         x[slot] = xi
         v[slot] = vi
@@ -267,9 +307,10 @@ def _warp_kernels(wp: Any, dtype: str) -> dict[str, Any]:
         kr: real,
         lifetime: real,
         kill_hits: int,
+        t: wp.float64,
     ):
         i = wp.tid()
-        xi, vi, h = advance(x[i], v[i], hits[i], g, k, w, m, dt, kr)
+        xi, vi, h = advance(x[i], v[i], hits[i], g, k, w, m, dt, kr, t)
         a = age[i] + dt
         x[i] = xi
         v[i] = vi
@@ -309,21 +350,17 @@ def _warp_kernels(wp: Any, dtype: str) -> dict[str, Any]:
         start: int,
         first: int,
         seed: int,
-        rate: float,
-        t_end: float,
+        rate: wp.float64,
+        t_end: wp.float64,
         center: vec,
         radius: real,
         cos_cone: real,
         speed: real,
         spread: real,
-        g: vec,
-        k: real,
-        w: real,
-        m: real,
     ):
         j = wp.tid()
         xi, vi, tau = born(
-            first + j, seed, rate, t_end, center, radius, cos_cone, speed, spread, g, k, w, m
+            first + j, seed, rate, t_end, center, radius, cos_cone, speed, spread
         )
         x[start + j] = xi
         v[start + j] = vi
@@ -340,10 +377,12 @@ def _warp_kernels(wp: Any, dtype: str) -> dict[str, Any]:
 
 
 class _WarpBase:
-    """What both Warp variants share: the typed constants and the births."""
+    """What the Warp variants share: the typed constants and the births."""
+
+    noise = "motes"
 
     def __init__(self, case: Case) -> None:
-        wp, self.kernels = _warp(case.dtype)
+        wp, self.kernels = _warp(case, self.noise)
         self.wp, self.case = wp, case
         p = case.params
         self.real = wp.float32 if case.dtype == "float32" else wp.float64
@@ -365,10 +404,6 @@ class _WarpBase:
             r(math.cos(p["cone"])),
             r(p["speed"]),
             r(p["speed_spread"]),
-            vec(*p["g"]),
-            r(p["k"]),
-            r(1.0 / p["mass"]),
-            r(p["mass"]),
         )
         self.capacity = math.ceil(p["rate"] * (p["lifetime"] + 2 * case.dt)) + 2
         self.work = 0.0
@@ -409,7 +444,11 @@ class WarpRing(_WarpBase):
     def step(self) -> None:
         wp, p = self.wp, self.case.params
         arrays = (self.x, self.v, self.age, self.hits, self.alive)
-        wp.launch(self.kernels["ring_step"], dim=self.capacity, inputs=[*arrays, *self.physics])
+        wp.launch(
+            self.kernels["ring_step"],
+            dim=self.capacity,
+            inputs=[*arrays, *self.physics, self.clock.t],
+        )
         first, count, t_end = self.clock.next_births()
         if count:
             wp.launch(
@@ -466,7 +505,11 @@ class WarpCompact(_WarpBase):
         cur, nxt = self.bufs
         n = self.n
         if n:
-            wp.launch(self.kernels["compact_step"], dim=n, inputs=[*cur, self.keep, *self.physics])
+            wp.launch(
+                self.kernels["compact_step"],
+                dim=n,
+                inputs=[*cur, self.keep, *self.physics, self.clock.t],
+            )
             wp.utils.array_scan(self.keep[:n], self.offset[:n], inclusive=False)
             wp.launch(
                 self.kernels["compact_scatter"], dim=n, inputs=[*cur, self.keep, self.offset, *nxt]
@@ -505,6 +548,23 @@ class WarpCompact(_WarpBase):
         return np.asarray(self.bufs[0][0].numpy()[: self.n], dtype=np.float64)
 
 
+class WarpRingCurlnoise(WarpRing):
+    """The ring, with the flow from Warp's built-in ``wp.curlnoise``."""
+
+    variant = "ring-curlnoise"
+    noise = "curlnoise"
+
+
+class WarpCompactCurlnoise(WarpCompact):
+    """Compaction, with the flow from Warp's built-in ``wp.curlnoise``."""
+
+    variant = "compact-curlnoise"
+    noise = "curlnoise"
+
+
+WARP_VARIANTS: tuple[type, ...] = (WarpRing, WarpCompact, WarpRingCurlnoise, WarpCompactCurlnoise)
+
+
 # --- Taichi ------------------------------------------------------------------
 
 _ti: Any = None
@@ -527,7 +587,7 @@ class _TaichiBase:
     """Fields of the capacity, the physics as kernel-time constants, and
     ``ti.random`` (Taichi's per-thread generator) for births."""
 
-    fast_math = True  # Taichi's default
+    fast_math = False  # exact noise; the *-fast variants turn it on
 
     def __init__(self, case: Case) -> None:
         ti = _taichi(case.dtype, self.fast_math)
@@ -551,16 +611,23 @@ class _TaichiBase:
     def physics(self) -> tuple[Any, Any]:
         """``advance`` and ``born`` as Taichi functions with the scene's
         constants folded in."""
+        from motes.bench import curl
+
         ti, p, real = self.ti, self.case.params, self.real
         gy, k, w, m = p["g"][1], p["k"], 1.0 / p["mass"], p["mass"]
+        kt = p["turb_k"]
+        flow = curl.taichi_flow(
+            ti, p["turb_seed"], p["turb_amplitude"], p["turb_length"], p["turb_time"]
+        )
         dt, kr = self.case.dt, p["restitution"]
         cx, cy, cz = p["center"]
         radius, cos_cone = p["disc_radius"], math.cos(p["cone"])
         speed, spread, rate = p["speed"], p["speed_spread"], p["rate"]
 
         @ti.func
-        def advance(xi, vi, hits):
-            a = (m * ti.Vector([0.0, gy, 0.0], real) - k * vi) * w
+        def advance(xi, vi, hits, t: ti.f64):
+            u = ti.cast(flow(ti.cast(xi, ti.f64), t), real)
+            a = (m * ti.Vector([0.0, gy, 0.0], real) - k * vi + kt * (u - vi)) * w
             vi += dt * a
             xi += dt * vi
             d, vn = xi[1], vi[1]
@@ -570,9 +637,10 @@ class _TaichiBase:
                 approach = ti.sqrt(ti.max(vn * vn - 2.0 * press * depth, 0.0))
                 vn_new = kr * approach
                 if approach <= 3.0 * dt * press:
-                    vn_new = 0.0
+                    vn_new = 0.0  # a resting contact: no impact
+                else:
+                    hits += 1
                 vi[1] = vn_new
-                hits += 1
             if d < 0:
                 xi[1] = xi[1] - d
             return xi, vi, hits
@@ -588,8 +656,7 @@ class _TaichiBase:
             sp = speed + spread * (2.0 * ti.random(real) - 1.0)
             vi = sp * ti.Vector([s * ti.cos(ph), c, s * ti.sin(ph)], real)
             tau = ti.cast(t_end - ti.cast(kidx, ti.f64) / rate, real)
-            vi += tau * ((m * ti.Vector([0.0, gy, 0.0], real) - k * vi) * w)
-            xi += tau * vi
+            xi += tau * vi  # the rest of the step, ballistically
             return xi, vi, tau
 
         return advance, born
@@ -624,10 +691,10 @@ class TaichiRing(_TaichiBase):
         dt, lifetime, kill = case.dt, case.params["lifetime"], case.params["kill_hits"]
 
         @ti.kernel
-        def step_kernel():
+        def step_kernel(t: ti.f64):
             for i in range(cap):
                 if alive[i]:
-                    xi, vi, h = advance(x[i], v[i], hits[i])
+                    xi, vi, h = advance(x[i], v[i], hits[i], t)
                     a = age[i] + dt
                     x[i], v[i], age[i], hits[i] = xi, vi, a, h
                     if a >= lifetime or h >= kill:
@@ -652,7 +719,7 @@ class TaichiRing(_TaichiBase):
         self.warm()
 
     def step(self) -> None:
-        self.step_kernel()
+        self.step_kernel(self.clock.t)
         first, count, t_end = self.clock.next_births()
         if count:
             self.emit_kernel(first, count, t_end)
@@ -693,6 +760,7 @@ class TaichiCompact(_TaichiBase):
 
         @ti.kernel
         def step_kernel(
+            t: ti.f64,
             n: ti.i32,
             x: ti.template(),
             v: ti.template(),
@@ -705,7 +773,7 @@ class TaichiCompact(_TaichiBase):
         ) -> ti.i32:
             counter[None] = 0
             for i in range(n):
-                xi, vi, h = advance(x[i], v[i], hits[i])
+                xi, vi, h = advance(x[i], v[i], hits[i], t)
                 a = age[i] + dt
                 if a < lifetime and h < kill:
                     o = ti.atomic_add(counter[None], 1)
@@ -732,7 +800,7 @@ class TaichiCompact(_TaichiBase):
 
     def step(self) -> None:
         cur, nxt = self.bufs
-        n = int(self.step_kernel(self.n, *cur, *nxt)) if self.n else 0
+        n = int(self.step_kernel(self.clock.t, self.n, *cur, *nxt)) if self.n else 0
         self.bufs = [nxt, cur]
         first, count, t_end = self.clock.next_births()
         if count:
@@ -761,3 +829,21 @@ class TaichiCompact(_TaichiBase):
 
     def positions(self) -> np.ndarray:
         return np.asarray(self.bufs[0][0].to_numpy()[: self.n], dtype=np.float64)
+
+
+class TaichiRingFast(TaichiRing):
+    """The ring with Taichi's default fast math (the noise then differs
+    from motes' in the last bits)."""
+
+    variant = "ring-fast"
+    fast_math = True
+
+
+class TaichiCompactFast(TaichiCompact):
+    """Compaction with Taichi's default fast math."""
+
+    variant = "compact-fast"
+    fast_math = True
+
+
+TAICHI_VARIANTS: tuple[type, ...] = (TaichiRing, TaichiCompact, TaichiRingFast, TaichiCompactFast)
