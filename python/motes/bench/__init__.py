@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from motes.bench import peer_motes, peer_numpy, peer_taichi, peer_warp, scenes
+from motes.bench import fountain, peer_motes, peer_numpy, peer_taichi, peer_warp, scenes
 from motes.bench.scenes import Case
 
 if TYPE_CHECKING:
@@ -35,7 +35,29 @@ if TYPE_CHECKING:
 Log = Callable[[str], None]
 
 PEERS: dict[str, ModuleType] = {m.name: m for m in (peer_motes, peer_numpy, peer_warp, peer_taichi)}
-SCENES = ("rain", "cloth", "chain_rk4", "nbody", "nbody_bh", "rk45_vs_scipy", "scaling")
+SCENES = (
+    "rain",
+    "cloth",
+    "chain_rk4",
+    "nbody",
+    "fountain",
+    "nbody_bh",
+    "rk45_vs_scipy",
+    "scaling",
+)
+#: The fountain's variants of each implementation (each measured; the best
+#: of a peer is its figure).
+FOUNTAIN: dict[str, tuple[type, ...]] = {
+    "motes": fountain.MOTES_VARIANTS,
+    "numpy": fountain.NUMPY_VARIANTS,
+    "warp": fountain.WARP_VARIANTS,
+    "taichi": fountain.TAICHI_VARIANTS,
+}
+
+
+def peer_of(key: str) -> str:
+    """The implementation of a result key ("warp ring" -> "warp")."""
+    return key.split(" ", 1)[0]
 
 
 @dataclass
@@ -55,10 +77,21 @@ class Row:
     def ratio(self) -> float | None:
         """motes / best peer, or None."""
         mine = self.results.get("motes", {}).get("median")
-        others = [r["median"] for k, r in self.results.items() if k != "motes" and "median" in r]
+        others = [
+            r["median"] for k, r in self.results.items() if peer_of(k) != "motes" and "median" in r
+        ]
         if mine is None or not others:
             return None
         return float(mine / max(others))
+
+    def best(self, peer: str) -> tuple[str, float] | None:
+        """The fastest variant of ``peer`` and its median, or None."""
+        mine = [
+            (k, r["median"])
+            for k, r in self.results.items()
+            if peer_of(k) == peer and "median" in r and not (peer == "motes" and k != "motes")
+        ]
+        return max(mine, key=lambda kv: kv[1]) if mine else None
 
 
 def cases(scene: str, quick: bool) -> list[Case]:
@@ -74,6 +107,10 @@ def cases(scene: str, quick: bool) -> list[Case]:
     if scene == "nbody":
         n, steps = (512, 2) if quick else (8192, 5)
         return [scenes.nbody(d, n, steps) for d in ("float32", "float64")]
+    if scene == "fountain":
+        if quick:  # about 3,000 live particles
+            return [fountain.fountain(d, rate=2_000.0, steps=20) for d in ("float32", "float64")]
+        return [fountain.fountain(d) for d in ("float32", "float64")]
     return []
 
 
@@ -82,6 +119,8 @@ def compare(case: Case, final: dict[str, np.ndarray]) -> str:
     ref = final.get("motes")
     if ref is None:
         return "no reference"
+    if case.scene == "fountain":
+        return fountain.check(case, final)
     bad = []
     for name, x in final.items():
         if name == "motes":
@@ -94,7 +133,7 @@ def compare(case: Case, final: dict[str, np.ndarray]) -> str:
     return "same state" if not bad else "; ".join(bad)
 
 
-def _worker(peer_name: str, case: Case, conn: Connection) -> None:
+def _worker(peer_name: str, variant: str, case: Case, conn: Connection) -> None:
     """One implementation in a process of its own: builds, then runs on demand.
 
     Each peer gets its own process so that none inherits another's heap,
@@ -106,8 +145,15 @@ def _worker(peer_name: str, case: Case, conn: Connection) -> None:
     try:
         with _cl.redirect_stdout(sys.stderr):
             mod = PEERS[peer_name]
+            if case.threads is not None and peer_name == "motes":
+                import motes
+
+                motes.set_num_threads(case.threads)
             start = time.perf_counter()
-            runner = mod.Runner(case)
+            if case.scene == "fountain":
+                runner = {v.variant: v for v in FOUNTAIN[peer_name]}[variant](case)
+            else:
+                runner = mod.Runner(case)
             conn.send(("ready", time.perf_counter() - start))
         while True:
             cmd = conn.recv()
@@ -140,18 +186,28 @@ def bench_case(case: Case, peers: list[str], repeats: int, log: Log) -> Row:
         if not ok:
             row.notes.append(f"{name}: {note}")
             continue
-        if not mod.supports(case):
+        if case.scene == "fountain" and name == "numpy" and case.params["rate"] > 1e5:
+            row.notes.append("numpy: not at this size (about 1e5 particle-steps/s: hours)")
             continue
-        parent, child = ctx.Pipe()
-        proc = ctx.Process(target=_worker, args=(name, case, child), daemon=True)
-        proc.start()
-        kind, value = parent.recv()
-        if kind == "error":
-            row.notes.append(f"{name}: failed to set up ({value})")
-            proc.join(timeout=10)
+        if case.scene == "fountain":
+            variants = [v.variant for v in FOUNTAIN[name]]
+        elif mod.supports(case):
+            variants = [""]
+        else:
             continue
-        workers[name] = (proc, parent)
-        row.results[name] = {"warmup_s": value, "runs": []}
+        for variant in variants:
+            key = f"{name} {variant}" if variant else name
+            parent, child = ctx.Pipe()
+            proc = ctx.Process(target=_worker, args=(name, variant, case, child), daemon=True)
+            proc.start()
+            kind, value = parent.recv()
+            if kind == "error":
+                row.notes.append(f"{key}: failed to set up ({value})")
+                proc.join(timeout=10)
+                continue
+            workers[key] = (proc, parent)
+            row.results[key] = {"warmup_s": value, "runs": []}
+            log(f"  {case.label}: {key} ready ({value:.1f} s)")
     try:
         for r in range(repeats):
             for name, (_proc, conn) in list(workers.items()):
@@ -175,6 +231,18 @@ def bench_case(case: Case, peers: list[str], repeats: int, log: Log) -> Row:
     for res in row.results.values():
         res["median"] = statistics.median(res["runs"])
     row.check = compare(case, final)
+    if case.scene == "fountain":
+        for peer in PEERS:
+            best = row.best(peer)
+            if best is not None and peer != "motes":
+                row.extra[f"best {peer}"] = f"{best[0]} ({fmt(best[1])})"
+        static = row.results.get("motes static", {}).get("median")
+        if static and "motes" in row.results:
+            # the same particles stepped without births and deaths
+            row.extra["bookkeeping share of motes' step"] = (
+                1.0 - row.results["motes"]["median"] / static
+            )
+        row.extra["live particles (motes, end)"] = len(final.get("motes", ()))
     if case.scene == "cloth" and "motes" in row.results:
         m = len(case.arrays["pairs"])
         row.extra["spring evaluations/s (motes)"] = row.results["motes"]["median"] * m
@@ -375,7 +443,7 @@ def fmt(x: float) -> str:
 
 
 def table(rows: list[Row], info: dict[str, Any]) -> str:
-    peers = [p for p in PEERS if any(p in r.results for r in rows)]
+    peers = [p for p in PEERS if any(r.best(p) for r in rows)]
     lines = [
         "machine: "
         + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in info.items())
@@ -389,9 +457,10 @@ def table(rows: list[Row], info: dict[str, Any]) -> str:
     for r in rows:
         if r.scene in ("rk45_vs_scipy", "scaling", "nbody_bh"):
             continue
-        cells = "".join(
-            f"{fmt(r.results[p]['median']) if p in r.results else '-':>11}" for p in peers
-        )
+        cells = ""
+        for p in peers:
+            best = r.best(p)
+            cells += f"{fmt(best[1]) if best else '-':>11}"
         ratio = r.ratio()
         lines.append(
             f"{r.scene:<14}{r.precision:<6}{r.unit:<19}{cells}{(f'{ratio:.2f}x' if ratio else '-'):>12}  {r.check}"
@@ -402,6 +471,13 @@ def table(rows: list[Row], info: dict[str, Any]) -> str:
             lines.append(
                 f"  warm-up/JIT {r.scene} {r.precision}: "
                 + ", ".join(f"{k} {v:.2f} s" for k, v in warm.items())
+            )
+        if r.scene == "fountain":
+            lines.append(
+                f"  {r.scene} {r.precision}: every variant: "
+                + ", ".join(
+                    f"{k} {fmt(v['median'])}" for k, v in r.results.items() if "median" in v
+                )
             )
         for k, v in r.extra.items():
             if k != "runs":
@@ -452,6 +528,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="timed runs per implementation (5)")
     parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
     parser.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="worker threads of motes and Taichi (Warp's CPU device and numpy use one); default: all",
+    )
     args = parser.parse_args(argv)
     return run(
         [s for s in args.scenes.split(",") if s],
@@ -459,11 +541,17 @@ def main(argv: list[str] | None = None) -> int:
         args.repeats,
         args.quick,
         args.json,
+        args.threads,
     )
 
 
 def run(
-    scene_names: list[str], peer_names: list[str], repeats: int, quick: bool, as_json: bool
+    scene_names: list[str],
+    peer_names: list[str],
+    repeats: int,
+    quick: bool,
+    as_json: bool,
+    threads: int | None = None,
 ) -> int:
     """Runs the scenes ``scene_names`` in motes and ``peer_names``; prints the
     table (or JSON); 1 when an implementation ended elsewhere than motes."""
@@ -478,6 +566,8 @@ def run(
         )
     if repeats < 1:
         raise InputError(f"--repeats must be >= 1, got {repeats}")
+    if threads is not None and threads < 1:
+        raise InputError(f"--threads must be >= 1, got {threads}")
     if "motes" not in peer_names:
         peer_names = ["motes", *peer_names]
 
@@ -486,6 +576,8 @@ def run(
 
     with contextlib.redirect_stdout(sys.stderr):  # taichi prints a banner on import
         info = machine()
+    if threads is not None:
+        info["motes threads"] = threads
     rows = []
     for scene in scene_names:
         if scene == "rk45_vs_scipy":
@@ -496,6 +588,7 @@ def run(
             rows.append(scaling(quick, repeats, log))
         else:
             for case in cases(scene, quick):
+                case.threads = threads
                 rows.append(bench_case(case, peer_names, repeats, log))
     if as_json:
         out = {"machine": info, "rows": [r.__dict__ | {"ratio": r.ratio()} for r in rows]}

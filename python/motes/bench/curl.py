@@ -22,7 +22,11 @@ own seed).
 # no `from __future__ import annotations`: Warp reads the functions' annotations
 
 import math
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
 
 MASK = (1 << 64) - 1
 GOLDEN = 0x9E3779B97F4A7C15
@@ -86,7 +90,7 @@ def warp_flow(wp: Any, seed: int, amplitude: float, length_scale: float, time_sc
             x0[k] = p[k] - (f64(cell[k]) - tt)
         rank = wp.vec4i()
         for k in range(4):
-            rk = int(0)
+            rk = int(0)  # noqa: UP018 (Warp: a variable the loop may change)
             for j in range(4):
                 if x0[j] > x0[k] or (j < k and x0[j] == x0[k]):
                     rk = rk + 1
@@ -262,6 +266,84 @@ def taichi_flow(
                 f64(scale) * (g[1, 0] - g[0, 1]),
             ],
             f64,
+        )
+
+    return flow
+
+
+def numpy_flow(
+    seed: int, amplitude: float, length_scale: float, time_scale: float
+) -> "Callable[[np.ndarray, float], np.ndarray]":
+    """``u(x, t)`` over numpy arrays: ``flow(x (n, 3), t) -> (n, 3)``,
+    float64, the same operations as motes (numpy does not fuse them)."""
+    import numpy as np
+
+    k = np.array(turbulence_keys(seed), dtype=np.uint64)
+    inv_l, tau, scale = 1.0 / length_scale, time_scale, amplitude / RMS_3D
+    golden, m1, m2 = np.uint64(GOLDEN), np.uint64(M1), np.uint64(M2)
+
+    def mix64(z: np.ndarray) -> np.ndarray:
+        z = (z ^ (z >> np.uint64(30))) * m1
+        z = (z ^ (z >> np.uint64(27))) * m2
+        return z ^ (z >> np.uint64(31))
+
+    def flow(x: np.ndarray, t: float) -> np.ndarray:
+        n = len(x)
+        p = np.empty((n, 4))
+        p[:, :3] = np.asarray(x, dtype=np.float64) * inv_l
+        p[:, 3] = t / tau
+        s = (((p[:, 0] + p[:, 1]) + p[:, 2]) + p[:, 3]) * SKEW
+        cell = np.floor(p + s[:, None]).astype(np.int64)
+        tt = cell.sum(axis=1).astype(np.float64) * UNSKEW
+        x0 = p - (cell.astype(np.float64) - tt[:, None])
+        rank = np.zeros((n, 4), dtype=np.int64)
+        for kk in range(4):
+            for j in range(4):
+                if j < kk:
+                    rank[:, kk] += x0[:, j] >= x0[:, kk]
+                elif j > kk:
+                    rank[:, kk] += x0[:, j] > x0[:, kk]
+        g = np.zeros((3, n, 4))
+        corner = cell.copy()
+        r = x0.copy()
+        with np.errstate(over="ignore"):
+            for step in range(5):
+                if step > 0:
+                    on = rank == step - 1
+                    corner += on
+                    r = r + np.where(on, UNSKEW - 1.0, UNSKEW - 0.0)
+                r0, r1, r2_, r3 = r[:, 0], r[:, 1], r[:, 2], r[:, 3]
+                r2 = (((r0 * r0) + r1 * r1) + r2_ * r2_) + r3 * r3
+                w = 0.5 - r2
+                live = w > 0.0
+                w = np.where(live, w, 0.0)
+                w3 = w * w * w
+                w2 = w * w
+                w4 = w2 * w2
+                h = np.full(n, golden)
+                for kk in range(4):
+                    h = mix64((h + corner[:, kk].astype(np.uint64)) * golden)
+                for f in range(3):
+                    gh = mix64(h ^ k[f])
+                    zi = (gh % np.uint64(4)).astype(np.int64)
+                    signs = gh >> np.uint64(32)
+                    gr = np.zeros((n, 4))
+                    dot = np.zeros(n)
+                    for kk in range(4):
+                        use = zi != kk
+                        val = np.where((signs & np.uint64(1)) == 0, 1.0, -1.0)
+                        gr[:, kk] = np.where(use, val, 0.0)
+                        signs = np.where(use, signs >> np.uint64(1), signs)
+                        dot = np.where(use, dot + gr[:, kk] * r[:, kk], dot)
+                    d = w4[:, None] * gr - ((8.0 * w3 * dot)[:, None]) * r
+                    g[f] += np.where(live[:, None], d, 0.0)
+        return np.stack(
+            [
+                scale * (g[2][:, 1] - g[1][:, 2]),
+                scale * (g[0][:, 2] - g[2][:, 0]),
+                scale * (g[1][:, 0] - g[0][:, 1]),
+            ],
+            axis=1,
         )
 
     return flow

@@ -62,8 +62,8 @@ import numpy as np
 from motes.bench.scenes import SEED, Case
 
 
-def fountain(dtype: str, rate: float = 5e5, steps: int = 120) -> Case:
-    """The fountain at ``rate`` births/s (5e5: a million live at most)."""
+def fountain(dtype: str, rate: float = 6.25e5, steps: int = 24) -> Case:
+    """The fountain at ``rate`` births/s (6.25e5: about a million live)."""
     dt = 1.0 / 240.0
     lifetime = 2.0
     return Case(
@@ -93,6 +93,9 @@ def fountain(dtype: str, rate: float = 5e5, steps: int = 120) -> Case:
             restitution=0.3,
             kill_hits=3,
             warmup=2.5,
+            # the warm-up to the steady state in steps of 25 ms (every
+            # implementation the same): 100 steps instead of 600
+            warmup_dt=0.025,
             seed=SEED,
         ),
         work=0.0,  # counted per run: particles alive at each timed step
@@ -106,6 +109,43 @@ def births(rate: float, born: int, t1: float) -> tuple[int, int]:
     ``born`` already made."""
     due = math.floor(rate * t1) if t1 > 0 else 0
     return born + 1, max(due - born, 0)
+
+
+def capacity(case: Case) -> int:
+    """The peers' fixed capacity: every particle alive at once (a particle
+    dies at the end of the step in which its age reaches the lifetime)."""
+    p = case.params
+    return math.ceil(p["rate"] * (p["lifetime"] + 2 * max(case.dt, p["warmup_dt"]))) + 2
+
+
+def check(case: Case, final: dict[str, np.ndarray]) -> str:
+    """Whether every implementation's live particles agree with motes' in
+    distribution (random numbers differ between tools): the count within
+    ``case.tolerance`` (relative); each component of the mean position within
+    five standard errors plus ``case.tolerance`` × its spread; each spread
+    within five standard errors plus ``case.tolerance`` (relative)."""
+    ref = summary(final["motes"])
+    bad = []
+    for name, x in final.items():
+        if name.split(" ")[0] == "motes":
+            continue
+        got = summary(x)
+        n, sd = min(ref[0], got[0]), ref[4:]
+        if not np.all(np.isfinite(got)) or n < 2:
+            bad.append(f"{name} differs: {got[0]:.0f} live or not finite")
+            continue
+        se_mean = sd * math.sqrt(2.0 / n)
+        se_sd = sd / math.sqrt(n)
+        count = abs(got[0] / ref[0] - 1.0)
+        dmean = np.abs(got[1:4] - ref[1:4])
+        dsd = np.abs(got[4:] - ref[4:])
+        if count > case.tolerance + 5.0 / math.sqrt(n):
+            bad.append(f"{name} differs: {got[0]:.0f} live against {ref[0]:.0f}")
+        elif np.any(dmean > 5 * se_mean + case.tolerance * sd):
+            bad.append(f"{name} differs: mean position off by {dmean.max():.2e} m")
+        elif np.any(dsd > 5 * se_sd + case.tolerance * sd):
+            bad.append(f"{name} differs: spread off by {dsd.max():.2e} m")
+    return "same statistics" if not bad else "; ".join(bad)
 
 
 def summary(x: np.ndarray) -> np.ndarray:
@@ -124,9 +164,10 @@ class _Clock:
         self.t = 0.0
         self.k = 0  # births so far
 
-    def next_births(self) -> tuple[int, int, float]:
-        """Advances the clock by a step: (first index, count, step's end)."""
-        self.t += self.case.dt
+    def next_births(self, dt: float) -> tuple[int, int, float]:
+        """Advances the clock by a step of ``dt``: (first index, count,
+        step's end)."""
+        self.t += dt
         first, count = births(self.case.params["rate"], self.k, self.t)
         self.k = first + count - 1
         return first, count, self.t
@@ -181,12 +222,23 @@ def _warp_kernels(wp: Any, case: Case, noise: str) -> dict[str, Any]:
 
         @wp.func
         def air(xi: vec, t: wp.float64):
-            u = flow32(wp.vec3f(wp.float32(xi[0]), wp.float32(xi[1]), wp.float32(xi[2])), wp.float32(t))
+            u = flow32(
+                wp.vec3f(wp.float32(xi[0]), wp.float32(xi[1]), wp.float32(xi[2])), wp.float32(t)
+            )
             return vec(real(u[0]), real(u[1]), real(u[2]))
 
     @wp.func
     def advance(
-        xi: vec, vi: vec, hits: int, g: vec, k: real, w: real, m: real, dt: real, kr: real, t: wp.float64
+        xi: vec,
+        vi: vec,
+        hits: int,
+        g: vec,
+        k: real,
+        w: real,
+        m: real,
+        dt: real,
+        kr: real,
+        t: wp.float64,
     ):
         ey = vec(zero, one, zero)
         a = (m * g - k * vi + kt * (air(xi, t) - vi)) * w
@@ -283,9 +335,7 @@ def _warp_kernels(wp: Any, case: Case, noise: str) -> dict[str, Any]:
         j = wp.tid()
         kidx = first + j
         slot = kidx % capacity
-        xi, vi, tau = born(
-            kidx, seed, rate, t_end, center, radius, cos_cone, speed, spread
-        )
+        xi, vi, tau = born(kidx, seed, rate, t_end, center, radius, cos_cone, speed, spread)
         x[slot] = xi
         v[slot] = vi
         age[slot] = tau
@@ -359,9 +409,7 @@ def _warp_kernels(wp: Any, case: Case, noise: str) -> dict[str, Any]:
         spread: real,
     ):
         j = wp.tid()
-        xi, vi, tau = born(
-            first + j, seed, rate, t_end, center, radius, cos_cone, speed, spread
-        )
+        xi, vi, tau = born(first + j, seed, rate, t_end, center, radius, cos_cone, speed, spread)
         x[start + j] = xi
         v[start + j] = vi
         age[start + j] = tau
@@ -405,16 +453,19 @@ class _WarpBase:
             r(p["speed"]),
             r(p["speed_spread"]),
         )
-        self.capacity = math.ceil(p["rate"] * (p["lifetime"] + 2 * case.dt)) + 2
+        warm = list(self.physics)
+        warm[4] = r(p["warmup_dt"])
+        self.physics_warm = tuple(warm)
+        self.capacity = capacity(case)
         self.work = 0.0
         self.warmed: tuple[Any, ...] | None = None
 
     def warm(self) -> None:
         """Runs to the steady state once and keeps it, so every run starts
         from the same state."""
-        steps = round(self.case.params["warmup"] / self.case.dt)
-        for _ in range(steps):
-            self.step()
+        p = self.case.params
+        for _ in range(round(p["warmup"] / p["warmup_dt"])):
+            self.step(p["warmup_dt"])
         self.warmed = self.save()
 
     def run(self) -> None:
@@ -441,15 +492,16 @@ class WarpRing(_WarpBase):
         self.clock = _Clock(case)
         self.warm()
 
-    def step(self) -> None:
+    def step(self, dt: float | None = None) -> None:
         wp, p = self.wp, self.case.params
+        physics = self.physics if dt is None else self.physics_warm
         arrays = (self.x, self.v, self.age, self.hits, self.alive)
         wp.launch(
             self.kernels["ring_step"],
             dim=self.capacity,
-            inputs=[*arrays, *self.physics, self.clock.t],
+            inputs=[*arrays, *physics, self.clock.t],
         )
-        first, count, t_end = self.clock.next_births()
+        first, count, t_end = self.clock.next_births(dt or self.case.dt)
         if count:
             wp.launch(
                 self.kernels["ring_emit"],
@@ -500,15 +552,16 @@ class WarpCompact(_WarpBase):
         self.clock = _Clock(case)
         self.warm()
 
-    def step(self) -> None:
+    def step(self, dt: float | None = None) -> None:
         wp, p = self.wp, self.case.params
+        physics = self.physics if dt is None else self.physics_warm
         cur, nxt = self.bufs
         n = self.n
         if n:
             wp.launch(
                 self.kernels["compact_step"],
                 dim=n,
-                inputs=[*cur, self.keep, *self.physics, self.clock.t],
+                inputs=[*cur, self.keep, *physics, self.clock.t],
             )
             wp.utils.array_scan(self.keep[:n], self.offset[:n], inclusive=False)
             wp.launch(
@@ -517,7 +570,7 @@ class WarpCompact(_WarpBase):
             last = self.offset[n - 1 : n].numpy()[0] + self.keep[n - 1 : n].numpy()[0]
             self.bufs = [nxt, cur]
             n = int(last)
-        first, count, t_end = self.clock.next_births()
+        first, count, t_end = self.clock.next_births(dt or self.case.dt)
         if count:
             wp.launch(
                 self.kernels["compact_emit"],
@@ -570,7 +623,7 @@ WARP_VARIANTS: tuple[type, ...] = (WarpRing, WarpCompact, WarpRingCurlnoise, War
 _ti: Any = None
 
 
-def _taichi(dtype: str, fast_math: bool) -> Any:
+def _taichi(dtype: str, fast_math: bool, threads: int | None) -> Any:
     """Taichi on the CPU, initialised once per process for ``dtype``
     (its default float type is what untyped temporaries compute in)."""
     global _ti
@@ -578,7 +631,8 @@ def _taichi(dtype: str, fast_math: bool) -> Any:
         import taichi as ti
 
         fp = ti.f64 if dtype == "float64" else ti.f32
-        ti.init(arch=ti.cpu, log_level=ti.ERROR, default_fp=fp, fast_math=fast_math)
+        more = {} if threads is None else {"cpu_max_num_threads": threads}
+        ti.init(arch=ti.cpu, log_level=ti.ERROR, default_fp=fp, fast_math=fast_math, **more)
         _ti = ti
     return _ti
 
@@ -590,10 +644,9 @@ class _TaichiBase:
     fast_math = False  # exact noise; the *-fast variants turn it on
 
     def __init__(self, case: Case) -> None:
-        ti = _taichi(case.dtype, self.fast_math)
+        ti = _taichi(case.dtype, self.fast_math, case.threads)
         self.ti, self.case = ti, case
-        p = case.params
-        self.capacity = math.ceil(p["rate"] * (p["lifetime"] + 2 * case.dt)) + 2
+        self.capacity = capacity(case)
         self.real = ti.f32 if case.dtype == "float32" else ti.f64
         self.work = 0.0
         self.clock = _Clock(case)
@@ -619,13 +672,13 @@ class _TaichiBase:
         flow = curl.taichi_flow(
             ti, p["turb_seed"], p["turb_amplitude"], p["turb_length"], p["turb_time"]
         )
-        dt, kr = self.case.dt, p["restitution"]
+        kr = p["restitution"]
         cx, cy, cz = p["center"]
         radius, cos_cone = p["disc_radius"], math.cos(p["cone"])
         speed, spread, rate = p["speed"], p["speed_spread"], p["rate"]
 
         @ti.func
-        def advance(xi, vi, hits, t: ti.f64):
+        def advance(xi, vi, hits, t: ti.f64, dt):
             u = ti.cast(flow(ti.cast(xi, ti.f64), t), real)
             a = (m * ti.Vector([0.0, gy, 0.0], real) - k * vi + kt * (u - vi)) * w
             vi += dt * a
@@ -662,9 +715,9 @@ class _TaichiBase:
         return advance, born
 
     def warm(self) -> None:
-        steps = round(self.case.params["warmup"] / self.case.dt)
-        for _ in range(steps):
-            self.step()
+        p = self.case.params
+        for _ in range(round(p["warmup"] / p["warmup_dt"])):
+            self.step(p["warmup_dt"])
         self.warmed = self.save()
 
     def run(self) -> None:
@@ -688,13 +741,14 @@ class TaichiRing(_TaichiBase):
         self.count = ti.field(ti.i64, ())
         advance, born = self.physics()
         x, v, age, hits, alive = self.x, self.v, self.age, self.hits, self.alive
-        dt, lifetime, kill = case.dt, case.params["lifetime"], case.params["kill_hits"]
+        lifetime, kill, real = case.params["lifetime"], case.params["kill_hits"], self.real
 
         @ti.kernel
-        def step_kernel(t: ti.f64):
+        def step_kernel(t: ti.f64, dt64: ti.f64):
+            dt = ti.cast(dt64, real)
             for i in range(cap):
                 if alive[i]:
-                    xi, vi, h = advance(x[i], v[i], hits[i], t)
+                    xi, vi, h = advance(x[i], v[i], hits[i], t, dt)
                     a = age[i] + dt
                     x[i], v[i], age[i], hits[i] = xi, vi, a, h
                     if a >= lifetime or h >= kill:
@@ -718,9 +772,10 @@ class TaichiRing(_TaichiBase):
         self.step_kernel, self.emit_kernel, self.live_kernel = step_kernel, emit_kernel, live_kernel
         self.warm()
 
-    def step(self) -> None:
-        self.step_kernel(self.clock.t)
-        first, count, t_end = self.clock.next_births()
+    def step(self, dt: float | None = None) -> None:
+        dt = dt or self.case.dt
+        self.step_kernel(self.clock.t, dt)
+        first, count, t_end = self.clock.next_births(dt)
         if count:
             self.emit_kernel(first, count, t_end)
 
@@ -756,11 +811,12 @@ class TaichiCompact(_TaichiBase):
         self.n = 0
         advance, born = self.physics()
         counter = self.counter
-        dt, lifetime, kill = case.dt, case.params["lifetime"], case.params["kill_hits"]
+        lifetime, kill, real = case.params["lifetime"], case.params["kill_hits"], self.real
 
         @ti.kernel
         def step_kernel(
             t: ti.f64,
+            dt64: ti.f64,
             n: ti.i32,
             x: ti.template(),
             v: ti.template(),
@@ -772,8 +828,9 @@ class TaichiCompact(_TaichiBase):
             hits2: ti.template(),
         ) -> ti.i32:
             counter[None] = 0
+            dt = ti.cast(dt64, real)
             for i in range(n):
-                xi, vi, h = advance(x[i], v[i], hits[i], t)
+                xi, vi, h = advance(x[i], v[i], hits[i], t, dt)
                 a = age[i] + dt
                 if a < lifetime and h < kill:
                     o = ti.atomic_add(counter[None], 1)
@@ -798,11 +855,12 @@ class TaichiCompact(_TaichiBase):
         self.step_kernel, self.emit_kernel = step_kernel, emit_kernel
         self.warm()
 
-    def step(self) -> None:
+    def step(self, dt: float | None = None) -> None:
+        dt = dt or self.case.dt
         cur, nxt = self.bufs
-        n = int(self.step_kernel(self.clock.t, self.n, *cur, *nxt)) if self.n else 0
+        n = int(self.step_kernel(self.clock.t, dt, self.n, *cur, *nxt)) if self.n else 0
         self.bufs = [nxt, cur]
-        first, count, t_end = self.clock.next_births()
+        first, count, t_end = self.clock.next_births(dt)
         if count:
             self.emit_kernel(n, first, count, t_end, *self.bufs[0])
         self.n = n + count
@@ -847,3 +905,222 @@ class TaichiCompactFast(TaichiCompact):
 
 
 TAICHI_VARIANTS: tuple[type, ...] = (TaichiRing, TaichiCompact, TaichiRingFast, TaichiCompactFast)
+
+
+# --- numpy -------------------------------------------------------------------
+
+
+class NumpyFountain:
+    """The fountain in numpy: live particles contiguous (a boolean mask
+    keeps the survivors, births appended), ``numpy.random.default_rng``
+    for births, the noise from :func:`motes.bench.curl.numpy_flow`."""
+
+    variant = "compact"
+
+    def __init__(self, case: Case) -> None:
+        from motes.bench import curl
+
+        self.case = case
+        p = case.params
+        self.dtype = np.dtype(case.dtype)
+        self.flow = curl.numpy_flow(
+            p["turb_seed"], p["turb_amplitude"], p["turb_length"], p["turb_time"]
+        )
+        self.rng = np.random.default_rng(p["seed"])
+        z3 = np.zeros((0, 3), self.dtype)
+        self.x, self.v = z3, z3.copy()
+        self.age = np.zeros(0, self.dtype)
+        self.hits = np.zeros(0, np.int64)
+        self.clock = _Clock(case)
+        self.work = 0.0
+        for _ in range(round(p["warmup"] / p["warmup_dt"])):
+            self.step(p["warmup_dt"])
+        self.warmed = (self.x, self.v, self.age, self.hits, self.clock.t, self.clock.k)
+
+    def step(self, dt_: float | None = None) -> None:
+        p, dt = self.case.params, self.dtype.type(dt_ or self.case.dt)
+        x, v = self.x, self.v
+        r = self.dtype.type
+        g = np.asarray(p["g"], self.dtype)
+        u = self.flow(x, self.clock.t).astype(self.dtype)
+        f = r(p["mass"]) * g - r(p["k"]) * v + r(p["turb_k"]) * (u - v)
+        a = f * r(1.0 / p["mass"])
+        v = v + dt * a
+        x = x + dt * v
+        d, vn = x[:, 1], v[:, 1]
+        hit = (d < 0) & (vn < 0)
+        press = np.maximum(-a[:, 1], 0)
+        approach = np.sqrt(np.maximum(vn * vn - r(2) * press * np.maximum(-d, 0), 0))
+        resting = approach <= r(3) * dt * press
+        v[:, 1] = np.where(hit, np.where(resting, r(0), r(p["restitution"]) * approach), vn)
+        x[:, 1] = np.where(d < 0, r(0), d)
+        hits = self.hits + (hit & ~resting)
+        age = self.age + dt
+        keep = (age < r(p["lifetime"])) & (hits < p["kill_hits"])
+        first, count, t1 = self.clock.next_births(float(dt_ or self.case.dt))
+        bx, bv, tau = self.births(first, count, t1)
+        self.x = np.concatenate([x[keep], bx])
+        self.v = np.concatenate([v[keep], bv])
+        self.age = np.concatenate([age[keep], tau])
+        self.hits = np.concatenate([hits[keep], np.zeros(count, np.int64)])
+
+    def births(self, first: int, count: int, t1: float) -> tuple[np.ndarray, ...]:
+        p, rng = self.case.params, self.rng
+        rr = p["disc_radius"] * np.sqrt(rng.random(count))
+        th = 2 * np.pi * rng.random(count)
+        x = np.asarray(p["center"]) + np.c_[rr * np.cos(th), np.zeros(count), rr * np.sin(th)]
+        cz = 1 - (1 - math.cos(p["cone"])) * rng.random(count)
+        s = np.sqrt(np.maximum(1 - cz * cz, 0))
+        ph = 2 * np.pi * rng.random(count)
+        sp = p["speed"] + p["speed_spread"] * (2 * rng.random(count) - 1)
+        v = sp[:, None] * np.c_[s * np.cos(ph), cz, s * np.sin(ph)]
+        tau = t1 - np.arange(first, first + count) / p["rate"]
+        x = x + tau[:, None] * v
+        return x.astype(self.dtype), v.astype(self.dtype), tau.astype(self.dtype)
+
+    def reset(self) -> None:
+        self.x, self.v, self.age, self.hits, self.clock.t, self.clock.k = self.warmed
+
+    def live(self) -> int:
+        return len(self.x)
+
+    def run(self) -> None:
+        self.work = 0.0
+        for _ in range(self.case.steps):
+            self.work += self.live()
+            self.step()
+
+    def positions(self) -> np.ndarray:
+        return np.asarray(self.x, dtype=np.float64)
+
+
+# --- motes -------------------------------------------------------------------
+
+
+class MotesFountain:
+    """The fountain in motes, through its public Python API: an emitter
+    (rate, a disc source, a cone launch, a lifetime), gravity, drag,
+    turbulence and a ground plane that kills on the third impact.
+
+    motes is deterministic, so the work of a timed run (the particles alive
+    at each step's start) is counted once, step by step, from the warmed
+    state; the timed run then makes all its steps in one call."""
+
+    variant = ""
+
+    def __init__(self, case: Case) -> None:
+        import motes
+
+        self.case = case
+        p = case.params
+        ps = motes.ParticleSystem(dim=3, dtype=case.dtype)
+        ps.seed = p["seed"]
+        ps.add_emitter(
+            motes.Emitter(
+                rate=p["rate"],
+                source="disc",
+                position=p["center"],
+                size=p["disc_radius"],
+                normal=(0.0, 1.0, 0.0),
+                direction=(0.0, 1.0, 0.0),
+                cone=p["cone"],
+                speed=p["speed"],
+                speed_spread=p["speed_spread"],
+                speed_distribution="uniform",
+                mass=p["mass"],
+                lifetime=p["lifetime"],
+            )
+        )
+        ps.add_force(motes.Gravity(g=p["g"]))
+        ps.add_force(motes.Drag(k=p["k"]))
+        ps.add_force(
+            motes.Turbulence(
+                amplitude=p["turb_amplitude"],
+                length_scale=p["turb_length"],
+                time_scale=p["turb_time"],
+                k=p["turb_k"],
+                seed=p["turb_seed"],
+            )
+        )
+        ps.add_collider(
+            motes.Plane(
+                point=(0.0, 0.0, 0.0),
+                normal=(0.0, 1.0, 0.0),
+                restitution=p["restitution"],
+                kill_on_hit=p["kill_hits"],
+            )
+        )
+        self.ps = ps
+        ps.step(p["warmup_dt"], steps=round(p["warmup"] / p["warmup_dt"]))
+        self.warmed = ps.state()
+        self.work = 0.0
+        for _ in range(case.steps):
+            self.work += len(ps.positions)
+            ps.step(case.dt)
+        self.reset()
+
+    def reset(self) -> None:
+        self.ps.set_state(self.warmed)
+
+    def run(self) -> None:
+        self.ps.step(self.case.dt, steps=self.case.steps)
+
+    def positions(self) -> np.ndarray:
+        x: np.ndarray = self.ps.positions.astype(np.float64)
+        return x
+
+
+class MotesStatic:
+    """What the fountain's step costs without its bookkeeping: the
+    particles of the fountain's warmed state, with the same forces and
+    plane, but no emitter, no ages and no kills, so that nothing is born
+    and nothing dies (the count stays that of the warmed state). Its
+    throughput against :class:`MotesFountain`'s gives the share of the
+    step spent on emission and death."""
+
+    variant = "static"
+
+    def __init__(self, case: Case) -> None:
+        import motes
+
+        full = MotesFountain(case)
+        full.reset()
+        p = case.params
+        ps = motes.ParticleSystem(dim=3, dtype=case.dtype)
+        ps.add_particles(full.ps.positions, full.ps.velocities, masses=p["mass"])
+        ps.time = full.ps.time
+        for force in (
+            motes.Gravity(g=p["g"]),
+            motes.Drag(k=p["k"]),
+            motes.Turbulence(
+                amplitude=p["turb_amplitude"],
+                length_scale=p["turb_length"],
+                time_scale=p["turb_time"],
+                k=p["turb_k"],
+                seed=p["turb_seed"],
+            ),
+        ):
+            ps.add_force(force)
+        ps.add_collider(
+            motes.Plane(point=(0.0, 0.0, 0.0), normal=(0.0, 1.0, 0.0), restitution=p["restitution"])
+        )
+        del full
+        self.case, self.ps = case, ps
+        self.warmed = ps.state()
+        self.work = float(len(ps.positions)) * case.steps
+        self.run()  # warm-up: threads, pages
+        self.reset()
+
+    def reset(self) -> None:
+        self.ps.set_state(self.warmed)
+
+    def run(self) -> None:
+        self.ps.step(self.case.dt, steps=self.case.steps)
+
+    def positions(self) -> np.ndarray:
+        x: np.ndarray = self.ps.positions.astype(np.float64)
+        return x
+
+
+MOTES_VARIANTS: tuple[type, ...] = (MotesFountain, MotesStatic)
+NUMPY_VARIANTS: tuple[type, ...] = (NumpyFountain,)

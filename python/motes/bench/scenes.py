@@ -29,6 +29,7 @@ class Case:
     unit: str = "particle-steps/s"  # what the throughput counts
     work: float = 0.0  # units per run
     tolerance: float = 0.0  # final-state agreement, metres
+    threads: int | None = None  # worker threads (motes, Taichi); None: the default
 
     @property
     def label(self) -> str:
