@@ -124,7 +124,7 @@ def test_the_warp_and_taichi_ports_of_turbulence_are_motes_field_bit_for_bit(too
 def test_births_follow_motes_rule_rate_times_time_exactly():
     """The j-th birth at j / rate: by the end of any step, floor(rate t)
     have been born, whatever the step."""
-    rate, dt = 6.25e5, 1.0 / 240.0
+    rate, dt = 5.1e5, 1.0 / 240.0
     born, t = 0, 0.0
     for step in range(1000):
         t += dt
@@ -133,7 +133,7 @@ def test_births_follow_motes_rule_rate_times_time_exactly():
         born += count
         assert born == math.floor(rate * t)
         if step == 0:
-            assert count == 2604  # floor(625000 / 240)
+            assert count == 2125  # floor(510000 / 240)
 
 
 def test_the_fountain_check_passes_samples_of_one_law_and_fails_shifted_ones():

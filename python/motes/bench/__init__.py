@@ -47,7 +47,7 @@ SCENES = (
 )
 #: The fountain's variants of each implementation (each measured; the best
 #: of a peer is its figure).
-FOUNTAIN: dict[str, tuple[type, ...]] = {
+FOUNTAIN: dict[str, tuple[Any, ...]] = {
     "motes": fountain.MOTES_VARIANTS,
     "numpy": fountain.NUMPY_VARIANTS,
     "warp": fountain.WARP_VARIANTS,
@@ -200,7 +200,12 @@ def bench_case(case: Case, peers: list[str], repeats: int, log: Log) -> Row:
             parent, child = ctx.Pipe()
             proc = ctx.Process(target=_worker, args=(name, variant, case, child), daemon=True)
             proc.start()
-            kind, value = parent.recv()
+            child.close()  # so that a worker that dies reads as EOF here
+            try:
+                kind, value = parent.recv()
+            except EOFError:
+                proc.join(5)
+                kind, value = "error", f"the process ended with exit code {proc.exitcode}"
             if kind == "error":
                 row.notes.append(f"{key}: failed to set up ({value})")
                 proc.join(timeout=10)
@@ -212,7 +217,10 @@ def bench_case(case: Case, peers: list[str], repeats: int, log: Log) -> Row:
         for r in range(repeats):
             for name, (_proc, conn) in list(workers.items()):
                 conn.send("run")
-                kind, value, *work = conn.recv()
+                try:
+                    kind, value, *work = conn.recv()
+                except EOFError:
+                    kind, value = "error", "the process ended"
                 if kind == "error":
                     row.notes.append(f"{name}: failed ({value})")
                     del workers[name], row.results[name]
@@ -481,7 +489,9 @@ def table(rows: list[Row], info: dict[str, Any]) -> str:
             )
         for k, v in r.extra.items():
             if k != "runs":
-                lines.append(f"  {r.scene}: {k}: {fmt(v) if isinstance(v, float) else v}")
+                lines.append(
+                    f"  {r.scene} {r.precision}: {k}: {fmt(v) if isinstance(v, float) else v}"
+                )
         for note in r.notes:
             lines.append(f"  {r.scene} {r.precision}: skipped {note}")
         if r.scene == "rk45_vs_scipy":

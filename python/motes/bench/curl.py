@@ -285,7 +285,8 @@ def numpy_flow(
     def mix64(z: np.ndarray) -> np.ndarray:
         z = (z ^ (z >> np.uint64(30))) * m1
         z = (z ^ (z >> np.uint64(27))) * m2
-        return z ^ (z >> np.uint64(31))
+        out: np.ndarray = z ^ (z >> np.uint64(31))
+        return out
 
     def flow(x: np.ndarray, t: float) -> np.ndarray:
         n = len(x)

@@ -62,8 +62,8 @@ import numpy as np
 from motes.bench.scenes import SEED, Case
 
 
-def fountain(dtype: str, rate: float = 6.25e5, steps: int = 24) -> Case:
-    """The fountain at ``rate`` births/s (6.25e5: about a million live)."""
+def fountain(dtype: str, rate: float = 5.1e5, steps: int = 24) -> Case:
+    """The fountain at ``rate`` births/s (5.1e5: about a million live)."""
     dt = 1.0 / 240.0
     lifetime = 2.0
     return Case(
@@ -115,7 +115,7 @@ def capacity(case: Case) -> int:
     """The peers' fixed capacity: every particle alive at once (a particle
     dies at the end of the step in which its age reaches the lifetime)."""
     p = case.params
-    return math.ceil(p["rate"] * (p["lifetime"] + 2 * max(case.dt, p["warmup_dt"]))) + 2
+    return int(math.ceil(p["rate"] * (p["lifetime"] + 2 * max(case.dt, p["warmup_dt"])))) + 2
 
 
 def check(case: Case, final: dict[str, np.ndarray]) -> str:
@@ -460,6 +460,18 @@ class _WarpBase:
         self.work = 0.0
         self.warmed: tuple[Any, ...] | None = None
 
+    def step(self, dt: float | None = None) -> None:
+        """One step of ``dt`` (the case's by default), then its births."""
+        raise NotImplementedError
+
+    def save(self) -> tuple[Any, ...]:
+        """A copy of the state."""
+        raise NotImplementedError
+
+    def live(self) -> int:
+        """Particles alive now."""
+        raise NotImplementedError
+
     def warm(self) -> None:
         """Runs to the steady state once and keeps it, so every run starts
         from the same state."""
@@ -713,6 +725,18 @@ class _TaichiBase:
             return xi, vi, tau
 
         return advance, born
+
+    def step(self, dt: float | None = None) -> None:
+        """One step of ``dt`` (the case's by default), then its births."""
+        raise NotImplementedError
+
+    def save(self) -> tuple[Any, ...]:
+        """A copy of the state."""
+        raise NotImplementedError
+
+    def live(self) -> int:
+        """Particles alive now."""
+        raise NotImplementedError
 
     def warm(self) -> None:
         p = self.case.params
