@@ -109,8 +109,10 @@ def test_the_warp_and_taichi_ports_of_turbulence_are_motes_field_bit_for_bit(too
     params = (1.0, 0.5, 1.0, 7)
     pts = np.concatenate([np.c_[xs, np.full(len(xs), t)] for t in ts])
     np.savez(tmp_path / "in.npz", pts=pts, params=np.array(params, dtype=np.float64))
+    script = tmp_path / "port.py"  # Warp reads its kernels' source from a file
+    script.write_text(_PORT)
     r = subprocess.run(
-        [sys.executable, "-c", _PORT, tool, str(tmp_path / "in.npz"), str(tmp_path / "u.npy")],
+        [sys.executable, str(script), tool, str(tmp_path / "in.npz"), str(tmp_path / "u.npy")],
         capture_output=True,
         text=True,
         timeout=600,

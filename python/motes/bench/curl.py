@@ -51,23 +51,37 @@ def mix(z: int) -> int:
     return z ^ (z >> 31)
 
 
-def turbulence_keys(seed: int) -> tuple[int, int, int]:
-    """The keys, from motes' constant ``"turbulen"``."""
-    base = mix(((seed + GOLDEN) & MASK) ^ 0x7475_7262_756C_656E)
-    return mix(base ^ 1), mix(base ^ 2), mix(base ^ 3)
+#: The lattice's per-axis hash multipliers (motes' P).
+P = (0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9, 0xD6E8FEB86659FD93)
+
+
+def turbulence_key(seed: int) -> int:
+    """The noise key of motes' ``Turbulence(seed=seed)`` (from its constant
+    ``"turbulen"``)."""
+    return mix(mix((seed + GOLDEN) & MASK) ^ 0x7475_7262_756C_656E)
+
+
+def grad4(i: int, k: int) -> float:
+    """Component ``k`` of the 4-D corner gradient ``i`` (of 32: one zero
+    component, ``i // 8``, the others ±1 by the bits of ``i``)."""
+    zero = i // 8
+    if k == zero:
+        return 0.0
+    bit = k if k < zero else k - 1
+    return -1.0 if (i >> bit) & 1 else 1.0
 
 
 def warp_flow(wp: Any, seed: int, amplitude: float, length_scale: float, time_scale: float) -> Any:
     """``u(x, t)`` as a Warp function ``(vec3d, float64) -> vec3d``."""
-    k0, k1, k2 = (wp.constant(wp.uint64(k)) for k in turbulence_keys(seed))
-    golden, m1, m2 = (wp.constant(wp.uint64(c)) for c in (GOLDEN, M1, M2))
+    key = wp.constant(wp.uint64(turbulence_key(seed)))
+    p0, p1, p2, p3 = (wp.constant(wp.uint64(c)) for c in P)
+    m1, m2 = (wp.constant(wp.uint64(c)) for c in (M1, M2))
     f64 = wp.float64
     skew, unskew = wp.constant(f64(SKEW)), wp.constant(f64(UNSKEW))
     inv_l = wp.constant(f64(1.0 / length_scale))
     tau = wp.constant(f64(time_scale))
     scale = wp.constant(f64(amplitude / RMS_3D))
     zero, half, one, eight = (wp.constant(f64(c)) for c in (0.0, 0.5, 1.0, 8.0))
-    vec4l = wp.types.vector(length=4, dtype=wp.int64)
 
     @wp.func
     def mix64(z: wp.uint64) -> wp.uint64:
@@ -76,75 +90,78 @@ def warp_flow(wp: Any, seed: int, amplitude: float, length_scale: float, time_sc
         return z ^ (z >> wp.uint64(31))
 
     @wp.func
+    def mult(k: int) -> wp.uint64:
+        m = p0
+        if k == 1:
+            m = p1
+        if k == 2:
+            m = p2
+        if k == 3:
+            m = p3
+        return m
+
+    @wp.func
+    def gradient(bits: wp.uint64, f: int) -> wp.vec4d:
+        i = int(((bits >> wp.uint64(16 * f)) & wp.uint64(0xFFFF)) >> wp.uint64(11))
+        zi = i // 8
+        g = wp.vec4d()
+        bit = int(0)  # noqa: UP018 (Warp: a variable the loop may change)
+        for k in range(4):
+            if k != zi:
+                if ((i >> bit) & 1) == 0:
+                    g[k] = one
+                else:
+                    g[k] = -one
+                bit = bit + 1
+        return g
+
+    @wp.func
     def flow(x: wp.vec3d, t: wp.float64) -> wp.vec3d:
         p = wp.vec4d(x[0] * inv_l, x[1] * inv_l, x[2] * inv_l, t / tau)
         s = (((p[0] + p[1]) + p[2]) + p[3]) * skew
-        cell = vec4l()
-        cell_sum = wp.int64(0)
+        cell = wp.vec4d()
+        h = key
         for k in range(4):
-            cell[k] = wp.int64(wp.floor(p[k] + s))
-            cell_sum = cell_sum + cell[k]
-        tt = f64(cell_sum) * unskew
-        x0 = wp.vec4d()
+            cell[k] = wp.floor(p[k] + s)
+            h = h + wp.uint64(wp.int64(cell[k])) * mult(k)
+        tt = (((cell[0] + cell[1]) + cell[2]) + cell[3]) * unskew
+        r = wp.vec4d()
         for k in range(4):
-            x0[k] = p[k] - (f64(cell[k]) - tt)
-        rank = wp.vec4i()
+            r[k] = p[k] - (cell[k] - tt)
+        order = wp.vec4i()
         for k in range(4):
             rk = int(0)  # noqa: UP018 (Warp: a variable the loop may change)
             for j in range(4):
-                if x0[j] > x0[k] or (j < k and x0[j] == x0[k]):
+                if r[j] > r[k] or (r[j] == r[k] and j < k):
                     rk = rk + 1
-            rank[k] = rk
-        g0 = wp.vec4d()
-        g1 = wp.vec4d()
-        g2 = wp.vec4d()
-        corner = cell
-        r = x0
+            order[rk] = k
+        c = wp.vec3d()
         for step in range(5):
             if step > 0:
+                axis = order[step - 1]
+                h = h + mult(axis)
                 for k in range(4):
-                    if rank[k] == step - 1:
-                        corner[k] = corner[k] + wp.int64(1)
+                    if k == axis:
                         r[k] = r[k] + (unskew - one)
                     else:
                         r[k] = r[k] + (unskew - zero)
             r2 = (((r[0] * r[0]) + r[1] * r[1]) + r[2] * r[2]) + r[3] * r[3]
-            w = half - r2
-            if w > zero:
-                w2 = w * w
-                w3 = w * w * w
-                w4 = w2 * w2
-                h = golden
-                for k in range(4):
-                    h = mix64((h + wp.uint64(corner[k])) * golden)
-                for f in range(3):
-                    key = k0
-                    if f == 1:
-                        key = k1
-                    if f == 2:
-                        key = k2
-                    g = mix64(h ^ key)
-                    zi = int(g % wp.uint64(4))
-                    signs = g >> wp.uint64(32)
-                    gr = wp.vec4d()
-                    dot = zero
-                    for k in range(4):
-                        if k != zi:
-                            if (signs & wp.uint64(1)) == wp.uint64(0):
-                                gr[k] = one
-                            else:
-                                gr[k] = -one
-                            signs = signs >> wp.uint64(1)
-                            dot = dot + gr[k] * r[k]
-                    for k in range(4):
-                        d = w4 * gr[k] - eight * w3 * dot * r[k]
-                        if f == 0:
-                            g0[k] = g0[k] + d
-                        elif f == 1:
-                            g1[k] = g1[k] + d
-                        else:
-                            g2[k] = g2[k] + d
-        return wp.vec3d(scale * (g2[1] - g1[2]), scale * (g0[2] - g2[0]), scale * (g1[0] - g0[1]))
+            w = wp.max(half - r2, zero)
+            bits = mix64(h)
+            w3 = w * w * w
+            w4 = w * w * w * w
+            g0 = gradient(bits, 0)
+            g1 = gradient(bits, 1)
+            g2 = gradient(bits, 2)
+            d0 = ((g0[0] * r[0] + g0[1] * r[1]) + g0[2] * r[2]) + g0[3] * r[3]
+            d1 = ((g1[0] * r[0] + g1[1] * r[1]) + g1[2] * r[2]) + g1[3] * r[3]
+            d2 = ((g2[0] * r[0] + g2[1] * r[1]) + g2[2] * r[2]) + g2[3] * r[3]
+            e = eight * w3
+            c0 = c[0] + (w4 * (g2[1] - g1[2]) - e * (d2 * r[1] - d1 * r[2]))
+            c1 = c[1] + (w4 * (g0[2] - g2[0]) - e * (d0 * r[2] - d2 * r[0]))
+            c2 = c[2] + (w4 * (g1[0] - g0[1]) - e * (d1 * r[0] - d0 * r[1]))
+            c = wp.vec3d(c0, c1, c2)
+        return wp.vec3d(scale * c[0], scale * c[1], scale * c[2])
 
     return flow
 
@@ -194,7 +211,7 @@ def taichi_flow(
 ) -> Any:
     """``u(x, t)`` as a Taichi function of a 3-vector and a time (both
     float64; Taichi must run without fast math for the bits to agree)."""
-    k0, k1, k2 = turbulence_keys(seed)
+    key = turbulence_key(seed)
     inv_l, tau, scale = 1.0 / length_scale, time_scale, amplitude / RMS_3D
     u64, i64, f64 = ti.u64, ti.i64, ti.f64
 
@@ -205,68 +222,64 @@ def taichi_flow(
         return z ^ (z >> 31)
 
     @ti.func
+    def gradient(bits, f: ti.template()):
+        i = ti.cast(((bits >> (16 * f)) & u64(0xFFFF)) >> 11, ti.i32)
+        zi = i // 8
+        g = ti.Vector([0.0, 0.0, 0.0, 0.0], f64)
+        bit = 0
+        for k in ti.static(range(4)):
+            if k != zi:
+                g[k] = f64(1.0) if ((i >> bit) & 1) == 0 else f64(-1.0)
+                bit += 1
+        return g
+
+    @ti.func
     def flow(x, t):
         p = ti.Vector([x[0] * f64(inv_l), x[1] * f64(inv_l), x[2] * f64(inv_l), t / f64(tau)], f64)
         s = (((p[0] + p[1]) + p[2]) + p[3]) * f64(SKEW)
-        cell = ti.Vector([0, 0, 0, 0], i64)
-        cell_sum = i64(0)
+        cell = ti.Vector([0.0, 0.0, 0.0, 0.0], f64)
+        h = u64(key)
         for k in ti.static(range(4)):
-            cell[k] = ti.cast(ti.floor(p[k] + s), i64)
-            cell_sum += cell[k]
-        tt = ti.cast(cell_sum, f64) * f64(UNSKEW)
-        x0 = ti.Vector([0.0, 0.0, 0.0, 0.0], f64)
+            cell[k] = ti.floor(p[k] + s)
+            h = h + ti.cast(ti.cast(cell[k], i64), u64) * u64(P[k])
+        tt = (((cell[0] + cell[1]) + cell[2]) + cell[3]) * f64(UNSKEW)
+        r = ti.Vector([0.0, 0.0, 0.0, 0.0], f64)
         for k in ti.static(range(4)):
-            x0[k] = p[k] - (ti.cast(cell[k], f64) - tt)
+            r[k] = p[k] - (cell[k] - tt)
         rank = ti.Vector([0, 0, 0, 0], ti.i32)
         for k in ti.static(range(4)):
             for j in ti.static(range(4)):
                 if ti.static(j < k):
-                    if x0[j] >= x0[k]:
+                    if r[j] >= r[k]:
                         rank[k] += 1
                 elif ti.static(j > k):
-                    if x0[j] > x0[k]:
+                    if r[j] > r[k]:
                         rank[k] += 1
-        g = ti.Matrix([[0.0] * 4 for _ in range(3)], f64)
-        corner = cell
-        r = x0
+        c = ti.Vector([0.0, 0.0, 0.0], f64)
         for step in ti.static(range(5)):
             if ti.static(step > 0):
                 for k in ti.static(range(4)):
                     if rank[k] == step - 1:
-                        corner[k] += 1
+                        h = h + u64(P[k])
                         r[k] = r[k] + (f64(UNSKEW) - f64(1.0))
                     else:
                         r[k] = r[k] + (f64(UNSKEW) - f64(0.0))
             r2 = (((r[0] * r[0]) + r[1] * r[1]) + r[2] * r[2]) + r[3] * r[3]
-            w = f64(0.5) - r2
-            if w > 0.0:
-                w2 = w * w
-                w3 = w * w * w
-                w4 = w2 * w2
-                h = u64(GOLDEN)
-                for k in ti.static(range(4)):
-                    h = mix64((h + ti.cast(corner[k], u64)) * u64(GOLDEN))
-                for f in ti.static(range(3)):
-                    gh = mix64(h ^ u64((k0, k1, k2)[f]))
-                    zi = ti.cast(gh % u64(4), ti.i32)
-                    signs = gh >> 32
-                    gr = ti.Vector([0.0, 0.0, 0.0, 0.0], f64)
-                    dot = f64(0.0)
-                    for k in ti.static(range(4)):
-                        if k != zi:
-                            gr[k] = f64(1.0) if (signs & u64(1)) == u64(0) else f64(-1.0)
-                            signs = signs >> 1
-                            dot = dot + gr[k] * r[k]
-                    for k in ti.static(range(4)):
-                        g[f, k] = g[f, k] + (w4 * gr[k] - f64(8.0) * w3 * dot * r[k])
-        return ti.Vector(
-            [
-                f64(scale) * (g[2, 1] - g[1, 2]),
-                f64(scale) * (g[0, 2] - g[2, 0]),
-                f64(scale) * (g[1, 0] - g[0, 1]),
-            ],
-            f64,
-        )
+            w = ti.max(f64(0.5) - r2, f64(0.0))
+            bits = mix64(h)
+            w3 = w * w * w
+            w4 = w * w * w * w
+            g0 = gradient(bits, 0)
+            g1 = gradient(bits, 1)
+            g2 = gradient(bits, 2)
+            d0 = ((g0[0] * r[0] + g0[1] * r[1]) + g0[2] * r[2]) + g0[3] * r[3]
+            d1 = ((g1[0] * r[0] + g1[1] * r[1]) + g1[2] * r[2]) + g1[3] * r[3]
+            d2 = ((g2[0] * r[0] + g2[1] * r[1]) + g2[2] * r[2]) + g2[3] * r[3]
+            e = f64(8.0) * w3
+            c[0] = c[0] + (w4 * (g2[1] - g1[2]) - e * (d2 * r[1] - d1 * r[2]))
+            c[1] = c[1] + (w4 * (g0[2] - g2[0]) - e * (d0 * r[2] - d2 * r[0]))
+            c[2] = c[2] + (w4 * (g1[0] - g0[1]) - e * (d1 * r[0] - d0 * r[1]))
+        return ti.Vector([f64(scale) * c[0], f64(scale) * c[1], f64(scale) * c[2]], f64)
 
     return flow
 
@@ -278,9 +291,11 @@ def numpy_flow(
     float64, the same operations as motes (numpy does not fuse them)."""
     import numpy as np
 
-    k = np.array(turbulence_keys(seed), dtype=np.uint64)
+    key = np.uint64(turbulence_key(seed))
+    mults = np.array(P, dtype=np.uint64)
     inv_l, tau, scale = 1.0 / length_scale, time_scale, amplitude / RMS_3D
-    golden, m1, m2 = np.uint64(GOLDEN), np.uint64(M1), np.uint64(M2)
+    m1, m2 = np.uint64(M1), np.uint64(M2)
+    table = np.array([[grad4(i, k) for k in range(4)] for i in range(32)])
 
     def mix64(z: np.ndarray) -> np.ndarray:
         z = (z ^ (z >> np.uint64(30))) * m1
@@ -294,57 +309,41 @@ def numpy_flow(
         p[:, :3] = np.asarray(x, dtype=np.float64) * inv_l
         p[:, 3] = t / tau
         s = (((p[:, 0] + p[:, 1]) + p[:, 2]) + p[:, 3]) * SKEW
-        cell = np.floor(p + s[:, None]).astype(np.int64)
-        tt = cell.sum(axis=1).astype(np.float64) * UNSKEW
-        x0 = p - (cell.astype(np.float64) - tt[:, None])
-        rank = np.zeros((n, 4), dtype=np.int64)
-        for kk in range(4):
-            for j in range(4):
-                if j < kk:
-                    rank[:, kk] += x0[:, j] >= x0[:, kk]
-                elif j > kk:
-                    rank[:, kk] += x0[:, j] > x0[:, kk]
-        g = np.zeros((3, n, 4))
-        corner = cell.copy()
-        r = x0.copy()
+        cell = np.floor(p + s[:, None])
+        h = np.full(n, key)
         with np.errstate(over="ignore"):
+            for k in range(4):
+                h = h + cell[:, k].astype(np.int64).astype(np.uint64) * mults[k]
+            tt = (((cell[:, 0] + cell[:, 1]) + cell[:, 2]) + cell[:, 3]) * UNSKEW
+            r = p - (cell - tt[:, None])
+            rank = np.zeros((n, 4), dtype=np.int64)
+            for k in range(4):
+                for j in range(4):
+                    if j < k:
+                        rank[:, k] += r[:, j] >= r[:, k]
+                    elif j > k:
+                        rank[:, k] += r[:, j] > r[:, k]
+            c = np.zeros((n, 3))
             for step in range(5):
                 if step > 0:
                     on = rank == step - 1
-                    corner += on
+                    h = h + (mults[None, :] * on).sum(axis=1, dtype=np.uint64)
                     r = r + np.where(on, UNSKEW - 1.0, UNSKEW - 0.0)
                 r0, r1, r2_, r3 = r[:, 0], r[:, 1], r[:, 2], r[:, 3]
-                r2 = (((r0 * r0) + r1 * r1) + r2_ * r2_) + r3 * r3
-                w = 0.5 - r2
-                live = w > 0.0
-                w = np.where(live, w, 0.0)
+                w = np.maximum(0.5 - ((((r0 * r0) + r1 * r1) + r2_ * r2_) + r3 * r3), 0.0)
+                bits = mix64(h)
                 w3 = w * w * w
-                w2 = w * w
-                w4 = w2 * w2
-                h = np.full(n, golden)
-                for kk in range(4):
-                    h = mix64((h + corner[:, kk].astype(np.uint64)) * golden)
-                for f in range(3):
-                    gh = mix64(h ^ k[f])
-                    zi = (gh % np.uint64(4)).astype(np.int64)
-                    signs = gh >> np.uint64(32)
-                    gr = np.zeros((n, 4))
-                    dot = np.zeros(n)
-                    for kk in range(4):
-                        use = zi != kk
-                        val = np.where((signs & np.uint64(1)) == 0, 1.0, -1.0)
-                        gr[:, kk] = np.where(use, val, 0.0)
-                        signs = np.where(use, signs >> np.uint64(1), signs)
-                        dot = np.where(use, dot + gr[:, kk] * r[:, kk], dot)
-                    d = w4[:, None] * gr - ((8.0 * w3 * dot)[:, None]) * r
-                    g[f] += np.where(live[:, None], d, 0.0)
-        return np.stack(
-            [
-                scale * (g[2][:, 1] - g[1][:, 2]),
-                scale * (g[0][:, 2] - g[2][:, 0]),
-                scale * (g[1][:, 0] - g[0][:, 1]),
-            ],
-            axis=1,
-        )
+                w4 = w * w * w * w
+                g = [
+                    table[((bits >> np.uint64(16 * f)) & np.uint64(0xFFFF)) >> np.uint64(11)]
+                    for f in range(3)
+                ]
+                d = [((gf[:, 0] * r0 + gf[:, 1] * r1) + gf[:, 2] * r2_) + gf[:, 3] * r3 for gf in g]
+                e = 8.0 * w3
+                c[:, 0] += w4 * (g[2][:, 1] - g[1][:, 2]) - e * (d[2] * r1 - d[1] * r2_)
+                c[:, 1] += w4 * (g[0][:, 2] - g[2][:, 0]) - e * (d[0] * r2_ - d[2] * r0)
+                c[:, 2] += w4 * (g[1][:, 0] - g[0][:, 1]) - e * (d[1] * r0 - d[0] * r1)
+        out: np.ndarray = scale * c
+        return out
 
     return flow
