@@ -1,14 +1,16 @@
 """motes' ``Turbulence`` flow, ported to Warp and Taichi for the fountain.
 
 The air's velocity ``u(x, t) = (A / C) ∇ × N(x / L, t / τ)``: three seeded
-4-D simplex-noise fields ``N`` with analytic gradients, corner gradients
-chosen by SplitMix64's finaliser, ``C = RMS_3D`` — the same arithmetic as
-``crates/motes-core/src/force/turbulence.rs`` operation for operation, in
-float64 whatever the system's float type (as motes computes it), so that
-the ports agree with motes' own field to the last bit (see
+4-D simplex-noise fields ``N`` with analytic gradients — one SplitMix64
+hash a simplex corner (the key plus the corner's lattice coordinates times
+per-axis multipliers), whose 16-bit lanes choose each field's gradient
+among 32, and only the derivatives the curl needs — ``C = RMS_3D``: the
+same arithmetic as ``crates/motes-core/src/force/turbulence.rs`` (branch
+live-sample, 50b00f8 and after) operation for operation, in float64
+whatever the system's float type (as motes computes it), so that the ports
+agree with motes' own field to the last bit (see
 ``tests/test_bench_fountain.py``). The simplex is found by ranking the
-offsets (descending, ties by axis), which is the order motes' insertion
-sort gives.
+offsets (descending, ties by axis), as motes does.
 
 Warp users would more likely reach for the built-in ``wp.curlnoise``
 (the curl of Perlin noise, float32): :data:`WP_CURLNOISE_RMS` is the RMS
