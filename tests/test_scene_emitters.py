@@ -1,8 +1,11 @@
 """Scene files with emitters and kill rules: what they build, and the
 located errors of bad ones (file:line:column, key path, exit 2)."""
 
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -132,3 +135,52 @@ cone = 1.0
     # the second drop's splash, born 5 cm above where it died (x = 1)
     assert len(splash) >= 7
     assert np.all(np.abs(splash[-7:, 0] - 1.0) < 0.05)
+
+
+def test_kill_9_in_the_middle_of_the_fireworks_then_resume_gives_the_same_bits(tmp_path):
+    """A real ``motes run`` of the fireworks example (with 10x finer steps,
+    so that it lasts long enough to kill) is killed with SIGKILL at frames
+    where salvos and sparks are being born, resumed after each, and every
+    frame file compared with a run never interrupted."""
+    root = Path(__file__).resolve().parent.parent
+    text = (root / "scenes" / "fireworks.toml").read_text()
+    assert "dt = 1e-3" in text
+    scene = tmp_path / "fireworks.toml"
+    scene.write_text(text.replace("dt = 1e-3", "dt = 1e-4"))
+
+    def motes_run(*args: object) -> list[str]:
+        return [sys.executable, "-m", "motes", "run", *map(str, args), "--no-progress"]
+
+    whole = tmp_path / "whole"
+    r = subprocess.run(motes_run(scene, "--out", whole), capture_output=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "killed"
+    # frame 15 (t = 0.5 s): the second salvo; 42 (1.4 s): the first shells
+    # die into sparks; 75 (2.5 s): a salvo of the second period
+    kills = 0
+    for target in (15, 42, 75):
+        args = ["--resume", out] if (out / "manifest.json").exists() else [scene, "--out", out]
+        proc = subprocess.Popen(motes_run(*args), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        deadline = time.monotonic() + 120
+        while not (out / "frames" / f"{target:06d}").exists() and time.monotonic() < deadline:
+            if proc.poll() is not None:
+                break
+            time.sleep(0.002)
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
+            kills += 1
+        proc.wait(timeout=60)
+        proc.stderr.close()  # type: ignore[union-attr]
+        assert not motes.open_bake(out).complete  # what is left is whole and checked
+    assert kills == 3, "the run ended before it could be killed"
+    r = subprocess.run(motes_run("--resume", out), capture_output=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    frames = sorted(p.name for p in (whole / "frames").iterdir())
+    assert frames == sorted(p.name for p in (out / "frames").iterdir())
+    counts = {motes.open_bake(whole)[k].n for k in (10, 20, 50, 80)}
+    assert len(counts) > 1, "the population changes"
+    for name in frames:
+        for f in sorted((whole / "frames" / name).iterdir()):
+            assert f.read_bytes() == (out / "frames" / name / f.name).read_bytes(), (
+                f"{name}/{f.name}"
+            )
