@@ -22,7 +22,7 @@ use motes_ode::{Real, symplectic_euler_update};
 
 use crate::collide::{Contact, ContactBlock};
 use crate::parallel::{BLOCK, FUSED_CHUNK as CHUNK, Rows};
-use crate::particles::Columns;
+use crate::particles::{Attributes, Columns};
 use crate::{Collider, Force, ParticleView, Stage};
 
 /// The first non-finite particle found: `(step within the call, index)`.
@@ -78,35 +78,41 @@ pub(crate) fn run<T: Real>(
         w,
         ids,
         radius,
+        hits,
+        attributes,
         ..
     } = cols;
     let n = w.len();
     crate::parallel::run_above(2 * CHUNK, n, |split| {
-        let chunk = |k: usize, x: &mut [T], v: &mut [T], m: &[T], w: &[T]| {
-            let first = k * CHUNK;
-            let from = from.map(|(fx, fv)| {
-                let rows = first * dim..first * dim + x.len();
-                (&fx[rows.clone()], &fv[rows])
-            });
-            let rows = BlockRows {
-                first,
-                from,
-                x,
-                v,
-                m,
-                w,
-                ids: &ids[first..first + w.len()],
-                radius,
+        let chunk =
+            |k: usize, x: &mut [T], v: &mut [T], hits: Option<&mut [T]>, m: &[T], w: &[T]| {
+                let first = k * CHUNK;
+                let from = from.map(|(fx, fv)| {
+                    let rows = first * dim..first * dim + x.len();
+                    (&fx[rows.clone()], &fv[rows])
+                });
+                let rows = BlockRows {
+                    first,
+                    from,
+                    x,
+                    v,
+                    m,
+                    w,
+                    ids: &ids[first..first + w.len()],
+                    radius,
+                    hits,
+                    attributes,
+                };
+                match dim {
+                    2 => run_chunk::<T, 2>(job, rows),
+                    _ => run_chunk::<T, 3>(job, rows),
+                }
             };
-            match dim {
-                2 => run_chunk::<T, 2>(job, rows),
-                _ => run_chunk::<T, 3>(job, rows),
-            }
-        };
         let rows = Rows {
             dim,
             x,
             v,
+            c: hits,
             a: (m, 1),
             b: (w, 1),
         };
@@ -126,6 +132,8 @@ struct BlockRows<'a, T> {
     w: &'a [T],
     ids: &'a [crate::ParticleId],
     radius: Option<&'a [T]>,
+    hits: Option<&'a mut [T]>,
+    attributes: Attributes<'a, T>,
 }
 
 /// One chunk: block by block, every step of a block before the next block.
@@ -133,6 +141,7 @@ fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) 
     let mut f = [T::zero(); BLOCK * 3];
     let mut wx = [T::zero(); BLOCK * 3];
     let mut bad: Bad = None;
+    let mut hits = rows.hits.map(|h| h.chunks_mut(BLOCK));
     let mut from = rows
         .from
         .map(|(x, v)| (x.chunks(BLOCK * D), v.chunks(BLOCK * D)));
@@ -167,6 +176,8 @@ fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) 
             wx,
             ids,
             radius: rows.radius,
+            hits: hits.as_mut().and_then(|h| h.next()),
+            attributes: rows.attributes.slice(first, first + w.len()),
             f,
         };
         if let Some((s, i)) = steps_block::<T, D>(job, block) {
@@ -187,6 +198,8 @@ struct Block<'a, T> {
     wx: &'a [T],
     ids: &'a [crate::ParticleId],
     radius: Option<&'a [T]>,
+    hits: Option<&'a mut [T]>,
+    attributes: Attributes<'a, T>,
     f: &'a mut [T],
 }
 
@@ -203,6 +216,8 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
         wx,
         ids,
         radius,
+        mut hits,
+        attributes,
         f,
     } = b;
     // the clock advances by repeated addition, as the plain path's does
@@ -224,6 +239,7 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
                         m,
                         w,
                         ids,
+                        attributes,
                     };
                     let mut local = job.forces.iter().filter_map(|force| force.as_local());
                     match local.next() {
@@ -249,7 +265,14 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
                         radius,
                     };
                     for collider in job.colliders {
-                        let block = ContactBlock { dim: D, x, v, w, f };
+                        let block = ContactBlock {
+                            dim: D,
+                            x,
+                            v,
+                            w,
+                            f,
+                            hits: hits.as_deref_mut(),
+                        };
                         collider.resolve(block, &contact);
                     }
                 }

@@ -11,7 +11,9 @@
 use motes_ode::Real;
 
 pub use crate::collide::COLLIDERS;
+pub use crate::emit::emitter::{EMITTERS, EmitterKind};
 pub use crate::force::FORCES;
+pub use crate::life::{KILLS, KillKind};
 use crate::{Collider, Force, MotesError};
 
 /// What a parameter holds.
@@ -29,6 +31,9 @@ pub enum ParamKind {
     Index,
     /// One of a few names.
     Choice(&'static [&'static str]),
+    /// A name (an attribute's: `[a-z][a-z0-9_]{0,63}`); its default is a
+    /// [`ParamDefault::Choice`].
+    Name,
 }
 
 impl ParamKind {
@@ -41,6 +46,7 @@ impl ParamKind {
             Self::Pairs => "pairs",
             Self::Index => "index",
             Self::Choice(_) => "choice",
+            Self::Name => "name",
         }
     }
 }
@@ -129,6 +135,10 @@ pub enum Category {
     Force,
     /// A collider.
     Collider,
+    /// An emitter.
+    Emitter,
+    /// A kill rule.
+    Kill,
 }
 
 /// A kind's declaration.
@@ -171,6 +181,8 @@ pub enum Value {
     Index(i64),
     /// A choice.
     Choice(String),
+    /// A name.
+    Name(String),
 }
 
 /// The parameters of one instance of a kind, complete (defaults filled in)
@@ -205,6 +217,7 @@ impl Params {
                     | (ParamKind::Pairs, Value::Pairs(_))
                     | (ParamKind::Index, Value::Index(_))
                     | (ParamKind::Choice(_), Value::Choice(_))
+                    | (ParamKind::Name, Value::Name(_))
             ) || (value == Value::Unset
                 && matches!(p.default, ParamDefault::Derived(_)));
             if !fits {
@@ -244,6 +257,9 @@ impl Params {
                     Ok(Value::Numbers(vec![x]))
                 }
                 (None, ParamDefault::Number(x)) => Ok(Value::Number(x)),
+                (None, ParamDefault::Choice(c)) if p.kind == ParamKind::Name => {
+                    Ok(Value::Name(c.to_owned()))
+                }
                 (None, ParamDefault::Choice(c)) => Ok(Value::Choice(c.to_owned())),
             })
             .collect::<Result<_, _>>()?;
@@ -404,6 +420,16 @@ pub fn force_kind(name: &str) -> Option<&'static ForceKind> {
     FORCES
         .iter()
         .find(|k| k.spec.name == name || k.spec.scene_type == name)
+}
+
+/// Every declaration: forces, colliders, emitters, kill rules.
+pub fn all_specs() -> impl Iterator<Item = &'static Spec> {
+    FORCES
+        .iter()
+        .map(|k| k.spec)
+        .chain(COLLIDERS.iter().map(|k| k.spec))
+        .chain(EMITTERS.iter().map(|k| k.spec))
+        .chain(KILLS.iter().map(|k| k.spec))
 }
 
 /// The collider kind called `name` (its class name or its scene type).

@@ -197,12 +197,18 @@ class _Limits:
     # -- the parts the engine makes ----------------------------------------
 
     def refused(self, path: Path, params: Iterable[str], e: Exception) -> None:
-        """A part the engine refused: at the parameter its message names."""
+        """A part the engine refused: at the parameter its message names
+        first (the engine names the parameter, then what it needs, which may
+        mention others or values that are also parameters' names)."""
         message = str(e)
+        named = []
         for name in params:
-            if re.search(rf"\b{re.escape(name)}\b", message):
-                self.out.add((*path, name), f"refused by the engine: {message}")
-                return
+            m = re.search(rf"\b{re.escape(name)}\b", message)
+            if m:
+                named.append((m.start(), -len(name), name))
+        if named:
+            self.out.add((*path, min(named)[2]), f"refused by the engine: {message}")
+            return
         self.out.add(path, f"refused by the engine: {message}")
 
     def empty_system(self, particles: int = 0) -> _motes.ParticleSystem:
@@ -216,8 +222,8 @@ class _Limits:
     def kinds(self) -> None:
         from motes.scene import compile as _compile
 
-        for key in ("forces", "colliders"):
-            for i, part in _live(getattr(self.model, key)):
+        for key in ("forces", "colliders", "emitters", "kill"):
+            for i, part in _live(getattr(self.model, key, [])):
                 if self.has_problem((key, i)):
                     continue  # reported already (a vector's length, a 2-D axis)
                 params = [n for n in type(part).model_fields if n not in ("type", "name")]
@@ -225,8 +231,12 @@ class _Limits:
                     ps = self.empty_system()
                     if key == "forces":
                         ps.add_force(_compile.force(part, self.dim))
-                    else:
+                    elif key == "colliders":
                         ps.add_collider(_compile.collider(part))
+                    elif key == "emitters":
+                        ps.add_emitter(_compile.emitter(part), **_compile.emitter_extras(part))
+                    else:
+                        ps.add_kill_rule(_compile.kill(part))
                 except _REFUSALS as e:
                     self.refused((key, i), params, e)
 
