@@ -424,7 +424,48 @@ def _warp_kernels(wp: Any, case: Case, noise: str) -> dict[str, Any]:
     )
 
 
-class _WarpBase:
+class _Peer:
+    """What every peer variant's runner shares: the warm-up to the steady
+    state, kept so that every run starts from it, and the timed run, which
+    counts the particles alive at the start of each step."""
+
+    case: Case
+    work: float
+    warmed: tuple[Any, ...] | None
+
+    def step(self, dt: float | None = None) -> None:
+        """One step of ``dt`` (the case's by default), then its births."""
+        raise NotImplementedError
+
+    def save(self) -> tuple[Any, ...]:
+        """A copy of the state."""
+        raise NotImplementedError
+
+    def live(self) -> int:
+        """Particles alive now."""
+        raise NotImplementedError
+
+    def sync(self) -> None:
+        """Waits for the launched work to end."""
+        raise NotImplementedError
+
+    def warm(self) -> None:
+        """Runs to the steady state once and keeps it, so every run starts
+        from the same state."""
+        p = self.case.params
+        for _ in range(round(p["warmup"] / p["warmup_dt"])):
+            self.step(p["warmup_dt"])
+        self.warmed = self.save()
+
+    def run(self) -> None:
+        self.work = 0.0
+        for _ in range(self.case.steps):
+            self.work += self.live()
+            self.step()
+        self.sync()
+
+
+class _WarpBase(_Peer):
     """What the Warp variants share: the typed constants and the births."""
 
     noise = "motes"
@@ -460,31 +501,7 @@ class _WarpBase:
         self.work = 0.0
         self.warmed: tuple[Any, ...] | None = None
 
-    def step(self, dt: float | None = None) -> None:
-        """One step of ``dt`` (the case's by default), then its births."""
-        raise NotImplementedError
-
-    def save(self) -> tuple[Any, ...]:
-        """A copy of the state."""
-        raise NotImplementedError
-
-    def live(self) -> int:
-        """Particles alive now."""
-        raise NotImplementedError
-
-    def warm(self) -> None:
-        """Runs to the steady state once and keeps it, so every run starts
-        from the same state."""
-        p = self.case.params
-        for _ in range(round(p["warmup"] / p["warmup_dt"])):
-            self.step(p["warmup_dt"])
-        self.warmed = self.save()
-
-    def run(self) -> None:
-        self.work = 0.0
-        for _ in range(self.case.steps):
-            self.work += self.live()
-            self.step()
+    def sync(self) -> None:
         self.wp.synchronize()
 
 
@@ -649,7 +666,7 @@ def _taichi(dtype: str, fast_math: bool, threads: int | None) -> Any:
     return _ti
 
 
-class _TaichiBase:
+class _TaichiBase(_Peer):
     """Fields of the capacity, the physics as kernel-time constants, and
     ``ti.random`` (Taichi's per-thread generator) for births."""
 
@@ -726,29 +743,7 @@ class _TaichiBase:
 
         return advance, born
 
-    def step(self, dt: float | None = None) -> None:
-        """One step of ``dt`` (the case's by default), then its births."""
-        raise NotImplementedError
-
-    def save(self) -> tuple[Any, ...]:
-        """A copy of the state."""
-        raise NotImplementedError
-
-    def live(self) -> int:
-        """Particles alive now."""
-        raise NotImplementedError
-
-    def warm(self) -> None:
-        p = self.case.params
-        for _ in range(round(p["warmup"] / p["warmup_dt"])):
-            self.step(p["warmup_dt"])
-        self.warmed = self.save()
-
-    def run(self) -> None:
-        self.work = 0.0
-        for _ in range(self.case.steps):
-            self.work += self.live()
-            self.step()
+    def sync(self) -> None:
         self.ti.sync()
 
 
