@@ -547,6 +547,13 @@ impl<T: Real> ParticleSystem<T> {
             Masses::PerParticle(ms) => self.m.extend_from_slice(ms),
         }
         self.w.extend(self.m[start..].iter().map(|&m| T::one() / m));
+        Ok(self.give_ids_and_defaults(start, k))
+    }
+
+    /// The last of an insertion of `k` rows from `start`, whose motion and
+    /// masses are written: their ids, their attributes at the defaults, and
+    /// a new epoch.
+    fn give_ids_and_defaults(&mut self, start: usize, k: usize) -> Range<usize> {
         self.ids
             .extend((self.next_id..self.next_id + k as u64).map(ParticleId));
         self.next_id += k as u64;
@@ -560,7 +567,7 @@ impl<T: Real> ParticleSystem<T> {
             }
         }
         self.epoch += 1;
-        Ok(start..start + k)
+        start..start + k
     }
 
     /// Appends `k` particles of mass `mass` (kg), positions and velocities
@@ -598,20 +605,7 @@ impl<T: Real> ParticleSystem<T> {
         }
         self.m.resize(start + k, mass);
         self.w.resize(start + k, T::one() / mass);
-        self.ids
-            .extend((self.next_id..self.next_id + k as u64).map(ParticleId));
-        self.next_id += k as u64;
-        for a in &mut self.attributes {
-            if a.width == 1 {
-                a.values.resize(start + k, a.default[0]);
-            } else {
-                for _ in 0..k {
-                    a.values.extend_from_slice(&a.default);
-                }
-            }
-        }
-        self.epoch += 1;
-        Ok(start..start + k)
+        Ok(self.give_ids_and_defaults(start, k))
     }
 
     /// Makes room for `k` more particles in every per-particle column, or

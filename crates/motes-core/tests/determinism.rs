@@ -359,18 +359,7 @@ fn watched_fused_calls_out_of_place_give_the_bits_of_plain_calls_and_a_stop_rest
             watched
                 .step(dt, IntegratorKind::SymplecticEuler, 300)
                 .unwrap();
-            assert_eq!(
-                plain.particles().positions(),
-                watched.particles().positions()
-            );
-            assert_eq!(
-                plain.particles().velocities(),
-                watched.particles().velocities()
-            );
-            assert_eq!(
-                plain.particles().time().to_bits(),
-                watched.particles().time().to_bits()
-            );
+            same_motion(&plain, &watched);
         }
         ASKED_AFTER.store(1, Ordering::SeqCst);
         let err = watched
@@ -378,17 +367,17 @@ fn watched_fused_calls_out_of_place_give_the_bits_of_plain_calls_and_a_stop_rest
             .unwrap_err();
         ASKED_AFTER.store(0, Ordering::SeqCst);
         assert!(matches!(err, MotesError::Interrupted { .. }), "{err}");
-        assert_eq!(
-            plain.particles().positions(),
-            watched.particles().positions()
-        );
-        assert_eq!(
-            plain.particles().velocities(),
-            watched.particles().velocities()
-        );
-        assert_eq!(
-            plain.particles().time().to_bits(),
-            watched.particles().time().to_bits()
-        );
+        same_motion(&plain, &watched);
     }
+}
+
+/// Asserts that two worlds have bitwise the same positions, velocities and
+/// clock.
+fn same_motion(a: &World<f64>, b: &World<f64>) {
+    assert_eq!(a.particles().positions(), b.particles().positions());
+    assert_eq!(a.particles().velocities(), b.particles().velocities());
+    assert_eq!(
+        a.particles().time().to_bits(),
+        b.particles().time().to_bits()
+    );
 }
