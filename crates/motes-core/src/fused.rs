@@ -3,9 +3,12 @@
 //!
 //! Instead of one pass over all particles for each force, one for the
 //! update and one per collider, each cache-sized block of particles goes
-//! through all of them while it is in L1, with the force accumulators on
-//! the stack. When several steps are asked for at once, a block runs all of
-//! them before the next block is touched, so a large system streams through
+//! through all of them while it is in L1: its positions and velocities are
+//! copied into a cache-line-aligned scratch on the stack beside its force
+//! accumulators, stepped there, and copied back, so the speed does not
+//! depend on where the allocator put the columns. When several steps are
+//! asked for at once, a block runs all of them before the next block is
+//! touched, so a large system streams through
 //! memory once per call instead of once per step.
 //!
 //! Each block runs the stages of the world's plan ([`Stage`]) in the plan's
@@ -136,10 +139,28 @@ struct BlockRows<'a, T> {
     attributes: Attributes<'a, T>,
 }
 
+/// One block's positions, velocities, force accumulators and inverse masses
+/// spread over the components, side by side on the stack: the block's steps
+/// work here, whatever the alignment of the system's columns (two columns
+/// that start at the same offset in a page would share the L1 cache's sets
+/// and evict each other), and its rows are read once and written once.
+/// Aligned to a cache line, so that no vector load of it straddles two.
+#[repr(C, align(64))]
+struct Scratch<T> {
+    x: [T; BLOCK * 3],
+    v: [T; BLOCK * 3],
+    f: [T; BLOCK * 3],
+    wx: [T; BLOCK * 3],
+}
+
 /// One chunk: block by block, every step of a block before the next block.
 fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) -> Bad {
-    let mut f = [T::zero(); BLOCK * 3];
-    let mut wx = [T::zero(); BLOCK * 3];
+    let mut scratch = Scratch {
+        x: [T::zero(); BLOCK * 3],
+        v: [T::zero(); BLOCK * 3],
+        f: [T::zero(); BLOCK * 3],
+        wx: [T::zero(); BLOCK * 3],
+    };
     let mut bad: Bad = None;
     let mut hits = rows.hits.map(|h| h.chunks_mut(BLOCK));
     let mut from = rows
@@ -154,11 +175,23 @@ fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) 
         .zip(rows.ids.chunks(BLOCK))
         .enumerate()
     {
-        if let Some((fx, fv)) = &mut from {
-            // out of place: the block's start, read once, while it goes
-            // into cache anyway
-            x.copy_from_slice(fx.next().unwrap_or_default());
-            v.copy_from_slice(fv.next().unwrap_or_default());
+        let Scratch {
+            x: xb,
+            v: vb,
+            f,
+            wx,
+        } = &mut scratch;
+        let (xb, vb) = (&mut xb[..x.len()], &mut vb[..v.len()]);
+        // the block's start: its own rows, or (out of place) `from`'s
+        match &mut from {
+            Some((fx, fv)) => {
+                xb.copy_from_slice(fx.next().unwrap_or_default());
+                vb.copy_from_slice(fv.next().unwrap_or_default());
+            }
+            None => {
+                xb.copy_from_slice(x);
+                vb.copy_from_slice(v);
+            }
         }
         let f = &mut f[..w.len() * D];
         // inverse masses spread over the components, for a flat update loop
@@ -169,8 +202,8 @@ fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) 
         let first = rows.first + b * BLOCK;
         let block = Block {
             first,
-            x,
-            v,
+            x: xb,
+            v: vb,
             m,
             w,
             wx,
@@ -183,6 +216,8 @@ fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) 
         if let Some((s, i)) = steps_block::<T, D>(job, block) {
             bad = earliest(bad, Some((s, first + i)));
         }
+        x.copy_from_slice(xb);
+        v.copy_from_slice(vb);
     }
     bad
 }
