@@ -11,19 +11,18 @@ springs left), and against a plain run of the same system without a bake.
 
 from __future__ import annotations
 
+import itertools
 import json
-import os
 import random
 import shutil
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import living
 import numpy as np
 import pytest
+from killing import kill_at_frames
 from test_bake import same_frames, small
 
 import motes
@@ -185,28 +184,14 @@ def test_kill_9_in_a_living_bake_then_resume_gives_the_same_bits(tmp_path):
 
     out = tmp_path / "killed"
     rng = random.Random(20261215)
-    kills, target = 0, 0
-    for _ in range(3):
-        args = (
-            ["run", "--resume", out]
-            if (out / "manifest.json").exists()
-            else ["run", scene, "--out", out, "--force"]
-        )
-        target += rng.randint(3, 20)
-        proc = subprocess.Popen(_living(*args), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        deadline = time.monotonic() + 60
-        while not (out / "frames" / f"{target:06d}").exists() and time.monotonic() < deadline:
-            if proc.poll() is not None:
-                break
-            time.sleep(0.002)
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGKILL)
-            kills += 1
-        proc.wait(timeout=60)
-        proc.stderr.close()  # type: ignore[union-attr]
-        killed = motes.open_bake(out)  # every frame left is whole and checked
-        assert len(killed) >= target and not killed.complete
+    targets = list(itertools.accumulate(rng.randint(3, 20) for _ in range(3)))
+
+    def check(killed: motes.Bake, target: int) -> None:
+        assert len(killed) >= target
         assert all(len(f.ids) == f.n for f in killed)
+
+    start = ["run", scene, "--out", out, "--force"]
+    kills = kill_at_frames(_living, start, ["run", "--resume", out], out, targets, check=check)
     assert kills == 3, "the run ended before it could be killed"
     r = subprocess.run(_living("run", "--resume", out), capture_output=True, timeout=600)
     assert r.returncode == 0, r.stderr

@@ -1,14 +1,12 @@
 """Scene files with emitters and kill rules: what they build, and the
 located errors of bad ones (file:line:column, key path, exit 2)."""
 
-import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
+from killing import kill_at_frames
 
 import motes
 
@@ -157,21 +155,9 @@ def test_kill_9_in_the_middle_of_the_fireworks_then_resume_gives_the_same_bits(t
     out = tmp_path / "killed"
     # frame 15 (t = 0.5 s): the second salvo; 42 (1.4 s): the first shells
     # die into sparks; 75 (2.5 s): a salvo of the second period
-    kills = 0
-    for target in (15, 42, 75):
-        args = ["--resume", out] if (out / "manifest.json").exists() else [scene, "--out", out]
-        proc = subprocess.Popen(motes_run(*args), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        deadline = time.monotonic() + 120
-        while not (out / "frames" / f"{target:06d}").exists() and time.monotonic() < deadline:
-            if proc.poll() is not None:
-                break
-            time.sleep(0.002)
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGKILL)
-            kills += 1
-        proc.wait(timeout=60)
-        proc.stderr.close()  # type: ignore[union-attr]
-        assert not motes.open_bake(out).complete  # what is left is whole and checked
+    kills = kill_at_frames(
+        motes_run, [scene, "--out", out], ["--resume", out], out, (15, 42, 75), wait=120
+    )
     assert kills == 3, "the run ended before it could be killed"
     r = subprocess.run(motes_run("--resume", out), capture_output=True, timeout=600)
     assert r.returncode == 0, r.stderr

@@ -46,6 +46,7 @@ from motes._motes import (
     memory_bandwidth,
     set_num_threads,
 )
+from motes.ramps import Ramp, Ramps
 
 
 def _check_thread_variable() -> None:
@@ -124,6 +125,8 @@ __all__ = [
     "OutOfMemoryError",
     "ParticleIndexError",
     "ParticleSystem",
+    "Ramp",
+    "Ramps",
     "State",
     "RotationFlow",
     "SolverError",

@@ -151,6 +151,10 @@ class ParticleSystem:
     def n_springs(self) -> int:
         """Number of springs (those to removed particles are gone)."""
     @property
+    def springs(self) -> npt.NDArray[np.int64]:
+        """(m, 2) the springs now as particle index pairs: every spring
+        force's, in the order of the forces (those to removed particles are gone)."""
+    @property
     def ids(self) -> npt.NDArray[np.uint64]:
         """(n,) each particle's id: given when it is added, kept while others
         are added and removed, never reused; ascending."""
@@ -235,7 +239,9 @@ class ParticleSystem:
         attributes, time, rk45's next step size and the emitters' progress."""
     def set_state(self, state: State) -> None:
         """Restores a checkpoint (from ``state()`` or ``State.from_arrays``);
-        the forces find their particles again by id."""
+        the forces find their particles again by id. The system keeps the
+        defaults of its attributes (``add_attribute``'s, given to particles
+        added later) for those the checkpoint holds with the same width."""
     def add_particles(
         self,
         positions: _ArrayLike,

@@ -1,14 +1,17 @@
 /**
  * What the particles are coloured and sized by, chosen in the panel:
- * a constant, speed, normalised age (age / lifetime), the particle set,
+ * the colour ramp over life (where one is set), a constant, speed,
+ * normalised age (age / lifetime), the particle set,
  * a coordinate, or any attribute (one component, the magnitude of a wide
- * one, or a `color` attribute as RGB). Each mode says which attributes its
+ * one, or a `color` attribute as RGB); sizes scaled by the size ramp over
+ * life where one is set. Each mode says which attributes its
  * frames must carry (`includeFor`); a `Painter` writes the colours of a
  * frame and says what the legend shows. Free of three.js and the DOM.
  */
 
 import { categorical, colorize } from "./colormap";
 import { idAt, type Frame } from "./frame";
+import { rampAt, rampGradient, type RampRows, type Ramps } from "./ramps";
 
 export interface AttributeInfo {
   name: string;
@@ -25,6 +28,7 @@ export interface SetRange {
 
 export type ColorMode =
   | { kind: "constant" }
+  | { kind: "ramp" } // the colour ramp over normalised age
   | { kind: "speed" }
   | { kind: "age" }
   | { kind: "set" }
@@ -33,7 +37,7 @@ export type ColorMode =
   | { kind: "rgb"; name: string };
 
 export type Legend =
-  | { kind: "bar"; lo: number; hi: number; unit: string; label: string }
+  | { kind: "bar"; lo: number; hi: number; unit: string; label: string; gradient?: string }
   | { kind: "swatches"; items: { name: string; rgb: [number, number, number] }[] }
   | { kind: "none"; note: string };
 
@@ -43,9 +47,10 @@ export const BORN_LATER: [number, number, number] = [0.95, 0.95, 0.95];
 const AXES = ["x", "y", "z"];
 
 /** The modes offered, as [option value, label], for what the source has. */
-export function colorModes(velocities: boolean, dim: number, attributes: AttributeInfo[]): [string, string][] {
+export function colorModes(velocities: boolean, dim: number, attributes: AttributeInfo[], ramps: Ramps = {}): [string, string][] {
   const has = (name: string) => attributes.some((a) => a.name === name && a.width === 1);
   const out: [string, string][] = [];
+  if (ramps.color) out.push(["ramp", "color over life"]);
   if (velocities) out.push(["speed", "speed"]);
   if (has("age") && has("lifetime")) out.push(["age", "age / lifetime"]);
   out.push(["set", "particle set"]);
@@ -65,7 +70,7 @@ export function colorModes(velocities: boolean, dim: number, attributes: Attribu
 
 /** The mode of an option value (unknown values: constant). */
 export function parseMode(value: string): ColorMode {
-  if (value === "speed" || value === "age" || value === "set" || value === "constant") return { kind: value };
+  if (value === "speed" || value === "age" || value === "set" || value === "constant" || value === "ramp") return { kind: value };
   const axis = AXES.indexOf(value);
   if (axis >= 0) return { kind: "axis", axis };
   const parts = value.split(":");
@@ -77,11 +82,16 @@ export function parseMode(value: string): ColorMode {
   return { kind: "constant" };
 }
 
-/** What the frames must carry for `mode`, and `radius` (for sizes) where the source has it. */
-export function includeFor(mode: ColorMode, attributes: AttributeInfo[]): { speed: boolean; attributes: string[] } {
+/** What the frames must carry for `mode`, `radius` (for sizes) where the
+ * source has it, and `age` and `lifetime` where a ramp needs them. */
+export function includeFor(mode: ColorMode, attributes: AttributeInfo[], ramps: Ramps = {}): { speed: boolean; attributes: string[] } {
   const names: string[] = [];
-  if (attributes.some((a) => a.name === "radius" && a.width === 1)) names.push("radius");
-  if (mode.kind === "age") names.push("age", "lifetime");
+  const has = (name: string) => attributes.some((a) => a.name === name && a.width === 1);
+  if (has("radius")) names.push("radius");
+  const rampsNeedAge = (mode.kind === "ramp" && ramps.color) || ramps.size;
+  if (mode.kind === "age" || (rampsNeedAge && has("age") && has("lifetime"))) names.push("age", "lifetime");
+  const tinted = mode.kind === "ramp" && ramps.color && ramps.color_blend === "multiply";
+  if (tinted && attributes.some((a) => a.name === "color" && a.width === 3)) names.push("color");
   if ((mode.kind === "attribute" || mode.kind === "rgb") && !names.includes(mode.name)) names.push(mode.name);
   return { speed: mode.kind === "speed", attributes: names };
 }
@@ -96,6 +106,17 @@ export function normalisedAge(age: Float32Array, lifetime: Float32Array, out?: F
     s[i] = a > 1 ? 1 : a > 0 ? a : 0; // NaN (0/0) to 0
   }
   return s;
+}
+
+/** The normalised age of each particle of `frame` (0 where the frame has
+ * no `age` and `lifetime`: an immortal or ageless particle takes a ramp's
+ * value at 0). */
+export function frameAges(frame: Frame, out: Float32Array): Float32Array {
+  const age = frame.attributes.get("age");
+  const lifetime = frame.attributes.get("lifetime");
+  if (age && lifetime && age.width === 1 && lifetime.width === 1) return normalisedAge(age.values, lifetime.values, out);
+  out.fill(0, 0, frame.n);
+  return out;
 }
 
 /** One component of an attribute of `width` per particle (−1: the magnitude). */
@@ -130,8 +151,17 @@ export function setOf(frame: Frame, sets: SetRange[], out: Int32Array): Int32Arr
 
 /** Point sizes (m, a diameter) of each particle: twice its `radius`
  * attribute where the frame has one (and it is positive and finite), else
- * twice its set's particle_radius, else `fallback`. */
-export function sizesOf(frame: Frame, sets: SetRange[], fallback: number, scratch: Int32Array, out: Float32Array): void {
+ * twice its set's particle_radius, else `fallback`; times the size ramp at
+ * its normalised age where `sizeRamp` is given (`ages`: scratch of n). */
+export function sizesOf(
+  frame: Frame,
+  sets: SetRange[],
+  fallback: number,
+  scratch: Int32Array,
+  out: Float32Array,
+  sizeRamp?: RampRows,
+  ages?: Float32Array,
+): void {
   const radius = frame.attributes.get("radius");
   const bySet = sets.some((s) => s.particle_radius);
   if (bySet) setOf(frame, sets, scratch);
@@ -139,6 +169,13 @@ export function sizesOf(frame: Frame, sets: SetRange[], fallback: number, scratc
     let r = radius && radius.width === 1 ? radius.values[i] : NaN;
     if (!(r > 0 && r < Infinity) && bySet && scratch[i] >= 0) r = sets[scratch[i]].particle_radius ?? NaN;
     out[i] = r > 0 && r < Infinity ? 2 * r : fallback;
+  }
+  if (!sizeRamp) return;
+  const a = frameAges(frame, ages && ages.length >= frame.n ? ages : new Float32Array(frame.n));
+  const factor = [1];
+  for (let i = 0; i < frame.n; i++) {
+    rampAt(sizeRamp, a[i], factor);
+    out[i] *= factor[0];
   }
 }
 
@@ -153,6 +190,7 @@ export class Painter {
   constructor(
     readonly mode: ColorMode,
     readonly setRanges: SetRange[],
+    readonly ramps: Ramps = {},
   ) {}
 
   private values(n: number): Float32Array {
@@ -187,6 +225,22 @@ export class Painter {
     if (mode.kind === "constant") {
       this.constant(n, rgb, CONSTANT);
       return { kind: "none", note: "" };
+    }
+    if (mode.kind === "ramp") {
+      const ramp = this.ramps.color;
+      if (!ramp) return this.missing(n, rgb, "no colour ramp is set");
+      const a = frameAges(frame, this.values(n));
+      for (let i = 0; i < n; i++) rampAt(ramp, a[i], rgb, 3 * i);
+      const own = frame.attributes.get("color");
+      if (this.ramps.color_blend === "multiply" && own && own.width === 3) {
+        // the ramp's colour times the particle's own (clamped to [0, 1])
+        for (let j = 0; j < 3 * n; j++) {
+          const c = own.values[j];
+          rgb[j] *= c > 1 ? 1 : c > 0 ? c : 0;
+        }
+      }
+      const hasAge = frame.attributes.has("age") && frame.attributes.has("lifetime");
+      return { kind: "bar", lo: 0, hi: 1, unit: "", label: hasAge ? "color over life (age / lifetime)" : "color over life (no ages: at 0)", gradient: rampGradient(ramp) };
     }
     if (mode.kind === "set") {
       if (this.sets.length < n) this.sets = new Int32Array(Math.max(n, 2 * this.sets.length));

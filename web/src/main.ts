@@ -13,6 +13,7 @@ import { colorModes, includeFor, Painter, parseMode, sizesOf, type AttributeInfo
 import { cssGradient } from "./colormap";
 import { decodeFrame, decodeTopology, idAt, indexOfId, MAX_PARTICLES, springIndices, toXYZ, type Frame } from "./frame";
 import { dragTarget, pickParticle, project, type Vec3 } from "./picking";
+import { parseRamps, type Ramps } from "./ramps";
 import { socketUrl, tokenOf, withToken } from "./token";
 import type { FromWorker, ToWorker } from "./worker";
 
@@ -51,6 +52,8 @@ interface Info {
   colliders: { type: string; point: number[]; normal: number[] }[];
   parameters?: Param[];
   running?: boolean;
+  /** colour and size over normalised age, where set */
+  ramps?: unknown;
 }
 
 const $ = <T extends HTMLElement>(id: string) => document.getElementById(id) as T;
@@ -73,6 +76,8 @@ const hooks = {
   springs: 0,
   /** The colour mode (the value of the panel's menu). */
   colorBy: "",
+  /** The ramps drawn with (rows [a, value...]; none: {}). */
+  ramps: {} as Ramps,
   /** Pixel position (CSS px, origin top left of the canvas) of particle i. */
   screen: (_i: number): [number, number] | null => null,
   /** The id, colour (RGB in [0, 1]) and point size (m) of the particle drawn i-th. */
@@ -144,12 +149,19 @@ async function main(): Promise<void> {
     return;
   }
   const info: Info = await infoResponse.json();
-  const topology = decodeTopology(await (await fetch(api("api/topology"))).arrayBuffer());
+  let topology = decodeTopology(await (await fetch(api("api/topology"))).arrayBuffer());
   hooks.mode = info.mode;
   $("title").textContent = info.title;
   document.title = `motes · ${info.title}`;
   const dim = info.dim;
   let attributes: AttributeInfo[] = info.attributes ?? [];
+  let ramps: Ramps = {};
+  try {
+    ramps = parseRamps(info.ramps);
+  } catch (e) {
+    showError(`the ramps are not drawn: ${e}`);
+  }
+  hooks.ramps = ramps;
 
   // -- scene ---------------------------------------------------------------
   const canvas = $<HTMLCanvasElement>("view");
@@ -164,6 +176,7 @@ async function main(): Promise<void> {
   let tint = new Float32Array(0);
   let sizes = new Float32Array(0);
   let setScratch = new Int32Array(0);
+  let ageScratch = new Float32Array(0);
   const geometry = new THREE.BufferGeometry();
   let positionAttr = new THREE.BufferAttribute(xyz, 3);
   let tintAttr = positionAttr;
@@ -180,24 +193,45 @@ async function main(): Promise<void> {
   // springs: index pairs into the particles of the frame, of those whose
   // two ends are alive in it (the topology names the ends by id)
   const springIndex = new GrowableIndices();
-  springIndex.ensure(2 * topology.m);
   const lineGeometry = new THREE.BufferGeometry();
-  const lineIndex = new THREE.BufferAttribute(springIndex.array, 1).setUsage(THREE.DynamicDrawUsage);
-  lineGeometry.setIndex(lineIndex);
+  let lineIndex = new THREE.BufferAttribute(springIndex.array, 1);
   lineGeometry.setDrawRange(0, 0);
   let lines: THREE.LineSegments | null = null;
-  if (topology.m) {
-    lines = new THREE.LineSegments(lineGeometry, new THREE.LineBasicMaterial({ color: 0x8899aa, transparent: true, opacity: 0.6 }));
-    lines.frustumCulled = false;
-    scene.add(lines);
-  }
   let springIds: Uint32Array | null = null; // the ids the spring indices were found for
   let springN = -1;
+
+  /** Takes the springs of `topology`: room for their indices, the lines
+   * object once there are springs, and a relink at the next frame. */
+  function useTopology(): void {
+    if (springIndex.ensure(2 * topology.m) || !lineGeometry.getIndex()) {
+      lineIndex = new THREE.BufferAttribute(springIndex.array, 1).setUsage(THREE.DynamicDrawUsage);
+      lineGeometry.setIndex(lineIndex);
+    }
+    if (topology.m && !lines) {
+      lines = new THREE.LineSegments(lineGeometry, new THREE.LineBasicMaterial({ color: 0x8899aa, transparent: true, opacity: 0.6 }));
+      lines.frustumCulled = false;
+      scene.add(lines);
+    }
+    springN = -1; // find the springs again in the next frame
+  }
+  useTopology();
+
+  /** Fetches the springs again (live: user code added some). */
+  async function refetchTopology(): Promise<void> {
+    try {
+      topology = decodeTopology(await (await fetch(api("api/topology"))).arrayBuffer());
+      useTopology();
+      if (last) relink(last);
+    } catch (e) {
+      showError(`the springs could not be read: ${e}`);
+    }
+  }
 
   function grow(n: number): void {
     if (!buffers.ensure(n)) return;
     [xyz, tint, sizes] = buffers.arrays;
     setScratch = new Int32Array(buffers.capacity);
+    ageScratch = new Float32Array(buffers.capacity);
     geometry.dispose(); // the old buffers' GPU memory
     lineGeometry.dispose();
     positionAttr = new THREE.BufferAttribute(xyz, 3).setUsage(THREE.DynamicDrawUsage);
@@ -330,17 +364,18 @@ async function main(): Promise<void> {
 
   // -- colour ----------------------------------------------------------------
   const colorBy = $<HTMLSelectElement>("colorby");
-  let painter = new Painter({ kind: "constant" }, info.sets);
+  let painter = new Painter({ kind: "constant" }, info.sets, ramps);
   let modeValue = "";
   let last: Frame | null = null;
 
   function fillModes(): void {
     const current = colorBy.value;
     colorBy.innerHTML = "";
-    const modes = colorModes(info.velocities, dim, attributes);
+    const modes = colorModes(info.velocities, dim, attributes, ramps);
     for (const [value, label] of modes) colorBy.add(new Option(label, value));
     const values = modes.map((m) => m[0]);
-    colorBy.value = values.includes(current) ? current : values.includes("age") ? "age" : values[0];
+    const preferred = ["ramp", "age"].find((v) => values.includes(v)) ?? values[0];
+    colorBy.value = values.includes(current) ? current : preferred;
     if (colorBy.value !== modeValue) choose();
   }
   colorBy.onchange = () => choose();
@@ -348,9 +383,9 @@ async function main(): Promise<void> {
   /** Takes the mode of the menu: a new painter, and frames carrying what it needs. */
   function choose(): void {
     modeValue = colorBy.value;
-    painter = new Painter(parseMode(modeValue), info.sets);
+    painter = new Painter(parseMode(modeValue), info.sets, ramps);
     hooks.colorBy = modeValue;
-    const wanted = includeFor(painter.mode, attributes);
+    const wanted = includeFor(painter.mode, attributes, ramps);
     include = { type: "include", velocities: false, speed: wanted.speed, attributes: wanted.attributes };
     if (info.mode === "live") send({ type: "send", message: include });
     else if (requested >= 0) request(requested, true);
@@ -364,7 +399,7 @@ async function main(): Promise<void> {
     $("swatches").innerHTML = "";
     $("note").textContent = l.kind === "none" ? l.note : bar && l.label ? l.label : "";
     if (l.kind === "bar") {
-      $("bar").style.background = cssGradient();
+      $("bar").style.background = l.gradient ?? cssGradient();
       $("lo").textContent = `${l.lo.toPrecision(3)}${l.unit ? ` ${l.unit}` : ""}`;
       $("hi").textContent = `${l.hi.toPrecision(3)}${l.unit ? ` ${l.unit}` : ""}`;
     } else if (l.kind === "swatches") {
@@ -420,7 +455,7 @@ async function main(): Promise<void> {
     toXYZ(frame.positions, dim, xyz);
     upload(positionAttr, 3 * n);
     frameParticles(n);
-    sizesOf(frame, info.sets, extent / 150, setScratch, sizes);
+    sizesOf(frame, info.sets, extent / 150, setScratch, sizes, ramps.size, ageScratch);
     upload(sizeAttr, n);
     geometry.setDrawRange(0, n);
     relink(frame);
@@ -456,6 +491,7 @@ async function main(): Promise<void> {
         endGrab();
         showError(String(data.message ?? "released"));
       }
+      if (data.type === "topology") void refetchTopology();
       if (data.type === "attributes" && Array.isArray(data.attributes)) {
         attributes = data.attributes.filter(
           (a): a is AttributeInfo => typeof a?.name === "string" && Number.isInteger(a?.width),

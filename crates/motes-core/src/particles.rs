@@ -808,6 +808,30 @@ impl<T: Real> ParticleSystem<T> {
             .find(|a| a.name == name)
             .map(|a| &mut a.values[..])
     }
+    /// The values (`width` of them) attribute `name` gives a particle
+    /// added without one.
+    pub fn attribute_default(&self, name: &str) -> Option<&[T]> {
+        self.attributes
+            .iter()
+            .find(|a| a.name == name)
+            .map(|a| &a.default[..])
+    }
+    /// Takes, for each attribute that `other` has with the same name and
+    /// width, `other`'s default: a checkpoint carries the particles'
+    /// values, and the system it is restored into keeps what it gives new
+    /// particles (`add_attribute`'s default), which a checkpoint made from
+    /// arrays does not know.
+    pub fn keep_defaults_of(&mut self, other: &ParticleSystem<T>) {
+        for a in &mut self.attributes {
+            if let Some(b) = other
+                .attributes
+                .iter()
+                .find(|b| b.name == a.name && b.width == a.width)
+            {
+                a.default.clone_from(&b.default);
+            }
+        }
+    }
     /// The number of values a particle of attribute `name` has.
     pub fn attribute_width(&self, name: &str) -> Option<usize> {
         self.attributes

@@ -304,6 +304,21 @@ impl PyParticleSystem {
         with_world!(self, w => w.forces().iter().map(|f| f.particle_pairs().len()).sum())
     }
 
+    /// The springs now, a new (m, 2) int64 array of particle index pairs:
+    /// every spring force's, in the order of the forces (those to removed
+    /// particles are gone).
+    #[getter]
+    fn springs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let flat: Vec<i64> = with_world!(self, w => w
+            .forces()
+            .iter()
+            .flat_map(|f| f.particle_pairs().iter())
+            .flat_map(|&[a, b]| [a as i64, b as i64])
+            .collect());
+        let m = flat.len() / 2;
+        Ok(numpy::PyArrayMethods::reshape(&PyArray1::from_vec(py, flat), [m, 2])?.into_any())
+    }
+
     /// The particles' ids, a new (n,) uint64 array: each particle's own,
     /// kept while others are added and removed, never reused.
     #[getter]
@@ -586,11 +601,21 @@ impl PyParticleSystem {
     }
 
     /// Restores a checkpoint made by `state` (or `State.from_arrays`); the
-    /// forces find their particles again by id.
+    /// forces find their particles again by id. The system keeps the
+    /// defaults of its attributes (what `add_attribute` gave new
+    /// particles) for those the checkpoint holds with the same width.
     fn set_state(&mut self, py: Python<'_>, state: &PyState) -> PyResult<()> {
         match (&mut self.world, &state.state) {
-            (AnyWorld::F64(w), AnyState::F64(s)) => w.set_state(s.clone()).py_err(py),
-            (AnyWorld::F32(w), AnyState::F32(s)) => w.set_state(s.clone()).py_err(py),
+            (AnyWorld::F64(w), AnyState::F64(s)) => {
+                let mut s = s.clone();
+                s.particles.keep_defaults_of(w.particles());
+                w.set_state(s).py_err(py)
+            }
+            (AnyWorld::F32(w), AnyState::F32(s)) => {
+                let mut s = s.clone();
+                s.particles.keep_defaults_of(w.particles());
+                w.set_state(s).py_err(py)
+            }
             _ => Err(raise(
                 py,
                 "InputError",

@@ -2,7 +2,8 @@
 
 Layout of a bake folder (``format_version`` 3)::
 
-    manifest.json              the scene as given, versions, sets, frames, checksums
+    manifest.json              the scene as given, versions, sets, frames, checksums,
+                               the drawing ramps (``ramps``, only when the scene has them)
     static/springs.npy         (m, 2) uint64 the springs' ends, as particle ids
     frames/000000/positions.npy    (n, dim) positions in m, the system's dtype
     frames/000000/velocities.npy   (n, dim) velocities in m/s (particle systems)
@@ -216,5 +217,8 @@ def new_manifest(scene: Scene) -> dict[str, Any]:
         "status": "running",
         "frames": [],
     }
+    ramps = scene.ramps.to_json()
+    if ramps:  # only then: a bake without ramps keeps the keys it always had
+        manifest["ramps"] = ramps
     seal_header(manifest)
     return manifest

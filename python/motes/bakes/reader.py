@@ -18,6 +18,7 @@ from motes._errors import BakeError
 from motes.bakes.files import read_array, read_json
 from motes.bakes.format import FRAME_JSON_LIMIT, frame_dir, read_manifest, verify_file
 from motes.bakes.schema import attribute_name, check_arrays, check_frame_record
+from motes.ramps import Ramps
 from motes.scene import Scene
 
 __all__ = ["Bake", "Frame", "open_bake"]
@@ -250,6 +251,12 @@ class Bake:
         masses = self[0].masses
         assert masses is not None
         return masses
+
+    @property
+    def ramps(self) -> Ramps:
+        """The ramps the bake is drawn with (colour and size over normalised
+        age; empty for a bake without, and for versions 1 and 2)."""
+        return Ramps.from_json(self.manifest.get("ramps"))
 
     @property
     def scene(self) -> Scene:

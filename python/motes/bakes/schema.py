@@ -58,6 +58,7 @@ from pydantic import (
 )
 
 from motes._errors import BakeError
+from motes.ramps import row_problems
 
 __all__ = [
     "ATTRIBUTE_NAME",
@@ -159,9 +160,19 @@ class _Manifest(_ManifestV1):
     header_sha256: _Hex
 
 
+class _RampsRecord(BaseModel):
+    model_config = _STRICT
+    color: list[list[_Finite]] | None = None
+    color_blend: Literal["replace", "multiply"] | None = None
+    size: list[list[_Finite]] | None = None
+
+
 class _ManifestV3(_Manifest):
     format_version: Literal[3]  # type: ignore[assignment]
     frames: list[_FrameRecordV3]  # type: ignore[assignment]
+    ramps: _RampsRecord | None = None
+    """Written only when the scene has ``[ramps]``: a bake without them has
+    the keys of the bakes before ramps existed."""
 
 
 _MANIFESTS: dict[int, type[_ManifestV1]] = {1: _ManifestV1, 2: _Manifest, 3: _ManifestV3}
@@ -352,6 +363,19 @@ def check_frame_record(where: str, record: Any, index: int, manifest: dict[str, 
     _check_files_v3(where, record, manifest)
 
 
+def _check_ramps(where: str, ramps: Any) -> None:
+    """The manifest's ``ramps`` must be ramps (positions strictly
+    increasing in [0, 1], values in range, rows of the kind's width)."""
+    if ramps is None:
+        raise BakeError(f"{where}: ramps: null; a bake without ramps has no `ramps` key")
+    for kind, rows in ramps.items():
+        if rows is None or kind == "color_blend":
+            continue
+        for path, message in row_problems(rows, kind):
+            key = "".join(f"[{p}]" for p in path)
+            raise BakeError(f"{where}: ramps.{kind}{key}: {message}")
+
+
 def check_manifest(where: str, manifest: Any) -> None:
     """Checks a manifest against the schema of its format version, its
     header checksum (version 2; version 1 has none) and itself (sets against
@@ -371,6 +395,8 @@ def check_manifest(where: str, manifest: Any) -> None:
             f"{where}: header_sha256: does not match the manifest's header (the scene, versions, "
             "sizes or static records were changed)"
         )
+    if "ramps" in manifest:
+        _check_ramps(where, manifest["ramps"])
     start = 0
     for i, s in enumerate(manifest["sets"]):
         if s["start"] != start:

@@ -493,10 +493,14 @@ def _check_scene(out: Path, scene: Scene, manifest: dict[str, Any]) -> None:
         "fps": sim.fps,
         "frames_planned": sim.frames,
     }
+    ramps = scene.ramps.to_json()
+    if ramps or "ramps" in manifest:
+        given["ramps"] = ramps
     for key, value in given.items():
-        if manifest[key] != value:
+        if manifest.get(key) != value:
             raise BakeError(
-                f"{out / MANIFEST}: {key}: {manifest[key]!r}, but the bake's scene gives {value!r}"
+                f"{out / MANIFEST}: {key}: {manifest.get(key)!r}, but the bake's scene gives "
+                f"{value!r}"
             )
 
 

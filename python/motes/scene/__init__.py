@@ -35,6 +35,7 @@ from pydantic import ValidationError
 
 from motes._errors import SceneError
 from motes._motes import FlowSystem, ParticleSystem
+from motes.ramps import Ramps
 from motes.scene import compile as _compile
 from motes.scene import document
 from motes.scene.checks import check, valid_parts
@@ -242,6 +243,15 @@ class Scene:
             out.append(SetLayout(s.name, start, n, s.particle_radius))
             start += n
         return out
+
+    @property
+    def ramps(self) -> Ramps:
+        """The scene's ``[ramps]``: colour and size over normalised age, for
+        drawing (empty when it has none)."""
+        table = self.model.ramps
+        if table is None:
+            return Ramps()
+        return Ramps.from_json(table.model_dump(exclude_none=True))
 
     @property
     def n_particles(self) -> int:

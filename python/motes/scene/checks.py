@@ -17,6 +17,7 @@ from typing import Any
 from pydantic import TypeAdapter, ValidationError
 
 from motes._sizes import human_bytes, memory_available
+from motes.ramps import row_problems
 from motes.scene import models
 from motes.scene.document import Document
 from motes.scene.limits import check_limits
@@ -299,6 +300,13 @@ def check(model: Any, doc: Document, out: Problems) -> None:
     elif model.flow is not None:
         out.add(("flow",), 'a [flow] field needs `system = "flow"` in [simulation]')
 
+    ramps = getattr(model, "ramps", None)
+    if ramps is not None:
+        for kind in ("color", "size"):
+            rows = getattr(ramps, kind)
+            for path, message in row_problems(rows, kind) if rows is not None else []:
+                out.add(("ramps", kind, *path), message)
+
     # the size of it all, before anything is allocated
     n = sum(s.size(dim) for _, s in _live(model.particles))
     springs = count_springs(model)
@@ -354,4 +362,7 @@ def valid_parts(data: dict[str, Any]) -> Any:
     flow = None
     if data.get("flow") is not None:
         flow = one(TypeAdapter(models.FlowField), data["flow"])
-    return SimpleNamespace(simulation=sim, flow=flow, **parts)
+    ramps = None
+    if data.get("ramps") is not None:
+        ramps = one(TypeAdapter(models.RampsTable), data["ramps"])
+    return SimpleNamespace(simulation=sim, flow=flow, ramps=ramps, **parts)

@@ -205,9 +205,25 @@ def _declared(part: Any, category: str) -> _motes.Kind:
     return kind
 
 
-def force(f: models.Force, dim: int) -> _motes.Kind:
+def noise_seed(f: models.Force, scene_seed: int) -> float | None:
+    """The seed of a ``[[forces]]`` part's noise: a turbulence's own
+    ``seed`` where the scene gives one, else the scene's ``[simulation]
+    seed`` modulo 2^53 (so that another scene seed stirs another flow, and a
+    given seed keeps its field whatever the scene's); None for the other
+    kinds."""
+    if f.type != "turbulence":
+        return None
+    given: float | None = f.seed
+    return given if given is not None else float(scene_seed % (models.MAX_NOISE_SEED + 1))
+
+
+def force(f: models.Force, dim: int, scene_seed: int = 0) -> _motes.Kind:
     """The engine's force object for a ``[[forces]]`` part (a 2-D or 3-D
-    system: ``dim`` is checked when it is added)."""
+    system: ``dim`` is checked when it is added); a turbulence without a
+    seed of its own is seeded from ``scene_seed`` (:func:`noise_seed`)."""
+    seed = noise_seed(f, scene_seed)
+    if seed is not None:
+        f = f.model_copy(update={"seed": seed})
     return _declared(f, "force")
 
 
@@ -307,7 +323,7 @@ def build(scene: Scene) -> System:
         s = layout[p.set]
         ps.pin(np.asarray(p.indices, dtype=np.int64) % s.count + s.start)
     for f in model.forces:
-        ps.add_force(force(f, dim))
+        ps.add_force(force(f, dim, model.simulation.seed))
     for pairs, g in scene.spring_groups():
         if len(pairs):
             ps.add_force(springs(pairs, g))

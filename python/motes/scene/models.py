@@ -98,7 +98,11 @@ class Simulation(Part):
         60.0, "output frames per simulated second (frame 0 is the start)", "1/s", gt=0, le=1e6
     )
     seed: int = _f(
-        0, "seed of every random placement and velocity, and of the emitters' draws", ge=0, lt=2**63
+        0,
+        "seed of every random placement and velocity, of the emitters' draws, and of "
+        "each turbulence that gives no `seed` of its own",
+        ge=0,
+        lt=2**63,
     )
     max_particles: int | None = _f(
         None,
@@ -332,8 +336,31 @@ def _kind_model(
     return model
 
 
+MAX_NOISE_SEED = 2**53 - 1
+"""The largest seed of a turbulence (a whole number a float holds exactly)."""
+
+
+def _force_extras(scene_type: str) -> dict[str, tuple[Any, Any]]:
+    """Fields whose scene meaning differs from the declaration's: a
+    turbulence's ``seed``, when the scene does not give one, is the
+    scene's ``[simulation] seed`` (see :func:`motes.scene.compile.noise_seed`)."""
+    if scene_type != "turbulence":
+        return {}
+    seed = Annotated[float, Field(allow_inf_nan=False, ge=0, le=MAX_NOISE_SEED)]
+    return {
+        "seed": (
+            seed | None,
+            _f(
+                None,
+                "noise seed, a whole number in [0, 2^53 - 1] (default: the scene's "
+                "`[simulation] seed`, modulo 2^53)",
+            ),
+        )
+    }
+
+
 FORCE_MODELS: dict[str, type[Part]] = {
-    t: _kind_model(spec, "Force") for t, spec in by_scene_type("force").items()
+    t: _kind_model(spec, "Force", **_force_extras(t)) for t, spec in by_scene_type("force").items()
 }
 """The model of each force kind scenes list, by its ``type``."""
 COLLIDER_MODELS: dict[str, type[Part]] = {
@@ -420,6 +447,31 @@ class RotationFlowField(Part):
 FlowField = Annotated[UniformFlowField | RotationFlowField, Field(discriminator="type")]
 
 
+class RampsTable(Part):
+    """Ramps over normalised age (age / lifetime, in [0, 1]) for drawing:
+    each particle's colour and size over its life (the ``[ramps]`` table).
+    Keys are rows ``[position, value...]``, positions strictly increasing in
+    [0, 1]; linear between keys, the end keys' values held outside them. An
+    immortal particle (``lifetime = inf``) takes the value at 0. Drawing
+    only: the physics never reads them; a bake records them."""
+
+    color: list[Annotated[list[Number], Field(min_length=1)]] | None = _f(
+        None,
+        "the colour over life: rows [position, r, g, b], RGB in [0, 1]; the viewer "
+        "colours by it (colour mode `color over life`)",
+    )
+    size: list[Annotated[list[Number], Field(min_length=1)]] | None = _f(
+        None,
+        "the drawn size over life: rows [position, factor], a factor >= 0 on each "
+        "particle's drawn diameter (twice its `radius`)",
+    )
+    color_blend: Literal["replace", "multiply"] = _f(
+        "replace",
+        "`replace`: particles are drawn in the ramp's colour; `multiply`: in the ramp's "
+        "colour times their own `color` (red and green sparks both fade)",
+    )
+
+
 class SceneModel(Part):
     """A motes scene."""
 
@@ -441,3 +493,6 @@ class SceneModel(Part):
     emitters: list[Emitter] = _f([], "sources of particles born during the run")
     kill: list[Kill] = _f([], "rules that kill particles at the end of every step")
     flow: FlowField | None = _f(None, "the velocity field of a `flow` system")
+    ramps: RampsTable | None = _f(
+        None, "colour and size over normalised age, for drawing (the viewer, bakes)"
+    )

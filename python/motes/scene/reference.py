@@ -95,6 +95,7 @@ def reference_markdown() -> str:
         ("[[kill]]", defs[models.KillPart.__name__]),
         ('[flow] type = "uniform"', defs["UniformFlowField"]),
         ('[flow] type = "rotation"', defs["RotationFlowField"]),
+        ("[ramps]", defs["RampsTable"]),
     ]
     lines = []
     for title, d in order:

@@ -47,6 +47,7 @@ from starlette.websockets import WebSocket, WebSocketDisconnect
 from motes import _motes
 from motes._errors import BakeError, InputError
 from motes._motes import FlowSystem, ParticleSystem
+from motes.ramps import Ramps
 from motes.viewer.guard import WILDCARD, Guard, allowed_hosts, new_token
 from motes.viewer.protocol import CommandError, parse_command, parse_include_query
 from motes.viewer.session import BakeSession, LiveSession, live_session_for_scene
@@ -395,6 +396,7 @@ def view(
     block: bool = True,
     springs: npt.ArrayLike | None = None,
     on_frame: Callable[[ParticleSystem | FlowSystem], object] | None = None,
+    ramps: Ramps | None = None,
 ) -> Server | None:
     """Serves a live view of ``system`` (a ParticleSystem or FlowSystem, or a
     ``motes.Scene``) and opens it in the browser.
@@ -409,7 +411,10 @@ def view(
     lines. ``on_frame(system)``, if given, is called after each frame on
     the simulation's thread: it may add and remove particles (the page
     draws the particles of each frame, and a spring whose end died
-    disappears).
+    disappears; springs it adds are drawn from the next frame on).
+    ``ramps`` (a ``motes.Ramps``: colour and size over normalised age)
+    draw each particle by its age / lifetime; for a ``Scene`` they replace
+    its ``[ramps]``.
     """
     from motes.scene import Scene
 
@@ -419,9 +424,13 @@ def view(
         )
     if not (dt > 0 and math.isfinite(dt)) or not (fps > 0 and math.isfinite(fps)):
         raise InputError("dt and fps must be positive numbers")
+    if ramps is not None and not isinstance(ramps, Ramps):
+        raise InputError(f"ramps must be a motes.Ramps, got {type(ramps).__name__}")
     if isinstance(system, Scene):
         session = live_session_for_scene(system)
         session.on_frame = on_frame
+        if ramps is not None:
+            session.info["ramps"] = ramps.to_json()
     else:
         if not isinstance(system, (_motes.ParticleSystem, _motes.FlowSystem)):
             raise TypeError(
@@ -441,6 +450,7 @@ def view(
             dt=dt,
             springs=pairs,
             on_frame=on_frame,
+            ramps=ramps,
         )
     _warn_host(host)
     server = Server(session, host, port).start()

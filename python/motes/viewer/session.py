@@ -27,6 +27,7 @@ from motes._kinds import MouseSpring
 from motes._motes import FlowSystem, ParticleSystem
 from motes.bakes.format import frame_dir
 from motes.bakes.reader import Bake
+from motes.ramps import Ramps
 from motes.runner import Runner
 from motes.scene import Scene
 from motes.scene import compile as _compile
@@ -108,6 +109,7 @@ class BakeSession:
             "velocities": bake.manifest["system"] == "particles",
             "attributes": [{"name": k, "width": w} for k, w in attributes.items()],
             "colliders": _colliders_of(scene),
+            "ramps": bake.ramps.to_json(),
         }
         self.topology = self._topology(springs)
         self.arrays = VerifiedArrays()
@@ -205,6 +207,17 @@ def _speeds(v: np.ndarray) -> np.ndarray:
     return out
 
 
+def _rows_within(rows: np.ndarray, table: np.ndarray) -> bool:
+    """Whether every row of ``rows`` ((k, 2) uint64) is a row of ``table``."""
+    if not len(rows):
+        return True
+    if not len(table):
+        return False
+    key = np.ascontiguousarray(table).view([("a", np.uint64), ("b", np.uint64)]).ravel()
+    want = np.ascontiguousarray(rows).view([("a", np.uint64), ("b", np.uint64)]).ravel()
+    return bool(np.isin(want, key).all())
+
+
 def _attribute_names(system: ParticleSystem | FlowSystem) -> list[str]:
     """The names of ``system``'s attributes (a flow system has none)."""
     names = getattr(system, "attribute_names", None)
@@ -234,7 +247,12 @@ class LiveSession:
     :class:`~motes.runner.Runner` (``integrator``, ``dt`` in s, rk45's
     ``rtol``/``atol``), no faster than real time; ``on_frame(system)``, if
     given, is called on that thread after each frame (to add and remove
-    particles, say). With a ``scene``, the panel also changes the scene's
+    particles, say). ``ramps`` (colour and size over normalised age) go to
+    the page, which draws with them. ``springs`` ((m, 2) index pairs now)
+    are the lines drawn; without them, the system's own springs. With
+    ``follow_springs`` (the default without ``springs``), springs that
+    ``on_frame`` adds are drawn too: the pages are told to fetch the
+    topology again. With a ``scene``, the panel also changes the scene's
     forces, spring groups and colliders: each change replaces that one
     engine object (``set_force``, ``set_collider``) and the state goes on.
 
@@ -259,6 +277,8 @@ class LiveSession:
         sets: list[dict[str, Any]] | None = None,
         springs: np.ndarray | None = None,
         on_frame: Callable[[ParticleSystem | FlowSystem], object] | None = None,
+        ramps: Ramps | None = None,
+        follow_springs: bool | None = None,
     ) -> None:
         self.runner = Runner(
             system,
@@ -306,7 +326,14 @@ class LiveSession:
         self.params: dict[str, Param] = simulation_params(integrator, dt, particles=self.particles)
         if scene is not None:
             self.params.update(scene_params(scene))
-        springs = springs if springs is not None else np.zeros((0, 2), dtype=np.int64)
+        # without springs given, the page draws the system's own; following
+        # them (the default then), also those that user code (on_frame)
+        # adds while it runs
+        if follow_springs is None:
+            follow_springs = springs is None
+        self.follow_springs = follow_springs and isinstance(system, ParticleSystem)
+        if springs is None:
+            springs = self._system_springs()
         n = system.n
         last = int(self.initial_ids[-1]) + 1 if n else 0
         self.attributes = self._attribute_list()
@@ -325,12 +352,15 @@ class LiveSession:
             "colliders": _colliders_of(scene),
             "parameters": list(self.params.values()),
             "running": True,
+            "ramps": (ramps or Ramps()).to_json(),
         }
         # springs arrive as indices of the particles now; the page gets their ids
         springs = np.asarray(springs, dtype=np.int64).reshape(-1, 2)
         if len(springs) and (springs.min() < 0 or springs.max() >= n):
             raise InputError(f"springs: a spring names a particle out of [0, {n})")
-        self.topology = topology_bytes(self.initial_ids[springs])
+        self.spring_ids = self.initial_ids[springs]
+        """(m, 2) uint64 the ids of the ends of the springs the page draws."""
+        self.topology = topology_bytes(self.spring_ids)
         self._publish()
         self.thread = threading.Thread(target=self._loop, name="motes-live", daemon=True)
 
@@ -393,7 +423,7 @@ class LiveSession:
         where = _compile.engine_indices(scene).get((kind, i))
         if where is not None:
             if kind == "forces":
-                system.set_force(where, _compile.force(new, self.dim))
+                system.set_force(where, _compile.force(new, self.dim, scene.simulation.seed))
             elif kind == "springs":
                 pairs, x = self._springs_now(scene.spring_groups()[i][0])
                 system.set_force(where, _compile.springs(pairs, new, x))
@@ -408,6 +438,30 @@ class LiveSession:
     def _state(self) -> tuple[np.ndarray, np.ndarray | None, float]:
         s = self.system
         return s.positions, (s.velocities if isinstance(s, ParticleSystem) else None), s.time
+
+    def _system_springs(self) -> np.ndarray:
+        """The system's springs now, (m, 2) index pairs (none for a flow system)."""
+        s = self.system
+        if not isinstance(s, ParticleSystem):
+            return np.zeros((0, 2), dtype=np.int64)
+        return np.asarray(s.springs, dtype=np.int64).reshape(-1, 2)
+
+    def _follow_springs(self) -> None:
+        """When the system's springs are no longer those the page draws
+        (user code added or replaced some), sends the pages a new topology:
+        they fetch ``/api/topology`` again. Springs that lost an end need no
+        new one (the page drops them), so only a spring the page lacks
+        counts."""
+        if not self.follow_springs:
+            return
+        ids = self._ids()[self._system_springs()]
+        if len(ids) <= len(self.spring_ids) and _rows_within(ids, self.spring_ids):
+            return
+        topology = topology_bytes(ids)
+        with self.lock:
+            self.spring_ids, self.topology = ids, topology
+        self.info["springs"] = int(len(ids))
+        self.notify({"type": "topology", "springs": int(len(ids))})
 
     def _ids(self) -> np.ndarray:
         s = self.system
@@ -497,6 +551,7 @@ class LiveSession:
         self.runner.next_frame()
         if self.on_frame is not None:
             self.on_frame(self.system)
+            self._follow_springs()
         self._let_go_of_the_dead()
         self._publish()
 
@@ -536,6 +591,7 @@ class LiveSession:
                 x, _, t = self.initial
                 system.positions, system.time = x, t
             self.runner.restart()
+            self._follow_springs()
             self._publish()
         elif kind == "grab":
             self._grab(c["id"], c["point"])
@@ -625,4 +681,6 @@ def live_session_for_scene(scene: Scene) -> LiveSession:
         atol=sim.atol,
         sets=[vars(s) for s in scene.layout()],
         springs=scene.springs() if sim.system == "particles" else None,
+        follow_springs=True,
+        ramps=scene.ramps,
     )
