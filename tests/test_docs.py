@@ -7,6 +7,8 @@ import shutil
 import subprocess
 import sys
 
+import numpy as np
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
@@ -70,3 +72,7 @@ def test_readme_living_example_runs_and_prints_what_it_says(capsys):
     assert ids[-1] == 1499 and ids[0] > 0 and (ids[1:] > ids[:-1]).all()
     assert 0 < jet.n < 1500 and 1.0 < jet.ages.max() <= 1.5
     assert capsys.readouterr().out.split()[0] == str(jet.n)
+    # the colour ramp: linear from its first key to its last in age / lifetime
+    a = jet.ages / jet.lifetimes
+    first, last = np.array([1.0, 0.9, 0.6]), np.array([0.3, 0.0, 0.0])
+    np.testing.assert_allclose(scope["rgb"], first + a[:, None] * (last - first), atol=1e-12)

@@ -485,7 +485,7 @@ def _start(
 def _check_scene(out: Path, scene: Scene, manifest: dict[str, Any]) -> None:
     """The scene stored in the manifest must give the manifest's sizes."""
     sim = scene.simulation
-    given = {
+    given: dict[str, Any] = {
         "system": sim.system,
         "dim": sim.dim,
         "dtype": sim.dtype if sim.system == "particles" else "float64",

@@ -304,8 +304,8 @@ def check(model: Any, doc: Document, out: Problems) -> None:
     if ramps is not None:
         for kind in ("color", "size"):
             rows = getattr(ramps, kind)
-            for path, message in row_problems(rows, kind) if rows is not None else []:
-                out.add(("ramps", kind, *path), message)
+            for where, message in row_problems(rows, kind) if rows is not None else []:
+                out.add(("ramps", kind, *where), message)
 
     # the size of it all, before anything is allocated
     n = sum(s.size(dim) for _, s in _live(model.particles))

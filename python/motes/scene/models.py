@@ -360,7 +360,8 @@ def _force_extras(scene_type: str) -> dict[str, tuple[Any, Any]]:
 
 
 FORCE_MODELS: dict[str, type[Part]] = {
-    t: _kind_model(spec, "Force", **_force_extras(t)) for t, spec in by_scene_type("force").items()
+    t: _kind_model(spec, "Force", True, **_force_extras(t))
+    for t, spec in by_scene_type("force").items()
 }
 """The model of each force kind scenes list, by its ``type``."""
 COLLIDER_MODELS: dict[str, type[Part]] = {

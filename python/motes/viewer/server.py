@@ -6,7 +6,8 @@ and nothing else:
   can be reached: a path that leaves the folder gets 404);
 - ``/api/info``: JSON about what is shown (particles, sets, frames, planes,
   the live parameters);
-- ``/api/topology``: the springs, once (binary "MOTT", see ``web/src/frame.ts``);
+- ``/api/topology``: the springs (binary "MOTT", see ``web/src/frame.ts``), read when
+  the page opens and again when a live session says they changed;
 - ``/api/frames/{i}``: frame i of the bake (binary "MOTF"), each file
   checked against its sha256 before it is first served;
 - ``/ws``: live mode; the server sends frames (binary) and JSON messages,
