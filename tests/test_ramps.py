@@ -452,3 +452,24 @@ def test_the_scene_seed_seeds_a_turbulence_that_gives_none_and_keeps_a_given_one
     # a scene seed beyond a turbulence's range is taken modulo 2^53
     big = 2**53 + 7
     np.testing.assert_array_equal(_turbulent(big), _by_hand(big, 7))
+
+
+def test_a_panel_change_of_a_turbulence_keeps_the_seed_it_took_from_the_scene():
+    scene = motes.Scene.from_toml(TURBULENT.format(scene_seed=9, seed=""))
+    session = vsession.live_session_for_scene(scene)
+    session._apply_set("forces.0.k", 2.0)
+    # the same flow (seed 9), dragging twice as hard
+    np.testing.assert_array_equal(np.asarray(session.system.compute_forces()), 2.0 * _by_hand(9, 9))
+
+
+def test_the_scene_seed_keys_the_emitters_draws():
+    def births(seed: int) -> np.ndarray:
+        text = SCENE.format(ramps="").replace("seed = 5", f"seed = {seed}")
+        ps = motes.Scene.from_toml(text).build()
+        ps.advance(0.5, "symplectic_euler", dt=0.01)
+        return np.asarray(ps.velocities)
+
+    a, b = births(5), births(6)
+    assert a.shape == b.shape  # a rate gives the same count whatever the seed
+    np.testing.assert_array_equal(a, births(5))
+    assert not np.array_equal(a, b)
