@@ -485,7 +485,7 @@ def _start(
 def _check_scene(out: Path, scene: Scene, manifest: dict[str, Any]) -> None:
     """The scene stored in the manifest must give the manifest's sizes."""
     sim = scene.simulation
-    given = {
+    given: dict[str, Any] = {
         "system": sim.system,
         "dim": sim.dim,
         "dtype": sim.dtype if sim.system == "particles" else "float64",
@@ -493,10 +493,14 @@ def _check_scene(out: Path, scene: Scene, manifest: dict[str, Any]) -> None:
         "fps": sim.fps,
         "frames_planned": sim.frames,
     }
+    ramps = scene.ramps.to_json()
+    if ramps or "ramps" in manifest:
+        given["ramps"] = ramps
     for key, value in given.items():
-        if manifest[key] != value:
+        if manifest.get(key) != value:
             raise BakeError(
-                f"{out / MANIFEST}: {key}: {manifest[key]!r}, but the bake's scene gives {value!r}"
+                f"{out / MANIFEST}: {key}: {manifest.get(key)!r}, but the bake's scene gives "
+                f"{value!r}"
             )
 
 
