@@ -1057,6 +1057,8 @@ def test_a_broken_frame_from_the_server_is_refused_by_the_page_which_goes_on(bro
         page = _open(browser, server.url)
         session.command({"type": "pause"})
         session.wait_idle()
+        # a frame published just before the pause may still be on its way
+        page.wait_for_function(f"__motes.frameIndex === {session.frame_index}", timeout=10_000)
         for data, why in cases:
             shown = page.evaluate("__motes.particles")
             _inject(session, data)
