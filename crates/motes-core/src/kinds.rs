@@ -34,6 +34,11 @@ pub enum ParamKind {
     /// A name (an attribute's: `[a-z][a-z0-9_]{0,63}`); its default is a
     /// [`ParamDefault::Choice`].
     Name,
+    /// A yes or no; its default is a [`ParamDefault::Flag`].
+    Flag,
+    /// A rotation as a unit quaternion `(w, x, y, z)` (four numbers,
+    /// whatever the dimension).
+    Quaternion,
 }
 
 impl ParamKind {
@@ -47,6 +52,8 @@ impl ParamKind {
             Self::Index => "index",
             Self::Choice(_) => "choice",
             Self::Name => "name",
+            Self::Flag => "flag",
+            Self::Quaternion => "quaternion",
         }
     }
 }
@@ -63,6 +70,8 @@ pub enum ParamDefault {
     Number(f64),
     /// One of the choices.
     Choice(&'static str),
+    /// A yes or no.
+    Flag(bool),
 }
 
 /// One parameter of a kind.
@@ -183,6 +192,8 @@ pub enum Value {
     Choice(String),
     /// A name.
     Name(String),
+    /// A yes or no.
+    Flag(bool),
 }
 
 /// The parameters of one instance of a kind, complete (defaults filled in)
@@ -212,7 +223,11 @@ impl Params {
             let fits = matches!(
                 (p.kind, &value),
                 (ParamKind::Number, Value::Number(_))
-                    | (ParamKind::Vector | ParamKind::PerItem, Value::Numbers(_))
+                    | (
+                        ParamKind::Vector | ParamKind::PerItem | ParamKind::Quaternion,
+                        Value::Numbers(_)
+                    )
+                    | (ParamKind::Flag, Value::Flag(_))
                     | (ParamKind::PerItem, Value::Number(_))
                     | (ParamKind::Pairs, Value::Pairs(_))
                     | (ParamKind::Index, Value::Index(_))
@@ -261,6 +276,7 @@ impl Params {
                     Ok(Value::Name(c.to_owned()))
                 }
                 (None, ParamDefault::Choice(c)) => Ok(Value::Choice(c.to_owned())),
+                (None, ParamDefault::Flag(b)) => Ok(Value::Flag(b)),
             })
             .collect::<Result<_, _>>()?;
         let params = Self { spec, values };
@@ -351,6 +367,14 @@ impl Params {
         match self.get(name) {
             Value::Index(i) => *i,
             other => panic!("{} {name} is not an index: {other:?}", self.spec.name),
+        }
+    }
+
+    /// A flag parameter.
+    pub fn flag(&self, name: &str) -> bool {
+        match self.get(name) {
+            Value::Flag(b) => *b,
+            other => panic!("{} {name} is not a flag: {other:?}", self.spec.name),
         }
     }
 

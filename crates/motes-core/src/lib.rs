@@ -49,7 +49,9 @@ mod particles;
 mod world;
 
 pub use collide::{
-    Collider, Contact, ContactBlock, Plane, PlaneCollider, Reaction, Response, Shape, ShapeCollider,
+    BoxCollider, Capsule, CapsuleCollider, CastShape, Collider, Contact, ContactBlock, Cylinder,
+    CylinderCollider, Detection, MAX_HITS, OrientedBox, Plane, PlaneCollider, Reaction, Response,
+    Shape, ShapeCollider, Sphere, SphereCollider,
 };
 pub use emit::emitter::{DeathSource, Emitter, Progress};
 pub use error::MotesError;

@@ -23,6 +23,9 @@ fn required(spec: &Spec) -> Vec<(String, Value)> {
         .map(|p| {
             let v = match (p.kind, p.name) {
                 (ParamKind::Vector, "normal") => Value::Numbers(vec![0.0, 1.0, 0.0]),
+                // a capsule's or a cylinder's axis has two different ends
+                (ParamKind::Vector, "b") => Value::Numbers(vec![0.5, 1.0, 0.0]),
+                (ParamKind::Vector, "half_extents") => Value::Numbers(vec![0.5, 0.5, 0.5]),
                 (ParamKind::Vector, _) => Value::Numbers(vec![0.5, 0.0, 0.0]),
                 (ParamKind::Pairs, _) => Value::Pairs(vec![[0, 1]]),
                 (ParamKind::Index, _) => Value::Index(1),
@@ -88,8 +91,17 @@ fn every_kind_is_made_from_its_declaration_and_steps() {
         let mut w = World::new(ps);
         w.add_collider((kind.f64)(&p, 3).unwrap()).unwrap();
         w.step(1e-3, IntegratorKind::SymplecticEuler, 1).unwrap();
-        // below the plane y = 0: put back on it
-        assert!(w.particles().positions()[1] >= 0.0);
+        if kind.spec.name == "Plane" {
+            // below the plane y = 0: put back on it
+            assert!(w.particles().positions()[1] >= 0.0);
+        }
+        // the same in f32
+        let mut ps = ParticleSystem::<f32>::new(3).unwrap();
+        ps.add_particles(&[0.0, 1.0, 0.0], None, Masses::Uniform(1.0))
+            .unwrap();
+        let mut w = World::new(ps);
+        w.add_collider((kind.f32)(&p, 3).unwrap()).unwrap();
+        w.step(1e-3, IntegratorKind::SymplecticEuler, 3).unwrap();
     }
 }
 

@@ -49,6 +49,7 @@ pub fn table(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
             match p.default {
                 ParamDefault::Number(x) => q.set_item("default", x)?,
                 ParamDefault::Choice(c) => q.set_item("default", c)?,
+                ParamDefault::Flag(b) => q.set_item("default", b)?,
                 _ => q.set_item("default", py.None())?,
             }
             match p.default {
@@ -82,7 +83,15 @@ fn value(spec: &Spec, kind: ParamKind, name: &str, obj: &Bound<'_, PyAny>) -> Py
         ParamKind::Number => Value::Number(obj.extract::<f64>().map_err(|_| {
             crate::convert::type_error(format!("{what} must be a number, got {}", type_name(obj)))
         })?),
-        ParamKind::Vector => Value::Numbers(crate::convert::vector(obj, &what)?),
+        ParamKind::Vector | ParamKind::Quaternion => {
+            Value::Numbers(crate::convert::vector(obj, &what)?)
+        }
+        ParamKind::Flag => Value::Flag(obj.extract::<bool>().map_err(|_| {
+            crate::convert::type_error(format!(
+                "{what} must be True or False, got {}",
+                type_name(obj)
+            ))
+        })?),
         ParamKind::PerItem => {
             let (data, shape) = floats(obj, &what)?;
             match shape[..] {
@@ -122,7 +131,10 @@ fn value(spec: &Spec, kind: ParamKind, name: &str, obj: &Bound<'_, PyAny>) -> Py
 fn to_py<'py>(py: Python<'py>, kind: ParamKind, v: &Value) -> PyResult<Bound<'py, PyAny>> {
     Ok(match v {
         Value::Unset => py.None().into_bound(py),
-        Value::Numbers(x) if kind == ParamKind::Vector => x.clone().into_pyobject(py)?.into_any(),
+        Value::Numbers(x) if matches!(kind, ParamKind::Vector | ParamKind::Quaternion) => {
+            x.clone().into_pyobject(py)?.into_any()
+        }
+        Value::Flag(b) => b.into_pyobject(py)?.to_owned().into_any(),
         Value::Number(x) => x.into_pyobject(py)?.into_any(),
         Value::Numbers(x) if x.len() == 1 => x[0].into_pyobject(py)?.into_any(),
         Value::Numbers(x) => crate::convert::to_vec(py, x).into_any(),

@@ -5,10 +5,25 @@
 //! it *and* heading in, and changes their velocity (and projects their
 //! position back to the surface when they went through it).
 //!
-//! A collider is a [`Shape`] — geometry only: a signed distance and an
-//! outward normal — and a [`Response`], Witkin's response written once for
-//! every shape: [`ShapeCollider`]. A new shape is a new [`Shape`]; the
-//! response, resting contact and friction come with it.
+//! A collider is a [`Shape`] — geometry only: a signed distance, an
+//! outward normal and a sweep (the first time a moving point reaches the
+//! surface) — and a [`Response`], Witkin's response written once for every
+//! shape: [`ShapeCollider`]. A new shape is a new [`Shape`]; the response,
+//! resting contact, friction and continuous detection come with it.
+//!
+//! Detection is `discrete` (the lecture's test at the end of the step) or
+//! `continuous`: each particle's motion over the step, from its position at
+//! the start (`x_prev`) to the end, is swept against the shape; at the first
+//! time of impact the particle is moved to the surface, responds, and
+//! finishes the rest of the step with its new velocity, up to
+//! [`MAX_HITS`] impacts per collider and step (see [`Response::resolve`]).
+
+mod shapes;
+
+pub use shapes::{
+    BoxCollider, Capsule, CapsuleCollider, Cylinder, CylinderCollider, OrientedBox, Sphere,
+    SphereCollider,
+};
 
 use motes_ode::Real;
 
@@ -20,7 +35,19 @@ use crate::kinds::{
 use crate::math::{check_at_least, check_dim, check_vector, dot, norm};
 
 /// Every collider kind (see [`kinds`](crate::kinds)).
-pub static COLLIDERS: &[ColliderKind] = kinds!(ColliderKind; PlaneCollider);
+pub static COLLIDERS: &[ColliderKind] = kinds!(
+    ColliderKind;
+    PlaneCollider,
+    SphereCollider,
+    BoxCollider,
+    CapsuleCollider,
+    CylinderCollider,
+);
+
+/// The most impacts with one collider a particle meets within one step
+/// when detection is continuous: after the last, the rest of the step is
+/// taken as the discrete test finds it (projected out if inside).
+pub const MAX_HITS: usize = 4;
 
 /// What a collider is told about the step it acts after.
 #[derive(Clone, Copy, Debug)]
@@ -131,6 +158,29 @@ pub trait Shape<T: Real>: Send + Sync {
     fn bounds(&self) -> Option<([T; 3], [T; 3])> {
         None
     }
+
+    /// The first impact of a point moving on the segment from `a` to `b`
+    /// (m) with the surface grown by `r` (m, the particle's radius): the
+    /// fraction `s ∈ [0, 1]` of the segment at which it reaches signed
+    /// distance `r` heading in, and the outward normal there. `None` when
+    /// it does not, or when `a` is already closer than `r` (the discrete
+    /// test handles a particle that starts inside). Closed forms per shape
+    /// (ray–sphere, the slab test, ...).
+    /// A shape without a sweep is detected discretely whatever the
+    /// collider's detection.
+    fn sweep<const D: usize>(&self, _a: &[T; D], _b: &[T; D], _r: T) -> Option<(T, [T; D])> {
+        None
+    }
+}
+
+/// A shape that can be made again in another float type (the declared
+/// kinds are made in `f64` and cast).
+pub trait CastShape<T: Real>: Shape<T> {
+    /// The same shape in another float type.
+    type Cast<U: Real>: Shape<U>;
+
+    /// The same shape in float type `U`, checked again there.
+    fn cast<U: Real>(&self) -> Result<Self::Cast<U>, MotesError>;
 }
 
 /// Witkin's collision response, the same for every shape: a particle with
@@ -153,8 +203,9 @@ pub trait Shape<T: Real>: Send + Sync {
 ///   so friction slows a sliding particle but never reverses it. Under
 ///   gravity `g` in resting contact this is the deceleration `μ g`.
 ///
-/// The [`Reaction`] chooses between this bounce, sticking and killing; a
-/// bounce may kill on the particle's `kill_on_hit`-th impact.
+/// The [`Reaction`] chooses between this bounce, sliding (the same with
+/// no rebound), sticking and killing; a bounce may kill on the particle's
+/// `kill_on_hit`-th impact.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Response<T> {
     /// Restitution `k_r ∈ [0, 1]`.
@@ -180,11 +231,14 @@ pub enum Reaction {
     Stick,
     /// Dies at the end of the step (its hits are set to `inf`).
     Kill,
+    /// Keeps only its tangential velocity (`v_N` removed: no rebound),
+    /// slowed by Coulomb friction as a bounce is.
+    Slide,
 }
 
 impl Reaction {
     /// The names users give, in the order of the variants.
-    pub const NAMES: [&'static str; 3] = ["bounce", "stick", "kill"];
+    pub const NAMES: [&'static str; 4] = ["bounce", "stick", "kill", "slide"];
 
     /// The reaction named `name`.
     pub fn from_name(name: &str) -> Result<Self, MotesError> {
@@ -192,9 +246,45 @@ impl Reaction {
             "bounce" => Ok(Self::Bounce),
             "stick" => Ok(Self::Stick),
             "kill" => Ok(Self::Kill),
+            "slide" => Ok(Self::Slide),
             other => Err(MotesError::parameter(
                 "response",
-                "must be 'bounce', 'stick' or 'kill'",
+                "must be 'bounce', 'stick', 'kill' or 'slide'",
+                format!("{other:?}"),
+            )),
+        }
+    }
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+}
+
+/// How a collider finds the particles that meet it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Detection {
+    /// Witkin's test at the end of each step: within ε and heading in. A
+    /// particle that crosses a thin shape within one step is not seen.
+    Discrete,
+    /// Each particle's motion over the step is swept against the shape and
+    /// stopped at the first time of impact; needs the positions of the
+    /// start of the step (the step is then not fused).
+    Continuous,
+}
+
+impl Detection {
+    /// The names users give, in the order of the variants.
+    pub const NAMES: [&'static str; 2] = ["discrete", "continuous"];
+
+    /// The detection named `name`.
+    pub fn from_name(name: &str) -> Result<Self, MotesError> {
+        match name {
+            "discrete" => Ok(Self::Discrete),
+            "continuous" => Ok(Self::Continuous),
+            other => Err(MotesError::parameter(
+                "detection",
+                "must be 'discrete' or 'continuous'",
                 format!("{other:?}"),
             )),
         }
@@ -243,13 +333,153 @@ impl<T: Real> Response<T> {
         self.reaction == Reaction::Kill || self.kill_on_hit > 0
     }
 
-    /// The response to `shape` of the particles of `block`.
+    /// The same response in float type `U` (checked again there).
+    pub fn cast<U: Real>(&self, what: &str) -> Result<Response<U>, MotesError> {
+        use crate::math::cast;
+        let mut r = Response::new(what, cast(self.restitution), cast(self.friction))?;
+        check_at_least(&format!("{what} epsilon"), cast::<T, U>(self.epsilon), 0.0)?;
+        r.epsilon = cast(self.epsilon);
+        Ok(r.with_reaction(self.reaction, self.kill_on_hit))
+    }
+
+    /// The velocity change of a particle heading in (`vn = N·v < 0`, `vi`
+    /// its velocity, `n` the outward normal) that crossed the surface at
+    /// `approach` (m/s, ≥ 0) while the applied forces pressed it in: a
+    /// bounce with restitution, or none in resting contact (and always none
+    /// for a slide), with Coulomb friction on the tangential part; an impact
+    /// counts in `hit` (and kills on the `kill_on_hit`-th).
+    #[inline(always)]
+    fn respond<const D: usize>(
+        &self,
+        vi: &mut [T],
+        n: &[T; D],
+        vn: T,
+        approach: T,
+        resting: bool,
+        hit: Option<&mut T>,
+    ) {
+        // an impact counts; the kill_on_hit-th kills
+        if let (false, Some(h)) = (resting, hit) {
+            *h += T::one();
+            if self.kill_on_hit > 0 && *h >= T::lit(self.kill_on_hit as f64) {
+                *h = T::infinity();
+            }
+        }
+        let vn_new = if resting || self.reaction == Reaction::Slide {
+            T::zero()
+        } else {
+            self.restitution * approach
+        };
+        let dvn = vn_new - vn;
+        // tangential part, slowed by Coulomb friction, never reversed
+        let mut vt_len2 = T::zero();
+        for c in 0..D {
+            let vt = vi[c] - vn * n[c];
+            vt_len2 += vt * vt;
+        }
+        let vt_len = vt_len2.sqrt();
+        let keep = if vt_len > T::zero() {
+            (T::one() - self.friction * dvn / vt_len).max(T::zero())
+        } else {
+            T::zero()
+        };
+        for c in 0..D {
+            let vt = vi[c] - vn * n[c];
+            vi[c] = keep * vt + vn_new * n[c];
+        }
+    }
+
+    /// Continuous detection of the particles of `block` against `shape`:
+    /// each particle's motion over the step is the segment from its
+    /// position at the start (`x_prev`) to its position now, travelled at
+    /// its velocity now (exactly so for symplectic Euler, which moves each
+    /// particle by `v(t + dt) dt`). At the first impact on the segment the
+    /// particle is put on the surface and responds; a bounce or slide then
+    /// travels the rest of the step with its new velocity and is swept
+    /// again, up to [`MAX_HITS`] impacts; a stuck or killed particle stays
+    /// where it met the surface. Returns how many particles it changed.
+    fn sweep_block<S: Shape<T>, const D: usize>(
+        &self,
+        shape: &S,
+        block: &mut ContactBlock<'_, T>,
+        contact: &Contact<'_, T>,
+        x_prev: &[T],
+    ) -> usize {
+        let rest_dt = T::lit(3.0) * contact.dt;
+        let k = block.w.len();
+        let mut touched = 0;
+        for i in 0..k {
+            let wi = block.w[i];
+            if wi == T::zero() {
+                continue;
+            }
+            let g = contact.first + i;
+            let r = contact.radius.map_or(T::zero(), |r| r[g]);
+            let mut a: [T; D] = std::array::from_fn(|c| x_prev[g * D + c]);
+            let row = i * D..(i + 1) * D;
+            let mut b: [T; D] = block.x[row.clone()].try_into().expect("a row");
+            // the time left in the step (s), travelled from a to b
+            let mut left = contact.dt;
+            let mut hit_any = false;
+            for _ in 0..MAX_HITS {
+                let Some((s, n)) = shape.sweep(&a, &b, r) else {
+                    break;
+                };
+                hit_any = true;
+                let p: [T; D] = std::array::from_fn(|c| a[c] + s * (b[c] - a[c]));
+                left *= T::one() - s;
+                let vi = &mut block.v[row.clone()];
+                let fi = &block.f[row.clone()];
+                let hit = block.hits.as_deref_mut().map(|h| &mut h[i]);
+                match self.reaction {
+                    Reaction::Kill => {
+                        if let Some(h) = hit {
+                            *h = T::infinity();
+                        }
+                        b = p;
+                        break;
+                    }
+                    Reaction::Stick => {
+                        vi.fill(T::zero());
+                        b = p;
+                        break;
+                    }
+                    Reaction::Bounce | Reaction::Slide => {}
+                }
+                let vn = dot(vi, &n);
+                if vn < T::zero() {
+                    let press = (-wi * dot(fi, &n)).max(T::zero());
+                    let approach = -vn;
+                    let resting = approach <= rest_dt * press;
+                    self.respond::<D>(vi, &n, vn, approach, resting, hit);
+                }
+                // the rest of the step, from the surface
+                a = p;
+                b = std::array::from_fn(|c| p[c] + vi[c] * left);
+            }
+            if hit_any {
+                block.x[row].copy_from_slice(&b);
+                touched += 1;
+            }
+        }
+        touched
+    }
+
+    /// The response to `shape` of the particles of `block`: the continuous
+    /// sweep first when `continuous` and the start positions are given,
+    /// then the discrete test at the end of the step (which also catches
+    /// particles that started inside, and settles resting contact).
     fn resolve<S: Shape<T>, const D: usize>(
         &self,
         shape: &S,
-        block: ContactBlock<'_, T>,
+        mut block: ContactBlock<'_, T>,
         contact: &Contact<'_, T>,
+        continuous: bool,
     ) -> usize {
+        let mut swept = 0;
+        if continuous && let Some(x_prev) = contact.x_prev {
+            swept = self.sweep_block::<S, D>(shape, &mut block, contact, x_prev);
+        }
         let ContactBlock {
             x,
             v,
@@ -258,7 +488,6 @@ impl<T: Real> Response<T> {
             mut hits,
             ..
         } = block;
-        let kill_at = T::lit(self.kill_on_hit as f64);
         let radius = contact
             .radius
             .map(|r| &r[contact.first..contact.first + w.len()]);
@@ -316,7 +545,7 @@ impl<T: Real> Response<T> {
                         touched += 1;
                         continue;
                     }
-                    Reaction::Bounce => {}
+                    Reaction::Bounce | Reaction::Slide => {}
                 }
                 let n = normal(xi.as_ref().try_into().expect("a row"));
                 let mut changed = false;
@@ -334,35 +563,7 @@ impl<T: Real> Response<T> {
                         .max(T::zero())
                         .sqrt();
                     let resting = approach <= rest_dt * press;
-                    // an impact counts; the kill_on_hit-th kills
-                    if let (false, Some(h)) = (resting, hit) {
-                        *h += T::one();
-                        if self.kill_on_hit > 0 && *h >= kill_at {
-                            *h = T::infinity();
-                        }
-                    }
-                    let vn_new = if resting {
-                        T::zero()
-                    } else {
-                        self.restitution * approach
-                    };
-                    let dvn = vn_new - vn;
-                    // tangential part, slowed by Coulomb friction, never reversed
-                    let mut vt_len2 = T::zero();
-                    for c in 0..D {
-                        let vt = vi[c] - vn * n[c];
-                        vt_len2 += vt * vt;
-                    }
-                    let vt_len = vt_len2.sqrt();
-                    let keep = if vt_len > T::zero() {
-                        (T::one() - self.friction * dvn / vt_len).max(T::zero())
-                    } else {
-                        T::zero()
-                    };
-                    for c in 0..D {
-                        let vt = vi[c] - vn * n[c];
-                        vi[c] = keep * vt + vn_new * n[c];
-                    }
+                    self.respond::<D>(vi, &n, vn, approach, resting, hit);
                     changed = true;
                 }
 
@@ -376,7 +577,7 @@ impl<T: Real> Response<T> {
                 touched += changed as usize;
             }
         }
-        touched
+        touched.max(swept)
     }
 }
 
@@ -409,12 +610,22 @@ fn distances<T: Real, const D: usize>(
 pub struct ShapeCollider<S, T> {
     shape: S,
     response: Response<T>,
+    detection: Detection,
 }
 
 impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
-    /// `shape` with `response`.
+    /// `shape` with `response`, detected at the end of each step.
     pub fn with_response(shape: S, response: Response<T>) -> Self {
-        Self { shape, response }
+        Self {
+            shape,
+            response,
+            detection: Detection::Discrete,
+        }
+    }
+    /// The same collider with `detection`.
+    pub fn with_detection(mut self, detection: Detection) -> Self {
+        self.detection = detection;
+        self
     }
     /// The geometry.
     pub fn shape(&self) -> &S {
@@ -423,6 +634,10 @@ impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
     /// The response.
     pub fn response(&self) -> &Response<T> {
         &self.response
+    }
+    /// How it finds contacts.
+    pub fn detection(&self) -> Detection {
+        self.detection
     }
     /// Restitution `k_r`.
     pub fn restitution(&self) -> T {
@@ -442,6 +657,37 @@ impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
         self.response.epsilon = epsilon;
         Ok(self)
     }
+    /// The same collider in another float type (checked again there).
+    pub fn cast<U: Real>(&self) -> Result<ShapeCollider<S::Cast<U>, U>, MotesError>
+    where
+        S: CastShape<T>,
+    {
+        Ok(ShapeCollider {
+            shape: self.shape.cast::<U>()?,
+            response: self.response.cast::<U>(S::NAME)?,
+            detection: self.detection,
+        })
+    }
+    /// `shape` with the response and detection declared in `p` (the
+    /// parameters every collider kind shares: restitution, friction,
+    /// epsilon, response, kill_on_hit, detection).
+    pub(crate) fn from_shared_params(shape: S, p: &Params) -> Result<Self, MotesError> {
+        let kill_on_hit: f64 = p.number("kill_on_hit");
+        if kill_on_hit.fract() != 0.0 {
+            return Err(MotesError::parameter(
+                format!("{} kill_on_hit", S::NAME),
+                "must be a whole number",
+                kill_on_hit,
+            ));
+        }
+        let reaction = Reaction::from_name(p.choice("response"))?;
+        let detection = Detection::from_name(p.choice("detection"))?;
+        let response = Response::new(S::NAME, p.number("restitution"), p.number("friction"))?
+            .with_reaction(reaction, kill_on_hit as u32);
+        Ok(Self::with_response(shape, response)
+            .with_epsilon(p.number("epsilon"))?
+            .with_detection(detection))
+    }
 }
 
 impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
@@ -454,16 +700,82 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
     }
 
     fn resolve(&self, block: ContactBlock<'_, T>, contact: &Contact<'_, T>) -> usize {
+        let continuous = self.detection == Detection::Continuous;
         match block.dim {
-            2 => self.response.resolve::<S, 2>(&self.shape, block, contact),
-            _ => self.response.resolve::<S, 3>(&self.shape, block, contact),
+            2 => self
+                .response
+                .resolve::<S, 2>(&self.shape, block, contact, continuous),
+            _ => self
+                .response
+                .resolve::<S, 3>(&self.shape, block, contact, continuous),
         }
+    }
+
+    fn needs_previous_positions(&self) -> bool {
+        self.detection == Detection::Continuous
     }
 
     fn counts_hits(&self) -> bool {
         self.response.counts_hits()
     }
 }
+
+/// The parameters every collider kind shares, after its geometry: the
+/// response (restitution, friction, epsilon, response, kill_on_hit) and the
+/// detection, whose default is `detection`.
+macro_rules! shared_params {
+    ($detection:literal; $($geometry:expr),* $(,)?) => {
+        &[
+            $($geometry,)*
+            Param::new(
+                "restitution",
+                ParamKind::Number,
+                "",
+                "coefficient of restitution k_r",
+            )
+            .default(ParamDefault::Number(0.5))
+            .min(0.0)
+            .max(1.0)
+            .tunable(),
+            Param::new(
+                "friction",
+                ParamKind::Number,
+                "",
+                "Coulomb friction coefficient μ",
+            )
+            .default(ParamDefault::Number(0.0))
+            .min(0.0)
+            .tunable(),
+            Param::new("epsilon", ParamKind::Number, "m", "contact distance")
+                .default(ParamDefault::Number($crate::collide::Response::<f64>::DEFAULT_EPSILON))
+                .min(0.0),
+            Param::new(
+                "response",
+                ParamKind::Choice(&$crate::collide::Reaction::NAMES),
+                "",
+                "what a particle in contact does: bounce, stick (stop on the surface), kill (die at the end of the step) or slide (lose the normal velocity, keep the tangential one less friction)",
+            )
+            .default(ParamDefault::Choice("bounce")),
+            Param::new(
+                "kill_on_hit",
+                ParamKind::Number,
+                "",
+                "the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never",
+            )
+            .default(ParamDefault::Number(0.0))
+            .min(0.0)
+            .max(1e9),
+            Param::new(
+                "detection",
+                ParamKind::Choice(&$crate::collide::Detection::NAMES),
+                "",
+                "discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused)",
+            )
+            .default(ParamDefault::Choice($detection)),
+        ]
+    };
+}
+pub(crate) use shared_params;
 
 /// The plane through `point` P with unit normal N; the side N points to is
 /// outside. Signed distance `(x − P)·N`.
@@ -538,6 +850,17 @@ impl<T: Real> Shape<T> for Plane<T> {
         std::array::from_fn(|c| self.normal[c])
     }
 
+    /// Where the signed distance less `r`, linear along the segment,
+    /// crosses zero from above: `s = d(a) / (d(a) − d(b))`.
+    fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
+        let da = self.signed_distance(a) - r;
+        let db = self.signed_distance(b) - r;
+        if !(da >= T::zero() && db < T::zero()) {
+            return None;
+        }
+        Some((da / (da - db), Shape::normal(self, a)))
+    }
+
     /// The same sum and normal as [`signed_distance`](Shape::signed_distance)
     /// and [`normal`](Shape::normal), with the point and normal held by value.
     #[inline(always)]
@@ -560,6 +883,15 @@ impl<T: Real> Shape<T> for Plane<T> {
     }
 }
 
+impl<T: Real> CastShape<T> for Plane<T> {
+    type Cast<U: Real> = Plane<U>;
+
+    fn cast<U: Real>(&self) -> Result<Plane<U>, MotesError> {
+        use crate::math::cast_all;
+        Plane::new(&cast_all(self.point()), &cast_all(self.normal()))
+    }
+}
+
 /// A plane with Witkin's response: see [`Response`] and [`Plane`].
 pub type PlaneCollider<T> = ShapeCollider<Plane<T>, T>;
 
@@ -575,22 +907,6 @@ impl<T: Real> ShapeCollider<Plane<T>, T> {
             plane,
             Response::new("Plane", restitution, friction)?,
         ))
-    }
-
-    /// The same plane in another float type (checked again there).
-    pub fn cast<U: Real>(&self) -> Result<PlaneCollider<U>, MotesError> {
-        use crate::math::{cast, cast_all};
-        let mut c = PlaneCollider::new(
-            &cast_all(self.point()),
-            &cast_all(self.normal()),
-            cast(self.restitution()),
-            cast(self.friction()),
-        )?
-        .with_epsilon(cast(self.epsilon()))?;
-        c.response = c
-            .response
-            .with_reaction(self.response.reaction, self.response.kill_on_hit);
-        Ok(c)
     }
 
     /// A point on the plane (m).
@@ -617,7 +933,8 @@ impl<T: Real> Declared for PlaneCollider<T> {
         category: Category::Collider,
         in_scenes: true,
         doc: "A collision plane through a point with a normal; outside is where the normal points. Witkin's response with resting contact and Coulomb friction; or particles stick to it, or die on it, or die on their kill_on_hit-th bounce.",
-        params: &[
+        params: shared_params![
+            "discrete";
             Param::new("point", ParamKind::Vector, "m", "a point on the plane"),
             Param::new(
                 "normal",
@@ -625,67 +942,12 @@ impl<T: Real> Declared for PlaneCollider<T> {
                 "",
                 "the normal (normalised; not zero)",
             ),
-            Param::new(
-                "restitution",
-                ParamKind::Number,
-                "",
-                "coefficient of restitution k_r",
-            )
-            .default(ParamDefault::Number(0.5))
-            .min(0.0)
-            .max(1.0)
-            .tunable(),
-            Param::new(
-                "friction",
-                ParamKind::Number,
-                "",
-                "Coulomb friction coefficient μ",
-            )
-            .default(ParamDefault::Number(0.0))
-            .min(0.0)
-            .tunable(),
-            Param::new("epsilon", ParamKind::Number, "m", "contact distance")
-                .default(ParamDefault::Number(Response::<f64>::DEFAULT_EPSILON))
-                .min(0.0),
-            Param::new(
-                "response",
-                ParamKind::Choice(&Reaction::NAMES),
-                "",
-                "what a particle in contact does: bounce, stick (stop on the surface) or kill (die at the end of the step)",
-            )
-            .default(ParamDefault::Choice("bounce")),
-            Param::new(
-                "kill_on_hit",
-                ParamKind::Number,
-                "",
-                "the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never",
-            )
-            .default(ParamDefault::Number(0.0))
-            .min(0.0)
-            .max(1e9),
         ],
     };
 
     fn from_params(p: &Params, _dim: usize) -> Result<Self, MotesError> {
         let point = p.numbers::<T>("point").unwrap_or_default();
         let normal = p.numbers::<T>("normal").unwrap_or_default();
-        let kill_on_hit: f64 = p.number("kill_on_hit");
-        if kill_on_hit.fract() != 0.0 {
-            return Err(MotesError::parameter(
-                "Plane kill_on_hit",
-                "must be a whole number",
-                kill_on_hit,
-            ));
-        }
-        let reaction = Reaction::from_name(p.choice("response"))?;
-        let mut c = Self::new(
-            &point,
-            &normal,
-            p.number("restitution"),
-            p.number("friction"),
-        )?
-        .with_epsilon(p.number("epsilon"))?;
-        c.response = c.response.with_reaction(reaction, kill_on_hit as u32);
-        Ok(c)
+        Self::from_shared_params(Plane::new(&point, &normal)?, p)
     }
 }
