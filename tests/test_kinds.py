@@ -31,6 +31,10 @@ def sample(spec):
     out = {p["name"]: values[p["kind"]] for p in spec["params"] if p["required"]}
     if spec["name"] == "Plane":
         out["normal"] = [0.0, 1.0, 0.0]
+    if spec["name"] == "Box":
+        out["half_extents"] = [0.5, 0.5, 0.5]  # a box has volume
+    if spec["name"] in ("Capsule", "Cylinder"):
+        out["b"] = [0.5, 1.0, 0.0]  # the axis has two different ends
     if spec["name"] == "Kill":
         out.update(region="slower_than", speed=0.1)
     return out

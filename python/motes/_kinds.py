@@ -32,6 +32,8 @@ _PY_TYPES = {
     "index": "int",
     "choice": "str",
     "name": "str",
+    "flag": "bool",
+    "quaternion": "_Vector",
 }
 
 
@@ -184,7 +186,7 @@ def stub_text() -> str:
         out.append(f"    def __new__(cls, {', '.join(args)}) -> Self: ...")
         for p in spec["params"]:
             t = _PY_TYPES[p["kind"]]
-            if p["kind"] in ("vector", "per_item", "pairs"):
+            if p["kind"] in ("vector", "per_item", "pairs", "quaternion"):
                 t = "Any"
             optional = " | None" if not p["required"] and p["default"] is None else ""
             out += ["    @property", f"    def {p['name']}(self) -> {t}{optional}: ..."]

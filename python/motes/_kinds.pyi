@@ -14,7 +14,7 @@ from motes._motes import Kind
 _ArrayLike = npt.ArrayLike
 _Vector = Sequence[float] | npt.NDArray[np.float64]
 
-__all__ = ['Gravity', 'Drag', 'Springs', 'Attractor', 'Vortex', 'NBodyGravity', 'MouseSpring', 'Wind', 'Turbulence', 'Buoyancy', 'Plane', 'Emitter', 'Kill']
+__all__ = ['Gravity', 'Drag', 'Springs', 'Attractor', 'Vortex', 'NBodyGravity', 'MouseSpring', 'Wind', 'Turbulence', 'Buoyancy', 'Plane', 'Sphere', 'Box', 'Capsule', 'Cylinder', 'Emitter', 'Kill']
 
 KINDS: list[dict[str, Any]]
 CLASSES: dict[str, type[Kind]]
@@ -231,11 +231,12 @@ class Plane(Kind):
         restitution: coefficient of restitution k_r; >= 0 and <= 1.
         friction: Coulomb friction coefficient μ; >= 0.
         epsilon: contact distance (m); >= 0.
-        response: what a particle in contact does: bounce, stick (stop on the surface) or kill (die at the end of the step); one of 'bounce', 'stick', 'kill'.
+        response: what a particle in contact does: bounce, stick (stop on the surface), kill (die at the end of the step) or slide (lose the normal velocity, keep the tangential one less friction); one of 'bounce', 'stick', 'kill', 'slide'.
         kill_on_hit: the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never; >= 0 and <= 1e+09.
+        detection: discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused); one of 'discrete', 'continuous'.
     """
 
-    def __new__(cls, point: _Vector, normal: _Vector, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0) -> Self: ...
+    def __new__(cls, point: _Vector, normal: _Vector, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'discrete') -> Self: ...
     @property
     def point(self) -> Any: ...
     @property
@@ -250,7 +251,153 @@ class Plane(Kind):
     def response(self) -> str: ...
     @property
     def kill_on_hit(self) -> float: ...
+    @property
+    def detection(self) -> str: ...
     def distance(self, points: _ArrayLike) -> npt.NDArray[np.float64]: ...
+
+
+class Sphere(Kind):
+    """A sphere (a circle in 2-D) of a centre and a radius; particles stay outside it, or inside it with inside = true. The plane's responses; continuous detection by default (the segment of each step against the ball grown by the particle's radius: ray-sphere).
+
+    Args:
+        center: the centre (m).
+        radius: the radius (> 0) (m); >= 0.
+        inside: keep the particles inside the sphere (a container) instead of outside.
+        restitution: coefficient of restitution k_r; >= 0 and <= 1.
+        friction: Coulomb friction coefficient μ; >= 0.
+        epsilon: contact distance (m); >= 0.
+        response: what a particle in contact does: bounce, stick (stop on the surface), kill (die at the end of the step) or slide (lose the normal velocity, keep the tangential one less friction); one of 'bounce', 'stick', 'kill', 'slide'.
+        kill_on_hit: the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never; >= 0 and <= 1e+09.
+        detection: discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused); one of 'discrete', 'continuous'.
+    """
+
+    def __new__(cls, center: _Vector, radius: float, inside: bool = False, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'continuous') -> Self: ...
+    @property
+    def center(self) -> Any: ...
+    @property
+    def radius(self) -> float: ...
+    @property
+    def inside(self) -> bool: ...
+    @property
+    def restitution(self) -> float: ...
+    @property
+    def friction(self) -> float: ...
+    @property
+    def epsilon(self) -> float: ...
+    @property
+    def response(self) -> str: ...
+    @property
+    def kill_on_hit(self) -> float: ...
+    @property
+    def detection(self) -> str: ...
+
+
+class Box(Kind):
+    """A box (a rectangle in 2-D) of a centre and half sides along its own axes, turned by a unit quaternion (w, x, y, z); particles stay outside it. The plane's responses; continuous detection by default (the slab test in the box's frame, the box grown by the particle's radius).
+
+    Args:
+        center: the centre (m).
+        half_extents: half the sides, along the box's axes (each > 0) (m).
+        rotation: the box's orientation: a unit quaternion (w, x, y, z), rotating the box's axes from the world's; in 2-D about z only; default: (1, 0, 0, 0): axis-aligned.
+        restitution: coefficient of restitution k_r; >= 0 and <= 1.
+        friction: Coulomb friction coefficient μ; >= 0.
+        epsilon: contact distance (m); >= 0.
+        response: what a particle in contact does: bounce, stick (stop on the surface), kill (die at the end of the step) or slide (lose the normal velocity, keep the tangential one less friction); one of 'bounce', 'stick', 'kill', 'slide'.
+        kill_on_hit: the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never; >= 0 and <= 1e+09.
+        detection: discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused); one of 'discrete', 'continuous'.
+    """
+
+    def __new__(cls, center: _Vector, half_extents: _Vector, rotation: _Vector | None = None, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'continuous') -> Self: ...
+    @property
+    def center(self) -> Any: ...
+    @property
+    def half_extents(self) -> Any: ...
+    @property
+    def rotation(self) -> Any | None: ...
+    @property
+    def restitution(self) -> float: ...
+    @property
+    def friction(self) -> float: ...
+    @property
+    def epsilon(self) -> float: ...
+    @property
+    def response(self) -> str: ...
+    @property
+    def kill_on_hit(self) -> float: ...
+    @property
+    def detection(self) -> str: ...
+
+
+class Capsule(Kind):
+    """A capsule (a stadium in 2-D): the points within a radius of the segment from a to b; particles stay outside it. The plane's responses; continuous detection by default (the segment of each step against the capsule grown by the particle's radius: two ray-sphere tests and a ray-cylinder one).
+
+    Args:
+        a: one end of the axis (m).
+        b: the other end of the axis (not a) (m).
+        radius: the radius (> 0) (m); >= 0.
+        restitution: coefficient of restitution k_r; >= 0 and <= 1.
+        friction: Coulomb friction coefficient μ; >= 0.
+        epsilon: contact distance (m); >= 0.
+        response: what a particle in contact does: bounce, stick (stop on the surface), kill (die at the end of the step) or slide (lose the normal velocity, keep the tangential one less friction); one of 'bounce', 'stick', 'kill', 'slide'.
+        kill_on_hit: the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never; >= 0 and <= 1e+09.
+        detection: discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused); one of 'discrete', 'continuous'.
+    """
+
+    def __new__(cls, a: _Vector, b: _Vector, radius: float, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'continuous') -> Self: ...
+    @property
+    def a(self) -> Any: ...
+    @property
+    def b(self) -> Any: ...
+    @property
+    def radius(self) -> float: ...
+    @property
+    def restitution(self) -> float: ...
+    @property
+    def friction(self) -> float: ...
+    @property
+    def epsilon(self) -> float: ...
+    @property
+    def response(self) -> str: ...
+    @property
+    def kill_on_hit(self) -> float: ...
+    @property
+    def detection(self) -> str: ...
+
+
+class Cylinder(Kind):
+    """A capped cylinder of axis from a to b and a radius (in 2-D, the rectangle of length |b - a| and width 2 radius along the axis); particles stay outside it. The plane's responses; continuous detection by default (ray-cylinder and the slab of the caps, grown by the particle's radius).
+
+    Args:
+        a: the centre of one cap (m).
+        b: the centre of the other cap (not a) (m).
+        radius: the radius (> 0) (m); >= 0.
+        restitution: coefficient of restitution k_r; >= 0 and <= 1.
+        friction: Coulomb friction coefficient μ; >= 0.
+        epsilon: contact distance (m); >= 0.
+        response: what a particle in contact does: bounce, stick (stop on the surface), kill (die at the end of the step) or slide (lose the normal velocity, keep the tangential one less friction); one of 'bounce', 'stick', 'kill', 'slide'.
+        kill_on_hit: the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never; >= 0 and <= 1e+09.
+        detection: discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused); one of 'discrete', 'continuous'.
+    """
+
+    def __new__(cls, a: _Vector, b: _Vector, radius: float, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'continuous') -> Self: ...
+    @property
+    def a(self) -> Any: ...
+    @property
+    def b(self) -> Any: ...
+    @property
+    def radius(self) -> float: ...
+    @property
+    def restitution(self) -> float: ...
+    @property
+    def friction(self) -> float: ...
+    @property
+    def epsilon(self) -> float: ...
+    @property
+    def response(self) -> str: ...
+    @property
+    def kill_on_hit(self) -> float: ...
+    @property
+    def detection(self) -> str: ...
 
 
 class Emitter(Kind):

@@ -287,6 +287,10 @@ def _kind_field(p: dict[str, Any]) -> tuple[Any, Any]:
         t = Literal[tuple(p["choices"])]
     elif p["kind"] == "name":
         t = AttributeName
+    elif p["kind"] == "flag":
+        t = bool
+    elif p["kind"] == "quaternion":
+        t = Annotated[list[Number], Field(min_length=4, max_length=4)]
     elif p["kind"] == "per_item":
         # the limits hold for each value
         bounds = {k: v for k, v in (("ge", p["min"]), ("le", p["max"])) if v is not None}
