@@ -275,3 +275,15 @@ def test_a_bad_shape_scene_exits_2_with_its_place(tmp_path):
     assert r.returncode == 2
     assert f"{f}:14:" in r.stderr and "colliders[0].b" in r.stderr, r.stderr
     assert "Traceback" not in r.stderr and "panicked" not in r.stderr
+
+
+def test_the_statue_runs_live_with_its_shapes_in_the_panel():
+    from pathlib import Path
+
+    from motes.viewer.session import live_session_for_scene
+
+    path = Path(__file__).resolve().parents[1] / "scenes" / "statue.toml"
+    session = live_session_for_scene(motes.Scene.load(path))
+    # only the plane is drawn; the shapes' response constants are tunable
+    assert [c["type"] for c in session.info["colliders"]] == ["plane"]
+    assert {"colliders.0.restitution", "colliders.1.friction"} <= set(session.params)

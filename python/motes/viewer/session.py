@@ -54,7 +54,12 @@ log = logging.getLogger("motes.viewer")
 def _colliders_of(scene: Scene | None) -> list[dict[str, Any]]:
     if scene is None:
         return []
-    return [{"type": c.type, "point": c.point, "normal": c.normal} for c in scene.model.colliders]
+    # the viewer draws planes; the other shapes are not drawn yet
+    return [
+        {"type": c.type, "point": c.point, "normal": c.normal}
+        for c in scene.model.colliders
+        if c.type == "plane"
+    ]
 
 
 def _attribute_of(name: str) -> str | None:
