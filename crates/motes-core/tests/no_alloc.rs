@@ -181,3 +181,42 @@ fn a_steady_living_population_allocates_nothing_per_step() {
         );
     }
 }
+
+#[test]
+fn continuous_colliders_allocate_nothing_after_warm_up() {
+    use motes_core::kinds::{COLLIDERS, Params, Value};
+    for dim in [2, 3] {
+        let mut w = busy_world(dim);
+        let c = |x: f64| {
+            let mut v = vec![0.0; dim];
+            v[0] = x;
+            Value::Numbers(v)
+        };
+        // every shape, swept (the plane too), near the particles
+        for kind in COLLIDERS {
+            let mut given = vec![("detection".to_owned(), Value::Choice("continuous".into()))];
+            given.extend(
+                match kind.spec.scene_type {
+                    "plane" => vec![("point", c(0.0)), ("normal", c(1.0))],
+                    "sphere" => vec![("center", c(0.3)), ("radius", Value::Number(0.2))],
+                    "box" => vec![
+                        ("center", c(-0.3)),
+                        ("half_extents", Value::Numbers(vec![0.1; dim])),
+                    ],
+                    _ => vec![("a", c(0.1)), ("b", c(0.5)), ("radius", Value::Number(0.1))],
+                }
+                .into_iter()
+                .map(|(k, v)| (k.to_owned(), v)),
+            );
+            let p = Params::new(kind.spec, given).unwrap();
+            w.add_collider((kind.f64)(&p, dim).unwrap()).unwrap();
+        }
+        for kind in [IntegratorKind::SymplecticEuler, IntegratorKind::Rk4] {
+            w.step(1e-3, kind, 2).unwrap();
+            let before = allocations();
+            w.step(1e-3, kind, 200).unwrap();
+            let made = allocations() - before;
+            assert_eq!(made, 0, "{kind} in {dim}-D allocated {made} times");
+        }
+    }
+}
