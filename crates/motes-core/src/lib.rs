@@ -10,8 +10,10 @@
 //!    accumulators, let every [`Force`] add its part over whole arrays,
 //!    gather `[v, f/m]`.
 //! 2. **Collide.** Between steps, where a velocity jump belongs, every
-//!    [`Collider`] detects particles within ε of it and heading in, and
-//!    responds (`v' = v_T − k_r v_N`, resting contact, friction).
+//!    [`Collider`] detects particles within ε of it and heading in — or,
+//!    with [`Detection::Continuous`], sweeps each particle's motion over the
+//!    step to its first time of impact — and responds (`v' = v_T − k_r
+//!    v_N`, resting contact, friction; or slide, stick, kill).
 //! 3. **Check.** A non-finite position or velocity stops the run with an
 //!    error that names the particle.
 //!
