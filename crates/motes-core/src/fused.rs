@@ -330,3 +330,404 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
     }
     None
 }
+
+/// What the living fused kernel adds to a [`Job`]: the Retire stage's
+/// per-particle work inside each block, and the rows born during the call.
+///
+/// The rows of the call are the `n0` particles alive at its start, then
+/// every birth of the call, in birth order, already appended with their
+/// state at the end of the step they are born in: birth `j` (row `n0 + j`)
+/// is born at the end of step `born[j]` and stepped from step
+/// `born[j] + 1` on. Births are appended in step order, so in each block
+/// the rows that are stepped form a prefix that grows.
+pub(crate) struct LivingJob<'a> {
+    /// Rows alive when the call starts.
+    pub n0: usize,
+    /// The step (of the call, from 0) at whose end each birth is born.
+    pub born: &'a [u32],
+    /// The kill rules, evaluated in `f64` after each step on the particles
+    /// not dead yet.
+    pub kills: &'a [crate::life::KillRule],
+}
+
+impl LivingJob<'_> {
+    /// The first step in which row `i` is stepped.
+    #[inline]
+    fn first_step(&self, i: usize) -> u64 {
+        match i.checked_sub(self.n0) {
+            None => 0,
+            Some(j) => u64::from(self.born[j]) + 1,
+        }
+    }
+}
+
+/// Where a living call's blocks start from: the positions, velocities
+/// (m, m/s), ages (s) and impact counts at the start of the call (births
+/// at their birth), of every row; only read.
+pub(crate) struct LivingFrom<'a, T> {
+    pub x: &'a [T],
+    pub v: &'a [T],
+    pub age: Option<&'a [T]>,
+    pub hits: Option<&'a [T]>,
+}
+
+/// The rows of part of a living call: what is written (the columns, and
+/// `dead`: 1 for each row that died during the call, 0 otherwise) and what
+/// is read, cut alike.
+struct LivingRows<'a, T> {
+    first: usize,
+    x: &'a mut [T],
+    v: &'a mut [T],
+    age: Option<&'a mut [T]>,
+    hits: Option<&'a mut [T]>,
+    dead: &'a mut [u8],
+    from_x: &'a [T],
+    from_v: &'a [T],
+    from_age: Option<&'a [T]>,
+    from_hits: Option<&'a [T]>,
+    m: &'a [T],
+    w: &'a [T],
+    ids: &'a [crate::ParticleId],
+    lifetime: Option<&'a [T]>,
+}
+
+impl<'a, T> LivingRows<'a, T> {
+    fn len(&self) -> usize {
+        self.w.len()
+    }
+
+    /// The first `k` rows, and the rest.
+    fn split_at(self, k: usize, dim: usize) -> (Self, Self) {
+        fn cut_opt<T>(s: Option<&mut [T]>, k: usize) -> (Option<&mut [T]>, Option<&mut [T]>) {
+            s.map(|s| s.split_at_mut(k)).unzip()
+        }
+        let read = |s: Option<&'a [T]>| s.map(|s| s.split_at(k)).unzip();
+        let (x0, x1) = self.x.split_at_mut(k * dim);
+        let (v0, v1) = self.v.split_at_mut(k * dim);
+        let (age0, age1) = cut_opt(self.age, k);
+        let (hits0, hits1) = cut_opt(self.hits, k);
+        let (dead0, dead1) = self.dead.split_at_mut(k);
+        let (fx0, fx1) = self.from_x.split_at(k * dim);
+        let (fv0, fv1) = self.from_v.split_at(k * dim);
+        let (fa0, fa1) = read(self.from_age);
+        let (fh0, fh1) = read(self.from_hits);
+        let (m0, m1) = self.m.split_at(k);
+        let (w0, w1) = self.w.split_at(k);
+        let (i0, i1) = self.ids.split_at(k);
+        let (l0, l1) = read(self.lifetime);
+        (
+            Self {
+                first: self.first,
+                x: x0,
+                v: v0,
+                age: age0,
+                hits: hits0,
+                dead: dead0,
+                from_x: fx0,
+                from_v: fv0,
+                from_age: fa0,
+                from_hits: fh0,
+                m: m0,
+                w: w0,
+                ids: i0,
+                lifetime: l0,
+            },
+            Self {
+                first: self.first + k,
+                x: x1,
+                v: v1,
+                age: age1,
+                hits: hits1,
+                dead: dead1,
+                from_x: fx1,
+                from_v: fv1,
+                from_age: fa1,
+                from_hits: fh1,
+                m: m1,
+                w: w1,
+                ids: i1,
+                lifetime: l1,
+            },
+        )
+    }
+}
+
+/// Runs a living job on all rows, out of place: each block starts from
+/// its rows of `from` and is written to the columns, and `dead` (one a
+/// row) says which rows died. Every step of a block runs before the next
+/// block, each row only from the step after its birth; the Retire stage's
+/// per-particle work (ages, the lifetime test, impacts that kill, kill
+/// rules) runs in the block after Check, and a row that dies is marked
+/// and takes part in no later Retire (it is still stepped with its block,
+/// as the deferred removal of the step-at-a-time route steps it, and
+/// removed by the caller after the call). Returns the first non-finite
+/// `(step, row)`; the caller then discards what the job wrote.
+pub(crate) fn run_living<T: Real>(
+    job: &Job<'_, T>,
+    life: &LivingJob<'_>,
+    cols: crate::particles::LivingColumns<'_, T>,
+    from: LivingFrom<'_, T>,
+    dead: &mut [u8],
+) -> Bad {
+    let crate::particles::LivingColumns {
+        dim,
+        x,
+        v,
+        m,
+        w,
+        ids,
+        radius,
+        lifetime,
+        age,
+        hits,
+        attributes,
+    } = cols;
+    let n = w.len();
+    let rows = LivingRows {
+        first: 0,
+        x,
+        v,
+        age,
+        hits,
+        dead,
+        from_x: from.x,
+        from_v: from.v,
+        from_age: from.age,
+        from_hits: from.hits,
+        m,
+        w,
+        ids,
+        lifetime,
+    };
+    let shared = Shared {
+        job,
+        life,
+        radius,
+        attributes,
+    };
+    crate::parallel::run_above(2 * CHUNK, n, |split| match dim {
+        2 => living_rows::<T, 2>(&shared, rows, split),
+        _ => living_rows::<T, 3>(&shared, rows, split),
+    })
+}
+
+/// What every block of a living job reads whole.
+struct Shared<'a, T: Real> {
+    job: &'a Job<'a, T>,
+    life: &'a LivingJob<'a>,
+    radius: Option<&'a [T]>,
+    attributes: Attributes<'a, T>,
+}
+
+/// Splits the rows in halves on chunk boundaries, over the pool when
+/// `split`, down to chunks of [`CHUNK`] rows.
+fn living_rows<T: Real, const D: usize>(
+    s: &Shared<'_, T>,
+    rows: LivingRows<'_, T>,
+    split: bool,
+) -> Bad {
+    let n = rows.len();
+    if split && n > CHUNK {
+        // halves on chunk boundaries: the same blocks whatever the threads
+        let k = n.div_ceil(CHUNK) / 2 * CHUNK;
+        let (a, b) = rows.split_at(k, D);
+        let (ra, rb) = rayon::join(
+            || living_rows::<T, D>(s, a, split),
+            || living_rows::<T, D>(s, b, split),
+        );
+        return earliest(ra, rb);
+    }
+    living_chunk::<T, D>(s, rows)
+}
+
+/// One block's ages, impact counts and death marks beside [`Scratch`].
+struct BlockLife<T> {
+    age: [T; BLOCK],
+    hits: [T; BLOCK],
+    dead: [u8; BLOCK],
+}
+
+/// Rows of a living job on this thread, block by block.
+fn living_chunk<T: Real, const D: usize>(s: &Shared<'_, T>, mut rows: LivingRows<'_, T>) -> Bad {
+    let mut scratch = Scratch {
+        x: [T::zero(); BLOCK * 3],
+        v: [T::zero(); BLOCK * 3],
+        f: [T::zero(); BLOCK * 3],
+        wx: [T::zero(); BLOCK * 3],
+    };
+    let mut life = BlockLife {
+        age: [T::zero(); BLOCK],
+        hits: [T::zero(); BLOCK],
+        dead: [0; BLOCK],
+    };
+    let mut bad: Bad = None;
+    while rows.len() > 0 {
+        let k = rows.len().min(BLOCK);
+        let (block, rest) = rows.split_at(k, D);
+        rows = rest;
+        if let Some(b) = living_block::<T, D>(s, block, &mut scratch, &mut life) {
+            bad = earliest(bad, Some(b));
+        }
+    }
+    bad
+}
+
+/// Every step of a living job on one block of at most [`BLOCK`] rows;
+/// returns the step and row of the first non-finite value.
+fn living_block<T: Real, const D: usize>(
+    s: &Shared<'_, T>,
+    rows: LivingRows<'_, T>,
+    scratch: &mut Scratch<T>,
+    life: &mut BlockLife<T>,
+) -> Bad {
+    let (job, lj) = (s.job, s.life);
+    let len = rows.len();
+    let first = rows.first;
+    let Scratch {
+        x: xb,
+        v: vb,
+        f,
+        wx,
+    } = scratch;
+    let (xb, vb) = (&mut xb[..len * D], &mut vb[..len * D]);
+    xb.copy_from_slice(rows.from_x);
+    vb.copy_from_slice(rows.from_v);
+    let ageb = &mut life.age[..len];
+    if let Some(a) = rows.from_age {
+        ageb.copy_from_slice(a);
+    }
+    let hitsb = &mut life.hits[..len];
+    if let Some(h) = rows.from_hits {
+        hitsb.copy_from_slice(h);
+    }
+    let deadb = &mut life.dead[..len];
+    deadb.fill(0);
+    for (wx, &w) in wx[..len * D].chunks_exact_mut(D).zip(rows.w) {
+        wx.fill(w);
+    }
+    let (has_age, has_hits) = (rows.from_age.is_some(), rows.from_hits.is_some());
+    let lifetime = rows.lifetime;
+    let (inf, gone) = (T::infinity(), T::neg_infinity());
+    // the rows stepped so far: a prefix that grows as births come due
+    let mut live = 0;
+    let mut t = job.t0;
+    let mut bad: Bad = None;
+    'steps: for step in 0..job.steps {
+        if step % STOP_EVERY == 0 && job.stopped() {
+            break;
+        }
+        while live < len && lj.first_step(first + live) <= step {
+            live += 1;
+        }
+        if live == 0 {
+            t += job.dt;
+            continue;
+        }
+        let l = live;
+        let (x, v) = (&mut xb[..l * D], &mut vb[..l * D]);
+        let (f, wx) = (&mut f[..l * D], &wx[..l * D]);
+        let (m, w, ids) = (&rows.m[..l], &rows.w[..l], &rows.ids[..l]);
+        for stage in job.stages {
+            match stage {
+                Stage::Forces => {
+                    let age = has_age.then_some(&ageb[..l]);
+                    let view = ParticleView {
+                        dim: D,
+                        x,
+                        v,
+                        m,
+                        w,
+                        ids,
+                        attributes: s.attributes.slice(first, first + l).with_age(age),
+                    };
+                    let mut local = job.forces.iter().filter_map(|force| force.as_local());
+                    match local.next() {
+                        Some(head) => head.assign_local(&view, t, f),
+                        None => f.fill(T::zero()),
+                    }
+                    for force in local {
+                        force.apply_local(&view, t, f);
+                    }
+                }
+                Stage::Integrate => {
+                    for (((x, v), &f), &w) in x.iter_mut().zip(v.iter_mut()).zip(f.iter()).zip(wx) {
+                        symplectic_euler_update(job.dt, x, v, f * w);
+                    }
+                }
+                Stage::Collide => {
+                    let contact = Contact {
+                        t: t + job.dt,
+                        dt: job.dt,
+                        first,
+                        x_prev: None,
+                        radius: s.radius,
+                    };
+                    for collider in job.colliders {
+                        let block = ContactBlock {
+                            dim: D,
+                            x,
+                            v,
+                            w,
+                            f,
+                            hits: has_hits.then_some(&mut hitsb[..l]),
+                        };
+                        collider.resolve(block, &contact);
+                    }
+                }
+                Stage::Check => {
+                    let finite = |a: &[T]| a.iter().fold(true, |ok, c| ok & c.is_finite());
+                    if !(finite(x) && finite(v)) {
+                        let i = x
+                            .chunks_exact(D)
+                            .zip(v.chunks_exact(D))
+                            .position(|(x, v)| x.iter().chain(v).any(|c| !c.is_finite()));
+                        bad = i.map(|i| (step, first + i));
+                        break 'steps;
+                    }
+                }
+                Stage::Retire => {
+                    // the Retire stage's work, as `life::retire` does it:
+                    // every age advances, the rows not dead yet are tested
+                    if has_age {
+                        for a in &mut ageb[..l] {
+                            *a += job.dt;
+                        }
+                    }
+                    for i in 0..l {
+                        if deadb[i] != 0 {
+                            continue;
+                        }
+                        let lt = lifetime.map(|lt| lt[i]);
+                        let old = has_age && lt.is_some_and(|lt| ageb[i] >= lt);
+                        let hit = has_hits && hitsb[i] == inf;
+                        let marked = lt == Some(gone);
+                        let mut dies = (old | hit) & !marked;
+                        if !dies && !marked && !lj.kills.is_empty() {
+                            let mut xi = [0.0; 3];
+                            let mut vi = [0.0; 3];
+                            for c in 0..D {
+                                xi[c] = x[i * D + c].to_f64_lossy();
+                                vi[c] = v[i * D + c].to_f64_lossy();
+                            }
+                            dies = lj.kills.iter().any(|k| k.kills(&xi[..D], &vi[..D]));
+                        }
+                        deadb[i] = u8::from(dies);
+                    }
+                }
+                Stage::Emit | Stage::Neighbours | Stage::Constraints => {}
+            }
+        }
+        t += job.dt;
+    }
+    let mut rows = rows;
+    rows.x.copy_from_slice(xb);
+    rows.v.copy_from_slice(vb);
+    if let Some(a) = rows.age.as_deref_mut() {
+        a.copy_from_slice(ageb);
+    }
+    if let Some(h) = rows.hits.as_deref_mut() {
+        h.copy_from_slice(hitsb);
+    }
+    rows.dead.copy_from_slice(deadb);
+    bad
+}

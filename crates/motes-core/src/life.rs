@@ -224,6 +224,153 @@ pub(crate) struct LifeScratch {
     pending: Vec<usize>,
 }
 
+/// The births of a living fused call of many steps, known before it runs
+/// (every emitter emits by rate, bursts and keyframes only), and the marks
+/// of the rows that die in it. Grown, never shrunk.
+#[derive(Debug, Default)]
+pub(crate) struct CallBirths {
+    /// Birth times (s), in birth order: step, then emitter, then draw.
+    times: Vec<f64>,
+    /// Per step and emitter with births: (emitter, end of its births in
+    /// `times`, the step's end time (s)).
+    groups: Vec<(usize, usize, f64)>,
+    /// The step of the call at whose end each birth is born.
+    pub born: Vec<u32>,
+    /// The births, drawn.
+    births: Vec<Birth>,
+    /// Each emitter's progress when the call started, and before the step
+    /// being planned.
+    pub before: Vec<Progress>,
+    step_before: Vec<Progress>,
+    /// 1 for each row of the call that died in it.
+    pub dead: Vec<u8>,
+}
+
+/// The most steps one pass of a living fused call covers: the dead stay
+/// in the arrays (stepped, not aged) until the pass ends.
+pub(crate) const MAX_PASS: u64 = 128;
+
+/// Plans one pass of a living fused call of at most `steps` steps of `dt`
+/// (s) from `t0` (s) on `alive` particles: schedules each step's births,
+/// advancing `progress`, as long as they cannot meet the particle limit
+/// (so none is refused) and, after the first step, stay within a quarter
+/// of the system (or 4096). Returns the steps planned; 0 when the first
+/// step's births could meet the limit (the call then takes the
+/// step-at-a-time route, which refuses and counts them), `progress`
+/// unchanged.
+pub(crate) fn plan_pass<T: Real>(
+    life: &Life<'_>,
+    progress: &mut [Progress],
+    (t0, dt, steps): (T, T, u64),
+    alive: usize,
+    c: &mut CallBirths,
+) -> u64 {
+    c.times.clear();
+    c.groups.clear();
+    c.born.clear();
+    c.before.clear();
+    c.before.extend_from_slice(progress);
+    let limit = (alive / 4).max(4096);
+    let room = life.max_particles.saturating_sub(alive);
+    // the clock of each step's end, by repeated addition as the kernel's
+    let mut t = t0;
+    let mut done = 0;
+    while done < steps.min(MAX_PASS) {
+        t += dt;
+        let t1 = t.to_f64_lossy();
+        c.step_before.clear();
+        c.step_before.extend_from_slice(progress);
+        let (times, groups) = (c.times.len(), c.groups.len());
+        for (index, (e, progress)) in life.emitters.iter().zip(progress.iter_mut()).enumerate() {
+            let start = c.times.len();
+            e.schedule(progress, t1, &mut c.times);
+            if c.times.len() > start {
+                c.groups.push((index, c.times.len(), t1));
+            }
+        }
+        let total = c.times.len();
+        if total > room || (done > 0 && total > limit) {
+            progress.copy_from_slice(&c.step_before);
+            c.times.truncate(times);
+            c.groups.truncate(groups);
+            break;
+        }
+        c.born.resize(total, done as u32);
+        done += 1;
+    }
+    done
+}
+
+/// Draws the births [`plan_pass`] scheduled, the first getting id
+/// `first` (the others the ids after it, in order), in parallel chunks
+/// of 1024 where they are many: each birth's draws are keyed by its id,
+/// so the chunks give the same bits on any thread.
+pub(crate) fn draw_pass(life: &Life<'_>, first: u64, c: &mut CallBirths) {
+    const DRAWS: usize = 1024;
+    let CallBirths {
+        times,
+        groups,
+        births,
+        ..
+    } = c;
+    births.clear();
+    births.resize(times.len(), Birth::default());
+    let draw = |k: usize, out: &mut [Birth]| {
+        let j0 = k * DRAWS;
+        let mut g = groups.partition_point(|&(_, end, _)| end <= j0);
+        for (r, b) in out.iter_mut().enumerate() {
+            let j = j0 + r;
+            while groups[g].1 <= j {
+                g += 1;
+            }
+            let (index, _, t1) = groups[g];
+            let id = ParticleId(first + j as u64);
+            *b = life.emitters[index].draw(life.seed, index, id, times[j], t1, None);
+        }
+    };
+    crate::parallel::run_above(4 * DRAWS, births.len(), |split| {
+        use rayon::prelude::*;
+        if split {
+            births
+                .par_chunks_mut(DRAWS)
+                .enumerate()
+                .for_each(|(k, out)| draw(k, out));
+        } else {
+            births
+                .chunks_mut(DRAWS)
+                .enumerate()
+                .for_each(|(k, out)| draw(k, out));
+        }
+    });
+}
+
+/// Appends the births drawn by [`draw_pass`], emitter group by group in
+/// birth order (none refused: [`plan_pass`] kept them under the limit).
+pub(crate) fn append_pass<T: Real>(
+    p: &mut ParticleSystem<T>,
+    life: &Life<'_>,
+    c: &CallBirths,
+) -> Result<(), MotesError> {
+    let mut start = 0;
+    for &(index, end, _) in &c.groups {
+        life.emitters[index].add(p, index, &c.births[start..end], usize::MAX)?;
+        start = end;
+    }
+    Ok(())
+}
+
+/// Removes the rows `dead` marks (one a row), keeping the others' order.
+pub(crate) fn remove_marked<T: Real>(p: &mut ParticleSystem<T>, dead: &[u8], s: &mut LifeScratch) {
+    s.pending.clear();
+    s.pending.extend(
+        dead.iter()
+            .enumerate()
+            .filter(|&(_, &d)| d != 0)
+            .map(|(i, _)| i),
+    );
+    flush(p, s);
+}
+
 /// Removes the dead particles whose removal was deferred; returns whether
 /// there were any.
 pub(crate) fn flush<T: Real>(p: &mut ParticleSystem<T>, s: &mut LifeScratch) -> bool {

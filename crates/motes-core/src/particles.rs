@@ -81,20 +81,25 @@ pub(crate) struct Attribute<T> {
 /// write during a step, is not among them.
 #[derive(Debug, Clone, Copy)]
 pub struct Attributes<'a, T> {
-    /// The columns, in two runs (the store's list less [`HITS`]).
-    runs: [&'a [Attribute<T>]; 2],
+    /// The columns, in up to three runs (the store's list less [`HITS`],
+    /// and less [`AGE`] where a kernel keeps the ages itself).
+    runs: [&'a [Attribute<T>]; 3],
     /// The first particle of the view and how many it holds.
     start: usize,
     len: usize,
+    /// The ages of the view's particles (s), `len`, where the living fused
+    /// kernel holds them in its block scratch (see [`Self::with_age`]).
+    age: Option<&'a [T]>,
 }
 
 impl<'a, T> Attributes<'a, T> {
     /// No attributes at all (a view made by hand).
     pub fn none() -> Self {
         Self {
-            runs: [&[], &[]],
+            runs: [&[], &[], &[]],
             start: 0,
             len: 0,
+            age: None,
         }
     }
 
@@ -107,6 +112,9 @@ impl<'a, T> Attributes<'a, T> {
 
     /// The values of attribute `name` of the view's particles, `len × width`.
     pub fn get(&self, name: &str) -> Option<&'a [T]> {
+        if let (Some(age), AGE) = (self.age, name) {
+            return Some(age);
+        }
         self.find(name).map(|a| {
             let w = a.width;
             &a.values[self.start * w..(self.start + self.len) * w]
@@ -115,6 +123,9 @@ impl<'a, T> Attributes<'a, T> {
 
     /// The number of values a particle of attribute `name` has.
     pub fn width(&self, name: &str) -> Option<usize> {
+        if self.age.is_some() && name == AGE {
+            return Some(1);
+        }
         self.find(name).map(|a| a.width)
     }
 
@@ -123,6 +134,23 @@ impl<'a, T> Attributes<'a, T> {
             runs: self.runs,
             start: self.start + start,
             len: end - start,
+            age: self.age.map(|a| &a[start..end]),
+        }
+    }
+
+    /// The view with the ages (s, one per particle of the view) read from
+    /// `age` instead of the store: the living fused kernel advances them
+    /// in its block scratch, step by step.
+    pub(crate) fn with_age<'b>(&self, age: Option<&'b [T]>) -> Attributes<'b, T>
+    where
+        'a: 'b,
+    {
+        debug_assert!(age.is_none_or(|a| a.len() == self.len));
+        Attributes {
+            runs: self.runs,
+            start: self.start,
+            len: self.len,
+            age: age.or(self.age),
         }
     }
 }
@@ -253,6 +281,35 @@ impl<'a, T> Columns<'a, T> {
             b: (self.f, self.dim),
         }
     }
+}
+
+/// The columns the living fused kernel works on: positions, velocities,
+/// ages and impact counts writable (the ages and counts apart from the
+/// other attributes, which forces read), everything else read-only.
+pub(crate) struct LivingColumns<'a, T> {
+    /// Spatial dimension, 2 or 3.
+    pub dim: usize,
+    /// Positions (m), `n × dim`.
+    pub x: &'a mut [T],
+    /// Velocities (m/s), `n × dim`.
+    pub v: &'a mut [T],
+    /// Masses (kg), `n`.
+    pub m: &'a [T],
+    /// Inverse masses (1/kg), `n`.
+    pub w: &'a [T],
+    /// Ids, `n`.
+    pub ids: &'a [ParticleId],
+    /// Radii (m), `n`, when the store has a [`RADIUS`] attribute.
+    pub radius: Option<&'a [T]>,
+    /// Lifetimes (s), `n`, when the store has a [`LIFETIME`] attribute.
+    pub lifetime: Option<&'a [T]>,
+    /// Ages (s), `n`, writable, when the store has an [`AGE`] attribute.
+    pub age: Option<&'a mut [T]>,
+    /// Impact counts, `n`, writable, when the store has a [`HITS`] attribute.
+    pub hits: Option<&'a mut [T]>,
+    /// Every other attribute, read-only (the ages are given to forces from
+    /// the kernel's scratch, [`Attributes::with_age`]).
+    pub attributes: Attributes<'a, T>,
 }
 
 /// A read-only view of the particle state that force objects see.
@@ -453,9 +510,10 @@ impl<T: Real> ParticleSystem<T> {
             None => (&self.attributes[..], None, &[][..]),
         };
         let attributes = Attributes {
-            runs: [before, after],
+            runs: [before, after, &[]],
             start: 0,
             len: n,
+            age: None,
         };
         let radius = attributes.get(RADIUS);
         Columns {
@@ -470,6 +528,81 @@ impl<T: Real> ParticleSystem<T> {
             hits,
             attributes,
         }
+    }
+
+    /// The columns of the living fused kernel ([`LivingColumns`]).
+    pub(crate) fn living_columns_mut(&mut self) -> LivingColumns<'_, T> {
+        let n = self.m.len();
+        // cut the attribute list around the ages and the impact counts
+        let mut cuts: [Option<usize>; 2] = [
+            self.attributes.iter().position(|a| a.name == AGE),
+            self.attributes.iter().position(|a| a.name == HITS),
+        ];
+        cuts.sort_unstable_by_key(|c| c.unwrap_or(usize::MAX));
+        let mut rest = &mut self.attributes[..];
+        let mut runs: [&[Attribute<T>]; 3] = [&[], &[], &[]];
+        let (mut age, mut hits) = (None, None);
+        let mut taken = 0;
+        for (k, cut) in cuts.iter().enumerate() {
+            let Some(c) = *cut else { break };
+            let (before, after) = std::mem::take(&mut rest).split_at_mut(c - taken);
+            let (column, after) = after.split_first_mut().expect("at the cut");
+            runs[k] = before;
+            taken = c + 1;
+            rest = after;
+            match column.name.as_str() {
+                AGE => age = Some(&mut column.values[..]),
+                _ => hits = Some(&mut column.values[..]),
+            }
+        }
+        let last = cuts.iter().filter(|c| c.is_some()).count();
+        runs[last] = rest;
+        let attributes = Attributes {
+            runs,
+            start: 0,
+            len: n,
+            age: None,
+        };
+        LivingColumns {
+            dim: self.dim,
+            x: &mut self.x,
+            v: &mut self.v,
+            m: &self.m,
+            w: &self.w,
+            ids: &self.ids,
+            radius: attributes.get(RADIUS),
+            lifetime: attributes.get(LIFETIME),
+            age,
+            hits,
+            attributes,
+        }
+    }
+
+    /// Swaps the values of attribute `name` (when the store has it) with
+    /// `values`, which must have their length.
+    pub(crate) fn swap_attribute(&mut self, name: &str, values: &mut Vec<T>) {
+        if let Some(a) = self.attributes.iter_mut().find(|a| a.name == name) {
+            assert!(values.len() == a.values.len());
+            std::mem::swap(&mut a.values, values);
+        }
+    }
+
+    /// Drops every particle from index `n` on and gives the next particle
+    /// added the id `next_id` again: undoes an append of rows (a living
+    /// fused call that was stopped). Nothing is freed.
+    pub(crate) fn truncate_rows(&mut self, n: usize, next_id: ParticleId) {
+        let d = self.dim;
+        self.x.truncate(n * d);
+        self.v.truncate(n * d);
+        self.f.truncate(n * d);
+        self.m.truncate(n);
+        self.w.truncate(n);
+        self.ids.truncate(n);
+        for a in &mut self.attributes {
+            a.values.truncate(n * a.width);
+        }
+        self.next_id = next_id.0;
+        self.epoch += 1;
     }
 
     /// Swaps the positions and velocities with `x` and `v`, which must
@@ -1034,9 +1167,10 @@ impl<T: Real> ParticleSystem<T> {
 /// The view of the attributes of all `n` particles.
 fn attributes_view<T>(columns: &[Attribute<T>], n: usize) -> Attributes<'_, T> {
     Attributes {
-        runs: [columns, &[]],
+        runs: [columns, &[], &[]],
         start: 0,
         len: n,
+        age: None,
     }
 }
 

@@ -10,7 +10,7 @@ use motes_ode::{
 use crate::collide::{Contact, ContactBlock};
 use crate::emit::emitter::{Emitter, Progress};
 use crate::force::Scratch;
-use crate::life::{KillRule, Life, LifeScratch};
+use crate::life::{CallBirths, KillRule, Life, LifeScratch};
 use crate::math::{check_duration, fixed_steps};
 use crate::particles::{AGE, HITS, LIFETIME};
 use crate::{Collider, Force, MotesError, ParticleSystem};
@@ -174,6 +174,11 @@ pub struct Workspace<T: Real> {
     block: (u64, usize, IntegratorKind),
     /// The Retire and Emit stages' scratch.
     life: LifeScratch,
+    /// The births and deaths of a living fused call.
+    call: CallBirths,
+    /// The ages and impact counts a living fused call reads while the
+    /// state's are written (as `spare` for positions and velocities).
+    spare_life: (Vec<T>, Vec<T>),
 }
 
 /// A particle system with its force objects and colliders: what a scene
@@ -454,6 +459,8 @@ impl<T: Real> World<T> {
                 evaluations: 0,
                 block: (1, 0, IntegratorKind::SymplecticEuler),
                 life: LifeScratch::default(),
+                call: CallBirths::default(),
+                spare_life: (Vec::new(), Vec::new()),
             },
         }
     }
@@ -924,6 +931,10 @@ impl<T: Real> World<T> {
                 _ => self.step_fused(&plan, dt, steps, None, None),
             };
         }
+        if plan.route == Route::Fused && self.model.emitters.iter().all(|e| !e.emits_on_death()) {
+            // births known ahead: many steps in one pass over memory
+            return self.step_living(&plan, dt, steps, check);
+        }
         let mut block = match self.work.block {
             (b, m, k) if m == n && k == kind => b,
             _ => 1,
@@ -993,25 +1004,10 @@ impl<T: Real> World<T> {
         // the spare becomes the state's; the kernel starts from the old one
         self.state.particles.swap_motion(&mut spare.0, &mut spare.1);
         let stop = AtomicBool::new(false);
-        let (done_tx, done_rx) = std::sync::mpsc::sync_channel::<()>(1);
-        let result = std::thread::scope(|scope| {
-            let this = &mut *self;
-            let stop = &stop;
-            let from = (&spare.0[..], &spare.1[..]);
-            let kernel = scope.spawn(move || {
-                let result = this.step_fused(plan, dt, steps, Some(stop), Some(from));
-                let _ = done_tx.send(());
-                result
-            });
-            use std::sync::mpsc::RecvTimeoutError;
-            while let Err(RecvTimeoutError::Timeout) = done_rx.recv_timeout(crate::POLL_INTERVAL) {
-                if !stop.load(Ordering::Relaxed) && check() {
-                    stop.store(true, Ordering::Relaxed);
-                }
-            }
-            kernel
-                .join()
-                .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+        let this = &mut *self;
+        let from = (&spare.0[..], &spare.1[..]);
+        let result = watched(check, &stop, || {
+            this.step_fused(plan, dt, steps, Some(&stop), Some(from))
         });
         let result = if stop.load(Ordering::Relaxed) {
             // the state before the call is the spare's: swap it back
@@ -1025,6 +1021,211 @@ impl<T: Real> World<T> {
             result
         };
         self.work.spare = spare;
+        result
+    }
+
+    /// A living call on the fused route whose births are known ahead
+    /// (no emitter answers deaths): passes of many steps each
+    /// (`World::living_pass`), the interrupt check asked between them
+    /// and, in long passes, during them.
+    fn step_living(
+        &mut self,
+        plan: &Plan,
+        dt: T,
+        steps: u64,
+        check: Option<crate::Interrupt>,
+    ) -> Result<(), MotesError> {
+        if self.state.emitters.len() != self.model.emitters.len() {
+            let t = self.state.particles.time().to_f64_lossy();
+            self.state.emitters = self
+                .model
+                .emitters
+                .iter()
+                .map(|e| e.progress_at(t))
+                .collect();
+        }
+        let mut done = 0;
+        while done < steps {
+            if done > 0 && check.is_some_and(|c| c()) {
+                return Err(MotesError::Interrupted {
+                    t: self.state.particles.time().to_f64_lossy(),
+                });
+            }
+            done += self.living_pass(plan, dt, steps - done, check)?;
+        }
+        Ok(())
+    }
+
+    /// One pass of a living fused call: up to `steps` steps of `dt` (s)
+    /// with every block running all of them while it is in L1. Returns the
+    /// steps taken.
+    ///
+    /// The pass's births are scheduled and drawn first (`life::plan_pass`,
+    /// none of them refused by the particle limit; where that cannot be
+    /// promised, one step of the step-at-a-time route instead) and
+    /// appended with their state at the end of their step; each row is
+    /// then stepped from the step after its birth, and the Retire stage's
+    /// per-particle work runs in the blocks, marking the dead, which are
+    /// removed once after the pass. Births append and removal keeps order,
+    /// so the layout, ids and every value are those of the step-at-a-time
+    /// route: the survivors in order, then the surviving births in order.
+    ///
+    /// The kernel runs out of place (positions, velocities, ages and
+    /// impact counts read from the workspace's spares, swapped with the
+    /// state's), so a pass can be undone: when it is stopped (the check
+    /// asked every [`POLL_INTERVAL`](crate::POLL_INTERVAL) from this thread
+    /// while the kernel runs on another, in passes of at least
+    /// `WATCHED_MIN` particle-steps) the state is left as at the pass's
+    /// start, a completed step of the call; when a value turns non-finite
+    /// the pass is undone and run step at a time, which reports it as that
+    /// route does.
+    fn living_pass(
+        &mut self,
+        plan: &Plan,
+        dt: T,
+        steps: u64,
+        check: Option<crate::Interrupt>,
+    ) -> Result<u64, MotesError> {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let p = &mut self.state.particles;
+        let (n0, next0, t0) = (p.len(), p.next_id(), p.time());
+        let m = &self.model;
+        let life = Life {
+            emitters: &m.emitters,
+            kills: &m.kills,
+            seed: m.seed,
+            max_particles: m.max_particles,
+        };
+        let call = &mut self.work.call;
+        let k = crate::life::plan_pass(&life, &mut self.state.emitters, (t0, dt, steps), n0, call);
+        if k == 0 {
+            return self.step_at_a_time(plan, dt, 1);
+        }
+        crate::life::draw_pass(&life, next0.0, call);
+        if crate::life::append_pass(p, &life, call).is_err() {
+            // a birth that cannot be made: step at a time, which says when
+            p.truncate_rows(n0, next0);
+            self.state.emitters.copy_from_slice(&self.work.call.before);
+            return self.step_at_a_time(plan, dt, k);
+        }
+        // out of place: the spares become the state's columns
+        let rows = p.len();
+        let mut spare = std::mem::take(&mut self.work.spare);
+        let mut spare_life = std::mem::take(&mut self.work.spare_life);
+        let (has_age, has_hits) = (p.attribute(AGE).is_some(), p.attribute(HITS).is_some());
+        let sized = (|| {
+            fit(&mut spare.0, p.positions().len())?;
+            fit(&mut spare.1, p.positions().len())?;
+            if has_age {
+                fit(&mut spare_life.0, rows)?;
+            }
+            if has_hits {
+                fit(&mut spare_life.1, rows)?;
+            }
+            call.dead
+                .try_reserve(rows.saturating_sub(call.dead.len()))
+                .map_err(|_| {
+                    MotesError::out_of_memory::<u8>(
+                        "the death marks of a living call",
+                        rows as u128,
+                    )
+                })?;
+            call.dead.resize(rows, 0);
+            Ok::<(), MotesError>(())
+        })();
+        if let Err(e) = sized {
+            p.truncate_rows(n0, next0);
+            self.state.emitters.copy_from_slice(&call.before);
+            self.work.spare = spare;
+            self.work.spare_life = spare_life;
+            return Err(e);
+        }
+        let swap = |p: &mut ParticleSystem<T>,
+                    spare: &mut (Vec<T>, Vec<T>),
+                    life: &mut (Vec<T>, Vec<T>)| {
+            p.swap_motion(&mut spare.0, &mut spare.1);
+            p.swap_attribute(AGE, &mut life.0);
+            p.swap_attribute(HITS, &mut life.1);
+        };
+        swap(p, &mut spare, &mut spare_life);
+        let stop = AtomicBool::new(false);
+        let bad = {
+            let job = crate::fused::Job {
+                t0,
+                dt,
+                steps: k,
+                stages: plan.stages(),
+                forces: &m.forces,
+                colliders: &m.colliders,
+                stop: Some(&stop),
+            };
+            let lj = crate::fused::LivingJob {
+                n0,
+                born: &call.born,
+                kills: &m.kills,
+            };
+            let from = crate::fused::LivingFrom {
+                x: &spare.0,
+                v: &spare.1,
+                age: has_age.then_some(&spare_life.0[..]),
+                hits: has_hits.then_some(&spare_life.1[..]),
+            };
+            let dead = &mut call.dead[..];
+            let run = || crate::fused::run_living(&job, &lj, p.living_columns_mut(), from, dead);
+            match check {
+                Some(check) if (rows as u64).saturating_mul(k) >= WATCHED_MIN => {
+                    watched(check, &stop, run)
+                }
+                _ => run(),
+            }
+        };
+        let stopped = stop.load(Ordering::Relaxed);
+        if stopped || bad.is_some() {
+            // undo the pass: the spares hold its start
+            swap(p, &mut spare, &mut spare_life);
+            p.truncate_rows(n0, next0);
+            self.state.emitters.copy_from_slice(&call.before);
+        }
+        self.work.spare = spare;
+        self.work.spare_life = spare_life;
+        if stopped {
+            self.sync()?;
+            return Err(MotesError::Interrupted {
+                t: t0.to_f64_lossy(),
+            });
+        }
+        if bad.is_some() {
+            return self.step_at_a_time(plan, dt, k);
+        }
+        let mut t = t0;
+        for _ in 0..k {
+            t += dt;
+        }
+        let p = &mut self.state.particles;
+        p.set_time(t);
+        self.work.evaluations += k;
+        crate::life::remove_marked(p, &self.work.call.dead, &mut self.work.life);
+        self.work.stepper.invalidate();
+        self.sync()?;
+        Ok(k)
+    }
+
+    /// `steps` steps of the step-at-a-time route (the Retire and Emit
+    /// stages on the whole system after each fused step), the deferred
+    /// dead removed at the end. Returns the steps taken.
+    fn step_at_a_time(&mut self, plan: &Plan, dt: T, steps: u64) -> Result<u64, MotesError> {
+        let mut result = Ok(steps);
+        for _ in 0..steps {
+            if let Err(e) = self.run_stages(plan, dt, None) {
+                result = Err(e);
+                break;
+            }
+        }
+        if let Err(e) = self.flush_dead()
+            && result.is_ok()
+        {
+            result = Err(e);
+        }
         result
     }
 
@@ -1297,6 +1498,45 @@ impl<T: Real> World<T> {
             evaluations: self.work.evaluations - evaluations,
         })
     }
+}
+
+/// Runs `work` on a thread of its own while this thread (the caller's:
+/// Python's signal handlers run only there) asks `check` every
+/// [`POLL_INTERVAL`](crate::POLL_INTERVAL) and sets `stop` when it says so.
+fn watched<R: Send>(
+    check: crate::Interrupt,
+    stop: &std::sync::atomic::AtomicBool,
+    work: impl FnOnce() -> R + Send,
+) -> R {
+    use std::sync::atomic::Ordering;
+    use std::sync::mpsc::RecvTimeoutError;
+    let (done_tx, done_rx) = std::sync::mpsc::sync_channel::<()>(1);
+    std::thread::scope(|scope| {
+        let kernel = scope.spawn(move || {
+            let result = work();
+            let _ = done_tx.send(());
+            result
+        });
+        while let Err(RecvTimeoutError::Timeout) = done_rx.recv_timeout(crate::POLL_INTERVAL) {
+            if !stop.load(Ordering::Relaxed) && check() {
+                stop.store(true, Ordering::Relaxed);
+            }
+        }
+        kernel
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+    })
+}
+
+/// Sizes a spare buffer to `len` values, keeping its allocation (its
+/// values are overwritten before they are read).
+fn fit<T: Real>(buffer: &mut Vec<T>, len: usize) -> Result<(), MotesError> {
+    buffer.truncate(len);
+    buffer.try_reserve(len - buffer.len()).map_err(|_| {
+        MotesError::out_of_memory::<T>("a living call's spare columns", len as u128)
+    })?;
+    buffer.resize(len, T::zero());
+    Ok(())
 }
 
 /// Symplectic Euler's update once the Forces stage has run:
