@@ -18,6 +18,13 @@
 //! collider — so the result is bitwise
 //! the same as [`World::step`](crate::World::step) would give without
 //! fusion, for any block size and thread count.
+//!
+//! [`run_living`] is the same kernel for a population that changes during
+//! the call, when its births are known ahead: the births of every step are
+//! appended before it runs, each row is stepped only from the step after
+//! its birth, and the Retire stage's per-particle work (ages, the lifetime
+//! test, impacts that kill, kill rules) runs in the blocks after Check,
+//! marking the dead for one removal after the call.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
