@@ -37,6 +37,18 @@
 //! needs are summed ([`curl_3d`], [`curl_2d`]; the tests check them
 //! against the full gradients of [`simplex`]).
 //!
+//! **Many particles at once.** [`Turbulence::velocity`] walks one point's
+//! corners as written above ([`corners`]); the force evaluates its
+//! particles [`LANES`] at a time ([`curl_3d_lanes`], [`curl_2d_lanes`]):
+//! the same operations in the same order for each particle, so the same
+//! bits, but with no branch that depends on the point — the simplex's
+//! corner order comes from each axis's rank among the offsets (a count of
+//! comparisons), a step along an axis is a select of `Pₖ` and of the
+//! offset's change, and a gradient is assembled from bit masks of its
+//! table ([`GradientBits`]) — so that the compiler runs the lanes side by
+//! side in SIMD registers (u64 lanes for the hash). The tests check the
+//! two walks against each other bit for bit.
+//!
 //! **Why a drag toward the field and not an acceleration.** It is how air
 //! moves particles (as [`Wind`](crate::Wind)): light particles
 //! (`k/m` large) follow the flow as tracers, heavy ones lag and smooth it,
@@ -179,6 +191,158 @@ fn gradient<const N: usize>(grads: &[[f64; N]], bits: u64, f: usize) -> &[f64; N
     &grads[((((bits >> (16 * f)) & 0xFFFF) * grads.len() as u64) >> 16) as usize]
 }
 
+/// A table of corner gradients whose components are 0 or ±1, as bit
+/// masks over the table's rows: bit `i` of `nonzero[k]` is set where row
+/// `i`'s component `k` is not 0, of `negative[k]` where it is −1. Picks a
+/// gradient's components by shifts and masks rather than a memory lookup,
+/// the same values as [`gradient`] (`0.0`, `1.0`, `−1.0`).
+struct GradientBits<const N: usize> {
+    /// The number of rows of the table (at most 64).
+    len: u64,
+    /// Per component, the rows where it is not 0.
+    nonzero: [u64; N],
+    /// Per component, the rows where it is −1.
+    negative: [u64; N],
+}
+
+impl<const N: usize> GradientBits<N> {
+    /// The masks of `grads` (at most 64 rows, components in {0, ±1}).
+    const fn of(grads: &[[f64; N]]) -> Self {
+        assert!(grads.len() <= 64);
+        let (mut nonzero, mut negative) = ([0; N], [0; N]);
+        let mut i = 0;
+        while i < grads.len() {
+            let mut k = 0;
+            while k < N {
+                let g = grads[i][k];
+                assert!(g == 0.0 || g == 1.0 || g == -1.0);
+                if g != 0.0 {
+                    nonzero[k] |= 1 << i;
+                }
+                if g < 0.0 {
+                    negative[k] |= 1 << i;
+                }
+                k += 1;
+            }
+            i += 1;
+        }
+        Self {
+            len: grads.len() as u64,
+            nonzero,
+            negative,
+        }
+    }
+
+    /// Field `f`'s gradient at a corner of hash `bits`: the row
+    /// [`gradient`] picks, its components built from their bits (`1.0` is
+    /// `0x3FF0…`, the sign bit 63).
+    #[inline(always)]
+    fn gradient(&self, bits: u64, f: usize) -> [f64; N] {
+        let i = (((bits >> (16 * f)) & 0xFFFF) * self.len) >> 16;
+        let mut g = [0.0; N];
+        for (k, g) in g.iter_mut().enumerate() {
+            let nonzero = 0u64.wrapping_sub((self.nonzero[k] >> i) & 1);
+            let sign = ((self.negative[k] >> i) & 1) << 63;
+            *g = f64::from_bits((nonzero & 0x3FF0_0000_0000_0000) | sign);
+        }
+        g
+    }
+}
+
+/// [`GRAD3`] as bit masks.
+const GRAD3_BITS: GradientBits<3> = GradientBits::of(&GRAD3);
+/// [`GRAD4`] as bit masks.
+const GRAD4_BITS: GradientBits<4> = GradientBits::of(&GRAD4);
+
+/// `x as i64` for a whole number `x` (or ±∞ or NaN: saturated, NaN to
+/// 0, as `as` does) by operations that run in SIMD lanes (`as` itself
+/// does not, on x86): `x = hi · 2³² + lo` exactly, with `hi = ⌊x / 2³²⌋`
+/// and `0 ≤ lo < 2³²`, each read off the low bits of `1.5 · 2⁵²` plus
+/// itself (exact for magnitudes below 2⁵¹).
+#[inline(always)]
+fn whole_to_i64(x: f64) -> i64 {
+    const TWO_32: f64 = 4_294_967_296.0;
+    const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
+    const TWO_63: f64 = 9_223_372_036_854_775_808.0;
+    let hi = (x * (1.0 / TWO_32)).floor();
+    let lo = x - hi * TWO_32;
+    let int = |y: f64| (y + MAGIC).to_bits().wrapping_sub(MAGIC.to_bits());
+    let i = (int(hi) << 32).wrapping_add(int(lo)) as i64;
+    let i = if x >= TWO_63 { i64::MAX } else { i };
+    let i = if x < -TWO_63 { i64::MIN } else { i };
+    if x.is_nan() { 0 } else { i }
+}
+
+/// [`corners`] at [`LANES`] points `p[..][l]` at once, without a branch
+/// that depends on a point, calling `visit(l, w, r, bits)` for each
+/// corner of each lane `l`: the same operations in the same order, so the
+/// same `w`, `r` and `bits` at every corner of every point whose offsets
+/// are not NaN (a NaN coordinate makes the velocity NaN in both). Axis
+/// `k`'s rank among the offsets is a count of comparisons; step `s` goes
+/// along the axis of rank `s − 1`, so it adds `Pₖ` to the hash and
+/// `G − 1` to `rₖ` where the rank is `s − 1`, and `G` (`G − 0`)
+/// elsewhere. Each pass over the lanes is a loop the compiler runs in
+/// SIMD registers (the hash and the ranks in u64 lanes).
+#[inline(always)]
+fn corners_lanes<const N: usize>(
+    key: u64,
+    p: &Lanes<N>,
+    mut visit: impl FnMut(usize, f64, &[f64; N], u64),
+) {
+    let n = N as f64;
+    let skew = ((n + 1.0).sqrt() - 1.0) / n;
+    let unskew = (1.0 - 1.0 / (n + 1.0).sqrt()) / n;
+
+    let mut r = [[0.0; LANES]; N];
+    let mut h = [0; LANES];
+    // the rank of axis k: how many axes come before it in decreasing
+    // order of the offset, ties by axis
+    let mut rank = [[0u64; LANES]; N];
+    for l in 0..LANES {
+        let p: [f64; N] = std::array::from_fn(|k| p[k][l]);
+        let s = p.iter().sum::<f64>() * skew;
+        let mut cell = [0.0; N];
+        let mut hl = key;
+        for k in 0..N {
+            cell[k] = (p[k] + s).floor();
+            hl = hl.wrapping_add((whole_to_i64(cell[k]) as u64).wrapping_mul(P[k]));
+        }
+        h[l] = hl;
+        let t = cell.iter().sum::<f64>() * unskew;
+        let mut rl = [0.0; N];
+        for k in 0..N {
+            rl[k] = p[k] - (cell[k] - t);
+            r[k][l] = rl[k];
+        }
+        for k in 0..N {
+            for j in 0..N {
+                rank[k][l] += u64::from((rl[j] > rl[k]) | ((rl[j] == rl[k]) & (j < k)));
+            }
+        }
+        // the cell's own corner
+        let r2: f64 = rl.iter().map(|r| r * r).sum();
+        visit(l, (0.5 - r2).max(0.0), &rl, mix(h[l]));
+    }
+
+    // the corners one step after another (each lane's corners in the
+    // order of `corners`: the order of the lanes does not matter)
+    for along in 0..N as u64 {
+        for l in 0..LANES {
+            let mut rl: [f64; N] = std::array::from_fn(|k| r[k][l]);
+            let mut hl = h[l];
+            for k in 0..N {
+                let here = rank[k][l] == along;
+                hl = hl.wrapping_add(if here { P[k] } else { 0 });
+                rl[k] += unskew - if here { 1.0 } else { 0.0 };
+                r[k][l] = rl[k];
+            }
+            h[l] = hl;
+            let r2: f64 = rl.iter().map(|r| r * r).sum();
+            visit(l, (0.5 - r2).max(0.0), &rl, mix(hl));
+        }
+    }
+}
+
 /// `F ≤ 4` seeded simplex-noise fields in `N` dimensions at the point `p`,
 /// with their gradients: `(values, gradients)`, each field the sum over
 /// the corners of `w⁴ (g · r)`. The fields share the lattice geometry and
@@ -207,6 +371,28 @@ fn simplex<const N: usize, const F: usize>(
     (value, grad)
 }
 
+/// One corner's term of the 3-D curl: `∂ₖNf = w⁴ gₖ − 8 w³ (g·r) rₖ`
+/// with `g[f]` field `f`'s gradient, added into `c`.
+#[inline(always)]
+fn curl_3d_corner(c: &mut [f64; 3], w: f64, r: &[f64; 4], g: &[[f64; 4]; 3]) {
+    let (w3, w4) = (w * w * w, w * w * w * w);
+    let d = g.map(|g| g[0] * r[0] + g[1] * r[1] + g[2] * r[2] + g[3] * r[3]);
+    let e = 8.0 * w3;
+    c[0] += w4 * (g[2][1] - g[1][2]) - e * (d[2] * r[1] - d[1] * r[2]);
+    c[1] += w4 * (g[0][2] - g[2][0]) - e * (d[0] * r[2] - d[2] * r[0]);
+    c[2] += w4 * (g[1][0] - g[0][1]) - e * (d[1] * r[0] - d[0] * r[1]);
+}
+
+/// One corner's term of the 2-D curl `(∂₁N, −∂₀N)`, `g` the gradient,
+/// added into `c`.
+#[inline(always)]
+fn curl_2d_corner(c: &mut [f64; 2], w: f64, r: &[f64; 3], g: &[f64; 3]) {
+    let (w3, w4) = (w * w * w, w * w * w * w);
+    let e = 8.0 * w3 * (g[0] * r[0] + g[1] * r[1] + g[2] * r[2]);
+    c[0] += w4 * g[1] - e * r[1];
+    c[1] -= w4 * g[0] - e * r[0];
+}
+
 /// The curl in space of three 4-D noise fields `N₀, N₁, N₂` at `p`
 /// (`p[3]` is time): `(∂₁N₂ − ∂₂N₁, ∂₂N₀ − ∂₀N₂, ∂₀N₁ − ∂₁N₀)`, summed
 /// corner by corner from `∂ₖNf = w⁴ gₖ − 8 w³ (g·r) rₖ`.
@@ -214,13 +400,8 @@ fn simplex<const N: usize, const F: usize>(
 fn curl_3d(key: u64, p: &[f64; 4]) -> [f64; 3] {
     let mut c = [0.0; 3];
     corners(key, p, |w, r, bits| {
-        let (w3, w4) = (w * w * w, w * w * w * w);
-        let g = [0, 1, 2].map(|f| gradient(&GRAD4, bits, f));
-        let d = g.map(|g| g[0] * r[0] + g[1] * r[1] + g[2] * r[2] + g[3] * r[3]);
-        let e = 8.0 * w3;
-        c[0] += w4 * (g[2][1] - g[1][2]) - e * (d[2] * r[1] - d[1] * r[2]);
-        c[1] += w4 * (g[0][2] - g[2][0]) - e * (d[0] * r[2] - d[2] * r[0]);
-        c[2] += w4 * (g[1][0] - g[0][1]) - e * (d[1] * r[0] - d[0] * r[1]);
+        let g = [0, 1, 2].map(|f| *gradient(&GRAD4, bits, f));
+        curl_3d_corner(&mut c, w, r, &g);
     });
     c
 }
@@ -231,13 +412,46 @@ fn curl_3d(key: u64, p: &[f64; 4]) -> [f64; 3] {
 fn curl_2d(key: u64, p: &[f64; 3]) -> [f64; 2] {
     let mut c = [0.0; 2];
     corners(key, p, |w, r, bits| {
-        let (w3, w4) = (w * w * w, w * w * w * w);
-        let g = gradient(&GRAD3, bits, 0);
-        let e = 8.0 * w3 * (g[0] * r[0] + g[1] * r[1] + g[2] * r[2]);
-        c[0] += w4 * g[1] - e * r[1];
-        c[1] -= w4 * g[0] - e * r[0];
+        curl_2d_corner(&mut c, w, r, gradient(&GRAD3, bits, 0));
     });
     c
+}
+
+/// How many points [`curl_3d_lanes`] and [`curl_2d_lanes`] evaluate
+/// together: two AVX-512 registers of `f64`, four of AVX2.
+const LANES: usize = 16;
+
+/// Points in structure-of-arrays form: `p[k][l]`, coordinate `k` of lane
+/// `l`.
+type Lanes<const N: usize> = [[f64; LANES]; N];
+
+/// [`curl_3d`] at [`LANES`] points `p[..][l]` at once, into `c[..][l]`,
+/// bitwise the same.
+#[inline(never)]
+fn curl_3d_lanes(key: u64, p: &Lanes<4>, c: &mut Lanes<3>) {
+    *c = [[0.0; LANES]; 3];
+    corners_lanes(key, p, |l, w, r, bits| {
+        let g = [0, 1, 2].map(|f| GRAD4_BITS.gradient(bits, f));
+        let mut u = [c[0][l], c[1][l], c[2][l]];
+        curl_3d_corner(&mut u, w, r, &g);
+        for (c, u) in c.iter_mut().zip(u) {
+            c[l] = u;
+        }
+    });
+}
+
+/// [`curl_2d`] at [`LANES`] points `p[..][l]` at once, into `c[..][l]`,
+/// bitwise the same.
+#[inline(never)]
+fn curl_2d_lanes(key: u64, p: &Lanes<3>, c: &mut Lanes<2>) {
+    *c = [[0.0; LANES]; 2];
+    corners_lanes(key, p, |l, w, r, bits| {
+        let mut u = [c[0][l], c[1][l]];
+        curl_2d_corner(&mut u, w, r, &GRAD3_BITS.gradient(bits, 0));
+        for (c, u) in c.iter_mut().zip(u) {
+            c[l] = u;
+        }
+    });
 }
 
 /// Turbulence: air moving at a divergence-free curl-noise velocity field
@@ -347,22 +561,60 @@ impl<T: Real> Force<T> for Turbulence<T> {
     local_force!();
 }
 
+impl<T: Real> Turbulence<T> {
+    /// Adds the drag toward the field, `k (u − v)`, on the particles of
+    /// `p` (`D` = `p.dim`, `N = D + 1` the noise's dimension), [`LANES`]
+    /// of them at a time through `curl` ([`curl_3d_lanes`] or
+    /// [`curl_2d_lanes`]); a last, shorter group fills its other lanes
+    /// with the origin and ignores them. `rms` is [`RMS_3D`] or
+    /// [`RMS_2D`]. The same operations, per particle, as
+    /// [`Turbulence::velocity`] and the drag law.
+    #[inline(always)]
+    fn drag_lanes<const D: usize, const N: usize>(
+        &self,
+        p: &ParticleView<'_, T>,
+        t: T,
+        f: &mut [T],
+        rms: f64,
+        curl: impl Fn(u64, &Lanes<N>, &mut Lanes<D>),
+    ) {
+        let k = self.k;
+        let inv_l = 1.0 / self.length_scale.to_f64_lossy();
+        let s = t.to_f64_lossy() / self.time_scale.to_f64_lossy();
+        let scale = self.amplitude.to_f64_lossy() / rms;
+        let mut q = [[0.0; LANES]; N];
+        q[D] = [s; LANES];
+        let mut c = [[0.0; LANES]; D];
+        for ((f, x), v) in f
+            .chunks_mut(LANES * D)
+            .zip(p.x.chunks(LANES * D))
+            .zip(p.v.chunks(LANES * D))
+        {
+            let n = x.len() / D;
+            for (l, x) in x.chunks_exact(D).enumerate() {
+                for (q, x) in q.iter_mut().zip(x) {
+                    q[l] = x.to_f64_lossy() * inv_l;
+                }
+            }
+            for q in &mut q[..D] {
+                q[n..].fill(0.0);
+            }
+            curl(self.key, &q, &mut c);
+            for (l, (f, v)) in f.chunks_exact_mut(D).zip(v.chunks_exact(D)).enumerate() {
+                for ((f, v), c) in f.iter_mut().zip(v).zip(&c) {
+                    *f += k * (T::lit(scale * c[l]) - *v);
+                }
+            }
+        }
+    }
+}
+
 impl<T: Real> LocalForce<T> for Turbulence<T> {
     fn apply_local(&self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) {
-        let (k, d, t) = (self.k, p.dim, t.to_f64_lossy());
-        let (mut x, mut u) = ([0.0; 3], [0.0; 3]);
-        for ((f, xp), v) in f
-            .chunks_exact_mut(d)
-            .zip(p.x.chunks_exact(d))
-            .zip(p.v.chunks_exact(d))
-        {
-            for c in 0..d {
-                x[c] = xp[c].to_f64_lossy();
-            }
-            self.velocity(&x[..d], t, &mut u);
-            for c in 0..d {
-                f[c] += k * (T::lit(u[c]) - v[c]);
-            }
+        if p.dim == 2 {
+            self.drag_lanes::<2, 3>(p, t, f, RMS_2D, curl_2d_lanes);
+        } else {
+            self.drag_lanes::<3, 4>(p, t, f, RMS_3D, curl_3d_lanes);
         }
     }
 }
@@ -439,6 +691,265 @@ mod tests {
                     .collect()
             })
             .collect()
+    }
+
+    /// Points in the noise's coordinates (time last) where a walk of the
+    /// corners could go astray: random, at and near 0 (both signs of
+    /// zero), far out (±2000 is ±1000 m at a length scale of 0.5 m, and
+    /// beyond), on the lattice (vertices and the planes between cells,
+    /// skewed coordinates whole or half), on the faces between simplices
+    /// (tied offsets: equal coordinates, or coordinates a whole number
+    /// apart) and at negative times.
+    fn hard_points<const N: usize>(salt: u64) -> Vec<[f64; N]> {
+        let mut i = 0;
+        let mut next = || {
+            i += 1;
+            uniform(salt << 40 | i)
+        };
+        let mut out: Vec<[f64; N]> = vec![];
+        for _ in 0..300 {
+            out.push(std::array::from_fn(|_| 20.0 * (next() - 0.5)));
+        }
+        for scale in [0.0, 1e-300, 1e-12, 1e-3, 4e3, 2e6, 2f64.powi(40)] {
+            for _ in 0..24 {
+                out.push(std::array::from_fn(|_| scale * (next() - 0.5)));
+            }
+        }
+        out.push([0.0; N]);
+        out.push([-0.0; N]);
+        let unskew = (1.0 - 1.0 / (N as f64 + 1.0).sqrt()) / N as f64;
+        for _ in 0..300 {
+            // a lattice vertex c, or a point between, unskewed
+            let step = [1.0, 0.5, 0.25][(next() * 3.0) as usize];
+            let c: [f64; N] = std::array::from_fn(|_| step * ((next() * 24.0).floor() - 12.0));
+            let sum: f64 = c.iter().sum();
+            out.push(c.map(|c| c - sum * unskew));
+            // whole coordinates summing to 0: skewing leaves them whole
+            let mut w: [f64; N] = std::array::from_fn(|_| (next() * 10.0).floor() - 5.0);
+            w[N - 1] = -w[..N - 1].iter().sum::<f64>();
+            out.push(w);
+        }
+        for _ in 0..300 {
+            let mut p: [f64; N] = std::array::from_fn(|_| 8.0 * (next() - 0.5));
+            let (a, b) = ((next() * N as f64) as usize, (next() * N as f64) as usize);
+            let shift = [0.0, 1.0, -2.0][(next() * 3.0) as usize];
+            p[a] = p[b] + shift;
+            if next() < 0.3 {
+                p = [p[0]; N];
+            }
+            out.push(p);
+        }
+        for _ in 0..100 {
+            let mut p: [f64; N] = std::array::from_fn(|_| 8.0 * (next() - 0.5));
+            p[N - 1] = -1e3 * next();
+            out.push(p);
+        }
+        out
+    }
+
+    /// What a walk of the corners visits: `w`, `r` and the hash, as bits.
+    fn walk<const N: usize>(
+        p: &[f64; N],
+        f: impl Fn(u64, &[f64; N], &mut dyn FnMut(f64, &[f64; N], u64)),
+    ) -> Vec<(u64, [u64; N], u64)> {
+        let mut seen = vec![];
+        f(99, p, &mut |w, r, bits| {
+            seen.push((w.to_bits(), r.map(f64::to_bits), bits))
+        });
+        seen
+    }
+
+    #[test]
+    fn the_corner_walk_in_lanes_visits_what_the_scalar_walk_visits() {
+        // the corners' kernels, offsets and hashes, bit for bit, against the
+        // walk that sorts the axes with branches
+        fn check<const N: usize>(salt: u64) {
+            for p in hard_points::<N>(salt) {
+                let want = walk(&p, |key, p, v| corners(key, p, v));
+                let got = walk(&p, |key, p, v| {
+                    // the point in one lane, other points in the others
+                    let mut q = [[0.5; LANES]; N];
+                    for k in 0..N {
+                        q[k][LANES / 2] = p[k];
+                    }
+                    corners_lanes(key, &q, |l, w, r, bits| {
+                        if l == LANES / 2 {
+                            v(w, r, bits);
+                        }
+                    });
+                });
+                assert_eq!(want, got, "{p:?}");
+            }
+        }
+        check::<3>(20);
+        check::<4>(21);
+    }
+
+    #[test]
+    fn the_lanes_conversion_of_whole_numbers_is_as_i64() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e300,
+            -1e300,
+        ];
+        for e in 0..64 {
+            let b = 2f64.powi(e);
+            for x in [b - 1.0, b, b + 1.0, b + 2.0, 3.0 * b] {
+                xs.extend([x, -x, (x / 3.0).floor(), -(x / 3.0).floor()]);
+            }
+        }
+        for i in 0..20_000 {
+            // whole numbers of every size
+            let e = (uniform(i) * 70.0) as i32;
+            xs.push(((uniform(i + 1 << 32) - 0.5) * 2f64.powi(e)).floor());
+        }
+        for x in xs {
+            assert_eq!(whole_to_i64(x), x as i64, "{x:e}");
+        }
+    }
+
+    #[test]
+    fn the_gradient_bits_pick_the_table_gradients() {
+        for v in 0..1u64 << 16 {
+            // other fields' bits set to something else
+            let noise = mix(v) & !0xFFFF;
+            for f in 0..3 {
+                let bits = noise.rotate_left(16 * f as u32) & !(0xFFFF << (16 * f)) | v << (16 * f);
+                let want = gradient(&GRAD4, bits, f).map(f64::to_bits);
+                assert_eq!(GRAD4_BITS.gradient(bits, f).map(f64::to_bits), want);
+            }
+            let bits = noise | v;
+            let want = gradient(&GRAD3, bits, 0).map(f64::to_bits);
+            assert_eq!(GRAD3_BITS.gradient(bits, 0).map(f64::to_bits), want);
+        }
+    }
+
+    #[test]
+    fn the_curl_in_lanes_is_bitwise_the_scalar_curl() {
+        let key = 0x5eed;
+        let pts = hard_points::<4>(22);
+        for (g, group) in pts.chunks(LANES).enumerate() {
+            // a group in its lanes, rotated so that a point meets several
+            let mut q = [[0.0; LANES]; 4];
+            for (l, p) in group.iter().enumerate() {
+                for k in 0..4 {
+                    q[k][(l + g) % LANES] = p[k];
+                }
+            }
+            let mut c = [[0.0; LANES]; 3];
+            curl_3d_lanes(key, &q, &mut c);
+            for (l, p) in group.iter().enumerate() {
+                let got = [0, 1, 2].map(|k| c[k][(l + g) % LANES].to_bits());
+                assert_eq!(got, curl_3d(key, p).map(f64::to_bits), "{p:?}");
+            }
+        }
+        let pts = hard_points::<3>(23);
+        for group in pts.chunks(LANES) {
+            let mut q = [[0.0; LANES]; 3];
+            for (l, p) in group.iter().enumerate() {
+                for k in 0..3 {
+                    q[k][l] = p[k];
+                }
+            }
+            let mut c = [[0.0; LANES]; 2];
+            curl_2d_lanes(key, &q, &mut c);
+            for (l, p) in group.iter().enumerate() {
+                let got = [0, 1].map(|k| c[k][l].to_bits());
+                assert_eq!(got, curl_2d(key, p).map(f64::to_bits), "{p:?}");
+            }
+        }
+        // a NaN coordinate makes the curl NaN in both, and leaves the
+        // other lanes alone
+        let mut q = [[0.25; LANES]; 4];
+        q[1][3] = f64::NAN;
+        let mut c = [[0.0; LANES]; 3];
+        curl_3d_lanes(key, &q, &mut c);
+        let p = [0.25; 4];
+        let mut bad = p;
+        bad[1] = f64::NAN;
+        assert!(curl_3d(key, &bad).iter().all(|c| c.is_nan()));
+        for l in 0..LANES {
+            let got = [0, 1, 2].map(|k| c[k][l]);
+            if l == 3 {
+                assert!(got.iter().all(|c| c.is_nan()), "{got:?}");
+            } else {
+                assert_eq!(got.map(f64::to_bits), curl_3d(key, &p).map(f64::to_bits));
+            }
+        }
+    }
+
+    /// The force the turbulence added before it went by lanes: one
+    /// particle at a time through [`Turbulence::velocity`].
+    fn force_one_by_one<T: Real>(w: &Turbulence<T>, p: &ParticleView<'_, T>, t: T, f: &mut [T]) {
+        let (k, d, t) = (w.k, p.dim, t.to_f64_lossy());
+        let (mut x, mut u) = ([0.0; 3], [0.0; 3]);
+        for ((f, xp), v) in f
+            .chunks_exact_mut(d)
+            .zip(p.x.chunks_exact(d))
+            .zip(p.v.chunks_exact(d))
+        {
+            for c in 0..d {
+                x[c] = xp[c].to_f64_lossy();
+            }
+            w.velocity(&x[..d], t, &mut u);
+            for c in 0..d {
+                f[c] += k * (T::lit(u[c]) - v[c]);
+            }
+        }
+    }
+
+    #[test]
+    fn the_force_on_a_block_is_bitwise_one_particle_at_a_time() {
+        // blocks of 1 to 257 particles (whole groups of lanes and
+        // remainders) at hard points in metres, f32 and f64, 2-D and 3-D,
+        // at times of either sign
+        fn check<T: Real, const N: usize>(salt: u64) {
+            let d = N - 1;
+            for (l, tau) in [(0.5, 1.0), (0.37, 0.3)] {
+                let w =
+                    Turbulence::<T>::new(T::lit(1.3), T::lit(l), T::lit(tau), T::lit(0.7), 42.0)
+                        .unwrap();
+                let pts = hard_points::<N>(salt);
+                let x: Vec<T> = pts
+                    .iter()
+                    .flat_map(|p| p[..d].iter().map(|x| T::lit(x * l)))
+                    .collect();
+                let v: Vec<T> = (0..x.len())
+                    .map(|i| T::lit(uniform(i as u64) - 0.5))
+                    .collect();
+                let mut ps = crate::ParticleSystem::<T>::new(d).unwrap();
+                ps.add_particles(&x, Some(&v), crate::Masses::Uniform(T::lit(1.0)))
+                    .unwrap();
+                let all = ps.view();
+                let f0: Vec<T> = (0..x.len())
+                    .map(|i| T::lit(uniform(1 << 50 | i as u64)))
+                    .collect();
+                let times = [0.0, -3.75, 2.5e5, 0.1234];
+                for n in 1..=257 {
+                    let first = (n * 37) % (all.len() - n);
+                    let p = all.slice(first, first + n);
+                    let t = T::lit(times[n % 4]);
+                    let mut want = f0[..n * d].to_vec();
+                    force_one_by_one(&w, &p, t, &mut want);
+                    let mut got = f0[..n * d].to_vec();
+                    w.apply_local(&p, t, &mut got);
+                    let bits = |f: &[T]| {
+                        f.iter()
+                            .map(|f| f.to_f64_lossy().to_bits())
+                            .collect::<Vec<_>>()
+                    };
+                    assert_eq!(bits(&got), bits(&want), "{d}-D, {n} from {first}");
+                }
+            }
+        }
+        check::<f64, 4>(24);
+        check::<f32, 4>(25);
+        check::<f64, 3>(26);
+        check::<f32, 3>(27);
     }
 
     #[test]
