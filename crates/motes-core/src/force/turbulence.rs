@@ -192,24 +192,24 @@ fn gradient<const N: usize>(grads: &[[f64; N]], bits: u64, f: usize) -> &[f64; N
 }
 
 /// A table of corner gradients whose components are 0 or ±1, as bit
-/// masks over the table's rows: bit `i` of `nonzero[k]` is set where row
-/// `i`'s component `k` is not 0, of `negative[k]` where it is −1. Picks a
-/// gradient's components by shifts and masks rather than a memory lookup,
-/// the same values as [`gradient`] (`0.0`, `1.0`, `−1.0`).
+/// masks over the table's rows (at most 32): per component `k`, bit
+/// `63 − i` of `rows[k]` is set where row `i`'s component is −1, bit
+/// `31 − i` where it is not 0, so that `rows[k] << i` holds row `i`'s sign
+/// in the sign bit and whether it is not 0 in bit 31. Picks a gradient's
+/// components by shifts and masks rather than a memory lookup, the same
+/// values as [`gradient`] (`0.0`, `1.0`, `−1.0`).
 struct GradientBits<const N: usize> {
-    /// The number of rows of the table (at most 64).
+    /// The number of rows of the table.
     len: u64,
-    /// Per component, the rows where it is not 0.
-    nonzero: [u64; N],
-    /// Per component, the rows where it is −1.
-    negative: [u64; N],
+    /// Per component, the signs and the rows where it is not 0.
+    rows: [u64; N],
 }
 
 impl<const N: usize> GradientBits<N> {
-    /// The masks of `grads` (at most 64 rows, components in {0, ±1}).
+    /// The masks of `grads` (at most 32 rows, components in {0, ±1}).
     const fn of(grads: &[[f64; N]]) -> Self {
-        assert!(grads.len() <= 64);
-        let (mut nonzero, mut negative) = ([0; N], [0; N]);
+        assert!(grads.len() <= 32);
+        let mut rows = [0; N];
         let mut i = 0;
         while i < grads.len() {
             let mut k = 0;
@@ -217,10 +217,10 @@ impl<const N: usize> GradientBits<N> {
                 let g = grads[i][k];
                 assert!(g == 0.0 || g == 1.0 || g == -1.0);
                 if g != 0.0 {
-                    nonzero[k] |= 1 << i;
+                    rows[k] |= 1 << (31 - i);
                 }
                 if g < 0.0 {
-                    negative[k] |= 1 << i;
+                    rows[k] |= 1 << (63 - i);
                 }
                 k += 1;
             }
@@ -228,8 +228,7 @@ impl<const N: usize> GradientBits<N> {
         }
         Self {
             len: grads.len() as u64,
-            nonzero,
-            negative,
+            rows,
         }
     }
 
@@ -240,10 +239,14 @@ impl<const N: usize> GradientBits<N> {
     fn gradient(&self, bits: u64, f: usize) -> [f64; N] {
         let i = (((bits >> (16 * f)) & 0xFFFF) * self.len) >> 16;
         let mut g = [0.0; N];
-        for (k, g) in g.iter_mut().enumerate() {
-            let nonzero = 0u64.wrapping_sub((self.nonzero[k] >> i) & 1);
-            let sign = ((self.negative[k] >> i) & 1) << 63;
-            *g = f64::from_bits((nonzero & 0x3FF0_0000_0000_0000) | sign);
+        for (g, rows) in g.iter_mut().zip(self.rows) {
+            let row = rows << i;
+            let one = if row & (1 << 31) != 0 {
+                0x3FF0_0000_0000_0000
+            } else {
+                0
+            };
+            *g = f64::from_bits(one | (row & (1 << 63)));
         }
         g
     }
