@@ -808,7 +808,7 @@ mod tests {
         for i in 0..20_000 {
             // whole numbers of every size
             let e = (uniform(i) * 70.0) as i32;
-            xs.push(((uniform(i + 1 << 32) - 0.5) * 2f64.powi(e)).floor());
+            xs.push(((uniform((1 << 32) | i) - 0.5) * 2f64.powi(e)).floor());
         }
         for x in xs {
             assert_eq!(whole_to_i64(x), x as i64, "{x:e}");
