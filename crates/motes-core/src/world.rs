@@ -15,10 +15,11 @@ use crate::math::{check_duration, fixed_steps};
 use crate::particles::{AGE, HITS, LIFETIME};
 use crate::{Collider, Force, MotesError, ParticleSystem};
 
-/// Fused calls of fewer particle-steps than this (about 10 ms at the
-/// fused kernel's few ns a particle-step) run without a Ctrl-C check;
-/// longer ones are watched (`World::step_fused_watched`).
-const WATCHED_MIN: u64 = 1 << 22;
+/// Fused calls of fewer particle-steps than this (2²⁰: about 3 ms at the
+/// rain's few ns a particle-step, under 0.1 s even with the turbulence of
+/// the fountain, some 75 ns) run without a Ctrl-C check; longer ones are
+/// watched (`World::step_fused_watched`).
+const WATCHED_MIN: u64 = 1 << 20;
 
 /// The stages of a step, in the order they run (as Box2D's solver stages).
 /// A [`Plan`] lists the ones that have work; the others cost nothing.

@@ -334,7 +334,7 @@ fn stop_when_armed() -> bool {
 #[test]
 fn watched_fused_calls_out_of_place_give_the_bits_of_plain_calls_and_a_stop_restores_the_last_call()
 {
-    // watched calls (at least 2^22 particle-steps) run out of place and swap
+    // watched calls (at least 2^20 particle-steps) run out of place and swap
     // buffers with the workspace; a stop after completed calls must give
     // back the state those calls left, not the spare's older one
     for threads in [1, 2] {
