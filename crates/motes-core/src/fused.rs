@@ -283,21 +283,9 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
                         ids,
                         attributes,
                     };
-                    let mut local = job.forces.iter().filter_map(|force| force.as_local());
-                    match local.next() {
-                        Some(head) => head.assign_local(&view, t, f),
-                        None => f.fill(T::zero()),
-                    }
-                    for force in local {
-                        force.apply_local(&view, t, f);
-                    }
+                    forces_block(job, &view, t, f);
                 }
-                Stage::Integrate => {
-                    // symplectic Euler: a = f w, then v += dt a; x += dt v
-                    for (((x, v), &f), &w) in x.iter_mut().zip(v.iter_mut()).zip(f.iter()).zip(wx) {
-                        symplectic_euler_update(job.dt, x, v, f * w);
-                    }
-                }
+                Stage::Integrate => integrate_block(job.dt, x, v, f, wx),
                 Stage::Collide => {
                     let contact = Contact {
                         t: t + job.dt,
@@ -306,27 +294,11 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
                         x_prev: None,
                         radius,
                     };
-                    for collider in job.colliders {
-                        let block = ContactBlock {
-                            dim: D,
-                            x,
-                            v,
-                            w,
-                            f,
-                            hits: hits.as_deref_mut(),
-                        };
-                        collider.resolve(block, &contact);
-                    }
+                    collide_block::<T, D>(job, &contact, (x, v, w, f), hits.as_deref_mut());
                 }
                 Stage::Check => {
-                    // a branch-free pass; find the particle only when one is bad
-                    let finite = |a: &[T]| a.iter().fold(true, |ok, c| ok & c.is_finite());
-                    if !(finite(x) && finite(v)) {
-                        let i = x
-                            .chunks_exact(D)
-                            .zip(v.chunks_exact(D))
-                            .position(|(x, v)| x.iter().chain(v).any(|c| !c.is_finite()));
-                        return i.map(|i| (s, i));
+                    if let Some(i) = first_non_finite::<T, D>(x, v) {
+                        return Some((s, i));
                     }
                 }
                 // stages with nothing to do are not planned
@@ -336,6 +308,64 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
         t += job.dt;
     }
     None
+}
+
+/// derivEval on a block: clear and sum every force (the first one writes
+/// `0 + f` instead of adding to a cleared block: the same bits, one pass
+/// less) into `f` (N).
+#[inline(always)]
+fn forces_block<T: Real>(job: &Job<'_, T>, view: &ParticleView<'_, T>, t: T, f: &mut [T]) {
+    let mut local = job.forces.iter().filter_map(|force| force.as_local());
+    match local.next() {
+        Some(head) => head.assign_local(view, t, f),
+        None => f.fill(T::zero()),
+    }
+    for force in local {
+        force.apply_local(view, t, f);
+    }
+}
+
+/// Symplectic Euler on a block: `a = f w`, then `v += dt a`; `x += dt v`,
+/// with `wx` the inverse masses (1/kg) spread over the components.
+#[inline(always)]
+fn integrate_block<T: Real>(dt: T, x: &mut [T], v: &mut [T], f: &[T], wx: &[T]) {
+    for (((x, v), &f), &w) in x.iter_mut().zip(v.iter_mut()).zip(f).zip(wx) {
+        symplectic_euler_update(dt, x, v, f * w);
+    }
+}
+
+/// Every collider on a block, in the order they were added.
+#[inline(always)]
+fn collide_block<T: Real, const D: usize>(
+    job: &Job<'_, T>,
+    contact: &Contact<'_, T>,
+    (x, v, w, f): (&mut [T], &mut [T], &[T], &mut [T]),
+    mut hits: Option<&mut [T]>,
+) {
+    for collider in job.colliders {
+        let block = ContactBlock {
+            dim: D,
+            x: &mut *x,
+            v: &mut *v,
+            w,
+            f: &mut *f,
+            hits: hits.as_deref_mut(),
+        };
+        collider.resolve(block, contact);
+    }
+}
+
+/// The first particle of a block with a non-finite position or velocity:
+/// a branch-free pass, and a search only when one is bad.
+#[inline(always)]
+fn first_non_finite<T: Real, const D: usize>(x: &[T], v: &[T]) -> Option<usize> {
+    let finite = |a: &[T]| a.iter().fold(true, |ok, c| ok & c.is_finite());
+    if finite(x) && finite(v) {
+        return None;
+    }
+    x.chunks_exact(D)
+        .zip(v.chunks_exact(D))
+        .position(|(x, v)| x.iter().chain(v).any(|c| !c.is_finite()))
 }
 
 /// What the living fused kernel adds to a [`Job`]: the Retire stage's
@@ -647,20 +677,9 @@ fn living_block<T: Real, const D: usize>(
                         ids,
                         attributes: s.attributes.slice(first, first + l).with_age(age),
                     };
-                    let mut local = job.forces.iter().filter_map(|force| force.as_local());
-                    match local.next() {
-                        Some(head) => head.assign_local(&view, t, f),
-                        None => f.fill(T::zero()),
-                    }
-                    for force in local {
-                        force.apply_local(&view, t, f);
-                    }
+                    forces_block(job, &view, t, f);
                 }
-                Stage::Integrate => {
-                    for (((x, v), &f), &w) in x.iter_mut().zip(v.iter_mut()).zip(f.iter()).zip(wx) {
-                        symplectic_euler_update(job.dt, x, v, f * w);
-                    }
-                }
+                Stage::Integrate => integrate_block(job.dt, x, v, f, wx),
                 Stage::Collide => {
                     let contact = Contact {
                         t: t + job.dt,
@@ -669,26 +688,12 @@ fn living_block<T: Real, const D: usize>(
                         x_prev: None,
                         radius: s.radius,
                     };
-                    for collider in job.colliders {
-                        let block = ContactBlock {
-                            dim: D,
-                            x,
-                            v,
-                            w,
-                            f,
-                            hits: has_hits.then_some(&mut hitsb[..l]),
-                        };
-                        collider.resolve(block, &contact);
-                    }
+                    let hits = has_hits.then_some(&mut hitsb[..l]);
+                    collide_block::<T, D>(job, &contact, (x, v, w, f), hits);
                 }
                 Stage::Check => {
-                    let finite = |a: &[T]| a.iter().fold(true, |ok, c| ok & c.is_finite());
-                    if !(finite(x) && finite(v)) {
-                        let i = x
-                            .chunks_exact(D)
-                            .zip(v.chunks_exact(D))
-                            .position(|(x, v)| x.iter().chain(v).any(|c| !c.is_finite()));
-                        bad = i.map(|i| (step, first + i));
+                    if let Some(i) = first_non_finite::<T, D>(x, v) {
+                        bad = Some((step, first + i));
                         break 'steps;
                     }
                 }

@@ -137,6 +137,18 @@ pub struct Model<T: Real> {
     max_particles: usize,
 }
 
+impl<T: Real> Model<T> {
+    /// What the Retire and Emit stages read of the model.
+    fn life(&self) -> Life<'_> {
+        Life {
+            emitters: &self.emitters,
+            kills: &self.kills,
+            seed: self.seed,
+            max_particles: self.max_particles,
+        }
+    }
+}
+
 /// Everything that evolves: the particles (positions, velocities, masses,
 /// ids, attributes, time) and the solver's carry. A complete checkpoint:
 /// [`World::set_state`] with a state from [`World::state`] continues bitwise
@@ -1091,12 +1103,7 @@ impl<T: Real> World<T> {
         let p = &mut self.state.particles;
         let (n0, next0, t0) = (p.len(), p.next_id(), p.time());
         let m = &self.model;
-        let life = Life {
-            emitters: &m.emitters,
-            kills: &m.kills,
-            seed: m.seed,
-            max_particles: m.max_particles,
-        };
+        let life = m.life();
         let call = &mut self.work.call;
         let k = crate::life::plan_pass(&life, &mut self.state.emitters, (t0, dt, steps), n0, call);
         if k == 0 {
@@ -1359,12 +1366,7 @@ impl<T: Real> World<T> {
     fn live(&mut self, plan: &Plan, dt: T) -> Result<(), MotesError> {
         let epoch = self.state.particles.epoch();
         let m = &self.model;
-        let life = Life {
-            emitters: &m.emitters,
-            kills: &m.kills,
-            seed: m.seed,
-            max_particles: m.max_particles,
-        };
+        let life = m.life();
         let p = &mut self.state.particles;
         if self.state.emitters.len() != m.emitters.len() {
             let t = p.time().to_f64_lossy();
