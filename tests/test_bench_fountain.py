@@ -5,6 +5,7 @@ No test here asserts a time (docs/performance.md holds the figures).
 
 import json
 import math
+import statistics
 import subprocess
 import sys
 import textwrap
@@ -181,3 +182,8 @@ def test_quick_fountain_bench_with_numpy_agrees_and_measures_every_variant():
         # steady state: rate 2000/s, most die on the third bounce, about 1.7 s
         live = row["extra"]["live particles (motes, end)"]
         assert 2000 < live < 4000, live
+        # the bookkeeping share pairs the two runs of each round
+        living, static = row["results"]["motes"]["runs"], row["results"]["motes static"]["runs"]
+        shares = [1 - a / b for a, b in zip(living, static, strict=True)]
+        assert row["extra"]["bookkeeping share of motes' step"] == statistics.median(shares)
+        assert len(row["extra"]["bookkeeping share, each round"].split(", ")) == len(shares)

@@ -644,7 +644,7 @@ fn living_block<T: Real, const D: usize>(
     }
     let (has_age, has_hits) = (rows.from_age.is_some(), rows.from_hits.is_some());
     let lifetime = rows.lifetime;
-    let (inf, gone) = (T::infinity(), T::neg_infinity());
+    let gone = T::neg_infinity();
     // the rows stepped so far: a prefix that grows as births come due
     let mut live = 0;
     let mut t = job.t0;
@@ -705,25 +705,29 @@ fn living_block<T: Real, const D: usize>(
                             *a += job.dt;
                         }
                     }
-                    for i in 0..l {
-                        if deadb[i] != 0 {
-                            continue;
-                        }
-                        let lt = lifetime.map(|lt| lt[i]);
-                        let old = has_age && lt.is_some_and(|lt| ageb[i] >= lt);
-                        let hit = has_hits && hitsb[i] == inf;
-                        let marked = lt == Some(gone);
-                        let mut dies = (old | hit) & !marked;
-                        if !dies && !marked && !lj.kills.is_empty() {
+                    let deadb = &mut deadb[..l];
+                    let lifetime = lifetime.map(|lt| &lt[..l]);
+                    mark_dead(
+                        deadb,
+                        has_age.then_some(&ageb[..l]),
+                        lifetime,
+                        has_hits.then_some(&hitsb[..l]),
+                    );
+                    if !lj.kills.is_empty() {
+                        for i in 0..l {
+                            let marked = lifetime.is_some_and(|lt| lt[i] == gone);
+                            if deadb[i] != 0 || marked {
+                                continue;
+                            }
                             let mut xi = [0.0; 3];
                             let mut vi = [0.0; 3];
                             for c in 0..D {
                                 xi[c] = x[i * D + c].to_f64_lossy();
                                 vi[c] = v[i * D + c].to_f64_lossy();
                             }
-                            dies = lj.kills.iter().any(|k| k.kills(&xi[..D], &vi[..D]));
+                            let dies = lj.kills.iter().any(|k| k.kills(&xi[..D], &vi[..D]));
+                            deadb[i] = u8::from(dies);
                         }
-                        deadb[i] = u8::from(dies);
                     }
                 }
                 Stage::Emit | Stage::Neighbours | Stage::Constraints => {}
@@ -742,4 +746,42 @@ fn living_block<T: Real, const D: usize>(
     }
     rows.dead.copy_from_slice(deadb);
     bad
+}
+
+/// Marks (1 in `dead`) the rows not marked yet that die of the Retire
+/// stage's own tests: age (s) reached the lifetime (s), or a collider
+/// killed them (impact count `inf`); a row whose lifetime is `−inf` died
+/// before this call and is left as it is. Written without branches, one
+/// loop for each set of columns present, so that the compiler can take
+/// several rows at a time: it runs on every row of a block at every step.
+fn mark_dead<T: Real>(
+    dead: &mut [u8],
+    age: Option<&[T]>,
+    lifetime: Option<&[T]>,
+    hits: Option<&[T]>,
+) {
+    let (inf, gone) = (T::infinity(), T::neg_infinity());
+    match (age, lifetime, hits) {
+        (Some(age), Some(lt), Some(hits)) => {
+            for (((d, &a), &lt), &h) in dead.iter_mut().zip(age).zip(lt).zip(hits) {
+                *d |= u8::from(((a >= lt) | (h == inf)) & (lt != gone));
+            }
+        }
+        (Some(age), Some(lt), None) => {
+            for ((d, &a), &lt) in dead.iter_mut().zip(age).zip(lt) {
+                *d |= u8::from((a >= lt) & (lt != gone));
+            }
+        }
+        (None, Some(lt), Some(hits)) => {
+            for ((d, &lt), &h) in dead.iter_mut().zip(lt).zip(hits) {
+                *d |= u8::from((h == inf) & (lt != gone));
+            }
+        }
+        (_, None, Some(hits)) => {
+            for (d, &h) in dead.iter_mut().zip(hits) {
+                *d |= u8::from(h == inf);
+            }
+        }
+        (_, _, None) => {}
+    }
 }

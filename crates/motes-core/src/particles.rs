@@ -741,6 +741,47 @@ impl<T: Real> ParticleSystem<T> {
         Ok(self.give_ids_and_defaults(start, k))
     }
 
+    /// Becomes `src`, keeping this store's buffers wherever they can hold
+    /// `src`'s columns (copied in) and taking `src`'s where they cannot
+    /// (moved, no copy): restoring a saved state therefore keeps the room a
+    /// living population grew, so the births after it append in place
+    /// instead of moving every column to a larger buffer. Allocates
+    /// nothing.
+    pub(crate) fn assign_from(&mut self, mut src: Self) {
+        fn column<T: Copy>(dst: &mut Vec<T>, src: &mut Vec<T>) {
+            if dst.capacity() >= src.len() {
+                dst.clear();
+                dst.extend_from_slice(src);
+            } else {
+                std::mem::swap(dst, src);
+            }
+        }
+        column(&mut self.x, &mut src.x);
+        column(&mut self.v, &mut src.v);
+        column(&mut self.f, &mut src.f);
+        column(&mut self.m, &mut src.m);
+        column(&mut self.w, &mut src.w);
+        column(&mut self.ids, &mut src.ids);
+        let same_columns = self.attributes.len() == src.attributes.len()
+            && self
+                .attributes
+                .iter()
+                .zip(&src.attributes)
+                .all(|(a, b)| a.name == b.name && a.width == b.width);
+        if same_columns {
+            for (a, b) in self.attributes.iter_mut().zip(&mut src.attributes) {
+                column(&mut a.values, &mut b.values);
+                std::mem::swap(&mut a.default, &mut b.default);
+            }
+        } else {
+            std::mem::swap(&mut self.attributes, &mut src.attributes);
+        }
+        self.dim = src.dim;
+        self.t = src.t;
+        self.next_id = src.next_id;
+        self.epoch = src.epoch;
+    }
+
     /// Makes room for `k` more particles in every per-particle column, or
     /// fails with [`MotesError::OutOfMemory`] leaving the store as it was.
     fn reserve(&mut self, k: usize) -> Result<(), MotesError> {

@@ -533,7 +533,16 @@ impl<T: Real> World<T> {
         if self.model.colliders.iter().any(|c| c.counts_hits()) {
             state.particles.add_attribute(HITS, T::zero())?;
         }
-        self.state = state;
+        // the columns copied into the buffers the system has (their room
+        // kept: see `assign_from`), the rest of the state taken whole
+        let State {
+            particles,
+            rk45_next_step,
+            emitters,
+        } = state;
+        self.state.particles.assign_from(particles);
+        self.state.rk45_next_step = rk45_next_step;
+        self.state.emitters = emitters;
         self.work.bound_epoch = None;
         self.work.plan = None;
         self.work.stepper.invalidate();

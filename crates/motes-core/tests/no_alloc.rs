@@ -13,11 +13,13 @@ struct Counting;
 
 thread_local! {
     static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+    static BYTES: Cell<u64> = const { Cell::new(0) };
 }
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         ALLOCATIONS.with(|a| a.set(a.get() + 1));
+        BYTES.with(|b| b.set(b.get() + layout.size() as u64));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -25,6 +27,7 @@ unsafe impl GlobalAlloc for Counting {
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
         ALLOCATIONS.with(|a| a.set(a.get() + 1));
+        BYTES.with(|b| b.set(b.get() + new_size as u64));
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -34,6 +37,12 @@ static GLOBAL: Counting = Counting;
 
 fn allocations() -> u64 {
     ALLOCATIONS.with(|a| a.get())
+}
+
+/// Bytes asked of the allocator on this thread so far (allocations and
+/// the new sizes of reallocations).
+fn bytes_allocated() -> u64 {
+    BYTES.with(|b| b.get())
 }
 
 fn busy_world(dim: usize) -> World<f64> {
@@ -179,6 +188,39 @@ fn a_steady_living_population_allocates_nothing_per_step() {
             made, 0,
             "fused {fused}: {made} allocations in 200 living steps"
         );
+    }
+}
+
+#[test]
+fn restoring_a_state_keeps_the_room_a_living_population_grew() {
+    // a saved state's columns are exactly as long as its population; the
+    // world keeps its own, grown ones, so the births after a restore
+    // append in place instead of moving every column to a larger buffer
+    for fused in [true, false] {
+        let mut w = living_world(fused);
+        w.step(1e-3, IntegratorKind::SymplecticEuler, 1000).unwrap();
+        let saved = w.state();
+        let positions = std::mem::size_of_val(saved.particles.positions()) as u64;
+        w.step(1e-3, IntegratorKind::SymplecticEuler, 200).unwrap();
+        let restored = saved.clone();
+        let before = bytes_allocated();
+        w.set_state(restored).unwrap();
+        // births every step: any column that grew would ask for at least
+        // the positions' size; re-planning after the restore asks far less
+        w.step(1e-3, IntegratorKind::SymplecticEuler, 200).unwrap();
+        let asked = bytes_allocated() - before;
+        assert!(
+            asked < positions / 4,
+            "fused {fused}: {asked} bytes allocated after the restore (positions: {positions})"
+        );
+        // and the run goes on as it did from the saved state the first time
+        let mut again = living_world(fused);
+        again.set_state(saved).unwrap();
+        again
+            .step(1e-3, IntegratorKind::SymplecticEuler, 200)
+            .unwrap();
+        assert_eq!(again.particles().positions(), w.particles().positions());
+        assert_eq!(again.particles().ids(), w.particles().ids());
     }
 }
 

@@ -244,11 +244,16 @@ def bench_case(case: Case, peers: list[str], repeats: int, log: Log) -> Row:
             best = row.best(peer)
             if best is not None and peer != "motes":
                 row.extra[f"best {peer}"] = f"{best[0]} ({fmt(best[1])})"
-        static = row.results.get("motes static", {}).get("median")
-        if static and "motes" in row.results:
-            # the same particles stepped without births and deaths
-            row.extra["bookkeeping share of motes' step"] = (
-                1.0 - row.results["motes"]["median"] / static
+        static = row.results.get("motes static", {}).get("runs")
+        living = row.results.get("motes", {}).get("runs")
+        if static and living and len(static) == len(living):
+            # the same particles stepped without births and deaths, timed
+            # in the same round: the share of each round, then their median
+            # (a round's pair shares the machine's state of the moment)
+            shares = [1.0 - a / b for a, b in zip(living, static, strict=True)]
+            row.extra["bookkeeping share of motes' step"] = statistics.median(shares)
+            row.extra["bookkeeping share, each round"] = ", ".join(
+                f"{100 * s:.1f}%" for s in shares
             )
         row.extra["live particles (motes, end)"] = len(final.get("motes", ()))
     if case.scene == "cloth" and "motes" in row.results:
