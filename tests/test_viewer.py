@@ -540,3 +540,88 @@ def test_after_the_first_load_the_cookie_carries_the_token_for_page_worker_and_s
     assert response is not None and response.status == 403
     other.close()
     context.close()
+
+
+# -- the colliders' shapes -------------------------------------------------------
+
+SHAPES = """
+title = "shapes among particles"
+[simulation]
+integrator = "symplectic_euler"
+dt = 1e-3
+duration = 1.0
+fps = 30
+[[particles]]
+name = "corners"
+shape = "grid"
+origin = [-1.5, -0.5, -1.5]
+counts = [2, 2, 2]
+spacing = 3.0
+mass = 0.1
+[[forces]]
+type = "drag"
+k = 0.5
+"""
+
+SHAPE_COLLIDERS = """
+[[colliders]]
+type = "sphere"
+center = [-0.8, 0.4, 0.0]
+radius = 0.5
+[[colliders]]
+type = "box"
+center = [0.8, 0.0, 0.0]
+half_extents = [0.4, 0.3, 0.5]
+rotation = [0.9238795325112867, 0.0, 0.3826834323650898, 0.0]
+[[colliders]]
+type = "capsule"
+a = [-0.8, -0.9, 0.0]
+b = [0.8, -0.9, 0.0]
+radius = 0.2
+[[colliders]]
+type = "cylinder"
+a = [0.0, 0.6, -0.5]
+b = [0.0, 1.2, -0.5]
+radius = 0.25
+"""
+
+
+def test_the_page_is_sent_each_collider_s_type_and_geometry_as_the_scene_gives_it():
+    import tomllib
+
+    scene = motes.Scene.from_toml(SHAPES + SHAPE_COLLIDERS)
+    sent = vsession._colliders_of(scene)
+    given = tomllib.loads(SHAPE_COLLIDERS)["colliders"]
+    assert [c["type"] for c in sent] == [c["type"] for c in given]
+    for s, g in zip(sent, given, strict=True):
+        for key, value in g.items():
+            assert s[key] == pytest.approx(value), (s["type"], key)
+        # nothing of the response: the page draws only the shape
+        assert not {"restitution", "friction", "response"} & set(s)
+
+
+@pytest.mark.browser
+def test_spheres_boxes_capsules_and_cylinders_are_drawn(browser):
+    def shot(text):
+        server = vserver.Server(
+            vsession.live_session_for_scene(motes.Scene.from_toml(text, source="shapes.toml"))
+        ).start()
+        try:
+            page = _open(browser, server.url)
+            drawn = page.evaluate("__motes.colliders")
+            img = _pixels(page)
+            page.close()
+            return drawn, img
+        finally:
+            server.stop()
+
+    drawn, with_shapes = shot(SHAPES + SHAPE_COLLIDERS)
+    assert drawn == ["sphere", "box", "capsule", "cylinder"]
+    none, without = shot(SHAPES)
+    assert none == []
+    # the same particles and camera: what differs is the shapes, drawn in
+    # the colliders' blue over a good part of the view
+    differs = np.abs(with_shapes - without).sum(axis=2) > 30
+    assert differs.mean() > 0.03, differs.mean()
+    blue = with_shapes[differs]
+    assert (blue[:, 2] > blue[:, 0]).mean() > 0.9

@@ -14,6 +14,7 @@ import { cssGradient } from "./colormap";
 import { decodeFrame, decodeTopology, idAt, indexOfId, MAX_PARTICLES, springIndices, toXYZ, type Frame } from "./frame";
 import { dragTarget, pickParticle, project, type Vec3 } from "./picking";
 import { parseRamps, type Ramps } from "./ramps";
+import { shapeObject, type ColliderInfo } from "./shapes";
 import { socketUrl, tokenOf, withToken } from "./token";
 import type { FromWorker, ToWorker } from "./worker";
 
@@ -49,7 +50,7 @@ interface Info {
   attributes?: AttributeInfo[];
   /** (bake) the particles of each frame */
   particles?: number[];
-  colliders: { type: string; point: number[]; normal: number[] }[];
+  colliders: ColliderInfo[];
   parameters?: Param[];
   running?: boolean;
   /** colour and size over normalised age, where set */
@@ -88,6 +89,8 @@ const hooks = {
   indexOf: (_id: number): number => -1,
   /** The id the mouse spring holds (−1: none). */
   grabbed: -1,
+  /** The types of the colliders drawn, in the scene's order. */
+  colliders: [] as string[],
   error: "",
 };
 (window as unknown as { __motes: typeof hooks }).__motes = hooks;
@@ -342,7 +345,16 @@ async function main(): Promise<void> {
 
   function addColliders(center: THREE.Vector3, radius: number): void {
     for (const c of info.colliders) {
-      if (c.type !== "plane") continue;
+      if (c.type !== "plane") {
+        const o = shapeObject(c, dim);
+        if (o) {
+          scene.add(o);
+          hooks.colliders.push(c.type);
+        }
+        continue;
+      }
+      if (!c.point || !c.normal) continue;
+      hooks.colliders.push(c.type);
       const p = new THREE.Vector3(c.point[0], c.point[1], c.point[2] ?? 0);
       const nrm = new THREE.Vector3(c.normal[0], c.normal[1], c.normal[2] ?? 0).normalize();
       const foot = center.clone().sub(nrm.clone().multiplyScalar(center.clone().sub(p).dot(nrm)));

@@ -55,12 +55,28 @@ log = logging.getLogger("motes.viewer")
 def _colliders_of(scene: Scene | None) -> list[dict[str, Any]]:
     if scene is None:
         return []
-    # the viewer draws planes; the other shapes are not drawn yet
-    return [
-        {"type": c.type, "point": c.point, "normal": c.normal}
-        for c in scene.model.colliders
-        if c.type == "plane"
-    ]
+    # what the page draws of each: its type and geometry (metres), none of
+    # its response
+    out = []
+    for c in scene.model.colliders:
+        given = c.model_dump()
+        out.append({"type": c.type} | {k: given[k] for k in _GEOMETRY if given.get(k) is not None})
+    return out
+
+
+# the keys of the colliders' geometry the page reads (web/src/shapes.ts)
+_GEOMETRY = (
+    "name",
+    "point",
+    "normal",
+    "center",
+    "radius",
+    "inside",
+    "half_extents",
+    "rotation",
+    "a",
+    "b",
+)
 
 
 def _attribute_of(name: str) -> str | None:
