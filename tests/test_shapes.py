@@ -284,6 +284,34 @@ def test_the_statue_runs_live_with_its_shapes_in_the_panel():
 
     path = Path(__file__).resolve().parents[1] / "scenes" / "statue.toml"
     session = live_session_for_scene(motes.Scene.load(path))
-    # only the plane is drawn; the shapes' response constants are tunable
-    assert [c["type"] for c in session.info["colliders"]] == ["plane"]
+    # every shape is drawn; the shapes' response constants are tunable
+    assert [c["type"] for c in session.info["colliders"]] == ["sphere", "box", "plane"]
     assert {"colliders.0.restitution", "colliders.1.friction"} <= set(session.params)
+
+
+def test_the_bullet_scene_s_stream_never_passes_its_1_mm_plate():
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scenes" / "bullet.toml"
+    scene = motes.Scene.load(path)
+    plate = next(c for c in scene.model.colliders if c.name == "plate")
+    front = plate.center[0] + plate.half_extents[0]
+    for detection, passes in (("continuous", False), ("discrete", True)):
+        ps = scene.with_model(
+            scene.model.model_copy(
+                update={
+                    "colliders": [
+                        c.model_copy(update={"detection": detection}) if c.name == "plate" else c
+                        for c in scene.model.colliders
+                    ]
+                }
+            )
+        ).build()
+        beyond = 0
+        for _ in range(40):  # 40 ms: the first pellets reach the plate after 10
+            ps.step(scene.simulation.dt)
+            x = ps.positions
+            beyond += int((x[:, 0] > front).sum())
+        assert len(ps.positions) > 50
+        # at 300 m/s a pellet moves 0.3 m a step: the discrete test misses the plate
+        assert (beyond > 0) is passes, (detection, beyond)
