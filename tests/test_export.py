@@ -43,8 +43,9 @@ def flow2d(tmp_path_factory):
 
 def test_vtk_series_reads_back_with_vtk(cloth, tmp_path):
     pvd = motes.export(cloth, "vtk", tmp_path / "vtk")
-    entries = ET.parse(pvd).getroot().find("Collection")
-    assert entries is not None
+    collection = ET.parse(pvd).getroot().find("Collection")
+    assert collection is not None
+    entries = [e for e in collection if e.get("part") == "0"]  # part 1: the ground plane
     times = [float(e.get("timestep", "nan")) for e in entries]
     assert times == cloth.times.tolist()
     for e, frame in zip(entries, cloth, strict=True):
@@ -154,3 +155,165 @@ def test_csv_of_a_2d_flow_bake_has_positions_only(flow2d, tmp_path):
     last = [r for r in rows if int(r["frame"]) == flow2d[-1].index]
     x = np.array([[float(r["x"]), float(r["y"])] for r in last])
     assert np.array_equal(x, flow2d[-1].positions)
+
+
+# -- the colliders beside the particles ------------------------------------------
+
+SHAPES_SCENE = """
+title = "shapes"
+[simulation]
+integrator = "symplectic_euler"
+dt = 1e-3
+duration = 0.05
+fps = 40
+[[particles]]
+name = "grid"
+shape = "grid"
+origin = [-1.0, 2.0, -1.0]
+counts = [3, 1, 3]
+spacing = 1.0
+mass = 0.1
+[[colliders]]
+name = "ball"
+type = "sphere"
+center = [-0.8, 0.4, 0.2]
+radius = 0.5
+[[colliders]]
+name = "plinth"
+type = "box"
+center = [0.8, 0.3, 0.0]
+half_extents = [0.4, 0.3, 0.5]
+rotation = [0.9238795325112867, 0.0, 0.3826834323650898, 0.0]
+[[colliders]]
+name = "rail"
+type = "capsule"
+a = [-0.8, 0.2, 1.0]
+b = [0.8, 0.9, 1.0]
+radius = 0.2
+[[colliders]]
+name = "post"
+type = "cylinder"
+a = [0.0, 0.0, -1.0]
+b = [0.3, 1.2, -1.0]
+radius = 0.25
+[[colliders]]
+name = "ground"
+type = "plane"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 1.0, 0.0]
+"""
+
+
+def _rotation(q):
+    w, a, b, c = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (b * b + c * c), 2 * (a * b - w * c), 2 * (a * c + w * b)],
+            [2 * (a * b + w * c), 1 - 2 * (a * a + c * c), 2 * (b * c - w * a)],
+            [2 * (a * c - w * b), 2 * (b * c + w * a), 1 - 2 * (a * a + b * b)],
+        ]
+    )
+
+
+def _to_segment(x, a, b):
+    a, b = np.asarray(a), np.asarray(b)
+    s = np.clip((x - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+    return np.linalg.norm(x - (a + s[:, None] * (b - a)), axis=1)
+
+
+def _on_surface(c, x):
+    """How far points ``x`` are from collider ``c``'s surface (m), written
+    from the shapes' definitions."""
+    if c["type"] == "sphere":
+        return np.abs(np.linalg.norm(x - c["center"], axis=1) - c["radius"])
+    if c["type"] == "box":
+        local = (x - c["center"]) @ _rotation(c["rotation"])  # into the box's axes
+        return np.abs(np.max(np.abs(local) / c["half_extents"], axis=1) - 1.0)
+    if c["type"] == "capsule":
+        return np.abs(_to_segment(x, c["a"], c["b"]) - c["radius"])
+    if c["type"] == "cylinder":
+        a, b = np.asarray(c["a"]), np.asarray(c["b"])
+        axis = (b - a) / np.linalg.norm(b - a)
+        s = (x - a) @ axis
+        radial = np.linalg.norm((x - a) - s[:, None] * axis, axis=1)
+        side = np.abs(radial - c["radius"])
+        caps = np.minimum(np.abs(s), np.abs(s - np.linalg.norm(b - a)))
+        return np.where(radial <= c["radius"] + 1e-9, np.minimum(side, caps), np.inf)
+    if c["type"] == "plane":
+        return np.abs((x - c["point"]) @ np.asarray(c["normal"]))
+    raise AssertionError(c["type"])
+
+
+@pytest.fixture(scope="module")
+def shapes_bake(tmp_path_factory):
+    out = tmp_path_factory.mktemp("shapes") / "shapes.bake"
+    return motes.bake(motes.Scene.from_toml(SHAPES_SCENE), out)
+
+
+def _scene_colliders():
+    import tomllib
+
+    return tomllib.loads(SHAPES_SCENE)["colliders"]
+
+
+def test_vtk_export_holds_each_collider_s_surface_where_the_scene_puts_it(shapes_bake, tmp_path):
+    pvd = motes.export(shapes_bake, "vtk", tmp_path / "vtk")
+    collection = ET.parse(pvd).getroot().find("Collection")
+    assert collection is not None
+    parts = [(e.get("part"), e.get("file")) for e in collection]
+    assert parts.count(("1", "colliders.vtp")) == len(shapes_bake)
+    r = vtkXMLPolyDataReader()
+    r.SetFileName(str(pvd.parent / "colliders.vtp"))
+    r.Update()
+    poly = r.GetOutput()
+    x = vtk_to_numpy(poly.GetPoints().GetData())
+    tri = vtk_to_numpy(poly.GetPolys().GetConnectivityArray()).reshape(-1, 3)
+    which = vtk_to_numpy(poly.GetCellData().GetArray("collider"))
+    given = _scene_colliders()
+    assert sorted(set(which.tolist())) == list(range(len(given)))
+    for i, c in enumerate(given):
+        corners = x[tri[which == i].ravel()]
+        assert len(corners) >= 6, c["name"]
+        # the mesh's vertices lie on the shape (a tessellation's vertices do)
+        assert _on_surface(c, corners).max() < 1e-9, c["name"]
+    # the ground's square lies under the particles' middle
+    ground = x[tri[which == 4].ravel()]
+    middle = np.mean([f.positions.mean(axis=0) for f in shapes_bake], axis=0)
+    assert ground[:, 0].min() < middle[0] < ground[:, 0].max()
+
+
+def test_ply_export_holds_the_same_collider_meshes_read_with_plyfile(shapes_bake, tmp_path):
+    motes.export(shapes_bake, "ply", tmp_path / "ply")
+    ply = plyfile.PlyData.read(str(tmp_path / "ply" / "colliders.ply"))
+    x = np.stack([ply["vertex"][k] for k in "xyz"], axis=1)
+    faces = np.stack(ply["face"]["vertex_indices"])
+    which = np.asarray(ply["face"]["collider"])
+    for i, c in enumerate(_scene_colliders()):
+        assert _on_surface(c, x[faces[which == i].ravel()]).max() < 1e-9, c["name"]
+
+
+def test_usd_export_holds_usd_shapes_placed_and_sized_as_the_scene_says(shapes_bake, tmp_path):
+    from pxr import Gf
+
+    stage = Usd.Stage.Open(str(motes.export(shapes_bake, "usd", tmp_path / "s.usda")))
+    kinds = {"sphere": "Sphere", "box": "Cube", "capsule": "Capsule", "cylinder": "Cylinder"}
+    kinds["plane"] = "Plane"
+    for c in _scene_colliders():
+        prim = stage.GetPrimAtPath(f"/motes/colliders/{c['name']}")
+        assert prim.IsValid() and prim.GetTypeName() == kinds[c["type"]], c["name"]
+        world = UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default())
+        # the shape's own points, through USD's transform, land on the scene's shape
+        if c["type"] == "sphere":
+            r = prim.GetAttribute("radius").Get()
+            own = np.array([[r, 0, 0], [0, -r, 0], [0, 0, r]])
+        elif c["type"] == "box":
+            own = np.array([[1, 0.3, -1], [-1, 1, 0.5], [0.2, -1, 1]])  # size 2: faces at ±1
+        elif c["type"] in ("capsule", "cylinder"):
+            r, h = prim.GetAttribute("radius").Get(), prim.GetAttribute("height").Get()
+            assert prim.GetAttribute("axis").Get() == "Y"
+            own = np.array([[r, 0.0, 0], [0, h / 2 + (r if c["type"] == "capsule" else 0), 0]])
+        else:
+            assert prim.GetAttribute("axis").Get() == "Y"
+            own = np.array([[0.5, 0, -0.5], [-2, 0, 1]])
+        placed = np.array([world.Transform(Gf.Vec3d(*p)) for p in own])
+        assert _on_surface(c, placed).max() < 1e-9, c["name"]

@@ -21,6 +21,17 @@ attribute the frame holds.
   ``displayColor``), and springs as linear ``BasisCurves``; written by
   Pixar's ``usd-core`` (the ``usd`` extra).
 
+The colliders of a 3-D bake's scene are exported beside the particles as
+surfaces (``motes._surfaces``): ``colliders.vtp`` in the VTK folder (a
+triangle mesh, cell data ``collider``: the collider's index in the scene;
+listed in the ``.pvd`` as part 1 of every time step), ``colliders.ply``
+in the PLY folder (``vertex`` x, y, z and ``face`` vertex_indices and
+``collider``), and USD's own shapes under ``/motes/colliders`` (``Sphere``,
+``Cube``, ``Capsule``, ``Cylinder``, ``Plane``, each named after its
+collider and placed by translate, orient and scale operations). A plane is
+a square centred below the middle of every frame's particles, of half side
+their largest extent (at least 1 m). CSV holds particles only.
+
 Points are 3-D in every format: 2-D bakes get z = 0. An attribute whose
 name is one of a format's own columns (``id``, ``x``, ...) is written there
 as ``attribute.NAME``.
@@ -48,6 +59,7 @@ import numpy as np
 
 from motes import _motes
 from motes._errors import BakeError, InputError
+from motes._surfaces import Surface, surfaces
 from motes.bakes.reader import Bake, open_bake
 
 __all__ = ["FORMATS", "export"]
@@ -212,6 +224,25 @@ def _attribute_widths(bake: Bake) -> dict[str, int]:
     return widths
 
 
+def _surfaces_of(bake: Bake) -> list[Surface]:
+    """The surfaces of the colliders of the bake's scene (3-D only), the
+    planes placed and sized by every frame's particles."""
+    if bake.dim != 3 or not bake.manifest.get("scene"):
+        return []
+    colliders = list(bake.scene.model.colliders)
+    if not colliders:
+        return []
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for f in bake:
+        if f.n:
+            x = np.asarray(f.positions, dtype=np.float64)
+            lo, hi = np.minimum(lo, x.min(axis=0)), np.maximum(hi, x.max(axis=0))
+    if not np.all(np.isfinite(lo)):
+        lo = hi = np.zeros(3)
+    extent = max(float(np.max(hi - lo)), 1.0)
+    return surfaces(colliders, 3, (lo + hi) / 2, extent)
+
+
 def _components(a: np.ndarray) -> np.ndarray:
     """(n, k) view of an (n,) or (n, k) attribute."""
     return a.reshape(len(a), -1)
@@ -282,8 +313,44 @@ def _vtp(
     )
 
 
-def _export_vtk(bake: Bake, out: Path) -> Path:
+def _vtp_surfaces(shapes: list[Surface]) -> str:
+    """The colliders' triangle meshes as one PolyData, cell data ``collider``."""
+    offsets = np.cumsum([0] + [len(s.vertices) for s in shapes])
+    x = np.concatenate([s.vertices for s in shapes]).astype(np.float64)
+    tri = np.concatenate([s.triangles + o for s, o in zip(shapes, offsets, strict=False)])
+    which = np.concatenate(
+        [np.full(len(s.triangles), i, dtype=np.int64) for i, s in enumerate(shapes)]
+    )
+    m = len(tri)
+    return "\n".join(
+        [
+            '<?xml version="1.0"?>',
+            '<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64">',
+            "<PolyData>",
+            f'<Piece NumberOfPoints="{len(x)}" NumberOfVerts="0" NumberOfLines="0" '
+            f'NumberOfStrips="0" NumberOfPolys="{m}">',
+            '<CellData Scalars="collider">',
+            _vtk_array(which, "collider"),
+            "</CellData>",
+            "<Points>",
+            _vtk_array(x, "Points", 3),
+            "</Points>",
+            "<Polys>",
+            _vtk_array(tri.astype(np.int64).ravel(), "connectivity"),
+            _vtk_array(np.arange(1, m + 1, dtype=np.int64) * 3, "offsets"),
+            "</Polys>",
+            "</Piece>",
+            "</PolyData>",
+            "</VTKFile>",
+            "",
+        ]
+    )
+
+
+def _export_vtk(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
     _attribute_widths(bake)
+    if shapes:
+        (out / "colliders.vtp").write_text(_vtp_surfaces(shapes))
     entries = []
     for f in bake:
         name = f"frame_{f.index:06d}.vtp"
@@ -291,6 +358,8 @@ def _export_vtk(bake: Bake, out: Path) -> Path:
         v = _xyz(f.velocities, f.n).astype(x.dtype)
         (out / name).write_text(_vtp(x, v, f.ids, f.springs, f.attributes))
         entries.append(f'<DataSet timestep="{f.time!r}" part="0" file="{name}"/>')
+        if shapes:
+            entries.append(f'<DataSet timestep="{f.time!r}" part="1" file="colliders.vtp"/>')
     pvd = "\n".join(
         [
             '<?xml version="1.0"?>',
@@ -318,9 +387,48 @@ def _ply_id_type(bake: Bake) -> str:
     return "<i4" if top < 2**31 else "<f8"
 
 
-def _export_ply(bake: Bake, out: Path) -> Path:
+def _ply_surfaces(shapes: list[Surface], out: Path) -> None:
+    """The colliders' triangle meshes as one binary PLY mesh."""
+    offsets = np.cumsum([0] + [len(s.vertices) for s in shapes])
+    x = np.concatenate([s.vertices for s in shapes]).astype("<f8")
+    tri = np.concatenate([s.triangles + o for s, o in zip(shapes, offsets, strict=False)])
+    vertex = np.empty(len(x), dtype=[("x", "<f8"), ("y", "<f8"), ("z", "<f8")])
+    vertex["x"], vertex["y"], vertex["z"] = x[:, 0], x[:, 1], x[:, 2]
+    face = np.empty(
+        len(tri), dtype=[("count", "u1"), ("vertex_indices", "<i4", (3,)), ("collider", "<i4")]
+    )
+    face["count"] = 3
+    face["vertex_indices"] = tri
+    face["collider"] = np.concatenate(
+        [np.full(len(s.triangles), i, dtype=np.int32) for i, s in enumerate(shapes)]
+    )
+    header = "\n".join(
+        [
+            "ply",
+            "format binary_little_endian 1.0",
+            "comment motes colliders: " + ", ".join(f"{i} {s.name}" for i, s in enumerate(shapes)),
+            f"element vertex {len(x)}",
+            "property double x",
+            "property double y",
+            "property double z",
+            f"element face {len(tri)}",
+            "property list uchar int vertex_indices",
+            "property int collider",
+            "end_header",
+            "",
+        ]
+    )
+    with open(out / "colliders.ply", "wb") as fh:
+        fh.write(header.encode("ascii"))
+        fh.write(vertex.tobytes())
+        fh.write(face.tobytes())
+
+
+def _export_ply(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
     id_type = _ply_id_type(bake)
     _attribute_widths(bake)
+    if shapes:
+        _ply_surfaces(shapes, out)
     for f in bake:
         n = f.n
         x = _xyz(f.positions, n)
@@ -368,7 +476,8 @@ def _export_ply(bake: Bake, out: Path) -> Path:
 # -- CSV -----------------------------------------------------------------
 
 
-def _export_csv(bake: Bake, out: Path) -> Path:
+def _export_csv(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
+    del shapes  # particles only
     axes = "xyz"[: bake.dim]
     has_v = bake.manifest["system"] == "particles"
     widths = _attribute_widths(bake)
@@ -431,7 +540,7 @@ _USD_TYPES |= {3: ("Float3Array", "Vec3fArray"), 4: ("Float4Array", "Vec4fArray"
 """Components -> (the Sdf value type name, the Vt array type) of a primvar."""
 
 
-def _export_usd(bake: Bake, out: Path) -> Path:
+def _export_usd(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
     try:
         from pxr import Sdf, Usd, UsdGeom, Vt
     except ImportError:
@@ -513,8 +622,60 @@ def _export_usd(bake: Bake, out: Path) -> Path:
                 counts = np.full(len(pairs), 2, dtype=np.int32)
                 counts_attr.Set(Vt.IntArray.FromNumpy(counts), once)
             curves.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(x[pairs.ravel()]), f.index)
+    _usd_surfaces(stage, shapes)
     stage.GetRootLayer().Save()
     return out
+
+
+def _usd_surfaces(stage: Any, shapes: list[Surface]) -> None:
+    """The colliders as USD's own shapes under ``/motes/colliders``."""
+    import re
+
+    from pxr import Gf, UsdGeom, Vt
+
+    if not shapes:
+        return
+    UsdGeom.Scope.Define(stage, "/motes/colliders")
+    used: set[str] = set()
+    for s in shapes:
+        name = re.sub(r"[^A-Za-z0-9_]", "_", s.name)
+        name = name if name[:1].isalpha() or name[:1] == "_" else f"_{name}"
+        base, k = name, 1
+        while name in used:
+            name, k = f"{base}_{k}", k + 1
+        used.add(name)
+        path = f"/motes/colliders/{name}"
+        if s.type == "sphere":
+            prim: Any = UsdGeom.Sphere.Define(stage, path)
+            prim.CreateRadiusAttr(s.size[0])
+        elif s.type == "box":
+            prim = UsdGeom.Cube.Define(stage, path)
+            prim.CreateSizeAttr(2.0)
+        elif s.type == "capsule":
+            prim = UsdGeom.Capsule.Define(stage, path)
+            prim.CreateRadiusAttr(s.size[0])
+            prim.CreateHeightAttr(s.size[1])
+            prim.CreateAxisAttr(UsdGeom.Tokens.y)
+        elif s.type == "cylinder":
+            prim = UsdGeom.Cylinder.Define(stage, path)
+            prim.CreateRadiusAttr(s.size[0])
+            prim.CreateHeightAttr(s.size[1])
+            prim.CreateAxisAttr(UsdGeom.Tokens.y)
+        elif s.type == "plane":
+            prim = UsdGeom.Plane.Define(stage, path)
+            prim.CreateWidthAttr(2 * s.size[0])
+            prim.CreateLengthAttr(2 * s.size[0])
+            prim.CreateAxisAttr(UsdGeom.Tokens.y)
+            prim.CreateDoubleSidedAttr(True)
+        else:
+            continue
+        prim.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*s.center.tolist()))
+        w, x, y, z = s.rotation.tolist()
+        prim.AddOrientOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Quatd(w, Gf.Vec3d(x, y, z)))
+        if s.type == "box":
+            prim.AddScaleOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*s.size))
+        prim.CreateDisplayColorAttr(Vt.Vec3fArray([Gf.Vec3f(0.44, 0.66, 0.86)]))
+        prim.CreateDisplayOpacityAttr(Vt.FloatArray([0.3]))
 
 
 def export(
@@ -548,14 +709,17 @@ def export(
     folder = fmt in ("vtk", "ply")
     files = [f"frame_{f.index:06d}.{'vtp' if fmt == 'vtk' else 'ply'}" for f in b]
     files += ["series.pvd"] if fmt == "vtk" else []
+    shapes = _surfaces_of(b) if fmt != "csv" else []
+    if folder and shapes:
+        files.append(f"colliders.{'vtp' if fmt == 'vtk' else 'ply'}")
     _prepare(path, fmt, force, folder, b.path, files if folder else [])
-    writers: dict[str, Callable[[Bake, Path], Path]] = {
+    writers: dict[str, Callable[[Bake, Path, list[Surface]], Path]] = {
         "vtk": _export_vtk,
         "ply": _export_ply,
         "csv": _export_csv,
         "usd": _export_usd,
     }
-    written = writers[fmt](b, path)
+    written = writers[fmt](b, path, shapes)
     if not folder:  # the marker records what was written, for a later --force
         _write_marker(path, fmt, folder, b.path, sha256=_sha256(path))
     return written
