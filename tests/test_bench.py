@@ -108,3 +108,59 @@ def test_quick_cases_are_small():
     for scene in ("rain", "cloth", "chain_rk4", "nbody"):
         for case in cases(scene, quick=True):
             assert case.n * case.steps <= 2_000_000
+
+
+def test_the_shapes_bench_runs_both_detections_and_finds_none_inside():
+    r = subprocess.run(
+        [sys.executable, "-m", "motes", "bench", "--quick", "--json", "--repeats", "2"]
+        + ["--peers", "motes", "--scenes", "shapes"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert r.returncode == 0, r.stderr[-3000:]
+    rows = json.loads(r.stdout)["rows"]
+    assert {row["precision"] for row in rows} == {"f32", "f64"}
+    for row in rows:
+        assert set(row["results"]) == {"motes", "motes discrete"}
+        assert row["check"].startswith("none inside"), row["check"]
+        runs = row["results"]["motes"]["runs"], row["results"]["motes discrete"]["runs"]
+        costs = [d / c for c, d in zip(*runs, strict=True)]
+        key = "continuous / discrete (time, median of rounds)"
+        assert row["extra"][key] == pytest.approx(float(np.median(costs)))
+
+
+def test_the_shapes_check_counts_what_lies_inside_a_shape():
+    from motes.bench import shapes
+
+    case = shapes.shapes("float64", n=10, steps=1)
+    sphere = next(c for c in case.params["colliders"] if c["type"] == "sphere")
+    box = next(c for c in case.params["colliders"] if c["type"] == "box")
+    centre = np.array([sphere["center"], box["center"]])
+    assert shapes.inside(case, centre) == 2
+    # just outside the sphere, along x; and far above everything
+    edge = np.array(sphere["center"]) + [sphere["radius"] + 1e-3, 0, 0]
+    assert shapes.inside(case, np.array([edge, [0.0, 10.0, 0.0]])) == 0
+    # a box corner's inside, by the box's own axes (the quaternion's matrix columns)
+    w, a, b, c = np.asarray(box["rotation"])
+    axis0 = np.array([1 - 2 * (b * b + c * c), 2 * (a * b + w * c), 2 * (a * c - w * b)])
+    inner = np.array(box["center"]) + 0.9 * box["half_extents"][0] * axis0
+    outer = np.array(box["center"]) + 1.1 * box["half_extents"][0] * axis0
+    assert shapes.inside(case, np.array([inner])) == 1
+    assert shapes.inside(case, np.array([outer])) == 0
+
+
+def test_the_shapes_scene_is_bitwise_identical_for_one_and_two_threads():
+    from motes.bench import shapes
+
+    before = motes.get_num_threads()
+    try:
+        out = []
+        for threads in (1, 2):
+            motes.set_num_threads(threads)
+            runner = shapes.MotesShapes(shapes.shapes("float64", n=40_000, steps=10))
+            runner.run()
+            out.append(runner.ps.positions.tobytes() + runner.ps.velocities.tobytes())
+        assert out[0] == out[1]
+    finally:
+        motes.set_num_threads(before)

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from motes.bench import fountain, peer_motes, peer_numpy, peer_taichi, peer_warp, scenes
+from motes.bench import fountain, peer_motes, peer_numpy, peer_taichi, peer_warp, scenes, shapes
 from motes.bench.scenes import Case
 
 if TYPE_CHECKING:
@@ -41,6 +41,7 @@ SCENES = (
     "chain_rk4",
     "nbody",
     "fountain",
+    "shapes",
     "nbody_bh",
     "rk45_vs_scipy",
     "scaling",
@@ -52,6 +53,12 @@ FOUNTAIN: dict[str, tuple[Any, ...]] = {
     "numpy": fountain.NUMPY_VARIANTS,
     "warp": fountain.WARP_VARIANTS,
     "taichi": fountain.TAICHI_VARIANTS,
+}
+#: The scenes measured as variants of each implementation, and those variants.
+VARIANTS: dict[str, dict[str, tuple[Any, ...]]] = {
+    "fountain": FOUNTAIN,
+    # the peers of this scene are not written yet: motes' two detections
+    "shapes": {"motes": shapes.MOTES_VARIANTS},
 }
 
 
@@ -111,6 +118,9 @@ def cases(scene: str, quick: bool) -> list[Case]:
         if quick:  # about 3,000 live particles
             return [fountain.fountain(d, rate=2_000.0, steps=20) for d in ("float32", "float64")]
         return [fountain.fountain(d) for d in ("float32", "float64")]
+    if scene == "shapes":
+        n, steps = (20_000, 10) if quick else (1_000_000, 20)
+        return [shapes.shapes(d, n, steps) for d in ("float32", "float64")]
     return []
 
 
@@ -121,6 +131,8 @@ def compare(case: Case, final: dict[str, np.ndarray]) -> str:
         return "no reference"
     if case.scene == "fountain":
         return fountain.check(case, final)
+    if case.scene == "shapes":
+        return shapes.check(case, final)
     bad = []
     for name, x in final.items():
         if name == "motes":
@@ -150,8 +162,8 @@ def _worker(peer_name: str, variant: str, case: Case, conn: Connection) -> None:
 
                 motes.set_num_threads(case.threads)
             start = time.perf_counter()
-            if case.scene == "fountain":
-                runner = {v.variant: v for v in FOUNTAIN[peer_name]}[variant](case)
+            if case.scene in VARIANTS:
+                runner = {v.variant: v for v in VARIANTS[case.scene][peer_name]}[variant](case)
             else:
                 runner = mod.Runner(case)
             conn.send(("ready", time.perf_counter() - start))
@@ -189,8 +201,11 @@ def bench_case(case: Case, peers: list[str], repeats: int, log: Log) -> Row:
         if case.scene == "fountain" and name == "numpy" and case.params["rate"] > 1e5:
             row.notes.append("numpy: not at this size (about 1e5 particle-steps/s: hours)")
             continue
-        if case.scene == "fountain":
-            variants = [v.variant for v in FOUNTAIN[name]]
+        if case.scene in VARIANTS:
+            if name not in VARIANTS[case.scene]:
+                row.notes.append(f"{name}: not written for this scene yet")
+                continue
+            variants = [v.variant for v in VARIANTS[case.scene][name]]
         elif mod.supports(case):
             variants = [""]
         else:
@@ -256,6 +271,13 @@ def bench_case(case: Case, peers: list[str], repeats: int, log: Log) -> Row:
                 f"{100 * s:.1f}%" for s in shares
             )
         row.extra["live particles (motes, end)"] = len(final.get("motes", ()))
+    discrete = row.results.get("motes discrete", {}).get("runs")
+    continuous = row.results.get("motes", {}).get("runs")
+    if case.scene == "shapes" and discrete and continuous and len(discrete) == len(continuous):
+        # time of continuous over discrete, paired by round
+        costs = [d / c for c, d in zip(continuous, discrete, strict=True)]
+        row.extra["continuous / discrete (time, median of rounds)"] = statistics.median(costs)
+        row.extra["continuous / discrete, each round"] = ", ".join(f"{c:.2f}" for c in costs)
     if case.scene == "cloth" and "motes" in row.results:
         m = len(case.arrays["pairs"])
         row.extra["spring evaluations/s (motes)"] = row.results["motes"]["median"] * m
@@ -485,7 +507,7 @@ def table(rows: list[Row], info: dict[str, Any]) -> str:
                 f"  warm-up/JIT {r.scene} {r.precision}: "
                 + ", ".join(f"{k} {v:.2f} s" for k, v in warm.items())
             )
-        if r.scene == "fountain":
+        if r.scene in VARIANTS:
             lines.append(
                 f"  {r.scene} {r.precision}: every variant: "
                 + ", ".join(
