@@ -150,7 +150,7 @@ def test_example_scene_validates_and_runs(path, tmp_path):
     assert r.returncode == 0 and "valid" in r.stdout, r.stderr
     # a few frames of it, baked
     text = re.sub(r"(?m)^duration = .*$", "duration = 0.1", path.read_text())
-    scene = motes.Scene.from_toml(text, source=str(path))
+    scene = motes.Scene.from_toml(text, source=str(path), folder=path.parent)
     bake = motes.bake(scene, tmp_path / "out")
     assert len(bake) == scene.simulation.frames >= 3
     assert np.all(np.isfinite(bake[-1].positions))

@@ -14,6 +14,7 @@ made from the same list; ``_kinds.pyi`` (the classes' stubs) is written by
 from __future__ import annotations
 
 import inspect
+import os
 from collections.abc import Callable
 from typing import Any
 
@@ -29,6 +30,8 @@ _PY_TYPES = {
     "vector": "_Vector",
     "per_item": "float | _ArrayLike",
     "pairs": "_ArrayLike",
+    "points": "_ArrayLike",
+    "triangles": "_ArrayLike",
     "index": "int",
     "choice": "str",
     "name": "str",
@@ -85,8 +88,30 @@ def _plane_distance(self: Any, points: Any) -> np.ndarray:
     return (x - np.asarray(self.point, dtype=np.float64)) @ n
 
 
+def _mesh_from_file(cls: type, path: str | os.PathLike[str], **params: Any) -> Any:
+    """The mesh of the file ``path`` (``.obj``, ``.ply`` or ``.stl``, read
+    by :func:`motes.meshes.read`), with ``params`` (restitution, friction,
+    ...) as the class takes them."""
+    from motes import meshes
+
+    vertices, triangles = meshes.read(path)
+    try:
+        return cls(vertices, triangles, **params)
+    except _motes.InputError as e:
+        raise type(e)(f"{path}: {e}") from None
+
+
 # methods some kinds add to their declared parameters
 _METHODS: dict[str, dict[str, Callable[..., Any]]] = {"Plane": {"distance": _plane_distance}}
+# and class methods, with their stubs
+_CLASS_METHODS: dict[str, dict[str, tuple[Callable[..., Any], str]]] = {
+    "TriangleMesh": {
+        "from_file": (
+            _mesh_from_file,
+            "def from_file(cls, path: str | os.PathLike[str], **params: Any) -> Self: ...",
+        )
+    }
+}
 
 
 def _make(spec: dict[str, Any]) -> type:
@@ -122,6 +147,7 @@ def _make(spec: dict[str, Any]) -> type:
         "__qualname__": name,
         "__slots__": (),
         **_METHODS.get(name, {}),
+        **{k: classmethod(f) for k, (f, _) in _CLASS_METHODS.get(name, {}).items()},
     }
     return type(name, (_motes.Kind,), namespace)
 
@@ -146,6 +172,7 @@ def stub_text() -> str:
         "``python scripts/stubs.py``; tests/test_kinds.py checks they are current).",
         '"""',
         "",
+        "import os",
         "from collections.abc import Sequence",
         "from typing import Any",
         "",
@@ -186,7 +213,7 @@ def stub_text() -> str:
         out.append(f"    def __new__(cls, {', '.join(args)}) -> Self: ...")
         for p in spec["params"]:
             t = _PY_TYPES[p["kind"]]
-            if p["kind"] in ("vector", "per_item", "pairs", "quaternion"):
+            if p["kind"] in ("vector", "per_item", "pairs", "quaternion", "points", "triangles"):
                 t = "Any"
             optional = " | None" if not p["required"] and p["default"] is None else ""
             out += ["    @property", f"    def {p['name']}(self) -> {t}{optional}: ..."]
@@ -195,4 +222,6 @@ def stub_text() -> str:
                 out.append(
                     f"    def {method}(self, points: _ArrayLike) -> npt.NDArray[np.float64]: ..."
                 )
+        for _, stub in _CLASS_METHODS.get(spec["name"], {}).values():
+            out += ["    @classmethod", f"    {stub}"]
     return "\n".join(out) + "\n"

@@ -2,6 +2,7 @@
 ``python scripts/stubs.py``; tests/test_kinds.py checks they are current).
 """
 
+import os
 from collections.abc import Sequence
 from typing import Any
 
@@ -14,7 +15,7 @@ from motes._motes import Kind
 _ArrayLike = npt.ArrayLike
 _Vector = Sequence[float] | npt.NDArray[np.float64]
 
-__all__ = ['Gravity', 'Drag', 'Springs', 'Attractor', 'Vortex', 'NBodyGravity', 'MouseSpring', 'Wind', 'Turbulence', 'Buoyancy', 'Plane', 'Sphere', 'Box', 'Capsule', 'Cylinder', 'Emitter', 'Kill']
+__all__ = ['Gravity', 'Drag', 'Springs', 'Attractor', 'Vortex', 'NBodyGravity', 'MouseSpring', 'Wind', 'Turbulence', 'Buoyancy', 'Plane', 'Sphere', 'Box', 'Capsule', 'Cylinder', 'TriangleMesh', 'Emitter', 'Kill']
 
 KINDS: list[dict[str, Any]]
 CLASSES: dict[str, type[Kind]]
@@ -398,6 +399,41 @@ class Cylinder(Kind):
     def kill_on_hit(self) -> float: ...
     @property
     def detection(self) -> str: ...
+
+
+class TriangleMesh(Kind):
+    """A triangle mesh (3-D): vertices and triangles of three vertex indices each. A watertight, consistently oriented mesh is a solid (outside where the normals (v1 - v0) x (v2 - v0) point; inside by the angle-weighted pseudo-normal of the nearest feature); any other is an open sheet that keeps particles on the side they come from. The plane's responses; continuous detection by default (the segment of each step swept against the triangles grown by the particle's radius, through a bounding-volume hierarchy).
+
+    Args:
+        vertices: the vertices, (n, 3), finite (m).
+        triangles: the triangles, (m, 3): indices into the vertices, corners counter-clockwise seen from outside; none degenerate.
+        restitution: coefficient of restitution k_r; >= 0 and <= 1.
+        friction: Coulomb friction coefficient μ; >= 0.
+        epsilon: contact distance (m); >= 0.
+        response: what a particle in contact does: bounce, stick (stop on the surface), kill (die at the end of the step) or slide (lose the normal velocity, keep the tangential one less friction); one of 'bounce', 'stick', 'kill', 'slide'.
+        kill_on_hit: the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never; >= 0 and <= 1e+09.
+        detection: discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused); one of 'discrete', 'continuous'.
+    """
+
+    def __new__(cls, vertices: _ArrayLike, triangles: _ArrayLike, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'continuous') -> Self: ...
+    @property
+    def vertices(self) -> Any: ...
+    @property
+    def triangles(self) -> Any: ...
+    @property
+    def restitution(self) -> float: ...
+    @property
+    def friction(self) -> float: ...
+    @property
+    def epsilon(self) -> float: ...
+    @property
+    def response(self) -> str: ...
+    @property
+    def kill_on_hit(self) -> float: ...
+    @property
+    def detection(self) -> str: ...
+    @classmethod
+    def from_file(cls, path: str | os.PathLike[str], **params: Any) -> Self: ...
 
 
 class Emitter(Kind):

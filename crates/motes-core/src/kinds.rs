@@ -27,6 +27,11 @@ pub enum ParamKind {
     PerItem,
     /// Pairs of particle indices, `(m, 2)`: the items of the kind.
     Pairs,
+    /// Points, `(n, 3)`: a mesh's vertices.
+    Points,
+    /// Triangles, `(m, 3)`: three indices into a [`Points`](Self::Points)
+    /// parameter each.
+    Triangles,
     /// A particle index.
     Index,
     /// One of a few names.
@@ -49,6 +54,8 @@ impl ParamKind {
             Self::Vector => "vector",
             Self::PerItem => "per_item",
             Self::Pairs => "pairs",
+            Self::Points => "points",
+            Self::Triangles => "triangles",
             Self::Index => "index",
             Self::Choice(_) => "choice",
             Self::Name => "name",
@@ -186,6 +193,10 @@ pub enum Value {
     Numbers(Vec<f64>),
     /// Particle index pairs.
     Pairs(Vec<[i64; 2]>),
+    /// Points, `(n, 3)`.
+    Points(Vec<[f64; 3]>),
+    /// Triangles of three indices each.
+    Triangles(Vec<[i64; 3]>),
     /// A particle index.
     Index(i64),
     /// A choice.
@@ -230,6 +241,8 @@ impl Params {
                     | (ParamKind::Flag, Value::Flag(_))
                     | (ParamKind::PerItem, Value::Number(_))
                     | (ParamKind::Pairs, Value::Pairs(_))
+                    | (ParamKind::Points, Value::Points(_))
+                    | (ParamKind::Triangles, Value::Triangles(_))
                     | (ParamKind::Index, Value::Index(_))
                     | (ParamKind::Choice(_), Value::Choice(_))
                     | (ParamKind::Name, Value::Name(_))
@@ -359,6 +372,22 @@ impl Params {
         match self.get(name) {
             Value::Pairs(p) => p,
             other => panic!("{} {name} is not pairs: {other:?}", self.spec.name),
+        }
+    }
+
+    /// A points parameter.
+    pub fn points(&self, name: &str) -> &[[f64; 3]] {
+        match self.get(name) {
+            Value::Points(p) => p,
+            other => panic!("{} {name} is not points: {other:?}", self.spec.name),
+        }
+    }
+
+    /// A triangles parameter.
+    pub fn triangles(&self, name: &str) -> &[[i64; 3]] {
+        match self.get(name) {
+            Value::Triangles(t) => t,
+            other => panic!("{} {name} is not triangles: {other:?}", self.spec.name),
         }
     }
 

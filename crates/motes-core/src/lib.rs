@@ -53,7 +53,7 @@ mod world;
 pub use collide::{
     BoxCollider, Capsule, CapsuleCollider, CastShape, Collider, Contact, ContactBlock, Cylinder,
     CylinderCollider, Detection, MAX_HITS, OrientedBox, Plane, PlaneCollider, Reaction, Response,
-    Shape, ShapeCollider, Sphere, SphereCollider,
+    Shape, ShapeCollider, Sphere, SphereCollider, TriangleMesh, TriangleMeshCollider,
 };
 pub use emit::emitter::{DeathSource, Emitter, Progress};
 pub use error::MotesError;

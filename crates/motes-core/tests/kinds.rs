@@ -29,6 +29,10 @@ fn required(spec: &Spec) -> Vec<(String, Value)> {
                 (ParamKind::Vector, _) => Value::Numbers(vec![0.5, 0.0, 0.0]),
                 (ParamKind::Pairs, _) => Value::Pairs(vec![[0, 1]]),
                 (ParamKind::Index, _) => Value::Index(1),
+                (ParamKind::Points, _) => {
+                    Value::Points(vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+                }
+                (ParamKind::Triangles, _) => Value::Triangles(vec![[0, 1, 2]]),
                 (ParamKind::Number, _) => Value::Number(1.0),
                 (kind, name) => panic!("{} {name}: no sample for {kind:?}", spec.name),
             };

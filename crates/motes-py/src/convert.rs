@@ -270,6 +270,36 @@ pub fn pairs(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[i64; 2]>> {
     Ok(out)
 }
 
+/// Points, shape `(n, 3)`, finite or not (the engine checks).
+pub fn points(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f64; 3]>> {
+    let (data, shape) = floats(obj, what)?;
+    let ok = matches!(shape[..], [_, 3]) || matches!(shape[..], [0]);
+    if !ok {
+        return Err(shape_error(what, "(n, 3)", &shape));
+    }
+    let mut out = Vec::new();
+    out.try_reserve_exact(data.len() / 3)
+        .map_err(|_| out_of_memory(what, data.len() as u128 * 8))?;
+    out.extend(data.chunks_exact(3).map(|p| [p[0], p[1], p[2]]));
+    Ok(out)
+}
+
+/// Integer triples, shape `(m, 3)`: triangles.
+pub fn triangles(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[i64; 3]>> {
+    let arr = numpy(obj.py())?.call_method1("asarray", (obj,))?;
+    let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
+    let ok = matches!(shape[..], [_, 3]) || matches!(shape[..], [0]);
+    if !ok {
+        return Err(shape_error(what, "(m, 3)", &shape));
+    }
+    let flat = indices(&arr, what)?;
+    let mut out = Vec::new();
+    out.try_reserve_exact(flat.len() / 3)
+        .map_err(|_| out_of_memory(what, flat.len() as u128 * 8))?;
+    out.extend(flat.chunks_exact(3).map(|p| [p[0], p[1], p[2]]));
+    Ok(out)
+}
+
 /// A new `(n, dim)` array holding a copy of `data`.
 pub fn to_rows<'py, T: Float>(
     py: Python<'py>,

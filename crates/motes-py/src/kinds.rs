@@ -12,7 +12,7 @@ use pyo3::exceptions::PyAttributeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{floats, pairs, type_name};
+use crate::convert::{floats, pairs, points, triangles, type_name};
 use crate::errors::IntoPy;
 
 /// Every declared kind, forces first, then colliders, emitters and kill
@@ -106,6 +106,8 @@ fn value(spec: &Spec, kind: ParamKind, name: &str, obj: &Bound<'_, PyAny>) -> Py
             }
         }
         ParamKind::Pairs => Value::Pairs(pairs(obj, &what)?),
+        ParamKind::Points => Value::Points(points(obj, &what)?),
+        ParamKind::Triangles => Value::Triangles(triangles(obj, &what)?),
         ParamKind::Index => Value::Index(obj.extract::<i64>().map_err(|_| {
             crate::convert::type_error(format!("{what} must be an integer, got {}", type_name(obj)))
         })?),
@@ -127,7 +129,8 @@ fn value(spec: &Spec, kind: ParamKind, name: &str, obj: &Bound<'_, PyAny>) -> Py
 }
 
 /// A parameter's value as Python sees it: vectors as lists, per-item
-/// values as arrays (one value: a number), pairs as an `(m, 2)` array.
+/// values as arrays (one value: a number), pairs as an `(m, 2)` array,
+/// points and triangles as `(n, 3)` arrays.
 fn to_py<'py>(py: Python<'py>, kind: ParamKind, v: &Value) -> PyResult<Bound<'py, PyAny>> {
     Ok(match v {
         Value::Unset => py.None().into_bound(py),
@@ -143,6 +146,20 @@ fn to_py<'py>(py: Python<'py>, kind: ParamKind, v: &Value) -> PyResult<Bound<'py
             let flat: Vec<i64> = p.iter().flatten().copied().collect();
             numpy::PyArray1::from_vec(py, flat)
                 .reshape([p.len(), 2])?
+                .into_any()
+        }
+        Value::Points(p) => {
+            use numpy::PyArrayMethods;
+            let flat: Vec<f64> = p.iter().flatten().copied().collect();
+            numpy::PyArray1::from_vec(py, flat)
+                .reshape([p.len(), 3])?
+                .into_any()
+        }
+        Value::Triangles(t) => {
+            use numpy::PyArrayMethods;
+            let flat: Vec<i64> = t.iter().flatten().copied().collect();
+            numpy::PyArray1::from_vec(py, flat)
+                .reshape([t.len(), 3])?
                 .into_any()
         }
         Value::Index(i) => i.into_pyobject(py)?.into_any(),
@@ -262,6 +279,8 @@ impl PyKind {
             let text = match v {
                 Value::Unset => continue,
                 Value::Pairs(p) => format!("<{} pairs>", p.len()),
+                Value::Points(p) => format!("<{} points>", p.len()),
+                Value::Triangles(t) => format!("<{} triangles>", t.len()),
                 v => to_py(py, p.kind, v)?.repr()?.to_string(),
             };
             parts.push(format!("{}={text}", p.name));

@@ -263,7 +263,12 @@ class Bake:
         """The scene the bake was made from."""
         s = self.manifest["scene"]
         parse = Scene.from_json if s["format"] == "json" else Scene.from_toml
-        return parse(s["text"], source=s.get("source", "<bake>"))
+        source = s.get("source", "<bake>")
+        # mesh files are read beside the scene the bake was made from
+        if not isinstance(source, str):
+            source = "<bake>"
+        folder = None if source.startswith("<") else Path(source).parent
+        return parse(s["text"], source=source, folder=folder)
 
     def __repr__(self) -> str:
         state = "complete" if self.complete else f"{self.manifest.get('status')}"

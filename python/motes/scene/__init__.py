@@ -37,7 +37,7 @@ from motes._errors import SceneError
 from motes._motes import FlowSystem, ParticleSystem
 from motes.ramps import Ramps
 from motes.scene import compile as _compile
-from motes.scene import document
+from motes.scene import document, meshes
 from motes.scene.checks import check, valid_parts
 from motes.scene.models import (
     COLLIDER_MODELS,
@@ -173,25 +173,39 @@ class Scene:
                 [Problem(str(p), None, None, "", f"cannot read: {e.strerror}")]
             ) from None
         fmt = "json" if p.suffix.lower() == ".json" else "toml"
-        return cls._parse(raw, fmt, str(p))
+        return cls._parse(raw, fmt, str(p), p.parent)
 
     @classmethod
-    def from_toml(cls, text: str, source: str = "<string>") -> Scene:
-        """Validates a scene given as TOML text."""
-        return cls._parse(text, "toml", source)
+    def from_toml(
+        cls, text: str, source: str = "<string>", folder: str | os.PathLike[str] | None = None
+    ) -> Scene:
+        """Validates a scene given as TOML text; its mesh files (``path``
+        of a triangle mesh) are read from ``folder`` (without one, a scene
+        that names a file is refused)."""
+        return cls._parse(text, "toml", source, None if folder is None else Path(folder))
 
     @classmethod
-    def from_json(cls, text: str, source: str = "<string>") -> Scene:
-        """Validates a scene given as JSON text."""
-        return cls._parse(text, "json", source)
+    def from_json(
+        cls, text: str, source: str = "<string>", folder: str | os.PathLike[str] | None = None
+    ) -> Scene:
+        """Validates a scene given as JSON text (``folder`` as for :meth:`from_toml`)."""
+        return cls._parse(text, "json", source, None if folder is None else Path(folder))
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any], source: str = "<dict>") -> Scene:
-        """Validates a scene given as a dict of the same schema."""
-        return cls._parse(json.dumps(data, indent=2), "json", source)
+    def from_dict(
+        cls,
+        data: dict[str, Any],
+        source: str = "<dict>",
+        folder: str | os.PathLike[str] | None = None,
+    ) -> Scene:
+        """Validates a scene given as a dict of the same schema (``folder``
+        as for :meth:`from_toml`)."""
+        return cls._parse(
+            json.dumps(data, indent=2), "json", source, None if folder is None else Path(folder)
+        )
 
     @classmethod
-    def _parse(cls, raw: bytes | str, fmt: str, source: str) -> Scene:
+    def _parse(cls, raw: bytes | str, fmt: str, source: str, folder: Path | None = None) -> Scene:
         try:
             doc = document.parse(raw, source, fmt)
         except document.SyntaxProblem as e:
@@ -208,8 +222,13 @@ class Scene:
             model = SceneModel.model_validate(doc.data)
         except ValidationError as e:
             pydantic_problems(e, doc, problems)
-            check(valid_parts(doc.data), doc, problems)
+            parts = valid_parts(doc.data)
+            parts.colliders = meshes.resolve(parts.colliders, problems, folder)
+            check(parts, doc, problems)
             raise SceneError(problems.sorted()) from None
+        # mesh files read into the model, before the checks that make the parts
+        colliders = meshes.resolve(list(model.colliders), problems, folder)
+        model = model.model_copy(update={"colliders": colliders})
         check(model, doc, problems)
         if problems.items:
             raise SceneError(problems.sorted())

@@ -35,6 +35,11 @@ AttributeName = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]{0,63}$")]
 Number = Annotated[float, Field(allow_inf_nan=False)]
 Vector = Annotated[list[Number], Field(min_length=2, max_length=3)]
 
+Point3 = Annotated[list[Number], Field(min_length=3, max_length=3)]
+"""A point of a mesh: three numbers (m)."""
+Triangle = Annotated[list[Annotated[int, Field(ge=0)]], Field(min_length=3, max_length=3)]
+"""A triangle: three vertex indices."""
+
 MAX_COUNT = 2**40  # far beyond any machine; the memory check refuses sooner
 
 
@@ -295,6 +300,10 @@ def _kind_field(p: dict[str, Any]) -> tuple[Any, Any]:
         t = bool
     elif p["kind"] == "quaternion":
         t = Annotated[list[Number], Field(min_length=4, max_length=4)]
+    elif p["kind"] == "points":
+        t = list[Point3]
+    elif p["kind"] == "triangles":
+        t = list[Triangle]
     elif p["kind"] == "per_item":
         # the limits hold for each value
         bounds = {k: v for k, v in (("ge", p["min"]), ("le", p["max"])) if v is not None}
@@ -363,13 +372,46 @@ def _force_extras(scene_type: str) -> dict[str, tuple[Any, Any]]:
     }
 
 
+def _collider_extras(scene_type: str) -> dict[str, tuple[Any, Any]]:
+    """Fields whose scene meaning differs from the declaration's: a
+    triangle mesh's ``vertices`` and ``triangles`` may instead come from a
+    mesh file, ``path`` (see :mod:`motes.scene.meshes`)."""
+    if scene_type != "triangle_mesh":
+        return {}
+    return {
+        "path": (
+            str | None,
+            _f(
+                None,
+                "a mesh file (.obj, .ply or .stl) in the scene's folder or below, relative to "
+                "it, instead of `vertices` and `triangles`",
+                min_length=1,
+                max_length=4096,
+            ),
+        ),
+        "vertices": (
+            list[Point3] | None,
+            _f(None, "the vertices, rows [x, y, z] (or `path`)", "m"),
+        ),
+        "triangles": (
+            list[Triangle] | None,
+            _f(
+                None,
+                "the triangles: three indices into `vertices` each, corners counter-clockwise "
+                "seen from outside (or `path`)",
+            ),
+        ),
+    }
+
+
 FORCE_MODELS: dict[str, type[Part]] = {
     t: _kind_model(spec, "Force", True, **_force_extras(t))
     for t, spec in by_scene_type("force").items()
 }
 """The model of each force kind scenes list, by its ``type``."""
 COLLIDER_MODELS: dict[str, type[Part]] = {
-    t: _kind_model(spec, "Collider") for t, spec in by_scene_type("collider").items()
+    t: _kind_model(spec, "Collider", True, **_collider_extras(t))
+    for t, spec in by_scene_type("collider").items()
 }
 """The model of each collider kind, by its ``type``."""
 

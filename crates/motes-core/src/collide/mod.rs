@@ -18,7 +18,10 @@
 //! finishes the rest of the step with its new velocity, up to
 //! [`MAX_HITS`] impacts per collider and step (see [`Response::resolve`]).
 
+mod mesh;
 mod shapes;
+
+pub use mesh::{TriangleMesh, TriangleMeshCollider};
 
 pub use shapes::{
     BoxCollider, Capsule, CapsuleCollider, Cylinder, CylinderCollider, OrientedBox, Sphere,
@@ -42,6 +45,7 @@ pub static COLLIDERS: &[ColliderKind] = kinds!(
     BoxCollider,
     CapsuleCollider,
     CylinderCollider,
+    TriangleMeshCollider,
 );
 
 /// The most impacts with one collider a particle meets within one step

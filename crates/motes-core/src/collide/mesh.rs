@@ -1,0 +1,1065 @@
+//! A triangle mesh collider: a terrain, a bowl, a statue — any surface given
+//! as vertices and triangles, queried through a bounding-volume hierarchy.
+//!
+//! * **Closed or open.** A mesh whose every edge is shared by exactly two
+//!   triangles, once in each direction, is *closed*: a solid, outside being
+//!   where the triangles' normals (right-handed, `(v1 − v0) × (v2 − v0)`)
+//!   point. Its signed distance takes its sign from the angle-weighted
+//!   pseudo-normal of the nearest feature (face, edge or vertex; Bærentzen
+//!   and Aanæs 2005), which gives the right side for every point of a
+//!   closed, consistently oriented mesh. A closed mesh whose normals point
+//!   in is a container (its inside is the free space). Any other mesh is
+//!   *open* — a sheet with no inside: its distance is unsigned and its
+//!   normal points from the nearest point to the particle, so particles are
+//!   kept on the side they come from.
+//! * **Continuous detection** (the default): each step's segment is swept
+//!   against the triangles grown by the particle's radius — the face
+//!   offset along its normal, the edges grown to cylinders, the corners to
+//!   balls — through the hierarchy (a slab test per node), and the particle
+//!   is stopped at the first time of impact. The sweep stops a particle a
+//!   skin of a few hundred ulps of the mesh's size outside the grown
+//!   surface, and a segment that starts within the skin and crosses the
+//!   surface is stopped where it starts, so rounding never lets a particle
+//!   through an edge between two triangles.
+//! * **Discrete** contact and resting use the signed distance and normal:
+//!   the nearest point by a best-first descent of the hierarchy.
+//!
+//! The hierarchy is built here (not taken from a crate): the core is
+//! generic over `f32`/`f64` [`Real`], which the maintained crates (parry's
+//! `Qbvh`, `bvh`) are not, and the queries the response needs — nearest
+//! feature with its pseudo-normal, a grown-triangle sweep — are written over
+//! it in a few hundred lines. It is built by median splits along the longest
+//! axis of the triangles' centroids, ties broken by triangle index, so the
+//! same mesh always gives the same tree. The mesh is stored in a canonical
+//! order (vertices sorted and exact duplicates welded, each triangle turned
+//! to start at its smallest vertex, triangles sorted), so the same triangles
+//! given in any order — or read from OBJ, PLY or STL, which order and share
+//! vertices differently — collide bitwise alike.
+
+// the formulas read by component, over rows of three
+#![allow(clippy::needless_range_loop)]
+
+use motes_ode::Real;
+
+use super::{CastShape, Shape, ShapeCollider, shared_params};
+use crate::MotesError;
+use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
+use crate::math::cast;
+
+type V3<T> = [T; 3];
+
+#[inline(always)]
+fn dot<T: Real>(a: &V3<T>, b: &V3<T>) -> T {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline(always)]
+fn sub<T: Real>(a: &V3<T>, b: &V3<T>) -> V3<T> {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[inline(always)]
+fn add_scaled<T: Real>(a: &V3<T>, s: T, b: &V3<T>) -> V3<T> {
+    [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]]
+}
+
+#[inline(always)]
+fn cross<T: Real>(a: &V3<T>, b: &V3<T>) -> V3<T> {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[inline(always)]
+fn unit<T: Real>(a: &V3<T>) -> V3<T> {
+    let l = dot(a, a).sqrt();
+    if l > T::zero() {
+        [a[0] / l, a[1] / l, a[2] / l]
+    } else {
+        [T::zero(), T::one(), T::zero()]
+    }
+}
+
+#[inline(always)]
+fn point3<T: Real, const D: usize>(x: &[T; D]) -> V3<T> {
+    std::array::from_fn(|c| if c < D { x[c] } else { T::zero() })
+}
+
+#[inline(always)]
+fn out_d<T: Real, const D: usize>(n: &V3<T>) -> [T; D] {
+    std::array::from_fn(|c| n[c])
+}
+
+/// The most triangles in a leaf of the hierarchy.
+const LEAF: usize = 4;
+
+/// A node of the hierarchy: a box (m) and either two children (`count` =
+/// 0: `first` is the right child, the left one follows the node) or the
+/// leaf's triangles `first .. first + count`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Node<T> {
+    lo: V3<T>,
+    hi: V3<T>,
+    first: u32,
+    count: u32,
+}
+
+/// The nearest feature of a triangle to a point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Feature {
+    Face,
+    /// Edge `i`: from corner `i` to corner `(i + 1) % 3`.
+    Edge(usize),
+    /// Corner `i`.
+    Vertex(usize),
+}
+
+/// A triangle as the queries read it, in the hierarchy's order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Tri<T> {
+    v: [V3<T>; 3],
+    /// The unit normal.
+    n: V3<T>,
+    /// The angle-weighted pseudo-normals (unit) of the edges and corners
+    /// (closed meshes; the face normal for open ones).
+    edge_n: [V3<T>; 3],
+    vert_n: [V3<T>; 3],
+}
+
+/// A triangle mesh: its vertices (m) and triangles (three vertex indices
+/// each), with the hierarchy its queries go through. See the [module
+/// docs](self) for closed and open meshes, the inside test and the sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TriangleMesh<T> {
+    /// Canonical vertices and triangles (see the module docs).
+    vertices: Vec<V3<T>>,
+    triangles: Vec<[u32; 3]>,
+    closed: bool,
+    /// The triangles in the hierarchy's leaf order.
+    tris: Vec<Tri<T>>,
+    nodes: Vec<Node<T>>,
+    /// The sweep's skin (m): how far outside the grown surface it stops a
+    /// particle.
+    skin: T,
+}
+
+impl<T: Real> TriangleMesh<T> {
+    /// The mesh of `vertices` (m, `(n, 3)`) and `triangles` (`(m, 3)`
+    /// indices into `vertices`). Refuses non-finite vertices, indices out
+    /// of range, degenerate triangles (a repeated corner, or three corners
+    /// on a line), a mesh without triangles, and a watertight mesh whose
+    /// triangles are not consistently oriented.
+    pub fn new(vertices: &[V3<T>], triangles: &[[i64; 3]]) -> Result<Self, MotesError> {
+        if triangles.is_empty() {
+            return Err(MotesError::parameter(
+                "TriangleMesh triangles",
+                "must hold at least one triangle",
+                "none",
+            ));
+        }
+        if vertices.len() > u32::MAX as usize || triangles.len() > u32::MAX as usize {
+            return Err(MotesError::parameter(
+                "TriangleMesh",
+                "must have fewer than 2^32 vertices and triangles",
+                format!("{} and {}", vertices.len(), triangles.len()),
+            ));
+        }
+        for (i, v) in vertices.iter().enumerate() {
+            if !v.iter().all(|c| c.is_finite()) {
+                return Err(MotesError::parameter(
+                    format!("TriangleMesh vertices[{i}]"),
+                    "must be finite",
+                    format!("{v:?}"),
+                ));
+            }
+        }
+        let n = vertices.len() as i64;
+        for (k, t) in triangles.iter().enumerate() {
+            if let Some(&i) = t.iter().find(|&&i| !(0..n).contains(&i)) {
+                return Err(MotesError::parameter(
+                    format!("TriangleMesh triangles[{k}]"),
+                    format!("must index the {n} vertices (0 to {})", n - 1),
+                    format!("{t:?} (index {i})"),
+                ));
+            }
+        }
+        // weld exact duplicates, in sorted order
+        let mut order: Vec<u32> = (0..vertices.len() as u32).collect();
+        // −0 as +0, so that the order of the input does not pick between them
+        let key = |i: u32| vertices[i as usize].map(|c| c + T::zero());
+        order.sort_by(|&a, &b| {
+            let (p, q) = (key(a), key(b));
+            p[0].partial_cmp(&q[0])
+                .unwrap()
+                .then(p[1].partial_cmp(&q[1]).unwrap())
+                .then(p[2].partial_cmp(&q[2]).unwrap())
+                .then(a.cmp(&b))
+        });
+        let mut remap = vec![0u32; vertices.len()];
+        let mut canon: Vec<V3<T>> = Vec::new();
+        for &i in &order {
+            let v = key(i);
+            if canon.last() != Some(&v) {
+                canon.push(v);
+            }
+            remap[i as usize] = canon.len() as u32 - 1;
+        }
+        let mut tris: Vec<[u32; 3]> = Vec::with_capacity(triangles.len());
+        for (k, t) in triangles.iter().enumerate() {
+            let c = t.map(|i| remap[i as usize]);
+            let [a, b, d] = c.map(|i| canon[i as usize]);
+            let e1 = sub(&b, &a);
+            let e2 = sub(&d, &a);
+            let e3 = sub(&d, &b);
+            let area2 = dot(&cross(&e1, &e2), &cross(&e1, &e2));
+            let longest = dot(&e1, &e1).max(dot(&e2, &e2)).max(dot(&e3, &e3));
+            // |e1 × e2| ≥ 64 ε |e|²: the normal is a direction, not rounding
+            let tiny = T::lit(64.0) * T::epsilon() * longest;
+            if c[0] == c[1] || c[1] == c[2] || c[0] == c[2] || !(area2 > tiny * tiny) {
+                return Err(MotesError::parameter(
+                    format!("TriangleMesh triangles[{k}]"),
+                    "must not be degenerate (its corners must be three distinct points off one line)",
+                    format!("{t:?}"),
+                ));
+            }
+            // start at the smallest index, keeping the orientation
+            let m = (0..3).min_by_key(|&j| c[j]).unwrap();
+            tris.push([c[m], c[(m + 1) % 3], c[(m + 2) % 3]]);
+        }
+        tris.sort_unstable();
+        tris.dedup();
+        // keep only the vertices the triangles use
+        let mut used = vec![u32::MAX; canon.len()];
+        let mut verts = Vec::new();
+        for t in &tris {
+            for &i in t {
+                used[i as usize] = 0;
+            }
+        }
+        for (i, u) in used.iter_mut().enumerate() {
+            if *u == 0 {
+                *u = verts.len() as u32;
+                verts.push(canon[i]);
+            }
+        }
+        for t in &mut tris {
+            *t = t.map(|i| used[i as usize]);
+        }
+        Self::build(verts, tris)
+    }
+
+    /// The mesh of canonical vertices and triangles.
+    fn build(vertices: Vec<V3<T>>, triangles: Vec<[u32; 3]>) -> Result<Self, MotesError> {
+        let normals: Vec<V3<T>> = triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| vertices[i as usize]);
+                unit(&cross(&sub(&b, &a), &sub(&c, &a)))
+            })
+            .collect();
+        // edges: (low, high, triangle, corner, forward)
+        let mut edges: Vec<(u32, u32, u32, u8, bool)> = Vec::with_capacity(3 * triangles.len());
+        for (k, t) in triangles.iter().enumerate() {
+            for j in 0..3 {
+                let (p, q) = (t[j], t[(j + 1) % 3]);
+                edges.push((p.min(q), p.max(q), k as u32, j as u8, p < q));
+            }
+        }
+        edges.sort_unstable();
+        let mut closed = true;
+        let mut bad_orientation = None;
+        let mut i = 0;
+        // the other triangle across each edge (closed meshes)
+        let mut across = vec![[u32::MAX; 3]; triangles.len()];
+        while i < edges.len() {
+            let mut j = i;
+            while j < edges.len() && edges[j].0 == edges[i].0 && edges[j].1 == edges[i].1 {
+                j += 1;
+            }
+            if j - i == 2 {
+                let (e, f) = (edges[i], edges[i + 1]);
+                if e.4 == f.4 {
+                    bad_orientation.get_or_insert((e.0, e.1));
+                }
+                across[e.2 as usize][e.3 as usize] = f.2;
+                across[f.2 as usize][f.3 as usize] = e.2;
+            } else {
+                closed = false;
+            }
+            i = j;
+        }
+        if closed && let Some((p, q)) = bad_orientation {
+            return Err(MotesError::parameter(
+                "TriangleMesh triangles",
+                "of a watertight mesh must be consistently oriented (each edge once in each direction: the triangles' corners all counter-clockwise seen from outside)",
+                format!(
+                    "the edge between vertices {:?} and {:?} twice in the same direction",
+                    vertices[p as usize], vertices[q as usize]
+                ),
+            ));
+        }
+        // angle-weighted pseudo-normals
+        let mut vert_sum = vec![[T::zero(); 3]; vertices.len()];
+        for (k, t) in triangles.iter().enumerate() {
+            for j in 0..3 {
+                let p = vertices[t[j] as usize];
+                let a = unit(&sub(&vertices[t[(j + 1) % 3] as usize], &p));
+                let b = unit(&sub(&vertices[t[(j + 2) % 3] as usize], &p));
+                let angle = dot(&a, &b).max(-T::one()).min(T::one()).acos();
+                vert_sum[t[j] as usize] = add_scaled(&vert_sum[t[j] as usize], angle, &normals[k]);
+            }
+        }
+        let per_tri: Vec<Tri<T>> = triangles
+            .iter()
+            .enumerate()
+            .map(|(k, t)| {
+                let n = normals[k];
+                let edge_n = std::array::from_fn(|j| {
+                    if closed {
+                        let o = normals[across[k][j] as usize];
+                        unit(&[n[0] + o[0], n[1] + o[1], n[2] + o[2]])
+                    } else {
+                        n
+                    }
+                });
+                let vert_n = std::array::from_fn(|j| {
+                    if closed {
+                        unit(&vert_sum[t[j] as usize])
+                    } else {
+                        n
+                    }
+                });
+                Tri {
+                    v: t.map(|i| vertices[i as usize]),
+                    n,
+                    edge_n,
+                    vert_n,
+                }
+            })
+            .collect();
+        // the hierarchy
+        let centroids: Vec<V3<T>> = per_tri
+            .iter()
+            .map(|t| std::array::from_fn(|c| (t.v[0][c] + t.v[1][c] + t.v[2][c]) / T::lit(3.0)))
+            .collect();
+        let mut index: Vec<u32> = (0..per_tri.len() as u32).collect();
+        let mut nodes = Vec::with_capacity(2 * per_tri.len() / LEAF + 1);
+        split(&per_tri, &centroids, &mut index, 0, &mut nodes);
+        let tris: Vec<Tri<T>> = index.iter().map(|&i| per_tri[i as usize]).collect();
+        let mut size = T::zero();
+        for v in &vertices {
+            for c in v {
+                size = size.max(c.abs());
+            }
+        }
+        let skin = T::lit(256.0) * T::epsilon() * size.max(T::min_positive_value());
+        Ok(Self {
+            vertices,
+            triangles,
+            closed,
+            tris,
+            nodes,
+            skin,
+        })
+    }
+
+    /// The vertices (m), in the mesh's canonical order (sorted, exact
+    /// duplicates welded, unused ones dropped).
+    pub fn vertices(&self) -> &[[T; 3]] {
+        &self.vertices
+    }
+    /// The triangles (indices into [`vertices`](Self::vertices)), canonical.
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+    /// Whether the mesh is closed (a solid with an inside).
+    pub fn is_closed(&self) -> bool {
+        self.closed
+    }
+
+    /// The nearest point of the mesh to `x`, the squared distance (m²) and
+    /// the pseudo-normal of the feature it is on: a best-first descent of
+    /// the hierarchy (nearer child first; a node farther than the best so
+    /// far is skipped).
+    fn nearest(&self, x: &V3<T>) -> (V3<T>, T, V3<T>) {
+        let mut best = T::infinity();
+        let mut point = self.tris[0].v[0];
+        let mut pn = self.tris[0].n;
+        let mut stack = [0u32; 64];
+        let mut top = 1;
+        stack[0] = 0;
+        while top > 0 {
+            top -= 1;
+            let node = &self.nodes[stack[top] as usize];
+            if box_distance2(node, x) >= best {
+                continue;
+            }
+            if node.count > 0 {
+                for t in &self.tris[node.first as usize..(node.first + node.count) as usize] {
+                    let (p, f) = closest_on_triangle(t, x);
+                    let d = sub(x, &p);
+                    let d2 = dot(&d, &d);
+                    if d2 < best {
+                        best = d2;
+                        point = p;
+                        pn = match f {
+                            Feature::Face => t.n,
+                            Feature::Edge(j) => t.edge_n[j],
+                            Feature::Vertex(j) => t.vert_n[j],
+                        };
+                    }
+                }
+                continue;
+            }
+            let i = stack[top] + 1;
+            let (l, r) = (i, node.first);
+            let (dl, dr) = (
+                box_distance2(&self.nodes[l as usize], x),
+                box_distance2(&self.nodes[r as usize], x),
+            );
+            // the nearer child on top
+            let (far, near) = if dl <= dr { (r, l) } else { (l, r) };
+            stack[top] = far;
+            stack[top + 1] = near;
+            top += 2;
+        }
+        (point, best, pn)
+    }
+
+    /// The first impact of the segment `a` → `b` with the triangles grown
+    /// by `r`: through the hierarchy, each node's box grown by `r` and the
+    /// skin, nodes the segment meets after the best impact so far skipped.
+    fn first_impact(&self, a: &V3<T>, b: &V3<T>, r: T) -> Option<(T, V3<T>)> {
+        let grow = r + self.skin;
+        let w = sub(b, a);
+        let inv: V3<T> = w.map(|c| T::one() / c);
+        let mut best: Option<(T, V3<T>)> = None;
+        let mut stack = [0u32; 64];
+        let mut top = 1;
+        stack[0] = 0;
+        while top > 0 {
+            top -= 1;
+            let at = stack[top];
+            let node = &self.nodes[at as usize];
+            let limit = best.map_or(T::one(), |(s, _)| s);
+            if !segment_meets_box(node, a, &inv, grow, limit) {
+                continue;
+            }
+            if node.count > 0 {
+                for t in &self.tris[node.first as usize..(node.first + node.count) as usize] {
+                    if let Some((s, n)) = sweep_triangle(t, a, &w, grow, self.closed)
+                        && best.is_none_or(|(s0, _)| s < s0)
+                    {
+                        best = Some((s, n));
+                    }
+                }
+                continue;
+            }
+            stack[top] = node.first;
+            stack[top + 1] = at + 1;
+            top += 2;
+        }
+        best
+    }
+}
+
+/// Builds the subtree of `index[..]` (triangles) at the end of `nodes`.
+fn split<T: Real>(
+    tris: &[Tri<T>],
+    centroids: &[V3<T>],
+    index: &mut [u32],
+    offset: usize,
+    nodes: &mut Vec<Node<T>>,
+) {
+    let mut lo = [T::infinity(); 3];
+    let mut hi = [T::neg_infinity(); 3];
+    let mut clo = [T::infinity(); 3];
+    let mut chi = [T::neg_infinity(); 3];
+    for &i in index.iter() {
+        for v in &tris[i as usize].v {
+            for c in 0..3 {
+                lo[c] = lo[c].min(v[c]);
+                hi[c] = hi[c].max(v[c]);
+            }
+        }
+        let m = centroids[i as usize];
+        for c in 0..3 {
+            clo[c] = clo[c].min(m[c]);
+            chi[c] = chi[c].max(m[c]);
+        }
+    }
+    let at = nodes.len();
+    nodes.push(Node {
+        lo,
+        hi,
+        first: offset as u32,
+        count: index.len() as u32,
+    });
+    if index.len() <= LEAF {
+        return;
+    }
+    let mut axis = 0;
+    for c in 1..3 {
+        if chi[c] - clo[c] > chi[axis] - clo[axis] {
+            axis = c;
+        }
+    }
+    index.sort_unstable_by(|&p, &q| {
+        centroids[p as usize][axis]
+            .partial_cmp(&centroids[q as usize][axis])
+            .unwrap()
+            .then(p.cmp(&q))
+    });
+    let half = index.len() / 2;
+    let (left, right) = index.split_at_mut(half);
+    split(tris, centroids, left, offset, nodes);
+    let r = nodes.len();
+    split(tris, centroids, right, offset + half, nodes);
+    nodes[at].first = r as u32;
+    nodes[at].count = 0;
+}
+
+/// The squared distance (m²) from `x` to a node's box (0 inside).
+#[inline(always)]
+fn box_distance2<T: Real>(node: &Node<T>, x: &V3<T>) -> T {
+    let mut s = T::zero();
+    for c in 0..3 {
+        let d = (node.lo[c] - x[c]).max(x[c] - node.hi[c]).max(T::zero());
+        s += d * d;
+    }
+    s
+}
+
+/// Whether the segment `a + s w`, `s ∈ [0, limit]`, meets the node's box
+/// grown by `grow` (`inv` = 1 / w per component): the slab test.
+#[inline(always)]
+fn segment_meets_box<T: Real>(node: &Node<T>, a: &V3<T>, inv: &V3<T>, grow: T, limit: T) -> bool {
+    let (mut t0, mut t1) = (T::zero(), limit);
+    for c in 0..3 {
+        let lo = node.lo[c] - grow;
+        let hi = node.hi[c] + grow;
+        if inv[c].is_infinite() {
+            // parallel to the slab
+            if a[c] < lo || a[c] > hi {
+                return false;
+            }
+            continue;
+        }
+        let (p, q) = ((lo - a[c]) * inv[c], (hi - a[c]) * inv[c]);
+        let (p, q) = if p <= q { (p, q) } else { (q, p) };
+        t0 = t0.max(p);
+        t1 = t1.min(q);
+        if t0 > t1 {
+            return false;
+        }
+    }
+    true
+}
+
+/// The point of triangle `t` nearest `x`, and the feature it is on
+/// (Ericson, *Real-Time Collision Detection*, 5.1.5: by the Voronoi regions
+/// of the corners, edges and face).
+fn closest_on_triangle<T: Real>(t: &Tri<T>, x: &V3<T>) -> (V3<T>, Feature) {
+    let [a, b, c] = t.v;
+    let ab = sub(&b, &a);
+    let ac = sub(&c, &a);
+    let ap = sub(x, &a);
+    let d1 = dot(&ab, &ap);
+    let d2 = dot(&ac, &ap);
+    if d1 <= T::zero() && d2 <= T::zero() {
+        return (a, Feature::Vertex(0));
+    }
+    let bp = sub(x, &b);
+    let d3 = dot(&ab, &bp);
+    let d4 = dot(&ac, &bp);
+    if d3 >= T::zero() && d4 <= d3 {
+        return (b, Feature::Vertex(1));
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= T::zero() && d1 >= T::zero() && d3 <= T::zero() {
+        let v = d1 / (d1 - d3);
+        return (add_scaled(&a, v, &ab), Feature::Edge(0));
+    }
+    let cp = sub(x, &c);
+    let d5 = dot(&ab, &cp);
+    let d6 = dot(&ac, &cp);
+    if d6 >= T::zero() && d5 <= d6 {
+        return (c, Feature::Vertex(2));
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= T::zero() && d2 >= T::zero() && d6 <= T::zero() {
+        let w = d2 / (d2 - d6);
+        return (add_scaled(&a, w, &ac), Feature::Edge(2));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= T::zero() && (d4 - d3) >= T::zero() && (d5 - d6) >= T::zero() {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (add_scaled(&b, w, &sub(&c, &b)), Feature::Edge(1));
+    }
+    let denom = T::one() / (va + vb + vc);
+    let v = vb * denom;
+    let w = vc * denom;
+    let p = add_scaled(&add_scaled(&a, v, &ab), w, &ac);
+    (p, Feature::Face)
+}
+
+/// Whether `p`, a point of the plane of `t`, lies in `t`, with a margin of
+/// a few ulps (so that a segment through an edge meets one of the two
+/// triangles beside it, whatever the rounding).
+#[inline(always)]
+fn in_triangle<T: Real>(t: &Tri<T>, p: &V3<T>) -> bool {
+    let tol = -T::lit(64.0) * T::epsilon();
+    for j in 0..3 {
+        let e = sub(&t.v[(j + 1) % 3], &t.v[j]);
+        let q = sub(p, &t.v[j]);
+        // the side of p relative to edge j, against the edge's size
+        let s = dot(&cross(&e, &q), &t.n);
+        if s < tol * dot(&e, &e) {
+            return false;
+        }
+    }
+    true
+}
+
+/// The fraction `s ∈ [0, 1]` at which `a + s w` enters the ball of centre
+/// `c` and radius `r` (from outside, heading in).
+#[inline(always)]
+fn ball_entry<T: Real>(a: &V3<T>, w: &V3<T>, c: &V3<T>, r: T) -> Option<T> {
+    let m = sub(a, c);
+    let aa = dot(w, w);
+    let bb = dot(&m, w);
+    let cc = dot(&m, &m) - r * r;
+    if cc < T::zero() || !(bb < T::zero()) || !(aa > T::zero()) {
+        return None;
+    }
+    let disc = bb * bb - aa * cc;
+    if disc < T::zero() {
+        return None;
+    }
+    let s = cc / (-bb + disc.sqrt());
+    (s <= T::one()).then_some(s)
+}
+
+/// The fraction at which `a + s w` enters the cylinder of radius `r` about
+/// the edge from `p` to `q`, between its ends, and the outward normal there.
+#[inline(always)]
+fn edge_entry<T: Real>(a: &V3<T>, w: &V3<T>, p: &V3<T>, q: &V3<T>, r: T) -> Option<(T, V3<T>)> {
+    let e = sub(q, p);
+    let ee = dot(&e, &e);
+    let m = sub(a, p);
+    // the parts across the edge
+    let me = dot(&m, &e) / ee;
+    let we = dot(w, &e) / ee;
+    let m_ = add_scaled(&m, -me, &e);
+    let w_ = add_scaled(w, -we, &e);
+    let aa = dot(&w_, &w_);
+    let bb = dot(&m_, &w_);
+    let cc = dot(&m_, &m_) - r * r;
+    if cc < T::zero() || !(bb < T::zero()) || !(aa > T::zero()) {
+        return None;
+    }
+    let disc = bb * bb - aa * cc;
+    if disc < T::zero() {
+        return None;
+    }
+    let s = cc / (-bb + disc.sqrt());
+    if !(s <= T::one()) {
+        return None;
+    }
+    let along = me + s * we;
+    if !(along >= T::zero() && along <= T::one()) {
+        return None;
+    }
+    Some((s, unit(&add_scaled(&m_, s, &w_))))
+}
+
+/// The first impact of `a + s w` with triangle `t` grown by `grow` (the
+/// particle's radius and the skin): the face offset to the side `a` is on
+/// (a closed mesh: its outside only), the edges' cylinders, the corners'
+/// balls. A segment that starts within the grown face and heads into the
+/// plane, or crosses the triangle itself, meets it at `s = 0`. On a closed
+/// mesh, an edge or corner met from inside (its pseudo-normal against the
+/// normal of the impact) does not count.
+#[inline(always)]
+fn sweep_triangle<T: Real>(
+    t: &Tri<T>,
+    a: &V3<T>,
+    w: &V3<T>,
+    grow: T,
+    closed: bool,
+) -> Option<(T, V3<T>)> {
+    let n = t.n;
+    let da = dot(&sub(a, &t.v[0]), &n);
+    let dw = dot(w, &n);
+    let sigma = if closed || da >= T::zero() {
+        T::one()
+    } else {
+        -T::one()
+    };
+    let (sda, sdw) = (sigma * da, sigma * dw);
+    let side = n.map(|c| sigma * c);
+    let mut best: Option<(T, V3<T>)> = None;
+    if sda >= T::zero() && sdw < T::zero() {
+        if sda >= grow {
+            // the grown face
+            let s = (sda - grow) / -sdw;
+            if s <= T::one() {
+                let p = add_scaled(&add_scaled(a, s, w), -grow, &side);
+                if in_triangle(t, &p) {
+                    return Some((s, side));
+                }
+            }
+        } else {
+            // within the grown face, heading in: met where it starts
+            let p = add_scaled(a, -sda, &side);
+            if in_triangle(t, &p) {
+                return Some((T::zero(), side));
+            }
+            // through the triangle itself
+            let s = sda / -sdw;
+            if s <= T::one() {
+                let p = add_scaled(a, s, w);
+                if in_triangle(t, &p) {
+                    return Some((T::zero(), side));
+                }
+            }
+        }
+    }
+    let mut keep = |s: T, normal: V3<T>, pseudo: &V3<T>| {
+        if closed && dot(&normal, pseudo) < T::zero() {
+            return;
+        }
+        if best.is_none_or(|(s0, _)| s < s0) {
+            best = Some((s, normal));
+        }
+    };
+    for j in 0..3 {
+        let (p, q) = (&t.v[j], &t.v[(j + 1) % 3]);
+        if let Some((s, normal)) = edge_entry(a, w, p, q, grow) {
+            keep(s, normal, &t.edge_n[j]);
+        }
+        if let Some(s) = ball_entry(a, w, p, grow) {
+            let normal = unit(&sub(&add_scaled(a, s, w), p));
+            keep(s, normal, &t.vert_n[j]);
+        }
+    }
+    best
+}
+
+impl<T: Real> Shape<T> for TriangleMesh<T> {
+    const NAME: &'static str = "TriangleMesh";
+
+    fn dim(&self) -> usize {
+        3
+    }
+
+    /// The distance to the nearest point; on a closed mesh negative inside
+    /// (the side of the nearest feature's pseudo-normal), on an open one
+    /// never negative.
+    fn signed_distance<const D: usize>(&self, x: &[T; D]) -> T {
+        let x = point3(x);
+        let (p, d2, pn) = self.nearest(&x);
+        let d = d2.sqrt();
+        if self.closed && dot(&sub(&x, &p), &pn) < T::zero() {
+            -d
+        } else {
+            d
+        }
+    }
+
+    /// From the nearest point towards `x` (away from it inside a closed
+    /// mesh); on the surface, the nearest feature's pseudo-normal.
+    fn normal<const D: usize>(&self, x: &[T; D]) -> [T; D] {
+        let x = point3(x);
+        let (p, d2, pn) = self.nearest(&x);
+        if !(d2 > T::zero()) {
+            return out_d(&pn);
+        }
+        let mut n = unit(&sub(&x, &p));
+        if self.closed && dot(&n, &pn) < T::zero() {
+            n = n.map(|c| -c);
+        }
+        out_d(&n)
+    }
+
+    fn bounds(&self) -> Option<([T; 3], [T; 3])> {
+        Some((self.nodes[0].lo, self.nodes[0].hi))
+    }
+
+    fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
+        let (a, b) = (point3(a), point3(b));
+        if a == b {
+            return None;
+        }
+        self.first_impact(&a, &b, r).map(|(s, n)| (s, out_d(&n)))
+    }
+}
+
+impl<T: Real> CastShape<T> for TriangleMesh<T> {
+    type Cast<U: Real> = TriangleMesh<U>;
+
+    fn cast<U: Real>(&self) -> Result<TriangleMesh<U>, MotesError> {
+        let v: Vec<[U; 3]> = self.vertices.iter().map(|v| v.map(cast)).collect();
+        let t: Vec<[i64; 3]> = self.triangles.iter().map(|t| t.map(i64::from)).collect();
+        TriangleMesh::new(&v, &t)
+    }
+}
+
+/// A triangle mesh with Witkin's response: see [`Response`](super::Response) and
+/// [`TriangleMesh`].
+pub type TriangleMeshCollider<T> = ShapeCollider<TriangleMesh<T>, T>;
+
+impl<T: Real> Declared for TriangleMeshCollider<T> {
+    const SPEC: Spec = Spec {
+        name: "TriangleMesh",
+        scene_type: "triangle_mesh",
+        category: Category::Collider,
+        in_scenes: true,
+        doc: "A triangle mesh (3-D): vertices and triangles of three vertex indices each. A watertight, consistently oriented mesh is a solid (outside where the normals (v1 - v0) x (v2 - v0) point; inside by the angle-weighted pseudo-normal of the nearest feature); any other is an open sheet that keeps particles on the side they come from. The plane's responses; continuous detection by default (the segment of each step swept against the triangles grown by the particle's radius, through a bounding-volume hierarchy).",
+        params: shared_params![
+            "continuous";
+            Param::new(
+                "vertices",
+                ParamKind::Points,
+                "m",
+                "the vertices, (n, 3), finite",
+            ),
+            Param::new(
+                "triangles",
+                ParamKind::Triangles,
+                "",
+                "the triangles, (m, 3): indices into the vertices, corners counter-clockwise seen from outside; none degenerate",
+            ),
+        ],
+    };
+
+    fn from_params(p: &Params, _dim: usize) -> Result<Self, MotesError> {
+        let vertices: Vec<[T; 3]> = p.points("vertices").iter().map(|v| v.map(T::lit)).collect();
+        let mesh = TriangleMesh::new(&vertices, p.triangles("triangles"))?;
+        Self::from_shared_params(mesh, p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fixed-seed generator of numbers in [0, 1).
+    fn lcg(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// The unit cube [0, 1]³ as 12 outward triangles.
+    fn cube() -> (Vec<[f64; 3]>, Vec<[i64; 3]>) {
+        let v: Vec<[f64; 3]> = (0..8)
+            .map(|i| [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64])
+            .collect();
+        let quads = [
+            [0, 2, 3, 1], // z = 0, normal −z
+            [4, 5, 7, 6], // z = 1
+            [0, 1, 5, 4], // y = 0
+            [2, 6, 7, 3], // y = 1
+            [0, 4, 6, 2], // x = 0
+            [1, 3, 7, 5], // x = 1
+        ];
+        let mut t = Vec::new();
+        for q in quads {
+            t.push([q[0], q[1], q[2]]);
+            t.push([q[0], q[2], q[3]]);
+        }
+        (v, t)
+    }
+
+    /// A UV sphere of `n` bands about `c` with radius `r`, outward.
+    fn uv_sphere(c: [f64; 3], r: f64, n: usize) -> (Vec<[f64; 3]>, Vec<[i64; 3]>) {
+        let mut v = vec![[c[0], c[1] + r, c[2]]];
+        for i in 1..n {
+            let th = std::f64::consts::PI * i as f64 / n as f64;
+            for j in 0..2 * n {
+                let ph = std::f64::consts::PI * j as f64 / n as f64;
+                v.push([
+                    c[0] + r * th.sin() * ph.cos(),
+                    c[1] + r * th.cos(),
+                    c[2] + r * th.sin() * ph.sin(),
+                ]);
+            }
+        }
+        v.push([c[0], c[1] - r, c[2]]);
+        let m = 2 * n as i64;
+        let ring = |i: i64, j: i64| 1 + (i - 1) * m + j.rem_euclid(m);
+        let last = v.len() as i64 - 1;
+        let mut t = Vec::new();
+        for j in 0..m {
+            t.push([0, ring(1, j + 1), ring(1, j)]);
+            t.push([last, ring(n as i64 - 1, j), ring(n as i64 - 1, j + 1)]);
+        }
+        for i in 1..n as i64 - 1 {
+            for j in 0..m {
+                t.push([ring(i, j), ring(i, j + 1), ring(i + 1, j + 1)]);
+                t.push([ring(i, j), ring(i + 1, j + 1), ring(i + 1, j)]);
+            }
+        }
+        (v, t)
+    }
+
+    #[test]
+    fn a_cube_is_closed_and_its_signed_distance_is_the_boxs() {
+        let (v, t) = cube();
+        let m = TriangleMesh::<f64>::new(&v, &t).unwrap();
+        assert!(m.is_closed());
+        let b = super::super::OrientedBox::<f64>::new(&[0.5; 3], &[0.5; 3], None).unwrap();
+        let mut rnd = lcg(3);
+        for _ in 0..3000 {
+            let x = [3.0 * rnd() - 1.0, 3.0 * rnd() - 1.0, 3.0 * rnd() - 1.0];
+            let (d, d0) = (m.signed_distance(&x), b.signed_distance(&x));
+            assert!((d - d0).abs() < 1e-12, "{x:?}: {d} vs {d0}");
+            if d0.abs() > 1e-9 {
+                let (n, n0) = (Shape::normal(&m, &x), Shape::normal(&b, &x));
+                if d0 > 0.0 {
+                    // outside: from the nearest point, the box's too
+                    let along: f64 = (0..3).map(|c| n[c] * n0[c]).sum();
+                    assert!(along > 1.0 - 1e-9, "{x:?}: {n:?} vs {n0:?}");
+                } else {
+                    // inside: projecting along it lands on the surface
+                    let y: [f64; 3] = std::array::from_fn(|c| x[c] - d * n[c]);
+                    assert!(b.signed_distance(&y).abs() < 1e-12);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn an_open_mesh_is_unsigned_and_its_sweep_stops_on_the_side_it_comes_from() {
+        // the square [0, 1]² at z = 0, two triangles
+        let v = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ];
+        let m = TriangleMesh::<f64>::new(&v, &[[0, 1, 2], [0, 2, 3]]).unwrap();
+        assert!(!m.is_closed());
+        assert_eq!(m.signed_distance(&[0.3, 0.3, -0.5]), 0.5);
+        assert_eq!(Shape::normal(&m, &[0.3, 0.3, -0.5]), [0.0, 0.0, -1.0]);
+        for (a, b, n) in [
+            ([0.5, 0.5, 1.0], [0.5, 0.5, -1.0], 1.0),
+            ([0.5, 0.5, -1.0], [0.5, 0.5, 1.0], -1.0),
+            // through the diagonal edge shared by the two triangles
+            ([0.5, 0.5, 1.0], [0.5, 0.5, -1.0], 1.0),
+            ([0.25, 0.25, 1.0], [0.75, 0.75, -1.0], 1.0),
+        ] {
+            let (s, normal) = m.sweep(&a, &b, 0.1).unwrap();
+            assert!((normal[2] - n).abs() < 1e-15, "{normal:?}");
+            let z = a[2] + s * (b[2] - a[2]);
+            assert!((z - n * 0.1).abs() < 1e-12, "z = {z}");
+        }
+        // beside it: no impact
+        assert!(m.sweep(&[2.0, 0.5, 1.0], &[2.0, 0.5, -1.0], 0.1).is_none());
+        // past its edge, within the radius: the edge's cylinder
+        let (s, normal) = m.sweep(&[1.05, 0.5, 1.0], &[1.05, 0.5, -1.0], 0.1).unwrap();
+        let z = 1.0 - 2.0 * s;
+        assert!((z - (0.01f64 - 0.0025).sqrt()).abs() < 1e-9, "z = {z}");
+        assert!(normal[0] > 0.0 && normal[2] > 0.0);
+    }
+
+    #[test]
+    fn segments_through_a_closed_sphere_never_pass_and_meet_it_where_the_reference_does() {
+        let (v, t) = uv_sphere([0.1, -0.2, 0.3], 0.8, 12);
+        let m = TriangleMesh::<f64>::new(&v, &t).unwrap();
+        assert!(m.is_closed());
+        let mut rnd = lcg(11);
+        let mut met = 0;
+        for _ in 0..2000 {
+            let a = [4.0 * rnd() - 2.0, 4.0 * rnd() - 2.0, 4.0 * rnd() - 2.0];
+            let b = [4.0 * rnd() - 2.0, 4.0 * rnd() - 2.0, 4.0 * rnd() - 2.0];
+            if m.signed_distance(&a) <= 0.0 {
+                continue;
+            }
+            // the reference: the first sign change of the signed distance, densely sampled
+            let d =
+                |s: f64| m.signed_distance::<3>(&std::array::from_fn(|c| a[c] + s * (b[c] - a[c])));
+            let first = (1..=2000).map(|i| i as f64 / 2000.0).find(|&s| d(s) < 0.0);
+            match (first, m.sweep(&a, &b, 0.0)) {
+                (Some(s0), Some((s, _))) => {
+                    met += 1;
+                    assert!(s <= s0 && s >= s0 - 1e-3, "{s} vs {s0}");
+                }
+                (Some(s0), None) => panic!("{a:?} → {b:?} passed through (inside at {s0})"),
+                _ => {}
+            }
+        }
+        assert!(met > 200, "{met}");
+    }
+
+    #[test]
+    fn the_same_triangles_in_any_order_make_the_same_mesh() {
+        let (v, t) = uv_sphere([0.0; 3], 1.0, 8);
+        let a = TriangleMesh::<f64>::new(&v, &t).unwrap();
+        // vertices shuffled and duplicated, triangles rotated and reversed in order
+        let n = v.len();
+        let perm: Vec<usize> = (0..n).map(|i| (i * 7 + 3) % n).collect();
+        let mut v2 = vec![[0.0; 3]; n];
+        for (i, &p) in perm.iter().enumerate() {
+            v2[p] = v[i];
+        }
+        v2.extend_from_slice(&v2.clone());
+        let t2: Vec<[i64; 3]> = t
+            .iter()
+            .rev()
+            .enumerate()
+            .map(|(k, tr)| {
+                let m = tr.map(|i| perm[i as usize] as i64 + if k % 2 == 0 { n as i64 } else { 0 });
+                [m[1], m[2], m[0]]
+            })
+            .collect();
+        let b = TriangleMesh::<f64>::new(&v2, &t2).unwrap();
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn bad_meshes_are_refused_naming_the_culprit() {
+        let (v, t) = cube();
+        let e = |v: &[[f64; 3]], t: &[[i64; 3]]| TriangleMesh::new(v, t).unwrap_err().to_string();
+        assert!(e(&v, &[]).contains("at least one triangle"));
+        assert!(e(&v, &[[0, 1, 8]]).contains("triangles[0]"));
+        assert!(e(&v, &[[0, 1, -1]]).contains("triangles[0]"));
+        assert!(e(&v, &[[0, 1, 2], [0, 1, 1]]).contains("triangles[1]"));
+        // three corners on a line
+        let line = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]];
+        assert!(e(&line, &[[0, 1, 2]]).contains("degenerate"));
+        let mut bad = v.clone();
+        bad[3][1] = f64::NAN;
+        assert!(e(&bad, &t).contains("vertices[3]"));
+        // one triangle flipped in a watertight mesh
+        let mut flipped = t.clone();
+        flipped[4] = [t[4][0], t[4][2], t[4][1]];
+        assert!(e(&v, &flipped).contains("consistently oriented"));
+    }
+
+    #[test]
+    fn the_hierarchy_finds_what_a_scan_of_every_triangle_finds() {
+        let (v, t) = uv_sphere([0.0; 3], 1.0, 16);
+        let m = TriangleMesh::<f64>::new(&v, &t).unwrap();
+        let mut rnd = lcg(5);
+        for _ in 0..500 {
+            let x = [3.0 * rnd() - 1.5, 3.0 * rnd() - 1.5, 3.0 * rnd() - 1.5];
+            let scan = m
+                .tris
+                .iter()
+                .map(|t| {
+                    let (p, _) = closest_on_triangle(t, &x);
+                    dot(&sub(&x, &p), &sub(&x, &p))
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert_eq!(m.nearest(&x).1, scan);
+        }
+    }
+}
