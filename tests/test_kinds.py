@@ -24,6 +24,8 @@ def sample(spec):
     values = {
         "vector": [0.5, 0.0, 0.0],
         "pairs": [[0, 1]],
+        "points": [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+        "triangles": [[0, 2, 1]],
         "index": 1,
         "number": 1.0,
         "choice": None,
