@@ -194,6 +194,9 @@ fn continuous_colliders_allocate_nothing_after_warm_up() {
         };
         // every shape, swept (the plane too), near the particles
         for kind in COLLIDERS {
+            if kind.spec.scene_type == "triangle_mesh" && dim == 2 {
+                continue; // 3-D only
+            }
             let mut given = vec![("detection".to_owned(), Value::Choice("continuous".into()))];
             given.extend(
                 match kind.spec.scene_type {
@@ -202,6 +205,22 @@ fn continuous_colliders_allocate_nothing_after_warm_up() {
                     "box" => vec![
                         ("center", c(-0.3)),
                         ("half_extents", Value::Numbers(vec![0.1; dim])),
+                    ],
+                    // a closed tetrahedron among the particles
+                    "triangle_mesh" => vec![
+                        (
+                            "vertices",
+                            Value::Points(vec![
+                                [0.0, 0.0, 0.0],
+                                [0.3, 0.0, 0.0],
+                                [0.0, 0.3, 0.0],
+                                [0.0, 0.0, 0.3],
+                            ]),
+                        ),
+                        (
+                            "triangles",
+                            Value::Triangles(vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]),
+                        ),
                     ],
                     _ => vec![("a", c(0.1)), ("b", c(0.5)), ("radius", Value::Number(0.1))],
                 }
