@@ -135,7 +135,11 @@ def test_particles_thrown_at_random_closed_meshes_never_end_a_step_inside(seed):
         r = rng.uniform(0.3, 0.8)
         v, t = convex_sphere(rng, center, r, int(rng.integers(4, 12)), int(rng.integers(5, 16)))
         reach = r
-    mesh = motes.TriangleMesh(v, t, restitution=float(rng.uniform(0, 1)), friction=0.2)
+    # continuous, the default; and discrete, which projects out what it finds inside
+    detection = "discrete" if seed in (2, 5) else "continuous"
+    mesh = motes.TriangleMesh(
+        v, t, restitution=float(rng.uniform(0, 1)), friction=0.2, detection=detection
+    )
     x, vel = thrown_at(rng, 400, center, reach)
     radius = None if seed < 3 else 0.02
     ps = system(x, vel, radius)
@@ -302,10 +306,11 @@ def test_one_and_two_threads_collide_bitwise_alike():
         assert out[a][1] == out[b][1]
         assert np.array_equal(out[a][2], out[b][2]) and np.array_equal(out[a][3], out[b][3])
     # the grains are in the bowl: inside the sphere of the bowl, above its bottom
-    p = out[0][2]
-    held = np.linalg.norm(p - [0.0, 0.6, 0.0], axis=1) <= 0.5 - 0.01 + 1e-9
-    assert held.mean() > 0.5
-    assert p[:, 1].min() >= 0.1 + 0.01 - 1e-9
+    for _, dtype, p, _ in out[:2]:
+        tol = 1e-9 if dtype == "float64" else 1e-5
+        held = np.linalg.norm(p - [0.0, 0.6, 0.0], axis=1) <= 0.5 - 0.01 + tol
+        assert held.mean() > 0.5, dtype
+        assert p[:, 1].min() >= 0.1 + 0.01 - tol, dtype
 
 
 def test_an_open_sheet_keeps_grains_on_their_side_of_it():
