@@ -317,3 +317,63 @@ def test_usd_export_holds_usd_shapes_placed_and_sized_as_the_scene_says(shapes_b
             own = np.array([[0.5, 0, -0.5], [-2, 0, 1]])
         placed = np.array([world.Transform(Gf.Vec3d(*p)) for p in own])
         assert _on_surface(c, placed).max() < 1e-9, c["name"]
+
+
+def test_a_triangle_mesh_collider_is_exported_as_its_own_triangles(tmp_path):
+    import trimesh
+    from pxr import Gf  # noqa: F401
+
+    source = ROOT / "scenes" / "bowl.toml"
+    scene = source.read_text().replace("duration = ", "duration = 0.05 #")
+    scene = motes.Scene.from_toml(scene, source=str(source), folder=source.parent)
+    bake = motes.bake(scene, tmp_path / "b.bake")
+    bowl = trimesh.load(ROOT / "scenes" / "bowl.obj", process=False)
+    pvd = motes.export(bake, "vtk", tmp_path / "vtk")
+    r = vtkXMLPolyDataReader()
+    r.SetFileName(str(pvd.parent / "colliders.vtp"))
+    r.Update()
+    poly = r.GetOutput()
+    x = vtk_to_numpy(poly.GetPoints().GetData())
+    tri = vtk_to_numpy(poly.GetPolys().GetConnectivityArray()).reshape(-1, 3)
+    which = vtk_to_numpy(poly.GetCellData().GetArray("collider"))
+    mesh = next(i for i, c in enumerate(bake.scene.model.colliders) if c.type == "triangle_mesh")
+    # the same triangles as the file's, read by trimesh (as sets of corners)
+    ours = {tuple(sorted(map(tuple, np.round(x[t], 6)))) for t in tri[which == mesh]}
+    theirs = {tuple(sorted(map(tuple, np.round(bowl.vertices[t], 6)))) for t in bowl.faces}
+    assert ours == theirs
+    stage = Usd.Stage.Open(str(motes.export(bake, "usd", tmp_path / "b.usda")))
+    prims = [p for p in stage.Traverse() if p.GetTypeName() == "Mesh"]
+    assert len(prims) == 1
+    counts = UsdGeom.Mesh(prims[0]).GetFaceVertexCountsAttr().Get()
+    assert len(counts) == len(bowl.faces) and set(counts) == {3}
+
+
+def test_an_export_whose_mesh_file_is_gone_keeps_the_particles_and_says_so(tmp_path):
+    folder = tmp_path / "scene"
+    folder.mkdir()
+    (folder / "bowl.obj").write_bytes((ROOT / "scenes" / "bowl.obj").read_bytes())
+    source = folder / "bowl.toml"
+    text = (ROOT / "scenes" / "bowl.toml").read_text().replace("duration = ", "duration = 0.05 #")
+    source.write_text(text)
+    bake = motes.bake(source, tmp_path / "b.bake")
+    (folder / "bowl.obj").unlink()
+    with pytest.warns(UserWarning, match="colliders are left out"):
+        pvd = motes.export(motes.open_bake(bake.path), "vtk", tmp_path / "vtk")
+    assert not (pvd.parent / "colliders.vtp").exists()
+    assert len(list(pvd.parent.glob("frame_*.vtp"))) == len(bake)
+
+
+def test_a_frame_without_particles_exports_in_every_format(tmp_path):
+    # the bowl's first frame is before its first grain is born
+    source = ROOT / "scenes" / "bowl.toml"
+    text = source.read_text().replace("duration = ", "duration = 0.05 #")
+    scene = motes.Scene.from_toml(text, source=str(source), folder=source.parent)
+    bake = motes.bake(scene, tmp_path / "b.bake")
+    assert bake[0].n == 0 and bake[0].attributes and bake[len(bake) - 1].n > 0
+    for fmt, out in (("vtk", "vtk"), ("ply", "ply"), ("csv", "b.csv"), ("usd", "b.usda")):
+        motes.export(bake, fmt, tmp_path / out)
+    r = vtkXMLPolyDataReader()
+    r.SetFileName(str(tmp_path / "vtk" / "frame_000000.vtp"))
+    r.Update()
+    assert r.GetOutput().GetNumberOfPoints() == 0
+    assert plyfile.PlyData.read(str(tmp_path / "ply" / "frame_000000.ply"))["vertex"].count == 0

@@ -28,7 +28,8 @@ listed in the ``.pvd`` as part 1 of every time step), ``colliders.ply``
 in the PLY folder (``vertex`` x, y, z and ``face`` vertex_indices and
 ``collider``), and USD's own shapes under ``/motes/colliders`` (``Sphere``,
 ``Cube``, ``Capsule``, ``Cylinder``, ``Plane``, each named after its
-collider and placed by translate, orient and scale operations). A plane is
+collider and placed by translate, orient and scale operations; a triangle
+mesh is a ``Mesh`` of its own points). A plane is
 a square centred below the middle of every frame's particles, of half side
 their largest extent (at least 1 m). CSV holds particles only.
 
@@ -51,6 +52,7 @@ import base64
 import hashlib
 import json
 import os
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -58,7 +60,7 @@ from typing import Any
 import numpy as np
 
 from motes import _motes
-from motes._errors import BakeError, InputError
+from motes._errors import BakeError, InputError, SceneError
 from motes._surfaces import Surface, surfaces
 from motes.bakes.reader import Bake, open_bake
 
@@ -229,7 +231,11 @@ def _surfaces_of(bake: Bake) -> list[Surface]:
     planes placed and sized by every frame's particles."""
     if bake.dim != 3 or not bake.manifest.get("scene"):
         return []
-    colliders = list(bake.scene.model.colliders)
+    try:
+        colliders = list(bake.scene.model.colliders)
+    except SceneError as e:  # a mesh file the scene names is no longer where it was
+        warnings.warn(f"{bake.path}: the colliders are left out of the export: {e}", stacklevel=3)
+        return []
     if not colliders:
         return []
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
@@ -244,8 +250,8 @@ def _surfaces_of(bake: Bake) -> list[Surface]:
 
 
 def _components(a: np.ndarray) -> np.ndarray:
-    """(n, k) view of an (n,) or (n, k) attribute."""
-    return a.reshape(len(a), -1)
+    """(n, k) view of an (n,) or (n, k) attribute (n may be 0)."""
+    return a.reshape(a.shape[0], int(np.prod(a.shape[1:], dtype=np.int64)))
 
 
 # -- VTK -----------------------------------------------------------------
@@ -492,9 +498,9 @@ def _export_csv(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
         for f in bake:
             n = f.n
             attributes = f.attributes
-            columns = [np.asarray(f.positions, dtype=np.float64).reshape(n, -1)]
+            columns = [np.asarray(f.positions, dtype=np.float64).reshape(n, bake.dim)]
             if has_v:
-                columns.append(np.asarray(f.velocities, dtype=np.float64).reshape(n, -1))
+                columns.append(np.asarray(f.velocities, dtype=np.float64).reshape(n, bake.dim))
             cells = [number] * (len(axes) * (2 if has_v else 1))
             for name, k in widths.items():
                 if name in attributes:  # a frame without it leaves its cells empty
@@ -667,6 +673,20 @@ def _usd_surfaces(stage: Any, shapes: list[Surface]) -> None:
             prim.CreateLengthAttr(2 * s.size[0])
             prim.CreateAxisAttr(UsdGeom.Tokens.y)
             prim.CreateDoubleSidedAttr(True)
+        elif s.type == "triangle_mesh":
+            mesh = UsdGeom.Mesh.Define(stage, path)
+            mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(s.vertices.astype(np.float32)))
+            mesh.CreateFaceVertexCountsAttr(
+                Vt.IntArray.FromNumpy(np.full(len(s.triangles), 3, np.int32))
+            )
+            mesh.CreateFaceVertexIndicesAttr(
+                Vt.IntArray.FromNumpy(s.triangles.astype(np.int32).ravel())
+            )
+            mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+            mesh.CreateDoubleSidedAttr(True)
+            mesh.CreateDisplayColorAttr(Vt.Vec3fArray([Gf.Vec3f(0.44, 0.66, 0.86)]))
+            mesh.CreateDisplayOpacityAttr(Vt.FloatArray([0.3]))
+            continue
         else:
             continue
         prim.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*s.center.tolist()))

@@ -1,7 +1,7 @@
 """The colliders of a scene as surfaces, for exports: triangle meshes (VTK,
 PLY) made with trimesh's primitives, and the pose and size of each shape
 for USD's own gprims (``Sphere``, ``Cube``, ``Capsule``, ``Cylinder``,
-``Plane``).
+``Plane``); a triangle mesh is its own vertices and triangles.
 
 Only 3-D scenes have surfaces; a plane, which has no edge, is drawn as a
 square centred where the particles are (``extent``: the square's half
@@ -113,6 +113,11 @@ def surfaces(colliders: list[Any], dim: int, middle: np.ndarray, extent: float) 
             out.append(
                 Surface(name, c.type, *_placed(mesh, center, q), center, q, (c.radius, length))
             )
+        elif c.type == "triangle_mesh":
+            v = np.asarray(c.vertices, dtype=np.float64).reshape(-1, 3)
+            tri = np.asarray(c.triangles, dtype=np.int64).reshape(-1, 3)
+            q = np.array([1.0, 0.0, 0.0, 0.0])
+            out.append(Surface(name, c.type, v, tri, np.zeros(3), q, ()))
         elif c.type == "plane":
             n = np.asarray(c.normal, dtype=np.float64)
             n = n / np.linalg.norm(n)
