@@ -583,6 +583,10 @@ type = "cylinder"
 a = [0.0, 0.6, -0.5]
 b = [0.0, 1.2, -0.5]
 radius = 0.25
+[[colliders]]
+type = "triangle_mesh"
+vertices = [[-1.2, -1.4, -0.6], [-0.4, -1.4, -0.6], [-0.8, -0.7, -0.6], [-0.8, -1.1, 0.2]]
+triangles = [[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]]
 """
 
 
@@ -595,13 +599,13 @@ def test_the_page_is_sent_each_collider_s_type_and_geometry_as_the_scene_gives_i
     assert [c["type"] for c in sent] == [c["type"] for c in given]
     for s, g in zip(sent, given, strict=True):
         for key, value in g.items():
-            assert s[key] == pytest.approx(value), (s["type"], key)
+            assert np.array_equal(np.asarray(s[key]), np.asarray(value)), (s["type"], key)
         # nothing of the response: the page draws only the shape
         assert not {"restitution", "friction", "response"} & set(s)
 
 
 @pytest.mark.browser
-def test_spheres_boxes_capsules_and_cylinders_are_drawn(browser):
+def test_spheres_boxes_capsules_cylinders_and_meshes_are_drawn(browser):
     def shot(text):
         server = vserver.Server(
             vsession.live_session_for_scene(motes.Scene.from_toml(text, source="shapes.toml"))
@@ -616,7 +620,7 @@ def test_spheres_boxes_capsules_and_cylinders_are_drawn(browser):
             server.stop()
 
     drawn, with_shapes = shot(SHAPES + SHAPE_COLLIDERS)
-    assert drawn == ["sphere", "box", "capsule", "cylinder"]
+    assert drawn == ["sphere", "box", "capsule", "cylinder", "triangle_mesh"]
     none, without = shot(SHAPES)
     assert none == []
     # the same particles and camera: what differs is the shapes, drawn in

@@ -22,6 +22,32 @@ export interface ColliderInfo {
   /** capsule, cylinder: the ends of the axis */
   a?: Vec;
   b?: Vec;
+  /** triangle_mesh: its corners (m) and the corners of each triangle */
+  vertices?: Vec[];
+  triangles?: Vec[];
+}
+
+/** A triangle mesh's geometry, or null when its arrays do not make one
+ * (a corner index out of range, a coordinate that is not finite). */
+export function meshGeometry(vertices: Vec[], triangles: Vec[]): THREE.BufferGeometry | null {
+  const n = vertices.length;
+  if (n === 0 || triangles.length === 0) return null;
+  const position = new Float32Array(3 * n);
+  for (let i = 0; i < n; i++) {
+    const v = vertices[i];
+    if (!v || v.length !== 3 || !v.every(Number.isFinite)) return null;
+    position.set(v, 3 * i);
+  }
+  const index = new Uint32Array(3 * triangles.length);
+  for (let k = 0; k < triangles.length; k++) {
+    const t = triangles[k];
+    if (!t || t.length !== 3 || !t.every((i) => Number.isInteger(i) && i >= 0 && i < n)) return null;
+    index.set(t, 3 * k);
+  }
+  const g = new THREE.BufferGeometry();
+  g.setAttribute("position", new THREE.BufferAttribute(position, 3));
+  g.setIndex(new THREE.BufferAttribute(index, 1));
+  return g;
 }
 
 const SHAPE_COLOR = 0x6fa8dc;
@@ -153,6 +179,16 @@ export function shapeObject(c: ColliderInfo, dim: number): THREE.Object3D | null
       const o = surface(g, false);
       o.position.copy(v3(c.a).add(v3(c.b)).multiplyScalar(0.5));
       o.quaternion.copy(axis.quaternion);
+      return o;
+    }
+    case "triangle_mesh": {
+      const g = meshGeometry(c.vertices ?? [], c.triangles ?? []);
+      if (!g) return null;
+      const o = surface(g, false);
+      for (const child of o.children) {
+        const m = (child as THREE.Mesh).material as THREE.Material;
+        m.side = THREE.DoubleSide; // an open mesh (a bowl) is seen from both sides
+      }
       return o;
     }
     default:

@@ -1,6 +1,6 @@
 import * as THREE from "three";
 import { describe, expect, it } from "vitest";
-import { axisRotation, outline2d, rotationOf, shapeObject } from "../src/shapes";
+import { axisRotation, meshGeometry, outline2d, rotationOf, shapeObject } from "../src/shapes";
 
 /** The distance from (x, y) to the segment a–b (closed form). */
 function toSegment([x, y]: [number, number], [ax, ay]: number[], [bx, by]: number[]): number {
@@ -94,5 +94,35 @@ describe("shapeObject", () => {
     expect(shapeObject({ type: "plane", point: [0, 0, 0], normal: [0, 1, 0] }, 3)).toBeNull();
     expect(shapeObject({ type: "sphere", center: [0, 0, 0], radius: 0 }, 3)).toBeNull();
     expect(shapeObject({ type: "box", center: [0, 0, 0], half_extents: [1, 0, 1] }, 3)).toBeNull();
+  });
+});
+
+describe("triangle meshes", () => {
+  const square = {
+    vertices: [
+      [0, 0, 0],
+      [1, 0, 0],
+      [1, 0, 1],
+      [0, 0, 1],
+    ],
+    triangles: [
+      [0, 1, 2],
+      [0, 2, 3],
+    ],
+  };
+  it("draws a mesh's own corners and triangles", () => {
+    const g = meshGeometry(square.vertices, square.triangles)!;
+    expect(Array.from(g.getAttribute("position").array)).toEqual(square.vertices.flat());
+    expect(Array.from(g.getIndex()!.array)).toEqual(square.triangles.flat());
+    const o = shapeObject({ type: "triangle_mesh", ...square }, 3)!;
+    const box = new THREE.Box3().setFromObject(o);
+    expect(box.min.toArray()).toEqual([0, 0, 0]);
+    expect(box.max.toArray()).toEqual([1, 0, 1]);
+  });
+  it("draws nothing of a mesh whose arrays do not make one", () => {
+    expect(meshGeometry(square.vertices, [[0, 1, 4]])).toBeNull(); // out of range
+    expect(meshGeometry([[0, 0, NaN], ...square.vertices.slice(1)], square.triangles)).toBeNull();
+    expect(meshGeometry([], [])).toBeNull();
+    expect(shapeObject({ type: "triangle_mesh", vertices: square.vertices, triangles: [[0, 1.5, 2]] }, 3)).toBeNull();
   });
 });

@@ -76,6 +76,8 @@ _GEOMETRY = (
     "rotation",
     "a",
     "b",
+    "vertices",
+    "triangles",
 )
 
 
