@@ -350,6 +350,8 @@ fn collide_block<T: Real, const D: usize>(
             w,
             f: &mut *f,
             hits: hits.as_deref_mut(),
+            // no collider that records hits is fused
+            record: None,
         };
         collider.resolve(block, contact);
     }

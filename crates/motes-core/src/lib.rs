@@ -52,8 +52,8 @@ mod world;
 
 pub use collide::{
     BoxCollider, Capsule, CapsuleCollider, CastShape, Collider, Contact, ContactBlock, Cylinder,
-    CylinderCollider, Detection, MAX_HITS, OrientedBox, Plane, PlaneCollider, Reaction, Response,
-    Shape, ShapeCollider, Sphere, SphereCollider,
+    CylinderCollider, Detection, HitRecord, MAX_HITS, OrientedBox, Plane, PlaneCollider, Reaction,
+    Response, Shape, ShapeCollider, Sphere, SphereCollider,
 };
 pub use emit::emitter::{DeathSource, Emitter, Progress};
 pub use error::MotesError;
@@ -66,8 +66,9 @@ pub use parallel::{
     MAX_THREADS_CAP, max_threads, num_threads, set_num_threads, threads_from_env, triad_bandwidth,
 };
 pub use particles::{
-    AGE, Attributes, BUILT_IN, COLOR, EMITTER, HITS, LIFETIME, MAX_ATTRIBUTE_WIDTH, Masses,
-    ParticleId, ParticleSystem, ParticleView, RADIUS, Remap, check_attribute_name,
+    AGE, Attributes, BUILT_IN, COLOR, DIM_WIDE, EMITTER, HIT_NORMAL, HIT_POSITION, HIT_TIME, HITS,
+    LIFETIME, MAX_ATTRIBUTE_WIDTH, Masses, ParticleId, ParticleSystem, ParticleView, RADIUS, Remap,
+    built_in_width, check_attribute_name,
 };
 pub use world::{Model, Plan, Route, Stage, State, Workspace, World};
 

@@ -210,9 +210,25 @@ pub const HITS: &str = "hits";
 /// The attribute naming the emitter that made each particle: its index
 /// plus one (0: not born of an emitter).
 pub const EMITTER: &str = "emitter";
+/// The attribute of the time (s) of each particle's last hit on a
+/// collider that records hits (`record_hits`): the time of impact within
+/// the step for continuous detection, the end of the step for discrete;
+/// `-inf` before any hit.
+pub const HIT_TIME: &str = "hit_time";
+/// The attribute of each particle's position (m, width `dim`) at its last
+/// recorded hit: its centre on the surface grown by its radius; zeros
+/// before any hit.
+pub const HIT_POSITION: &str = "hit_position";
+/// The attribute of the shape's outward unit normal (width `dim`) at each
+/// particle's last recorded hit; zeros before any hit.
+pub const HIT_NORMAL: &str = "hit_normal";
 
-/// The built-in attributes and their widths: a user attribute of one of
-/// these names must have that width.
+/// The width [`BUILT_IN`] gives an attribute that has as many values as
+/// the system has dimensions (2 or 3).
+pub const DIM_WIDE: usize = 0;
+
+/// The built-in attributes and their widths ([`DIM_WIDE`]: the system's
+/// dimension): a user attribute of one of these names must have that width.
 pub const BUILT_IN: &[(&str, usize)] = &[
     (AGE, 1),
     (LIFETIME, 1),
@@ -220,7 +236,19 @@ pub const BUILT_IN: &[(&str, usize)] = &[
     (COLOR, 3),
     (HITS, 1),
     (EMITTER, 1),
+    (HIT_TIME, 1),
+    (HIT_POSITION, DIM_WIDE),
+    (HIT_NORMAL, DIM_WIDE),
 ];
+
+/// The width a built-in attribute `name` has in a `dim`-dimensional
+/// system, if it is one.
+pub fn built_in_width(name: &str, dim: usize) -> Option<usize> {
+    BUILT_IN
+        .iter()
+        .find(|(b, _)| *b == name)
+        .map(|&(_, w)| if w == DIM_WIDE { dim } else { w })
+}
 
 /// The most values a particle an attribute may have.
 pub const MAX_ATTRIBUTE_WIDTH: usize = 64;
@@ -281,6 +309,17 @@ impl<'a, T> Columns<'a, T> {
             b: (self.f, self.dim),
         }
     }
+}
+
+/// The columns of the hit record, out of the store while the Collide stage
+/// writes them ([`ParticleSystem::take_hit_columns`]).
+pub(crate) struct HitColumns<T> {
+    /// Times of the last hit (s), `n`.
+    pub time: Vec<T>,
+    /// Positions at the last hit (m), `n × dim`.
+    pub position: Vec<T>,
+    /// Outward unit normals at the last hit, `n × dim`.
+    pub normal: Vec<T>,
 }
 
 /// The columns the living fused kernel works on: positions, velocities,
@@ -584,6 +623,44 @@ impl<T: Real> ParticleSystem<T> {
         if let Some(a) = self.attributes.iter_mut().find(|a| a.name == name) {
             assert!(values.len() == a.values.len());
             std::mem::swap(&mut a.values, values);
+        }
+    }
+
+    /// Moves the columns of the hit record ([`HIT_TIME`], [`HIT_POSITION`],
+    /// [`HIT_NORMAL`]) out of the store, when it has all three, so that the
+    /// Collide stage writes them beside the columns of
+    /// [`columns_mut`](Self::columns_mut); [`put_hit_columns`](Self::put_hit_columns)
+    /// puts them back. Nothing is allocated or copied.
+    pub(crate) fn take_hit_columns(&mut self) -> Option<HitColumns<T>> {
+        let at = |name: &str| self.attributes.iter().position(|a| a.name == name);
+        let (t, p, n) = (at(HIT_TIME)?, at(HIT_POSITION)?, at(HIT_NORMAL)?);
+        let mut take = |i: usize| std::mem::take(&mut self.attributes[i].values);
+        Some(HitColumns {
+            time: take(t),
+            position: take(p),
+            normal: take(n),
+        })
+    }
+
+    /// Puts back the columns [`take_hit_columns`](Self::take_hit_columns)
+    /// took.
+    pub(crate) fn put_hit_columns(&mut self, columns: HitColumns<T>) {
+        let HitColumns {
+            time,
+            position,
+            normal,
+        } = columns;
+        let mut columns = [Some(time), Some(position), Some(normal)];
+        for a in &mut self.attributes {
+            let k = match a.name.as_str() {
+                HIT_TIME => 0,
+                HIT_POSITION => 1,
+                HIT_NORMAL => 2,
+                _ => continue,
+            };
+            if let Some(values) = columns[k].take() {
+                a.values = values;
+            }
         }
     }
 
@@ -891,7 +968,7 @@ impl<T: Real> ParticleSystem<T> {
                 width,
             ));
         }
-        if let Some(&(_, w)) = BUILT_IN.iter().find(|(b, _)| *b == name)
+        if let Some(w) = built_in_width(name, self.dim)
             && w != width
         {
             return Err(MotesError::parameter(
@@ -1013,7 +1090,7 @@ impl<T: Real> ParticleSystem<T> {
                     "twice",
                 ));
             }
-            if let Some(&(_, w)) = BUILT_IN.iter().find(|(b, _)| *b == name)
+            if let Some(w) = built_in_width(&name, self.dim)
                 && w != width
             {
                 return Err(MotesError::parameter(
@@ -1211,21 +1288,26 @@ fn compact<T: Copy>(a: &mut Vec<T>, width: usize, dead: &[usize], n: usize) {
 }
 
 /// The default of a built-in attribute restored from a checkpoint: what
-/// the engine gives new particles (immortal; white; no hits).
+/// the engine gives new particles (immortal; white; no hits, never hit).
 fn built_in_default<T: Real>(name: &str, width: usize) -> Vec<T> {
     match name {
         LIFETIME => vec![T::infinity()],
+        HIT_TIME => vec![T::neg_infinity()],
         COLOR => vec![T::one(); 3],
         _ => vec![T::zero(); width],
     }
 }
 
-/// Attribute values are finite, except that `lifetime` may be `inf` and
-/// `hits` `inf` (killed); NaN never.
+/// Attribute values are finite, except that `lifetime` may be `inf`,
+/// `hits` `inf` (killed) and `hit_time` `-inf` (never hit); NaN never.
 fn check_finite_or_inf<T: Real>(name: &str, values: &[T], width: usize) -> Result<(), MotesError> {
     let inf_ok = name == LIFETIME || name == HITS;
+    let never_hit = name == HIT_TIME;
     match values.iter().position(|v| {
-        v.is_nan() || (!inf_ok && !v.is_finite()) || (inf_ok && *v == T::neg_infinity())
+        v.is_nan()
+            || (!inf_ok && !never_hit && !v.is_finite())
+            || (inf_ok && *v == T::neg_infinity())
+            || (never_hit && *v == T::infinity())
     }) {
         None => Ok(()),
         Some(i) => Err(MotesError::NonFinite {

@@ -7,12 +7,12 @@ use motes_ode::{
     SecondOrderSystem, Stepper, symplectic_euler_update,
 };
 
-use crate::collide::{Contact, ContactBlock};
+use crate::collide::{Contact, ContactBlock, HitRecord};
 use crate::emit::emitter::{Emitter, Progress};
 use crate::force::Scratch;
 use crate::life::{CallBirths, KillRule, Life, LifeScratch};
 use crate::math::{check_duration, fixed_steps};
-use crate::particles::{AGE, HITS, LIFETIME};
+use crate::particles::{AGE, HIT_NORMAL, HIT_POSITION, HIT_TIME, HITS, HitColumns, LIFETIME};
 use crate::{Collider, Force, MotesError, ParticleSystem};
 
 /// Fused calls of fewer particle-steps than this (2²⁰: about 3 ms at the
@@ -388,6 +388,15 @@ fn collide<T: Real>(
     if colliders.is_empty() {
         return 0;
     }
+    if colliders.iter().any(|c| c.records_hits())
+        && let Some(mut record) = p.take_hit_columns()
+    {
+        let changed = collide_recording(p, colliders, dt, x_prev, &mut record);
+        p.put_hit_columns(record);
+        if let Some(changed) = changed {
+            return changed;
+        }
+    }
     let t = p.time();
     let n = p.len();
     let c = p.columns_mut(true);
@@ -417,6 +426,7 @@ fn collide<T: Real>(
                     w,
                     f,
                     hits: hits.as_deref_mut(),
+                    record: None,
                 };
                 c.resolve(block, &contact)
             })
@@ -426,6 +436,114 @@ fn collide<T: Real>(
     crate::parallel::run(n, |split| {
         crate::parallel::particle_chunks(split, ch, rows, resolve, (0, |a, b| a + b))
     })
+}
+
+/// The Collide stage of [`collide`] with the hit record's columns
+/// (`record`, taken out of the store) cut into the same chunks as the
+/// others, for colliders that record hits; `None` (nothing done) when the
+/// system keeps no impact counts.
+fn collide_recording<T: Real>(
+    p: &mut ParticleSystem<T>,
+    colliders: &[Box<dyn Collider<T>>],
+    dt: T,
+    x_prev: Option<&[T]>,
+    record: &mut HitColumns<T>,
+) -> Option<usize> {
+    let t = p.time();
+    let n = p.len();
+    let c = p.columns_mut(true);
+    let (d, radius) = (c.dim, c.radius);
+    let (x, v, w, f, hits) = (c.x, c.v, c.w, c.f, c.hits?);
+    let HitColumns {
+        time,
+        position,
+        normal,
+    } = record;
+    let ch = crate::parallel::CHUNK;
+    let resolve = |k: usize,
+                   x: &mut [T],
+                   v: &mut [T],
+                   hits: &mut [T],
+                   time: &mut [T],
+                   position: &mut [T],
+                   normal: &mut [T],
+                   w: &[T],
+                   f: &[T]|
+     -> usize {
+        let contact = Contact {
+            t,
+            dt,
+            first: k * ch,
+            x_prev,
+            radius,
+        };
+        colliders
+            .iter()
+            .map(|c| {
+                let block = ContactBlock {
+                    dim: d,
+                    x: &mut *x,
+                    v: &mut *v,
+                    w,
+                    f,
+                    hits: Some(&mut *hits),
+                    record: Some(HitRecord {
+                        time: &mut *time,
+                        position: &mut *position,
+                        normal: &mut *normal,
+                    }),
+                };
+                c.resolve(block, &contact)
+            })
+            .sum()
+    };
+    // every column cut into chunks of `ch` particles, with `$mut` and `$ref`
+    // (serial or parallel chunks)
+    macro_rules! chunked {
+        ($mut:ident, $ref:ident) => {
+            x.$mut(ch * d)
+                .zip(v.$mut(ch * d))
+                .zip(hits.$mut(ch))
+                .zip(time.$mut(ch))
+                .zip(position.$mut(ch * d))
+                .zip(normal.$mut(ch * d))
+                .zip(w.$ref(ch))
+                .zip(f.$ref(ch * d))
+                .enumerate()
+                .map(|(k, (((((((x, v), h), tm), ps), nm), w), f))| {
+                    resolve(k, x, v, h, tm, ps, nm, w, f)
+                })
+                .sum::<usize>()
+        };
+    }
+    Some(crate::parallel::run(n, |split| {
+        if split {
+            use rayon::prelude::*;
+            chunked!(par_chunks_mut, par_chunks)
+        } else {
+            chunked!(chunks_mut, chunks)
+        }
+    }))
+}
+
+/// Gives the particles the attributes `collider` writes: the impact
+/// counts ([`HITS`]) when it counts, and the hit record ([`HIT_TIME`],
+/// `-inf` before any hit; [`HIT_POSITION`] and [`HIT_NORMAL`], zeros) when
+/// it records.
+fn prepare_collider<T: Real>(
+    p: &mut ParticleSystem<T>,
+    collider: &dyn Collider<T>,
+) -> Result<(), MotesError> {
+    if collider.counts_hits() {
+        p.add_attribute(HITS, T::zero())?;
+    }
+    if collider.records_hits() {
+        let zeros = [T::zero(); 3];
+        p.add_attribute(HIT_TIME, T::neg_infinity())?;
+        p.add_attribute_wide(HIT_POSITION, &zeros[..p.dim()])?;
+        p.add_attribute_wide(HIT_NORMAL, &zeros[..p.dim()])?;
+    }
+    Ok(())
 }
 
 /// The Check stage.
@@ -530,8 +648,8 @@ impl<T: Real> World<T> {
         for e in emitters {
             e.prepare(&mut state.particles)?;
         }
-        if self.model.colliders.iter().any(|c| c.counts_hits()) {
-            state.particles.add_attribute(HITS, T::zero())?;
+        for c in &self.model.colliders {
+            prepare_collider(&mut state.particles, c.as_ref())?;
         }
         self.state = state;
         self.work.bound_epoch = None;
@@ -625,9 +743,7 @@ impl<T: Real> World<T> {
             "colliders",
         )?;
         collider.bind(self.state.particles.dim())?;
-        if collider.counts_hits() {
-            self.state.particles.add_attribute(HITS, T::zero())?;
-        }
+        prepare_collider(&mut self.state.particles, collider.as_ref())?;
         self.model.colliders[index] = collider;
         self.work.plan = None;
         Ok(())
@@ -635,15 +751,15 @@ impl<T: Real> World<T> {
 
     /// Adds a collider after checking its dimension. Returns its index. A
     /// collider that counts impacts or kills gives the particles the
-    /// [`HITS`] attribute (and the world retires the particles it kills).
+    /// [`HITS`] attribute (and the world retires the particles it kills);
+    /// one that records hits, the hit attributes too ([`HIT_TIME`],
+    /// [`HIT_POSITION`], [`HIT_NORMAL`]).
     pub fn add_collider(
         &mut self,
         mut collider: Box<dyn Collider<T>>,
     ) -> Result<usize, MotesError> {
         collider.bind(self.state.particles.dim())?;
-        if collider.counts_hits() {
-            self.state.particles.add_attribute(HITS, T::zero())?;
-        }
+        prepare_collider(&mut self.state.particles, collider.as_ref())?;
         self.model.colliders.push(collider);
         self.work.plan = None;
         Ok(self.model.colliders.len() - 1)
@@ -855,7 +971,11 @@ impl<T: Real> World<T> {
         }
         let m = &self.model;
         let symplectic = kind == IntegratorKind::SymplecticEuler;
-        let needs_prev = m.colliders.iter().any(|c| c.needs_previous_positions());
+        // the fused kernel's blocks carry neither start positions nor hit records
+        let needs_prev = m
+            .colliders
+            .iter()
+            .any(|c| c.needs_previous_positions() || c.records_hits());
         let route = if kind == IntegratorKind::Rk45 {
             Route::Adaptive
         } else if symplectic

@@ -185,7 +185,8 @@ fn a_steady_living_population_allocates_nothing_per_step() {
 #[test]
 fn continuous_colliders_allocate_nothing_after_warm_up() {
     use motes_core::kinds::{COLLIDERS, Params, Value};
-    for dim in [2, 3] {
+    // and recording each particle's last hit
+    for (dim, record) in [(2, false), (3, false), (2, true), (3, true)] {
         let mut w = busy_world(dim);
         let c = |x: f64| {
             let mut v = vec![0.0; dim];
@@ -194,7 +195,10 @@ fn continuous_colliders_allocate_nothing_after_warm_up() {
         };
         // every shape, swept (the plane too), near the particles
         for kind in COLLIDERS {
-            let mut given = vec![("detection".to_owned(), Value::Choice("continuous".into()))];
+            let mut given = vec![
+                ("detection".to_owned(), Value::Choice("continuous".into())),
+                ("record_hits".to_owned(), Value::Flag(record)),
+            ];
             given.extend(
                 match kind.spec.scene_type {
                     "plane" => vec![("point", c(0.0)), ("normal", c(1.0))],
@@ -216,7 +220,10 @@ fn continuous_colliders_allocate_nothing_after_warm_up() {
             let before = allocations();
             w.step(1e-3, kind, 200).unwrap();
             let made = allocations() - before;
-            assert_eq!(made, 0, "{kind} in {dim}-D allocated {made} times");
+            assert_eq!(
+                made, 0,
+                "{kind} in {dim}-D (recording {record}) allocated {made} times"
+            );
         }
     }
 }

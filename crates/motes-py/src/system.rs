@@ -331,7 +331,8 @@ impl PyParticleSystem {
     /// new ones get `default`): one float a particle for a scalar
     /// `default`, or `len(default)` floats (`color`: 3). Names match
     /// `[a-z][a-z0-9_]{0,63}`; the built-in ones (`age`, `lifetime`,
-    /// `radius`, `color`, `hits`, `emitter`) must keep their widths.
+    /// `radius`, `color`, `hits`, `emitter`, `hit_time`, `hit_position`,
+    /// `hit_normal`; the last two of width dim) must keep their widths.
     /// `"radius"` (m) keeps particles that far from collider surfaces. An
     /// existing column of the same width keeps its values.
     #[pyo3(signature = (name, default=None))]
@@ -345,9 +346,15 @@ impl PyParticleSystem {
             None => vec![0.0],
             Some(d) => attribute_values(d, &format!("attribute {name:?} default"))?,
         };
+        // lifetime may be inf (immortal), hit_time -inf (never hit)
+        let inf_ok = |v: f64| match name {
+            motes_core::LIFETIME => v == f64::INFINITY,
+            motes_core::HIT_TIME => v == f64::NEG_INFINITY,
+            _ => false,
+        };
         if let Some(bad) = values
             .iter()
-            .find(|v| v.is_nan() || (name != "lifetime" && !v.is_finite()))
+            .find(|v| v.is_nan() || (!v.is_finite() && !inf_ok(**v)))
         {
             return Err(raise(
                 py,
@@ -939,12 +946,16 @@ fn set_attribute<T: Float>(
         }
     };
     let inf_ok = name == motes_core::LIFETIME || name == motes_core::HITS;
+    let never_hit = name == motes_core::HIT_TIME;
     // lifetime and hits may be +inf (immortal, killed), never -inf (the
-    // engine's mark of the dead awaiting removal)
-    if let Some(i) = v
-        .iter()
-        .position(|x| x.is_nan() || (!inf_ok && !x.is_finite()) || *x == T::neg_infinity())
-    {
+    // engine's mark of the dead awaiting removal); hit_time -inf (never
+    // hit), never +inf
+    if let Some(i) = v.iter().position(|x| {
+        x.is_nan()
+            || (!inf_ok && !never_hit && !x.is_finite())
+            || (inf_ok && *x == T::neg_infinity())
+            || (never_hit && *x == T::infinity())
+    }) {
         return Err(raise(
             py,
             "InputError",

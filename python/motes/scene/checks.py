@@ -23,8 +23,18 @@ from motes.scene.document import Document
 from motes.scene.limits import check_limits
 from motes.scene.problems import Problems
 
-BUILT_IN_ATTRIBUTES = ("age", "lifetime", "radius", "color", "hits", "emitter")
-"""The attributes the engine defines (their widths are fixed)."""
+BUILT_IN_ATTRIBUTES = (
+    "age",
+    "lifetime",
+    "radius",
+    "color",
+    "hits",
+    "emitter",
+    "hit_time",
+    "hit_position",
+    "hit_normal",
+)
+"""The attributes the engine defines (their widths are fixed, or the scene's dim)."""
 
 __all__ = ["check", "count_springs", "valid_parts"]
 
@@ -238,7 +248,8 @@ def check(model: Any, doc: Document, out: Problems) -> None:
                 out.add(
                     ("emitters", i, "attributes", name),
                     f"`{name}` clashes with a built-in attribute (the emitter's own "
-                    "parameters set age, lifetime, radius and color; hits and emitter are the engine's)",
+                    "parameters set age, lifetime, radius and color; hits, emitter, "
+                    "hit_time, hit_position and hit_normal are the engine's)",
                 )
         src = e.on_death_of
         if src is None:

@@ -87,6 +87,38 @@ pub struct ContactBlock<'a, T> {
     /// when the system keeps them: a collider adds one per impact, and sets
     /// `inf` on a particle it kills (the Retire stage removes it).
     pub hits: Option<&'a mut [T]>,
+    /// Where a collider that records hits writes each particle's last one
+    /// (the block's rows of the hit attributes), when the system keeps
+    /// them; `None` on the fused route, which no recording collider takes.
+    pub record: Option<HitRecord<'a, T>>,
+}
+
+/// The rows of a block of the hit attributes ([`HIT_TIME`](crate::HIT_TIME),
+/// [`HIT_POSITION`](crate::HIT_POSITION), [`HIT_NORMAL`](crate::HIT_NORMAL)),
+/// which a collider with `record_hits` writes at every hit: an impact
+/// (heading in faster than resting contact) of any response, or a kill.
+#[derive(Debug)]
+pub struct HitRecord<'a, T> {
+    /// Time of the last hit (s), `k`: the time of impact within the step
+    /// (continuous detection) or the end of the step (discrete); `-inf`
+    /// before any hit.
+    pub time: &'a mut [T],
+    /// The particle's position at the last hit (m), `k × dim`: on the
+    /// surface grown by its radius.
+    pub position: &'a mut [T],
+    /// The shape's outward unit normal at the last hit, `k × dim`.
+    pub normal: &'a mut [T],
+}
+
+impl<T: Copy> HitRecord<'_, T> {
+    /// Records that particle `i` of the block hit at time `t` (s), at `x`
+    /// (m), where the outward normal is `n`.
+    #[inline]
+    fn write<const D: usize>(&mut self, i: usize, t: T, x: &[T; D], n: &[T; D]) {
+        self.time[i] = t;
+        self.position[i * D..(i + 1) * D].copy_from_slice(x);
+        self.normal[i * D..(i + 1) * D].copy_from_slice(n);
+    }
 }
 
 /// Something particles bounce off.
@@ -114,6 +146,15 @@ pub trait Collider<T: Real>: Send + Sync {
     /// then keeps the [`HITS`](crate::HITS) attribute and retires the
     /// particles marked dead).
     fn counts_hits(&self) -> bool {
+        false
+    }
+
+    /// Whether the collider records each particle's last hit in
+    /// [`ContactBlock::record`] (the world then keeps the hit attributes,
+    /// [`HIT_TIME`](crate::HIT_TIME), [`HIT_POSITION`](crate::HIT_POSITION)
+    /// and [`HIT_NORMAL`](crate::HIT_NORMAL), and does not fuse the step).
+    /// A collider that records counts its hits too.
+    fn records_hits(&self) -> bool {
         false
     }
 }
@@ -431,15 +472,31 @@ impl<T: Real> Response<T> {
                 let vi = &mut block.v[row.clone()];
                 let fi = &block.f[row.clone()];
                 let hit = block.hits.as_deref_mut().map(|h| &mut h[i]);
+                let record = block.record.as_mut();
+                // the time of impact (s): what is left of the step before the end
+                let when = || contact.t - left;
                 match self.reaction {
                     Reaction::Kill => {
                         if let Some(h) = hit {
                             *h = T::infinity();
                         }
+                        if let Some(rec) = record {
+                            rec.write(i, when(), &p, &n);
+                        }
                         b = p;
                         break;
                     }
                     Reaction::Stick => {
+                        if let Some(rec) = record {
+                            let vn = dot(vi, &n);
+                            let press = (-wi * dot(fi, &n)).max(T::zero());
+                            if vn < T::zero() && -vn > rest_dt * press {
+                                rec.write(i, when(), &p, &n);
+                                if let Some(h) = hit {
+                                    *h += T::one();
+                                }
+                            }
+                        }
                         vi.fill(T::zero());
                         b = p;
                         break;
@@ -451,6 +508,9 @@ impl<T: Real> Response<T> {
                     let press = (-wi * dot(fi, &n)).max(T::zero());
                     let approach = -vn;
                     let resting = approach <= rest_dt * press;
+                    if let (false, Some(rec)) = (resting, record) {
+                        rec.write(i, when(), &p, &n);
+                    }
                     self.respond::<D>(vi, &n, vn, approach, resting, hit);
                 }
                 // the rest of the step, from the surface
@@ -486,6 +546,7 @@ impl<T: Real> Response<T> {
             w,
             f,
             mut hits,
+            mut record,
             ..
         } = block;
         let radius = contact
@@ -524,18 +585,47 @@ impl<T: Real> Response<T> {
                 }
                 let r = k * D..(k + 1) * D;
                 let (xi, vi, fi) = (&mut xg[r.clone()], &mut vg[r.clone()], &fg[r]);
-                let hit = hits.as_deref_mut().map(|h| &mut h[g * GROUP + k]);
+                let i = g * GROUP + k;
+                let hit = hits.as_deref_mut().map(|h| &mut h[i]);
+                let record = record.as_mut();
+                // where it meets the surface: projected out if inside
+                let on_surface = |xi: &[T], n: &[T; D]| -> [T; D] {
+                    std::array::from_fn(|c| xi[c] - d.min(T::zero()) * n[c])
+                };
                 match self.reaction {
                     Reaction::Kill => {
-                        // dies where it is, at the end of the step
+                        // dies where it is, at the end of the step (the
+                        // record of a kill already made, by the sweep at
+                        // its time of impact, stays)
+                        let dead = hit.as_deref().is_some_and(|h| *h == T::infinity());
                         if let Some(h) = hit {
                             *h = T::infinity();
+                        }
+                        if let (false, Some(rec)) = (dead, record) {
+                            let n = normal(xi.as_ref().try_into().expect("a row"));
+                            rec.write(i, contact.t, &on_surface(xi, &n), &n);
                         }
                         touched += 1;
                         continue;
                     }
                     Reaction::Stick => {
                         let n = normal(xi.as_ref().try_into().expect("a row"));
+                        if let Some(rec) = record {
+                            let vn = dot(vi, &n);
+                            if vn < T::zero() {
+                                let press = (-wi * dot(fi, &n)).max(T::zero());
+                                let depth = (-d).max(T::zero());
+                                let approach = (vn * vn - T::lit(2.0) * press * depth)
+                                    .max(T::zero())
+                                    .sqrt();
+                                if approach > rest_dt * press {
+                                    rec.write(i, contact.t, &on_surface(xi, &n), &n);
+                                    if let Some(h) = hit {
+                                        *h += T::one();
+                                    }
+                                }
+                            }
+                        }
                         vi.fill(T::zero());
                         if d < T::zero() {
                             for c in 0..D {
@@ -563,6 +653,9 @@ impl<T: Real> Response<T> {
                         .max(T::zero())
                         .sqrt();
                     let resting = approach <= rest_dt * press;
+                    if let (false, Some(rec)) = (resting, record) {
+                        rec.write(i, contact.t, &on_surface(xi, &n), &n);
+                    }
                     self.respond::<D>(vi, &n, vn, approach, resting, hit);
                     changed = true;
                 }
@@ -611,6 +704,8 @@ pub struct ShapeCollider<S, T> {
     shape: S,
     response: Response<T>,
     detection: Detection,
+    /// Whether it records each particle's last hit (see [`HitRecord`]).
+    record_hits: bool,
 }
 
 impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
@@ -620,12 +715,24 @@ impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
             shape,
             response,
             detection: Detection::Discrete,
+            record_hits: false,
         }
     }
     /// The same collider with `detection`.
     pub fn with_detection(mut self, detection: Detection) -> Self {
         self.detection = detection;
         self
+    }
+    /// The same collider, recording each particle's last hit (time,
+    /// position, normal, in the hit attributes; see [`HitRecord`]) and
+    /// counting its hits, when `record_hits`.
+    pub fn with_record_hits(mut self, record_hits: bool) -> Self {
+        self.record_hits = record_hits;
+        self
+    }
+    /// Whether it records hits.
+    pub fn record_hits(&self) -> bool {
+        self.record_hits
     }
     /// The geometry.
     pub fn shape(&self) -> &S {
@@ -666,11 +773,12 @@ impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
             shape: self.shape.cast::<U>()?,
             response: self.response.cast::<U>(S::NAME)?,
             detection: self.detection,
+            record_hits: self.record_hits,
         })
     }
     /// `shape` with the response and detection declared in `p` (the
     /// parameters every collider kind shares: restitution, friction,
-    /// epsilon, response, kill_on_hit, detection).
+    /// epsilon, response, kill_on_hit, detection, record_hits).
     pub(crate) fn from_shared_params(shape: S, p: &Params) -> Result<Self, MotesError> {
         let kill_on_hit: f64 = p.number("kill_on_hit");
         if kill_on_hit.fract() != 0.0 {
@@ -686,7 +794,8 @@ impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
             .with_reaction(reaction, kill_on_hit as u32);
         Ok(Self::with_response(shape, response)
             .with_epsilon(p.number("epsilon"))?
-            .with_detection(detection))
+            .with_detection(detection)
+            .with_record_hits(p.flag("record_hits")))
     }
 }
 
@@ -699,8 +808,11 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
         check_dim(&format!("{} point", S::NAME), self.shape.dim(), dim)
     }
 
-    fn resolve(&self, block: ContactBlock<'_, T>, contact: &Contact<'_, T>) -> usize {
+    fn resolve(&self, mut block: ContactBlock<'_, T>, contact: &Contact<'_, T>) -> usize {
         let continuous = self.detection == Detection::Continuous;
+        if !self.record_hits {
+            block.record = None;
+        }
         match block.dim {
             2 => self
                 .response
@@ -716,13 +828,17 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
     }
 
     fn counts_hits(&self) -> bool {
-        self.response.counts_hits()
+        self.record_hits || self.response.counts_hits()
+    }
+
+    fn records_hits(&self) -> bool {
+        self.record_hits
     }
 }
 
 /// The parameters every collider kind shares, after its geometry: the
-/// response (restitution, friction, epsilon, response, kill_on_hit) and the
-/// detection, whose default is `detection`.
+/// response (restitution, friction, epsilon, response, kill_on_hit), the
+/// detection, whose default is `detection`, and record_hits.
 macro_rules! shared_params {
     ($detection:literal; $($geometry:expr),* $(,)?) => {
         &[
@@ -772,6 +888,13 @@ macro_rules! shared_params {
                 "discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused)",
             )
             .default(ParamDefault::Choice($detection)),
+            Param::new(
+                "record_hits",
+                ParamKind::Flag,
+                "",
+                "record each particle's last hit in the attributes hit_time (s: the time of impact within the step for continuous detection, the end of the step for discrete; -inf before any hit), hit_position (m) and hit_normal (the shape's outward unit normal), and count the hits in hits (Houdini's hittime, hitpos, hitnml, hitnum); the step is then not fused",
+            )
+            .default(ParamDefault::Flag(false)),
         ]
     };
 }

@@ -184,8 +184,8 @@ impl Emitter {
 
     /// The same emitter, giving its particles these initial attribute
     /// values (`name`, one value or `width` values). Built-in attributes
-    /// (age, lifetime, radius, colour, hits, emitter) are refused: the
-    /// emitter's own parameters set them.
+    /// (age, lifetime, radius, colour, hits, emitter, the hit record) are
+    /// refused: the emitter's own parameters or the engine set them.
     pub fn with_attributes(
         mut self,
         attributes: Vec<(String, Vec<f64>)>,
@@ -195,7 +195,7 @@ impl Emitter {
             if BUILT_IN.iter().any(|(b, _)| b == name) {
                 return Err(MotesError::parameter(
                     format!("Emitter attribute {name:?}"),
-                    "clashes with a built-in attribute (the emitter's own parameters set age, lifetime, radius and color; hits and emitter are the engine's)",
+                    "clashes with a built-in attribute (the emitter's own parameters set age, lifetime, radius and color; hits, emitter, hit_time, hit_position and hit_normal are the engine's)",
                     format!("{name:?}"),
                 ));
             }
