@@ -18,14 +18,22 @@ import pytest
 import motes
 
 SHAPES = {
-    "plane": lambda **k: motes.Plane(point=(0, 0, 0), normal=(0, 1, 0), **k),
-    "sphere": lambda **k: motes.Sphere(center=(0, -1, 0), radius=1.0, **k),
-    "box": lambda **k: motes.Box(center=(0, -1, 0), half_extents=(1, 1, 1), **k),
-    "capsule": lambda **k: motes.Capsule(a=(-1, -1, 0), b=(1, -1, 0), radius=1.0, **k),
-    "cylinder": lambda **k: motes.Cylinder(a=(0, -2, 0), b=(0, 0, 0), radius=1.0, **k),
+    "plane": (lambda **k: motes.Plane(point=(0, 0, 0), normal=(0, 1, 0), **k), (0.2, 0.1)),
+    "sphere": (lambda **k: motes.Sphere(center=(0, -1, 0), radius=1.0, **k), (0.0, 0.0)),
+    "box": (lambda **k: motes.Box(center=(0, -1, 0), half_extents=(1, 1, 1), **k), (0.2, 0.1)),
+    "capsule": (
+        lambda **k: motes.Capsule(a=(-1, -1, 0), b=(1, -1, 0), radius=1.0, **k),
+        (0.2, 0.0),
+    ),
+    "cylinder": (
+        lambda **k: motes.Cylinder(a=(0, -2, 0), b=(0, 0, 0), radius=1.0, **k),
+        (0.2, 0.1),
+    ),
 }
-"""Each shape with its top at y = 0, where a particle falling down the y
-axis meets it with the outward normal +y."""
+"""Each shape with its top at y = 0, and the sideways velocity (x, z; m/s)
+with which a particle falling from above the origin still meets it there,
+where the outward normal is +y (a flat top, the capsule's top line, the
+sphere's top point)."""
 
 
 def system(x, v, dim=3):
@@ -39,9 +47,10 @@ def system(x, v, dim=3):
 def test_every_shape_records_the_closed_form_hit_of_a_straight_fall(shape):
     # no forces: the particle moves on x0 + v t and meets y = 0 at h / u
     h, u, dt = 0.8123, 3.1, 7e-4
-    x0, v = np.array([0.05, h, -0.03]), np.array([0.2, -u, 0.1])
+    make, (vx, vz) = SHAPES[shape]
+    x0, v = np.array([0.0, h, 0.0]), np.array([vx, -u, vz])
     ps = system(x0, v)
-    ps.add_collider(SHAPES[shape](record_hits=True, restitution=1.0, detection="continuous"))
+    ps.add_collider(make(record_hits=True, restitution=1.0, detection="continuous"))
     assert ps.attributes["hit_time"].tolist() == [-math.inf], "never hit yet"
     ps.step(dt, steps=int(h / u / dt) + 5)
     a = ps.attributes
@@ -84,7 +93,9 @@ def test_the_count_is_the_bounces_between_two_walls_and_the_last_is_recorded():
     ps = system([0.0, y0, 0.0], [0.0, -u, 0.0])
     for p, n in (((0, 0, 0), (0, 1, 0)), ((0, ell, 0), (0, -1, 0))):
         ps.add_collider(
-            motes.Plane(point=p, normal=n, restitution=1.0, detection="continuous", record_hits=True)
+            motes.Plane(
+                point=p, normal=n, restitution=1.0, detection="continuous", record_hits=True
+            )
         )
     ps.step(dt, steps=steps)
     t_end, t1 = dt * steps, y0 / u
@@ -216,7 +227,8 @@ def test_a_scene_records_hits_into_its_bake_and_exports(tmp_path):
     assert last.attributes["hits"][0] >= 1
     # the same as the system built in code, bit for bit
     ps = scene.build()
-    ps.advance(0.6, "symplectic_euler", dt=1e-3)
+    for k in range(1, 7):  # frame by frame, as a bake runs
+        ps.advance(k / 10 - ps.time, "symplectic_euler", dt=1e-3)
     for name in ("hit_time", "hit_position", "hit_normal", "hits"):
         assert ps.attributes[name].tobytes() == last.attributes[name].tobytes(), name
     # exports carry them like any other attribute

@@ -234,9 +234,10 @@ class Plane(Kind):
         response: what a particle in contact does: bounce, stick (stop on the surface), kill (die at the end of the step) or slide (lose the normal velocity, keep the tangential one less friction); one of 'bounce', 'stick', 'kill', 'slide'.
         kill_on_hit: the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never; >= 0 and <= 1e+09.
         detection: discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused); one of 'discrete', 'continuous'.
+        record_hits: record each particle's last hit in the attributes hit_time (s: the time of impact within the step for continuous detection, the end of the step for discrete; -inf before any hit), hit_position (m) and hit_normal (the shape's outward unit normal), and count the hits in hits (Houdini's hittime, hitpos, hitnml, hitnum); the step is then not fused.
     """
 
-    def __new__(cls, point: _Vector, normal: _Vector, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'discrete') -> Self: ...
+    def __new__(cls, point: _Vector, normal: _Vector, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'discrete', record_hits: bool = False) -> Self: ...
     @property
     def point(self) -> Any: ...
     @property
@@ -253,6 +254,8 @@ class Plane(Kind):
     def kill_on_hit(self) -> float: ...
     @property
     def detection(self) -> str: ...
+    @property
+    def record_hits(self) -> bool: ...
     def distance(self, points: _ArrayLike) -> npt.NDArray[np.float64]: ...
 
 
@@ -269,9 +272,10 @@ class Sphere(Kind):
         response: what a particle in contact does: bounce, stick (stop on the surface), kill (die at the end of the step) or slide (lose the normal velocity, keep the tangential one less friction); one of 'bounce', 'stick', 'kill', 'slide'.
         kill_on_hit: the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never; >= 0 and <= 1e+09.
         detection: discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused); one of 'discrete', 'continuous'.
+        record_hits: record each particle's last hit in the attributes hit_time (s: the time of impact within the step for continuous detection, the end of the step for discrete; -inf before any hit), hit_position (m) and hit_normal (the shape's outward unit normal), and count the hits in hits (Houdini's hittime, hitpos, hitnml, hitnum); the step is then not fused.
     """
 
-    def __new__(cls, center: _Vector, radius: float, inside: bool = False, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'continuous') -> Self: ...
+    def __new__(cls, center: _Vector, radius: float, inside: bool = False, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'continuous', record_hits: bool = False) -> Self: ...
     @property
     def center(self) -> Any: ...
     @property
@@ -290,6 +294,8 @@ class Sphere(Kind):
     def kill_on_hit(self) -> float: ...
     @property
     def detection(self) -> str: ...
+    @property
+    def record_hits(self) -> bool: ...
 
 
 class Box(Kind):
@@ -305,9 +311,10 @@ class Box(Kind):
         response: what a particle in contact does: bounce, stick (stop on the surface), kill (die at the end of the step) or slide (lose the normal velocity, keep the tangential one less friction); one of 'bounce', 'stick', 'kill', 'slide'.
         kill_on_hit: the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never; >= 0 and <= 1e+09.
         detection: discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused); one of 'discrete', 'continuous'.
+        record_hits: record each particle's last hit in the attributes hit_time (s: the time of impact within the step for continuous detection, the end of the step for discrete; -inf before any hit), hit_position (m) and hit_normal (the shape's outward unit normal), and count the hits in hits (Houdini's hittime, hitpos, hitnml, hitnum); the step is then not fused.
     """
 
-    def __new__(cls, center: _Vector, half_extents: _Vector, rotation: _Vector | None = None, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'continuous') -> Self: ...
+    def __new__(cls, center: _Vector, half_extents: _Vector, rotation: _Vector | None = None, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'continuous', record_hits: bool = False) -> Self: ...
     @property
     def center(self) -> Any: ...
     @property
@@ -326,6 +333,8 @@ class Box(Kind):
     def kill_on_hit(self) -> float: ...
     @property
     def detection(self) -> str: ...
+    @property
+    def record_hits(self) -> bool: ...
 
 
 class Capsule(Kind):
@@ -341,9 +350,10 @@ class Capsule(Kind):
         response: what a particle in contact does: bounce, stick (stop on the surface), kill (die at the end of the step) or slide (lose the normal velocity, keep the tangential one less friction); one of 'bounce', 'stick', 'kill', 'slide'.
         kill_on_hit: the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never; >= 0 and <= 1e+09.
         detection: discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused); one of 'discrete', 'continuous'.
+        record_hits: record each particle's last hit in the attributes hit_time (s: the time of impact within the step for continuous detection, the end of the step for discrete; -inf before any hit), hit_position (m) and hit_normal (the shape's outward unit normal), and count the hits in hits (Houdini's hittime, hitpos, hitnml, hitnum); the step is then not fused.
     """
 
-    def __new__(cls, a: _Vector, b: _Vector, radius: float, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'continuous') -> Self: ...
+    def __new__(cls, a: _Vector, b: _Vector, radius: float, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'continuous', record_hits: bool = False) -> Self: ...
     @property
     def a(self) -> Any: ...
     @property
@@ -362,6 +372,8 @@ class Capsule(Kind):
     def kill_on_hit(self) -> float: ...
     @property
     def detection(self) -> str: ...
+    @property
+    def record_hits(self) -> bool: ...
 
 
 class Cylinder(Kind):
@@ -377,9 +389,10 @@ class Cylinder(Kind):
         response: what a particle in contact does: bounce, stick (stop on the surface), kill (die at the end of the step) or slide (lose the normal velocity, keep the tangential one less friction); one of 'bounce', 'stick', 'kill', 'slide'.
         kill_on_hit: the impact (bounce, counted over every collider) on which a particle dies: 3 = on its third bounce; 0 = never; >= 0 and <= 1e+09.
         detection: discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused); one of 'discrete', 'continuous'.
+        record_hits: record each particle's last hit in the attributes hit_time (s: the time of impact within the step for continuous detection, the end of the step for discrete; -inf before any hit), hit_position (m) and hit_normal (the shape's outward unit normal), and count the hits in hits (Houdini's hittime, hitpos, hitnml, hitnum); the step is then not fused.
     """
 
-    def __new__(cls, a: _Vector, b: _Vector, radius: float, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'continuous') -> Self: ...
+    def __new__(cls, a: _Vector, b: _Vector, radius: float, restitution: float = 0.5, friction: float = 0.0, epsilon: float = 1e-09, response: str = 'bounce', kill_on_hit: float = 0.0, detection: str = 'continuous', record_hits: bool = False) -> Self: ...
     @property
     def a(self) -> Any: ...
     @property
@@ -398,6 +411,8 @@ class Cylinder(Kind):
     def kill_on_hit(self) -> float: ...
     @property
     def detection(self) -> str: ...
+    @property
+    def record_hits(self) -> bool: ...
 
 
 class Emitter(Kind):
