@@ -239,6 +239,27 @@ def test_a_scene_records_hits_into_its_bake_and_exports(tmp_path):
     assert [float(rows[0][f"hit_normal[{j}]"]) for j in range(3)] == [0.0, 1.0, 0.0]
 
 
+def test_vtk_and_ply_exports_carry_never_hit_as_minus_inf(tmp_path):
+    import plyfile
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+
+    scene = motes.Scene.from_toml(SCENE.format(extra="record_hits = true"), source="hits.toml")
+    bake = motes.bake(scene, tmp_path / "hits.bake")
+    want = bake[len(bake) - 1].attributes
+    motes.export(bake, "vtk", tmp_path / "vtk")
+    reader = vtkXMLPolyDataReader()
+    reader.SetFileName(str(sorted((tmp_path / "vtk").glob("*.vtp"))[-1]))
+    reader.Update()
+    data = reader.GetOutput().GetPointData()
+    assert vtk_to_numpy(data.GetArray("hit_time")).tolist() == want["hit_time"].tolist()
+    np.testing.assert_array_equal(vtk_to_numpy(data.GetArray("hit_normal")), want["hit_normal"])
+    motes.export(bake, "ply", tmp_path / "ply")
+    vertex = plyfile.PlyData.read(sorted((tmp_path / "ply").glob("*.ply"))[-1])["vertex"]
+    assert vertex["hit_time"].tolist() == want["hit_time"].tolist()
+    assert [vertex[f"hit_position[{j}]"][0] for j in range(3)] == want["hit_position"][0].tolist()
+
+
 def test_a_resumed_bake_keeps_the_records(tmp_path):
     scene = motes.Scene.from_toml(SCENE.format(extra="record_hits = true"), source="hits.toml")
     full, cut = tmp_path / "full.bake", tmp_path / "cut.bake"
