@@ -227,7 +227,8 @@ fn restoring_a_state_keeps_the_room_a_living_population_grew() {
 #[test]
 fn continuous_colliders_allocate_nothing_after_warm_up() {
     use motes_core::kinds::{COLLIDERS, Params, Value};
-    for dim in [2, 3] {
+    // and recording each particle's last hit
+    for (dim, record) in [(2, false), (3, false), (2, true), (3, true)] {
         let mut w = busy_world(dim);
         let c = |x: f64| {
             let mut v = vec![0.0; dim];
@@ -239,7 +240,10 @@ fn continuous_colliders_allocate_nothing_after_warm_up() {
             if kind.spec.scene_type == "triangle_mesh" && dim == 2 {
                 continue; // 3-D only
             }
-            let mut given = vec![("detection".to_owned(), Value::Choice("continuous".into()))];
+            let mut given = vec![
+                ("detection".to_owned(), Value::Choice("continuous".into())),
+                ("record_hits".to_owned(), Value::Flag(record)),
+            ];
             given.extend(
                 match kind.spec.scene_type {
                     "plane" => vec![("point", c(0.0)), ("normal", c(1.0))],
@@ -277,7 +281,10 @@ fn continuous_colliders_allocate_nothing_after_warm_up() {
             let before = allocations();
             w.step(1e-3, kind, 200).unwrap();
             let made = allocations() - before;
-            assert_eq!(made, 0, "{kind} in {dim}-D allocated {made} times");
+            assert_eq!(
+                made, 0,
+                "{kind} in {dim}-D (recording {record}) allocated {made} times"
+            );
         }
     }
 }
