@@ -34,6 +34,8 @@ _PY_TYPES = {
     "name": "str",
     "flag": "bool",
     "quaternion": "_Vector",
+    "triple": "_Vector",
+    "keys": "list[dict[str, Any]]",
 }
 
 
@@ -186,7 +188,7 @@ def stub_text() -> str:
         out.append(f"    def __new__(cls, {', '.join(args)}) -> Self: ...")
         for p in spec["params"]:
             t = _PY_TYPES[p["kind"]]
-            if p["kind"] in ("vector", "per_item", "pairs", "quaternion"):
+            if p["kind"] in ("vector", "per_item", "pairs", "quaternion", "triple"):
                 t = "Any"
             optional = " | None" if not p["required"] and p["default"] is None else ""
             out += ["    @property", f"    def {p['name']}(self) -> {t}{optional}: ..."]

@@ -39,6 +39,13 @@ pub enum ParamKind {
     /// A rotation as a unit quaternion `(w, x, y, z)` (four numbers,
     /// whatever the dimension).
     Quaternion,
+    /// Three numbers whatever the dimension (an angular velocity (wx, wy,
+    /// wz): in 2-D about z).
+    Triple,
+    /// Keys of a motion over time: a list of [`Keyframe`]s (a time, and
+    /// optionally a position and a rotation); its default is
+    /// [`ParamDefault::Derived`] (none: no motion).
+    Keys,
 }
 
 impl ParamKind {
@@ -54,6 +61,8 @@ impl ParamKind {
             Self::Name => "name",
             Self::Flag => "flag",
             Self::Quaternion => "quaternion",
+            Self::Triple => "triple",
+            Self::Keys => "keys",
         }
     }
 }
@@ -194,6 +203,22 @@ pub enum Value {
     Name(String),
     /// A yes or no.
     Flag(bool),
+    /// Keys of a motion, as given (the kind checks them).
+    Keys(Vec<Keyframe>),
+}
+
+/// One key of a [`ParamKind::Keys`] parameter, as given: checked by the
+/// kind that reads it (times strictly ascending, unit quaternions).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Keyframe {
+    /// Its time (s).
+    pub t: f64,
+    /// Where the kind's reference point is at `t` (m); `None`: where the
+    /// kind is given.
+    pub center: Option<Vec<f64>>,
+    /// Its rotation at `t` from where it is given, a unit quaternion
+    /// `(w, x, y, z)`; `None`: none.
+    pub rotation: Option<Vec<f64>>,
 }
 
 /// The parameters of one instance of a kind, complete (defaults filled in)
@@ -224,7 +249,10 @@ impl Params {
                 (p.kind, &value),
                 (ParamKind::Number, Value::Number(_))
                     | (
-                        ParamKind::Vector | ParamKind::PerItem | ParamKind::Quaternion,
+                        ParamKind::Vector
+                            | ParamKind::PerItem
+                            | ParamKind::Quaternion
+                            | ParamKind::Triple,
                         Value::Numbers(_)
                     )
                     | (ParamKind::Flag, Value::Flag(_))
@@ -233,6 +261,7 @@ impl Params {
                     | (ParamKind::Index, Value::Index(_))
                     | (ParamKind::Choice(_), Value::Choice(_))
                     | (ParamKind::Name, Value::Name(_))
+                    | (ParamKind::Keys, Value::Keys(_))
             ) || (value == Value::Unset
                 && matches!(p.default, ParamDefault::Derived(_)));
             if !fits {
@@ -351,6 +380,15 @@ impl Params {
             Value::Number(x) => Some(vec![T::lit(*x)]),
             Value::Unset => None,
             other => panic!("{} {name} is not numbers: {other:?}", self.spec.name),
+        }
+    }
+
+    /// A keys parameter; `None` when unset.
+    pub fn keys(&self, name: &str) -> Option<&[Keyframe]> {
+        match self.get(name) {
+            Value::Keys(k) => Some(k),
+            Value::Unset => None,
+            other => panic!("{} {name} is not keys: {other:?}", self.spec.name),
         }
     }
 

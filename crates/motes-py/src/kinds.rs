@@ -5,8 +5,8 @@
 //! new instance when it is added to a system.
 
 use motes_core::kinds::{
-    COLLIDERS, Category, EMITTERS, FORCES, KILLS, ParamDefault, ParamKind, Params, Spec, Value,
-    all_specs,
+    COLLIDERS, Category, EMITTERS, FORCES, KILLS, Keyframe, ParamDefault, ParamKind, Params, Spec,
+    Value, all_specs,
 };
 use pyo3::exceptions::PyAttributeError;
 use pyo3::prelude::*;
@@ -83,7 +83,7 @@ fn value(spec: &Spec, kind: ParamKind, name: &str, obj: &Bound<'_, PyAny>) -> Py
         ParamKind::Number => Value::Number(obj.extract::<f64>().map_err(|_| {
             crate::convert::type_error(format!("{what} must be a number, got {}", type_name(obj)))
         })?),
-        ParamKind::Vector | ParamKind::Quaternion => {
+        ParamKind::Vector | ParamKind::Quaternion | ParamKind::Triple => {
             Value::Numbers(crate::convert::vector(obj, &what)?)
         }
         ParamKind::Flag => Value::Flag(obj.extract::<bool>().map_err(|_| {
@@ -106,6 +106,7 @@ fn value(spec: &Spec, kind: ParamKind, name: &str, obj: &Bound<'_, PyAny>) -> Py
             }
         }
         ParamKind::Pairs => Value::Pairs(pairs(obj, &what)?),
+        ParamKind::Keys => Value::Keys(keys(obj, &what)?),
         ParamKind::Index => Value::Index(obj.extract::<i64>().map_err(|_| {
             crate::convert::type_error(format!("{what} must be an integer, got {}", type_name(obj)))
         })?),
@@ -126,12 +127,76 @@ fn value(spec: &Spec, kind: ParamKind, name: &str, obj: &Bound<'_, PyAny>) -> Py
     })
 }
 
+/// Keys of a motion: a list (or tuple) of dicts `{"t": s, "center": (m),
+/// "rotation": (w, x, y, z)}`, `t` required; the kind checks the values.
+fn keys(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<Keyframe>> {
+    use pyo3::types::{PyDictMethods, PyTuple};
+    if !(obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>()) {
+        return Err(crate::convert::type_error(format!(
+            "{what} must be a list of dicts {{t, center, rotation}}, got {}",
+            type_name(obj)
+        )));
+    }
+    let mut out = Vec::new();
+    for (j, item) in obj.try_iter()?.enumerate() {
+        let item = item?;
+        let here = format!("{what}[{j}]");
+        let d = item.cast::<PyDict>().map_err(|_| {
+            crate::convert::type_error(format!(
+                "{here} must be a dict {{t, center, rotation}}, got {}",
+                type_name(&item)
+            ))
+        })?;
+        let mut key = Keyframe {
+            t: f64::NAN,
+            center: None,
+            rotation: None,
+        };
+        let mut has_t = false;
+        for (name, v) in d.iter() {
+            let name: String = name.extract().map_err(|_| {
+                crate::convert::type_error(format!("{here} keys must be strings"))
+            })?;
+            match name.as_str() {
+                "t" => {
+                    key.t = v.extract::<f64>().map_err(|_| {
+                        crate::convert::type_error(format!(
+                            "{here} t must be a number, got {}",
+                            type_name(&v)
+                        ))
+                    })?;
+                    has_t = true;
+                }
+                "center" if !v.is_none() => {
+                    key.center = Some(crate::convert::vector(&v, &format!("{here} center"))?)
+                }
+                "rotation" if !v.is_none() => {
+                    key.rotation = Some(crate::convert::vector(&v, &format!("{here} rotation"))?)
+                }
+                "center" | "rotation" => {}
+                other => {
+                    return Err(crate::convert::type_error(format!(
+                        "{here} has an unknown key {other:?} (valid: t, center, rotation)"
+                    )));
+                }
+            }
+        }
+        if !has_t {
+            return Err(crate::convert::input_error(format!(
+                "{here} needs a time t (s)"
+            )));
+        }
+        out.push(key);
+    }
+    Ok(out)
+}
+
 /// A parameter's value as Python sees it: vectors as lists, per-item
 /// values as arrays (one value: a number), pairs as an `(m, 2)` array.
 fn to_py<'py>(py: Python<'py>, kind: ParamKind, v: &Value) -> PyResult<Bound<'py, PyAny>> {
     Ok(match v {
         Value::Unset => py.None().into_bound(py),
-        Value::Numbers(x) if matches!(kind, ParamKind::Vector | ParamKind::Quaternion) => {
+        Value::Numbers(x) if matches!(kind, ParamKind::Vector | ParamKind::Quaternion | ParamKind::Triple) => {
             x.clone().into_pyobject(py)?.into_any()
         }
         Value::Flag(b) => b.into_pyobject(py)?.to_owned().into_any(),
@@ -146,6 +211,21 @@ fn to_py<'py>(py: Python<'py>, kind: ParamKind, v: &Value) -> PyResult<Bound<'py
                 .into_any()
         }
         Value::Index(i) => i.into_pyobject(py)?.into_any(),
+        Value::Keys(k) => {
+            let out = PyList::empty(py);
+            for key in k {
+                let d = PyDict::new(py);
+                d.set_item("t", key.t)?;
+                if let Some(c) = &key.center {
+                    d.set_item("center", c.clone())?;
+                }
+                if let Some(q) = &key.rotation {
+                    d.set_item("rotation", q.clone())?;
+                }
+                out.append(d)?;
+            }
+            out.into_any()
+        }
         Value::Choice(c) | Value::Name(c) => c.into_pyobject(py)?.into_any(),
     })
 }
@@ -262,6 +342,7 @@ impl PyKind {
             let text = match v {
                 Value::Unset => continue,
                 Value::Pairs(p) => format!("<{} pairs>", p.len()),
+                Value::Keys(k) => format!("<{} keys>", k.len()),
                 v => to_py(py, p.kind, v)?.repr()?.to_string(),
             };
             parts.push(format!("{}={text}", p.name));

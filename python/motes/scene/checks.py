@@ -73,6 +73,43 @@ def memory_needed(particles: int, springs: int, dim: int, dtype: str) -> int:
     return particles * (width * dim * 8 + 8 * 4) + springs * (8 * 11 + width * dim)
 
 
+UNIT_TOLERANCE = 1e-6
+"""How far from 1 a key's rotation quaternion's length may be (the engine's)."""
+
+
+def motion(prefix: tuple[str | int, ...], c: Any, dim: int, out: Problems) -> None:
+    """A collider's motion: velocities or keys, not both; an angular velocity
+    about z in 2-D; keys with ``dim`` components, times strictly ascending,
+    unit rotations (about z in 2-D)."""
+    keys = getattr(c, "keys", None)
+    spin = getattr(c, "angular_velocity", None)
+    if keys is not None and (getattr(c, "velocity", None) is not None or spin is not None):
+        out.add(
+            (*prefix, "keys"),
+            "give either velocity/angular_velocity or keys, not both (one motion or the other)",
+        )
+    if spin is not None and dim == 2 and (spin[0] != 0 or spin[1] != 0):
+        out.add((*prefix, "angular_velocity"), "in 2-D a collider turns about z: [0, 0, wz]")
+    for j, k in enumerate(keys or []):
+        here = (*prefix, "keys", j)
+        if k.center is not None and len(k.center) != dim:
+            out.add(
+                (*here, "center"), f"expected {dim} components (dim = {dim}), got {len(k.center)}"
+            )
+        if j > 0 and not k.t > keys[j - 1].t:
+            out.add((*here, "t"), f"key times must be strictly ascending (after {keys[j - 1].t})")
+        if k.rotation is not None:
+            length = math.sqrt(sum(q * q for q in k.rotation))
+            if abs(length - 1.0) > UNIT_TOLERANCE:
+                out.add(
+                    (*here, "rotation"),
+                    f"must be a unit quaternion [w, x, y, z] (length 1 within "
+                    f"{UNIT_TOLERANCE:g}), got length {length:.9g}",
+                )
+            elif dim == 2 and (k.rotation[1] != 0 or k.rotation[2] != 0):
+                out.add((*here, "rotation"), "in 2-D a collider turns about z: x = y = 0")
+
+
 def check(model: Any, doc: Document, out: Problems) -> None:
     """Checks that need the whole scene. ``model`` is a ``SceneModel``, or
     after type errors a stand-in whose failed parts are None."""
@@ -194,6 +231,8 @@ def check(model: Any, doc: Document, out: Problems) -> None:
         for i, part in _live(items):
             vectors((key, i), part)
         unique(key, items)
+    for i, c in _live(model.colliders):
+        motion(("colliders", i), c, dim, out)
     emitter_names = {e.name: i for i, e in _live(model.emitters) if e.name is not None}
     for i, e in _live(model.emitters):
         for j, row in enumerate(e.keyframes or []):

@@ -201,6 +201,9 @@ def _declared(part: Any, category: str) -> _motes.Kind:
     (by its ``type``), given the part's values of the kind's parameters."""
     spec = _kinds.by_scene_type(category)[part.type]
     params = {p["name"]: getattr(part, p["name"]) for p in spec["params"]}
+    for p in spec["params"]:
+        if p["kind"] == "keys" and params[p["name"]] is not None:
+            params[p["name"]] = [k.model_dump(exclude_none=True) for k in params[p["name"]]]
     kind: _motes.Kind = _kinds.CLASSES[spec["name"]](**params)
     return kind
 

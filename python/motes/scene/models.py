@@ -271,6 +271,23 @@ class Pin(Part):
     )
 
 
+class ColliderKey(Part):
+    """One key of a moving collider's ``keys``: where its reference point is
+    at a time and how it is turned from where it is given (a key without
+    `center` keeps the given place, one without `rotation` is not turned).
+    Positions are linear between keys, rotations slerped (the shorter way);
+    before the first key and after the last the collider holds still."""
+
+    t: Number = _f(doc="the key's time (keys strictly ascending)", unit="s")
+    center: Vector | None = _f(None, "where the collider's reference point is at `t`", "m")
+    rotation: Annotated[list[Number], Field(min_length=4, max_length=4)] | None = _f(
+        None,
+        "the turn about the reference point from where the collider is given: a unit "
+        "quaternion [w, x, y, z] (length 1 within 1e-6, normalised; about z in 2-D)",
+    )
+    vector_fields = ("center",)
+
+
 # Forces and colliders: one model per declared kind that scenes list, made
 # from the engine's declaration (motes._motes.KINDS): its parameters, their
 # meaning, unit, default and limits are written once, in the Rust core.
@@ -295,6 +312,10 @@ def _kind_field(p: dict[str, Any]) -> tuple[Any, Any]:
         t = bool
     elif p["kind"] == "quaternion":
         t = Annotated[list[Number], Field(min_length=4, max_length=4)]
+    elif p["kind"] == "triple":
+        t = Annotated[list[Number], Field(min_length=3, max_length=3)]
+    elif p["kind"] == "keys":
+        t = Annotated[list[ColliderKey], Field(min_length=1)]
     elif p["kind"] == "per_item":
         # the limits hold for each value
         bounds = {k: v for k, v in (("ge", p["min"]), ("le", p["max"])) if v is not None}

@@ -91,6 +91,7 @@ def reference_markdown() -> str:
             (f'[[colliders]] type = "{t}"', defs[m.__name__])
             for t, m in models.COLLIDER_MODELS.items()
         ],
+        ("[[colliders]] keys", defs["ColliderKey"]),
         ("[[emitters]]", defs[models.EmitterPart.__name__]),
         ("[[kill]]", defs[models.KillPart.__name__]),
         ('[flow] type = "uniform"', defs["UniformFlowField"]),

@@ -17,9 +17,16 @@
 //! time of impact the particle is moved to the surface, responds, and
 //! finishes the rest of the step with its new velocity, up to
 //! [`MAX_HITS`] impacts per collider and step (see [`Response::resolve`]).
+//!
+//! A collider may move (see [`moving`](self::moving)): a [`Motion`] gives
+//! its pose as a function of time; the shape is then evaluated in its rest
+//! frame and the response uses the velocity relative to its surface. A
+//! collider without one takes the path of a shape at rest unchanged.
 
+mod moving;
 mod shapes;
 
+pub use moving::{Key, Motion, Pose};
 pub use shapes::{
     BoxCollider, Capsule, CapsuleCollider, Cylinder, CylinderCollider, OrientedBox, Sphere,
     SphereCollider,
@@ -157,6 +164,13 @@ pub trait Shape<T: Real>: Send + Sync {
     /// distance is at least ε, when the shape has one (a plane has none).
     fn bounds(&self) -> Option<([T; 3], [T; 3])> {
         None
+    }
+
+    /// The point (m) a moving collider's motion places and turns the shape
+    /// about (a sphere's centre, the middle of a capsule's axis); the
+    /// origin when the shape names none.
+    fn reference_point(&self) -> [T; 3] {
+        [T::zero(); 3]
     }
 
     /// The first impact of a point moving on the segment from `a` to `b`
@@ -611,6 +625,8 @@ pub struct ShapeCollider<S, T> {
     shape: S,
     response: Response<T>,
     detection: Detection,
+    /// How it moves; `None`: at rest (the path of a shape at rest).
+    motion: Option<Motion>,
 }
 
 impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
@@ -620,7 +636,19 @@ impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
             shape,
             response,
             detection: Detection::Discrete,
+            motion: None,
         }
+    }
+    /// The same collider moved by `motion` (`None`: at rest). The motion's
+    /// reference point should be the shape's
+    /// [`reference_point`](Shape::reference_point).
+    pub fn with_motion(mut self, motion: Option<Motion>) -> Self {
+        self.motion = motion;
+        self
+    }
+    /// How it moves (`None`: at rest).
+    pub fn motion(&self) -> Option<&Motion> {
+        self.motion.as_ref()
     }
     /// The same collider with `detection`.
     pub fn with_detection(mut self, detection: Detection) -> Self {
@@ -666,12 +694,16 @@ impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
             shape: self.shape.cast::<U>()?,
             response: self.response.cast::<U>(S::NAME)?,
             detection: self.detection,
+            motion: self.motion.clone(),
         })
     }
     /// `shape` with the response and detection declared in `p` (the
     /// parameters every collider kind shares: restitution, friction,
-    /// epsilon, response, kill_on_hit, detection).
+    /// epsilon, response, kill_on_hit, detection, and the motion:
+    /// velocity, angular_velocity, keys).
     pub(crate) fn from_shared_params(shape: S, p: &Params) -> Result<Self, MotesError> {
+        let origin = shape.reference_point().map(crate::math::cast::<T, f64>);
+        let motion = Motion::from_params(S::NAME, shape.dim(), origin, p)?;
         let kill_on_hit: f64 = p.number("kill_on_hit");
         if kill_on_hit.fract() != 0.0 {
             return Err(MotesError::parameter(
@@ -686,7 +718,8 @@ impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
             .with_reaction(reaction, kill_on_hit as u32);
         Ok(Self::with_response(shape, response)
             .with_epsilon(p.number("epsilon"))?
-            .with_detection(detection))
+            .with_detection(detection)
+            .with_motion(motion))
     }
 }
 
@@ -701,6 +734,24 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
 
     fn resolve(&self, block: ContactBlock<'_, T>, contact: &Contact<'_, T>) -> usize {
         let continuous = self.detection == Detection::Continuous;
+        if let Some(motion) = &self.motion {
+            return match block.dim {
+                2 => self.response.resolve_moving::<S, 2>(
+                    &self.shape,
+                    motion,
+                    block,
+                    contact,
+                    continuous,
+                ),
+                _ => self.response.resolve_moving::<S, 3>(
+                    &self.shape,
+                    motion,
+                    block,
+                    contact,
+                    continuous,
+                ),
+            };
+        }
         match block.dim {
             2 => self
                 .response
@@ -772,6 +823,27 @@ macro_rules! shared_params {
                 "discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused)",
             )
             .default(ParamDefault::Choice($detection)),
+            Param::new(
+                "velocity",
+                ParamKind::Vector,
+                "m/s",
+                "the collider's linear velocity: from where it is given at t = 0 it moves at this velocity (the response then uses the velocity relative to its surface)",
+            )
+            .default(ParamDefault::Derived("at rest")),
+            Param::new(
+                "angular_velocity",
+                ParamKind::Triple,
+                "rad/s",
+                "the collider's angular velocity (wx, wy, wz) about its reference point (a sphere's or box's centre, the middle of a capsule's or cylinder's axis, a plane's point), three numbers whatever the dimension; in 2-D (0, 0, wz)",
+            )
+            .default(ParamDefault::Derived("none")),
+            Param::new(
+                "keys",
+                ParamKind::Keys,
+                "s, m",
+                "keyframed motion instead of velocities: a list of keys {t, center, rotation}, times strictly ascending; center (default: as given) is where the reference point is at t, rotation (default: none) a unit quaternion (w, x, y, z) turning the collider about it from where it is given; positions linear between keys, rotations slerped, held before the first key and after the last",
+            )
+            .default(ParamDefault::Derived("none")),
         ]
     };
 }
@@ -848,6 +920,10 @@ impl<T: Real> Shape<T> for Plane<T> {
     #[inline(always)]
     fn normal<const D: usize>(&self, _x: &[T; D]) -> [T; D] {
         std::array::from_fn(|c| self.normal[c])
+    }
+
+    fn reference_point(&self) -> [T; 3] {
+        self.point
     }
 
     /// Where the signed distance less `r`, linear along the segment,

@@ -200,6 +200,10 @@ impl<T: Real> Shape<T> for Sphere<T> {
         self.dim
     }
 
+    fn reference_point(&self) -> [T; 3] {
+        self.center
+    }
+
     #[inline(always)]
     fn signed_distance<const D: usize>(&self, x: &[T; D]) -> T {
         let m = sub(x, &self.center);
@@ -444,6 +448,10 @@ impl<T: Real> Shape<T> for OrientedBox<T> {
         self.dim
     }
 
+    fn reference_point(&self) -> [T; 3] {
+        self.center
+    }
+
     #[inline(always)]
     fn signed_distance<const D: usize>(&self, x: &[T; D]) -> T {
         let p = self.local(&sub(x, &self.center));
@@ -636,6 +644,11 @@ impl<T: Real> Shape<T> for Capsule<T> {
         self.dim
     }
 
+    fn reference_point(&self) -> [T; 3] {
+        let half = T::lit(0.5);
+        std::array::from_fn(|c| half * (self.a[c] + self.b[c]))
+    }
+
     #[inline(always)]
     fn signed_distance<const D: usize>(&self, x: &[T; D]) -> T {
         let o = self.offset(x);
@@ -785,6 +798,10 @@ impl<T: Real> Shape<T> for Cylinder<T> {
 
     fn dim(&self) -> usize {
         self.dim
+    }
+
+    fn reference_point(&self) -> [T; 3] {
+        self.mid
     }
 
     #[inline(always)]
