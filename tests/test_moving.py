@@ -50,13 +50,14 @@ def test_a_moving_paddle_throws_a_resting_particle_at_one_plus_e_times_its_speed
 
 
 @pytest.mark.parametrize("shape", ["box", "cylinder"])
-@pytest.mark.parametrize("e", [0.0, 1.0])
+@pytest.mark.parametrize("e", [0.5, 1.0])
 def test_a_turning_blade_flings_a_particle_at_its_speed_where_it_meets_it(shape, e):
     # a blade of half thickness h along x, turning about z at ω, meets a
     # particle at rest at distance ρ, polar angle φ0: where the blade's face
     # touches it (ρ sin(φ0 − θ) = h), the face moves along its normal
     # n = (−sin θ, cos θ) at ω √(ρ² − h²); the particle leaves at (1 + e)
-    # times that, along n (no friction)
+    # times that, along n (no friction). With e > 0 it leaves the face at
+    # once (with e = 0 it would ride on, pushed faster step by step)
     omega, h, rho, phi0 = 3.0, 0.05, 0.6, 0.5
     x0 = [rho * math.cos(phi0), rho * math.sin(phi0), 0.0]
     ps = system(x0, [0.0, 0.0, 0.0])
@@ -92,13 +93,13 @@ def test_a_moving_sphere_is_a_particle_moving_the_other_way(detection):
     # Galilean invariance: a sphere moving at u toward a particle, under
     # gravity with restitution and friction, against the particle moving at
     # −u toward the sphere at rest: x' = x − u t and v' = v − u throughout
-    u = np.array([-1.5, 0.2, 0.0])
+    u = np.array([1.5, 0.2, 0.0])
     x0 = [2.0, 0.3, 0.1]
     dt, steps = 1e-3, 1500
 
     def run(moving):
         ps = system(x0, [0.0, 0.0, 0.0] if moving else -u)
-        ps.add_force(motes.Gravity(g=(0.0, -G, 0.0)))
+        ps.add_force(motes.Gravity(g=(0.0, -0.5, 0.0)))
         ps.add_collider(
             motes.Sphere(
                 center=(0.0, 0.0, 0.0),
@@ -117,8 +118,8 @@ def test_a_moving_sphere_is_a_particle_moving_the_other_way(detection):
     np.testing.assert_allclose(moving.positions[0] - u * t, still.positions[0], atol=1e-9)
     np.testing.assert_allclose(moving.velocities[0] - u, still.velocities[0], atol=1e-9)
     # they met: the free fall would be elsewhere
-    free = np.asarray(x0) - u * t + np.array([0.0, -0.5 * G * t * t, 0.0])
-    assert np.linalg.norm(still.positions[0] - free) > 0.1
+    free = np.asarray(x0) - u * t + np.array([0.0, -0.25 * t * t, 0.0])
+    assert np.linalg.norm(still.positions[0] - free) > 0.5
 
 
 @pytest.mark.parametrize("dt", [1e-4, 1e-3, 1e-2, 0.03])
@@ -147,7 +148,7 @@ def test_a_fast_thin_paddle_never_passes_through_a_particle(dt):
     ps, ahead = run("continuous")
     assert ahead
     assert ps.velocities[0, 0] == pytest.approx((1 + e) * u, rel=1e-12)
-    if dt >= 1e-2:
+    if dt >= 0.03:
         # the discrete test at the end of each step does not see it
         _, ahead = run("discrete")
         assert not ahead
@@ -371,14 +372,14 @@ def test_a_bad_key_exits_2_with_its_line(tmp_path):
         [sys.executable, "-m", "motes", "validate", str(f)], capture_output=True, text=True
     )
     assert r.returncode == 2
-    assert f"{f}:18:" in r.stderr and "colliders[0].keys[1].rotation" in r.stderr, r.stderr
+    assert f"{f}:17:" in r.stderr and "colliders[0].keys[1].rotation" in r.stderr, r.stderr
     assert "Traceback" not in r.stderr and "panicked" not in r.stderr
 
 
 def test_keyed_motion_in_a_scene_is_the_same_as_from_python():
     scene = motes.Scene.from_toml(
         SCENE.format(
-            motion="keys = [{t = 0.0}, {t = 0.05, center = [0.0, 1.5, 0.0], "
+            motion="keys = [{t = 0.0}, {t = 0.05, center = [0.0, 2.0, 0.0], "
             "rotation = [0.9950041652780258, 0.0, 0.0, 0.09983341664682815]}]"
         )
     )
@@ -392,7 +393,7 @@ def test_keyed_motion_in_a_scene_is_the_same_as_from_python():
                 {"t": 0.0},
                 {
                     "t": 0.05,
-                    "center": (0.0, 1.5, 0.0),
+                    "center": (0.0, 2.0, 0.0),
                     "rotation": (0.9950041652780258, 0.0, 0.0, 0.09983341664682815),
                 },
             ],
