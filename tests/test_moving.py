@@ -85,7 +85,9 @@ def test_a_turning_blade_flings_a_particle_at_its_speed_where_it_meets_it(shape,
     want = (1 + e) * omega * math.sqrt(rho * rho - h * h)
     v = ps.velocities[0]
     assert np.linalg.norm(v) == pytest.approx(want, rel=1e-6)
-    np.testing.assert_allclose(v / np.linalg.norm(v), [-math.sin(theta), math.cos(theta), 0], atol=1e-6)
+    np.testing.assert_allclose(
+        v / np.linalg.norm(v), [-math.sin(theta), math.cos(theta), 0], atol=1e-6
+    )
 
 
 @pytest.mark.parametrize("detection", ["continuous", "discrete"])

@@ -54,7 +54,11 @@ fn galilean<T: motes_core::Real>() -> ((T, Vec<T>, Vec<T>), (T, Vec<T>, Vec<T>))
     let u = [T::zero(), T::lit(2.0), T::zero()];
     let x0 = [T::lit(0.2), T::lit(1.5), T::lit(0.1)];
     let run = |moving: bool| {
-        let v0 = if moving { [T::zero(); 3] } else { u.map(|c| -c) };
+        let v0 = if moving {
+            [T::zero(); 3]
+        } else {
+            u.map(|c| -c)
+        };
         let mut w = world::<T>(3, &x0, &v0);
         w.add_force(Box::new(
             Gravity::new(&[T::zero(), T::lit(-9.81), T::zero()]).unwrap(),

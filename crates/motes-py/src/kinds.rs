@@ -154,9 +154,9 @@ fn keys(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<Keyframe>> {
         };
         let mut has_t = false;
         for (name, v) in d.iter() {
-            let name: String = name.extract().map_err(|_| {
-                crate::convert::type_error(format!("{here} keys must be strings"))
-            })?;
+            let name: String = name
+                .extract()
+                .map_err(|_| crate::convert::type_error(format!("{here} keys must be strings")))?;
             match name.as_str() {
                 "t" => {
                     key.t = v.extract::<f64>().map_err(|_| {
@@ -196,7 +196,12 @@ fn keys(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<Keyframe>> {
 fn to_py<'py>(py: Python<'py>, kind: ParamKind, v: &Value) -> PyResult<Bound<'py, PyAny>> {
     Ok(match v {
         Value::Unset => py.None().into_bound(py),
-        Value::Numbers(x) if matches!(kind, ParamKind::Vector | ParamKind::Quaternion | ParamKind::Triple) => {
+        Value::Numbers(x)
+            if matches!(
+                kind,
+                ParamKind::Vector | ParamKind::Quaternion | ParamKind::Triple
+            ) =>
+        {
             x.clone().into_pyobject(py)?.into_any()
         }
         Value::Flag(b) => b.into_pyobject(py)?.to_owned().into_any(),

@@ -90,7 +90,8 @@ def motion(prefix: tuple[str | int, ...], c: Any, dim: int, out: Problems) -> No
         )
     if spin is not None and dim == 2 and (spin[0] != 0 or spin[1] != 0):
         out.add((*prefix, "angular_velocity"), "in 2-D a collider turns about z: [0, 0, wz]")
-    for j, k in enumerate(keys or []):
+    keys = keys or []
+    for j, k in enumerate(keys):
         here = (*prefix, "keys", j)
         if k.center is not None and len(k.center) != dim:
             out.add(

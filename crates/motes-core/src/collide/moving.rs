@@ -23,6 +23,9 @@
 //! particle rides on the surface), friction slows the relative tangential
 //! one, and `stick` gives the particle the surface's velocity.
 
+// the formulas read by component, over rows of a constant dimension
+#![allow(clippy::needless_range_loop)]
+
 use motes_ode::Real;
 
 use super::{Contact, ContactBlock, MAX_HITS, Reaction, Response, Shape};
