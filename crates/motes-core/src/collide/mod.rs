@@ -928,6 +928,7 @@ impl<T: Real> Shape<T> for Plane<T> {
 
     /// Where the signed distance less `r`, linear along the segment,
     /// crosses zero from above: `s = d(a) / (d(a) − d(b))`.
+    #[inline(always)]
     fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
         let da = self.signed_distance(a) - r;
         let db = self.signed_distance(b) - r;

@@ -221,6 +221,7 @@ impl<T: Real> Shape<T> for Sphere<T> {
         if self.inside { n.map(|c| -c) } else { n }
     }
 
+    #[inline(always)]
     fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
         let u: [T; D] = std::array::from_fn(|c| b[c] - a[c]);
         if !self.inside {
@@ -492,6 +493,7 @@ impl<T: Real> Shape<T> for OrientedBox<T> {
     /// (at edges and corners the grown box is square where the exact one,
     /// a rounded box, is round: a particle with a radius meets an edge up to
     /// `r (√2 − 1)` early).
+    #[inline(always)]
     fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
         let pa = self.local(&sub(a, &self.center));
         let u = self.local(&std::array::from_fn::<T, D, _>(|c| b[c] - a[c]));
@@ -664,6 +666,7 @@ impl<T: Real> Shape<T> for Capsule<T> {
     /// The first entry into any of the capsule's three convex pieces (the
     /// balls at its ends and the cylinder between them), grown by `r`: their
     /// union's first entry, from a start outside all of them.
+    #[inline(always)]
     fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
         let big = self.radius + r;
         let o = self.offset(a);
@@ -836,6 +839,7 @@ impl<T: Real> Shape<T> for Cylinder<T> {
     /// with the slab |y| ≤ L/2 + r: the later of the two entries, if before
     /// both exits (at the rims the grown cylinder is square where the exact
     /// one is round, as for a box).
+    #[inline(always)]
     fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
         let big = self.radius + r;
         let h = self.half + r;
