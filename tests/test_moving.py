@@ -49,7 +49,7 @@ def test_a_moving_paddle_throws_a_resting_particle_at_one_plus_e_times_its_speed
     assert ps.positions[0, 0] >= 0.1 + u * ps.time - 1e-9
 
 
-@pytest.mark.parametrize("shape", ["box", "cylinder"])
+@pytest.mark.parametrize("shape", ["box", "cylinder", "rectangle"])
 @pytest.mark.parametrize("e", [0.5, 1.0])
 def test_a_turning_blade_flings_a_particle_at_its_speed_where_it_meets_it(shape, e):
     # a blade of half thickness h along x, turning about z at ω, meets a
@@ -60,9 +60,14 @@ def test_a_turning_blade_flings_a_particle_at_its_speed_where_it_meets_it(shape,
     # once (with e = 0 it would ride on, pushed faster step by step)
     omega, h, rho, phi0 = 3.0, 0.05, 0.6, 0.5
     x0 = [rho * math.cos(phi0), rho * math.sin(phi0), 0.0]
-    ps = system(x0, [0.0, 0.0, 0.0])
     spin = (0.0, 0.0, omega)
-    if shape == "box":
+    ps = system(x0, [0.0, 0.0, 0.0])
+    if shape == "rectangle":  # the same in 2-D
+        ps = system(x0[:2], [0.0, 0.0], dim=2)
+        blade = motes.Box(
+            center=(0.0, 0.0), half_extents=(1.0, h), angular_velocity=spin, restitution=e
+        )
+    elif shape == "box":
         blade = motes.Box(
             center=(0.0, 0.0, 0.0),
             half_extents=(1.0, h, 0.5),
@@ -85,9 +90,8 @@ def test_a_turning_blade_flings_a_particle_at_its_speed_where_it_meets_it(shape,
     want = (1 + e) * omega * math.sqrt(rho * rho - h * h)
     v = ps.velocities[0]
     assert np.linalg.norm(v) == pytest.approx(want, rel=1e-6)
-    np.testing.assert_allclose(
-        v / np.linalg.norm(v), [-math.sin(theta), math.cos(theta), 0], atol=1e-6
-    )
+    n = [-math.sin(theta), math.cos(theta), 0.0][: len(v)]
+    np.testing.assert_allclose(v / np.linalg.norm(v), n, atol=1e-6)
 
 
 @pytest.mark.parametrize("detection", ["continuous", "discrete"])
@@ -408,6 +412,13 @@ def test_keyed_motion_in_a_scene_is_the_same_as_from_python():
     assert np.array_equal(ps.velocities, ref.velocities)
     # the box came up to meet it
     assert ps.velocities[0, 1] > 0.0
+
+
+def test_the_paddle_runs_live_with_its_moving_paddle_tunable():
+    from motes.viewer.session import live_session_for_scene
+
+    session = live_session_for_scene(motes.Scene.load(ROOT / "scenes" / "paddle.toml"))
+    assert {"colliders.0.restitution", "colliders.0.friction"} <= set(session.params)
 
 
 def test_the_paddle_scene_flings_sparks(tmp_path):

@@ -18,7 +18,7 @@
 //! finishes the rest of the step with its new velocity, up to
 //! [`MAX_HITS`] impacts per collider and step (see [`Response::resolve`]).
 //!
-//! A collider may move (see [`moving`](self::moving)): a [`Motion`] gives
+//! A collider may move: a [`Motion`] gives
 //! its pose as a function of time; the shape is then evaluated in its rest
 //! frame and the response uses the velocity relative to its surface. A
 //! collider without one takes the path of a shape at rest unchanged.

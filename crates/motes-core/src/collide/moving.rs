@@ -33,10 +33,6 @@ use crate::MotesError;
 use crate::kinds::{Keyframe, Params};
 use crate::math::cast;
 
-/// How far from 1 the length of a key's rotation quaternion may be (as for
-/// a box's rotation); within it the quaternion is normalised.
-pub const UNIT_TOLERANCE: f64 = 1e-6;
-
 /// One key of a keyed motion: at time `t` (s) the reference point is at
 /// `center` (m) and the shape is turned by the unit quaternion `rotation`
 /// (w, x, y, z) from where it is given.
@@ -109,7 +105,7 @@ fn check_len(what: &str, x: &[f64], dim: usize) -> Result<[f64; 3], MotesError> 
 }
 
 /// A unit quaternion from `q` (checked: four finite numbers of length 1
-/// within [`UNIT_TOLERANCE`], about z in 2-D), normalised.
+/// within [`Motion::UNIT_TOLERANCE`], about z in 2-D), normalised.
 fn unit_quaternion(what: &str, q: &[f64], dim: usize) -> Result<[f64; 4], MotesError> {
     if q.len() != 4 {
         return Err(MotesError::Shape {
@@ -119,10 +115,11 @@ fn unit_quaternion(what: &str, q: &[f64], dim: usize) -> Result<[f64; 4], MotesE
         });
     }
     let len = q.iter().map(|c| c * c).sum::<f64>().sqrt();
-    if !(len.is_finite() && (len - 1.0).abs() <= UNIT_TOLERANCE) {
+    let tolerance = Motion::UNIT_TOLERANCE;
+    if !(len.is_finite() && (len - 1.0).abs() <= tolerance) {
         return Err(MotesError::parameter(
             what,
-            format!("must be a unit quaternion (w, x, y, z), length 1 within {UNIT_TOLERANCE}"),
+            format!("must be a unit quaternion (w, x, y, z), length 1 within {tolerance}"),
             format!("{q:?} of length {len}"),
         ));
     }
@@ -137,6 +134,10 @@ fn unit_quaternion(what: &str, q: &[f64], dim: usize) -> Result<[f64; 4], MotesE
 }
 
 impl Motion {
+    /// How far from 1 the length of a key's rotation quaternion may be (as
+    /// for a box's rotation); within it the quaternion is normalised.
+    pub const UNIT_TOLERANCE: f64 = 1e-6;
+
     /// Constant `velocity` (m/s) and `angular` velocity (rad/s, about the
     /// reference point `origin`, m), from where the shape is given at `t =
     /// 0`; `dim` is the shape's dimension (in 2-D the angular velocity must
@@ -177,7 +178,7 @@ impl Motion {
     /// Keyed motion from `keys` (at least one; times finite and strictly
     /// ascending; a key without a centre keeps `origin`, one without a
     /// rotation is not turned; rotations unit quaternions within
-    /// [`UNIT_TOLERANCE`], normalised, about z in 2-D).
+    /// [`UNIT_TOLERANCE`](Self::UNIT_TOLERANCE), normalised, about z in 2-D).
     pub fn keys(
         what: &str,
         dim: usize,
