@@ -302,3 +302,33 @@ def test_record_hits_from_python_is_a_flag_and_the_names_are_the_engines():
     with pytest.raises(motes.InputError, match="hit_time"):
         ps.attributes["hit_time"] = math.inf
     ps.attributes["hit_time"] = -math.inf  # never hit
+
+
+@pytest.mark.parametrize("detection", ["continuous", "discrete"])
+def test_a_moving_collider_records_its_hits_where_and_when_they_are(detection):
+    # a floor rising at u meets a particle at rest h above it at t = h / u,
+    # at the particle's place; the hit is counted once
+    h, u, dt = 0.37, 2.3, 1e-3
+    ps = system([0.0, h, 0.0], [0.0, 0.0, 0.0])
+    floor = motes.Box(
+        center=(0.0, -0.5, 0.0),
+        half_extents=(2.0, 0.5, 2.0),
+        velocity=(0.0, u, 0.0),
+        restitution=0.0,
+        record_hits=True,
+        detection=detection,
+    )
+    ps.add_collider(floor)
+    ps.step(dt, steps=int(h / u / dt) + 3)
+    a = ps.attributes
+    t_star = h / u
+    if detection == "continuous":
+        assert abs(a["hit_time"][0] - t_star) < 1e-12, (a["hit_time"][0], t_star)
+        np.testing.assert_allclose(a["hit_position"][0], [0.0, h, 0.0], rtol=0, atol=1e-12)
+    else:  # found at the end of the step in which it happened
+        step_end = math.ceil(t_star / dt) * dt
+        assert abs(a["hit_time"][0] - step_end) < 1e-9, (a["hit_time"][0], step_end)
+    np.testing.assert_allclose(a["hit_normal"][0], [0, 1, 0], rtol=0, atol=1e-12)
+    assert a["hits"][0] == 1
+    # with no rebound it rides on the floor, at its speed
+    assert ps.velocities[0, 1] == pytest.approx(u, abs=1e-9)

@@ -37,6 +37,8 @@ _PY_TYPES = {
     "name": "str",
     "flag": "bool",
     "quaternion": "_Vector",
+    "triple": "_Vector",
+    "keys": "list[dict[str, Any]]",
 }
 
 
@@ -213,7 +215,15 @@ def stub_text() -> str:
         out.append(f"    def __new__(cls, {', '.join(args)}) -> Self: ...")
         for p in spec["params"]:
             t = _PY_TYPES[p["kind"]]
-            if p["kind"] in ("vector", "per_item", "pairs", "quaternion", "points", "triangles"):
+            if p["kind"] in (
+                "vector",
+                "per_item",
+                "pairs",
+                "quaternion",
+                "points",
+                "triangles",
+                "triple",
+            ):
                 t = "Any"
             optional = " | None" if not p["required"] and p["default"] is None else ""
             out += ["    @property", f"    def {p['name']}(self) -> {t}{optional}: ..."]

@@ -52,8 +52,9 @@ mod world;
 
 pub use collide::{
     BoxCollider, Capsule, CapsuleCollider, CastShape, Collider, Contact, ContactBlock, Cylinder,
-    CylinderCollider, Detection, HitRecord, MAX_HITS, OrientedBox, Plane, PlaneCollider, Reaction,
-    Response, Shape, ShapeCollider, Sphere, SphereCollider, TriangleMesh, TriangleMeshCollider,
+    CylinderCollider, Detection, HitRecord, Key, MAX_HITS, Motion, OrientedBox, Plane,
+    PlaneCollider, Pose, Reaction, Response, Shape, ShapeCollider, Sphere, SphereCollider,
+    TriangleMesh, TriangleMeshCollider,
 };
 pub use emit::emitter::{DeathSource, Emitter, Progress};
 pub use error::MotesError;

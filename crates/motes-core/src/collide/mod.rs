@@ -17,12 +17,18 @@
 //! time of impact the particle is moved to the surface, responds, and
 //! finishes the rest of the step with its new velocity, up to
 //! [`MAX_HITS`] impacts per collider and step (see [`Response::resolve`]).
+//!
+//! A collider may move: a [`Motion`] gives
+//! its pose as a function of time; the shape is then evaluated in its rest
+//! frame and the response uses the velocity relative to its surface. A
+//! collider without one takes the path of a shape at rest unchanged.
 
 mod mesh;
+mod moving;
 mod shapes;
 
 pub use mesh::{TriangleMesh, TriangleMeshCollider};
-
+pub use moving::{Key, Motion, Pose};
 pub use shapes::{
     BoxCollider, Capsule, CapsuleCollider, Cylinder, CylinderCollider, OrientedBox, Sphere,
     SphereCollider,
@@ -202,6 +208,13 @@ pub trait Shape<T: Real>: Send + Sync {
     /// distance is at least ε, when the shape has one (a plane has none).
     fn bounds(&self) -> Option<([T; 3], [T; 3])> {
         None
+    }
+
+    /// The point (m) a moving collider's motion places and turns the shape
+    /// about (a sphere's centre, the middle of a capsule's axis); the
+    /// origin when the shape names none.
+    fn reference_point(&self) -> [T; 3] {
+        [T::zero(); 3]
     }
 
     /// The first impact of a point moving on the segment from `a` to `b`
@@ -710,6 +723,8 @@ pub struct ShapeCollider<S, T> {
     detection: Detection,
     /// Whether it records each particle's last hit (see [`HitRecord`]).
     record_hits: bool,
+    /// How it moves; `None`: at rest (the path of a shape at rest).
+    motion: Option<Motion>,
 }
 
 impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
@@ -720,7 +735,19 @@ impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
             response,
             detection: Detection::Discrete,
             record_hits: false,
+            motion: None,
         }
+    }
+    /// The same collider moved by `motion` (`None`: at rest). The motion's
+    /// reference point should be the shape's
+    /// [`reference_point`](Shape::reference_point).
+    pub fn with_motion(mut self, motion: Option<Motion>) -> Self {
+        self.motion = motion;
+        self
+    }
+    /// How it moves (`None`: at rest).
+    pub fn motion(&self) -> Option<&Motion> {
+        self.motion.as_ref()
     }
     /// The same collider with `detection`.
     pub fn with_detection(mut self, detection: Detection) -> Self {
@@ -778,12 +805,16 @@ impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
             response: self.response.cast::<U>(S::NAME)?,
             detection: self.detection,
             record_hits: self.record_hits,
+            motion: self.motion.clone(),
         })
     }
     /// `shape` with the response and detection declared in `p` (the
     /// parameters every collider kind shares: restitution, friction,
-    /// epsilon, response, kill_on_hit, detection, record_hits).
+    /// epsilon, response, kill_on_hit, detection, record_hits, and the
+    /// motion: velocity, angular_velocity, keys).
     pub(crate) fn from_shared_params(shape: S, p: &Params) -> Result<Self, MotesError> {
+        let origin = shape.reference_point().map(crate::math::cast::<T, f64>);
+        let motion = Motion::from_params(S::NAME, shape.dim(), origin, p)?;
         let kill_on_hit: f64 = p.number("kill_on_hit");
         if kill_on_hit.fract() != 0.0 {
             return Err(MotesError::parameter(
@@ -799,7 +830,8 @@ impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
         Ok(Self::with_response(shape, response)
             .with_epsilon(p.number("epsilon"))?
             .with_detection(detection)
-            .with_record_hits(p.flag("record_hits")))
+            .with_record_hits(p.flag("record_hits"))
+            .with_motion(motion))
     }
 }
 
@@ -816,6 +848,24 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
         let continuous = self.detection == Detection::Continuous;
         if !self.record_hits {
             block.record = None;
+        }
+        if let Some(motion) = &self.motion {
+            return match block.dim {
+                2 => self.response.resolve_moving::<S, 2>(
+                    &self.shape,
+                    motion,
+                    block,
+                    contact,
+                    continuous,
+                ),
+                _ => self.response.resolve_moving::<S, 3>(
+                    &self.shape,
+                    motion,
+                    block,
+                    contact,
+                    continuous,
+                ),
+            };
         }
         match block.dim {
             2 => self
@@ -899,6 +949,27 @@ macro_rules! shared_params {
                 "record each particle's last hit in the attributes hit_time (s: the time of impact within the step for continuous detection, the end of the step for discrete; -inf before any hit), hit_position (m) and hit_normal (the shape's outward unit normal), and count the hits in hits (Houdini's hittime, hitpos, hitnml, hitnum); the step is then not fused",
             )
             .default(ParamDefault::Flag(false)),
+            Param::new(
+                "velocity",
+                ParamKind::Vector,
+                "m/s",
+                "the collider's linear velocity: from where it is given at t = 0 it moves at this velocity (the response then uses the velocity relative to its surface)",
+            )
+            .default(ParamDefault::Derived("at rest")),
+            Param::new(
+                "angular_velocity",
+                ParamKind::Triple,
+                "rad/s",
+                "the collider's angular velocity (wx, wy, wz) about its reference point (a sphere's or box's centre, the middle of a capsule's or cylinder's axis, a plane's point), three numbers whatever the dimension; in 2-D (0, 0, wz)",
+            )
+            .default(ParamDefault::Derived("none")),
+            Param::new(
+                "keys",
+                ParamKind::Keys,
+                "s, m",
+                "keyframed motion instead of velocities: a list of keys {t, center, rotation}, times strictly ascending; center (default: as given) is where the reference point is at t, rotation (default: none) a unit quaternion (w, x, y, z) turning the collider about it from where it is given; positions linear between keys, rotations slerped, held before the first key and after the last",
+            )
+            .default(ParamDefault::Derived("none")),
         ]
     };
 }
@@ -977,8 +1048,13 @@ impl<T: Real> Shape<T> for Plane<T> {
         std::array::from_fn(|c| self.normal[c])
     }
 
+    fn reference_point(&self) -> [T; 3] {
+        self.point
+    }
+
     /// Where the signed distance less `r`, linear along the segment,
     /// crosses zero from above: `s = d(a) / (d(a) − d(b))`.
+    #[inline(always)]
     fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
         let da = self.signed_distance(a) - r;
         let db = self.signed_distance(b) - r;

@@ -200,6 +200,10 @@ impl<T: Real> Shape<T> for Sphere<T> {
         self.dim
     }
 
+    fn reference_point(&self) -> [T; 3] {
+        self.center
+    }
+
     #[inline(always)]
     fn signed_distance<const D: usize>(&self, x: &[T; D]) -> T {
         let m = sub(x, &self.center);
@@ -217,6 +221,7 @@ impl<T: Real> Shape<T> for Sphere<T> {
         if self.inside { n.map(|c| -c) } else { n }
     }
 
+    #[inline(always)]
     fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
         let u: [T; D] = std::array::from_fn(|c| b[c] - a[c]);
         if !self.inside {
@@ -444,6 +449,10 @@ impl<T: Real> Shape<T> for OrientedBox<T> {
         self.dim
     }
 
+    fn reference_point(&self) -> [T; 3] {
+        self.center
+    }
+
     #[inline(always)]
     fn signed_distance<const D: usize>(&self, x: &[T; D]) -> T {
         let p = self.local(&sub(x, &self.center));
@@ -484,6 +493,7 @@ impl<T: Real> Shape<T> for OrientedBox<T> {
     /// (at edges and corners the grown box is square where the exact one,
     /// a rounded box, is round: a particle with a radius meets an edge up to
     /// `r (√2 − 1)` early).
+    #[inline(always)]
     fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
         let pa = self.local(&sub(a, &self.center));
         let u = self.local(&std::array::from_fn::<T, D, _>(|c| b[c] - a[c]));
@@ -636,6 +646,11 @@ impl<T: Real> Shape<T> for Capsule<T> {
         self.dim
     }
 
+    fn reference_point(&self) -> [T; 3] {
+        let half = T::lit(0.5);
+        std::array::from_fn(|c| half * (self.a[c] + self.b[c]))
+    }
+
     #[inline(always)]
     fn signed_distance<const D: usize>(&self, x: &[T; D]) -> T {
         let o = self.offset(x);
@@ -651,6 +666,7 @@ impl<T: Real> Shape<T> for Capsule<T> {
     /// The first entry into any of the capsule's three convex pieces (the
     /// balls at its ends and the cylinder between them), grown by `r`: their
     /// union's first entry, from a start outside all of them.
+    #[inline(always)]
     fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
         let big = self.radius + r;
         let o = self.offset(a);
@@ -787,6 +803,10 @@ impl<T: Real> Shape<T> for Cylinder<T> {
         self.dim
     }
 
+    fn reference_point(&self) -> [T; 3] {
+        self.mid
+    }
+
     #[inline(always)]
     fn signed_distance<const D: usize>(&self, x: &[T; D]) -> T {
         let (y, rho) = self.split(x);
@@ -819,6 +839,7 @@ impl<T: Real> Shape<T> for Cylinder<T> {
     /// with the slab |y| ≤ L/2 + r: the later of the two entries, if before
     /// both exits (at the rims the grown cylinder is square where the exact
     /// one is round, as for a box).
+    #[inline(always)]
     fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
         let big = self.radius + r;
         let h = self.half + r;
