@@ -7,6 +7,16 @@
 //! of the next step ("first same as last") unless the caller changed the
 //! state between steps and said so with [`DormandPrince45::invalidate`].
 //!
+//! After an accepted step the step's *continuous extension* (dense output)
+//! is available, [`DenseStep`]: the fourth-order interpolant of Dormand and
+//! Prince's pair that Shampine gave ("Some practical Runge–Kutta formulas",
+//! *Math. Comp.* 46, 1986), with the coefficients of Hairer's `dopri5`
+//! (`CONTD5`; Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.6). It costs
+//! no extra evaluation: it is made of the step's seven stages.
+//! [`DormandPrince45::advance_with_events`] uses it to stop a step at an
+//! event the caller finds on it (a root of some function along the
+//! interpolant): the step is truncated there and the next starts from it.
+//!
 //! Error norm (Hairer's): `err = sqrt(mean((eᵢ / (atol + rtol·max(|y₀ᵢ|, |y₁ᵢ|)))²))`;
 //! a step is accepted when `err ≤ 1`. The next step is
 //! `h · clamp(0.9 · err^(-1/5), 0.2, 5)`, never growing right after a
@@ -58,6 +68,18 @@ const E: [f64; 7] = [
     -1.0 / 40.0,
 ];
 
+// Shampine's dense-output weights of Dormand–Prince, as `d1 … d7` in
+// Hairer's `dopri5` (`d2` is zero).
+const D: [f64; 7] = [
+    -12715105075.0 / 11282082432.0,
+    0.0,
+    87487479700.0 / 32700410799.0,
+    -10690763975.0 / 1880347072.0,
+    701980252875.0 / 199316789632.0,
+    -1453857185.0 / 822651844.0,
+    69997945.0 / 29380423.0,
+];
+
 /// Counters of an adaptive integration.
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
 pub struct AdaptiveStats {
@@ -67,6 +89,84 @@ pub struct AdaptiveStats {
     pub steps_rejected: u64,
     /// Derivative evaluations, including the start-up ones.
     pub evaluations: u64,
+    /// Accepted steps truncated at an event the caller located on them
+    /// ([`DormandPrince45::advance_with_events`]); 0 for runs without.
+    pub events: u64,
+}
+
+/// The step just accepted, with its continuous extension: the state at any
+/// `t0 + θ h`, `θ ∈ [0, 1]`, by Shampine's fourth-order interpolant of the
+/// Dormand–Prince pair (Hairer's `dopri5` `CONTD5`):
+///
+/// `y(θ) = y0 + θ (Δ + (1 − θ) (b + θ (Δ − h k7 − b + (1 − θ) h Σ dⱼ kⱼ)))`
+///
+/// with `Δ = y1 − y0` and `b = h k1 − Δ`. It equals `y0` at `θ = 0` and
+/// `y1` at `θ = 1` (to rounding), has slopes `f(y0)` and `f(y1)` there, and
+/// is of order 4 in between (error `O(h⁵)`).
+#[derive(Debug, Clone, Copy)]
+pub struct DenseStep<'a, T> {
+    t0: T,
+    h: T,
+    y0: &'a [T],
+    y1: &'a [T],
+    /// f at the stages, in the tableau's order (`k[0]` = f(y0), `k[6]` = f(y1)).
+    k: [&'a [T]; 7],
+}
+
+impl<T: Real> DenseStep<'_, T> {
+    /// Time at the start of the step (s).
+    pub fn t0(&self) -> T {
+        self.t0
+    }
+    /// Length of the step (s).
+    pub fn h(&self) -> T {
+        self.h
+    }
+    /// Length of the state vector.
+    pub fn dim(&self) -> usize {
+        self.y0.len()
+    }
+    /// The state at the start of the step.
+    pub fn start(&self) -> &[T] {
+        self.y0
+    }
+    /// The state at the end of the step (the fifth-order solution).
+    pub fn end(&self) -> &[T] {
+        self.y1
+    }
+
+    /// Component `i` of the state at `t0 + θ h` (`θ ∈ [0, 1]`).
+    #[inline]
+    pub fn component(&self, theta: T, i: usize) -> T {
+        let h = self.h;
+        let (y0, y1) = (self.y0[i], self.y1[i]);
+        let k = |j: usize| self.k[j][i];
+        let diff = y1 - y0;
+        let b = h * k(0) - diff;
+        let c4 = diff - h * k(6) - b;
+        let mut s = T::zero();
+        for (j, &d) in D.iter().enumerate() {
+            if d != 0.0 {
+                s += T::lit(d) * k(j);
+            }
+        }
+        let c5 = h * s;
+        let u = T::one() - theta;
+        y0 + theta * (diff + u * (b + theta * (c4 + u * c5)))
+    }
+
+    /// Components `first .. first + out.len()` of the state at `t0 + θ h`
+    /// into `out` (`θ ∈ [0, 1]`).
+    pub fn dense_range(&self, theta: T, first: usize, out: &mut [T]) {
+        for (c, o) in out.iter_mut().enumerate() {
+            *o = self.component(theta, first + c);
+        }
+    }
+
+    /// The whole state at `t0 + θ h` into `out` (length [`dim`](Self::dim)).
+    pub fn dense(&self, theta: T, out: &mut [T]) {
+        self.dense_range(theta, 0, out);
+    }
 }
 
 /// Adaptive Dormand–Prince 5(4) integrator with relative and absolute
@@ -84,6 +184,15 @@ pub struct DormandPrince45<T: Real> {
     fsal: bool,
     /// Step size to try next (s), from the last accepted step.
     h_next: Option<T>,
+    /// The last accepted step: its start time and length (s), while its
+    /// stages are still in the buffers (`k` after the first-same-as-last
+    /// swap: `k[0]` = f(y1), `k[6]` = f(y0)).
+    last: Option<(T, T)>,
+    /// The state at an event (scratch of [`truncate`](Self::truncate)).
+    y_event: Vec<T>,
+    /// Most events one [`advance_with_events`](Self::advance_with_events)
+    /// call stops at (see there).
+    pub max_events: u64,
     stats: AdaptiveStats,
 }
 
@@ -92,6 +201,9 @@ impl<T: Real> DormandPrince45<T> {
     pub const DEFAULT_RTOL: f64 = 1e-6;
     /// The default absolute tolerance (in the units of each state component).
     pub const DEFAULT_ATOL: f64 = 1e-9;
+    /// The default of [`max_events`](Self::max_events): events one call of
+    /// [`advance_with_events`](Self::advance_with_events) stops at.
+    pub const DEFAULT_MAX_EVENTS: u64 = 128;
 
     /// Makes an integrator with relative tolerance `rtol` and absolute
     /// tolerance `atol` (in the units of each state component).
@@ -113,6 +225,9 @@ impl<T: Real> DormandPrince45<T> {
             y1: Vec::new(),
             fsal: false,
             h_next: None,
+            last: None,
+            y_event: Vec::new(),
+            max_events: Self::DEFAULT_MAX_EVENTS,
             stats: AdaptiveStats::default(),
         })
     }
@@ -160,11 +275,29 @@ impl<T: Real> DormandPrince45<T> {
     /// (a collision, a user edit) so that the cached derivative is stale.
     pub fn invalidate(&mut self) {
         self.fsal = false;
+        self.last = None;
+    }
+
+    /// The continuous extension of the step just accepted by
+    /// [`try_step`](Self::try_step), while nothing has changed the state
+    /// since (`None` otherwise).
+    pub fn dense_step(&self) -> Option<DenseStep<'_, T>> {
+        let (t0, h) = self.last?;
+        let k = &self.k;
+        Some(DenseStep {
+            t0,
+            h,
+            y0: &self.y0,
+            y1: &self.y1,
+            // undo the first-same-as-last swap: stage 1 is in k[6], stage 7 in k[0]
+            k: [&k[6], &k[1], &k[2], &k[3], &k[4], &k[5], &k[0]],
+        })
     }
 
     /// Forgets the step size too, as for a new problem.
     pub fn reset(&mut self) {
         self.fsal = false;
+        self.last = None;
         self.h_next = None;
     }
 
@@ -285,6 +418,7 @@ impl<T: Real> DormandPrince45<T> {
         h_max: T,
     ) -> Result<T, OdeError> {
         check_dt(h_max)?;
+        self.last = None;
         let n = sys.dim();
         self.ensure_buffers(n)?;
         let t0 = sys.time();
@@ -372,6 +506,7 @@ impl<T: Real> DormandPrince45<T> {
                     _ => h * grow,
                 });
                 sys.set_time(t0 + h);
+                self.last = Some((t0, h));
                 return Ok(h);
             }
             // reject: shrink and retry from y0
@@ -404,6 +539,36 @@ impl<T: Real> DormandPrince45<T> {
         &mut self,
         sys: &mut S,
         t_end: T,
+        after_step: impl FnMut(&mut S, T) -> Result<bool, E>,
+    ) -> Result<AdaptiveStats, E>
+    where
+        S: OdeSystem<T> + ?Sized,
+        E: From<OdeError>,
+    {
+        self.advance_with_events(sys, t_end, |_, _| None, after_step)
+    }
+
+    /// Like [`advance_with`](Self::advance_with), with events: after every
+    /// accepted step `event(sys, step)` is asked for the earliest event on
+    /// it — the fraction `θ* ∈ (0, 1]` of the step ([`DenseStep`], the
+    /// step's continuous extension, gives the state anywhere on it) at
+    /// which something happens that the hook must answer, or `None`. The
+    /// step is then *truncated at the event*: the state becomes the
+    /// interpolant at `θ*`, the clock `t0 + θ* h`, the cached derivative is
+    /// dropped (the next step starts from the event, with the step size the
+    /// error control proposed), and `after_step(sys, θ* h)` responds. An
+    /// event at `θ* = 1` keeps the step whole. Events are counted in
+    /// [`AdaptiveStats::events`].
+    ///
+    /// At most [`max_events`](Self::max_events) events stop one call: past
+    /// them `event` is not asked again in that call, and the steps are
+    /// taken whole (the hook answers what it finds at their ends). A `θ*`
+    /// that is not in `(0, 1]` (or NaN) is no event.
+    pub fn advance_with_events<S, E>(
+        &mut self,
+        sys: &mut S,
+        t_end: T,
+        mut event: impl FnMut(&S, &DenseStep<'_, T>) -> Option<T>,
         mut after_step: impl FnMut(&mut S, T) -> Result<bool, E>,
     ) -> Result<AdaptiveStats, E>
     where
@@ -412,6 +577,7 @@ impl<T: Real> DormandPrince45<T> {
     {
         let before = self.stats;
         let mut taken = 0u64;
+        let mut events = 0u64;
         loop {
             let t = sys.time();
             let left = t_end - t;
@@ -426,8 +592,23 @@ impl<T: Real> DormandPrince45<T> {
                 }
                 .into());
             }
-            let h = self.try_step(sys, left)?;
-            if h == left {
+            let mut h = self.try_step(sys, left)?;
+            let mut at_end = h == left;
+            if events < self.max_events
+                && let Some(step) = self.dense_step()
+                && let Some(theta) = event(sys, &step)
+                && theta > T::zero()
+                && theta <= T::one()
+            {
+                events += 1;
+                self.stats.events += 1;
+                if theta < T::one() {
+                    self.truncate(sys, theta)?;
+                    h = theta * h;
+                    at_end = false;
+                }
+            }
+            if at_end {
                 sys.set_time(t_end);
             }
             taken += 1;
@@ -440,7 +621,28 @@ impl<T: Real> DormandPrince45<T> {
             steps_accepted: now.steps_accepted - before.steps_accepted,
             steps_rejected: now.steps_rejected - before.steps_rejected,
             evaluations: now.evaluations - before.evaluations,
+            events: now.events - before.events,
         })
+    }
+
+    /// Puts `sys` at the interpolant of the step just accepted at
+    /// `θ ∈ (0, 1)`, at time `t0 + θ h`, and drops the cached derivative.
+    fn truncate<S: OdeSystem<T> + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        theta: T,
+    ) -> Result<(), OdeError> {
+        let mut y = std::mem::take(&mut self.y_event);
+        let result = ensure_len(&mut y, self.y0.len());
+        if result.is_ok() {
+            let step = self.dense_step().expect("a step was just accepted");
+            step.dense(theta, &mut y);
+            sys.set_state(&y);
+            sys.set_time(step.t0() + theta * step.h());
+        }
+        self.y_event = y;
+        self.invalidate();
+        result
     }
 }
 

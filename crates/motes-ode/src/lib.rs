@@ -56,7 +56,7 @@ mod second_order;
 mod stepper;
 mod system;
 
-pub use adaptive::{AdaptiveStats, DormandPrince45};
+pub use adaptive::{AdaptiveStats, DenseStep, DormandPrince45};
 pub use error::{DerivativeError, OdeError};
 pub use explicit::{ExplicitEuler, Midpoint, Rk4};
 pub use kind::{IntegratorKind, UnknownIntegrator};

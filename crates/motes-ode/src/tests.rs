@@ -378,3 +378,205 @@ fn rk45_resumed_from_state_and_step_size_gives_the_same_bits() {
     assert!(dp2.set_next_step_size(Some(-1.0)).is_err());
     assert!(dp2.set_next_step_size(Some(f64::NAN)).is_err());
 }
+
+/// One accepted step of exactly `h` (s) of rk45 on `sys`, tolerances loose
+/// enough that the first try is accepted.
+fn one_step(sys: &mut dyn OdeSystem<f64>, h: f64) -> DormandPrince45<f64> {
+    let mut dp = DormandPrince45::new(0.5, 1.0).unwrap();
+    dp.set_next_step_size(Some(h)).unwrap();
+    assert_eq!(dp.try_step(sys, h).unwrap(), h);
+    assert_eq!(dp.stats().steps_rejected, 0);
+    dp
+}
+
+/// The continuous extension of a step of the oscillator against cos and
+/// sin: the state at the step's ends (exactly at θ = 0, to rounding at
+/// θ = 1), and an error at mid-step that falls as h⁵ (local error of a
+/// fourth-order interpolant).
+#[test]
+fn dense_output_is_exact_at_the_ends_and_fourth_order_between() {
+    let mut errors = Vec::new();
+    for h in [0.4, 0.2, 0.1, 0.05] {
+        let mut sys = Oscillator::new(1.0);
+        let dp = one_step(&mut sys, h);
+        let step = dp.dense_step().expect("a step was accepted");
+        assert_eq!((step.t0(), step.h(), step.dim()), (0.0, h, 2));
+        let mut y = [0.0; 2];
+        step.dense(0.0, &mut y);
+        assert_eq!(y, [1.0, 0.0]);
+        step.dense(1.0, &mut y);
+        for (a, b) in y.iter().zip([sys.q, sys.p]) {
+            assert!((a - b).abs() <= 4.0 * f64::EPSILON, "{a} vs {b}");
+        }
+        step.dense(0.5, &mut y);
+        let (q, p) = sys.exact(0.5 * h);
+        errors.push((y[0] - q).abs().max((y[1] - p).abs()));
+        // one component alone is the same number
+        assert_eq!(step.component(0.5, 1), y[1]);
+    }
+    for w in errors.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        assert!(order > 4.6, "mid-step error ratio 2^{order}: {errors:?}");
+    }
+}
+
+/// y' = 4t³ (state [y, t] so that the clock is a component): y = t⁴, a
+/// polynomial of the interpolant's order, which it reproduces to rounding.
+struct Quartic {
+    y: [f64; 2],
+    t: f64,
+}
+
+impl OdeSystem<f64> for Quartic {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn get_state(&self, y: &mut [f64]) {
+        y.copy_from_slice(&self.y);
+    }
+    fn set_state(&mut self, y: &[f64]) {
+        self.y.copy_from_slice(y);
+    }
+    fn derivative(&mut self, d: &mut [f64]) -> Result<(), DerivativeError> {
+        d[0] = 4.0 * self.y[1].powi(3);
+        d[1] = 1.0;
+        Ok(())
+    }
+    fn time(&self) -> f64 {
+        self.t
+    }
+    fn set_time(&mut self, t: f64) {
+        self.t = t;
+    }
+}
+
+#[test]
+fn dense_output_reproduces_a_quartic() {
+    let mut sys = Quartic { y: [1.0, 1.0], t: 1.0 };
+    let dp = one_step(&mut sys, 0.5);
+    let step = dp.dense_step().unwrap();
+    for theta in [0.1, 0.3, 0.5, 0.77, 0.9] {
+        let t = 1.0 + theta * 0.5;
+        let (y, tt) = (step.component(theta, 0), step.component(theta, 1));
+        assert!((tt - t).abs() < 1e-15);
+        assert!((y - t.powi(4)).abs() < 1e-14, "θ={theta}: {y} vs {}", t.powi(4));
+    }
+}
+
+/// A body falling from height 1 m under g = 9.81 m/s², state [x, v].
+struct Fall {
+    y: [f64; 2],
+    t: f64,
+}
+
+impl OdeSystem<f64> for Fall {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn get_state(&self, y: &mut [f64]) {
+        y.copy_from_slice(&self.y);
+    }
+    fn set_state(&mut self, y: &[f64]) {
+        self.y.copy_from_slice(y);
+    }
+    fn derivative(&mut self, d: &mut [f64]) -> Result<(), DerivativeError> {
+        d[0] = self.y[1];
+        d[1] = -9.81;
+        Ok(())
+    }
+    fn time(&self) -> f64 {
+        self.t
+    }
+    fn set_time(&mut self, t: f64) {
+        self.t = t;
+    }
+}
+
+/// The first θ at which component 0 crosses 0 from above on the step,
+/// by bisection to the last bit (the upper end, where it is below).
+fn crossing(step: &DenseStep<'_, f64>) -> Option<f64> {
+    if !(step.start()[0] > 0.0 && step.end()[0] < 0.0) {
+        return None;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    loop {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            return Some(hi);
+        }
+        if step.component(mid, 0) < 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+}
+
+/// The step that crosses the ground is truncated at the crossing: the
+/// hook sees the clock at t* = √(2h/g) to 1e-12 s and the body on the
+/// ground; the bounce it makes there (v → −v) brings the body back to
+/// its height at 2t*, and the run lands on its end time.
+#[test]
+fn an_event_truncates_the_step_at_the_closed_form_root() {
+    let (h0, g) = (1.0f64, 9.81f64);
+    let t_star = (2.0 * h0 / g).sqrt();
+    let mut sys = Fall { y: [h0, 0.0], t: 0.0 };
+    let mut dp = DormandPrince45::new(1e-9, 1e-12).unwrap();
+    let mut seen = Vec::new();
+    let stats = dp
+        .advance_with_events(
+            &mut sys,
+            2.0 * t_star,
+            |_, step| crossing(step),
+            |sys, _| {
+                if sys.y[0] <= 0.0 {
+                    seen.push((sys.t, sys.y[0]));
+                    sys.y[1] = -sys.y[1];
+                    return Ok::<bool, OdeError>(true);
+                }
+                Ok(false)
+            },
+        )
+        .unwrap();
+    assert_eq!(stats.events, 1);
+    assert_eq!(seen.len(), 1);
+    let (t, x) = seen[0];
+    assert!((t - t_star).abs() < 1e-12, "{t} vs {t_star}");
+    assert!(x.abs() < 1e-12);
+    assert_eq!(sys.t, 2.0 * t_star);
+    assert!((sys.y[0] - h0).abs() < 1e-9, "{}", sys.y[0]);
+    assert!(sys.y[1].abs() < 1e-9);
+}
+
+/// Past `max_events` a call stops asking: an event fn that always answers
+/// mid-step stops it exactly that often, and the run still reaches its end.
+#[test]
+fn events_per_call_are_bounded() {
+    let mut sys = Fall { y: [1.0, 0.0], t: 0.0 };
+    let mut dp = DormandPrince45::new(1e-9, 1e-12).unwrap();
+    dp.max_events = 7;
+    let stats = dp
+        .advance_with_events(
+            &mut sys,
+            0.3,
+            |_, _| Some(0.5),
+            |_, _| Ok::<bool, OdeError>(false),
+        )
+        .unwrap();
+    assert_eq!(stats.events, 7);
+    assert_eq!(sys.t, 0.3);
+    assert!((sys.y[0] - (1.0 - 0.5 * 9.81 * 0.09)).abs() < 1e-12);
+    // answers outside (0, 1] are no events
+    for bad in [0.0, -1.0, 1.5, f64::NAN] {
+        let t_end = sys.t + 0.1;
+        let stats = dp
+            .advance_with_events(
+                &mut sys,
+                t_end,
+                |_, _| Some(bad),
+                |_, _| Ok::<bool, OdeError>(false),
+            )
+            .unwrap();
+        assert_eq!(stats.events, 0);
+    }
+}
