@@ -106,6 +106,9 @@ class Stats:
     """Steps rk45 threw away and retried smaller (0 for fixed-step integrators)."""
     evaluations: int
     """Derivative evaluations (each sums every force once)."""
+    events: int
+    """Impacts rk45 stopped its steps at (colliders with continuous detection;
+    0 for the fixed-step integrators)."""
 
 @final
 class ForceField:
@@ -234,6 +237,13 @@ class ParticleSystem:
     @property
     def dropped(self) -> int:
         """Births refused at max_particles so far."""
+    @property
+    def events(self) -> int:
+        """Impacts rk45 has stopped its steps at so far (colliders with
+        continuous detection)."""
+    @property
+    def last_event_time(self) -> float | None:
+        """The time (s) of the last impact rk45 stopped a step at, or None."""
     def state(self) -> State:
         """A complete checkpoint: positions, velocities, masses, pins, ids,
         attributes, time, rk45's next step size and the emitters' progress."""

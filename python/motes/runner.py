@@ -73,6 +73,8 @@ class Runner:
     """Steps taken so far, accepted and rejected (rk45 retries count)."""
     evaluations: int = 0
     """Derivative evaluations so far."""
+    events: int = 0
+    """Impacts rk45 stopped its steps at so far (continuous colliders)."""
 
     @classmethod
     def for_simulation(
@@ -107,6 +109,7 @@ class Runner:
         taken = stats.steps_accepted + stats.steps_rejected
         self.steps += taken
         self.evaluations += stats.evaluations
+        self.events += stats.events
         return taken
 
     def to_frame(self, k: int) -> int:

@@ -282,6 +282,7 @@ impl<T: Real> FlowSystem<T> {
             steps_accepted: n,
             steps_rejected: 0,
             evaluations: n * kind.evaluations_per_step().unwrap_or(0),
+            events: 0,
         })
     }
 

@@ -52,8 +52,8 @@ mod world;
 
 pub use collide::{
     BoxCollider, Capsule, CapsuleCollider, CastShape, Collider, Contact, ContactBlock, Cylinder,
-    CylinderCollider, Detection, MAX_HITS, OrientedBox, Plane, PlaneCollider, Reaction, Response,
-    Shape, ShapeCollider, Sphere, SphereCollider,
+    CylinderCollider, Detection, MAX_HITS, OrientedBox, PATH_SAMPLES, Plane, PlaneCollider,
+    Reaction, Response, Shape, ShapeCollider, Sphere, SphereCollider,
 };
 pub use emit::emitter::{DeathSource, Emitter, Progress};
 pub use error::MotesError;

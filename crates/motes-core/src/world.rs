@@ -3,8 +3,8 @@
 //! scratch), advanced by a [`Plan`] of [`Stage`]s.
 
 use motes_ode::{
-    AdaptiveStats, DerivativeError, DormandPrince45, IntegratorKind, OdeError, OdeSystem, Real,
-    SecondOrderSystem, Stepper, symplectic_euler_update,
+    AdaptiveStats, DenseStep, DerivativeError, DormandPrince45, IntegratorKind, OdeError,
+    OdeSystem, Real, SecondOrderSystem, Stepper, symplectic_euler_update,
 };
 
 use crate::collide::{Contact, ContactBlock};
@@ -12,7 +12,7 @@ use crate::emit::emitter::{Emitter, Progress};
 use crate::force::Scratch;
 use crate::life::{CallBirths, KillRule, Life, LifeScratch};
 use crate::math::{check_duration, fixed_steps};
-use crate::particles::{AGE, HITS, LIFETIME};
+use crate::particles::{AGE, HITS, LIFETIME, RADIUS};
 use crate::{Collider, Force, MotesError, ParticleSystem};
 
 /// Fused calls of fewer particle-steps than this (2²⁰: about 3 ms at the
@@ -182,6 +182,9 @@ pub struct Workspace<T: Real> {
     /// call, the buffers of the state before it.
     spare: (Vec<T>, Vec<T>),
     evaluations: u64,
+    /// Impacts rk45 stopped its steps at, so far, and the time (s) of the
+    /// last (see [`World::events`]).
+    events: (u64, Option<T>),
     /// Steps per block between interrupt checks, as the last call left it,
     /// with the particle count and integrator it was learned for.
     block: (u64, usize, IntegratorKind),
@@ -263,18 +266,26 @@ impl<T: Real> Dynamics<'_, T> {
     }
 
     /// Runs `stages` (those after Integrate) after a step of `dt` (s);
-    /// returns whether they changed the state.
+    /// returns whether they changed the state. After a step that rk45
+    /// stopped at an impact (`at_event`) the colliders are told a step of
+    /// 0 s: an impact located at its time is an impact, not the resting
+    /// contact that the threshold of three steps' pressing speed tells
+    /// from one at the end of a step.
     fn after_step(
         &mut self,
         stages: &[Stage],
         dt: T,
         x_prev: Option<&[T]>,
+        at_event: bool,
     ) -> Result<bool, MotesError> {
         let mut changed = false;
         let epoch = self.p.epoch();
+        let contact_dt = if at_event { T::zero() } else { dt };
         for stage in stages {
             match stage {
-                Stage::Collide => changed |= collide(self.p, self.colliders, dt, x_prev) > 0,
+                Stage::Collide => {
+                    changed |= collide(self.p, self.colliders, contact_dt, x_prev) > 0
+                }
                 Stage::Check => check(self.p)?,
                 Stage::Retire => {
                     if let Some(l) = &mut self.living {
@@ -296,6 +307,53 @@ impl<T: Real> Dynamics<'_, T> {
             }
         }
         Ok(changed)
+    }
+}
+
+impl<T: Real> Dynamics<'_, T> {
+    /// The earliest impact on rk45's accepted `step` of any particle with
+    /// any collider that [locates events](Collider::locates_events), as the
+    /// fraction of the step; particles are searched in parallel chunks
+    /// (the earliest of the chunks' earliest: the same for any split).
+    fn first_event(&self, step: &DenseStep<'_, T>) -> Option<T> {
+        let p = &*self.p;
+        let d = p.dim();
+        let n = p.len();
+        let radius = p.attribute(RADIUS);
+        let w = p.inv_masses();
+        let colliders = self.colliders;
+        let earliest = |a: Option<T>, b: Option<T>| match (a, b) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, None) => a,
+            (None, b) => b,
+        };
+        let chunk = |range: std::ops::Range<usize>| {
+            let mut best: Option<T> = None;
+            for i in range {
+                if w[i] == T::zero() {
+                    continue; // pinned: does not move
+                }
+                let r = radius.map_or(T::zero(), |r| r[i]);
+                let path = |theta: T, x: &mut [T]| step.dense_range(theta, i * d, x);
+                for c in colliders.iter().filter(|c| c.locates_events()) {
+                    let before = best.unwrap_or(T::one());
+                    best = earliest(best, c.time_of_impact_along(d, r, &path, before));
+                }
+            }
+            best
+        };
+        const CHUNK: usize = 1024;
+        crate::parallel::run_above(4 * CHUNK, n, |split| {
+            if split {
+                use rayon::prelude::*;
+                (0..n.div_ceil(CHUNK))
+                    .into_par_iter()
+                    .map(|k| chunk(k * CHUNK..((k + 1) * CHUNK).min(n)))
+                    .reduce(|| None, earliest)
+            } else {
+                chunk(0..n)
+            }
+        })
     }
 }
 
@@ -470,6 +528,7 @@ impl<T: Real> World<T> {
                 x_prev: Vec::new(),
                 spare: (Vec::new(), Vec::new()),
                 evaluations: 0,
+                events: (0, None),
                 block: (1, 0, IntegratorKind::SymplecticEuler),
                 life: LifeScratch::default(),
                 call: CallBirths::default(),
@@ -749,6 +808,18 @@ impl<T: Real> World<T> {
     /// Derivative evaluations so far (each sums every force once).
     pub fn evaluations(&self) -> u64 {
         self.work.evaluations
+    }
+
+    /// Impacts rk45 has stopped its internal steps at so far (with
+    /// colliders whose detection is continuous: see [`step`](Self::step)).
+    pub fn events(&self) -> u64 {
+        self.work.events.0
+    }
+
+    /// The time (s) of the last impact rk45 stopped a step at: the clock of
+    /// the truncated step, where the particle met the collider.
+    pub fn last_event_time(&self) -> Option<T> {
+        self.work.events.1
     }
 
     /// The step size (s) rk45 will try first on its next step, once it has
@@ -1396,6 +1467,7 @@ impl<T: Real> World<T> {
     /// after each.
     fn adaptive_to(&mut self, plan: &Plan, t_end: T) -> Result<(), MotesError> {
         let rk45 = &mut self.work.stepper.rk45;
+        let events_before = rk45.stats().events;
         let (rtol, atol) = self.model.tolerances;
         rk45.set_tolerances(rtol, atol).map_err(MotesError::Ode)?;
         rk45.set_next_step_size(self.state.rk45_next_step)
@@ -1439,18 +1511,38 @@ impl<T: Real> World<T> {
             evaluations: &mut self.work.evaluations,
             living,
         };
-        // colliders that ask for start-of-step positions are not planned
-        // with rk45's internal steps (their positions are not kept)
-        let result = rk45.advance_with(&mut sys, t_end, |sys, h| {
-            let changed = sys.after_step(after, h, None)?;
+        // rk45's internal steps keep no start-of-step positions: colliders
+        // that locate events stop the steps at the impacts instead, where
+        // the hook's Collide stage answers them
+        let mut hook = |sys: &mut Dynamics<'_, T>, h: T, at_event: bool| {
+            let changed = sys.after_step(after, h, None, at_event)?;
             if poll.stop() {
                 return Err(MotesError::Interrupted {
                     t: sys.time().to_f64_lossy(),
                 });
             }
             Ok(changed)
-        });
+        };
+        let locate = sys.colliders.iter().any(|c| c.locates_events());
+        let last_event = &mut self.work.events.1;
+        let result = if locate {
+            rk45.advance_with_events(
+                &mut sys,
+                t_end,
+                |sys, step| {
+                    let theta = sys.first_event(step)?;
+                    // the clock the step is truncated to, as rk45 sets it
+                    *last_event = Some(step.t0() + theta * step.h());
+                    Some(theta)
+                },
+                hook,
+            )
+        } else {
+            rk45.advance_with(&mut sys, t_end, |sys, h| hook(sys, h, false))
+        };
         self.state.rk45_next_step = rk45.next_step_size();
+        // counted also when the call stopped on an error
+        self.work.events.0 += rk45.stats().events - events_before;
         result.map(|_| ())
     }
 
@@ -1477,6 +1569,7 @@ impl<T: Real> World<T> {
                 steps_accepted: now.steps_accepted - before.steps_accepted,
                 steps_rejected: now.steps_rejected - before.steps_rejected,
                 evaluations: self.work.evaluations - evaluations,
+                events: now.events - before.events,
             });
         }
         let (n, h) = fixed_steps(duration, kind, dt)?;
@@ -1499,6 +1592,7 @@ impl<T: Real> World<T> {
             steps_accepted: n,
             steps_rejected: 0,
             evaluations: self.work.evaluations - evaluations,
+            events: 0,
         })
     }
 }

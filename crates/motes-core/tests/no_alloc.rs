@@ -211,7 +211,12 @@ fn continuous_colliders_allocate_nothing_after_warm_up() {
             let p = Params::new(kind.spec, given).unwrap();
             w.add_collider((kind.f64)(&p, dim).unwrap()).unwrap();
         }
-        for kind in [IntegratorKind::SymplecticEuler, IntegratorKind::Rk4] {
+        // rk45 stops its steps at the impacts (events) with them
+        for kind in [
+            IntegratorKind::SymplecticEuler,
+            IntegratorKind::Rk4,
+            IntegratorKind::Rk45,
+        ] {
             w.step(1e-3, kind, 2).unwrap();
             let before = allocations();
             w.step(1e-3, kind, 200).unwrap();

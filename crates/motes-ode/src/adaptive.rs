@@ -188,8 +188,6 @@ pub struct DormandPrince45<T: Real> {
     /// stages are still in the buffers (`k` after the first-same-as-last
     /// swap: `k[0]` = f(y1), `k[6]` = f(y0)).
     last: Option<(T, T)>,
-    /// The state at an event (scratch of [`truncate`](Self::truncate)).
-    y_event: Vec<T>,
     /// Most events one [`advance_with_events`](Self::advance_with_events)
     /// call stops at (see there).
     pub max_events: u64,
@@ -226,7 +224,6 @@ impl<T: Real> DormandPrince45<T> {
             fsal: false,
             h_next: None,
             last: None,
-            y_event: Vec::new(),
             max_events: Self::DEFAULT_MAX_EVENTS,
             stats: AdaptiveStats::default(),
         })
@@ -545,7 +542,8 @@ impl<T: Real> DormandPrince45<T> {
         S: OdeSystem<T> + ?Sized,
         E: From<OdeError>,
     {
-        self.advance_with_events(sys, t_end, |_, _| None, after_step)
+        let mut after_step = after_step;
+        self.advance_with_events(sys, t_end, |_, _| None, |sys, h, _| after_step(sys, h))
     }
 
     /// Like [`advance_with`](Self::advance_with), with events: after every
@@ -556,8 +554,9 @@ impl<T: Real> DormandPrince45<T> {
     /// step is then *truncated at the event*: the state becomes the
     /// interpolant at `θ*`, the clock `t0 + θ* h`, the cached derivative is
     /// dropped (the next step starts from the event, with the step size the
-    /// error control proposed), and `after_step(sys, θ* h)` responds. An
-    /// event at `θ* = 1` keeps the step whole. Events are counted in
+    /// error control proposed), and `after_step(sys, θ* h, true)` responds
+    /// (the hook's third argument: the step ended at an event). An event at
+    /// `θ* = 1` keeps the step whole. Events are counted in
     /// [`AdaptiveStats::events`].
     ///
     /// At most [`max_events`](Self::max_events) events stop one call: past
@@ -569,7 +568,7 @@ impl<T: Real> DormandPrince45<T> {
         sys: &mut S,
         t_end: T,
         mut event: impl FnMut(&S, &DenseStep<'_, T>) -> Option<T>,
-        mut after_step: impl FnMut(&mut S, T) -> Result<bool, E>,
+        mut after_step: impl FnMut(&mut S, T, bool) -> Result<bool, E>,
     ) -> Result<AdaptiveStats, E>
     where
         S: OdeSystem<T> + ?Sized,
@@ -594,6 +593,7 @@ impl<T: Real> DormandPrince45<T> {
             }
             let mut h = self.try_step(sys, left)?;
             let mut at_end = h == left;
+            let mut at_event = false;
             if events < self.max_events
                 && let Some(step) = self.dense_step()
                 && let Some(theta) = event(sys, &step)
@@ -602,8 +602,9 @@ impl<T: Real> DormandPrince45<T> {
             {
                 events += 1;
                 self.stats.events += 1;
+                at_event = true;
                 if theta < T::one() {
-                    self.truncate(sys, theta)?;
+                    self.truncate(sys, theta);
                     h = theta * h;
                     at_end = false;
                 }
@@ -612,7 +613,7 @@ impl<T: Real> DormandPrince45<T> {
                 sys.set_time(t_end);
             }
             taken += 1;
-            if after_step(sys, h)? {
+            if after_step(sys, h, at_event)? {
                 self.invalidate();
             }
         }
@@ -627,22 +628,19 @@ impl<T: Real> DormandPrince45<T> {
 
     /// Puts `sys` at the interpolant of the step just accepted at
     /// `θ ∈ (0, 1)`, at time `t0 + θ h`, and drops the cached derivative.
-    fn truncate<S: OdeSystem<T> + ?Sized>(
-        &mut self,
-        sys: &mut S,
-        theta: T,
-    ) -> Result<(), OdeError> {
-        let mut y = std::mem::take(&mut self.y_event);
-        let result = ensure_len(&mut y, self.y0.len());
-        if result.is_ok() {
-            let step = self.dense_step().expect("a step was just accepted");
-            step.dense(theta, &mut y);
-            sys.set_state(&y);
-            sys.set_time(step.t0() + theta * step.h());
+    /// The interpolated state is written over `y1` component by component
+    /// (each reads only its own component of the stages), so nothing is
+    /// allocated; the next step overwrites the buffers anyway.
+    fn truncate<S: OdeSystem<T> + ?Sized>(&mut self, sys: &mut S, theta: T) {
+        let Some((t0, h)) = self.last else { return };
+        for i in 0..self.y1.len() {
+            let y = self.dense_step().expect("a step was just accepted");
+            let value = y.component(theta, i);
+            self.y1[i] = value;
         }
-        self.y_event = y;
+        sys.set_state(&self.y1);
+        sys.set_time(t0 + theta * h);
         self.invalidate();
-        result
     }
 }
 

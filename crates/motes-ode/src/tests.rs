@@ -452,14 +452,21 @@ impl OdeSystem<f64> for Quartic {
 
 #[test]
 fn dense_output_reproduces_a_quartic() {
-    let mut sys = Quartic { y: [1.0, 1.0], t: 1.0 };
+    let mut sys = Quartic {
+        y: [1.0, 1.0],
+        t: 1.0,
+    };
     let dp = one_step(&mut sys, 0.5);
     let step = dp.dense_step().unwrap();
     for theta in [0.1, 0.3, 0.5, 0.77, 0.9] {
         let t = 1.0 + theta * 0.5;
         let (y, tt) = (step.component(theta, 0), step.component(theta, 1));
         assert!((tt - t).abs() < 1e-15);
-        assert!((y - t.powi(4)).abs() < 1e-14, "θ={theta}: {y} vs {}", t.powi(4));
+        assert!(
+            (y - t.powi(4)).abs() < 1e-14,
+            "θ={theta}: {y} vs {}",
+            t.powi(4)
+        );
     }
 }
 
@@ -520,7 +527,10 @@ fn crossing(step: &DenseStep<'_, f64>) -> Option<f64> {
 fn an_event_truncates_the_step_at_the_closed_form_root() {
     let (h0, g) = (1.0f64, 9.81f64);
     let t_star = (2.0 * h0 / g).sqrt();
-    let mut sys = Fall { y: [h0, 0.0], t: 0.0 };
+    let mut sys = Fall {
+        y: [h0, 0.0],
+        t: 0.0,
+    };
     let mut dp = DormandPrince45::new(1e-9, 1e-12).unwrap();
     let mut seen = Vec::new();
     let stats = dp
@@ -528,7 +538,8 @@ fn an_event_truncates_the_step_at_the_closed_form_root() {
             &mut sys,
             2.0 * t_star,
             |_, step| crossing(step),
-            |sys, _| {
+            |sys, _, at_event| {
+                assert_eq!(at_event, sys.y[0] <= 0.0);
                 if sys.y[0] <= 0.0 {
                     seen.push((sys.t, sys.y[0]));
                     sys.y[1] = -sys.y[1];
@@ -552,7 +563,10 @@ fn an_event_truncates_the_step_at_the_closed_form_root() {
 /// mid-step stops it exactly that often, and the run still reaches its end.
 #[test]
 fn events_per_call_are_bounded() {
-    let mut sys = Fall { y: [1.0, 0.0], t: 0.0 };
+    let mut sys = Fall {
+        y: [1.0, 0.0],
+        t: 0.0,
+    };
     let mut dp = DormandPrince45::new(1e-9, 1e-12).unwrap();
     dp.max_events = 7;
     let stats = dp
@@ -560,7 +574,7 @@ fn events_per_call_are_bounded() {
             &mut sys,
             0.3,
             |_, _| Some(0.5),
-            |_, _| Ok::<bool, OdeError>(false),
+            |_, _, _| Ok::<bool, OdeError>(false),
         )
         .unwrap();
     assert_eq!(stats.events, 7);
@@ -574,7 +588,7 @@ fn events_per_call_are_bounded() {
                 &mut sys,
                 t_end,
                 |_, _| Some(bad),
-                |_, _| Ok::<bool, OdeError>(false),
+                |_, _, _| Ok::<bool, OdeError>(false),
             )
             .unwrap();
         assert_eq!(stats.events, 0);

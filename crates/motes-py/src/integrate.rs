@@ -160,6 +160,7 @@ pub fn integrate(
             },
             steps_rejected: s.steps_rejected,
             evaluations,
+            events: 0,
         })
     })
 }

@@ -22,14 +22,17 @@ pub struct PyStats {
     pub steps_rejected: u64,
     /// Derivative evaluations (each sums every force once).
     pub evaluations: u64,
+    /// Impacts rk45 stopped its steps at (colliders with continuous
+    /// detection); 0 for the fixed-step integrators.
+    pub events: u64,
 }
 
 #[pymethods]
 impl PyStats {
     fn __repr__(&self) -> String {
         format!(
-            "Stats(steps_accepted={}, steps_rejected={}, evaluations={})",
-            self.steps_accepted, self.steps_rejected, self.evaluations
+            "Stats(steps_accepted={}, steps_rejected={}, evaluations={}, events={})",
+            self.steps_accepted, self.steps_rejected, self.evaluations, self.events
         )
     }
 }
@@ -40,6 +43,7 @@ impl From<motes_core::AdaptiveStats> for PyStats {
             steps_accepted: s.steps_accepted,
             steps_rejected: s.steps_rejected,
             evaluations: s.evaluations,
+            events: s.events,
         }
     }
 }
@@ -546,6 +550,20 @@ impl PyParticleSystem {
     #[getter]
     fn dropped(&self) -> u64 {
         with_world!(self, w => w.dropped())
+    }
+
+    /// Impacts rk45 has stopped its steps at so far (colliders with
+    /// continuous detection).
+    #[getter]
+    fn events(&self) -> u64 {
+        with_world!(self, w => w.events())
+    }
+
+    /// The time (s) of the last impact rk45 stopped a step at (where the
+    /// particle met the collider), or None.
+    #[getter]
+    fn last_event_time(&self) -> Option<f64> {
+        with_world!(self, w => w.last_event_time().map(|t| t.to_f64_lossy()))
     }
 
     /// The names of the per-particle attributes, in the order they were added.

@@ -116,6 +116,118 @@ pub trait Collider<T: Real>: Send + Sync {
     fn counts_hits(&self) -> bool {
         false
     }
+
+    /// Whether [`time_of_impact_along`](Self::time_of_impact_along)
+    /// answers: an integrator with a continuous extension (rk45) then stops
+    /// its steps at the impacts it finds (see `World::step`). Default: no.
+    fn locates_events(&self) -> bool {
+        false
+    }
+
+    /// The first impact within a step of one particle (radius `r`, m) on
+    /// the curved path `path(θ, x)`, which writes its position (m, `dim`
+    /// values) at the fraction `θ ∈ [0, 1]` of the step: the smallest `θ`,
+    /// to the last bit, at which its signed distance less `r` goes from
+    /// `≥ 0` to `< 0` (the first `θ` where it is below), once the path has
+    /// been farther than the contact distance ε (a particle resting in
+    /// contact has no impact); only impacts before `before` are looked
+    /// for. `None` when there is none, and always for colliders that do not
+    /// [locate events](Self::locates_events).
+    fn time_of_impact_along(
+        &self,
+        _dim: usize,
+        _r: T,
+        _path: &dyn Fn(T, &mut [T]),
+        _before: T,
+    ) -> Option<T> {
+        None
+    }
+}
+
+/// Samples of the path a step that [`Collider::time_of_impact_along`]
+/// brackets an impact on (the chord between two samples is swept too, so
+/// a shape thinner than the gap between samples is not passed over).
+pub const PATH_SAMPLES: usize = 16;
+
+/// [`Collider::time_of_impact_along`] for `shape`: the path sampled at
+/// `PATH_SAMPLES + 1` evenly spaced `θ` (and, where the chord between two
+/// samples passes through the shape while neither is inside, the middle of
+/// the chord's part inside, then `PATH_SAMPLES − 1` points between them);
+/// the first bracket `d(θ_lo) ≥ 0 > d(θ_hi)` after the path has
+/// left the contact band is refined by bisection to adjacent floats.
+fn time_of_impact_along<T: Real, S: Shape<T>, const D: usize>(
+    shape: &S,
+    epsilon: T,
+    r: T,
+    path: &dyn Fn(T, &mut [T]),
+    before: T,
+) -> Option<T> {
+    let at = |theta: T| {
+        let mut x = [T::zero(); D];
+        path(theta, &mut x);
+        let d = shape.signed_distance(&x) - r;
+        (x, d)
+    };
+    let (mut a, d0) = at(T::zero());
+    // the contact band: ε, or a few roundings of the coordinates
+    let scale = a.iter().fold(T::one() + r.abs(), |m, c| m.max(c.abs()));
+    let band = epsilon.max(T::lit(64.0) * T::epsilon() * scale);
+    let mut armed = d0 > band;
+    let refine = |mut lo: T, mut hi: T| {
+        loop {
+            let mid = T::lit(0.5) * (lo + hi);
+            if mid <= lo || mid >= hi {
+                return hi;
+            }
+            if at(mid).1 < T::zero() {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+    };
+    let n = T::lit(PATH_SAMPLES as f64);
+    let mut lo = T::zero();
+    for j in 1..=PATH_SAMPLES {
+        if lo >= before {
+            return None;
+        }
+        let hi = T::lit(j as f64) / n;
+        let (b, d) = at(hi);
+        if armed {
+            if d < T::zero() {
+                return Some(refine(lo, hi));
+            }
+            // both ends outside: the chord may still cross a thin part,
+            // between where it enters (s_in along it) and leaves (s_out
+            // back from its end); the path is looked at half-way, and, if
+            // not inside there, at PATH_SAMPLES − 1 points between
+            if let Some((s_in, _)) = shape.sweep(&a, &b, r) {
+                let f = match shape.sweep(&b, &a, r) {
+                    Some((s_out, _)) => T::lit(0.5) * (s_in + T::one() - s_out),
+                    None => s_in,
+                };
+                let th = lo + (hi - lo) * f;
+                if th > lo && at(th).1 < T::zero() {
+                    return Some(refine(lo, th));
+                }
+                let m = T::lit(PATH_SAMPLES as f64);
+                let mut sub_lo = lo;
+                for q in 1..PATH_SAMPLES {
+                    let th = lo + (hi - lo) * T::lit(q as f64) / m;
+                    if at(th).1 < T::zero() {
+                        return Some(refine(sub_lo, th));
+                    }
+                    sub_lo = th;
+                }
+            }
+        } else if d > band {
+            armed = true;
+        }
+        a = b;
+        lo = hi;
+    }
+    None
 }
 
 /// The geometry of a collider: where its surface is.
@@ -717,6 +829,27 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
 
     fn counts_hits(&self) -> bool {
         self.response.counts_hits()
+    }
+
+    fn locates_events(&self) -> bool {
+        self.detection == Detection::Continuous
+    }
+
+    fn time_of_impact_along(
+        &self,
+        dim: usize,
+        r: T,
+        path: &dyn Fn(T, &mut [T]),
+        before: T,
+    ) -> Option<T> {
+        if !self.locates_events() {
+            return None;
+        }
+        let eps = self.response.epsilon;
+        match dim {
+            2 => time_of_impact_along::<T, S, 2>(&self.shape, eps, r, path, before),
+            _ => time_of_impact_along::<T, S, 3>(&self.shape, eps, r, path, before),
+        }
     }
 }
 
