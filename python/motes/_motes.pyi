@@ -311,7 +311,9 @@ class ParticleSystem:
         """Advances by ``steps`` steps of ``dt`` (s).
 
         Colliders act after every step (for rk45, after every internal
-        step). The GIL is released unless a Python force is present.
+        step; rk45 also stops its steps at the impacts with colliders whose
+        detection is continuous, counted in ``events``). The GIL is
+        released unless a Python force is present.
 
         Args:
             dt: time step (s), > 0.
