@@ -12,7 +12,9 @@
 //! 2. **Collide.** Between steps, where a velocity jump belongs, every
 //!    [`Collider`] detects particles within ε of it and heading in — or,
 //!    with [`Detection::Continuous`], sweeps each particle's motion over the
-//!    step to its first time of impact — and responds (`v' = v_T − k_r
+//!    step to its first time of impact (with rk45: the integrator stops
+//!    its step at the impact, located on the step's continuous extension,
+//!    [`Collider::time_of_impact_along`]) — and responds (`v' = v_T − k_r
 //!    v_N`, resting contact, friction; or slide, stick, kill).
 //! 3. **Check.** A non-finite position or velocity stops the run with an
 //!    error that names the particle.

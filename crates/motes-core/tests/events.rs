@@ -297,3 +297,30 @@ fn events_are_bitwise_identical_on_one_and_two_threads() {
     assert_eq!(run(2), one, "1 and 2 threads differ");
     set_num_threads(1).unwrap();
 }
+
+/// In 2-D the same: a particle with a radius falling onto a circle meets
+/// it when its centre is `radius` above the top, at t* = √(2(h − r)/g).
+#[test]
+fn two_dimensional_events_with_a_particle_radius() {
+    let (h, r) = (0.9, 0.05);
+    let mut ps = ParticleSystem::new(2).unwrap();
+    ps.add_particles(&[0.0, 1.0 + h], None, Masses::Uniform(1.0))
+        .unwrap();
+    ps.add_attribute(motes_core::RADIUS, r).unwrap();
+    let mut w = World::new(ps);
+    w.add_force(Box::new(Gravity::new(&[0.0, -G]).unwrap()))
+        .unwrap();
+    let s = motes_core::Sphere::new(&[0.0; 2], 1.0, false).unwrap();
+    w.add_collider(Box::new(
+        SphereCollider::with_response(s, response(1.0)).with_detection(Detection::Continuous),
+    ))
+    .unwrap();
+    let t_star = (2.0 * (h - r) / G).sqrt();
+    w.step(1e-2, RK45, 60).unwrap();
+    assert_eq!(w.events(), 1);
+    assert!((w.last_event_time().unwrap() - t_star).abs() < 1e-12);
+    // back up to its start at 2t*
+    w.advance(2.0 * t_star - w.particles().time(), RK45, None)
+        .unwrap();
+    assert!((w.particles().positions()[1] - 1.0 - h).abs() < 1e-10);
+}
