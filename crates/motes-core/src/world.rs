@@ -21,6 +21,10 @@ use crate::{Collider, Force, MotesError, ParticleSystem};
 /// watched (`World::step_fused_watched`).
 const WATCHED_MIN: u64 = 1 << 20;
 
+/// The step (as a fraction of the step rk45 truncated at an impact) the
+/// colliders are told after it: see `Dynamics::after_step`.
+const EVENT_CONTACT_DT: f64 = 1.0 / (1u64 << 20) as f64;
+
 /// The stages of a step, in the order they run (as Box2D's solver stages).
 /// A [`Plan`] lists the ones that have work; the others cost nothing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -268,9 +272,11 @@ impl<T: Real> Dynamics<'_, T> {
     /// Runs `stages` (those after Integrate) after a step of `dt` (s);
     /// returns whether they changed the state. After a step that rk45
     /// stopped at an impact (`at_event`) the colliders are told a step of
-    /// 0 s: an impact located at its time is an impact, not the resting
-    /// contact that the threshold of three steps' pressing speed tells
-    /// from one at the end of a step.
+    /// `dt / 2²⁰`: the resting-contact threshold (three steps' pressing
+    /// speed) must not turn the located impact into a rest however long
+    /// rk45's step was, while particles resting in contact elsewhere (whose
+    /// approach speed is rounding's, some 1e-8 of a step's pressing speed)
+    /// stay at rest and count no impact.
     fn after_step(
         &mut self,
         stages: &[Stage],
@@ -280,7 +286,11 @@ impl<T: Real> Dynamics<'_, T> {
     ) -> Result<bool, MotesError> {
         let mut changed = false;
         let epoch = self.p.epoch();
-        let contact_dt = if at_event { T::zero() } else { dt };
+        let contact_dt = if at_event {
+            dt * T::lit(EVENT_CONTACT_DT)
+        } else {
+            dt
+        };
         for stage in stages {
             match stage {
                 Stage::Collide => {

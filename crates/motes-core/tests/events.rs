@@ -324,3 +324,29 @@ fn two_dimensional_events_with_a_particle_radius() {
         .unwrap();
     assert!((w.particles().positions()[1] - 1.0 - h).abs() < 1e-10);
 }
+
+/// At another particle's event the particles resting in contact stay at
+/// rest and count no impact: one resting on a plane that kills on the
+/// first impact outlives the one that falls on it (which dies there).
+#[test]
+fn resting_particles_count_no_impact_at_another_particles_event() {
+    let mut w = world(&[0.0, 0.0, 0.0, 5.0, 1.0, 0.0], &[0.0; 6]);
+    w.add_force(gravity()).unwrap();
+    let resp = Response::new("test", 0.5, 0.0)
+        .unwrap()
+        .with_reaction(motes_core::Reaction::Bounce, 1);
+    let p = motes_core::Plane::new(&[0.0; 3], &[0.0, 1.0, 0.0]).unwrap();
+    w.add_collider(Box::new(
+        PlaneCollider::with_response(p, resp).with_detection(Detection::Continuous),
+    ))
+    .unwrap();
+    // the resting particle first settles (a step of contact)
+    w.step(1e-2, RK45, 60).unwrap();
+    assert_eq!(w.events(), 1);
+    assert_eq!(
+        w.particles().len(),
+        1,
+        "the falling one died, the resting one lives"
+    );
+    assert_eq!(w.particles().positions(), &[0.0, 0.0, 0.0]);
+}
