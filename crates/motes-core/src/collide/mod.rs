@@ -17,6 +17,9 @@
 //! time of impact the particle is moved to the surface, responds, and
 //! finishes the rest of the step with its new velocity, up to
 //! [`MAX_HITS`] impacts per collider and step (see [`Response::resolve`]).
+//! With rk45, whose internal steps keep no start positions, the integrator
+//! stops at the impacts instead: [`Collider::time_of_impact_along`] finds
+//! a particle's first impact on the step's continuous extension.
 
 mod shapes;
 
