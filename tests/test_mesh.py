@@ -478,3 +478,30 @@ def test_the_bowl_scene_runs_and_its_bake_resumes(tmp_path):
     d = np.linalg.norm(p - [0.0, 0.6, 0.0], axis=1)
     below_rim = p[:, 1] < 0.6
     assert (d[below_rim] <= 0.5 - 0.01 + 1e-9).all()
+
+
+@pytest.mark.parametrize("detection", ["continuous", "discrete"])
+def test_a_closed_mesh_turned_inside_out_keeps_its_particles_in(detection):
+    import trimesh
+
+    box = trimesh.creation.box(extents=[2.0, 1.0, 1.5])
+    # the triangles' corners in the other order: the normals point in
+    inward = np.asarray(box.faces)[:, ::-1]
+    rng = np.random.default_rng(5)
+    x = rng.uniform(-0.4, 0.4, (300, 3))
+    v = rng.normal(0.0, 30.0, (300, 3))  # metres a step at dt = 0.01
+    ps = motes.ParticleSystem(dim=3)
+    ps.add_particles(x, v, masses=np.ones(len(x)))
+    ps.add_force(motes.Gravity(g=(0.0, -9.81, 0.0)))
+    ps.add_collider(
+        motes.TriangleMesh(
+            vertices=np.asarray(box.vertices),
+            triangles=inward,
+            restitution=0.9,
+            detection=detection,
+        )
+    )
+    half = np.array([1.0, 0.5, 0.75]) + 1e-9
+    for _ in range(100):
+        ps.step(1e-2)
+        assert np.all(np.abs(ps.positions) <= half), "a particle left the container"

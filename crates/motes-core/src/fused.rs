@@ -55,6 +55,10 @@ pub(crate) struct Job<'a, T: Real> {
     pub stages: &'a [Stage],
     pub forces: &'a [Box<dyn Force<T>>],
     pub colliders: &'a [Box<dyn Collider<T>>],
+    /// Whether a collider asks for the positions at the start of each step
+    /// ([`Collider::needs_previous_positions`]): each block then keeps its
+    /// own in its scratch.
+    pub prev: bool,
     /// Set by the caller to stop the job early (Ctrl-C): blocks look at it
     /// every [`STOP_EVERY`] steps and leave their particles where they
     /// are, so a stopped job's state is mixed and must be discarded.
@@ -158,16 +162,26 @@ struct Scratch<T> {
     v: [T; BLOCK * 3],
     f: [T; BLOCK * 3],
     wx: [T; BLOCK * 3],
+    /// The positions at the start of the step, for continuous colliders
+    /// (untouched otherwise).
+    xp: [T; BLOCK * 3],
+}
+
+impl<T: Real> Scratch<T> {
+    fn new() -> Self {
+        Self {
+            x: [T::zero(); BLOCK * 3],
+            v: [T::zero(); BLOCK * 3],
+            f: [T::zero(); BLOCK * 3],
+            wx: [T::zero(); BLOCK * 3],
+            xp: [T::zero(); BLOCK * 3],
+        }
+    }
 }
 
 /// One chunk: block by block, every step of a block before the next block.
 fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) -> Bad {
-    let mut scratch = Scratch {
-        x: [T::zero(); BLOCK * 3],
-        v: [T::zero(); BLOCK * 3],
-        f: [T::zero(); BLOCK * 3],
-        wx: [T::zero(); BLOCK * 3],
-    };
+    let mut scratch = Scratch::new();
     let mut bad: Bad = None;
     let mut hits = rows.hits.map(|h| h.chunks_mut(BLOCK));
     let mut from = rows
@@ -187,6 +201,7 @@ fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) 
             v: vb,
             f,
             wx,
+            xp,
         } = &mut scratch;
         let (xb, vb) = (&mut xb[..x.len()], &mut vb[..v.len()]);
         // the block's start: its own rows, or (out of place) `from`'s
@@ -219,6 +234,7 @@ fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) 
             hits: hits.as_mut().and_then(|h| h.next()),
             attributes: rows.attributes.slice(first, first + w.len()),
             f,
+            xp: &mut xp[..w.len() * D],
         };
         if let Some((s, i)) = steps_block::<T, D>(job, block) {
             bad = earliest(bad, Some((s, first + i)));
@@ -243,6 +259,8 @@ struct Block<'a, T> {
     hits: Option<&'a mut [T]>,
     attributes: Attributes<'a, T>,
     f: &'a mut [T],
+    /// The positions at the start of the step (see [`Job::prev`]).
+    xp: &'a mut [T],
 }
 
 /// Every step of the job on one block; returns the step and particle (in
@@ -261,6 +279,7 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
         mut hits,
         attributes,
         f,
+        xp,
     } = b;
     // the clock advances by repeated addition, as the plain path's does
     let mut t = job.t0;
@@ -285,13 +304,18 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
                     };
                     forces_block(job, &view, t, f);
                 }
-                Stage::Integrate => integrate_block(job.dt, x, v, f, wx),
+                Stage::Integrate => {
+                    if job.prev {
+                        xp.copy_from_slice(x);
+                    }
+                    integrate_block(job.dt, x, v, f, wx)
+                }
                 Stage::Collide => {
                     let contact = Contact {
                         t: t + job.dt,
                         dt: job.dt,
                         first,
-                        x_prev: None,
+                        x_prev: job.prev.then_some(&*xp),
                         radius,
                     };
                     collide_block::<T, D>(job, &contact, (x, v, w, f), hits.as_deref_mut());
@@ -588,12 +612,7 @@ struct BlockLife<T> {
 
 /// Rows of a living job on this thread, block by block.
 fn living_chunk<T: Real, const D: usize>(s: &Shared<'_, T>, mut rows: LivingRows<'_, T>) -> Bad {
-    let mut scratch = Scratch {
-        x: [T::zero(); BLOCK * 3],
-        v: [T::zero(); BLOCK * 3],
-        f: [T::zero(); BLOCK * 3],
-        wx: [T::zero(); BLOCK * 3],
-    };
+    let mut scratch = Scratch::new();
     let mut life = BlockLife {
         age: [T::zero(); BLOCK],
         hits: [T::zero(); BLOCK],
@@ -627,6 +646,7 @@ fn living_block<T: Real, const D: usize>(
         v: vb,
         f,
         wx,
+        xp,
     } = scratch;
     let (xb, vb) = (&mut xb[..len * D], &mut vb[..len * D]);
     xb.copy_from_slice(rows.from_x);
@@ -681,13 +701,18 @@ fn living_block<T: Real, const D: usize>(
                     };
                     forces_block(job, &view, t, f);
                 }
-                Stage::Integrate => integrate_block(job.dt, x, v, f, wx),
+                Stage::Integrate => {
+                    if job.prev {
+                        xp[..l * D].copy_from_slice(x);
+                    }
+                    integrate_block(job.dt, x, v, f, wx)
+                }
                 Stage::Collide => {
                     let contact = Contact {
                         t: t + job.dt,
                         dt: job.dt,
                         first,
-                        x_prev: None,
+                        x_prev: job.prev.then_some(&xp[..l * D]),
                         radius: s.radius,
                     };
                     let hits = has_hits.then_some(&mut hitsb[..l]);

@@ -483,7 +483,7 @@ fn collide<T: Real>(
             t,
             dt,
             first: k * ch,
-            x_prev,
+            x_prev: x_prev.map(|xp| &xp[k * ch * d..]),
             radius,
         };
         colliders
@@ -544,7 +544,7 @@ fn collide_recording<T: Real>(
             t,
             dt,
             first: k * ch,
-            x_prev,
+            x_prev: x_prev.map(|xp| &xp[k * ch * d..]),
             radius,
         };
         colliders
@@ -1063,16 +1063,14 @@ impl<T: Real> World<T> {
         }
         let m = &self.model;
         let symplectic = kind == IntegratorKind::SymplecticEuler;
-        // the fused kernel's blocks carry neither start positions nor hit records
-        let needs_prev = m
-            .colliders
-            .iter()
-            .any(|c| c.needs_previous_positions() || c.records_hits());
+        // the fused kernel's blocks keep their start positions (for
+        // continuous colliders), but carry no hit records
+        let records = m.colliders.iter().any(|c| c.records_hits());
         let route = if kind == IntegratorKind::Rk45 {
             Route::Adaptive
         } else if symplectic
             && m.fused
-            && !needs_prev
+            && !records
             && m.forces.iter().all(|f| f.as_local().is_some())
         {
             Route::Fused
@@ -1377,6 +1375,7 @@ impl<T: Real> World<T> {
                 stages: plan.stages(),
                 forces: &m.forces,
                 colliders: &m.colliders,
+                prev: m.colliders.iter().any(|c| c.needs_previous_positions()),
                 stop: Some(&stop),
             };
             let lj = crate::fused::LivingJob {
@@ -1465,6 +1464,11 @@ impl<T: Real> World<T> {
             stages: plan.stages(),
             forces: &self.model.forces,
             colliders: &self.model.colliders,
+            prev: self
+                .model
+                .colliders
+                .iter()
+                .any(|c| c.needs_previous_positions()),
             stop,
         };
         let bad = crate::fused::run(&job, self.state.particles.columns_mut(false), from);

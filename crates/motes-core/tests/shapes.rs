@@ -314,9 +314,20 @@ fn shapes_are_bitwise_identical_across_threads_and_after_a_resume() {
 }
 
 #[test]
-fn continuous_colliders_take_the_split_route() {
+fn continuous_colliders_fuse_with_the_bits_of_the_unfused_routes() {
+    // the fused kernel keeps each block's start positions in its scratch
     let mut w = rain(10);
-    assert_ne!(w.plan(SE).route, motes_core::Route::Fused);
+    assert_eq!(w.plan(SE).route, motes_core::Route::Fused);
+    for n in [300, 10_000] {
+        let run = |fused: bool| {
+            let mut w = rain(n);
+            w.set_fused(fused);
+            assert_eq!(w.plan(SE).route == motes_core::Route::Fused, fused);
+            w.step(2e-3, SE, 100).unwrap();
+            bits(&w)
+        };
+        assert_eq!(run(true), run(false), "{n} particles");
+    }
     let mut w = world(3, &[0.0; 3], &[0.0; 3]);
     let s = motes_core::Sphere::new(&[0.0, -2.0, 0.0], 1.0, false).unwrap();
     w.add_collider(Box::new(SphereCollider::with_response(

@@ -129,8 +129,9 @@ struct Tri<T> {
 }
 
 /// A triangle mesh: its vertices (m) and triangles (three vertex indices
-/// each), with the hierarchy its queries go through. See the [module
-/// docs](self) for closed and open meshes, the inside test and the sweep.
+/// each), with the hierarchy its queries go through. Closed and open
+/// meshes, the inside test and the sweep are described in
+/// `docs/architecture.md` (Collisions).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TriangleMesh<T> {
     /// Canonical vertices and triangles (see the module docs).
@@ -785,7 +786,16 @@ impl<T: Real> Shape<T> for TriangleMesh<T> {
     }
 
     fn bounds(&self) -> Option<([T; 3], [T; 3])> {
-        Some((self.nodes[0].lo, self.nodes[0].hi))
+        let (lo, hi) = (self.nodes[0].lo, self.nodes[0].hi);
+        if self.closed {
+            // a closed mesh whose normals point in is a container: it is
+            // near every particle outside its box
+            let far: [T; 3] = std::array::from_fn(|c| hi[c] + (hi[c] - lo[c]) + T::one());
+            if !(self.signed_distance(&far) > T::zero()) {
+                return None;
+            }
+        }
+        Some((lo, hi))
     }
 
     fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {

@@ -72,7 +72,8 @@ pub struct Contact<'a, T> {
     /// Index in the whole system of the first particle of the block the
     /// collider is given.
     pub first: usize,
-    /// Positions at the start of the step (m), of the whole system, `n ×
+    /// Positions at the start of the step (m) of the block's particles
+    /// (row `i` is the block's particle `i`; it may hold more rows), `k ×
     /// dim`: present when a collider asked for them
     /// ([`Collider::needs_previous_positions`]), to catch particles that
     /// passed through a thin shape within one step.
@@ -318,8 +319,11 @@ pub trait Shape<T: Real>: Send + Sync {
         )
     }
 
-    /// An axis-aligned box (lower and upper corner, m) outside which the
-    /// distance is at least ε, when the shape has one (a plane has none).
+    /// An axis-aligned box (lower and upper corner, m; the axes past the
+    /// shape's dimension 0) holding every point of the solid, so that a
+    /// point outside it grown by `g` is farther than `g` from the surface;
+    /// `None` when there is none (a plane, a container). The colliders
+    /// test only the particles whose step comes near it (a broad phase).
     fn bounds(&self) -> Option<([T; 3], [T; 3])> {
         None
     }
@@ -576,18 +580,54 @@ impl<T: Real> Response<T> {
         block: &mut ContactBlock<'_, T>,
         contact: &Contact<'_, T>,
         x_prev: &[T],
+        masks: &mut [u64; MASKS],
     ) -> usize {
         let rest_dt = T::lit(3.0) * contact.dt;
         let k = block.w.len();
         let mut touched = 0;
-        for i in 0..k {
+        let bounds = shape.bounds().map(|b| (b, reach_of(&b, self.epsilon)));
+        // the particles of each group of 64 that come near (the broad
+        // phase), then those one by one
+        let next = |x: &[T], i: usize| {
+            let j = k.min(i + 64);
+            let g0 = contact.first + i;
+            match &bounds {
+                Some((b, reach)) => near_bounds::<T, D>(
+                    b,
+                    *reach,
+                    &x[i * D..j * D],
+                    Some(&x_prev[i * D..j * D]),
+                    contact.radius.map(|r| &r[g0..g0 + j - i]),
+                ),
+                None => u64::MAX >> (64 - (j - i)),
+            }
+        };
+        let mut group = 0;
+        let mut near = if k > 0 { next(block.x, 0) } else { 0 };
+        if let Some(m) = masks.first_mut() {
+            *m = near;
+        }
+        loop {
+            if near == 0 {
+                group += 64;
+                if group >= k {
+                    break;
+                }
+                near = next(block.x, group);
+                if let Some(m) = masks.get_mut(group / 64) {
+                    *m = near;
+                }
+                continue;
+            }
+            let i = group + near.trailing_zeros() as usize;
+            near &= near - 1;
             let wi = block.w[i];
             if wi == T::zero() {
                 continue;
             }
             let g = contact.first + i;
             let r = contact.radius.map_or(T::zero(), |r| r[g]);
-            let mut a: [T; D] = std::array::from_fn(|c| x_prev[g * D + c]);
+            let mut a: [T; D] = std::array::from_fn(|c| x_prev[i * D + c]);
             let row = i * D..(i + 1) * D;
             let mut b: [T; D] = block.x[row.clone()].try_into().expect("a row");
             // the time left in the step (s), travelled from a to b
@@ -668,8 +708,14 @@ impl<T: Real> Response<T> {
         continuous: bool,
     ) -> usize {
         let mut swept = 0;
+        // the sweep's broad phase, reused by the end-of-step test (a
+        // particle whose step does not come near cannot end near), for
+        // blocks of up to 64 × MASKS particles
+        let mut masks = [0u64; MASKS];
+        let mut swept_masks = false;
         if continuous && let Some(x_prev) = contact.x_prev {
-            swept = self.sweep_block::<S, D>(shape, &mut block, contact, x_prev);
+            swept = self.sweep_block::<S, D>(shape, &mut block, contact, x_prev, &mut masks);
+            swept_masks = shape.bounds().is_some() && block.w.len() <= 64 * MASKS;
         }
         let ContactBlock {
             x,
@@ -692,6 +738,7 @@ impl<T: Real> Response<T> {
         // branch (the compiler vectorises this), then the rare contacts
         const GROUP: usize = 64;
         let mut dist = [T::zero(); GROUP];
+        let bounds = shape.bounds().map(|b| (b, reach_of(&b, self.epsilon)));
         for (g, (((xg, vg), fg), wg)) in x
             .chunks_mut(GROUP * D)
             .zip(v.chunks_mut(GROUP * D))
@@ -699,14 +746,23 @@ impl<T: Real> Response<T> {
             .zip(w.chunks(GROUP))
             .enumerate()
         {
-            // bit k: particle k of the group is within ε
-            let mut near = match radius {
-                None => distances::<T, D>(&distance, xg, None, self.epsilon, &mut dist),
-                Some(r) => {
-                    let r = &r[g * GROUP..g * GROUP + wg.len()];
-                    distances::<T, D>(&distance, xg, Some(r), self.epsilon, &mut dist)
-                }
+            let rg = radius.map(|r| &r[g * GROUP..g * GROUP + wg.len()]);
+            // the broad phase: a group none of which comes near is done
+            let candidates = match &bounds {
+                Some(_) if swept_masks => masks[g],
+                Some((b, reach)) => near_bounds::<T, D>(b, *reach, xg, None, rg),
+                None => u64::MAX,
             };
+            if candidates == 0 {
+                continue;
+            }
+            // bit k: particle k of the group is within ε
+            let mut near = candidates
+                & match rg {
+                    // one loop for points, one for particles with radii
+                    None => distances::<T, D>(&distance, xg, None, self.epsilon, &mut dist),
+                    Some(r) => distances::<T, D>(&distance, xg, Some(r), self.epsilon, &mut dist),
+                };
             while near != 0 {
                 let k = near.trailing_zeros() as usize;
                 near &= near - 1;
@@ -827,6 +883,64 @@ fn distances<T: Real, const D: usize>(
         near |= ((s < epsilon) as u64) << k;
     }
     near
+}
+
+/// The broad phase: the bit set of the particles of a group (`x`, `k × D`,
+/// `k ≤ 64`; with `prev`, the segments from there to `x`) whose position or
+/// segment, grown by its radius, meets the box `(lo, hi)` grown by `reach`
+/// (m). A particle outside it is farther than `reach` from the solid the
+/// box holds, so neither its sweep nor its end-of-step test can find
+/// contact. Branch-free, one loop for each case, so that the compiler
+/// takes several rows at a time.
+#[inline(always)]
+fn near_bounds<T: Real, const D: usize>(
+    bounds: &([T; 3], [T; 3]),
+    reach: T,
+    x: &[T],
+    prev: Option<&[T]>,
+    radius: Option<&[T]>,
+) -> u64 {
+    #[inline(always)]
+    fn each<T: Real, const D: usize>(
+        (lo, hi): &([T; 3], [T; 3]),
+        x: &[T],
+        prev: &[T],
+        r: impl Fn(usize) -> T,
+    ) -> u64 {
+        let mut near = 0u64;
+        for (k, (xi, pi)) in x.chunks_exact(D).zip(prev.chunks_exact(D)).enumerate() {
+            let r = r(k);
+            let mut meets = true;
+            for c in 0..D {
+                let (a, b) = (pi[c].min(xi[c]), pi[c].max(xi[c]));
+                meets &= (a - r <= hi[c]) & (b + r >= lo[c]);
+            }
+            near |= (meets as u64) << k;
+        }
+        near
+    }
+    // a point is the segment from itself
+    let prev = prev.unwrap_or(x);
+    match radius {
+        None => each::<T, D>(bounds, x, prev, |_| reach),
+        Some(radius) => each::<T, D>(bounds, x, prev, |k| radius[k] + reach),
+    }
+}
+
+/// Groups of 64 particles whose broad-phase masks the sweep hands on to
+/// the end-of-step test (the parallel routes' chunks of 4096 fit).
+const MASKS: usize = 64;
+
+/// How far past a shape's [`bounds`](Shape::bounds) the broad phase still
+/// looks (m): the contact distance `epsilon`, and a margin of 1e-4 of the
+/// box's size and place, far above the rounding of any distance computed
+/// there, so that it lets through every particle the tests would find.
+fn reach_of<T: Real>((lo, hi): &([T; 3], [T; 3]), epsilon: T) -> T {
+    let mut size = T::one();
+    for c in 0..3 {
+        size = size.max(lo[c].abs()).max(hi[c].abs()).max(hi[c] - lo[c]);
+    }
+    epsilon + T::lit(1e-4) * size
 }
 
 /// A shape with Witkin's response: the collider of every shape.

@@ -497,7 +497,7 @@ impl<T: Real> Response<T> {
                 let g = contact.first + i;
                 let r = contact.radius.map_or(T::zero(), |r| r[g]);
                 let row = i * D..(i + 1) * D;
-                let start: [T; D] = std::array::from_fn(|c| x_prev[g * D + c]);
+                let start: [T; D] = std::array::from_fn(|c| x_prev[i * D + c]);
                 let mut end: [T; D] = block.x[row.clone()].try_into().expect("a row");
                 let mut a = pose0.to_rest(&start);
                 let mut b = pose1.to_rest(&end);

@@ -200,6 +200,11 @@ impl<T: Real> Shape<T> for Sphere<T> {
         self.dim
     }
 
+    fn bounds(&self) -> Option<([T; 3], [T; 3])> {
+        // a sphere that keeps particles in is near them everywhere outside
+        (!self.inside).then(|| grown(&self.center, &self.center, self.radius, self.dim))
+    }
+
     fn reference_point(&self) -> [T; 3] {
         self.center
     }
@@ -449,6 +454,21 @@ impl<T: Real> Shape<T> for OrientedBox<T> {
         self.dim
     }
 
+    fn bounds(&self) -> Option<([T; 3], [T; 3])> {
+        // along each world axis, the half sides' reach through the axes
+        let mut lo = self.center;
+        let mut hi = self.center;
+        for c in 0..self.dim {
+            let mut e = T::zero();
+            for i in 0..self.dim {
+                e += self.axes[i][c].abs() * self.half[i];
+            }
+            lo[c] -= e;
+            hi[c] += e;
+        }
+        Some((lo, hi))
+    }
+
     fn reference_point(&self) -> [T; 3] {
         self.center
     }
@@ -646,6 +666,10 @@ impl<T: Real> Shape<T> for Capsule<T> {
         self.dim
     }
 
+    fn bounds(&self) -> Option<([T; 3], [T; 3])> {
+        Some(grown(&self.a, &self.b, self.radius, self.dim))
+    }
+
     fn reference_point(&self) -> [T; 3] {
         let half = T::lit(0.5);
         std::array::from_fn(|c| half * (self.a[c] + self.b[c]))
@@ -803,6 +827,11 @@ impl<T: Real> Shape<T> for Cylinder<T> {
         self.dim
     }
 
+    fn bounds(&self) -> Option<([T; 3], [T; 3])> {
+        // the caps' discs reach at most `radius` past their centres
+        Some(grown(&self.a, &self.b, self.radius, self.dim))
+    }
+
     fn reference_point(&self) -> [T; 3] {
         self.mid
     }
@@ -920,6 +949,18 @@ impl<T: Real> Declared for CylinderCollider<T> {
         let b = p.numbers::<T>("b").unwrap_or_default();
         Self::from_shared_params(Cylinder::new(&a, &b, p.number("radius"))?, p)
     }
+}
+
+/// The box from `a` and `b` (m) grown by `r` (m) on the first `dim`
+/// axes (the others 0): a bound of the points within `r` of the segment.
+fn grown<T: Real>(a: &[T; 3], b: &[T; 3], r: T, dim: usize) -> ([T; 3], [T; 3]) {
+    let mut lo = [T::zero(); 3];
+    let mut hi = [T::zero(); 3];
+    for c in 0..dim {
+        lo[c] = a[c].min(b[c]) - r;
+        hi[c] = a[c].max(b[c]) + r;
+    }
+    (lo, hi)
 }
 
 #[cfg(test)]
@@ -1069,5 +1110,52 @@ mod tests {
         let k = Capsule::<f64>::new(&[0.0, -1.0, 0.0], &[0.0, 1.0, 0.0], 0.5).unwrap();
         assert_eq!(k.signed_distance(&[0.0, 3.0, 0.0]), 1.5);
         assert_eq!(k.signed_distance(&[2.5, 0.5, 0.0]), 2.0);
+    }
+
+    #[test]
+    fn points_outside_a_shapes_bounds_grown_by_g_are_farther_than_g() {
+        // the broad phase's promise: what it leaves out cannot be near
+        let mut rnd = lcg(7);
+        let q = [0.9238795325112867, 0.1, 0.3826834323650898, 0.2];
+        let n = (q.iter().map(|c| c * c).sum::<f64>()).sqrt();
+        let q = q.map(|c| c / n);
+        let sphere = Sphere::<f64>::new(&[0.3, -0.2, 0.5], 0.7, false).unwrap();
+        let cuboid =
+            OrientedBox::<f64>::new(&[0.1, 0.4, -0.3], &[0.5, 0.2, 0.9], Some(&q)).unwrap();
+        let capsule = Capsule::<f64>::new(&[-0.5, 0.0, 0.2], &[0.6, 0.8, -0.4], 0.3).unwrap();
+        let cylinder = Cylinder::<f64>::new(&[-0.5, 0.0, 0.2], &[0.6, 0.8, -0.4], 0.3).unwrap();
+        fn check<S: Shape<f64>>(shape: &S, rnd: &mut impl FnMut() -> f64) {
+            let (lo, hi) = shape.bounds().expect("a solid has bounds");
+            let mut outside = 0;
+            for _ in 0..20_000 {
+                let g = 0.2 * rnd();
+                let x: [f64; 3] = std::array::from_fn(|_| 6.0 * rnd() - 3.0);
+                let out = (0..3).any(|c| x[c] < lo[c] - g || x[c] > hi[c] + g);
+                if out {
+                    outside += 1;
+                    assert!(
+                        shape.signed_distance(&x) > g,
+                        "{x:?} within {g} of {}",
+                        S::NAME
+                    );
+                }
+                // and no point of the solid is outside the box
+                if shape.signed_distance(&x) < 0.0 {
+                    assert!((0..3).all(|c| x[c] >= lo[c] && x[c] <= hi[c]), "{x:?}");
+                }
+            }
+            assert!(outside > 1000);
+        }
+        check(&sphere, &mut rnd);
+        check(&cuboid, &mut rnd);
+        check(&capsule, &mut rnd);
+        check(&cylinder, &mut rnd);
+        // a sphere that keeps particles in is near everything outside it
+        assert!(
+            Sphere::<f64>::new(&[0.0; 3], 1.0, true)
+                .unwrap()
+                .bounds()
+                .is_none()
+        );
     }
 }
