@@ -41,6 +41,7 @@
 
 use motes_ode::Real;
 
+use super::shapes::ball_entry;
 use super::{CastShape, Shape, ShapeCollider, shared_params};
 use crate::MotesError;
 use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
@@ -622,25 +623,6 @@ fn in_triangle<T: Real>(t: &Tri<T>, p: &V3<T>) -> bool {
         }
     }
     true
-}
-
-/// The fraction `s ∈ [0, 1]` at which `a + s w` enters the ball of centre
-/// `c` and radius `r` (from outside, heading in).
-#[inline(always)]
-fn ball_entry<T: Real>(a: &V3<T>, w: &V3<T>, c: &V3<T>, r: T) -> Option<T> {
-    let m = sub(a, c);
-    let aa = dot(w, w);
-    let bb = dot(&m, w);
-    let cc = dot(&m, &m) - r * r;
-    if cc < T::zero() || !(bb < T::zero()) || !(aa > T::zero()) {
-        return None;
-    }
-    let disc = bb * bb - aa * cc;
-    if disc < T::zero() {
-        return None;
-    }
-    let s = cc / (-bb + disc.sqrt());
-    (s <= T::one()).then_some(s)
 }
 
 /// The fraction at which `a + s w` enters the cylinder of radius `r` about

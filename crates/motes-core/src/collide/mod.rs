@@ -445,7 +445,8 @@ pub enum Detection {
     Discrete,
     /// Each particle's motion over the step is swept against the shape and
     /// stopped at the first time of impact; needs the positions of the
-    /// start of the step (the step is then not fused).
+    /// start of the step (the fused kernel keeps each block's in its
+    /// scratch, the other routes a copy of the system's).
     Continuous,
 }
 
@@ -1190,7 +1191,7 @@ macro_rules! shared_params {
                 "detection",
                 ParamKind::Choice(&$crate::collide::Detection::NAMES),
                 "",
-                "discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; needs the positions of the start of the step, so the step is not fused)",
+                "discrete (within ε at the end of each step) or continuous (each particle's motion over the step swept against the shape, so that nothing passes through; with rk45, the impacts located on the step's continuous extension)",
             )
             .default(ParamDefault::Choice($detection)),
             Param::new(

@@ -91,7 +91,12 @@ fn roots<T: Real>(a: T, b: T, c: T) -> Option<(T, T)> {
 /// on the surface heading out), moves away or misses. The closed form of
 /// `|a + s u − c|² = R²`, its smaller root as `C / (−B + √(B² − A C))`.
 #[inline(always)]
-fn ball_entry<T: Real, const D: usize>(a: &[T; D], u: &[T; D], c: &[T], radius: T) -> Option<T> {
+pub(super) fn ball_entry<T: Real, const D: usize>(
+    a: &[T; D],
+    u: &[T; D],
+    c: &[T],
+    radius: T,
+) -> Option<T> {
     let m = sub(a, c);
     let aa = dot(u, u);
     let bb = dot(&m, u);
