@@ -14,7 +14,7 @@ import { cssGradient } from "./colormap";
 import { decodeFrame, decodeTopology, idAt, indexOfId, MAX_PARTICLES, springIndices, toXYZ, type Frame } from "./frame";
 import { dragTarget, pickParticle, project, type Vec3 } from "./picking";
 import { parseRamps, type Ramps } from "./ramps";
-import { shapeObject, type ColliderInfo } from "./shapes";
+import { moves, placeAt, shapeObject, type ColliderInfo } from "./shapes";
 import { socketUrl, tokenOf, withToken } from "./token";
 import type { FromWorker, ToWorker } from "./worker";
 
@@ -343,6 +343,12 @@ async function main(): Promise<void> {
     fitted = true;
   }
 
+  /** The colliders that move, drawn where they are at each frame's time. */
+  const moving: { object: THREE.Object3D; c: ColliderInfo; p0: THREE.Vector3; q0: THREE.Quaternion }[] = [];
+  function moveColliders(t: number): void {
+    for (const m of moving) placeAt(m.object, m.c, m.p0, m.q0, t);
+  }
+
   function addColliders(center: THREE.Vector3, radius: number): void {
     for (const c of info.colliders) {
       if (c.type !== "plane") {
@@ -350,6 +356,7 @@ async function main(): Promise<void> {
         if (o) {
           scene.add(o);
           hooks.colliders.push(c.type);
+          if (moves(c)) moving.push({ object: o, c, p0: o.position.clone(), q0: o.quaternion.clone() });
         }
         continue;
       }
@@ -366,10 +373,13 @@ async function main(): Promise<void> {
         quad.position.copy(foot);
         quad.quaternion.setFromUnitVectors(new THREE.Vector3(0, 0, 1), nrm);
         scene.add(quad);
+        if (moves(c)) moving.push({ object: quad, c, p0: quad.position.clone(), q0: quad.quaternion.clone() });
       } else {
         const along = new THREE.Vector3(-nrm.y, nrm.x, 0).multiplyScalar(2 * radius);
         const g = new THREE.BufferGeometry().setFromPoints([foot.clone().sub(along), foot.clone().add(along)]);
-        scene.add(new THREE.Line(g, new THREE.LineBasicMaterial({ color: 0x6fa8dc })));
+        const line = new THREE.Line(g, new THREE.LineBasicMaterial({ color: 0x6fa8dc }));
+        scene.add(line);
+        if (moves(c)) moving.push({ object: line, c, p0: line.position.clone(), q0: line.quaternion.clone() });
       }
     }
   }
@@ -471,6 +481,7 @@ async function main(): Promise<void> {
     upload(sizeAttr, n);
     geometry.setDrawRange(0, n);
     relink(frame);
+    moveColliders(frame.time);
     last = frame;
     fresh = true;
     recolor(frame);

@@ -25,6 +25,74 @@ export interface ColliderInfo {
   /** triangle_mesh: its corners (m) and the corners of each triangle */
   vertices?: Vec[];
   triangles?: Vec[];
+  /** a moving collider: linear (m/s) and angular velocity (rad/s) ... */
+  velocity?: Vec | null;
+  angular_velocity?: Vec | null;
+  /** ... or keys: at time t (s) its reference point at center, turned by rotation (w, x, y, z) */
+  keys?: { t: number; center?: Vec | null; rotation?: Vec | null }[] | null;
+}
+
+/** The point a moving collider's motion places and turns it about (m):
+ * a sphere's or box's centre, the middle of a capsule's or cylinder's
+ * axis, a plane's point, the origin for a mesh. */
+export function referencePoint(c: ColliderInfo): THREE.Vector3 {
+  switch (c.type) {
+    case "sphere":
+    case "box":
+      return v3(c.center);
+    case "capsule":
+    case "cylinder":
+      return v3(c.a).add(v3(c.b)).multiplyScalar(0.5);
+    case "plane":
+      return v3(c.point);
+    default:
+      return new THREE.Vector3();
+  }
+}
+
+/** Whether the collider moves. */
+export function moves(c: ColliderInfo): boolean {
+  const nonzero = (v: Vec | null | undefined) => !!v && v.some((x) => x !== 0);
+  return nonzero(c.velocity) || nonzero(c.angular_velocity) || (!!c.keys && c.keys.length > 0);
+}
+
+/** The pose of a moving collider at time `t` (s), as the engine computes it
+ * (crates/motes-core/src/collide/moving.rs): where its reference point is
+ * and the rotation from where it is given. With velocities, `c0 + u t` and
+ * the turn by |ω| t about ω; with keys, positions linear between the keys
+ * and rotations slerped (the shorter way), held before the first key and
+ * after the last. */
+export function poseAt(c: ColliderInfo, t: number): { center: THREE.Vector3; rotation: THREE.Quaternion } {
+  const c0 = referencePoint(c);
+  const keys = c.keys ?? [];
+  if (keys.length > 0) {
+    const at = (k: (typeof keys)[number]) => ({
+      center: k.center ? v3(k.center) : c0.clone(),
+      rotation: k.rotation ? rotationOf(k.rotation) : new THREE.Quaternion(),
+    });
+    if (t <= keys[0].t) return at(keys[0]);
+    const lastKey = keys[keys.length - 1];
+    if (t >= lastKey.t) return at(lastKey);
+    let j = 1;
+    while (keys[j].t < t) j++;
+    const [a, b] = [at(keys[j - 1]), at(keys[j])];
+    const s = (t - keys[j - 1].t) / (keys[j].t - keys[j - 1].t);
+    return { center: a.center.lerp(b.center, s), rotation: a.rotation.slerp(b.rotation, s) };
+  }
+  const center = c0.clone().add(v3(c.velocity ?? undefined).multiplyScalar(t));
+  const w = v3(c.angular_velocity ?? undefined);
+  const angle = w.length() * t;
+  const rotation = angle > 0 ? new THREE.Quaternion().setFromAxisAngle(w.normalize(), angle) : new THREE.Quaternion();
+  return { center, rotation };
+}
+
+/** Puts `object`, drawn where collider `c` is given (its position `p0` and
+ * quaternion `q0`), where the collider is at time `t` (s): the shape's
+ * point y goes to c(t) + R(t)(y − c0). */
+export function placeAt(object: THREE.Object3D, c: ColliderInfo, p0: THREE.Vector3, q0: THREE.Quaternion, t: number): void {
+  const { center, rotation } = poseAt(c, t);
+  object.position.copy(p0.clone().sub(referencePoint(c)).applyQuaternion(rotation).add(center));
+  object.quaternion.copy(rotation.clone().multiply(q0));
 }
 
 /** A triangle mesh's geometry, or null when its arrays do not make one

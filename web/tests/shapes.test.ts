@@ -1,6 +1,6 @@
 import * as THREE from "three";
 import { describe, expect, it } from "vitest";
-import { axisRotation, meshGeometry, outline2d, rotationOf, shapeObject } from "../src/shapes";
+import { axisRotation, meshGeometry, moves, outline2d, placeAt, poseAt, rotationOf, shapeObject } from "../src/shapes";
 
 /** The distance from (x, y) to the segment a–b (closed form). */
 function toSegment([x, y]: [number, number], [ax, ay]: number[], [bx, by]: number[]): number {
@@ -124,5 +124,43 @@ describe("triangle meshes", () => {
     expect(meshGeometry([[0, 0, NaN], ...square.vertices.slice(1)], square.triangles)).toBeNull();
     expect(meshGeometry([], [])).toBeNull();
     expect(shapeObject({ type: "triangle_mesh", vertices: square.vertices, triangles: [[0, 1.5, 2]] }, 3)).toBeNull();
+  });
+});
+
+describe("moving colliders", () => {
+  const close = (a: THREE.Vector3, b: number[]) => a.toArray().forEach((x, i) => expect(x).toBeCloseTo(b[i], 12));
+  it("moves at its velocity and turns at its angular velocity about its reference point", () => {
+    const c = { type: "box", center: [1, 2, 0], half_extents: [1, 0.1, 0.1], velocity: [0, 1, 0], angular_velocity: [0, 0, Math.PI] };
+    expect(moves(c)).toBe(true);
+    const { center, rotation } = poseAt(c, 0.5);
+    close(center, [1, 2.5, 0]);
+    // a quarter turn about z in 0.5 s: the box's x axis now points along y
+    close(new THREE.Vector3(1, 0, 0).applyQuaternion(rotation), [0, 1, 0]);
+    // the box's end at (2, 2, 0) is now at its centre + (0, 1, 0)
+    const o = shapeObject(c, 3)!;
+    placeAt(o, c, o.position.clone(), o.quaternion.clone(), 0.5);
+    o.updateMatrixWorld(true);
+    close(new THREE.Vector3(1, 0, 0).applyMatrix4(o.matrixWorld), [1, 3.5, 0]);
+  });
+  it("follows its keys: linear between them, held outside", () => {
+    const c = {
+      type: "sphere",
+      center: [0, 0, 0],
+      radius: 0.5,
+      keys: [
+        { t: 1, center: [0, 0, 0] },
+        { t: 3, center: [4, 2, 0], rotation: [Math.SQRT1_2, 0, Math.SQRT1_2, 0] },
+      ],
+    };
+    close(poseAt(c, 0).center, [0, 0, 0]);
+    close(poseAt(c, 2).center, [2, 1, 0]); // mid-key: the mean
+    close(poseAt(c, 9).center, [4, 2, 0]);
+    // half of a quarter turn about y at mid-key
+    const x = new THREE.Vector3(1, 0, 0).applyQuaternion(poseAt(c, 2).rotation);
+    close(x, [Math.cos(Math.PI / 4), 0, -Math.sin(Math.PI / 4)]);
+  });
+  it("says a collider without a motion does not move", () => {
+    expect(moves({ type: "sphere", center: [0, 0, 0], radius: 1 })).toBe(false);
+    expect(moves({ type: "sphere", velocity: [0, 0, 0], angular_velocity: null, keys: null })).toBe(false);
   });
 });

@@ -78,6 +78,9 @@ _GEOMETRY = (
     "b",
     "vertices",
     "triangles",
+    "velocity",
+    "angular_velocity",
+    "keys",
 )
 
 
