@@ -523,6 +523,9 @@ async function main(): Promise<void> {
       }
     } else if (m.type === "status" && m.connected) {
       send({ type: "send", message: include }); // what this page's frames must carry
+      // springs added between the page's first fetch and this connection
+      // were announced before it: fetch them again
+      if (info.mode === "live") void refetchTopology();
     } else if (m.type === "status" && !m.connected) {
       showError(`disconnected from the server: ${m.reason ?? ""}`);
     }
