@@ -837,17 +837,7 @@ impl<T: Real> Declared for TriangleMeshCollider<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A fixed-seed generator of numbers in [0, 1).
-    fn lcg(seed: u64) -> impl FnMut() -> f64 {
-        let mut s = seed;
-        move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use crate::collide::shapes::tests::lcg;
 
     /// The unit cube [0, 1]³ as 12 outward triangles.
     fn cube() -> (Vec<[f64; 3]>, Vec<[i64; 3]>) {

@@ -969,11 +969,11 @@ fn grown<T: Real>(a: &[T; 3], b: &[T; 3], r: T, dim: usize) -> ([T; 3], [T; 3]) 
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    /// A fixed-seed generator of numbers in [0, 1).
-    fn lcg(seed: u64) -> impl FnMut() -> f64 {
+    /// A fixed-seed generator of numbers in [0, 1) (the mesh's tests use it too).
+    pub(in crate::collide) fn lcg(seed: u64) -> impl FnMut() -> f64 {
         let mut s = seed;
         move || {
             s = s
