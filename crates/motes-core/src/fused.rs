@@ -30,7 +30,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use motes_ode::{Real, symplectic_euler_update};
 
-use crate::collide::{Contact, ContactBlock};
+use crate::collide::{Contact, ContactBlock, SweptBoxes, resolve_all};
 use crate::parallel::{BLOCK, FUSED_CHUNK as CHUNK, Rows};
 use crate::particles::{Attributes, Columns};
 use crate::{Collider, Force, ParticleView, Stage};
@@ -59,6 +59,10 @@ pub(crate) struct Job<'a, T: Real> {
     /// ([`Collider::needs_previous_positions`]): each block then keeps its
     /// own in its scratch.
     pub prev: bool,
+    /// Whether a collider tests the particles' boxes over the step
+    /// ([`Collider::uses_boxes`]): each block then fills them once a step,
+    /// before its colliders ([`SweptBoxes`]).
+    pub boxes: bool,
     /// Set by the caller to stop the job early (Ctrl-C): blocks look at it
     /// every [`STOP_EVERY`] steps and leave their particles where they
     /// are, so a stopped job's state is mixed and must be discarded.
@@ -165,6 +169,10 @@ struct Scratch<T> {
     /// The positions at the start of the step, for continuous colliders
     /// (untouched otherwise).
     xp: [T; BLOCK * 3],
+    /// The particles' boxes over the step, by component (see
+    /// [`SweptBoxes`]; untouched unless [`Job::boxes`]).
+    lo: [T; BLOCK * 3],
+    hi: [T; BLOCK * 3],
 }
 
 impl<T: Real> Scratch<T> {
@@ -175,6 +183,8 @@ impl<T: Real> Scratch<T> {
             f: [T::zero(); BLOCK * 3],
             wx: [T::zero(); BLOCK * 3],
             xp: [T::zero(); BLOCK * 3],
+            lo: [T::zero(); BLOCK * 3],
+            hi: [T::zero(); BLOCK * 3],
         }
     }
 }
@@ -202,6 +212,8 @@ fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) 
             f,
             wx,
             xp,
+            lo,
+            hi,
         } = &mut scratch;
         let (xb, vb) = (&mut xb[..x.len()], &mut vb[..v.len()]);
         // the block's start: its own rows, or (out of place) `from`'s
@@ -235,6 +247,7 @@ fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) 
             attributes: rows.attributes.slice(first, first + w.len()),
             f,
             xp: &mut xp[..w.len() * D],
+            boxes: (&mut lo[..w.len() * D], &mut hi[..w.len() * D]),
         };
         if let Some((s, i)) = steps_block::<T, D>(job, block) {
             bad = earliest(bad, Some((s, first + i)));
@@ -261,6 +274,8 @@ struct Block<'a, T> {
     f: &'a mut [T],
     /// The positions at the start of the step (see [`Job::prev`]).
     xp: &'a mut [T],
+    /// Room for the particles' boxes over the step (see [`Job::boxes`]).
+    boxes: (&'a mut [T], &'a mut [T]),
 }
 
 /// Every step of the job on one block; returns the step and particle (in
@@ -280,6 +295,7 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
         attributes,
         f,
         xp,
+        boxes: (lo, hi),
     } = b;
     // the clock advances by repeated addition, as the plain path's does
     let mut t = job.t0;
@@ -318,7 +334,12 @@ fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Ba
                         x_prev: job.prev.then_some(&*xp),
                         radius,
                     };
-                    collide_block::<T, D>(job, &contact, (x, v, w, f), hits.as_deref_mut());
+                    let boxes = job.boxes.then(|| {
+                        let r = radius.map(|r| &r[first..first + w.len()]);
+                        SweptBoxes::fill::<D>(&mut *lo, &mut *hi, contact.x_prev, x, r)
+                    });
+                    let hits = hits.as_deref_mut();
+                    collide_block::<T, D>(job, &contact, (x, v, w, f), hits, boxes);
                 }
                 Stage::Check => {
                     if let Some(i) = first_non_finite::<T, D>(x, v) {
@@ -364,21 +385,21 @@ fn collide_block<T: Real, const D: usize>(
     job: &Job<'_, T>,
     contact: &Contact<'_, T>,
     (x, v, w, f): (&mut [T], &mut [T], &[T], &mut [T]),
-    mut hits: Option<&mut [T]>,
+    hits: Option<&mut [T]>,
+    boxes: Option<SweptBoxes<'_, T>>,
 ) {
-    for collider in job.colliders {
-        let block = ContactBlock {
-            dim: D,
-            x: &mut *x,
-            v: &mut *v,
-            w,
-            f: &mut *f,
-            hits: hits.as_deref_mut(),
-            // no collider that records hits is fused
-            record: None,
-        };
-        collider.resolve(block, contact);
-    }
+    let block = ContactBlock {
+        dim: D,
+        x,
+        v,
+        w,
+        f,
+        hits,
+        // no collider that records hits is fused
+        record: None,
+        boxes,
+    };
+    resolve_all(job.colliders, block, contact);
 }
 
 /// The first particle of a block with a non-finite position or velocity:
@@ -647,6 +668,8 @@ fn living_block<T: Real, const D: usize>(
         f,
         wx,
         xp,
+        lo,
+        hi,
     } = scratch;
     let (xb, vb) = (&mut xb[..len * D], &mut vb[..len * D]);
     xb.copy_from_slice(rows.from_x);
@@ -715,8 +738,18 @@ fn living_block<T: Real, const D: usize>(
                         x_prev: job.prev.then_some(&xp[..l * D]),
                         radius: s.radius,
                     };
+                    let boxes = job.boxes.then(|| {
+                        let r = s.radius.map(|r| &r[first..first + l]);
+                        SweptBoxes::fill::<D>(
+                            &mut lo[..l * D],
+                            &mut hi[..l * D],
+                            contact.x_prev,
+                            x,
+                            r,
+                        )
+                    });
                     let hits = has_hits.then_some(&mut hitsb[..l]);
-                    collide_block::<T, D>(job, &contact, (x, v, w, f), hits);
+                    collide_block::<T, D>(job, &contact, (x, v, w, f), hits, boxes);
                 }
                 Stage::Check => {
                     if let Some(i) = first_non_finite::<T, D>(x, v) {

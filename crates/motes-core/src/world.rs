@@ -7,7 +7,7 @@ use motes_ode::{
     OdeSystem, Real, SecondOrderSystem, Stepper, symplectic_euler_update,
 };
 
-use crate::collide::{Contact, ContactBlock, HitRecord};
+use crate::collide::{Contact, ContactBlock, HitRecord, resolve_all};
 use crate::emit::emitter::{Emitter, Progress};
 use crate::force::Scratch;
 use crate::life::{CallBirths, KillRule, Life, LifeScratch};
@@ -475,7 +475,7 @@ fn collide<T: Real>(
     let resolve = |k: usize,
                    x: &mut [T],
                    v: &mut [T],
-                   mut hits: Option<&mut [T]>,
+                   hits: Option<&mut [T]>,
                    w: &[T],
                    f: &[T]|
      -> usize {
@@ -486,21 +486,17 @@ fn collide<T: Real>(
             x_prev: x_prev.map(|xp| &xp[k * ch * d..]),
             radius,
         };
-        colliders
-            .iter()
-            .map(|c| {
-                let block = ContactBlock {
-                    dim: d,
-                    x: &mut *x,
-                    v: &mut *v,
-                    w,
-                    f,
-                    hits: hits.as_deref_mut(),
-                    record: None,
-                };
-                c.resolve(block, &contact)
-            })
-            .sum()
+        let block = ContactBlock {
+            dim: d,
+            x,
+            v,
+            w,
+            f,
+            hits,
+            record: None,
+            boxes: None,
+        };
+        resolve_all(colliders, block, &contact)
     };
     let rows = c.rows();
     crate::parallel::run(n, |split| {
@@ -547,25 +543,21 @@ fn collide_recording<T: Real>(
             x_prev: x_prev.map(|xp| &xp[k * ch * d..]),
             radius,
         };
-        colliders
-            .iter()
-            .map(|c| {
-                let block = ContactBlock {
-                    dim: d,
-                    x: &mut *x,
-                    v: &mut *v,
-                    w,
-                    f,
-                    hits: Some(&mut *hits),
-                    record: Some(HitRecord {
-                        time: &mut *time,
-                        position: &mut *position,
-                        normal: &mut *normal,
-                    }),
-                };
-                c.resolve(block, &contact)
-            })
-            .sum()
+        let block = ContactBlock {
+            dim: d,
+            x,
+            v,
+            w,
+            f,
+            hits: Some(hits),
+            record: Some(HitRecord {
+                time,
+                position,
+                normal,
+            }),
+            boxes: None,
+        };
+        resolve_all(colliders, block, &contact)
     };
     // every column cut into chunks of `ch` particles, with `$mut` and `$ref`
     // (serial or parallel chunks)
@@ -1376,6 +1368,7 @@ impl<T: Real> World<T> {
                 forces: &m.forces,
                 colliders: &m.colliders,
                 prev: m.colliders.iter().any(|c| c.needs_previous_positions()),
+                boxes: m.colliders.iter().any(|c| c.uses_boxes()),
                 stop: Some(&stop),
             };
             let lj = crate::fused::LivingJob {
@@ -1469,6 +1462,7 @@ impl<T: Real> World<T> {
                 .colliders
                 .iter()
                 .any(|c| c.needs_previous_positions()),
+            boxes: self.model.colliders.iter().any(|c| c.uses_boxes()),
             stop,
         };
         let bad = crate::fused::run(&job, self.state.particles.columns_mut(false), from);

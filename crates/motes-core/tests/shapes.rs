@@ -339,6 +339,71 @@ fn continuous_colliders_fuse_with_the_bits_of_the_unfused_routes() {
 }
 
 #[test]
+fn a_shared_broad_phase_sees_where_an_earlier_collider_sent_a_particle() {
+    // particles at x = 0 heading +x at 10 m/s, one step of 0.1 s: the
+    // wall (a box whose face is x = 0.1 − r) sends each back after a
+    // tenth of the step, so it ends near x = −0.8, far from the segment
+    // it started the step on; the box behind it (x ∈ [−0.9, −0.5]),
+    // later in the list and discrete, must still find it there and put
+    // it on its nearer face, x = −0.9 − r. The fused kernel's broad phase
+    // tests boxes filled once a step for all colliders, which the wall
+    // must grow to where it left each particle; the unfused routes test
+    // the rows themselves.
+    let pad = |a: [f64; 3], dim: usize| a[..dim].to_vec();
+    for dim in [2usize, 3] {
+        let n = 300;
+        let mut x = Vec::new();
+        let mut v = Vec::new();
+        for i in 0..n {
+            x.extend(pad([0.0, -0.5 + i as f64 / n as f64, 0.0], dim));
+            v.extend(pad([10.0, 0.0, 0.0], dim));
+        }
+        for r in [0.0, 0.01] {
+            let run = |fused: bool| {
+                let mut ps = ParticleSystem::new(dim).unwrap();
+                ps.add_particles(&x, Some(&v), Masses::Uniform(1.0))
+                    .unwrap();
+                if r > 0.0 {
+                    ps.add_attribute(motes_core::RADIUS, r).unwrap();
+                }
+                let mut w = World::new(ps);
+                let wall = cuboid(
+                    &pad([0.6, 0.0, 0.0], dim),
+                    &pad([0.5, 1.0, 1.0], dim),
+                    None,
+                    1.0,
+                    0.0,
+                );
+                w.add_collider(Box::new(wall)).unwrap();
+                let behind = OrientedBox::new(
+                    &pad([-0.7, 0.0, 0.0], dim),
+                    &pad([0.2, 1.0, 1.0], dim),
+                    None,
+                )
+                .unwrap();
+                w.add_collider(Box::new(BoxCollider::with_response(
+                    behind,
+                    response(0.0, 0.0),
+                )))
+                .unwrap();
+                w.set_fused(fused);
+                assert_eq!(w.plan(SE).route == motes_core::Route::Fused, fused);
+                w.step(0.1, SE, 1).unwrap();
+                (bits(&w), w.particles().positions().to_vec())
+            };
+            let (fused, xf) = run(true);
+            assert_eq!(fused, run(false).0, "{dim}-D, r = {r}: the routes differ");
+            for row in xf.chunks(dim) {
+                assert!(
+                    (row[0] - (-0.9 - r)).abs() < 1e-9,
+                    "{dim}-D, r = {r}: ends at {row:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
 fn slide_removes_the_normal_velocity_and_keeps_friction() {
     // onto the top of a box at (2, −3, 0) m/s: v_N = 3 removed, the
     // tangential 2 m/s slowed by μ Δv_N

@@ -26,10 +26,12 @@
 //! stops at the impacts instead: [`Collider::time_of_impact_along`] finds
 //! a particle's first impact on the step's continuous extension.
 
+mod broad;
 mod mesh;
 mod moving;
 mod shapes;
 
+pub use broad::SweptBoxes;
 pub use mesh::{TriangleMesh, TriangleMeshCollider};
 pub use moving::{Key, Motion, Pose};
 pub use shapes::{
@@ -38,6 +40,8 @@ pub use shapes::{
 };
 
 use motes_ode::Real;
+
+use broad::{MASKS, near_bounds, reach_of};
 
 use crate::MotesError;
 use crate::kinds::{
@@ -105,6 +109,11 @@ pub struct ContactBlock<'a, T> {
     /// (the block's rows of the hit attributes), when the system keeps
     /// them; `None` on the fused route, which no recording collider takes.
     pub record: Option<HitRecord<'a, T>>,
+    /// The block's particles' boxes over the step (see [`SweptBoxes`]),
+    /// when the route fills them: the broad phase of every shape with
+    /// bounds then tests those (and a collider that moves a particle
+    /// extends its box); without them, each shape tests the rows.
+    pub boxes: Option<SweptBoxes<'a, T>>,
 }
 
 /// The rows of a block of the hit attributes ([`HIT_TIME`](crate::HIT_TIME),
@@ -122,6 +131,41 @@ pub struct HitRecord<'a, T> {
     pub position: &'a mut [T],
     /// The shape's outward unit normal at the last hit, `k × dim`.
     pub normal: &'a mut [T],
+}
+
+impl<T: Real> ContactBlock<'_, T> {
+    /// The same block, borrowed again (for the next collider).
+    pub fn reborrow(&mut self) -> ContactBlock<'_, T> {
+        ContactBlock {
+            dim: self.dim,
+            x: &mut *self.x,
+            v: &mut *self.v,
+            w: self.w,
+            f: self.f,
+            hits: self.hits.as_deref_mut(),
+            record: self.record.as_mut().map(|r| HitRecord {
+                time: &mut *r.time,
+                position: &mut *r.position,
+                normal: &mut *r.normal,
+            }),
+            boxes: self.boxes.as_mut().map(|b| b.reborrow()),
+        }
+    }
+}
+
+/// Every collider of `colliders` on `block`, in the order they were added
+/// (each sees where the ones before it left the particles); returns the
+/// sum of what their [`Collider::resolve`] returned. The one loop of every
+/// route.
+pub(crate) fn resolve_all<T: Real>(
+    colliders: &[Box<dyn Collider<T>>],
+    mut block: ContactBlock<'_, T>,
+    contact: &Contact<'_, T>,
+) -> usize {
+    colliders
+        .iter()
+        .map(|c| c.resolve(block.reborrow(), contact))
+        .sum()
 }
 
 impl<T: Copy> HitRecord<'_, T> {
@@ -151,8 +195,16 @@ pub trait Collider<T: Real>: Send + Sync {
     fn resolve(&self, block: ContactBlock<'_, T>, contact: &Contact<'_, T>) -> usize;
 
     /// Whether [`Contact::x_prev`] is needed (the world then keeps the
-    /// positions of the start of each step, and does not fuse the step).
+    /// positions of the start of each step).
     fn needs_previous_positions(&self) -> bool {
+        false
+    }
+
+    /// Whether the collider's broad phase tests [`ContactBlock::boxes`]
+    /// (the fused routes then fill them once a step, for all colliders).
+    /// A collider given the boxes must extend those of the particles it
+    /// moves. Default: no.
+    fn uses_boxes(&self) -> bool {
         false
     }
 
@@ -582,17 +634,20 @@ impl<T: Real> Response<T> {
         contact: &Contact<'_, T>,
         x_prev: &[T],
         masks: &mut [u64; MASKS],
+        given: bool,
     ) -> usize {
         let rest_dt = T::lit(3.0) * contact.dt;
         let k = block.w.len();
         let mut touched = 0;
         let bounds = shape.bounds().map(|b| (b, reach_of(&b, self.epsilon)));
         // the particles of each group of 64 that come near (the broad
-        // phase), then those one by one
-        let next = |x: &[T], i: usize| {
+        // phase: `masks` when `given`, else from the rows), then those one
+        // by one
+        let next = |x: &[T], i: usize, masks: &[u64; MASKS]| {
             let j = k.min(i + 64);
             let g0 = contact.first + i;
             match &bounds {
+                Some(_) if given => masks[i / 64],
                 Some((b, reach)) => near_bounds::<T, D>(
                     b,
                     *reach,
@@ -604,7 +659,7 @@ impl<T: Real> Response<T> {
             }
         };
         let mut group = 0;
-        let mut near = if k > 0 { next(block.x, 0) } else { 0 };
+        let mut near = if k > 0 { next(block.x, 0, masks) } else { 0 };
         if let Some(m) = masks.first_mut() {
             *m = near;
         }
@@ -614,7 +669,7 @@ impl<T: Real> Response<T> {
                 if group >= k {
                     break;
                 }
-                near = next(block.x, group);
+                near = next(block.x, group, masks);
                 if let Some(m) = masks.get_mut(group / 64) {
                     *m = near;
                 }
@@ -691,6 +746,9 @@ impl<T: Real> Response<T> {
             }
             if hit_any {
                 block.x[row].copy_from_slice(&b);
+                if let Some(boxes) = block.boxes.as_mut() {
+                    boxes.extend::<D>(i, &b, r);
+                }
                 touched += 1;
             }
         }
@@ -713,10 +771,21 @@ impl<T: Real> Response<T> {
         // particle whose step does not come near cannot end near), for
         // blocks of up to 64 × MASKS particles
         let mut masks = [0u64; MASKS];
-        let mut swept_masks = false;
+        let bounds = shape.bounds().map(|b| (b, reach_of(&b, self.epsilon)));
+        // with the block's swept boxes, every group's mask at once
+        let given = match (&bounds, &block.boxes) {
+            (Some((b, reach)), Some(boxes)) if boxes.len() == block.w.len() => {
+                for (g, m) in masks.iter_mut().enumerate().take(boxes.len().div_ceil(64)) {
+                    *m = boxes.near::<D>(b, *reach, g * 64);
+                }
+                boxes.len() <= 64 * MASKS
+            }
+            _ => false,
+        };
+        let mut swept_masks = given;
         if continuous && let Some(x_prev) = contact.x_prev {
-            swept = self.sweep_block::<S, D>(shape, &mut block, contact, x_prev, &mut masks);
-            swept_masks = shape.bounds().is_some() && block.w.len() <= 64 * MASKS;
+            swept = self.sweep_block::<S, D>(shape, &mut block, contact, x_prev, &mut masks, given);
+            swept_masks = bounds.is_some() && block.w.len() <= 64 * MASKS;
         }
         let ContactBlock {
             x,
@@ -725,6 +794,7 @@ impl<T: Real> Response<T> {
             f,
             mut hits,
             mut record,
+            mut boxes,
             ..
         } = block;
         let radius = contact
@@ -739,7 +809,6 @@ impl<T: Real> Response<T> {
         // branch (the compiler vectorises this), then the rare contacts
         const GROUP: usize = 64;
         let mut dist = [T::zero(); GROUP];
-        let bounds = shape.bounds().map(|b| (b, reach_of(&b, self.epsilon)));
         for (g, (((xg, vg), fg), wg)) in x
             .chunks_mut(GROUP * D)
             .zip(v.chunks_mut(GROUP * D))
@@ -757,13 +826,22 @@ impl<T: Real> Response<T> {
             if candidates == 0 {
                 continue;
             }
-            // bit k: particle k of the group is within ε
-            let mut near = candidates
-                & match rg {
-                    // one loop for points, one for particles with radii
-                    None => distances::<T, D>(&distance, xg, None, self.epsilon, &mut dist),
-                    Some(r) => distances::<T, D>(&distance, xg, Some(r), self.epsilon, &mut dist),
-                };
+            // bit k: particle k of the group is within ε; the few
+            // candidates of a group one by one, many all at once
+            let mut near = if candidates.count_ones() <= SPARSE {
+                sparse_distances::<T, D>(&distance, xg, rg, self.epsilon, candidates, &mut dist)
+            } else {
+                candidates
+                    & match rg {
+                        // one loop for points, one for particles with radii
+                        None => distances::<T, D>(&distance, xg, None, self.epsilon, &mut dist),
+                        Some(r) => {
+                            distances::<T, D>(&distance, xg, Some(r), self.epsilon, &mut dist)
+                        }
+                    }
+            };
+            // those the loop below may move, whose boxes then grow
+            let moved = near;
             while near != 0 {
                 let k = near.trailing_zeros() as usize;
                 near &= near - 1;
@@ -857,6 +935,15 @@ impl<T: Real> Response<T> {
                 }
                 touched += changed as usize;
             }
+            if let Some(boxes) = boxes.as_mut() {
+                let mut moved = moved;
+                while moved != 0 {
+                    let k = moved.trailing_zeros() as usize;
+                    moved &= moved - 1;
+                    let r = rg.map_or(T::zero(), |r| r[k]);
+                    boxes.extend::<D>(g * GROUP + k, &xg[k * D..(k + 1) * D], r);
+                }
+            }
         }
         touched.max(swept)
     }
@@ -886,62 +973,35 @@ fn distances<T: Real, const D: usize>(
     near
 }
 
-/// The broad phase: the bit set of the particles of a group (`x`, `k × D`,
-/// `k ≤ 64`; with `prev`, the segments from there to `x`) whose position or
-/// segment, grown by its radius, meets the box `(lo, hi)` grown by `reach`
-/// (m). A particle outside it is farther than `reach` from the solid the
-/// box holds, so neither its sweep nor its end-of-step test can find
-/// contact. Branch-free, one loop for each case, so that the compiler
-/// takes several rows at a time.
+/// Up to this many candidates of a group of 64 get their distances one by
+/// one ([`sparse_distances`]); more, the whole group's at once
+/// ([`distances`]). The same function gives the same bits either way.
+const SPARSE: u32 = 12;
+
+/// The signed distances (m) of the `candidates` (a bit set) of a group of
+/// particles, one by one, as [`distances`] computes them; returns the bit
+/// set of the candidates within `epsilon`.
 #[inline(always)]
-fn near_bounds<T: Real, const D: usize>(
-    bounds: &([T; 3], [T; 3]),
-    reach: T,
+fn sparse_distances<T: Real, const D: usize>(
+    distance: &impl Fn(&[T; D]) -> T,
     x: &[T],
-    prev: Option<&[T]>,
     radius: Option<&[T]>,
+    epsilon: T,
+    mut candidates: u64,
+    dist: &mut [T],
 ) -> u64 {
-    #[inline(always)]
-    fn each<T: Real, const D: usize>(
-        (lo, hi): &([T; 3], [T; 3]),
-        x: &[T],
-        prev: &[T],
-        r: impl Fn(usize) -> T,
-    ) -> u64 {
-        let mut near = 0u64;
-        for (k, (xi, pi)) in x.chunks_exact(D).zip(prev.chunks_exact(D)).enumerate() {
-            let r = r(k);
-            let mut meets = true;
-            for c in 0..D {
-                let (a, b) = (pi[c].min(xi[c]), pi[c].max(xi[c]));
-                meets &= (a - r <= hi[c]) & (b + r >= lo[c]);
-            }
-            near |= (meets as u64) << k;
+    let mut near = 0u64;
+    while candidates != 0 {
+        let k = candidates.trailing_zeros() as usize;
+        candidates &= candidates - 1;
+        let mut s = distance(x[k * D..(k + 1) * D].try_into().expect("rows of D"));
+        if let Some(r) = radius {
+            s -= r[k];
         }
-        near
+        dist[k] = s;
+        near |= ((s < epsilon) as u64) << k;
     }
-    // a point is the segment from itself
-    let prev = prev.unwrap_or(x);
-    match radius {
-        None => each::<T, D>(bounds, x, prev, |_| reach),
-        Some(radius) => each::<T, D>(bounds, x, prev, |k| radius[k] + reach),
-    }
-}
-
-/// Groups of 64 particles whose broad-phase masks the sweep hands on to
-/// the end-of-step test (the parallel routes' chunks of 4096 fit).
-const MASKS: usize = 64;
-
-/// How far past a shape's [`bounds`](Shape::bounds) the broad phase still
-/// looks (m): the contact distance `epsilon`, and a margin of 1e-4 of the
-/// box's size and place, far above the rounding of any distance computed
-/// there, so that it lets through every particle the tests would find.
-fn reach_of<T: Real>((lo, hi): &([T; 3], [T; 3]), epsilon: T) -> T {
-    let mut size = T::one();
-    for c in 0..3 {
-        size = size.max(lo[c].abs()).max(hi[c].abs()).max(hi[c] - lo[c]);
-    }
-    epsilon + T::lit(1e-4) * size
+    near
 }
 
 /// A shape with Witkin's response: the collider of every shape.
@@ -1079,7 +1139,29 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
             block.record = None;
         }
         if let Some(motion) = &self.motion {
-            return match block.dim {
+            // a moving shape tests every particle (no broad phase), and
+            // the boxes of all grow to where it leaves them
+            let ContactBlock {
+                dim,
+                x,
+                v,
+                w,
+                f,
+                hits,
+                record,
+                boxes,
+            } = block;
+            let block = ContactBlock {
+                dim,
+                x: &mut *x,
+                v,
+                w,
+                f,
+                hits,
+                record,
+                boxes: None,
+            };
+            let moved = match dim {
                 2 => self.response.resolve_moving::<S, 2>(
                     &self.shape,
                     motion,
@@ -1095,6 +1177,16 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
                     continuous,
                 ),
             };
+            if let Some(mut boxes) = boxes {
+                let radius = contact
+                    .radius
+                    .map(|r| &r[contact.first..contact.first + w.len()]);
+                match dim {
+                    2 => boxes.extend_all::<2>(x, radius),
+                    _ => boxes.extend_all::<3>(x, radius),
+                }
+            }
+            return moved;
         }
         match block.dim {
             2 => self
@@ -1108,6 +1200,10 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
 
     fn needs_previous_positions(&self) -> bool {
         self.detection == Detection::Continuous
+    }
+
+    fn uses_boxes(&self) -> bool {
+        self.shape.bounds().is_some() && self.motion.is_none()
     }
 
     fn counts_hits(&self) -> bool {
