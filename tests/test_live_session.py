@@ -91,6 +91,7 @@ def test_the_panel_lists_every_tunable_part_of_the_scene():
         "springs.0.damping",
         "colliders.0.restitution",
         "colliders.0.friction",
+        "mouse.strength",
     ]
 
 
@@ -103,6 +104,7 @@ def test_every_value_the_panel_takes_is_one_the_scene_format_takes():
         if p["kind"] != "number":
             continue
         path = key.split(".")
+        scene_key = path[0] != "mouse"  # the mouse spring's strength is the viewer's own
         for bound, side in ((p.get("min"), -1), (p.get("max"), 1)):
             if bound is None:
                 continue
@@ -118,6 +120,8 @@ def test_every_value_the_panel_takes_is_one_the_scene_format_takes():
                     3,
                     session.params,
                 )
+            if not scene_key:
+                continue
             data = json.loads(json.dumps(base))
             target = data["simulation"] if path[0] == "simulation" else data[path[0]][int(path[1])]
             target[path[-1]] = inside
@@ -208,10 +212,11 @@ def test_a_system_built_in_code_gets_the_run_parameters_only():
     ps = motes.ParticleSystem(dim=2)
     ps.add_particles([[0.0, 1.0]])
     session = LiveSession(ps, integrator="verlet", dt=2e-3)
-    assert list(session.params) == ["simulation.integrator", "simulation.dt"]
+    assert list(session.params) == ["simulation.integrator", "simulation.dt", "mouse.strength"]
     assert session.params["simulation.integrator"]["choices"] == motes.INTEGRATORS
     flow = motes.FlowSystem([[1.0, 0.0]], motes.RotationFlow((0.0, 0.0)))
     flow_session = LiveSession(flow, integrator="rk4")
+    assert "mouse.strength" not in flow_session.params, "nothing to pull in a flow"
     assert flow_session.params["simulation.integrator"]["choices"] == [
         "euler",
         "midpoint",

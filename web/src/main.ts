@@ -16,6 +16,7 @@ import { dragTarget, pickParticle, project, type Vec3 } from "./picking";
 import { parseRamps, type Ramps } from "./ramps";
 import { moves, placeAt, shapeObject, type ColliderInfo } from "./shapes";
 import { socketUrl, tokenOf, withToken } from "./token";
+import { fitDistance, hoverLines, keyAction, niceStep, scaleBar, sliderScale, timeTicks } from "./view";
 import type { FromWorker, ToWorker } from "./worker";
 
 interface SetInfo {
@@ -53,6 +54,10 @@ interface Info {
   colliders: ColliderInfo[];
   parameters?: Param[];
   running?: boolean;
+  /** (live) whether the mouse spring can pull particles (not those of a flow system) */
+  grab?: boolean;
+  /** the ids of the pinned particles */
+  pinned?: number[];
   /** colour and size over normalised age, where set */
   ramps?: unknown;
 }
@@ -92,6 +97,21 @@ const hooks = {
   /** The types of the colliders drawn, in the scene's order. */
   colliders: [] as string[],
   error: "",
+  /** Times "frame all" ran (key F, the button, or follow). */
+  framed: 0,
+  /** Pinned particles marked in the frame drawn. */
+  pinned: 0,
+  /** The ground grid's cell (m), and the scale bar's length (m) and label. */
+  gridCell: NaN,
+  scaleMetres: NaN,
+  /** The lines of the hover label ([]: none shown). */
+  hover: [] as string[],
+  /** The springs' opacity. */
+  springOpacity: NaN,
+  /** The last parameter values the server took, by key. */
+  params: {} as Record<string, unknown>,
+  /** Whether a recording is under way. */
+  recording: false,
 };
 (window as unknown as { __motes: typeof hooks }).__motes = hooks;
 
@@ -193,6 +213,8 @@ async function main(): Promise<void> {
   points.frustumCulled = false;
   scene.add(points);
 
+  let modeValue = ""; // the colour mode drawn (the menu's value)
+
   // springs: index pairs into the particles of the frame, of those whose
   // two ends are alive in it (the topology names the ends by id)
   const springIndex = new GrowableIndices();
@@ -211,13 +233,23 @@ async function main(): Promise<void> {
       lineGeometry.setIndex(lineIndex);
     }
     if (topology.m && !lines) {
-      lines = new THREE.LineSegments(lineGeometry, new THREE.LineBasicMaterial({ color: 0x8899aa, transparent: true, opacity: 0.6 }));
+      lines = new THREE.LineSegments(lineGeometry, new THREE.LineBasicMaterial({ color: 0x8899aa, transparent: true, opacity: 0.6, depthWrite: false }));
       lines.frustumCulled = false;
       scene.add(lines);
+      styleSprings();
     }
     springN = -1; // find the springs again in the next frame
   }
   useTopology();
+
+  /** Springs in a constant colour are lines that show the mesh; under a
+   * colour map they are faint, so the particles' colours show through. */
+  function styleSprings(): void {
+    if (!lines) return;
+    const m = lines.material as THREE.LineBasicMaterial;
+    m.opacity = modeValue === "" || modeValue === "constant" ? 0.6 : 0.12;
+    hooks.springOpacity = m.opacity;
+  }
 
   /** Fetches the springs again (live: user code added some). */
   async function refetchTopology(): Promise<void> {
@@ -310,37 +342,165 @@ async function main(): Promise<void> {
     return box;
   }
 
-  function fit(box: THREE.Box3): void {
+  /** Points the camera at `box`: from the direction it looks now (or, the
+   * first time, from above and in front), at the distance from which the
+   * box's bounding sphere fills the view. */
+  function fit(box: THREE.Box3, keepDirection = false): void {
     const center = box.getCenter(new THREE.Vector3());
     const size = box.getSize(new THREE.Vector3());
     extent = Math.max(size.x, size.y, size.z, 1e-3);
     const radius = 0.5 * Math.hypot(size.x, size.y, size.z) || 1;
     if (camera instanceof THREE.PerspectiveCamera) {
-      camera.position.set(center.x + 0.6 * radius, center.y + 0.8 * radius, center.z + 2.6 * radius);
+      camera.aspect = canvas.clientWidth / Math.max(1, canvas.clientHeight) || 1;
+      const dir = keepDirection ? camera.position.clone().sub(controls.target).normalize() : new THREE.Vector3(0.6, 0.8, 2.6).normalize();
+      if (!(dir.lengthSq() > 0.5)) dir.set(0, 0, 1);
+      const d = 1.1 * fitDistance(radius, camera.fov, camera.aspect);
+      camera.position.copy(center).addScaledVector(dir, d);
       camera.near = radius / 1000;
-      camera.far = radius * 1000;
+      camera.far = radius * 1000 + d;
     } else {
-      const half = 0.6 * Math.max(size.x, size.y, 1e-3);
+      const aspect = canvas.clientWidth / Math.max(1, canvas.clientHeight) || 1;
+      const half = 0.55 * Math.max(size.y, size.x / aspect, 1e-3);
       camera.top = half;
       camera.bottom = -half;
+      camera.zoom = 1;
       camera.position.set(center.x, center.y, 10);
     }
     controls.target.copy(center);
     controls.update();
     if (!fitted) addColliders(center, radius);
+    placeGrid(box);
     resize();
   }
 
-  /** Frames the first `n` particles: the first time, or when they left the box framed. */
+  /** Frames the first `n` particles: the first time, when they left the box
+   * framed (until the user moves the view), and with "follow" on, whenever
+   * they leave it. */
   function frameParticles(n: number): void {
-    if (n === 0 || (fitted && !autoFit)) return;
+    if (n === 0 || (fitted && !autoFit && !follow.checked)) return;
     const box = boxOf(n);
     if (fitted && fittedBox.containsBox(box)) return;
+    if (fitted && follow.checked && !autoFit) {
+      // follow: the box of the particles now, with room to move into
+      fittedBox.copy(box).expandByScalar(0.15 * Math.max(...box.getSize(new THREE.Vector3()).toArray(), 1e-3));
+      fit(fittedBox, true);
+      hooks.framed++;
+      return;
+    }
     fittedBox.union(box);
     // leave room to spread into, so that a growing cloud refits only now and then
     if (fitted) fittedBox.expandByScalar(0.25 * Math.max(...fittedBox.getSize(new THREE.Vector3()).toArray()));
-    fit(fittedBox);
+    fit(fittedBox, fitted);
     fitted = true;
+  }
+
+  /** "Frame all": the camera frames every particle of the frame drawn, looking from where it looks. */
+  function frameAll(): void {
+    if (!last || last.n === 0) return;
+    const box = boxOf(last.n);
+    fittedBox.copy(box);
+    fit(box, fitted);
+    fitted = true;
+    hooks.framed++;
+  }
+  const follow = $<HTMLInputElement>("follow");
+  $("frameall").onclick = () => frameAll();
+
+  // the ground grid (on the lowest horizontal plane, else under the
+  // particles; in 2-D behind them), its axes at the origin, and a scale bar
+  let grid: THREE.GridHelper | null = null;
+  let axes: THREE.AxesHelper | null = null;
+  const showGrid = $<HTMLInputElement>("grid");
+  function placeGrid(box: THREE.Box3): void {
+    const size = box.getSize(new THREE.Vector3());
+    const center = box.getCenter(new THREE.Vector3());
+    const span = dim === 3 ? Math.max(size.x, size.z, 0.5 * size.y, 1e-3) : Math.max(size.x, size.y, 1e-3);
+    const cell = niceStep(span / 4);
+    const cells = 2 * Math.ceil((0.75 * span) / cell) + 2;
+    if (grid) {
+      scene.remove(grid);
+      grid.geometry.dispose();
+    }
+    grid = new THREE.GridHelper(cells * cell, cells, 0x56606e, 0x30353f);
+    grid.frustumCulled = false;
+    const snap = (v: number) => Math.round(v / cell) * cell;
+    if (dim === 3) {
+      let ground = box.min.y;
+      for (const c of info.colliders) {
+        if (c.type === "plane" && c.point && c.normal && Math.abs(c.normal[1]) > 0.99 * Math.hypot(...c.normal)) ground = Math.min(ground, c.point[1]);
+      }
+      grid.position.set(snap(center.x), Number.isFinite(ground) ? ground : 0, snap(center.z));
+    } else {
+      grid.rotation.x = Math.PI / 2;
+      grid.position.set(snap(center.x), snap(center.y), -1);
+    }
+    grid.visible = showGrid.checked;
+    scene.add(grid);
+    if (axes) {
+      scene.remove(axes);
+      axes.dispose();
+    }
+    axes = new THREE.AxesHelper(cell);
+    axes.visible = showGrid.checked;
+    scene.add(axes);
+    hooks.gridCell = cell;
+  }
+  showGrid.onchange = () => {
+    if (grid) grid.visible = showGrid.checked;
+    if (axes) axes.visible = showGrid.checked;
+    $("scalebar").hidden = !showGrid.checked;
+  };
+  let barPx = -1;
+  /** The scale bar: a round length as long as it shows at the orbit's centre. */
+  function updateScaleBar(): void {
+    const h = canvas.clientHeight;
+    let ppm: number;
+    if (camera instanceof THREE.PerspectiveCamera) {
+      const d = camera.position.distanceTo(controls.target);
+      ppm = h / (2 * d * Math.tan((camera.fov * Math.PI) / 360));
+    } else {
+      ppm = (h * camera.zoom) / (camera.top - camera.bottom);
+    }
+    if (!(ppm > 0) || !Number.isFinite(ppm)) return;
+    const bar = scaleBar(ppm, 120);
+    if (Math.abs(bar.px - barPx) < 0.5) return;
+    barPx = bar.px;
+    $("scalebar").querySelector("i")!.setAttribute("style", `width: ${bar.px.toFixed(1)}px`);
+    $("scalebar").querySelector("span")!.textContent = bar.label;
+    hooks.scaleMetres = bar.metres;
+  }
+
+  // the pinned particles: rings around them, drawn over everything
+  const pinnedIds = (info.pinned ?? []).filter((x) => Number.isInteger(x) && x >= 0);
+  const pinXYZ = new Float32Array(3 * Math.max(1, pinnedIds.length));
+  const pinGeometry = new THREE.BufferGeometry().setAttribute("position", new THREE.BufferAttribute(pinXYZ, 3));
+  pinGeometry.setDrawRange(0, 0);
+  const pinMarks = new THREE.Points(
+    pinGeometry,
+    new THREE.ShaderMaterial({
+      vertexShader: "void main() { gl_Position = projectionMatrix * modelViewMatrix * vec4(position, 1.0); gl_PointSize = 14.0; }",
+      fragmentShader:
+        "void main() { vec2 c = gl_PointCoord - 0.5; float r = dot(c, c); if (r > 0.25 || r < 0.12) discard; gl_FragColor = vec4(1.0, 0.55, 0.1, 1.0); }",
+      depthTest: false,
+      transparent: true,
+    }),
+  );
+  pinMarks.frustumCulled = false;
+  pinMarks.renderOrder = 2;
+  scene.add(pinMarks);
+  function markPinned(frame: Frame): void {
+    let k = 0;
+    for (const id of pinnedIds) {
+      const j = indexOfId(frame, id);
+      if (j < 0) continue;
+      pinXYZ[3 * k] = xyz[3 * j];
+      pinXYZ[3 * k + 1] = xyz[3 * j + 1];
+      pinXYZ[3 * k + 2] = xyz[3 * j + 2];
+      k++;
+    }
+    pinGeometry.setDrawRange(0, k);
+    (pinGeometry.getAttribute("position") as THREE.BufferAttribute).needsUpdate = true;
+    hooks.pinned = k;
   }
 
   /** The colliders that move, drawn where they are at each frame's time. */
@@ -387,7 +547,6 @@ async function main(): Promise<void> {
   // -- colour ----------------------------------------------------------------
   const colorBy = $<HTMLSelectElement>("colorby");
   let painter = new Painter({ kind: "constant" }, info.sets, ramps);
-  let modeValue = "";
   let last: Frame | null = null;
 
   function fillModes(): void {
@@ -407,12 +566,26 @@ async function main(): Promise<void> {
     modeValue = colorBy.value;
     painter = new Painter(parseMode(modeValue), info.sets, ramps);
     hooks.colorBy = modeValue;
-    const wanted = includeFor(painter.mode, attributes, ramps);
-    include = { type: "include", velocities: false, speed: wanted.speed, attributes: wanted.attributes };
-    if (info.mode === "live") send({ type: "send", message: include });
-    else if (requested >= 0) request(requested, true);
+    styleSprings();
+    applyInclude();
     if (last) recolor(last); // with what it carries; the next frame carries the rest
   }
+
+  /** What the frames must carry: what the colour mode needs, and while a
+   * particle is hovered, its speed and every attribute (for the label). */
+  function applyInclude(): void {
+    const wanted = includeFor(painter.mode, attributes, ramps);
+    const all = attributes.map((a) => a.name).slice(0, 16);
+    include = {
+      type: "include",
+      velocities: false,
+      speed: wanted.speed || hoverWanted,
+      attributes: hoverWanted ? Array.from(new Set([...wanted.attributes, ...all])).slice(0, 16) : wanted.attributes,
+    };
+    if (info.mode === "live") send({ type: "send", message: include });
+    else if (requested >= 0) request(requested, true);
+  }
+  let hoverWanted = false;
 
   function legend(l: Legend): void {
     const bar = l.kind === "bar";
@@ -477,6 +650,7 @@ async function main(): Promise<void> {
     toXYZ(frame.positions, dim, xyz);
     upload(positionAttr, 3 * n);
     frameParticles(n);
+    markPinned(frame);
     sizesOf(frame, info.sets, extent / 150, setScratch, sizes, ramps.size, ageScratch);
     upload(sizeAttr, n);
     geometry.setDrawRange(0, n);
@@ -507,8 +681,14 @@ async function main(): Promise<void> {
         showError(String(e));
       }
     } else if (m.type === "message") {
-      const data = m.data as { type?: string; message?: string; running?: boolean; id?: number; attributes?: unknown };
+      const data = m.data as { type?: string; message?: string; running?: boolean; id?: number; attributes?: unknown; key?: unknown; value?: unknown };
       if (data.type === "error") showError(String(data.message ?? "error"));
+      // a refused parameter goes back to the last value the server took
+      if (data.type === "error" && typeof data.key === "string" && shown[data.key]) shown[data.key](hooks.params[data.key]);
+      if (data.type === "param" && typeof data.key === "string" && data.key in hooks.params) {
+        hooks.params[data.key] = data.value;
+        shown[data.key]?.(data.value);
+      }
       if (data.type === "state" && typeof data.running === "boolean") setRunning(data.running);
       if (data.type === "released" && data.id === grabbedId) {
         endGrab();
@@ -530,6 +710,9 @@ async function main(): Promise<void> {
       showError(`disconnected from the server: ${m.reason ?? ""}`);
     }
   };
+
+  /** Shows a parameter's value in its controls, by key. */
+  const shown: Record<string, (value: unknown) => void> = {};
 
   // -- playback (bake) ---------------------------------------------------------
   const play = $<HTMLButtonElement>("play");
@@ -566,13 +749,26 @@ async function main(): Promise<void> {
     play.textContent = on ? "pause" : "play";
   }
 
+  /** Shows frame `i` of the bake (the timeline follows). */
+  function goTo(i: number): void {
+    const k = Math.max(0, Math.min(times.length - 1, Math.round(i)));
+    clock = times[k];
+    timeline.value = String(k);
+    request(k);
+  }
+
   if (info.mode === "bake") {
     timeline.max = String(Math.max(0, times.length - 1));
-    timeline.oninput = () => {
-      const i = Number(timeline.value);
-      clock = times[i];
-      request(i);
-    };
+    timeline.oninput = () => goTo(Number(timeline.value));
+    // time labels under the slider, at round times
+    const t0 = times[0] ?? 0;
+    const t1 = times[times.length - 1] ?? 0;
+    for (const tick of timeTicks(t0, t1)) {
+      const span = document.createElement("span");
+      span.textContent = tick.label;
+      span.style.left = `${t1 > t0 ? (100 * (tick.t - t0)) / (t1 - t0) : 0}%`;
+      $("timeticks").appendChild(span);
+    }
     play.onclick = () => {
       playing = !playing;
       play.textContent = playing ? "pause" : "play";
@@ -581,7 +777,7 @@ async function main(): Promise<void> {
     fillModes();
     request(0);
   } else {
-    timeline.hidden = true;
+    $("timebox").hidden = true;
     $("speedbox").hidden = true;
     $("step").hidden = false;
     $("reset").hidden = false;
@@ -597,6 +793,31 @@ async function main(): Promise<void> {
     fillModes(); // its include goes out again when the socket opens
   }
 
+  // -- keys ----------------------------------------------------------------------
+  window.addEventListener("keydown", (event) => {
+    if (event.ctrlKey || event.metaKey || event.altKey) return;
+    const action = keyAction(event.key);
+    if (!action) return;
+    const target = event.target as HTMLElement | null;
+    const tag = target?.tagName ?? "";
+    const type = tag === "INPUT" ? (target as HTMLInputElement).type : "";
+    const typing = tag === "TEXTAREA" || tag === "SELECT" || (tag === "INPUT" && type !== "checkbox" && type !== "range");
+    // a control with the focus keeps its own keys: a button's or a
+    // checkbox's space, a slider's arrows, Home and End
+    if (typing) return;
+    if ((tag === "BUTTON" || type === "checkbox") && action === "play") return;
+    if (type === "range" && action !== "frame-all" && action !== "play") return;
+    event.preventDefault();
+    if (action === "frame-all" || (action === "first" && info.mode === "live")) frameAll();
+    else if (action === "play") play.click();
+    else if (info.mode === "bake" && times.length) {
+      playing = false;
+      play.textContent = "play";
+      const now = requested >= 0 ? requested : 0;
+      goTo(action === "first" ? 0 : action === "last" ? times.length - 1 : now + (action === "next" ? 1 : -1));
+    } else if (info.mode === "live" && action === "next") $("step").click();
+  });
+
   function buildParams(params: Param[]): void {
     const form = $<HTMLFormElement>("params");
     if (!params.length) return;
@@ -605,24 +826,65 @@ async function main(): Promise<void> {
     for (const p of params) {
       const label = document.createElement("label");
       label.textContent = `${p.label}${p.unit ? ` (${p.unit})` : ""}`;
+      hooks.params[p.key] = p.value;
       let input: HTMLInputElement | HTMLSelectElement;
+      const submit = (value: unknown) => send({ type: "send", message: { type: "set", key: p.key, value } });
       if (p.kind === "choice") {
         const sel = document.createElement("select");
         for (const c of p.choices ?? []) sel.add(new Option(c, c, false, c === p.value));
         input = sel;
+        shown[p.key] = (v) => (sel.value = String(v));
+        sel.onchange = () => submit(sel.value);
       } else {
         const inp = document.createElement("input");
         inp.type = "text";
-        inp.value = Array.isArray(p.value) ? p.value.join(", ") : String(p.value);
         input = inp;
+        const lo = p.min ?? -Infinity;
+        const hi = p.max ?? Infinity;
+        const minOpen = !!(p as { min_exclusive?: boolean }).min_exclusive;
+        const maxOpen = !!(p as { max_exclusive?: boolean }).max_exclusive;
+        const ok = (v: number) => Number.isFinite(v) && (minOpen ? v > lo : v >= lo) && (maxOpen ? v < hi : v <= hi);
+        let slider: HTMLInputElement | null = null;
+        const scale = p.kind === "number" && Number.isFinite(lo) && Number.isFinite(hi) && hi > lo ? sliderScale(lo, hi) : null;
+        const text = (v: unknown) => (Array.isArray(v) ? v.join(", ") : typeof v === "number" ? String(Number(v.toPrecision(6))) : String(v));
+        shown[p.key] = (v) => {
+          inp.value = text(v);
+          if (slider && scale && typeof v === "number") slider.value = String(Math.round(1000 * scale.to(v)));
+        };
+        if (scale) {
+          slider = document.createElement("input");
+          slider.type = "range";
+          slider.min = "0";
+          slider.max = "1000";
+          slider.step = "1";
+          slider.dataset.slider = p.key;
+          const s = slider;
+          const valueAt = () => {
+            let v = scale.from(Number(s.value) / 1000);
+            if (minOpen && v <= lo) v = scale.from(0.001);
+            if (maxOpen && v >= hi) v = scale.from(0.999);
+            return Number(v.toPrecision(4));
+          };
+          s.oninput = () => (inp.value = text(valueAt()));
+          s.onchange = () => submit(valueAt());
+        }
+        inp.onchange = () => {
+          if (p.kind === "number") {
+            const v = Number(inp.value.trim() === "" ? NaN : inp.value);
+            if (!ok(v)) {
+              // refused here: the last value the server took stays
+              const range = `${minOpen || !Number.isFinite(lo) ? "(" : "["}${Number.isFinite(lo) ? lo : "-∞"}, ${Number.isFinite(hi) ? hi : "∞"}${maxOpen || !Number.isFinite(hi) ? ")" : "]"}`;
+              showError(`${p.label} must be in ${range}, got ${inp.value}`);
+              shown[p.key](hooks.params[p.key]);
+              return;
+            }
+            submit(v);
+          } else submit(inp.value.split(/[\s,]+/).filter(Boolean).map(Number));
+        };
+        shown[p.key](p.value);
+        if (slider) label.appendChild(slider);
       }
       input.dataset.key = p.key;
-      input.onchange = () => {
-        let value: unknown = input.value;
-        if (p.kind === "number") value = Number(input.value);
-        if (p.kind === "vector") value = input.value.split(/[\s,]+/).filter(Boolean).map(Number);
-        send({ type: "send", message: { type: "set", key: p.key, value } });
-      };
       label.appendChild(input);
       form.appendChild(label);
     }
@@ -676,7 +938,8 @@ async function main(): Promise<void> {
     pointer = -1;
   }
 
-  if (info.mode === "live") {
+  // a flow system's particles have no mass to pull: no grabbing there
+  if (info.mode === "live" && info.grab !== false) {
     canvas.addEventListener("pointerdown", (event) => {
       if (event.button !== 0 || !last) return;
       const rect = canvas.getBoundingClientRect();
@@ -706,6 +969,103 @@ async function main(): Promise<void> {
     canvas.addEventListener("pointercancel", release);
   }
 
+  // -- hovering: the particle under the cursor, its index, id, speed and attributes
+  const hoverBox = $("hover");
+  let hoverAt: [number, number] | null = null; // CSS px from the canvas' top left
+  let hoverDirty = false;
+  canvas.addEventListener("pointermove", (event) => {
+    const rect = canvas.getBoundingClientRect();
+    hoverAt = event.buttons ? null : [event.clientX - rect.left, event.clientY - rect.top];
+    hoverDirty = true;
+  });
+  canvas.addEventListener("pointerleave", () => {
+    hoverAt = null;
+    hoverDirty = true;
+  });
+  function updateHover(): void {
+    if (!hoverDirty) return;
+    hoverDirty = false;
+    const rect = canvas.getBoundingClientRect();
+    const i = hoverAt && last && grabbedId < 0 ? pickParticle(xyz, viewProj().elements, rect.width, rect.height, hoverAt[0], hoverAt[1], 8, last.n) : -1;
+    if (i < 0 || !last || !hoverAt) {
+      hoverBox.hidden = true;
+      hooks.hover = [];
+      return;
+    }
+    if (!hoverWanted) {
+      hoverWanted = true; // from now on the frames carry speeds and attributes
+      applyInclude();
+    }
+    let speed: number | null = null;
+    if (last.speeds) speed = last.speeds[i];
+    else if (last.velocities) {
+      const v = last.velocities.subarray(dim * i, dim * i + dim);
+      speed = Math.hypot(...v);
+    }
+    const attrs: [string, number[]][] = [];
+    for (const [name, a] of last.attributes) attrs.push([name, Array.from(a.values.subarray(a.width * i, a.width * i + a.width))]);
+    const id = idAt(last, i);
+    const lines = hoverLines({ index: i, id, speed, attributes: attrs, pinned: pinnedIds.includes(id) });
+    hoverBox.replaceChildren(
+      ...lines.map((l) => {
+        const d = document.createElement("div");
+        d.textContent = l;
+        return d;
+      }),
+    );
+    hoverBox.style.left = `${rect.left + hoverAt[0] + 14}px`;
+    hoverBox.style.top = `${rect.top + hoverAt[1] + 14}px`;
+    hoverBox.hidden = false;
+    hooks.hover = lines;
+  }
+
+  // -- a screenshot, a recording ------------------------------------------------
+  const fileStem = (info.title || "motes").replace(/[^A-Za-z0-9_-]+/g, "-").replace(/^-+|-+$/g, "").slice(0, 60) || "motes";
+  function download(blob: Blob, name: string): void {
+    const a = document.createElement("a");
+    a.href = URL.createObjectURL(blob);
+    a.download = name;
+    document.body.appendChild(a);
+    a.click();
+    a.remove();
+    window.setTimeout(() => URL.revokeObjectURL(a.href), 60_000);
+  }
+  $("shot").onclick = () => {
+    renderer.render(scene, camera);
+    canvas.toBlob((blob) => {
+      if (blob) download(blob, `${fileStem}-frame-${Math.max(0, hooks.frameIndex)}.png`);
+      else showError("the screenshot could not be made");
+    }, "image/png");
+  };
+  let recorder: MediaRecorder | null = null;
+  const recordButton = $<HTMLButtonElement>("record");
+  recordButton.onclick = () => {
+    if (recorder) {
+      recorder.stop();
+      return;
+    }
+    const type = typeof MediaRecorder === "undefined" ? undefined : ["video/webm;codecs=vp9", "video/webm;codecs=vp8", "video/webm"].find((t) => MediaRecorder.isTypeSupported(t));
+    if (!type || typeof canvas.captureStream !== "function") {
+      showError("this browser cannot record the canvas as WebM");
+      return;
+    }
+    const chunks: Blob[] = [];
+    const r = new MediaRecorder(canvas.captureStream(30), { mimeType: type });
+    r.ondataavailable = (e) => {
+      if (e.data.size) chunks.push(e.data);
+    };
+    r.onstop = () => {
+      download(new Blob(chunks, { type: "video/webm" }), `${fileStem}.webm`);
+      recorder = null;
+      hooks.recording = false;
+      recordButton.textContent = "record";
+    };
+    r.start(250);
+    recorder = r;
+    hooks.recording = true;
+    recordButton.textContent = "stop recording";
+  };
+
   // -- the loop ----------------------------------------------------------------
   let lastTick = performance.now();
   let rateStart = lastTick;
@@ -733,6 +1093,9 @@ async function main(): Promise<void> {
       }
     }
     controls.update();
+    if (fresh) hoverDirty = true;
+    updateHover();
+    updateScaleBar();
     renderer.render(scene, camera);
     if (fresh) {
       drawnCount++; // a new frame reached the screen

@@ -190,7 +190,7 @@ def make_app(
                 try:
                     c = parse_command(raw, live.dim, live.params)
                 except CommandError as e:
-                    await send_json({"type": "error", "message": str(e)})
+                    await send_json({"type": "error", "message": str(e)} | _set_key(raw, live))
                     continue
                 if c["type"] == "include":
                     c["client"] = client
@@ -214,6 +214,18 @@ def make_app(
     ]
     guard = Middleware(Guard, token=token, hosts=hosts, port=port)
     return Starlette(routes=routes, middleware=[guard])
+
+
+def _set_key(raw: str | bytes, live: LiveSession) -> dict[str, str]:
+    """``{"key": KEY}`` when ``raw`` is a refused ``set`` of a known
+    parameter (the page then shows that parameter's last good value), else
+    nothing."""
+    try:
+        m = json.loads(raw) if isinstance(raw, str) and len(raw) <= 4096 else None
+    except (ValueError, RecursionError):
+        return {}
+    key = m.get("key") if isinstance(m, dict) and m.get("type") == "set" else None
+    return {"key": key} if isinstance(key, str) and key in live.params else {}
 
 
 def _ws_protocol() -> type[asyncio.Protocol]:
@@ -403,7 +415,8 @@ def view(
     ``motes.Scene``) and opens it in the browser.
 
     The simulation advances ``1/fps`` s per frame with ``integrator`` and
-    steps of at most ``dt``; the page can pause, step, reset it (to its state
+    steps of at most ``dt``, from the moment the first page connects (it
+    waits at its start until then); the page can pause, step, reset it (to its state
     when ``view`` was called), change the integrator and ``dt``, and pull a
     particle with the mouse spring. With ``block`` (the default) ``view``
     returns when the page is closed or on Ctrl-C, leaving ``system`` in the

@@ -84,6 +84,77 @@ _GEOMETRY = (
 )
 
 
+def _pinned_of_scene(scene: Scene | None) -> list[int]:
+    """The ids of the particles ``scene`` pins (those of its first frame:
+    ids are the indices there)."""
+    if scene is None:
+        return []
+    layout = {s.name: s for s in scene.layout()}
+    out: set[int] = set()
+    for p in scene.model.pins:
+        s = layout.get(p.set)
+        if s is not None and s.count:
+            out.update(int(i) % s.count + s.start for i in p.indices)
+    return sorted(out)
+
+
+MOUSE_OMEGA = 2 * math.pi * 1.5
+"""rad/s: the mouse spring's angular frequency on a particle no other force holds."""
+MOUSE_STRENGTH: Param = {
+    "key": "mouse.strength",
+    "label": "mouse spring: strength",
+    "unit": "×",
+    "kind": "number",
+    "value": 1.0,
+    "min": 0.05,
+    "max": 20.0,
+}
+"""The panel's factor on the mouse spring's stiffness (see :func:`mouse_spring_constants`)."""
+
+
+def local_stiffness(system: ParticleSystem, k: int) -> float:
+    """The stiffness (N/m) with which the forces hold particle ``k`` where it
+    is: the largest of ``−∂f_k/∂x_k`` along each axis, by central differences
+    of ``compute_forces`` (so springs, attractors and forces written in
+    Python count alike); 0 where no force pulls it back. The system's
+    positions are put back bit for bit."""
+    x = system.positions
+    extent = float(np.ptp(x, axis=0).max()) if len(x) > 1 else 1.0
+    h = (1e-6 if system.dtype == np.float64 else 1e-3) * max(extent, 1e-3)
+    best = 0.0
+    try:
+        for a in range(system.dim):
+            df = []
+            for sign in (1.0, -1.0):
+                moved = x.copy()
+                moved[k, a] += sign * h
+                system.positions = moved
+                df.append(float(system.compute_forces()[k, a]))
+            best = max(best, -(df[0] - df[1]) / (2 * h))
+    finally:
+        system.positions = x
+    return best if math.isfinite(best) else 0.0
+
+
+def mouse_spring_constants(
+    mass: float, stiffness: float, strength: float, dt: float
+) -> tuple[float, float]:
+    """The mouse spring's stiffness k_s (N/m) and damping k_d (N·s/m) on a
+    particle of ``mass`` (kg) that the other forces hold with ``stiffness``
+    K (N/m, :func:`local_stiffness`): ``k_s = strength · (m ω² + 2 K)``
+    (ω = 2π · 1.5 Hz), so that at strength 1 the particle goes at least
+    two thirds of the way to the cursor point when its neighbours stay put
+    (k_s / (k_s + K) ≥ 2/3), and a free particle follows within a fraction
+    of a second; ``k_d = √(m k_s)`` (damping ratio 1/2: ``m ω`` on a free
+    particle). Both are kept
+    below what an explicit step of ``dt`` s takes: ``(k_s + K) dt² ≤ m``
+    and ``k_d dt ≤ m``."""
+    ks = strength * (mass * MOUSE_OMEGA**2 + 2.0 * stiffness)
+    ks = min(ks, max(mass / dt**2 - stiffness, strength * mass * MOUSE_OMEGA**2))
+    kd = min(math.sqrt(mass * ks), mass / dt)
+    return ks, kd
+
+
 def _attribute_of(name: str) -> str | None:
     """The attribute an ``attribute.NAME.npy`` frame file holds, or None."""
     m = re.fullmatch(r"attribute\.([a-z][a-z0-9_]{0,63})\.npy", name)
@@ -135,6 +206,7 @@ class BakeSession:
             "velocities": bake.manifest["system"] == "particles",
             "attributes": [{"name": k, "width": w} for k, w in attributes.items()],
             "colliders": _colliders_of(scene),
+            "pinned": _pinned_of_scene(scene),
             "ramps": bake.ramps.to_json(),
         }
         self.topology = self._topology(springs)
@@ -284,7 +356,13 @@ class LiveSession:
 
     The particles may change from frame to frame: each frame carries their
     ids, and what the pages ask for (the union of every page's ``include``).
-    The mouse spring holds a particle by id and lets go when it dies.
+    The mouse spring holds a particle by id and lets go when it dies; its
+    stiffness follows the particle's mass and how stiffly the other forces
+    hold it (:func:`mouse_spring_constants`), times the panel's strength.
+
+    The simulation waits at its start (t as given) until the first page
+    connects, so that nothing happened before anyone watches; then it runs
+    (or stays paused when a page paused it).
     """
 
     mode = "live"
@@ -350,8 +428,13 @@ class LiveSession:
         self._mouse_point: list[float] = []
         self.ever_connected = threading.Event()
         self.params: dict[str, Param] = simulation_params(integrator, dt, particles=self.particles)
+        self._held: tuple[int, float, float] | None = None
+        """(id, mass kg, local stiffness N/m) of the particle the mouse spring holds."""
         if scene is not None:
             self.params.update(scene_params(scene))
+        if self.particles:
+            # the viewer's own: not a key of the scene
+            self.params[MOUSE_STRENGTH["key"]] = dict(MOUSE_STRENGTH)  # type: ignore[assignment]
         # without springs given, the page draws the system's own; following
         # them (the default then), also those that user code (on_frame)
         # adds while it runs
@@ -378,6 +461,9 @@ class LiveSession:
             "colliders": _colliders_of(scene),
             "parameters": list(self.params.values()),
             "running": True,
+            # a flow system's particles have no mass: nothing to pull
+            "grab": self.particles,
+            "pinned": self._pinned_ids(),
             "ramps": (ramps or Ramps()).to_json(),
         }
         # springs arrive as indices of the particles now; the page gets their ids
@@ -430,8 +516,20 @@ class LiveSession:
         x[at[alive]] = x0[pairs[alive]]
         return at[alive], x
 
+    def _pinned_ids(self) -> list[int]:
+        """The ids of the pinned particles now."""
+        s = self.system
+        if not isinstance(s, ParticleSystem):
+            return []
+        return [int(i) for i in s.ids[s.pinned]]
+
     def _apply_set(self, key: str, value: Any) -> None:
         head, _, field = key.partition(".")
+        if head == "mouse":
+            self.params[key]["value"] = value
+            if self.grabbed is not None:
+                self._grab(self.grabbed, self._mouse_point)
+            return
         if head == "simulation":
             setattr(self.runner, field, value)
             self.params[key]["value"] = value
@@ -549,9 +647,12 @@ class LiveSession:
             raise CommandError(f"particle {particle} is not alive")
         if system.pinned[k]:
             raise CommandError(f"particle {particle} is pinned")
-        m = float(system.masses[k])
-        omega = 2 * math.pi * 1.5  # rad/s: the particle follows within a fraction of a second
-        spring = MouseSpring(k, point, stiffness=m * omega**2, damping=m * omega)
+        if self._held is None or self._held[0] != particle:
+            self._held = (particle, float(system.masses[k]), local_stiffness(system, k))
+        _, m, stiffness = self._held
+        strength = float(self.params[MOUSE_STRENGTH["key"]]["value"])
+        ks, kd = mouse_spring_constants(m, stiffness, strength, float(self.runner.dt))
+        spring = MouseSpring(k, point, stiffness=ks, damping=kd)
         if self.mouse is None:
             self.mouse = system.add_force(spring)
         else:
@@ -562,7 +663,7 @@ class LiveSession:
         system = self.system
         if self.mouse is not None and isinstance(system, ParticleSystem):
             system.remove_force(self.mouse)
-        self.mouse = self.grabbed = None
+        self.mouse = self.grabbed = self._held = None
 
     def _let_go_of_the_dead(self) -> None:
         """Releases the mouse spring if the particle it holds died."""
@@ -629,6 +730,8 @@ class LiveSession:
             self._release()
         elif kind == "set":
             self._apply_set(c["key"], c["value"])
+            # every page shows the value taken (and keeps it as the last good one)
+            self.notify({"type": "param", "key": c["key"], "value": c["value"]})
         elif kind == "include":
             self._set_include(c.get("client", 0), c["include"])
         elif kind == "leave":
@@ -638,17 +741,23 @@ class LiveSession:
         start = time.perf_counter()
         frames = 0
         while not self.stopping.is_set():
+            idle = not self.running or not self.ever_connected.is_set()
             try:
-                c = self.commands.get(timeout=0 if self.running else 0.05)
+                c = self.commands.get(timeout=0.05 if idle else 0)
             except queue.Empty:
                 c = None
             if c is not None:
                 try:
                     self.handle(c)
                 except (CommandError, MotesError, ValueError) as e:
-                    self.notify({"type": "error", "message": str(e)})
+                    error: dict[str, Any] = {"type": "error", "message": str(e)}
+                    if c["type"] == "set":
+                        error["key"] = c["key"]  # the page shows its last good value again
+                    self.notify(error)
                 continue  # take every waiting command before the next frame
-            if not self.running:
+            if not self.running or not self.ever_connected.is_set():
+                # paused, or no page has connected yet: the simulation
+                # waits at its start for someone to watch it
                 start, frames = time.perf_counter(), 0
                 continue
             try:
