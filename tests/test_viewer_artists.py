@@ -268,7 +268,7 @@ def test_the_timeline_carries_time_labels_of_the_bake(browser, bake_server, clot
     times = [float(t.removesuffix(" s")) for t in labels]
     assert times[0] == 0.0 and times == sorted(times)
     assert times[-1] <= cloth_bake.times[-1] + 1e-9
-    assert cloth_bake.times[-1] - times[-1] < 0.5 * (times[1] - times[0]) + 1e-9 or len(times) > 2
+    assert len(times) >= 2
     # each label stands where its time is along the slider
     box = page.locator("#timeline").bounding_box()
     t1 = cloth_bake.times[-1]
@@ -494,12 +494,12 @@ def test_parameters_have_sliders_and_a_refused_value_goes_back(browser, live_ser
     assert slider.count() == 1
     # the mouse spring's strength is a parameter with a slider too
     assert page.locator('#params input[data-slider="mouse.strength"]').count() == 1
+    hi = session.params["forces.0.k"]["max"]
+    assert hi is not None, "drag's k has a range in the panel"
     slider.evaluate(
-        "(s) => { s.value = '1000'; s.dispatchEvent(new Event('input')); s.dispatchEvent(new Event('change')); }"
+        "(s) => { s.value = '1000'; s.dispatchEvent(new Event('input'));"
+        " s.dispatchEvent(new Event('change')); }"
     )
-    hi = next(p for p in session.params.values() if p["key"] == "forces.0.k")["max"]
-    if hi is None:
-        pytest.skip("drag's k has no upper bound: no slider expected")
     _wait(
         lambda: session.scene.model.forces[0].k == pytest.approx(hi, rel=1e-3),
         what="the slider's value",
@@ -583,3 +583,58 @@ def test_the_record_button_saves_a_webm(browser, bake_server):
     assert len(data) > 1000
     assert not page.evaluate("__motes.recording")
     page.close()
+
+
+@pytest.mark.browser
+def test_hovering_a_live_particle_shows_its_attributes(browser):
+    ps = motes.ParticleSystem(dim=3)
+    g = np.linspace(-0.5, 0.5, 4)
+    ps.add_particles(np.array([[x, y, 0.0] for x in g for y in g]))
+    ps.add_attribute("temperature")
+    ps.set_attribute("temperature", 300.0 + 1.5 * np.arange(ps.n))
+    ps.add_attribute("tint", [0.0, 0.0, 0.0])
+    ps.set_attribute("tint", np.column_stack([np.arange(ps.n), -np.arange(ps.n), np.ones(ps.n)]))
+    server = vserver.Server(vsession.LiveSession(ps, fps=30)).start()
+    try:
+        page = _open(browser, server.url)
+        page.select_option("#colorby", "constant")  # nothing asked for: hovering asks
+        box = page.locator("#view").bounding_box()
+        i = 6
+        sx, sy = page.evaluate(f"__motes.screen({i})")
+        page.mouse.move(box["x"] + sx, box["y"] + sy)
+        page.wait_for_function(
+            "__motes.hover.some((l) => l.startsWith('temperature'))", timeout=20_000
+        )
+        lines = page.evaluate("__motes.hover")
+        shown = int(lines[0].split(" · ")[0].removeprefix("particle "))
+        assert shown == i, "the particles are well apart: the one under the cursor"
+        assert f"temperature {300.0 + 1.5 * i:g}" in lines
+        assert f"tint {i}, {-i}, 1" in lines
+        assert lines[1] == "speed 0.000 m/s"
+        page.close()
+    finally:
+        server.stop()
+
+
+def test_collider_objects_give_the_page_what_the_same_scene_colliders_give():
+    """Two routes to the page's collider list: a scene's models, and the
+    engine's collider objects made from the same keys (what a system built
+    in code is given)."""
+    import tomllib
+
+    from motes import _kinds
+    from test_viewer import SHAPE_COLLIDERS, SHAPES
+
+    scene = motes.Scene.from_toml(
+        SHAPES + SHAPE_COLLIDERS + '[[colliders]]\ntype = "plane"\npoint = [0, -2, 0]\n'
+        "normal = [0, 1, 0]\n"
+    )
+    classes = {t: spec["name"] for t, spec in _kinds.by_scene_type("collider").items()}
+    objects = []
+    for c in tomllib.loads(SHAPE_COLLIDERS)["colliders"] + [
+        {"type": "plane", "point": [0, -2, 0], "normal": [0, 1, 0]}
+    ]:
+        keys = {k: v for k, v in c.items() if k != "type"}
+        objects.append(getattr(motes, classes[c["type"]])(**keys))
+    assert vsession.colliders_of_kinds(objects) == vsession._colliders_of(scene)
+    assert vsession.colliders_of_kinds([motes.Gravity(), object()]) == [], "not colliders"

@@ -84,6 +84,35 @@ _GEOMETRY = (
 )
 
 
+def colliders_of_kinds(kinds: Any) -> list[dict[str, Any]]:
+    """What the page draws of collider objects (``motes.Plane(...)`` and the
+    rest, as given to ``add_collider``): each one's scene type and geometry,
+    the same keys as :func:`_colliders_of` gives for a scene; objects of
+    other kinds are left out. A live session of a system built in code
+    takes them from the system's ``colliders`` where it has that list (the
+    binding does not keep the objects given to ``add_collider`` yet, so
+    such a system is drawn without its colliders)."""
+    from motes import _kinds
+
+    types = {spec["name"]: t for t, spec in _kinds.by_scene_type("collider").items()}
+    out = []
+    for k in kinds or ():
+        kind = types.get(getattr(k, "kind", None))
+        parameters = getattr(k, "parameters", None)
+        if kind is None or not callable(parameters):
+            continue
+        given = parameters()
+        geometry = {
+            key: np.asarray(given[key]).tolist()
+            if isinstance(given[key], np.ndarray)
+            else given[key]
+            for key in _GEOMETRY
+            if given.get(key) is not None
+        }
+        out.append({"type": kind} | geometry)
+    return out
+
+
 def _pinned_of_scene(scene: Scene | None) -> list[int]:
     """The ids of the particles ``scene`` pins (those of its first frame:
     ids are the indices there)."""
@@ -458,7 +487,9 @@ class LiveSession:
             "springs": int(len(springs)),
             "velocities": self.particles,
             "attributes": self.attributes,
-            "colliders": _colliders_of(scene),
+            "colliders": _colliders_of(scene)
+            if scene is not None
+            else colliders_of_kinds(getattr(system, "colliders", None)),
             "parameters": list(self.params.values()),
             "running": True,
             # a flow system's particles have no mass: nothing to pull
