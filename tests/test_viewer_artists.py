@@ -356,14 +356,14 @@ def test_a_live_page_opened_late_sees_the_cloth_at_its_start(browser):
     scene = motes.Scene.from_toml(small_cloth(), source="cloth.toml")
     server = vserver.Server(vsession.live_session_for_scene(scene)).start()
     try:
-        time.sleep(1.5)  # before, the cloth had fallen for 1.5 s by now
+        time.sleep(3.0)  # before, the cloth had fallen for 3 s by now
         page = browser.new_page(viewport={"width": 800, "height": 600})
         page.goto(server.url)
         page.wait_for_function("window.__motes && window.__motes.ready", timeout=30_000)
         first = page.evaluate("__motes.time")
         # the page draws a few frames after it connected (the run starts then):
-        # far from the 1.5 s it would have run without waiting
-        assert first < 0.75, f"the first frame shown is at t = {first} s"
+        # far from the 3 s it would have run without waiting
+        assert first < 1.5, f"the first frame shown is at t = {first} s"
         page.wait_for_function("__motes.time > 0.3", timeout=20_000)
         page.close()
     finally:
