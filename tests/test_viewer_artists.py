@@ -621,9 +621,9 @@ def test_collider_objects_give_the_page_what_the_same_scene_colliders_give():
     engine's collider objects made from the same keys (what a system built
     in code is given)."""
     import tomllib
+    from test_viewer import SHAPE_COLLIDERS, SHAPES
 
     from motes import _kinds
-    from test_viewer import SHAPE_COLLIDERS, SHAPES
 
     scene = motes.Scene.from_toml(
         SHAPES + SHAPE_COLLIDERS + '[[colliders]]\ntype = "plane"\npoint = [0, -2, 0]\n'
