@@ -226,18 +226,45 @@ def _attribute_widths(bake: Bake) -> dict[str, int]:
     return widths
 
 
-def _surfaces_of(bake: Bake) -> list[Surface]:
-    """The surfaces of the colliders of the bake's scene (3-D only), the
-    planes placed and sized by every frame's particles."""
-    if bake.dim != 3 or not bake.manifest.get("scene"):
-        return []
+class _Colliders:
+    """The colliders' surfaces as given (``shapes``), and where each frame
+    puts them (``at``): the bake's stored poses (format version 4), or the
+    engine's poses of the scene's motions (earlier versions)."""
+
+    def __init__(self, shapes: list[Surface], origins: list[np.ndarray], poses: list[Any]):
+        self.shapes, self.origins, self.poses = shapes, origins, poses
+        rows = [p.rows() for p in poses]
+        self.moving = bool(shapes) and not _same_over_frames(rows)
+        """Whether any collider moves over the frames (then each frame has its own surfaces)."""
+
+    def __bool__(self) -> bool:
+        return bool(self.shapes)
+
+    def at(self, position: int) -> list[Surface]:
+        """The surfaces at the frame in ``position`` of the bake's frames."""
+        pose = self.poses[position]
+        return [
+            s.posed(self.origins[s.index], pose.positions[s.index], pose.rotations[s.index])
+            for s in self.shapes
+        ]
+
+
+_NO_COLLIDERS = _Colliders([], [], [])
+
+
+def _surfaces_of(bake: Bake) -> _Colliders:
+    """The surfaces of the colliders of the bake (3-D only), the planes
+    placed and sized by every frame's particles, and their poses."""
+    if bake.dim != 3 or not bake.manifest.get("scene") or not len(bake):
+        return _NO_COLLIDERS
     try:
-        colliders = list(bake.scene.model.colliders)
+        geometry = bake.colliders
+        poses = [bake.collider_poses(i) for i in range(len(bake))]
     except SceneError as e:  # a mesh file the scene names is no longer where it was
         warnings.warn(f"{bake.path}: the colliders are left out of the export: {e}", stacklevel=3)
-        return []
-    if not colliders:
-        return []
+        return _NO_COLLIDERS
+    if not geometry:
+        return _NO_COLLIDERS
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for f in bake:
         if f.n:
@@ -246,7 +273,14 @@ def _surfaces_of(bake: Bake) -> list[Surface]:
     if not np.all(np.isfinite(lo)):
         lo = hi = np.zeros(3)
     extent = max(float(np.max(hi - lo)), 1.0)
-    return surfaces(colliders, 3, (lo + hi) / 2, extent)
+    shapes = surfaces([g.part() for g in geometry], 3, (lo + hi) / 2, extent)
+    return _Colliders(shapes, [g.origin for g in geometry], poses)
+
+
+def _colliders_file(kind: str, moving: bool, index: int) -> str:
+    """The file of the colliders' surfaces at frame ``index``: one for
+    every frame when none moves."""
+    return f"colliders_{index:06d}.{kind}" if moving else f"colliders.{kind}"
 
 
 def _components(a: np.ndarray) -> np.ndarray:
@@ -353,19 +387,22 @@ def _vtp_surfaces(shapes: list[Surface]) -> str:
     )
 
 
-def _export_vtk(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
+def _export_vtk(bake: Bake, out: Path, shapes: _Colliders) -> Path:
     _attribute_widths(bake)
-    if shapes:
-        (out / "colliders.vtp").write_text(_vtp_surfaces(shapes))
+    if shapes and not shapes.moving:
+        (out / "colliders.vtp").write_text(_vtp_surfaces(shapes.at(0)))
     entries = []
-    for f in bake:
+    for k, f in enumerate(bake):
         name = f"frame_{f.index:06d}.vtp"
         x = _xyz(f.positions, f.n)
         v = _xyz(f.velocities, f.n).astype(x.dtype)
         (out / name).write_text(_vtp(x, v, f.ids, f.springs, f.attributes))
         entries.append(f'<DataSet timestep="{f.time!r}" part="0" file="{name}"/>')
         if shapes:
-            entries.append(f'<DataSet timestep="{f.time!r}" part="1" file="colliders.vtp"/>')
+            surfaces_file = _colliders_file("vtp", shapes.moving, f.index)
+            if shapes.moving:
+                (out / surfaces_file).write_text(_vtp_surfaces(shapes.at(k)))
+            entries.append(f'<DataSet timestep="{f.time!r}" part="1" file="{surfaces_file}"/>')
     pvd = "\n".join(
         [
             '<?xml version="1.0"?>',
@@ -393,7 +430,7 @@ def _ply_id_type(bake: Bake) -> str:
     return "<i4" if top < 2**31 else "<f8"
 
 
-def _ply_surfaces(shapes: list[Surface], out: Path) -> None:
+def _ply_surfaces(shapes: list[Surface], path: Path, comment: str = "") -> None:
     """The colliders' triangle meshes as one binary PLY mesh."""
     offsets = np.cumsum([0] + [len(s.vertices) for s in shapes])
     x = np.concatenate([s.vertices for s in shapes]).astype("<f8")
@@ -413,6 +450,7 @@ def _ply_surfaces(shapes: list[Surface], out: Path) -> None:
             "ply",
             "format binary_little_endian 1.0",
             "comment motes colliders: " + ", ".join(f"{i} {s.name}" for i, s in enumerate(shapes)),
+            *([comment] if comment else []),
             f"element vertex {len(x)}",
             "property double x",
             "property double y",
@@ -424,18 +462,24 @@ def _ply_surfaces(shapes: list[Surface], out: Path) -> None:
             "",
         ]
     )
-    with open(out / "colliders.ply", "wb") as fh:
+    with open(path, "wb") as fh:
         fh.write(header.encode("ascii"))
         fh.write(vertex.tobytes())
         fh.write(face.tobytes())
 
 
-def _export_ply(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
+def _export_ply(bake: Bake, out: Path, shapes: _Colliders) -> Path:
     id_type = _ply_id_type(bake)
     _attribute_widths(bake)
-    if shapes:
-        _ply_surfaces(shapes, out)
-    for f in bake:
+    if shapes and not shapes.moving:
+        _ply_surfaces(shapes.at(0), out / "colliders.ply")
+    for k, f in enumerate(bake):
+        if shapes.moving:
+            _ply_surfaces(
+                shapes.at(k),
+                out / _colliders_file("ply", True, f.index),
+                f"comment motes bake frame {f.index} time {f.time!r}",
+            )
         n = f.n
         x = _xyz(f.positions, n)
         v = _xyz(f.velocities, n).astype(x.dtype)
@@ -482,7 +526,7 @@ def _export_ply(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
 # -- CSV -----------------------------------------------------------------
 
 
-def _export_csv(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
+def _export_csv(bake: Bake, out: Path, shapes: _Colliders) -> Path:
     del shapes  # particles only
     axes = "xyz"[: bake.dim]
     has_v = bake.manifest["system"] == "particles"
@@ -546,7 +590,7 @@ _USD_TYPES |= {3: ("Float3Array", "Vec3fArray"), 4: ("Float4Array", "Vec4fArray"
 """Components -> (the Sdf value type name, the Vt array type) of a primvar."""
 
 
-def _export_usd(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
+def _export_usd(bake: Bake, out: Path, shapes: _Colliders) -> Path:
     try:
         from pxr import Sdf, Usd, UsdGeom, Vt
     except ImportError:
@@ -628,22 +672,26 @@ def _export_usd(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
                 counts = np.full(len(pairs), 2, dtype=np.int32)
                 counts_attr.Set(Vt.IntArray.FromNumpy(counts), once)
             curves.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(x[pairs.ravel()]), f.index)
-    _usd_surfaces(stage, shapes)
+    _usd_surfaces(stage, shapes, [f.index for f in frames])
     stage.GetRootLayer().Save()
     return out
 
 
-def _usd_surfaces(stage: Any, shapes: list[Surface]) -> None:
-    """The colliders as USD's own shapes under ``/motes/colliders``."""
+def _usd_surfaces(stage: Any, colliders: _Colliders, codes: list[int]) -> None:
+    """The colliders as USD's own shapes under ``/motes/colliders``, placed
+    by translate and orient operations, time-sampled (a sample per frame,
+    at the frame's time code ``codes``) when any collider moves."""
     import re
 
-    from pxr import Gf, UsdGeom, Vt
+    from pxr import Gf, Usd, UsdGeom, Vt
 
-    if not shapes:
+    if not colliders:
         return
+    shapes = colliders.shapes
+    frames = [colliders.at(k) for k in range(len(codes))] if colliders.moving else []
     UsdGeom.Scope.Define(stage, "/motes/colliders")
     used: set[str] = set()
-    for s in shapes:
+    for j, s in enumerate(colliders.at(0)):
         name = re.sub(r"[^A-Za-z0-9_]", "_", s.name)
         name = name if name[:1].isalpha() or name[:1] == "_" else f"_{name}"
         base, k = name, 1
@@ -675,7 +723,8 @@ def _usd_surfaces(stage: Any, shapes: list[Surface]) -> None:
             prim.CreateDoubleSidedAttr(True)
         elif s.type == "triangle_mesh":
             mesh = UsdGeom.Mesh.Define(stage, path)
-            mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(s.vertices.astype(np.float32)))
+            given = shapes[j]  # its own points as given; the pose by its xformOps
+            mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(given.vertices.astype(np.float32)))
             mesh.CreateFaceVertexCountsAttr(
                 Vt.IntArray.FromNumpy(np.full(len(s.triangles), 3, np.int32))
             )
@@ -686,16 +735,56 @@ def _usd_surfaces(stage: Any, shapes: list[Surface]) -> None:
             mesh.CreateDoubleSidedAttr(True)
             mesh.CreateDisplayColorAttr(Vt.Vec3fArray([Gf.Vec3f(0.44, 0.66, 0.86)]))
             mesh.CreateDisplayOpacityAttr(Vt.FloatArray([0.3]))
-            continue
+            if not colliders.moving and np.array_equal(s.vertices, given.vertices):
+                continue  # at rest where it is given: its points say where
+            prim = mesh
         else:
             continue
-        prim.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*s.center.tolist()))
-        w, x, y, z = s.rotation.tolist()
-        prim.AddOrientOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Quatd(w, Gf.Vec3d(x, y, z)))
+        translate = prim.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble)
+        orient = prim.AddOrientOp(UsdGeom.XformOp.PrecisionDouble)
+        # a mesh's points are as given: its pose takes them from there (y -> p + R y)
+        own = shapes[j] if s.type == "triangle_mesh" else None
+        samples = [(None, s)] if not frames else list(zip(codes, (f[j] for f in frames)))
+        if all(
+            np.array_equal(p.center, s.center) and np.array_equal(p.rotation, s.rotation)
+            for _, p in samples
+        ):
+            samples = [(None, s)]  # this one stays where it is: no time samples
+        for code, placed in samples:
+            at = Usd.TimeCode.Default() if code is None else code
+            q = placed.rotation if own is None else _quaternion_over(placed.rotation, own.rotation)
+            center = placed.center if own is None else _mesh_translation(own, placed)
+            translate.Set(Gf.Vec3d(*center.tolist()), at)
+            w, x, y, z = q.tolist()
+            orient.Set(Gf.Quatd(w, Gf.Vec3d(x, y, z)), at)
+        if s.type == "triangle_mesh":
+            continue
         if s.type == "box":
             prim.AddScaleOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*s.size))
         prim.CreateDisplayColorAttr(Vt.Vec3fArray([Gf.Vec3f(0.44, 0.66, 0.86)]))
         prim.CreateDisplayOpacityAttr(Vt.FloatArray([0.3]))
+
+
+def _quaternion_over(q: np.ndarray, given: np.ndarray) -> np.ndarray:
+    """The rotation that takes ``given`` to ``q`` (both unit, w x y z): q given*."""
+    conj = np.array([given[0], -given[1], -given[2], -given[3]])
+    w1, x1, y1, z1 = q
+    w2, x2, y2, z2 = conj
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
+
+
+def _mesh_translation(given: Surface, placed: Surface) -> np.ndarray:
+    """The translation t of a mesh's pose: its given points y land at
+    ``t + R y`` (R from the placed centre and rotation: its given centre,
+    the origin, goes to ``placed.center``)."""
+    return np.asarray(placed.center, dtype=np.float64) - np.asarray(given.center)
 
 
 def export(
@@ -729,11 +818,12 @@ def export(
     folder = fmt in ("vtk", "ply")
     files = [f"frame_{f.index:06d}.{'vtp' if fmt == 'vtk' else 'ply'}" for f in b]
     files += ["series.pvd"] if fmt == "vtk" else []
-    shapes = _surfaces_of(b) if fmt != "csv" else []
+    shapes = _surfaces_of(b) if fmt != "csv" else _NO_COLLIDERS
     if folder and shapes:
-        files.append(f"colliders.{'vtp' if fmt == 'vtk' else 'ply'}")
+        kind = "vtp" if fmt == "vtk" else "ply"
+        files += sorted({_colliders_file(kind, shapes.moving, f.index) for f in b})
     _prepare(path, fmt, force, folder, b.path, files if folder else [])
-    writers: dict[str, Callable[[Bake, Path, list[Surface]], Path]] = {
+    writers: dict[str, Callable[[Bake, Path, _Colliders], Path]] = {
         "vtk": _export_vtk,
         "ply": _export_ply,
         "csv": _export_csv,

@@ -10,7 +10,7 @@ side, m). Units are the scene's: metres.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -36,6 +36,38 @@ class Surface:
     center: np.ndarray
     rotation: np.ndarray
     size: tuple[float, ...]
+    index: int = -1
+    """The collider's index in the scene."""
+
+    def posed(self, origin: np.ndarray, position: np.ndarray, rotation: np.ndarray) -> Surface:
+        """This surface where a pose puts it: the collider's point ``y`` as
+        given goes to ``position + R(rotation) (y − origin)`` (m; rotation
+        a unit quaternion w, x, y, z)."""
+        if np.array_equal(position, origin) and np.array_equal(rotation, [1.0, 0.0, 0.0, 0.0]):
+            return self  # at rest where it is given: the same numbers
+        m = _matrix(rotation)
+        return replace(
+            self,
+            vertices=(self.vertices - origin) @ m.T + position,
+            center=m @ (self.center - origin) + position,
+            rotation=_product(rotation, self.rotation),
+        )
+
+
+def _product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The Hamilton product ``a b`` of quaternions (w, x, y, z): ``b``, then ``a``."""
+    w1, x1, y1, z1 = np.asarray(a, dtype=np.float64)
+    w2, x2, y2, z2 = np.asarray(b, dtype=np.float64)
+    q = np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
+    out: np.ndarray = q / np.linalg.norm(q)
+    return out
 
 
 def _quaternion_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -82,6 +114,7 @@ def surfaces(colliders: list[Any], dim: int, middle: np.ndarray, extent: float) 
     y = np.array([0.0, 1.0, 0.0])
     for i, c in enumerate(colliders):
         name = getattr(c, "name", None) or f"{c.type}_{i}"
+        made = len(out)
         if c.type == "sphere":
             center = np.asarray(c.center, dtype=np.float64)
             q = np.array([1.0, 0.0, 0.0, 0.0])
@@ -89,7 +122,9 @@ def surfaces(colliders: list[Any], dim: int, middle: np.ndarray, extent: float) 
             out.append(Surface(name, c.type, *_placed(mesh, center, q), center, q, (c.radius,)))
         elif c.type == "box":
             center = np.asarray(c.center, dtype=np.float64)
-            q = np.asarray(c.rotation, dtype=np.float64)
+            q = np.asarray(
+                c.rotation if c.rotation is not None else [1.0, 0.0, 0.0, 0.0], dtype=np.float64
+            )
             q = q / np.linalg.norm(q)
             half = np.asarray(c.half_extents, dtype=np.float64)
             mesh = trimesh.creation.box(extents=2 * half)
@@ -129,4 +164,6 @@ def surfaces(colliders: list[Any], dim: int, middle: np.ndarray, extent: float) 
             v = corners @ _matrix(q).T + center
             tri = np.array([[0, 2, 1], [0, 3, 2]], dtype=np.int64)
             out.append(Surface(name, c.type, v, tri, center, q, (e,)))
+        if len(out) > made:
+            out[-1].index = i
     return out

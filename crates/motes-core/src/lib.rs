@@ -55,7 +55,7 @@ mod world;
 pub use collide::{
     BoxCollider, Capsule, CapsuleCollider, CastShape, Collider, Contact, ContactBlock, Cylinder,
     CylinderCollider, Detection, HitRecord, Key, MAX_HITS, Motion, OrientedBox, PATH_SAMPLES,
-    Plane, PlaneCollider, Pose, Reaction, Response, Shape, ShapeCollider, Sphere, SphereCollider,
+    Placement, Plane, PlaneCollider, Pose, Reaction, Response, Shape, ShapeCollider, Sphere, SphereCollider,
     TriangleMesh, TriangleMeshCollider,
 };
 pub use emit::emitter::{DeathSource, Emitter, Progress};

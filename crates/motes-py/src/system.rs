@@ -837,6 +837,45 @@ impl PyParticleSystem {
         })
     }
 
+    /// Where each collider is at time `time` (s; default: the system's
+    /// time), as the engine's contacts place it: three new float64 arrays,
+    /// one row a collider in the order they were added. `origins` (k, 3):
+    /// the point its motion places and turns the shape about, as the shape
+    /// is given (m); `positions` (k, 3): where that point is (m);
+    /// `rotations` (k, 4): the rotation from the shape as given, a unit
+    /// quaternion (w, x, y, z). The shape's point y is at
+    /// `position + R (y − origin)`; a collider at rest has `position =
+    /// origin` and rotation (1, 0, 0, 0).
+    #[pyo3(signature = (time=None))]
+    #[allow(clippy::type_complexity)]
+    fn collider_poses<'py>(
+        &self,
+        py: Python<'py>,
+        time: Option<f64>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let t = time.unwrap_or_else(|| self.time());
+        if !t.is_finite() {
+            return Err(raise(
+                py,
+                "InputError",
+                format!("collider_poses time must be finite, got {t}"),
+            ));
+        }
+        let placements: Vec<motes_core::Placement> =
+            with_world!(self, w => w.colliders().iter().map(|c| c.placement(t)).collect());
+        let k = placements.len();
+        let rows = |f: &dyn Fn(&motes_core::Placement) -> Vec<f64>, width: usize| {
+            let flat: Vec<f64> = placements.iter().flat_map(f).collect();
+            numpy::PyArrayMethods::reshape(&PyArray1::from_vec(py, flat), [k, width])
+                .map(|a| a.into_any())
+        };
+        Ok((
+            rows(&|p| p.origin.to_vec(), 3)?,
+            rows(&|p| p.position.to_vec(), 3)?,
+            rows(&|p| p.rotation.to_vec(), 4)?,
+        ))
+    }
+
     /// Advances by `steps` steps of `dt` (s) with the named integrator.
     #[pyo3(
         signature = (dt, integrator="symplectic_euler", steps=AnyInt::Fits(1), *, rtol=None, atol=None),

@@ -1,16 +1,21 @@
 """The bake format: its layout, its manifest and the checksums of its files.
 
-Layout of a bake folder (``format_version`` 3)::
+Layout of a bake folder (``format_version`` 4)::
 
     manifest.json              the scene as given, versions, sets, frames, checksums,
                                the drawing ramps (``ramps``, only when the scene has them)
+                               the colliders' geometry (``colliders``)
     static/springs.npy         (m, 2) uint64 the springs' ends, as particle ids
+    static/collider.K.vertices.npy   (m, 3) float64 collider K's vertices (m), a triangle mesh's
+    static/collider.K.triangles.npy  (t, 3) int64 its triangles (vertex indices)
     frames/000000/positions.npy    (n, dim) positions in m, the system's dtype
     frames/000000/velocities.npy   (n, dim) velocities in m/s (particle systems)
     frames/000000/ids.npy          (n,) uint64 each particle's id, ascending
     frames/000000/masses.npy       (n,) float64 masses in kg (pinned: inf; particle systems)
     frames/000000/attribute.NAME.npy  (n,) or (n, k) one per attribute, the system's dtype
     frames/000000/carry.npy        (c,) float64 state carried between steps, if any
+    frames/000000/colliders.npy    (k, 7) float64 each collider's pose: position (m), then
+                                   rotation (w, x, y, z), when the scene has colliders
     frames/000000/frame.json       index, time, particles (n), next_id, sha256 of each
                                    file, solver state, sha256 of the record itself
     frames/000001/...
@@ -28,7 +33,16 @@ masses, attributes, the clock, the rk45 step size and any carried state):
 it is a checkpoint, and ``motes run --resume`` continues from the last one,
 giving frames bitwise identical to a run never interrupted.
 
-Bakes of ``format_version`` 2 (a fixed n: frames of positions and
+The colliders' records and poses are described in
+:mod:`motes.bakes.colliders`: a bake holds its colliders' shapes (a triangle
+mesh's arrays included, so that no mesh file is needed to read, export or
+resume it) and where each one is at every frame, as the engine placed it.
+
+Bakes of ``format_version`` 3 (the same without the colliders: no
+``colliders`` key, no mesh arrays, no ``colliders.npy``) are read and
+resumed (the frames written by the resumed run are version 3's too, so the
+bake stays of one version; their colliders come from the scene, whose mesh
+files must be where the scene was). Bakes of ``format_version`` 2 (a fixed n: frames of positions and
 velocities, ``static/masses.npy``, springs as index pairs) and 1 (version 2
 without its checksums: no ``header_sha256``, no ``sha256`` in frame records)
 are read too, each checked against its own schema (see
@@ -72,7 +86,7 @@ __all__ = [
 ]
 
 FORMAT = "motes-bake"
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 MANIFEST = "manifest.json"
 MANIFEST_LIMIT = 1 << 30
 """The largest manifest read (bytes): about two million frame records."""
@@ -142,7 +156,7 @@ def seal_header(manifest: dict[str, Any]) -> None:
 
 
 def read_manifest(path: Path) -> dict[str, Any]:
-    """The manifest of the bake folder ``path`` (format version 1, 2 or 3),
+    """The manifest of the bake folder ``path`` (format version 1 to 4),
     checked against the schema of its version and, from version 2, its
     checksum; ``BakeError`` naming the key when it is none."""
     if not path.exists():
@@ -189,8 +203,12 @@ def verify_file(root: Path, folder: str, info: dict[str, Any], what: str) -> Non
         raise BakeError(f"{what}: {info['file']} is missing") from None
 
 
-def new_manifest(scene: Scene) -> dict[str, Any]:
-    """The manifest of a new bake of ``scene``, before any frame."""
+def new_manifest(scene: Scene, system: Any = None) -> dict[str, Any]:
+    """The manifest of a new bake of ``scene``, before any frame; the
+    colliders' origins come from ``system`` (the system built from the
+    scene; one holding the scene's colliders alone when not given)."""
+    from motes.bakes import colliders
+
     sim = scene.simulation
     manifest: dict[str, Any] = {
         "format": FORMAT,
@@ -220,5 +238,6 @@ def new_manifest(scene: Scene) -> dict[str, Any]:
     ramps = scene.ramps.to_json()
     if ramps:  # only then: a bake without ramps keeps the keys it always had
         manifest["ramps"] = ramps
+    manifest["colliders"] = colliders.records(colliders.geometry_of_scene(scene, system))
     seal_header(manifest)
     return manifest

@@ -15,6 +15,13 @@ from typing import Any
 import numpy as np
 
 from motes._errors import BakeError
+from motes.bakes.colliders import (
+    ColliderGeometry,
+    ColliderPoses,
+    geometry_of_scene,
+    poses_of_scene,
+    static_key,
+)
 from motes.bakes.files import read_array, read_json
 from motes.bakes.format import FRAME_JSON_LIMIT, frame_dir, read_manifest, verify_file
 from motes.bakes.schema import attribute_name, check_arrays, check_frame_record
@@ -131,6 +138,12 @@ class Frame:
         return self._array("carry")
 
     @property
+    def collider_poses(self) -> ColliderPoses:
+        """Where each collider is at this frame's time (see
+        :meth:`Bake.collider_poses`)."""
+        return self.bake.collider_poses(self.index)
+
+    @property
     def springs(self) -> np.ndarray:
         """(m, 2) int64 index pairs into this frame's arrays: the bake's
         springs whose ends are both alive in this frame, in the bake's order."""
@@ -154,6 +167,7 @@ class Bake:
         self.path = path
         self.manifest = manifest
         self._records = records
+        self._scene_poses: list[ColliderPoses] | None = None
 
     def __len__(self) -> int:
         return len(self._records)
@@ -194,7 +208,7 @@ class Bake:
 
     @property
     def version(self) -> int:
-        """The bake's ``format_version``: 1, 2 or 3."""
+        """The bake's ``format_version``: 1 to 4."""
         return int(self.manifest["format_version"])
 
     @property
@@ -258,17 +272,86 @@ class Bake:
         age; empty for a bake without, and for versions 1 and 2)."""
         return Ramps.from_json(self.manifest.get("ramps"))
 
+    def _stored_meshes(self) -> dict[int, tuple[np.ndarray, np.ndarray]] | None:
+        """Version 4: the arrays of each triangle mesh collider, by index
+        (None when the static files are not written yet, or before version 4)."""
+        colliders = self.manifest.get("colliders")
+        if colliders is None:
+            return None
+        static = self.manifest["static"]
+        out = {}
+        for i, c in enumerate(colliders):
+            if c["type"] != "triangle_mesh":
+                continue
+            keys = static_key(i, "vertices"), static_key(i, "triangles")
+            if not all(k in static for k in keys):
+                return None  # killed before its static files: read the files again
+            out[i] = (self._static(keys[0]), self._static(keys[1]))
+        return out
+
     @property
     def scene(self) -> Scene:
-        """The scene the bake was made from."""
+        """The scene the bake was made from. Its mesh files are the bake's
+        own copies (format version 4); before, they are read beside the
+        scene the bake was made from."""
         s = self.manifest["scene"]
         parse = Scene.from_json if s["format"] == "json" else Scene.from_toml
         source = s.get("source", "<bake>")
-        # mesh files are read beside the scene the bake was made from
         if not isinstance(source, str):
             source = "<bake>"
         folder = None if source.startswith("<") else Path(source).parent
-        return parse(s["text"], source=source, folder=folder)
+        stored = self._stored_meshes()
+        if stored is not None:
+            folder = None  # every mesh is in the bake: no file is read
+        return parse(s["text"], source=source, folder=folder, meshes=stored)
+
+    @property
+    def colliders(self) -> list[ColliderGeometry]:
+        """Every collider of the bake's scene, in its order, as it is given
+        (see :mod:`motes.bakes.colliders`): type, name, the shape's keys, a
+        triangle mesh's vertices and triangles, and the origin its motion
+        turns it about. Version 4 stores them; before, they come from the
+        scene (``SceneError`` if a mesh file it names is gone). Flow bakes
+        have none."""
+        records = self.manifest.get("colliders")
+        if records is None:
+            if self.manifest["system"] != "particles":
+                return []
+            return geometry_of_scene(self.scene)
+        stored = self._stored_meshes() or {}
+        out = []
+        for i, c in enumerate(records):
+            vertices, triangles = stored.get(i, (None, None))
+            out.append(
+                ColliderGeometry(
+                    i,
+                    c["name"],
+                    c["type"],
+                    np.asarray(c["origin"], dtype=np.float64),
+                    dict(c["shape"]),
+                    None if vertices is None else np.asarray(vertices),
+                    None if triangles is None else np.asarray(triangles),
+                )
+            )
+        return out
+
+    def collider_poses(self, frame: int) -> ColliderPoses:
+        """Where each collider is at frame ``frame``'s time: ``positions``
+        (k, 3, m) of their origins and ``rotations`` (k, 4, unit quaternions
+        w, x, y, z) from the shape as given; a point y of collider i as
+        given is at ``positions[i] + R(rotations[i]) (y − origin)``
+        (:meth:`ColliderPoses.place`). Version 4 stores them, as the engine
+        placed the colliders while it ran; before, the engine computes them
+        from the scene's motions, the same function of time."""
+        f = self[frame]
+        rows = f._array("colliders")
+        if rows is not None:
+            return ColliderPoses.from_rows(rows)
+        if self.manifest.get("colliders") is not None or self.manifest["system"] != "particles":
+            return ColliderPoses(np.zeros((0, 3)), np.zeros((0, 4)))  # a bake without colliders
+        if self._scene_poses is None:
+            self._scene_poses = poses_of_scene(self.scene, self.times)
+        return self._scene_poses[int(frame) % len(self)]
 
     def __repr__(self) -> str:
         state = "complete" if self.complete else f"{self.manifest.get('status')}"

@@ -51,6 +51,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    StrictBool,
     StrictFloat,
     StrictInt,
     StrictStr,
@@ -73,7 +74,7 @@ __all__ = [
 ]
 
 STATUSES = ("starting", "running", "complete", "interrupted", "failed")
-VERSIONS = (1, 2, 3)
+VERSIONS = (1, 2, 3, 4)
 """The format versions this motes reads (it writes the last)."""
 ATTRIBUTE_NAME = re.compile(r"[a-z][a-z0-9_]{0,63}")
 """The names an attribute may have (a frame's file ``attribute.NAME.npy``)."""
@@ -95,6 +96,12 @@ class _ArrayRecord(BaseModel):
 
 class _ArrayRecordV3(_ArrayRecord):
     file: Annotated[StrictStr, Field(pattern=r"^(?:[a-z_]+|attribute\.[a-z][a-z0-9_]{0,63})\.npy$")]
+
+
+class _StaticRecordV4(_ArrayRecord):
+    file: Annotated[
+        StrictStr, Field(pattern=r"^(?:[a-z_]+|collider\.[0-9]{1,9}\.(?:vertices|triangles))\.npy$")
+    ]
 
 
 class _Solver(BaseModel):
@@ -175,11 +182,36 @@ class _ManifestV3(_Manifest):
     the keys of the bakes before ramps existed."""
 
 
-_MANIFESTS: dict[int, type[_ManifestV1]] = {1: _ManifestV1, 2: _Manifest, 3: _ManifestV3}
+_Point = Annotated[list[_Finite], Field(min_length=3, max_length=3)]
+_ShapeValue = list[_Finite] | _Finite | StrictBool
+
+
+class _ColliderRecord(BaseModel):
+    model_config = _STRICT
+    name: StrictStr | None
+    type: StrictStr
+    origin: _Point
+    shape: dict[StrictStr, _ShapeValue]
+
+
+class _ManifestV4(_ManifestV3):
+    format_version: Literal[4]  # type: ignore[assignment]
+    static: dict[StrictStr, _StaticRecordV4]  # type: ignore[assignment]
+    colliders: list[_ColliderRecord]
+    """Every collider of the scene: its geometry (see :mod:`motes.bakes.colliders`)."""
+
+
+_MANIFESTS: dict[int, type[_ManifestV1]] = {
+    1: _ManifestV1,
+    2: _Manifest,
+    3: _ManifestV3,
+    4: _ManifestV4,
+}
 _FRAME_RECORDS: dict[int, type[_FrameRecordV1]] = {
     1: _FrameRecordV1,
     2: _FrameRecord,
     3: _FrameRecordV3,
+    4: _FrameRecordV3,
 }
 
 
@@ -251,6 +283,9 @@ def _check_files_v3(where: str, record: dict[str, Any], manifest: dict[str, Any]
     n, dim, dtype = record["particles"], manifest["dim"], array_dtype(manifest)
     particles = manifest["system"] == "particles"
     need = {"positions", "velocities", "ids", "masses"} if particles else {"positions", "ids"}
+    colliders = len(manifest.get("colliders", []))
+    if colliders:  # format version 4: where each collider is
+        need.add("colliders")
     missing = need - set(files)
     if missing:
         raise BakeError(
@@ -283,6 +318,9 @@ def _check_files_v3(where: str, record: dict[str, Any], manifest: dict[str, Any]
             shapes, ok, want = f"[{n}]", info["shape"] == [n], "<f8"
         elif name == "carry" and particles:
             shapes, ok, want = "[c]", len(info["shape"]) == 1, "<f8"
+        elif name == "colliders" and colliders:
+            shapes = f"[{colliders}, 7] (a pose per collider of the manifest)"
+            ok, want = info["shape"] == [colliders, 7], "<f8"
         else:
             raise BakeError(
                 f"{what}: not a file of a {manifest['system']} bake's frame (they hold "
@@ -376,6 +414,39 @@ def _check_ramps(where: str, ramps: Any) -> None:
             raise BakeError(f"{where}: ramps.{kind}{key}: {message}")
 
 
+COLLIDER_TYPES = ("plane", "sphere", "box", "capsule", "cylinder", "triangle_mesh")
+"""The collider types a bake's ``colliders`` may name."""
+
+
+def _check_colliders(where: str, manifest: dict[str, Any]) -> set[str]:
+    """Version 4: the manifest's ``colliders`` (types known, a 3-D bake's
+    or a 2-D one's, none in a flow bake); returns the static keys of
+    their meshes' arrays."""
+    colliders = manifest["colliders"]
+    if colliders and manifest["system"] != "particles":
+        raise BakeError(f"{where}: colliders: a flow bake has none")
+    meshes = set()
+    for i, c in enumerate(colliders):
+        if c["type"] not in COLLIDER_TYPES:
+            raise BakeError(
+                f"{where}: colliders[{i}].type: {c['type']!r}, not one of {', '.join(COLLIDER_TYPES)}"
+            )
+        if c["type"] == "triangle_mesh":
+            meshes |= {f"collider.{i}.vertices", f"collider.{i}.triangles"}
+    return meshes
+
+
+def _check_mesh_record(where: str, key: str, info: dict[str, Any]) -> None:
+    array = key.rsplit(".", 1)[1]
+    if info["file"] != f"{key}.npy":
+        raise BakeError(f"{where}: static.{key}.file: {info['file']!r}, not {key}.npy")
+    want = "<f8" if array == "vertices" else "<i8"
+    if len(info["shape"]) != 2 or info["shape"][1] != 3:
+        raise BakeError(f"{where}: static.{key}.shape: {info['shape']}, not [m, 3]")
+    if info["dtype"] != want:
+        raise BakeError(f"{where}: static.{key}.dtype: {info['dtype']!r}, not {want!r}")
+
+
 def check_manifest(where: str, manifest: Any) -> None:
     """Checks a manifest against the schema of its format version, its
     header checksum (version 2; version 1 has none) and itself (sets against
@@ -405,9 +476,15 @@ def check_manifest(where: str, manifest: Any) -> None:
     if start != manifest["particles"]:
         raise BakeError(f"{where}: particles: {manifest['particles']}, but the sets hold {start}")
     static = manifest["static"]
+    meshes: set[str] = set()
+    if version >= 4:
+        meshes = _check_colliders(where, manifest)
     if version >= 3 and (manifest["status"] != "starting" or static):
-        if set(static) != {"springs"}:
-            raise BakeError(f"{where}: static: holds {sorted(static)}, not springs alone")
+        if set(static) != {"springs"} | meshes:
+            want = "springs alone" if not meshes else f"springs and {', '.join(sorted(meshes))}"
+            raise BakeError(f"{where}: static: holds {sorted(static)}, not {want}")
+        for key in sorted(meshes):
+            _check_mesh_record(where, key, static[key])
         springs = static["springs"]
         if springs["file"] != "springs.npy":
             raise BakeError(f"{where}: static.springs.file: {springs['file']!r}, not springs.npy")

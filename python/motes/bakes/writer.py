@@ -25,6 +25,7 @@ from motes import _motes
 from motes._errors import BakeError, BakeWriteError, InputError, SceneError
 from motes._motes import FlowSystem, ParticleSystem
 from motes._sizes import human_bytes
+from motes.bakes.colliders import geometry_of_scene, mesh_arrays, poses_of_system
 from motes.bakes.files import read_json
 from motes.bakes.format import (
     FORMAT,
@@ -156,10 +157,12 @@ def _attributes(system: ParticleSystem, state: Any) -> dict[str, np.ndarray]:
     return dict(found)
 
 
-def _state(system: ParticleSystem | FlowSystem) -> _Snapshot:
+def _state(system: ParticleSystem | FlowSystem, colliders: bool = False) -> _Snapshot:
     """What a frame stores of the system's checkpoint (``ParticleSystem.state()``):
     positions, velocities, ids, the next id, masses (inf: pinned), every
-    attribute, the carried state if any, and rk45's next step."""
+    attribute, the carried state if any, and rk45's next step; with
+    ``colliders`` (format version 4, a scene with colliders), each
+    collider's pose at the system's time, from the engine."""
     if isinstance(system, _motes.ParticleSystem):
         state = system.state()
         dtype = system.dtype
@@ -179,6 +182,8 @@ def _state(system: ParticleSystem | FlowSystem) -> _Snapshot:
         carry = getattr(state, "carry", None)
         if carry is not None:
             arrays["carry"] = np.asarray(carry, dtype=np.float64).reshape(-1)
+        if colliders:
+            arrays["colliders"] = poses_of_system(system).rows()
         return _Snapshot(arrays, state.n, int(state.next_id), {"rk45_step": state.rk45_step})
     n = system.n
     arrays = {"positions": system.positions, "ids": np.arange(n, dtype=np.uint64)}
@@ -375,6 +380,9 @@ def _run(
             save_manifest("running")
 
     writer.on_written = written
+    # a bake of format version 4 stores where its colliders are (one of
+    # version 3, resumed, goes on without)
+    with_colliders = bool(manifest.get("colliders"))
     runner = Runner.for_simulation(system, sim, frame=max(first - 1, 0))
     start = time.perf_counter()
     status = "failed"
@@ -382,14 +390,14 @@ def _run(
     particle_steps = 0
     try:
         if first == 0:
-            writer.put(0, system.time, _state(system))
+            writer.put(0, system.time, _state(system, with_colliders))
             first = 1
             if progress:
                 progress(Progress(0, frames, system.time, 0, time.perf_counter() - start))
         for k in range(first, frames):
             # the count at the frame's end stands for the whole frame's (it changes within)
             particle_steps += runner.to_frame(k) * system.n
-            writer.put(k, system.time, _state(system))
+            writer.put(k, system.time, _state(system, with_colliders))
             if progress:
                 progress(
                     Progress(k, frames, system.time, particle_steps, time.perf_counter() - start)
@@ -434,7 +442,7 @@ def bake(
         _prepare_folder(out, force)
         _check_space(out, scene, scene.simulation.frames)
         system = scene.build()
-        manifest = new_manifest(scene)
+        manifest = new_manifest(scene, system)
         # the manifest comes first: a folder killed from here on is a bake, which
         # --resume finishes (or --force replaces)
         manifest["status"] = "starting"
@@ -471,7 +479,9 @@ def _start(
         for sub in ("static", "frames"):
             (out / sub).mkdir(exist_ok=True)
         static = {}
-        for name, array in (("springs", springs.reshape(-1, 2)),):
+        # a version-4 bake holds its triangle meshes' arrays (version 3, resumed, does not)
+        meshes = mesh_arrays(geometry_of_scene(scene, system)) if "colliders" in manifest else []
+        for name, array in (("springs", springs.reshape(-1, 2)), *meshes):
             current = out / "static" / f"{name}.npy"
             static[name] = save_array(current, array)
     except OSError as e:
@@ -532,9 +542,13 @@ def check_resumable(out: str | os.PathLike[str], manifest: dict[str, Any]) -> No
     would be continued without a word (its arrays' sha256 are checked when
     it is read); version 2, whose frames lack the ids, masses and attributes
     that version 3 frames hold, so that its frames and the new ones would
-    not be one format. Baking its scene again with ``--force`` gives a
-    version-3 bake."""
+    not be one format. Baking its scene again with ``--force`` gives a bake
+    of the version this motes writes. A bake of version 3 is resumed as it
+    is: the frames added are of version 3 too (without the colliders' poses
+    that version 4 adds)."""
     version = manifest["format_version"]
+    if version == 3:
+        return  # resumed as it is: its new frames are of version 3 too
     if version == 2:
         raise BakeError(
             f"{out}: cannot be resumed: it is a bake of format version 2, whose frames hold no "
@@ -543,7 +557,7 @@ def check_resumable(out: str | os.PathLike[str], manifest: dict[str, Any]) -> No
             f"scene again with `motes run SCENE --out {out} --force` (the scene is its "
             "manifest's scene.text)"
         )
-    if version < FORMAT_VERSION:
+    if version < 3:
         raise BakeError(
             f"{out}: cannot be resumed: it is a bake of format version {version}, whose scene "
             "text and frame records are not covered by checksums (a damaged one would go "

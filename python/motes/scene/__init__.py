@@ -37,7 +37,8 @@ from motes._errors import SceneError
 from motes._motes import FlowSystem, ParticleSystem
 from motes.ramps import Ramps
 from motes.scene import compile as _compile
-from motes.scene import document, meshes
+from motes.scene import document
+from motes.scene import meshes as mesh_files
 from motes.scene.checks import check, valid_parts
 from motes.scene.models import (
     COLLIDER_MODELS,
@@ -177,19 +178,32 @@ class Scene:
 
     @classmethod
     def from_toml(
-        cls, text: str, source: str = "<string>", folder: str | os.PathLike[str] | None = None
+        cls,
+        text: str,
+        source: str = "<string>",
+        folder: str | os.PathLike[str] | None = None,
+        *,
+        meshes: dict[int, tuple[Any, Any]] | None = None,
     ) -> Scene:
         """Validates a scene given as TOML text; its mesh files (``path``
         of a triangle mesh) are read from ``folder`` (without one, a scene
-        that names a file is refused)."""
-        return cls._parse(text, "toml", source, None if folder is None else Path(folder))
+        that names a file is refused). ``meshes``: the (vertices,
+        triangles) of collider i's mesh file, taken instead of reading it
+        (a bake's own copy)."""
+        return cls._parse(text, "toml", source, None if folder is None else Path(folder), meshes)
 
     @classmethod
     def from_json(
-        cls, text: str, source: str = "<string>", folder: str | os.PathLike[str] | None = None
+        cls,
+        text: str,
+        source: str = "<string>",
+        folder: str | os.PathLike[str] | None = None,
+        *,
+        meshes: dict[int, tuple[Any, Any]] | None = None,
     ) -> Scene:
-        """Validates a scene given as JSON text (``folder`` as for :meth:`from_toml`)."""
-        return cls._parse(text, "json", source, None if folder is None else Path(folder))
+        """Validates a scene given as JSON text (``folder`` and ``meshes``
+        as for :meth:`from_toml`)."""
+        return cls._parse(text, "json", source, None if folder is None else Path(folder), meshes)
 
     @classmethod
     def from_dict(
@@ -205,7 +219,14 @@ class Scene:
         )
 
     @classmethod
-    def _parse(cls, raw: bytes | str, fmt: str, source: str, folder: Path | None = None) -> Scene:
+    def _parse(
+        cls,
+        raw: bytes | str,
+        fmt: str,
+        source: str,
+        folder: Path | None = None,
+        meshes: dict[int, tuple[Any, Any]] | None = None,
+    ) -> Scene:
         try:
             doc = document.parse(raw, source, fmt)
         except document.SyntaxProblem as e:
@@ -223,11 +244,11 @@ class Scene:
         except ValidationError as e:
             pydantic_problems(e, doc, problems)
             parts = valid_parts(doc.data)
-            parts.colliders = meshes.resolve(parts.colliders, problems, folder)
+            parts.colliders = mesh_files.resolve(parts.colliders, problems, folder, meshes)
             check(parts, doc, problems)
             raise SceneError(problems.sorted()) from None
         # mesh files read into the model, before the checks that make the parts
-        colliders = meshes.resolve(list(model.colliders), problems, folder)
+        colliders = mesh_files.resolve(list(model.colliders), problems, folder, meshes)
         model = model.model_copy(update={"colliders": colliders})
         check(model, doc, problems)
         if problems.items:

@@ -10,6 +10,11 @@ file only when it is given a ``folder``; a bake's scene is read with the
 folder its source scene was in. So a scene, wherever it comes from, can
 make motes read only mesh files that sit beside it (and only as meshes:
 a file that is not one is refused, naming it).
+
+A bake holds the arrays its scene's mesh files gave (format version 4):
+its scene is read with them (``stored``), reading no file, and the path
+must still be one the rule allows (relative, no ``..``), so a bake's
+scene names only what a scene file could.
 """
 
 from __future__ import annotations
@@ -34,11 +39,32 @@ def inside(folder: Path, name: str) -> Path | None:
     return target
 
 
-def resolve(colliders: list[Any], problems: Problems, folder: Path | None) -> list[Any]:
+def _lexically_inside(name: str) -> bool:
+    """Whether the path ``name`` is relative and never climbs with ``..``."""
+    from pathlib import PurePath, PurePosixPath, PureWindowsPath
+
+    parts = PurePath(name).parts
+    return not (
+        PurePosixPath(name).is_absolute()
+        or PureWindowsPath(name).is_absolute()
+        or PureWindowsPath(name).drive
+        or ".." in parts
+        or ".." in PureWindowsPath(name).parts
+    )
+
+
+def resolve(
+    colliders: list[Any],
+    problems: Problems,
+    folder: Path | None,
+    stored: dict[int, tuple[np.ndarray, np.ndarray]] | None = None,
+) -> list[Any]:
     """``colliders`` with each triangle mesh's file read into its
     ``vertices`` and ``triangles`` (its ``path`` then None); problems go to
     ``problems`` at the part's key path (the file's, for what is wrong in
-    the file). Parts that are None (invalid) stay None."""
+    the file). Parts that are None (invalid) stay None. ``stored``: the
+    arrays (vertices, triangles) of collider i's file as a bake holds them,
+    taken instead of reading it."""
     out = []
     for i, c in enumerate(colliders):
         if c is None or getattr(c, "type", None) != "triangle_mesh":
@@ -67,6 +93,33 @@ def resolve(colliders: list[Any], problems: Problems, folder: Path | None) -> li
                                 f"vertex {v} is out of range for {len(c.vertices)} vertices",
                             )
             out.append(c)
+            continue
+        if stored is not None and i in stored:
+            if not _lexically_inside(c.path):
+                problems.add(
+                    (*where, "path"),
+                    f"`{c.path}` is outside the scene's folder: a mesh file must be in the "
+                    "scene's folder or below it (relative, no `..` out, no link out)",
+                )
+                out.append(c)
+                continue
+            vertices, triangles = stored[i]
+            try:
+                make_mesh: Any = _kinds.CLASSES["TriangleMesh"]
+                make_mesh(vertices, triangles)
+            except _motes.InputError as e:
+                problems.add((*where, "path"), f"{c.path} (as the bake holds it): {e}")
+                out.append(c)
+                continue
+            out.append(
+                c.model_copy(
+                    update={
+                        "path": None,
+                        "vertices": np.asarray(vertices, dtype=np.float64).tolist(),
+                        "triangles": np.asarray(triangles, dtype=np.int64).tolist(),
+                    }
+                )
+            )
             continue
         if folder is None:
             problems.add(

@@ -32,6 +32,7 @@ mod shapes;
 
 pub use mesh::{TriangleMesh, TriangleMeshCollider};
 pub use moving::{Key, Motion, Pose};
+
 pub use shapes::{
     BoxCollider, Capsule, CapsuleCollider, Cylinder, CylinderCollider, OrientedBox, Sphere,
     SphereCollider,
@@ -196,6 +197,36 @@ pub trait Collider<T: Real>: Send + Sync {
     ) -> Option<T> {
         None
     }
+
+    /// Where the collider is at time `t` (s), as its contacts see it (see
+    /// [`Placement`]). Default: at rest, placed about the origin.
+    fn placement(&self, _t: f64) -> Placement {
+        Placement::AT_REST
+    }
+}
+
+/// Where a collider is at one time: the point `y` of the shape as it is
+/// given is at `position + R (y − origin)`, where `R` is the rotation
+/// matrix of `rotation`. For a collider at rest `position` is `origin` and
+/// `rotation` is (1, 0, 0, 0) at every time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    /// The point its motion places and turns the shape about, as the shape
+    /// is given (m): the shape's [`reference_point`](Shape::reference_point).
+    pub origin: [f64; 3],
+    /// Where that point is (m).
+    pub position: [f64; 3],
+    /// The rotation from the shape as given, a unit quaternion (w, x, y, z).
+    pub rotation: [f64; 4],
+}
+
+impl Placement {
+    /// A collider at rest about the origin.
+    pub const AT_REST: Self = Self {
+        origin: [0.0; 3],
+        position: [0.0; 3],
+        rotation: [1.0, 0.0, 0.0, 0.0],
+    };
 }
 
 /// Samples of the path a step that [`Collider::time_of_impact_along`]
@@ -1067,6 +1098,27 @@ impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
 impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
     fn name(&self) -> String {
         S::NAME.into()
+    }
+
+    /// The motion's pose at `t` ([`Motion::state_at`], the one the
+    /// contacts use); at rest, the shape's reference point, not turned.
+    fn placement(&self, t: f64) -> Placement {
+        let origin = self.shape.reference_point().map(crate::math::cast::<T, f64>);
+        match &self.motion {
+            Some(motion) => {
+                let (position, rotation, _, _) = motion.state_at(t);
+                Placement {
+                    origin: motion.origin(),
+                    position,
+                    rotation,
+                }
+            }
+            None => Placement {
+                origin,
+                position: origin,
+                rotation: [1.0, 0.0, 0.0, 0.0],
+            },
+        }
     }
 
     fn bind(&mut self, dim: usize) -> Result<(), MotesError> {
