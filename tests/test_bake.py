@@ -114,9 +114,11 @@ def test_layout_is_readable_with_numpy_and_json_alone(tmp_path):
     assert manifest["motes_version"] == motes.__version__
     assert manifest["scene"]["text"] == scene.text
     assert manifest["frames_planned"] == 21 == len(manifest["frames"])
-    assert manifest["format_version"] == 3 and manifest["particles"] == 306
+    assert manifest["format_version"] == 4 and manifest["particles"] == 306
     shapes = {"positions": [306, 3], "velocities": [306, 3], "ids": [306], "masses": [306]}
     dtypes = {"positions": "<f8", "velocities": "<f8", "ids": "<u8", "masses": "<f8"}
+    # the plane's pose: where its point is, not turned (format version 4)
+    shapes["colliders"], dtypes["colliders"] = [1, 7], "<f8"
     for record in manifest["frames"]:
         folder = root / "frames" / f"{record['index']:06d}"
         assert json.loads((folder / "frame.json").read_text()) == record

@@ -62,7 +62,7 @@ def test_each_frame_holds_the_ids_and_attributes_of_the_particles_alive_in_it(
 ):
     bake = motes.bake(small(), tmp_path / "b")
     ids = expected_ids(len(bake))
-    assert len(bake) == 21 and bake.version == 3
+    assert len(bake) == 21 and bake.version == 4
     root = tmp_path / "b"
     for k, frame in enumerate(bake):
         folder = root / "frames" / f"{k:06d}"

@@ -119,7 +119,7 @@ def test_bakes_of_format_versions_1_and_2_still_open(verify, old):
 @pytest.mark.parametrize("where", OLD, ids=["v1", "v2"])
 def test_frames_of_format_version_1_and_2_bakes_equal_those_baked_now(now, where):
     old = motes.open_bake(where)
-    assert now.manifest["format_version"] == 3
+    assert now.manifest["format_version"] == 4
     assert len(old) == len(now) == FRAMES
     assert old.times.tolist() == now.times.tolist()
     for a, b in zip(old, now, strict=True):
@@ -227,7 +227,7 @@ def test_resuming_a_format_version_1_bake_is_refused_saying_why_and_what_to_do(v
     r = _cli("run", str(SCENE), "--out", str(v1), "--force", "--no-progress")
     assert r.returncode == 0, r.stderr
     again = motes.open_bake(v1)
-    assert again.manifest["format_version"] == 3 and len(again) == FRAMES
+    assert again.manifest["format_version"] == 4 and len(again) == FRAMES
     assert all(np.array_equal(a.positions, b.positions) for a, b in zip(again, now, strict=True))
 
 
@@ -344,12 +344,12 @@ def test_a_format_version_2_bake_relabelled_version_1_is_a_bake_error(tmp_path):
         motes.open_bake(bake)
 
 
-@pytest.mark.parametrize("version", [0, 4, "1", True, None, 1.0])
+@pytest.mark.parametrize("version", [0, 5, "1", True, None, 1.0])
 def test_a_bake_of_a_format_version_this_motes_does_not_read_is_refused_naming_it(v1, version):
     manifest = _manifest(v1)
     manifest["format_version"] = version
     (v1 / "manifest.json").write_text(json.dumps(manifest))
     with pytest.raises(
-        motes.BakeError, match=r"format_version: .*reads bake format versions 1, 2, 3"
+        motes.BakeError, match=r"format_version: .*reads bake format versions 1, 2, 3, 4"
     ):
         motes.open_bake(v1)

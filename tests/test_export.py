@@ -348,7 +348,7 @@ def test_a_triangle_mesh_collider_is_exported_as_its_own_triangles(tmp_path):
     assert len(counts) == len(bowl.faces) and set(counts) == {3}
 
 
-def test_an_export_whose_mesh_file_is_gone_keeps_the_particles_and_says_so(tmp_path):
+def test_an_export_whose_mesh_file_is_gone_holds_the_bake_s_own_copy(tmp_path):
     folder = tmp_path / "scene"
     folder.mkdir()
     (folder / "bowl.obj").write_bytes((ROOT / "scenes" / "bowl.obj").read_bytes())
@@ -356,6 +356,40 @@ def test_an_export_whose_mesh_file_is_gone_keeps_the_particles_and_says_so(tmp_p
     text = (ROOT / "scenes" / "bowl.toml").read_text().replace("duration = ", "duration = 0.05 #")
     source.write_text(text)
     bake = motes.bake(source, tmp_path / "b.bake")
+    (folder / "bowl.obj").unlink()
+    # a bake holds its meshes (format version 4): the file is not needed
+    pvd = motes.export(motes.open_bake(bake.path), "vtk", tmp_path / "vtk")
+    assert (pvd.parent / "colliders.vtp").exists()
+    assert len(list(pvd.parent.glob("frame_*.vtp"))) == len(bake)
+
+
+def test_an_export_of_an_old_bake_whose_mesh_file_is_gone_keeps_the_particles_and_says_so(
+    tmp_path,
+):
+    import json
+
+    from motes.bakes import schema
+
+    folder = tmp_path / "scene"
+    folder.mkdir()
+    (folder / "bowl.obj").write_bytes((ROOT / "scenes" / "bowl.obj").read_bytes())
+    source = folder / "bowl.toml"
+    text = (ROOT / "scenes" / "bowl.toml").read_text().replace("duration = ", "duration = 0.05 #")
+    source.write_text(text)
+    bake = motes.bake(source, tmp_path / "b.bake")
+    # as a bake of format version 3 has it: no colliders stored
+    manifest = json.loads((bake.path / "manifest.json").read_text())
+    manifest["format_version"] = 3
+    del manifest["colliders"]
+    manifest["static"] = {"springs": manifest["static"]["springs"]}
+    for record in manifest["frames"]:
+        del record["files"]["colliders"]
+        record["sha256"] = schema.record_sha256(record)
+        frame = bake.path / "frames" / f"{record['index']:06d}"
+        (frame / "frame.json").write_text(json.dumps(record))
+        (frame / "colliders.npy").unlink()
+    manifest["header_sha256"] = schema.header_sha256(manifest)
+    (bake.path / "manifest.json").write_text(json.dumps(manifest))
     (folder / "bowl.obj").unlink()
     with pytest.warns(UserWarning, match="colliders are left out"):
         pvd = motes.export(motes.open_bake(bake.path), "vtk", tmp_path / "vtk")

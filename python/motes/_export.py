@@ -744,7 +744,9 @@ def _usd_surfaces(stage: Any, colliders: _Colliders, codes: list[int]) -> None:
         orient = prim.AddOrientOp(UsdGeom.XformOp.PrecisionDouble)
         # a mesh's points are as given: its pose takes them from there (y -> p + R y)
         own = shapes[j] if s.type == "triangle_mesh" else None
-        samples = [(None, s)] if not frames else list(zip(codes, (f[j] for f in frames)))
+        samples = (
+            [(None, s)] if not frames else list(zip(codes, (f[j] for f in frames), strict=True))
+        )
         if all(
             np.array_equal(p.center, s.center) and np.array_equal(p.rotation, s.rotation)
             for _, p in samples
@@ -784,7 +786,8 @@ def _mesh_translation(given: Surface, placed: Surface) -> np.ndarray:
     """The translation t of a mesh's pose: its given points y land at
     ``t + R y`` (R from the placed centre and rotation: its given centre,
     the origin, goes to ``placed.center``)."""
-    return np.asarray(placed.center, dtype=np.float64) - np.asarray(given.center)
+    out: np.ndarray = np.asarray(placed.center, dtype=np.float64) - np.asarray(given.center)
+    return out
 
 
 def export(

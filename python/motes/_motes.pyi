@@ -299,6 +299,15 @@ class ParticleSystem:
         """Adds a collider; returns its index."""
     def set_collider(self, index: int, collider: Kind) -> None:
         """Replaces the collider at ``index``."""
+    def collider_poses(
+        self, time: float | None = None
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """Where each collider is at ``time`` (s; default: the system's time),
+        as the engine's contacts place it: ``origins`` (k, 3), the point its
+        motion places and turns the shape about, as given (m); ``positions``
+        (k, 3), where that point is (m); ``rotations`` (k, 4), unit
+        quaternions (w, x, y, z) from the shape as given. A point y of the
+        shape as given is at ``position + R (y - origin)``."""
     def step(
         self,
         dt: float,

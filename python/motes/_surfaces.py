@@ -110,7 +110,7 @@ def surfaces(colliders: list[Any], dim: int, middle: np.ndarray, extent: float) 
 
     if dim != 3:
         return []
-    out = []
+    out: list[Surface] = []
     y = np.array([0.0, 1.0, 0.0])
     for i, c in enumerate(colliders):
         name = getattr(c, "name", None) or f"{c.type}_{i}"

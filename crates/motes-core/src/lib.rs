@@ -55,8 +55,8 @@ mod world;
 pub use collide::{
     BoxCollider, Capsule, CapsuleCollider, CastShape, Collider, Contact, ContactBlock, Cylinder,
     CylinderCollider, Detection, HitRecord, Key, MAX_HITS, Motion, OrientedBox, PATH_SAMPLES,
-    Placement, Plane, PlaneCollider, Pose, Reaction, Response, Shape, ShapeCollider, Sphere, SphereCollider,
-    TriangleMesh, TriangleMeshCollider,
+    Placement, Plane, PlaneCollider, Pose, Reaction, Response, Shape, ShapeCollider, Sphere,
+    SphereCollider, TriangleMesh, TriangleMeshCollider,
 };
 pub use emit::emitter::{DeathSource, Emitter, Progress};
 pub use error::MotesError;

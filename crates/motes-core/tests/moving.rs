@@ -141,3 +141,40 @@ fn a_spinning_collider_gives_the_same_bits_on_one_and_two_threads() {
     let two = run(2);
     assert!(one == two);
 }
+
+/// `Collider::placement`, which bakes store per frame, is the motion's
+/// pose: a box turning at ω about z through its centre and drifting at u
+/// is at c₀ + u t, turned by (cos(ωt/2), 0, 0, sin(ωt/2)) (closed form);
+/// one at rest is at its centre, not turned.
+#[test]
+fn placement_is_the_closed_form_pose_of_the_motion() {
+    let center = [0.5, 1.0, -0.25];
+    let shape = OrientedBox::new(&center, &[0.7, 0.03, 0.2], None).unwrap();
+    let response = Response::new("Box", 0.5, 0.0).unwrap();
+    let still = BoxCollider::with_response(shape.clone(), response);
+    let (u, w) = ([0.3, 0.0, -0.1], -4.0);
+    let moving = BoxCollider::with_response(shape, response).with_motion(Some(
+        Motion::velocity("Box", 3, center, &u, &[0.0, 0.0, w]).unwrap(),
+    ));
+    for t in [0.0, 0.1, 0.37, 2.5] {
+        let p = Collider::<f64>::placement(&moving, t);
+        assert_eq!(p.origin, center);
+        for c in 0..3 {
+            assert!((p.position[c] - (center[c] + u[c] * t)).abs() < 1e-15);
+        }
+        let half = 0.5 * w * t;
+        let q = [half.cos(), 0.0, 0.0, half.sin()];
+        for c in 0..4 {
+            assert!(
+                (p.rotation[c] - q[c]).abs() < 1e-15,
+                "{t}: {:?}",
+                p.rotation
+            );
+        }
+        let r = Collider::<f64>::placement(&still, t);
+        assert_eq!(
+            (r.origin, r.position, r.rotation),
+            (center, center, [1.0, 0.0, 0.0, 0.0])
+        );
+    }
+}

@@ -183,9 +183,7 @@ def geometry_of_scene(scene: Scene, system: Any = None) -> list[ColliderGeometry
             vertices = np.asarray(c.vertices, dtype=np.float64).reshape(-1, 3)
             triangles = np.asarray(c.triangles, dtype=np.int64).reshape(-1, 3)
         origin = np.asarray(origins[i], dtype=np.float64)
-        out.append(
-            ColliderGeometry(i, c.name, c.type, origin, shape, vertices, triangles)
-        )
+        out.append(ColliderGeometry(i, c.name, c.type, origin, shape, vertices, triangles))
     return out
 
 

@@ -25,6 +25,7 @@ import json
 import math
 import os
 import stat
+import tokenize
 from pathlib import Path, PurePosixPath
 from typing import IO, Any
 
@@ -117,7 +118,15 @@ def read_npy_header(f: IO[bytes], label: str) -> tuple[tuple[int, ...], bool, np
             shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
         else:
             raise ValueError(f"npy format version {version[0]}.{version[1]}")
-    except (ValueError, SyntaxError, TypeError, OverflowError, MemoryError, EOFError) as e:
+    except (
+        ValueError,
+        SyntaxError,
+        TypeError,
+        OverflowError,
+        MemoryError,
+        EOFError,
+        tokenize.TokenError,  # a header cut inside a bracket (a flipped bit: a quote)
+    ) as e:
         raise BakeError(f"{label}: not a .npy array file ({str(e)[:200]})") from None
     return tuple(shape), bool(fortran), dtype
 

@@ -1103,7 +1103,10 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
     /// The motion's pose at `t` ([`Motion::state_at`], the one the
     /// contacts use); at rest, the shape's reference point, not turned.
     fn placement(&self, t: f64) -> Placement {
-        let origin = self.shape.reference_point().map(crate::math::cast::<T, f64>);
+        let origin = self
+            .shape
+            .reference_point()
+            .map(crate::math::cast::<T, f64>);
         match &self.motion {
             Some(motion) => {
                 let (position, rotation, _, _) = motion.state_at(t);
