@@ -151,7 +151,7 @@ fn placement_is_the_closed_form_pose_of_the_motion() {
     let center = [0.5, 1.0, -0.25];
     let shape = OrientedBox::new(&center, &[0.7, 0.03, 0.2], None).unwrap();
     let response = Response::new("Box", 0.5, 0.0).unwrap();
-    let still = BoxCollider::with_response(shape.clone(), response);
+    let still = BoxCollider::with_response(shape, response);
     let (u, w) = ([0.3, 0.0, -0.1], -4.0);
     let moving = BoxCollider::with_response(shape, response).with_motion(Some(
         Motion::velocity("Box", 3, center, &u, &[0.0, 0.0, w]).unwrap(),
@@ -164,12 +164,8 @@ fn placement_is_the_closed_form_pose_of_the_motion() {
         }
         let half = 0.5 * w * t;
         let q = [half.cos(), 0.0, 0.0, half.sin()];
-        for c in 0..4 {
-            assert!(
-                (p.rotation[c] - q[c]).abs() < 1e-15,
-                "{t}: {:?}",
-                p.rotation
-            );
+        for (got, want) in p.rotation.iter().zip(q) {
+            assert!((got - want).abs() < 1e-15, "{t}: {:?}", p.rotation);
         }
         let r = Collider::<f64>::placement(&still, t);
         assert_eq!(

@@ -28,6 +28,13 @@ between steps; ``static/`` holds only ``springs.npy``, whose ends are ids
 (uint64). What an array holds is checked too (:func:`check_arrays`): the
 ids ascending, unique and below ``next_id``, the masses positive.
 
+Format version 4 adds the colliders (see :mod:`motes.bakes.colliders`):
+the manifest's ``colliders`` (a record per collider: ``name``, ``type``,
+``origin``, ``shape``; covered by ``header_sha256``), ``static/`` the
+arrays of each triangle mesh (``collider.K.vertices``, (m, 3) float64, and
+``collider.K.triangles``, (t, 3) int64) and, in a bake with colliders,
+each frame ``colliders.npy`` ((k, 7) float64, a pose per collider).
+
 Format version 2 is version 3 without those keys and files (its frames
 hold positions and velocities only, of a fixed n; ``static/`` holds the
 masses and the springs as index pairs). Format version 1 (the bakes of an
