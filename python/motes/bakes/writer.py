@@ -25,7 +25,7 @@ from motes import _motes
 from motes._errors import BakeError, BakeWriteError, InputError, SceneError
 from motes._motes import FlowSystem, ParticleSystem
 from motes._sizes import human_bytes
-from motes.bakes.colliders import geometry_of_scene, mesh_arrays, poses_of_system
+from motes.bakes.colliders import geometry_of_scene, mesh_arrays, poses_of_system, records
 from motes.bakes.files import read_json
 from motes.bakes.format import (
     FORMAT,
@@ -506,6 +506,8 @@ def _check_scene(out: Path, scene: Scene, manifest: dict[str, Any]) -> None:
     ramps = scene.ramps.to_json()
     if ramps or "ramps" in manifest:
         given["ramps"] = ramps
+    if "colliders" in manifest:  # format version 4
+        given["colliders"] = records(geometry_of_scene(scene))
     for key, value in given.items():
         if manifest.get(key) != value:
             raise BakeError(
