@@ -409,5 +409,5 @@ def test_run_without_out_runs_and_writes_nothing(tmp_path):
         timeout=120,
     )
     assert r.returncode == 0, r.stderr
-    assert "nothing is written" in r.stdout and "simulated 6.000 s" in r.stdout
+    assert "nothing is written" in r.stdout and "simulated time  6.000 s" in r.stdout
     assert list(tmp_path.iterdir()) == []

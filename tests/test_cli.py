@@ -23,6 +23,16 @@ def motes_cli(*args, timeout=120):
     )
 
 
+def summary_rows(out: str) -> dict[str, str]:
+    """The rows of a run's summary (two spaces, a key, two or more spaces, a value)."""
+    rows = {}
+    for line in out.splitlines():
+        m = re.fullmatch(r"  (\S(?:.*?\S)?)  +(\S.*)", line)
+        if m:
+            rows[m.group(1)] = m.group(2)
+    return rows
+
+
 def test_help():
     r = motes_cli("--help")
     assert r.returncode == 0
@@ -59,12 +69,6 @@ def test_run_default_scene_prints_a_summary():
         taken += ps.advance(k / sim.fps - ps.time, sim.integrator, dt=sim.dt).steps_accepted
     assert ps.time == pytest.approx(0.2, abs=1e-15)
     assert steps == taken and 200 <= steps < 200 + round(0.2 * sim.fps)
-
-
-def test_run_shows_a_progress_bar_on_stderr():
-    r = motes_cli("run", "--duration", "0.05")
-    assert r.returncode == 0
-    assert "step" in r.stderr
 
 
 @pytest.mark.parametrize(
@@ -128,8 +132,9 @@ def test_run_without_out_runs_the_scene_frame_by_frame_to_its_end():
         ps.advance(k / sim.fps - ps.time, sim.integrator, dt=sim.dt).steps_accepted
         for k in range(1, sim.frames)
     )
-    assert f"simulated {sim.duration:.3f} s" in r.stdout
-    assert f"({taken} steps)" in r.stdout
+    rows = summary_rows(r.stdout)
+    assert rows["simulated time"] == f"{sim.duration:.3f} s"
+    assert rows["steps"] == f"{taken}"
 
 
 def test_only_motes_bench_loads_the_bench_package():

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import io
+import json
 import math
+import os
+import shlex
 import sys
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from pathlib import Path
+from typing import IO, TYPE_CHECKING, Any
 
 from motes import _motes, demo
 from motes._errors import InputError, MotesError, SceneError
@@ -16,11 +21,44 @@ if TYPE_CHECKING:
     from motes.bakes.reader import Bake
     from motes.runner import Progress, Runner
     from motes.scene import Scene
+    from motes.scene.overrides import Override
 
 EXIT_OK = 0
 EXIT_FAILED = 1  # the simulation could not go on
 EXIT_USAGE = 2  # bad arguments or bad input
 EXIT_INTERRUPTED = 130
+
+
+def _output_options() -> argparse.ArgumentParser:
+    """--quiet and --json, shared by run, validate and export."""
+    common = argparse.ArgumentParser(add_help=False)
+    group = common.add_mutually_exclusive_group()
+    group.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="print nothing but errors (on stderr); the exit status says how it went",
+    )
+    group.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object on stdout (the summary, or the error), for programs",
+    )
+    return common
+
+
+def _set_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help=(
+            "replace a key of the scene, validated with the file: simulation.duration=2, "
+            "forces[0].strength=5, particles.spray.count=500 (a TOML value; text that is "
+            "not one is a string); may be repeated"
+        ),
+    )
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -30,15 +68,18 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"motes {_motes.__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    output = _output_options()
 
     run = sub.add_parser(
         "run",
+        parents=[output],
         help="run a scene file, and bake it to disk with --out (no scene: the default scene)",
         description=(
-            "Run a scene file (TOML or JSON; see docs/scenes.md); with --out, write one frame "
-            "per output time into a bake folder. With no scene, run the built-in default scene: "
-            "a spray of particles under gravity and drag bouncing on a ground plane, beside a "
-            "spring chain hanging from a pinned particle."
+            "Run a scene file (TOML or JSON; see docs/scenes.md) and print a summary; with "
+            "--out, write one frame per output time into a bake folder. With no scene, the "
+            "built-in default scene: a spray of particles under gravity and drag bouncing on "
+            "a ground plane, beside a spring chain hanging from a pinned particle. Ctrl-C "
+            "keeps the frames baked so far and prints the command that continues the bake."
         ),
     )
     run.add_argument("scene", nargs="?", help="the scene file (.toml or .json)")
@@ -47,38 +88,55 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--resume", metavar="DIR", help="continue an interrupted bake from its last frame"
     )
+    _set_option(run)
     # the default scene's own settings, read from its file (no pydantic needed)
     default = _motes._parse_toml(demo.text())[0]["simulation"]
     run.add_argument(
         "--duration",
         type=float,
         default=None,
-        help=f"default scene: simulated time in s ({default['duration']:g})",
+        help=f"simulated time in s (--set simulation.duration; default scene: {default['duration']:g})",
     )
     run.add_argument(
-        "--dt", type=float, default=None, help=f"default scene: time step in s ({default['dt']:g})"
+        "--dt",
+        type=float,
+        default=None,
+        help=f"time step in s (--set simulation.dt; default scene: {default['dt']:g})",
     )
     run.add_argument(
         "--integrator",
         default=None,
-        help=f"default scene: one of {', '.join(_motes.INTEGRATORS)} ({default['integrator']})",
+        help=(
+            f"one of {', '.join(_motes.INTEGRATORS)} (--set simulation.integrator; default "
+            f"scene: {default['integrator']})"
+        ),
     )
     run.add_argument(
-        "--seed", type=int, default=None, help=f"default scene: random seed ({default['seed']})"
+        "--seed",
+        type=int,
+        default=None,
+        help=f"random seed (--set simulation.seed; default scene: {default['seed']})",
     )
-    run.add_argument("--no-progress", action="store_true", help="do not show a progress bar")
+    run.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress bar (there is one only when stderr is a terminal)",
+    )
     run.set_defaults(func=_run)
 
     val = sub.add_parser(
         "validate",
+        parents=[output],
         help="check scene files and report every problem with its line and column",
         description="Check scene files; exit 0 when all are valid, 2 when one is not.",
     )
     val.add_argument("files", nargs="+", metavar="FILE")
+    _set_option(val)
     val.set_defaults(func=_validate)
 
     ex = sub.add_parser(
         "export",
+        parents=[output],
         help="export a bake to VTK (ParaView), PLY (Blender, MeshLab), CSV or USD",
         description=(
             "Export a bake: vtk writes a .vtp per frame and a .pvd series with times into the "
@@ -141,38 +199,194 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+# -- output ------------------------------------------------------------------
+
+_closed: set[int] = set()
+"""The streams (by id) whose reader went away: what is written to them is dropped."""
+
+
+def _write(stream: IO[str], text: str) -> None:
+    """Writes a line to ``stream``; if its reader has closed the pipe
+    (``motes ... | head``), the stream is pointed at the null device and the
+    command goes on without a word: a closed pipe is not an error."""
+    if id(stream) in _closed:
+        return
+    try:
+        stream.write(text + "\n")
+        stream.flush()
+    except BrokenPipeError:
+        _close(stream)
+
+
+def _close(stream: IO[str]) -> None:
+    _closed.add(id(stream))
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(null, stream.fileno())  # so that the flush at exit fails no more
+        finally:
+            os.close(null)
+    except (OSError, ValueError, io.UnsupportedOperation):
+        pass
+
+
+def _flush() -> None:
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except BrokenPipeError:
+            _close(stream)
+        except (OSError, ValueError):
+            pass
+
+
+def _is_terminal(stream: IO[str]) -> bool:
+    try:
+        return stream.isatty()
+    except (ValueError, AttributeError):  # closed, or not a file
+        return False
+
+
+class _Console:
+    """Where a command's words go. stdout: the results (a summary, one line per
+    file), nothing with ``--quiet``, one JSON object with ``--json``; stderr:
+    errors and what went wrong (an interruption), in every mode."""
+
+    def __init__(self, quiet: bool = False, as_json: bool = False) -> None:
+        self.quiet = quiet
+        self.json = as_json
+
+    def say(self, text: str) -> None:
+        """A line of the human summary."""
+        if not (self.quiet or self.json):
+            _write(sys.stdout, text)
+
+    def warn(self, text: str) -> None:
+        """A line on stderr, whatever the mode."""
+        _write(sys.stderr, text)
+
+    def emit(self, document: dict[str, Any]) -> None:
+        """The JSON object of ``--json``."""
+        if self.json:
+            _write(sys.stdout, json.dumps(document, allow_nan=False, default=_jsonable))
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Path):
+        return str(value)
+    if hasattr(value, "tolist"):  # numpy scalars and arrays
+        return value.tolist()
+    raise TypeError(f"not JSON: {type(value).__name__}")
+
+
+def _finite(x: float) -> float | None:
+    """``x``, or None (JSON's null) where it is not finite."""
+    return x if math.isfinite(x) else None
+
+
+def _console(args: argparse.Namespace) -> _Console:
+    console = getattr(args, "console", None)
+    return console if isinstance(console, _Console) else _Console()
+
+
+# -- commands ----------------------------------------------------------------
+
+
 def _bench(args: argparse.Namespace) -> int:
     from motes import bench
 
     return bench.main(args.bench_args)
 
 
+def _overrides(args: argparse.Namespace, *, shorthands: bool) -> list[Override]:
+    """The scene keys that the command line replaces: the shorthand options
+    (--duration, --dt, --integrator, --seed), then each --set in order (the
+    last one of a key wins)."""
+    from motes.scene.overrides import Override, parse_assignment
+
+    out = []
+    if shorthands:
+        for name in ("duration", "dt"):
+            value = getattr(args, name)
+            if value is not None and not (math.isfinite(value) and value > 0):
+                raise InputError(f"--{name} must be a positive number of seconds, got {value}")
+        if args.integrator is not None and args.integrator not in _motes.INTEGRATORS:
+            raise InputError(
+                f"unknown integrator {args.integrator!r}; valid integrators are: "
+                + ", ".join(_motes.INTEGRATORS)
+            )
+        for name in _SHORTHANDS:
+            value = getattr(args, name)
+            if value is not None:
+                out.append(Override(("simulation", name), value, f"--{name}"))
+    out += [parse_assignment(a) for a in args.set]
+    return out
+
+
+_SHORTHANDS = ("duration", "dt", "integrator", "seed")
+
+
+def _problem_lines(e: SceneError) -> str:
+    """A scene's problems, one a line; a problem of a shorthand option reads
+    as the option's (``--seed must be >= 0, got -1``)."""
+    options = {f"--{name}" for name in _SHORTHANDS}
+    return "\n".join(
+        f"{p.source} {p.message}" if p.source in options else str(p) for p in e.problems
+    )
+
+
+def _problem_json(p: Any) -> dict[str, Any]:
+    return {
+        "source": p.source,
+        "line": p.line,
+        "column": p.column,
+        "path": p.path,
+        "message": p.message,
+    }
+
+
 def _validate(args: argparse.Namespace) -> int:
-    from motes._errors import SceneError
     from motes.scene import Scene
 
+    console = _console(args)
+    overrides = _overrides(args, shorthands=False)
     status = EXIT_OK
+    files = []
     for name in args.files:
         try:
-            scene = Scene.load(name)
+            scene = Scene.load(name, overrides=overrides)
         except SceneError as e:
-            print(str(e), file=sys.stderr)
+            console.warn(_problem_lines(e))
             n = len(e.problems)
-            print(f"{name}: {n} problem{'s' if n != 1 else ''}", file=sys.stderr)
+            console.warn(f"{name}: {n} problem{'s' if n != 1 else ''}")
+            files.append(
+                {"file": name, "valid": False, "problems": [_problem_json(p) for p in e.problems]}
+            )
             status = EXIT_USAGE
             continue
         sim = scene.simulation
         springs = len(scene.springs()) if sim.system == "particles" else 0
-        print(
+        console.say(
             f"{name}: valid ({scene.n_particles} particles, {springs} springs, {sim.frames} frames "
             f"of {sim.integrator} over {sim.duration:g} s)"
         )
+        files.append(
+            {
+                "file": name,
+                "valid": True,
+                "system": sim.system,
+                "particles": scene.n_particles,
+                "springs": springs,
+                "frames": sim.frames,
+                "integrator": sim.integrator,
+                "duration": sim.duration,
+            }
+        )
+    console.emit({"command": "validate", "valid": status == EXIT_OK, "files": files})
     return status
 
 
 def _view(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from motes.viewer import server
 
     if not 0 <= args.port <= 65535:
@@ -193,22 +407,33 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _schema(args: argparse.Namespace) -> int:
-    import json
-
     from motes import scene
 
     if args.markdown:
-        print(scene.reference_markdown())
+        _write(sys.stdout, scene.reference_markdown())
     else:
-        print(json.dumps(scene.json_schema(), indent=2))
+        _write(sys.stdout, json.dumps(scene.json_schema(), indent=2))
     return EXIT_OK
 
 
 def _export(args: argparse.Namespace) -> int:
     from motes import _export as export
+    from motes.bakes import open_bake
 
+    console = _console(args)
     written = export.export(args.bake, args.format, args.out, force=args.force)
-    print(f"motes export: wrote {written}")
+    console.say(f"motes export: wrote {written}")
+    if console.json:
+        frames = len(open_bake(args.bake, verify=False))
+        console.emit(
+            {
+                "command": "export",
+                "bake": args.bake,
+                "format": args.format,
+                "written": str(written),
+                "frames": frames,
+            }
+        )
     return EXIT_OK
 
 
@@ -237,6 +462,12 @@ def _progress_bar(
     return bar, report
 
 
+def _no_bar(args: argparse.Namespace) -> bool:
+    """Whether the progress bar stays hidden: asked to, or stderr is not a
+    terminal (a log file, a pipe, CI), where its redraws would be noise."""
+    return bool(args.no_progress or _console(args).quiet or not _is_terminal(sys.stderr))
+
+
 def _simulate(scene: Scene, runner: Runner, report: Callable[[Progress], None]) -> None:
     """Advances ``runner`` through every frame of ``scene`` and on to its
     ``duration`` (where that falls between frames); nothing is written."""
@@ -252,139 +483,220 @@ def _simulate(scene: Scene, runner: Runner, report: Callable[[Progress], None]) 
     runner.advance_to(sim.duration)
 
 
-def _run_scene(args: argparse.Namespace) -> int:
-    from motes import bakes
-    from motes.runner import Runner
+def _load_for_run(args: argparse.Namespace) -> Scene:
+    """The scene of ``motes run``: the file, or the default scene, with the
+    command line's overrides."""
     from motes.scene import Scene
 
-    if args.resume:
-        if args.scene or args.out:
-            raise InputError("--resume DIR takes no scene and no --out: the bake holds its scene")
-        from pathlib import Path
-
-        from motes.bakes.lock import BakeLock
-
-        BakeLock(Path(args.resume)).probe()  # refused at once while another writes it
-        existing = bakes.open_bake(args.resume, verify=False)
-        bakes.check_resumable(args.resume, existing.manifest)
-        total = existing.manifest["frames_planned"]
-        print(f"motes run: resuming {args.resume} at frame {len(existing)} of {total}")
-        bar, report = _progress_bar(args.no_progress, total, len(existing))
-        start = time.perf_counter()
-        with bar:
-            result = bakes.resume(args.resume, progress=report)
-        _summary(result, time.perf_counter() - start)
-        return EXIT_OK
-    for name in ("duration", "dt", "integrator", "seed"):
-        if getattr(args, name) is not None:
-            raise InputError(f"--{name} applies to the default scene; set it in the scene file")
-    scene = Scene.load(args.scene)
-    sim = scene.simulation
-    title = scene.model.title or args.scene
-    if args.out is None:
-        print(f"motes run: {title} ({scene.n_particles} particles, no --out: nothing is written)")
-        runner = Runner.for_simulation(scene.build(), sim)
-        bar, report = _progress_bar(args.no_progress, sim.frames)
-        start = time.perf_counter()
-        with bar:
-            _simulate(scene, runner, report)
-        print(
-            f"  simulated {runner.system.time:.3f} s in {time.perf_counter() - start:.3f} s "
-            f"({runner.steps} steps)"
-        )
-        return EXIT_OK
-    bakes.check_out(args.out, scene, force=args.force)
-    print(f"motes run: {title} -> {args.out} ({sim.frames} frames, {scene.n_particles} particles)")
-    bar, report = _progress_bar(args.no_progress, sim.frames)
-    start = time.perf_counter()
-    with bar:
-        result = bakes.bake(scene, args.out, force=args.force, progress=report)
-    _summary(result, time.perf_counter() - start)
-    return EXIT_OK
+    overrides = _overrides(args, shorthands=True)
+    if args.scene is None:
+        return Scene.from_toml(demo.text(), source=demo.SOURCE, overrides=overrides)
+    return Scene.load(args.scene, overrides=overrides)
 
 
-def _summary(result: Bake, wall: float) -> None:
-    print(
-        f"  wrote {len(result)} frames to {result.path} (t = {result.times[-1]:.3f} s) "
-        f"in {wall:.2f} s; open it with motes.open_bake({str(result.path)!r})"
-    )
+def _header(args: argparse.Namespace, scene: Scene) -> str:
+    if args.scene is None:
+        return "default scene — a spray bouncing on a ground plane beside a hanging spring chain"
+    return scene.model.title or args.scene
 
 
 def _run(args: argparse.Namespace) -> int:
-    if args.scene or args.resume or args.out:
-        if args.out and not args.scene:
-            raise InputError("--out needs a scene file: motes run SCENE --out DIR")
-        return _run_scene(args)
-    return _run_default(args)
+    if args.resume:
+        return _resume(args)
+    scene = _load_for_run(args)
+    if args.out is None:
+        return _run_only(args, scene)
+    return _bake(args, scene)
 
 
-def _run_default(args: argparse.Namespace) -> int:
-    """``motes run`` without a scene: the default scene (``motes.demo``), its
-    settings replaced by --duration, --dt, --integrator and --seed, and a summary."""
+def _run_only(args: argparse.Namespace, scene: Scene) -> int:
+    """A run that writes nothing, frame by frame as a bake would, and its
+    summary: the same for the default scene and a scene file."""
     from motes.runner import Runner
 
-    for name in ("duration", "dt"):
-        value = getattr(args, name)
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise InputError(f"--{name} must be a positive number of seconds, got {value}")
-    if args.integrator is not None and args.integrator not in _motes.INTEGRATORS:
-        raise InputError(
-            f"unknown integrator {args.integrator!r}; valid integrators are: "
-            + ", ".join(_motes.INTEGRATORS)
-        )
-    settings = {k: getattr(args, k) for k in ("duration", "dt", "integrator", "seed")}
-    try:
-        scene = demo.load(**settings)
-    except SceneError as e:
-        # a setting of the command line that the scene format refuses: name the option
-        raise InputError(
-            "; ".join(
-                f"--{p.path.removeprefix('simulation.')} {p.message}"
-                if settings.get(p.path.removeprefix("simulation.")) is not None
-                else str(p)
-                for p in e.problems
-            )
-        ) from None
+    console = _console(args)
     sim = scene.simulation
-    ps = scene.build()
-    assert isinstance(ps, _motes.ParticleSystem)
-    runner = Runner.for_simulation(ps, sim)
-    e0 = ps.energy()
-    pinned = int(ps.pinned.sum())
+    system = scene.build()
+    runner = Runner.for_simulation(system, sim)
+    n0 = system.n
+    e0 = system.energy() if isinstance(system, _motes.ParticleSystem) else math.nan
 
-    print(
-        "motes run: default scene — a spray bouncing on a ground plane beside a "
-        "hanging spring chain"
-    )
+    console.say(f"motes run: {_header(args, scene)} (no --out: nothing is written)")
     start = time.perf_counter()
     interrupted = False
-    bar, report = _progress_bar(args.no_progress, sim.frames)
+    bar, report = _progress_bar(_no_bar(args), sim.frames)
     with bar:
         try:
             _simulate(scene, runner, report)
         except KeyboardInterrupt:
             interrupted = True
     wall = time.perf_counter() - start
-    e1 = ps.energy()
 
     if sim.integrator == "rk45":
         solver = f"rk45, rtol = {sim.rtol:g}, atol = {sim.atol:g}"
     else:
         solver = f"{sim.integrator}, dt = {sim.dt:g} s"
     done = runner.steps
-    rows = [
-        ("particles", f"{ps.n} ({pinned} pinned)"),
-        ("springs", f"{ps.n_springs}"),
+    n1 = system.n
+    counts = f"{n1}" if n1 == n0 else f"{n0} at start, {n1} at end"
+    summary: dict[str, Any] = {
+        "command": "run",
+        "scene": scene.source,
+        "title": scene.model.title,
+        "out": None,
+        "system": sim.system,
+        "particles": n1,
+        "particles_at_start": n0,
+        "integrator": sim.integrator,
+        "dt": sim.dt if sim.integrator != "rk45" else None,
+        "steps": done,
+        "frames": runner.frame + 1,
+        "frames_planned": sim.frames,
+        "simulated_time": system.time,
+        "wall_time": wall,
+        "interrupted": interrupted,
+    }
+    rows = []
+    if isinstance(system, _motes.ParticleSystem):
+        pinned = int(system.pinned.sum())
+        e1 = system.energy()
+        rows += [
+            ("particles", f"{counts} ({pinned} pinned)"),
+            ("springs", f"{system.n_springs}"),
+        ]
+        energy = (
+            f"{e0:.6g} J at start, {e1:.6g} J at end "
+            "(kinetic + potential of gravity, springs and n-body gravity)"
+        )
+        summary.update(
+            pinned=pinned,
+            springs=system.n_springs,
+            energy_start=_finite(e0),
+            energy_end=_finite(e1),
+        )
+    else:
+        rows.append(("particles", f"{counts} (carried by the flow field)"))
+    rows += [
         ("integrator", solver),
         ("steps", f"{done}" + (" (interrupted)" if interrupted else "")),
-        ("simulated time", f"{ps.time:.3f} s"),
+        ("simulated time", f"{system.time:.3f} s"),
         ("wall time", f"{wall:.3f} s ({done / wall if wall > 0 else float('inf'):.3g} steps/s)"),
-        ("energy", f"{e0:.6g} J at start, {e1:.6g} J at end (kinetic + gravity + springs)"),
     ]
+    if isinstance(system, _motes.ParticleSystem):
+        rows.append(("energy", energy))
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
-        print(f"  {key:<{width}}  {value}")
+        console.say(f"  {key:<{width}}  {value}")
+    console.emit(summary)
     return EXIT_INTERRUPTED if interrupted else EXIT_OK
+
+
+def _interrupted(console: _Console, out: str, total: int, summary: dict[str, Any]) -> int:
+    """After Ctrl-C in a bake: how many frames were kept, and the command
+    that continues it."""
+    from motes.bakes import open_bake
+
+    try:
+        kept: int | None = len(open_bake(out, verify=False))
+    except (MotesError, OSError):
+        kept = None  # no bake yet: interrupted before its manifest
+    if kept is None:
+        console.warn(f"motes run: interrupted before the bake began; nothing was written to {out}")
+        resume = None
+    else:
+        resume = f"motes run --resume {shlex.quote(str(out))}"
+        console.warn(
+            f"motes run: interrupted; {kept} of {total} frames kept in {out}; "
+            f"continue the bake with: {resume}"
+        )
+    summary.update(interrupted=True, frames=kept or 0, frames_planned=total, resume=resume)
+    console.emit(summary)
+    return EXIT_INTERRUPTED
+
+
+def _bake(args: argparse.Namespace, scene: Scene) -> int:
+    from motes import bakes
+
+    console = _console(args)
+    sim = scene.simulation
+    bakes.check_out(args.out, scene, force=args.force)
+    console.say(
+        f"motes run: {_header(args, scene)} -> {args.out} ({sim.frames} frames, "
+        f"{scene.n_particles} particles)"
+    )
+    summary: dict[str, Any] = {
+        "command": "run",
+        "scene": scene.source,
+        "title": scene.model.title,
+        "out": args.out,
+    }
+    bar, report = _progress_bar(_no_bar(args), sim.frames)
+    start = time.perf_counter()
+    try:
+        with bar:
+            result = bakes.bake(scene, args.out, force=args.force, progress=report)
+    except KeyboardInterrupt:
+        return _interrupted(console, args.out, sim.frames, summary)
+    _summary(console, result, time.perf_counter() - start, summary)
+    return EXIT_OK
+
+
+def _resume(args: argparse.Namespace) -> int:
+    from motes import bakes
+    from motes.bakes.lock import BakeLock
+
+    console = _console(args)
+    given = [f"--{n}" for n in _SHORTHANDS if getattr(args, n) is not None]
+    if args.scene or args.out or args.set or given:
+        raise InputError(
+            "--resume DIR takes no scene, --out, --set or scene settings: the bake holds its "
+            "scene and continues it unchanged"
+        )
+    BakeLock(Path(args.resume)).probe()  # refused at once while another writes it
+    existing = bakes.open_bake(args.resume, verify=False)
+    bakes.check_resumable(args.resume, existing.manifest)
+    total = existing.manifest["frames_planned"]
+    have = len(existing)
+    summary: dict[str, Any] = {
+        "command": "run",
+        "resume": args.resume,
+        "out": args.resume,
+        "frames_before": have,
+    }
+    if existing.complete and have >= total:
+        console.say(
+            f"motes run: {args.resume} is complete ({have} of {total} frames); nothing to resume"
+        )
+        summary.update(complete=True, frames=have, frames_planned=total, written=0)
+        console.emit(summary)
+        return EXIT_OK
+    console.say(f"motes run: resuming {args.resume} at frame {have} of {total}")
+    bar, report = _progress_bar(_no_bar(args), total, have)
+    start = time.perf_counter()
+    try:
+        with bar:
+            result = bakes.resume(args.resume, progress=report)
+    except KeyboardInterrupt:
+        summary.pop("resume")
+        return _interrupted(console, args.resume, total, summary)
+    _summary(console, result, time.perf_counter() - start, summary)
+    return EXIT_OK
+
+
+def _summary(console: _Console, result: Bake, wall: float, summary: dict[str, Any]) -> None:
+    console.say(
+        f"  wrote {len(result)} frames to {result.path} (t = {result.times[-1]:.3f} s) "
+        f"in {wall:.2f} s; open it with motes.open_bake({str(result.path)!r})"
+    )
+    summary.update(
+        complete=result.complete,
+        frames=len(result),
+        frames_planned=result.manifest["frames_planned"],
+        simulated_time=float(result.times[-1]),
+        wall_time=wall,
+        interrupted=False,
+    )
+    console.emit(summary)
 
 
 def _ignore_sigxfsz() -> None:
@@ -402,6 +714,28 @@ def _ignore_sigxfsz() -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``motes`` command; returns the exit code."""
+    try:
+        return _main(argv)
+    except SystemExit as e:  # argparse: --help, --version, a usage error
+        return e.code if isinstance(e.code, int) else EXIT_USAGE
+    except BrokenPipeError:  # argparse's help, printed to a reader that went away
+        _close(sys.stdout)
+        return EXIT_OK
+    finally:
+        _flush()  # a reader that went away (| head) costs no traceback at exit
+
+
+def _fail(args: argparse.Namespace, e: BaseException, code: int, text: str) -> int:
+    console = _console(args)
+    console.warn(text)
+    error: dict[str, Any] = {"type": type(e).__name__, "message": str(e), "exit_code": code}
+    if isinstance(e, SceneError):
+        error["problems"] = [_problem_json(p) for p in e.problems]
+    console.emit({"command": args.command, "error": error})
+    return code
+
+
+def _main(argv: list[str] | None) -> int:
     parser = _parser()
     args, rest = parser.parse_known_args(argv)
     if args.command == "bench":
@@ -411,33 +745,31 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_USAGE
+    args.console = _Console(getattr(args, "quiet", False), getattr(args, "json", False))
     _ignore_sigxfsz()
     try:
         func: Callable[[argparse.Namespace], int] = args.func
         return func(args)
+    except SceneError as e:
+        return _fail(args, e, EXIT_USAGE, f"motes: error: {_problem_lines(e)}")
     except InputError as e:
-        print(f"motes: error: {e}", file=sys.stderr)
-        return EXIT_USAGE
+        return _fail(args, e, EXIT_USAGE, f"motes: error: {e}")
     except MotesError as e:
-        print(f"motes: error: {e}", file=sys.stderr)
-        return EXIT_FAILED
-    except KeyboardInterrupt:
-        print("motes: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _fail(args, e, EXIT_FAILED, f"motes: error: {e}")
+    except KeyboardInterrupt as e:
+        return _fail(args, e, EXIT_INTERRUPTED, "motes: interrupted")
     except OSError as e:
-        print(f"motes: error: {e}", file=sys.stderr)
-        return EXIT_FAILED
+        return _fail(args, e, EXIT_FAILED, f"motes: error: {e}")
     except Exception as e:  # a bug: say so in one line (MOTES_DEBUG=1 shows the traceback)
-        import os
-
         if os.environ.get("MOTES_DEBUG"):
             raise
-        print(
+        return _fail(
+            args,
+            e,
+            EXIT_FAILED,
             f"motes: internal error ({type(e).__name__}: {e}); this is a bug in motes, "
             "please report it (MOTES_DEBUG=1 shows the traceback)",
-            file=sys.stderr,
         )
-        return EXIT_FAILED
 
 
 if __name__ == "__main__":

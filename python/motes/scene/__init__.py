@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,6 +39,7 @@ from motes._motes import FlowSystem, ParticleSystem
 from motes.ramps import Ramps
 from motes.scene import compile as _compile
 from motes.scene import document, meshes
+from motes.scene import overrides as _overrides
 from motes.scene.checks import check, valid_parts
 from motes.scene.models import (
     COLLIDER_MODELS,
@@ -63,6 +65,7 @@ from motes.scene.models import (
     SpringGroup,
     UniformFlowField,
 )
+from motes.scene.overrides import Override
 from motes.scene.problems import Problem, Problems, describe, pydantic_problems
 from motes.scene.reference import json_schema, reference_markdown
 
@@ -155,8 +158,18 @@ class Scene:
     # -- loading -----------------------------------------------------------
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> Scene:
-        """Reads and validates a scene file (``.toml``, or ``.json`` for JSON)."""
+    def load(
+        cls,
+        path: str | os.PathLike[str],
+        *,
+        overrides: Mapping[str, Any] | Sequence[Override] = (),
+    ) -> Scene:
+        """Reads and validates a scene file (``.toml``, or ``.json`` for JSON).
+
+        ``overrides`` replace keys of the file before it is validated: a
+        mapping of key path to value (``{"simulation.duration": 2.0,
+        "forces[0].strength": 5.0}``, see :mod:`motes.scene.overrides`).
+        A scene with overrides keeps its text as JSON, with them applied."""
         p = Path(path)
         try:
             if p.exists() and not p.is_dir() and not p.is_file():  # reading would never end
@@ -173,16 +186,21 @@ class Scene:
                 [Problem(str(p), None, None, "", f"cannot read: {e.strerror}")]
             ) from None
         fmt = "json" if p.suffix.lower() == ".json" else "toml"
-        return cls._parse(raw, fmt, str(p), p.parent)
+        return cls._parse(raw, fmt, str(p), p.parent, overrides)
 
     @classmethod
     def from_toml(
-        cls, text: str, source: str = "<string>", folder: str | os.PathLike[str] | None = None
+        cls,
+        text: str,
+        source: str = "<string>",
+        folder: str | os.PathLike[str] | None = None,
+        *,
+        overrides: Mapping[str, Any] | Sequence[Override] = (),
     ) -> Scene:
         """Validates a scene given as TOML text; its mesh files (``path``
         of a triangle mesh) are read from ``folder`` (without one, a scene
-        that names a file is refused)."""
-        return cls._parse(text, "toml", source, None if folder is None else Path(folder))
+        that names a file is refused); ``overrides`` as for :meth:`load`."""
+        return cls._parse(text, "toml", source, None if folder is None else Path(folder), overrides)
 
     @classmethod
     def from_json(
@@ -205,12 +223,39 @@ class Scene:
         )
 
     @classmethod
-    def _parse(cls, raw: bytes | str, fmt: str, source: str, folder: Path | None = None) -> Scene:
+    def _parse(
+        cls,
+        raw: bytes | str,
+        fmt: str,
+        source: str,
+        folder: Path | None = None,
+        overrides: Mapping[str, Any] | Sequence[Override] = (),
+    ) -> Scene:
         try:
             doc = document.parse(raw, source, fmt)
         except document.SyntaxProblem as e:
             raise SceneError([Problem(source, e.line, e.column, "", e.message)]) from None
         text = raw if isinstance(raw, str) else document.decode(raw)
+        changes = _overrides.from_mapping(overrides)
+        if changes:
+            if not isinstance(doc.data, dict):
+                raise SceneError(
+                    [Problem(source, 1, 1, "", f"a scene is a table, got {describe(doc.data)}")]
+                )
+            changes = _overrides.apply(doc.data, changes)
+            try:
+                scene = cls._validate(doc, text, fmt, source, folder)
+            except SceneError as e:
+                raise SceneError(_overrides.relabel(e.problems, changes)) from None
+            # the text says what was run: the file's data with the overrides
+            text = json.dumps(doc.data, indent=2, default=str)
+            return cls(scene.model, text, "json", source)
+        return cls._validate(doc, text, fmt, source, folder)
+
+    @classmethod
+    def _validate(
+        cls, doc: document.Document, text: str, fmt: str, source: str, folder: Path | None
+    ) -> Scene:
         problems = Problems(doc)
         if not isinstance(doc.data, dict):
             problems.add((), f"a scene is a table of settings, got {describe(doc.data)}")
