@@ -45,5 +45,8 @@ step "Python: lints, types (mypy --strict, configured in pyproject.toml), the st
 .venv/bin/mypy
 .venv/bin/python -m mypy.stubtest motes._motes motes._kinds --ignore-disjoint-bases
 
+step "Docs: the site (Sphinx; the API reference from the package and its stubs), warnings as errors"
+.venv/bin/sphinx-build -W --keep-going -q -b html docs target/site
+
 step "Python: tests"
 .venv/bin/python -m pytest

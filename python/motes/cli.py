@@ -10,6 +10,7 @@ import os
 import shlex
 import sys
 import time
+import weakref
 from collections.abc import Callable
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
@@ -201,15 +202,15 @@ def _parser() -> argparse.ArgumentParser:
 
 # -- output ------------------------------------------------------------------
 
-_closed: set[int] = set()
-"""The streams (by id) whose reader went away: what is written to them is dropped."""
+_closed: weakref.WeakSet[IO[str]] = weakref.WeakSet()
+"""The streams whose reader went away: what is written to them is dropped."""
 
 
 def _write(stream: IO[str], text: str) -> None:
     """Writes a line to ``stream``; if its reader has closed the pipe
     (``motes ... | head``), the stream is pointed at the null device and the
     command goes on without a word: a closed pipe is not an error."""
-    if id(stream) in _closed:
+    if stream in _closed:
         return
     try:
         stream.write(text + "\n")
@@ -219,7 +220,7 @@ def _write(stream: IO[str], text: str) -> None:
 
 
 def _close(stream: IO[str]) -> None:
-    _closed.add(id(stream))
+    _closed.add(stream)
     try:
         null = os.open(os.devnull, os.O_WRONLY)
         try:
@@ -564,10 +565,7 @@ def _run_only(args: argparse.Namespace, scene: Scene) -> int:
             ("particles", f"{counts} ({pinned} pinned)"),
             ("springs", f"{system.n_springs}"),
         ]
-        energy = (
-            f"{e0:.6g} J at start, {e1:.6g} J at end "
-            "(kinetic + potential of gravity, springs and n-body gravity)"
-        )
+        energy = f"{e0:.6g} J at start, {e1:.6g} J at end (kinetic + potential)"
         summary.update(
             pinned=pinned,
             springs=system.n_springs,
