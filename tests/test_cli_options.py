@@ -383,7 +383,7 @@ def test_resuming_a_complete_bake_says_it_is_complete(tmp_path):
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
     r = motes_cli("run", "--resume", out)
     assert r.returncode == 0, r.stderr
-    assert f"{out} is complete (7 of 7 frames); nothing to resume" in r.stdout
+    assert f"{out} is complete (7 of 7 frames, checksums verified); nothing to resume" in r.stdout
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before, "nothing was written"
     r = motes_cli("run", "--resume", out, "--json")
     assert json.loads(r.stdout)["complete"] is True

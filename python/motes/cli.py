@@ -662,8 +662,11 @@ def _resume(args: argparse.Namespace) -> int:
         "frames_before": have,
     }
     if existing.complete and have >= total:
+        # a damaged frame is reported as --resume of an unfinished bake would (exit 2)
+        bakes.open_bake(args.resume, verify=True)
         console.say(
-            f"motes run: {args.resume} is complete ({have} of {total} frames); nothing to resume"
+            f"motes run: {args.resume} is complete ({have} of {total} frames, checksums "
+            "verified); nothing to resume"
         )
         summary.update(complete=True, frames=have, frames_planned=total, written=0)
         console.emit(summary)
