@@ -431,3 +431,14 @@ def test_a_scene_run_prints_the_summary_of_the_default_scene():
     assert rows["particles"] == f"{scene.n_particles} (1 pinned)"
     assert rows["springs"] == f"{len(scene.springs())}"
     assert rows["simulated time"] == "0.100 s"
+
+
+def test_validate_reports_a_set_each_file_cannot_take_and_checks_the_rest():
+    spray = ROOT / "scenes" / "spray.toml"
+    assert "[[springs]]" not in spray.read_text()
+    r = motes_cli("validate", spray, CHAIN, "--set", "springs[0].stiffness=3", "--json")
+    assert r.returncode == 2
+    first, second = json.loads(r.stdout)["files"]
+    assert not first["valid"] and "the scene has no springs" in first["problems"][0]["message"]
+    assert second["valid"], "the chain has a springs[0]"
+    assert "spray.toml: --set springs[0].stiffness=3: the scene has no springs" in r.stderr

@@ -365,6 +365,12 @@ def _validate(args: argparse.Namespace) -> int:
             )
             status = EXIT_USAGE
             continue
+        except InputError as e:  # a --set whose key this file cannot take
+            console.warn(f"{name}: {e}")
+            problem = {"source": name, "line": None, "column": None, "path": "", "message": str(e)}
+            files.append({"file": name, "valid": False, "problems": [problem]})
+            status = EXIT_USAGE
+            continue
         sim = scene.simulation
         springs = len(scene.springs()) if sim.system == "particles" else 0
         console.say(

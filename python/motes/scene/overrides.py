@@ -148,6 +148,11 @@ def apply(data: dict[str, Any], overrides: Sequence[Override]) -> list[Override]
                         f"(no [{part}])"
                     )
                 if not last and part not in node:
+                    if not isinstance(o.path[depth + 1], str):
+                        raise InputError(
+                            f"{o.origin}: the scene has no {path_str((*done, part))} "
+                            f"(no entry [{o.path[depth + 1]}] to set)"
+                        )
                     node[part] = {}
             else:
                 raise InputError(
