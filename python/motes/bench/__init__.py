@@ -26,7 +26,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from motes.bench import fountain, peer_motes, peer_numpy, peer_taichi, peer_warp, scenes, shapes
+from motes.bench import (
+    fountain,
+    peer_motes,
+    peer_numpy,
+    peer_taichi,
+    peer_warp,
+    scenes,
+    shapes,
+    shapes_peers,
+)
 from motes.bench.scenes import Case
 
 if TYPE_CHECKING:
@@ -57,8 +66,11 @@ FOUNTAIN: dict[str, tuple[Any, ...]] = {
 #: The scenes measured as variants of each implementation, and those variants.
 VARIANTS: dict[str, dict[str, tuple[Any, ...]]] = {
     "fountain": FOUNTAIN,
-    # the peers of this scene are not written yet: motes' two detections
-    "shapes": {"motes": shapes.MOTES_VARIANTS},
+    "shapes": {
+        "motes": shapes.MOTES_VARIANTS,
+        "warp": shapes_peers.WARP_VARIANTS,
+        "taichi": shapes_peers.TAICHI_VARIANTS,
+    },
 }
 
 
@@ -254,11 +266,12 @@ def bench_case(case: Case, peers: list[str], repeats: int, log: Log) -> Row:
     for res in row.results.values():
         res["median"] = statistics.median(res["runs"])
     row.check = compare(case, final)
-    if case.scene == "fountain":
+    if case.scene in VARIANTS:
         for peer in PEERS:
             best = row.best(peer)
             if best is not None and peer != "motes":
                 row.extra[f"best {peer}"] = f"{best[0]} ({fmt(best[1])})"
+    if case.scene == "fountain":
         static = row.results.get("motes static", {}).get("runs")
         living = row.results.get("motes", {}).get("runs")
         if static and living and len(static) == len(living):

@@ -61,6 +61,8 @@ def shapes(dtype: str, n: int = 1_000_000, steps: int = 20) -> Case:
         ),
         arrays=dict(x=x, v=v),
         work=float(n) * steps,
+        # the peers against motes' discrete run: rounding apart, f32 and f64
+        tolerance=1e-4 if dtype == "float32" else 1e-9,
     )
 
 
@@ -92,15 +94,49 @@ def inside(case: Case, x: np.ndarray) -> int:
     return int(count.sum())
 
 
+#: The share of particles a peer's final positions may leave farther than
+#: the case's tolerance from motes' discrete run: those for which a test on
+#: a threshold (within ε, resting or bouncing, the nearest face of a box)
+#: went the other way in another order of rounding, and which then end a
+#: step or more of motion apart.
+FLIPPED = 1e-3
+
+
+def agreement(case: Case, x: np.ndarray, ref: np.ndarray) -> tuple[bool, str]:
+    """Whether the final positions ``x`` (a peer's, discrete detection) are
+    motes' discrete run's ``ref``: all but a share :data:`FLIPPED` of the
+    particles within ``case.tolerance`` (m), and all finite; and a line
+    saying how far apart they are."""
+    err = np.linalg.norm(np.asarray(x, np.float64) - ref, axis=1)
+    apart = int(np.count_nonzero(~(err <= case.tolerance)))
+    ok = apart <= FLIPPED * len(ref) and bool(np.all(np.isfinite(x)))
+    line = f"{apart} apart by more than {case.tolerance:g} m (largest {np.nanmax(err):.2e} m)"
+    return ok, line
+
+
 def check(case: Case, final: dict[str, np.ndarray]) -> str:
-    """Continuous detection leaves no particle inside a shape."""
-    out = []
+    """Continuous detection leaves no particle inside a shape; each peer
+    (discrete detection) ends where motes' discrete run does."""
+    out, bad = [], []
+    ref = final.get("motes discrete")
     for name, x in sorted(final.items()):
         k = inside(case, x)
         if name == "motes" and k:
             return f"motes: {k} particles end inside a shape"
         if name != "motes":
             out.append(f"{name}: {k} inside")
+        if name.split(" ")[0] == "motes":
+            continue
+        if ref is None or len(ref) != len(x):
+            bad.append(f"{name} differs: no motes discrete run to compare with")
+            continue
+        ok, line = agreement(case, x, ref)
+        if ok:
+            out[-1] += f", {line}"
+        else:
+            bad.append(f"{name} differs from motes discrete: {line}")
+    if bad:
+        return "; ".join(bad)
     return "none inside" + (f" ({'; '.join(out)})" if out else "")
 
 
