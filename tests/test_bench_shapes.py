@@ -77,8 +77,8 @@ def test_each_peer_variant_ends_where_motes_discrete_run_does(tool, variants, dt
     got = np.load(out)
     for name in variants:
         x = got[name]
-        ok, line = shapes.agreement(case, x, ref)
-        assert ok, f"{tool} {name}: {line}"
+        ok, apart, gap = shapes.agreement(case, x, ref)
+        assert ok, f"{tool} {name}: {apart} particles apart, largest {gap:.2e} m"
         # and the bench's own check says so
         verdict = shapes.check(case, {"motes discrete": ref, f"{tool} {name}": x})
         assert "differs" not in verdict, verdict

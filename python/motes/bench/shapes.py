@@ -102,42 +102,50 @@ def inside(case: Case, x: np.ndarray) -> int:
 FLIPPED = 1e-3
 
 
-def agreement(case: Case, x: np.ndarray, ref: np.ndarray) -> tuple[bool, str]:
+def agreement(case: Case, x: np.ndarray, ref: np.ndarray) -> tuple[bool, int, float]:
     """Whether the final positions ``x`` (a peer's, discrete detection) are
     motes' discrete run's ``ref``: all but a share :data:`FLIPPED` of the
-    particles within ``case.tolerance`` (m), and all finite; and a line
-    saying how far apart they are."""
+    particles within ``case.tolerance`` (m), and all finite; with how many
+    are farther apart than that and the largest distance (m)."""
     err = np.linalg.norm(np.asarray(x, np.float64) - ref, axis=1)
     apart = int(np.count_nonzero(~(err <= case.tolerance)))
     ok = apart <= FLIPPED * len(ref) and bool(np.all(np.isfinite(x)))
-    line = f"{apart} apart by more than {case.tolerance:g} m (largest {np.nanmax(err):.2e} m)"
-    return ok, line
+    return ok, apart, float(np.nanmax(err)) if len(err) else 0.0
 
 
 def check(case: Case, final: dict[str, np.ndarray]) -> str:
     """Continuous detection leaves no particle inside a shape; each peer
-    (discrete detection) ends where motes' discrete run does."""
-    out, bad = [], []
+    (discrete detection) ends where motes' discrete run does. Says how many
+    particles each implementation leaves inside a shape."""
+    counts, bad, worst, largest = [], [], 0, 0.0
     ref = final.get("motes discrete")
     for name, x in sorted(final.items()):
         k = inside(case, x)
         if name == "motes" and k:
             return f"motes: {k} particles end inside a shape"
         if name != "motes":
-            out.append(f"{name}: {k} inside")
+            counts.append(f"{name} {k}")
         if name.split(" ")[0] == "motes":
             continue
         if ref is None or len(ref) != len(x):
             bad.append(f"{name} differs: no motes discrete run to compare with")
             continue
-        ok, line = agreement(case, x, ref)
-        if ok:
-            out[-1] += f", {line}"
-        else:
-            bad.append(f"{name} differs from motes discrete: {line}")
+        ok, apart, gap = agreement(case, x, ref)
+        worst, largest = max(worst, apart), max(largest, gap)
+        if not ok:
+            bad.append(
+                f"{name} differs from motes discrete: {apart} of {len(ref)} particles"
+                f" farther than {case.tolerance:g} m (largest {gap:.2e} m)"
+            )
     if bad:
         return "; ".join(bad)
-    return "none inside" + (f" ({'; '.join(out)})" if out else "")
+    out = "none inside" + (f" (inside a shape: {', '.join(counts)})" if counts else "")
+    if any(name.split(" ")[0] != "motes" for name in final) and ref is not None:
+        out += (
+            f"; every peer ends where motes discrete does: at most {worst} of {len(ref)}"
+            f" particles farther than {case.tolerance:g} m (largest {largest:.2e} m)"
+        )
+    return out
 
 
 class MotesShapes:
