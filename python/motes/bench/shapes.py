@@ -16,7 +16,10 @@ The check: the number of particles that end the run inside a shape, from
 a numpy distance to each shape written from its definition (not the
 engine's): none for continuous detection; discrete detection may leave
 some inside (a particle that crossed a face within one step) and is
-reported, not failed.
+reported, not failed. The peers (Warp, Taichi:
+:mod:`motes.bench.shapes_peers`) detect discretely and must end where
+``motes discrete`` does (:func:`agreement`); their counts inside are
+reported too.
 """
 
 from __future__ import annotations
