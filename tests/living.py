@@ -62,13 +62,13 @@ def change(ps: motes.ParticleSystem, k: int) -> None:
             ps.add_attribute(name, 0.0)
     x, v, m = newborns(k, ps.dim)
     new = ps.add_particles(x, v, m)
-    t = ps.attribute("temperature")
+    t = np.array(ps.attribute("temperature"))  # a writable copy
     t[new] = [temperature(k, j) for j in range(BIRTHS)]
     ps.set_attribute("temperature", t)
-    r = ps.attribute("radius")
+    r = np.array(ps.attribute("radius"))
     r[new] = 0.02
     ps.set_attribute("radius", r)
-    a = ps.attribute("age")
+    a = np.array(ps.attribute("age"))
     a[new] = 0.0
     ps.set_attribute("age", a)
     # then the deaths, newborns included: the newest id may be gone at once

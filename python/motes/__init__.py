@@ -86,7 +86,8 @@ _register_attributes()
 # scenes and bakes import pydantic; load them on first use
 _LAZY = {
     "Scene": ("motes.scene", "Scene"),
-    "bake": ("motes.bakes.writer", "bake"),
+    "bake": ("motes.bakes.systems", "bake"),
+    "solve_ivp": ("motes._ivp", "solve_ivp"),
     "resume": ("motes.bakes.writer", "resume"),
     "open_bake": ("motes.bakes.reader", "open_bake"),
     "Bake": ("motes.bakes.reader", "Bake"),
@@ -113,6 +114,7 @@ __all__ = [
     "SceneError",
     "bake",
     "export",
+    "solve_ivp",
     "open_bake",
     "resume",
     "view",

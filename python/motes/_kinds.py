@@ -161,6 +161,12 @@ globals().update(CLASSES)
 __all__ = list(CLASSES)
 
 
+def rebuild(name: str, params: dict[str, Any]) -> Any:
+    """The kind ``name`` made again from its ``parameters()``: what pickle
+    calls to unpickle a force, collider, emitter or kill rule."""
+    return CLASSES[name](**params)
+
+
 def by_scene_type(category: str) -> dict[str, dict[str, Any]]:
     """The declarations that scene files list, in ``category`` ("force",
     "collider", "emitter" or "kill"), by their scene ``type``."""
@@ -193,6 +199,7 @@ def stub_text() -> str:
         "CLASSES: dict[str, type[Kind]]",
         "",
         "def docstring(spec: dict[str, Any]) -> str: ...",
+        "def rebuild(name: str, params: dict[str, Any]) -> Kind: ...",
         "def by_scene_type(category: str) -> dict[str, dict[str, Any]]: ...",
         "def stub_text() -> str: ...",
     ]

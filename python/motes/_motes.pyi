@@ -2,11 +2,21 @@
 
 Units are SI throughout: m, s, kg, N. Arrays are numpy float64, or float32
 for a system made with ``dtype="float32"``; vector quantities of n
-particles have shape ``(n, dim)``. Properties that return
-arrays return new copies: changing them changes nothing until assigned back.
+particles have shape ``(n, dim)``. Properties that return the state's
+arrays return read-only copies: a write to one raises (``ValueError:
+assignment destination is read-only``) instead of changing nothing; assign
+a whole array back, or use the indexed setters (``set_positions(indices,
+values)``, ``set_velocities``, ``set_masses``).
+
+Default integrators follow one rule: a call given a duration (``advance``,
+``run``, ``frames``, ``motes.bake(ps, ...)``, ``motes.solve_ivp``) uses
+rk45; a call given a step ``dt`` (``step``, ``integrate``) uses the
+system's fixed-step default, ``symplectic_euler`` for a ParticleSystem (as
+scenes) and ``rk4`` for first-order systems (``FlowSystem``, the objects of
+``integrate``), which symplectic integrators cannot step.
 """
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, final
 
 import numpy as np
@@ -95,6 +105,10 @@ class Kind:
     def parameters(self) -> dict[str, Any]:
         """Every parameter with its value (None: derived when added)."""
     def __len__(self) -> int: ...
+    def __copy__(self) -> Self:
+        """A kind never changes: a copy (or deep copy) is itself; pickle
+        stores its class name and parameters."""
+    def __deepcopy__(self, _memo: Any) -> Self: ...
 
 @final
 class Stats:
@@ -270,11 +284,62 @@ class ParticleSystem:
     def unpin(self, indices: int | _ArrayLike) -> None:
         """Gives pinned particles their mass back."""
     positions: npt.NDArray[np.float64]
-    """(n, dim) positions (m); a copy; assign a whole array to change them."""
+    """(n, dim) positions (m); a read-only copy (writes raise); assign a
+    whole array, or ``set_positions(indices, values)``, to change them."""
     velocities: npt.NDArray[np.float64]
-    """(n, dim) velocities (m/s); a copy. Pinned particles keep zero."""
+    """(n, dim) velocities (m/s); a read-only copy. Pinned particles keep zero."""
     masses: npt.NDArray[np.float64]
-    """(n,) masses (kg); a copy."""
+    """(n,) masses (kg); a read-only copy."""
+    def set_positions(self, indices: int | _ArrayLike, values: _ArrayLike) -> None:
+        """Replaces the positions (m) of the particles at ``indices`` with
+        ``values``, (k, dim) or one (dim,) row for all; an index given twice
+        takes its last row. Nothing changes when anything is invalid."""
+    def set_velocities(self, indices: int | _ArrayLike, values: _ArrayLike) -> None:
+        """Replaces the velocities (m/s) of the particles at ``indices``, as
+        ``set_positions``; pinned particles keep zero."""
+    def set_masses(self, indices: int | _ArrayLike, values: float | _ArrayLike) -> None:
+        """Replaces the masses (kg, > 0) of the particles at ``indices``, (k,)
+        or one number for all."""
+    tolerances: tuple[float, float]
+    """rk45's (rtol, atol) for the next steps: the last given to ``step``
+    or ``advance``, else (1e-6, 1e-9)."""
+    def run(
+        self,
+        duration: float,
+        fps: float = 60.0,
+        *,
+        callback: Callable[[ParticleSystem, Any], Any] | None = None,
+        integrator: str = "rk45",
+        dt: float | None = None,
+        rtol: float | None = None,
+        atol: float | None = None,
+    ) -> list[Any]:
+        """Advances ``duration`` (s) frame by frame, ``fps`` frames a second,
+        calling ``callback(system, frame)`` at each frame (frame 0, the
+        state now, first; ``frame`` is a ``motes.runner.Frame``: ``index``,
+        ``time``, ``steps``), to record, plot or steer. Returns what the
+        callback returned, one item per frame. Each frame is one
+        ``advance`` call, the steps a bake takes: rk45 by default, or a
+        fixed-step integrator with steps of at most ``dt`` (s)."""
+    def frames(
+        self,
+        duration: float,
+        fps: float = 60.0,
+        *,
+        integrator: str = "rk45",
+        dt: float | None = None,
+        rtol: float | None = None,
+        atol: float | None = None,
+    ) -> Iterator[Any]:
+        """The frames of ``run`` as an iterator: each ``motes.runner.Frame``
+        is yielded with the system at its time; the loop may change the
+        system between frames, and leaving it stops the run."""
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle and ``copy.deepcopy``: the objects given to the system, its
+        settings and ``state()``; the copy continues bitwise like the
+        original (its counters ``events``, ``dropped`` and
+        ``last_event_time`` start from zero). Force callbacks must be
+        picklable themselves (module-level functions) for pickle."""
     @property
     def pinned(self) -> npt.NDArray[np.bool_]:
         """(n,) whether each particle is pinned."""
@@ -308,7 +373,10 @@ class ParticleSystem:
         rtol: float | None = None,
         atol: float | None = None,
     ) -> None:
-        """Advances by ``steps`` steps of ``dt`` (s).
+        """Advances by ``steps`` steps of ``dt`` (s); the default integrator is
+        the fixed-step one of a second-order system, ``symplectic_euler``
+        (the module's rule: a step ``dt`` takes the system's fixed-step
+        default, a duration rk45).
 
         Colliders act after every step (for rk45, after every internal
         step; rk45 also stops its steps at the impacts with colliders whose
@@ -344,11 +412,20 @@ class ParticleSystem:
         """Total force (N) on each particle at the current state, (n, dim)."""
     def kinetic_energy(self) -> float:
         """Σ ½ m |v|² (J)."""
-    def potential_energy(self) -> float:
-        """Potential energy (J) of gravity (−Σ m g·x), springs (Σ ½ k_s (|Δx| − r)²),
-        the mouse spring and n-body gravity."""
-    def energy(self) -> float:
-        """Kinetic plus potential energy (J)."""
+    def potential_energy(self, *, strict: bool = False) -> float:
+        """Potential energy (J) of the forces that have one: gravity (−Σ m g·x),
+        springs (Σ ½ k_s (|Δx| − r)²), attractors (Σ strength (d² + s²)^((1−p)/2)
+        / (1 − p); p = 1: Σ strength ½ ln(d² + s²)), the mouse spring and n-body
+        gravity. Forces without one (``forces_without_potential``: drag,
+        wind, vortices, turbulence, buoyancy, callbacks) add nothing; with
+        ``strict=True`` they raise ``InputError``."""
+    @property
+    def forces_without_potential(self) -> list[str]:
+        """The forces without a potential, ``"Name (force i)"``: their work is
+        not in ``energy()``, which is then not conserved (a vortex's field
+        circles its axis, so no potential exists)."""
+    def energy(self, *, strict: bool = False) -> float:
+        """Kinetic plus potential energy (J); ``strict`` as ``potential_energy``."""
     def momentum(self) -> npt.NDArray[np.float64]:
         """Σ m v (kg·m/s), shape (dim,)."""
 
@@ -357,9 +434,13 @@ class State:
     """A complete checkpoint of a ``ParticleSystem``'s evolving state.
 
     ``ParticleSystem.set_state(state)`` continues bitwise as if the run had
-    never stopped. Arrays are new copies.
+    never stopped. Arrays are read-only copies. It pickles as the arguments
+    of ``from_arrays``, bit for bit.
     """
 
+    def __copy__(self) -> Self:
+        """A State never changes: a copy (or deep copy) is itself."""
+    def __deepcopy__(self, _memo: Any) -> Self: ...
     @staticmethod
     def from_arrays(
         positions: _ArrayLike,
@@ -474,6 +555,7 @@ class FlowSystem:
     def n(self) -> int: ...
     def __len__(self) -> int: ...
     positions: npt.NDArray[np.float64]
+    """(n, dim) positions (m); a read-only copy; assign a whole array to change them."""
     time: float
     rk45_step: float | None
     """The step size (s) rk45 tries first on its next step; None until it has taken one."""
@@ -486,7 +568,8 @@ class FlowSystem:
         rtol: float | None = None,
         atol: float | None = None,
     ) -> None:
-        """Advances by ``steps`` steps of ``dt`` (s); euler, midpoint, rk4 or rk45."""
+        """Advances by ``steps`` steps of ``dt`` (s); euler, midpoint, rk4 (the
+        default: the fixed-step one of a first-order system) or rk45."""
     def advance(
         self,
         duration: float,
@@ -511,8 +594,10 @@ def integrate(
     The object provides ``dim() -> int``, ``get_state() -> array (dim,)``,
     ``set_state(y)``, ``derivative() -> array (dim,)`` (at the current state
     and time) and a read-write ``time`` attribute. First-order integrators
-    only (euler, midpoint, rk4, rk45). If ``derivative`` raises, the step is
-    undone and its exception propagates.
+    only (euler, midpoint, rk4, rk45); the default, rk4, is the fixed-step
+    one of a first-order system. If ``derivative`` raises, the step is
+    undone and its exception propagates. ``motes.solve_ivp`` takes scipy's
+    calling convention instead.
     """
 
 def set_num_threads(threads: int) -> None:

@@ -21,15 +21,17 @@ Example::
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from motes._motes import FlowSystem, ParticleSystem
 
 if TYPE_CHECKING:
     from motes.scene.models import Simulation
 
-__all__ = ["Progress", "Runner"]
+__all__ = ["Frame", "Progress", "Runner", "frame_count", "frames", "run"]
 
 
 @dataclass
@@ -126,3 +128,114 @@ class Runner:
         """Makes the system's present time frame 0 (after a reset)."""
         self.start = self.system.time
         self.frame = 0
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A frame of :func:`frames` and :func:`run`: the system is at its time."""
+
+    index: int
+    """Frame number, 0 the first (the state it started from)."""
+    time: float
+    """Simulated time (s)."""
+    steps: int
+    """Steps taken since the previous frame (0 for frame 0)."""
+
+
+def frame_count(duration: float, fps: float) -> int:
+    """Frames of a run of ``duration`` (s) at ``fps``, the first at its start
+    and the last at or before its end (as a scene's ``[simulation]``)."""
+    return math.floor(duration * fps * (1 + 1e-12)) + 1
+
+
+def _runner(
+    system: ParticleSystem | FlowSystem,
+    duration: float,
+    fps: float,
+    integrator: str,
+    dt: float | None,
+    rtol: float | None,
+    atol: float | None,
+) -> tuple[Runner, int]:
+    """A runner from the system's present time, checked, and its frame count."""
+    from motes import _motes
+    from motes._errors import InputError
+
+    if not (math.isfinite(duration) and duration >= 0):
+        raise InputError(f"duration must be finite and >= 0 (s), got {duration!r}")
+    if not (math.isfinite(fps) and fps > 0):
+        raise InputError(f"fps must be finite and > 0 (1/s), got {fps!r}")
+    if integrator not in _motes.INTEGRATORS:
+        raise InputError(
+            f"unknown integrator {integrator!r}; valid: {', '.join(_motes.INTEGRATORS)}"
+        )
+    if integrator != "rk45" and dt is None:
+        raise InputError(f"the fixed-step integrator {integrator!r} needs dt (s)")
+    runner = Runner(
+        system,
+        fps=fps,
+        integrator=integrator,
+        dt=dt if dt is not None else 1e-3,
+        rtol=rtol
+        if rtol is not None
+        else system.tolerances[0]
+        if isinstance(system, ParticleSystem)
+        else 1e-6,
+        atol=atol
+        if atol is not None
+        else system.tolerances[1]
+        if isinstance(system, ParticleSystem)
+        else 1e-9,
+        start=system.time,
+    )
+    return runner, frame_count(duration, fps)
+
+
+def frames(
+    system: ParticleSystem | FlowSystem,
+    duration: float,
+    fps: float = 60.0,
+    *,
+    integrator: str = "rk45",
+    dt: float | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+) -> Iterator[Frame]:
+    """Advances ``system`` frame by frame and yields each :class:`Frame`,
+    the system at its time: frame 0 first (as it is now), then one every
+    ``1/fps`` s up to ``duration`` (s) from now. Each frame is one
+    ``advance`` call (rk45 by default, within ``rtol``/``atol``; a
+    fixed-step integrator takes steps of at most ``dt``), the same steps a
+    bake takes. The loop may change the system between frames (steer it);
+    stopping the iteration stops the run."""
+    runner, count = _runner(system, duration, fps, integrator, dt, rtol, atol)
+    return _frames(runner, count)
+
+
+def _frames(runner: Runner, count: int) -> Iterator[Frame]:
+    system = runner.system
+    yield Frame(0, system.time, 0)
+    for k in range(1, count):
+        taken = runner.to_frame(k)
+        yield Frame(k, system.time, taken)
+
+
+def run(
+    system: ParticleSystem | FlowSystem,
+    duration: float,
+    fps: float = 60.0,
+    *,
+    callback: Callable[[Any, Frame], Any] | None = None,
+    integrator: str = "rk45",
+    dt: float | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+) -> list[Any]:
+    """Runs :func:`frames` to the end, calling ``callback(system, frame)``
+    at each frame (frame 0 included); returns what the callback returned,
+    one item per frame (empty without a callback)."""
+    out = []
+    for frame in frames(system, duration, fps, integrator=integrator, dt=dt, rtol=rtol, atol=atol):
+        if callback is not None:
+            out.append(callback(system, frame))
+    return out

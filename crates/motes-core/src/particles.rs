@@ -1255,6 +1255,82 @@ impl<T: Real> ParticleSystem<T> {
         Ok(())
     }
 
+    /// The rows of `indices` (checked, in the order given), for the indexed
+    /// setters: `values` must hold `width` numbers per index.
+    fn rows_at(
+        &self,
+        what: &str,
+        indices: &[i64],
+        values: &[T],
+        width: usize,
+    ) -> Result<Vec<usize>, MotesError> {
+        let idx = indices
+            .iter()
+            .map(|&i| self.check_index(what, i))
+            .collect::<Result<Vec<_>, _>>()?;
+        if values.len() != idx.len() * width {
+            let expected = if width == 1 {
+                format!("({},)", idx.len())
+            } else {
+                format!("({}, {width})", idx.len())
+            };
+            return Err(MotesError::Shape {
+                what: what.to_owned(),
+                expected,
+                got: format!("{} values", values.len()),
+            });
+        }
+        check_finite(what, values, width)?;
+        Ok(idx)
+    }
+
+    /// Replaces the positions (m) of the particles at `indices` with the
+    /// rows of `x` (`len(indices) × dim`, one row per index, in order; an
+    /// index given twice takes its last row). Nothing changes when
+    /// anything is invalid.
+    pub fn set_positions_at(&mut self, indices: &[i64], x: &[T]) -> Result<(), MotesError> {
+        let d = self.dim;
+        let idx = self.rows_at("set_positions", indices, x, d)?;
+        for (&i, row) in idx.iter().zip(x.chunks_exact(d)) {
+            self.x[i * d..(i + 1) * d].copy_from_slice(row);
+        }
+        Ok(())
+    }
+
+    /// Replaces the velocities (m/s) of the particles at `indices` with the
+    /// rows of `v`, as [`set_positions_at`](Self::set_positions_at);
+    /// pinned particles keep zero.
+    pub fn set_velocities_at(&mut self, indices: &[i64], v: &[T]) -> Result<(), MotesError> {
+        let d = self.dim;
+        let idx = self.rows_at("set_velocities", indices, v, d)?;
+        for (&i, row) in idx.iter().zip(v.chunks_exact(d)) {
+            if self.w[i] != T::zero() {
+                self.v[i * d..(i + 1) * d].copy_from_slice(row);
+            }
+        }
+        Ok(())
+    }
+
+    /// Replaces the masses (kg, > 0 and finite) of the particles at
+    /// `indices`; pinned particles stay pinned (and get the mass back when
+    /// unpinned).
+    pub fn set_masses_at(&mut self, indices: &[i64], m: &[T]) -> Result<(), MotesError> {
+        let idx = self.rows_at("set_masses", indices, m, 1)?;
+        if let Some(k) = m.iter().position(|&m| !valid_mass(m)) {
+            return Err(MotesError::NonPositiveMass {
+                index: idx[k],
+                value: m[k].to_f64_lossy(),
+            });
+        }
+        for (&i, &m) in idx.iter().zip(m) {
+            self.m[i] = m;
+            if self.w[i] != T::zero() {
+                self.w[i] = T::one() / m;
+            }
+        }
+        Ok(())
+    }
+
     /// Kinetic energy `Σ ½ m |v|²` (J).
     pub fn kinetic_energy(&self) -> T {
         let d = self.dim;

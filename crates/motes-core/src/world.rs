@@ -735,7 +735,9 @@ impl<T: Real> World<T> {
         self.work.bound_epoch = None;
         self.work.plan = None;
         self.work.stepper.invalidate();
-        Ok(())
+        // the forces find their particles now (not at the next step), so
+        // that what they report (the springs) is already the state's
+        self.sync()
     }
 
     /// Removes the particles at `indices`; springs to them are dropped, and
@@ -995,7 +997,24 @@ impl<T: Real> World<T> {
         self.state.particles.kinetic_energy()
     }
 
-    /// Potential energy (J) of the conservative forces (gravity, springs).
+    /// The forces without a potential ([`Force::has_potential`]): their
+    /// index and name. Their work is not in
+    /// [`potential_energy`](World::potential_energy), so kinetic plus
+    /// potential energy is not conserved while they act.
+    pub fn forces_without_potential(&self) -> Vec<(usize, String)> {
+        self.model
+            .forces
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| !f.has_potential())
+            .map(|(i, f)| (i, f.name()))
+            .collect()
+    }
+
+    /// Potential energy (J) of the forces that have one (gravity, springs,
+    /// attractors, n-body gravity, the mouse spring); the others
+    /// ([`forces_without_potential`](World::forces_without_potential)) add
+    /// nothing.
     pub fn potential_energy(&mut self) -> Result<T, MotesError> {
         self.sync()?;
         let view = self.state.particles.view();

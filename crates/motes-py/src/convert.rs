@@ -374,3 +374,13 @@ impl AnyInt {
         Err(input_error(format!("{what} must be {rule}, got {got}")))
     }
 }
+
+/// `a`, marked read-only: the arrays the getters return are copies of the
+/// engine's state, so a write to one would change nothing; numpy refuses it
+/// instead (`ValueError: assignment destination is read-only`).
+pub fn read_only<'py>(a: Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    let kwargs = PyDict::new(a.py());
+    kwargs.set_item("write", false)?;
+    a.call_method("setflags", (), Some(&kwargs))?;
+    Ok(a)
+}

@@ -1,7 +1,6 @@
 //! `motes.FlowSystem`: massless particles carried by a velocity field.
 
 use motes_core::{FlowField, FlowSystem, MotesError, RotationFlow, UniformFlow};
-use numpy::PyArray2;
 use pyo3::prelude::*;
 
 use crate::convert::{floats, rows, shape_str, to_rows, type_name, vector};
@@ -192,10 +191,11 @@ impl PyFlowSystem {
         self.inner.len()
     }
 
-    /// Positions (m), a new (n, dim) array.
+    /// Positions (m), a read-only (n, dim) copy (assign `flow.positions = x`
+    /// to change them).
     #[getter]
-    fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        to_rows(py, self.inner.positions(), self.inner.dim())
+    fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        crate::convert::read_only(to_rows(py, self.inner.positions(), self.inner.dim())?.into_any())
     }
 
     #[setter]
@@ -235,7 +235,10 @@ impl PyFlowSystem {
         self.inner.set_rk45_next_step(h).py_err(py)
     }
 
-    /// Advances by `steps` steps of `dt` (s).
+    /// Advances by `steps` steps of `dt` (s). The default, rk4, follows
+    /// motes' one rule: a call given a step `dt` uses the system's
+    /// fixed-step default (first-order systems: rk4; particle systems:
+    /// symplectic_euler), a call given a duration rk45.
     #[pyo3(
         signature = (dt, integrator="rk4", steps=crate::convert::AnyInt::Fits(1), *, rtol=None, atol=None),
         text_signature = "($self, dt, integrator='rk4', steps=1, *, rtol=None, atol=None)"
@@ -257,7 +260,8 @@ impl PyFlowSystem {
         self.run(py, |f| f.step(dt, kind, steps))
     }
 
-    /// Advances by `duration` (s); rk45 picks its own steps.
+    /// Advances by `duration` (s); rk45 (the default of every call given
+    /// a duration) picks its own steps, fixed-step integrators need `dt`.
     #[pyo3(signature = (duration, integrator="rk45", *, dt=None, rtol=None, atol=None))]
     fn advance(
         &mut self,

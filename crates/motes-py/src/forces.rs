@@ -51,6 +51,15 @@ impl PyForceField {
     fn __repr__(&self) -> String {
         self.name.clone()
     }
+
+    /// Pickles as its callable (which must be picklable itself: a
+    /// module-level function, not a lambda).
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        let py = slf.py();
+        (slf.get_type(), (slf.get().func.clone_ref(py),))
+            .into_pyobject(py)
+            .map(Bound::into_any)
+    }
 }
 
 /// The engine's side of a Python force: calls the function on fresh numpy

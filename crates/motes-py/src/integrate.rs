@@ -81,7 +81,11 @@ impl OdeSystem<f64> for PySystem<'_> {
     }
 }
 
-/// Advances any Python object that follows the solver interface.
+/// Advances any Python object that follows the solver interface by
+/// `steps` steps of `dt`. The default, rk4, follows motes' one rule: a call
+/// given a step `dt` uses the system's fixed-step default (first-order
+/// systems, as these objects are: rk4), a call given a duration rk45
+/// (`motes.solve_ivp` takes scipy's convention).
 #[pyfunction]
 #[pyo3(
     signature = (system, dt, steps=crate::convert::AnyInt::Fits(1), integrator="rk4", *, rtol=1e-6, atol=1e-9),

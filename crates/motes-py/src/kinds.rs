@@ -358,6 +358,24 @@ impl PyKind {
             })
     }
 
+    /// Pickles as its class name and parameters, which make it again
+    /// (`motes._kinds.rebuild`).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let rebuild = py.import("motes._kinds")?.getattr("rebuild")?;
+        (rebuild, (self.params.spec().name, self.parameters(py)?))
+            .into_pyobject(py)
+            .map(Bound::into_any)
+    }
+
+    /// A kind never changes: a copy is itself.
+    fn __copy__(slf: Py<Self>) -> Py<Self> {
+        slf
+    }
+
+    fn __deepcopy__(slf: Py<Self>, _memo: &Bound<'_, PyAny>) -> Py<Self> {
+        slf
+    }
+
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         let mut parts = Vec::new();
         for (p, v) in self.params.iter() {

@@ -8,7 +8,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{AnyInt, Float, rows_as, scalar_or_vec_as, to_rows, to_vec};
+use crate::convert::{AnyInt, Float, read_only, rows_as, scalar_or_vec_as, to_rows, to_vec};
 use crate::errors::{IntoPy, guard, raise, to_py};
 use crate::forces::{build_collider, build_force};
 
@@ -129,11 +129,114 @@ pub struct PyParticleSystem {
     has_callbacks: bool,
     /// Per force: whether it calls back into Python.
     kinds: Vec<bool>,
+    /// What `__reduce__` (pickle, `copy.deepcopy`) needs to make it again.
+    recipe: Recipe,
+}
+
+/// The objects a system was given, as it holds them now (a replaced force
+/// replaces its entry, a removed one is gone), each with the particles it
+/// was bound to when its binding depends on them (springs' ends and rest
+/// lengths, the ids an emitter answers the deaths of). Replayed in order on
+/// a new system, then the state restored, they give the same system: the
+/// engine's objects are made from these the same way both times.
+#[derive(Default)]
+struct Recipe {
+    /// Force objects (kinds, `ForceField`s, callables), each with the
+    /// particles it was bound to if that matters.
+    forces: Vec<(Py<PyAny>, Option<Py<PyState>>)>,
+    colliders: Vec<Py<PyAny>>,
+    /// Emitters with the keyword arguments of `add_emitter`.
+    emitters: Vec<(Py<PyAny>, Py<PyDict>, Option<Py<PyState>>)>,
+    kills: Vec<Py<PyAny>>,
+    /// `add_attribute` calls: name, default (None: 0).
+    attributes: Vec<(String, Option<Py<PyAny>>)>,
+    /// The last snapshot taken, reused while the particles are unchanged.
+    last: Option<Py<PyState>>,
+}
+
+/// Whether a force object's binding depends on the particles present when
+/// it is added: a declared kind that names particles (pairs, an index) or
+/// derives a default when bound (springs' rest lengths).
+fn binds_to_particles(force: &Bound<'_, PyAny>) -> bool {
+    use motes_core::kinds::{ParamDefault, ParamKind};
+    force.cast::<crate::kinds::PyKind>().is_ok_and(|k| {
+        k.get().params.spec().params.iter().any(|p| {
+            matches!(p.kind, ParamKind::Pairs | ParamKind::Index)
+                || matches!(p.default, ParamDefault::Derived(_))
+        })
+    })
+}
+
+/// Whether two particle stores hold the same particles, bit for bit.
+fn same_particles<T: Float>(a: &ParticleSystem<T>, b: &ParticleSystem<T>) -> bool {
+    let bits = |x: &[T], y: &[T]| {
+        x.len() == y.len()
+            && x.iter()
+                .zip(y)
+                .all(|(p, q)| p.to_f64_lossy().to_bits() == q.to_f64_lossy().to_bits())
+    };
+    a.len() == b.len()
+        && a.time().to_f64_lossy().to_bits() == b.time().to_f64_lossy().to_bits()
+        && a.next_id() == b.next_id()
+        && a.ids() == b.ids()
+        && bits(a.positions(), b.positions())
+        && bits(a.velocities(), b.velocities())
+        && bits(a.masses(), b.masses())
+        && (0..a.len()).all(|i| a.is_pinned(i) == b.is_pinned(i))
+        && a.attribute_names().eq(b.attribute_names())
+        && a.attribute_names()
+            .all(|n| match (a.attribute(n), b.attribute(n)) {
+                (Some(x), Some(y)) => bits(x, y),
+                _ => false,
+            })
 }
 
 impl PyParticleSystem {
     fn recount(&mut self) {
         self.has_callbacks = self.kinds.iter().any(|&k| k);
+    }
+
+    /// The particles now (without the emitters' progress), for the recipe:
+    /// the last snapshot again while they are unchanged.
+    fn snapshot(&mut self, py: Python<'_>) -> PyResult<Py<PyState>> {
+        if let Some(last) = &self.recipe.last {
+            let same = match (&self.world, &last.get().state) {
+                (AnyWorld::F64(w), AnyState::F64(s)) => same_particles(w.particles(), &s.particles),
+                (AnyWorld::F32(w), AnyState::F32(s)) => same_particles(w.particles(), &s.particles),
+                _ => false,
+            };
+            if same {
+                return Ok(last.clone_ref(py));
+            }
+        }
+        let state = match &self.world {
+            AnyWorld::F64(w) => AnyState::F64(State {
+                particles: w.particles().clone(),
+                rk45_next_step: None,
+                emitters: Vec::new(),
+            }),
+            AnyWorld::F32(w) => AnyState::F32(State {
+                particles: w.particles().clone(),
+                rk45_next_step: None,
+                emitters: Vec::new(),
+            }),
+        };
+        let snap = Py::new(py, PyState { state })?;
+        self.recipe.last = Some(snap.clone_ref(py));
+        Ok(snap)
+    }
+
+    /// A snapshot if `force` binds to the particles present.
+    fn snapshot_for(
+        &mut self,
+        py: Python<'_>,
+        force: &Bound<'_, PyAny>,
+    ) -> PyResult<Option<Py<PyState>>> {
+        if binds_to_particles(force) {
+            self.snapshot(py).map(Some)
+        } else {
+            Ok(None)
+        }
     }
 }
 
@@ -193,6 +296,20 @@ fn add_particles<T: Float>(
     w.particles_mut()
         .add_particles(&x, v.as_ref().map(|(v, _)| v.as_slice()), masses)
         .py_err(py)
+}
+
+/// `k` rows of `dim` values for an indexed setter: (k, dim), or one
+/// (dim,) row for all `k`.
+fn rows_at<T: Float>(obj: &Bound<'_, PyAny>, what: &str, dim: usize, k: usize) -> PyResult<Vec<T>> {
+    let (data, shape) = crate::convert::floats_as::<T>(obj, what)?;
+    match shape[..] {
+        [d] if d == dim => Ok((0..k).flat_map(|_| data.iter().copied()).collect()),
+        [rows, d] if d == dim && rows == k => Ok(data),
+        _ => Err(crate::convert::input_error(format!(
+            "{what} must have shape ({k}, {dim}) or ({dim},), got {}",
+            crate::convert::shape_str(&shape)
+        ))),
+    }
 }
 
 /// The (rtol, atol) to set, if any were given.
@@ -273,7 +390,71 @@ impl PyParticleSystem {
             world,
             has_callbacks: false,
             kinds: Vec::new(),
+            recipe: Recipe::default(),
         })
+    }
+
+    /// What pickle and `copy.deepcopy` use: the objects given to the system
+    /// (forces, colliders, emitters, kill rules, attributes, each force or
+    /// emitter that binds to particles with the particles it was bound to),
+    /// its settings and `state()`. Made again from them, the copy continues
+    /// bitwise like the original. The counters `events`, `dropped` and
+    /// `last_event_time` start again from zero in the copy. A force
+    /// callback must itself be picklable (a module-level function, not a
+    /// lambda) for pickle; `copy.deepcopy` shares it.
+    fn __reduce__<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let d = PyDict::new(py);
+        d.set_item("dim", self.dim())?;
+        let dtype = match self.world {
+            AnyWorld::F64(_) => f64::DTYPE,
+            AnyWorld::F32(_) => f32::DTYPE,
+        };
+        d.set_item("dtype", dtype)?;
+        let r = &self.recipe;
+        let opt = |s: &Option<Py<PyState>>| s.as_ref().map(|s| s.clone_ref(py));
+        let forces: Vec<(Py<PyAny>, Option<Py<PyState>>)> = r
+            .forces
+            .iter()
+            .map(|(f, s)| (f.clone_ref(py), opt(s)))
+            .collect();
+        d.set_item("forces", forces)?;
+        let colliders: Vec<Py<PyAny>> = r.colliders.iter().map(|c| c.clone_ref(py)).collect();
+        d.set_item("colliders", colliders)?;
+        let emitters: Vec<(Py<PyAny>, Py<PyDict>, Option<Py<PyState>>)> = r
+            .emitters
+            .iter()
+            .map(|(e, k, s)| (e.clone_ref(py), k.clone_ref(py), opt(s)))
+            .collect();
+        d.set_item("emitters", emitters)?;
+        let kills: Vec<Py<PyAny>> = r.kills.iter().map(|k| k.clone_ref(py)).collect();
+        d.set_item("kills", kills)?;
+        let attributes: Vec<(String, Option<Py<PyAny>>)> = r
+            .attributes
+            .iter()
+            .map(|(n, v)| (n.clone(), v.as_ref().map(|v| v.clone_ref(py))))
+            .collect();
+        d.set_item("attributes", attributes)?;
+        d.set_item("seed", self.seed())?;
+        d.set_item("max_particles", self.max_particles())?;
+        d.set_item("tolerances", self.tolerances())?;
+        d.set_item("state", Py::new(py, self.state())?)?;
+        let rebuild = py.import("motes._pickling")?.getattr("rebuild_system")?;
+        (rebuild, (d,)).into_pyobject(py).map(Bound::into_any)
+    }
+
+    /// The tolerances of rk45 (relative, absolute in m and m/s) that the
+    /// next step uses (the `rtol` and `atol` last given, else 1e-6 and 1e-9).
+    #[getter]
+    fn tolerances(&self) -> (f64, f64) {
+        with_world!(self, w => {
+            let (r, a) = w.tolerances();
+            (r.to_f64_lossy(), a.to_f64_lossy())
+        })
+    }
+
+    #[setter(tolerances)]
+    fn assign_tolerances(&mut self, py: Python<'_>, value: (f64, f64)) -> PyResult<()> {
+        with_world!(mut self, w => set_tolerances(py, w, Some(value.0), Some(value.1)))
     }
 
     /// Spatial dimension, 2 or 3.
@@ -320,15 +501,15 @@ impl PyParticleSystem {
             .flat_map(|&[a, b]| [a as i64, b as i64])
             .collect());
         let m = flat.len() / 2;
-        Ok(numpy::PyArrayMethods::reshape(&PyArray1::from_vec(py, flat), [m, 2])?.into_any())
+        read_only(numpy::PyArrayMethods::reshape(&PyArray1::from_vec(py, flat), [m, 2])?.into_any())
     }
 
-    /// The particles' ids, a new (n,) uint64 array: each particle's own,
-    /// kept while others are added and removed, never reused.
+    /// The particles' ids, a read-only (n,) uint64 array: each particle's
+    /// own, kept while others are added and removed, never reused.
     #[getter]
-    fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u64>> {
+    fn ids<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let ids = with_world!(self, w => w.particles().ids().iter().map(|i| i.0).collect());
-        PyArray1::from_vec(py, ids)
+        read_only(PyArray1::from_vec(py, ids).into_any())
     }
 
     /// Adds a named per-particle column (present and future particles;
@@ -369,7 +550,11 @@ impl PyParticleSystem {
         with_world!(mut self, w => {
             let d: Vec<_> = values.iter().map(|&v| Real::lit(v)).collect();
             w.particles_mut().add_attribute_wide(name, &d).py_err(py)
-        })
+        })?;
+        self.recipe
+            .attributes
+            .push((name.to_owned(), default.map(|d| d.clone().unbind())));
+        Ok(())
     }
 
     /// The attributes, a mapping name -> a new array ((n,) or (n, width));
@@ -381,16 +566,19 @@ impl PyParticleSystem {
         }
     }
 
-    /// Each particle's age (s), a new (n,) array (zeros when nothing ages).
+    /// Each particle's age (s), a read-only (n,) array (zeros when nothing
+    /// ages).
     #[getter]
-    fn ages<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        with_world!(self, w => column_or(py, w.particles(), motes_core::AGE, 0.0))
+    fn ages<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        read_only(with_world!(self, w => column_or(py, w.particles(), motes_core::AGE, 0.0)))
     }
 
-    /// Each particle's lifetime (s; inf: immortal), a new (n,) array.
+    /// Each particle's lifetime (s; inf: immortal), a read-only (n,) array.
     #[getter]
-    fn lifetimes<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        with_world!(self, w => column_or(py, w.particles(), motes_core::LIFETIME, f64::INFINITY))
+    fn lifetimes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        read_only(
+            with_world!(self, w => column_or(py, w.particles(), motes_core::LIFETIME, f64::INFINITY)),
+        )
     }
 
     /// Adds an emitter (`motes.Emitter`); returns its index. `attributes`
@@ -503,7 +691,27 @@ impl PyParticleSystem {
             };
             e = e.on_death_of(source).py_err(py)?;
         }
-        with_world!(mut self, w => w.add_emitter(e).py_err(py))
+        let kwargs = PyDict::new(py);
+        for (key, value) in [
+            ("attributes", attributes.map(|a| a.as_any())),
+            ("on_death_of", on_death_of),
+            ("mesh_points", mesh_points),
+            ("mesh_vertices", mesh_vertices),
+            ("mesh_triangles", mesh_triangles),
+            ("keyframe_times", keyframe_times),
+            ("keyframe_positions", keyframe_positions),
+        ] {
+            if let Some(v) = value {
+                kwargs.set_item(key, v)?;
+            }
+        }
+        // the ids an emitter answers must be there when it is made again
+        let snap = on_death_of.map(|_| self.snapshot(py)).transpose()?;
+        let index = with_world!(mut self, w => w.add_emitter(e).py_err(py))?;
+        self.recipe
+            .emitters
+            .push((emitter.clone().unbind(), kwargs.unbind(), snap));
+        Ok(index)
     }
 
     /// Number of emitters.
@@ -516,7 +724,9 @@ impl PyParticleSystem {
     fn add_kill_rule(&mut self, py: Python<'_>, rule: &Bound<'_, PyAny>) -> PyResult<usize> {
         let d = self.dim();
         let r = build_kill(py, rule, d)?;
-        with_world!(mut self, w => w.add_kill_rule(r).py_err(py))
+        let index = with_world!(mut self, w => w.add_kill_rule(r).py_err(py))?;
+        self.recipe.kills.push(rule.clone().unbind());
+        Ok(index)
     }
 
     /// Number of kill rules.
@@ -677,14 +887,15 @@ impl PyParticleSystem {
         with_world!(mut self, w => w.particles_mut().unpin(&idx).py_err(py))
     }
 
-    /// Positions (m), a new (n, dim) array.
+    /// Positions (m), a read-only (n, dim) copy (a write to it raises;
+    /// assign `ps.positions = x` or call `set_positions(indices, rows)`).
     #[getter]
     fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        with_world!(self, w => Ok(to_rows(py, w.particles().positions(), w.particles().dim())?.into_any()))
+        with_world!(self, w => read_only(to_rows(py, w.particles().positions(), w.particles().dim())?.into_any()))
     }
 
-    #[setter]
-    fn set_positions(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
+    #[setter(positions)]
+    fn assign_positions(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
         let (d, n) = (self.dim(), self.len());
         with_world!(mut self, w => {
             let (x, _) = rows_as(value, "positions", d, Some(n))?;
@@ -692,14 +903,15 @@ impl PyParticleSystem {
         })
     }
 
-    /// Velocities (m/s), a new (n, dim) array.
+    /// Velocities (m/s), a read-only (n, dim) copy (assign
+    /// `ps.velocities = v` or call `set_velocities(indices, rows)`).
     #[getter]
     fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        with_world!(self, w => Ok(to_rows(py, w.particles().velocities(), w.particles().dim())?.into_any()))
+        with_world!(self, w => read_only(to_rows(py, w.particles().velocities(), w.particles().dim())?.into_any()))
     }
 
-    #[setter]
-    fn set_velocities(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
+    #[setter(velocities)]
+    fn assign_velocities(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
         let (d, n) = (self.dim(), self.len());
         with_world!(mut self, w => {
             let (v, _) = rows_as(value, "velocities", d, Some(n))?;
@@ -707,14 +919,15 @@ impl PyParticleSystem {
         })
     }
 
-    /// Masses (kg), a new (n,) array.
+    /// Masses (kg), a read-only (n,) copy (assign `ps.masses = m` or call
+    /// `set_masses(indices, values)`).
     #[getter]
-    fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        with_world!(self, w => to_vec(py, w.particles().masses()).into_any())
+    fn masses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_world!(self, w => read_only(to_vec(py, w.particles().masses()).into_any()))
     }
 
-    #[setter]
-    fn set_masses(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
+    #[setter(masses)]
+    fn assign_masses(&mut self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
         let n = self.len();
         with_world!(mut self, w => {
             let mut m = scalar_or_vec_as(value, "masses", n)?;
@@ -725,11 +938,64 @@ impl PyParticleSystem {
         })
     }
 
-    /// Which particles are pinned, a new (n,) bool array.
+    /// Which particles are pinned, a read-only (n,) bool array (`pin` and
+    /// `unpin` change it).
     #[getter]
-    fn pinned<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+    fn pinned<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let flags = with_world!(self, w => (0..w.particles().len()).map(|i| w.particles().is_pinned(i)).collect());
-        PyArray1::from_vec(py, flags)
+        read_only(PyArray1::from_vec(py, flags).into_any())
+    }
+
+    /// Replaces the positions (m) of the particles at `indices` (an int or
+    /// (k,) ints) with `values` ((k, dim), or one (dim,) row for all of
+    /// them); an index given twice takes its last row. Nothing changes when
+    /// anything is invalid (`ParticleIndexError`, `InputError`).
+    fn set_positions(
+        &mut self,
+        py: Python<'_>,
+        indices: &Bound<'_, PyAny>,
+        values: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let idx = crate::convert::indices(indices, "set_positions indices")?;
+        let d = self.dim();
+        with_world!(mut self, w => {
+            let x = rows_at(values, "set_positions values", d, idx.len())?;
+            w.particles_mut().set_positions_at(&idx, &x).py_err(py)
+        })
+    }
+
+    /// Replaces the velocities (m/s) of the particles at `indices`, as
+    /// `set_positions`; pinned particles keep zero.
+    fn set_velocities(
+        &mut self,
+        py: Python<'_>,
+        indices: &Bound<'_, PyAny>,
+        values: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let idx = crate::convert::indices(indices, "set_velocities indices")?;
+        let d = self.dim();
+        with_world!(mut self, w => {
+            let v = rows_at(values, "set_velocities values", d, idx.len())?;
+            w.particles_mut().set_velocities_at(&idx, &v).py_err(py)
+        })
+    }
+
+    /// Replaces the masses (kg, > 0) of the particles at `indices` with
+    /// `values` ((k,), or one number for all of them).
+    fn set_masses(
+        &mut self,
+        py: Python<'_>,
+        indices: &Bound<'_, PyAny>,
+        values: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let idx = crate::convert::indices(indices, "set_masses indices")?;
+        with_world!(mut self, w => {
+            let mut m = scalar_or_vec_as(values, "set_masses values", idx.len())?;
+            if m.len() == 1 && idx.len() != 1 {
+                m = vec![m[0]; idx.len()];
+            }
+            w.particles_mut().set_masses_at(&idx, &m).py_err(py)
+        })
     }
 
     /// Simulation time (s).
@@ -768,12 +1034,14 @@ impl PyParticleSystem {
     /// Returns its index.
     fn add_force(&mut self, py: Python<'_>, force: &Bound<'_, PyAny>) -> PyResult<usize> {
         let d = self.dim();
+        let snap = self.snapshot_for(py, force)?;
         let (index, callback) = with_world!(mut self, w => {
             let built = build_force(py, force, d)?;
             (w.add_force(built.force).py_err(py)?, built.callback)
         });
         self.kinds.push(callback);
         self.recount();
+        self.recipe.forces.push((force.clone().unbind(), snap));
         Ok(index)
     }
 
@@ -787,6 +1055,7 @@ impl PyParticleSystem {
     ) -> PyResult<()> {
         let index = list_index(index, "set_force index", self.kinds.len())?;
         let d = self.dim();
+        let snap = self.snapshot_for(py, force)?;
         let callback = with_world!(mut self, w => {
             let built = build_force(py, force, d)?;
             w.set_force(index, built.force).py_err(py)?;
@@ -794,6 +1063,7 @@ impl PyParticleSystem {
         });
         self.kinds[index] = callback;
         self.recount();
+        self.recipe.forces[index] = (force.clone().unbind(), snap);
         Ok(())
     }
 
@@ -802,6 +1072,7 @@ impl PyParticleSystem {
         let index = list_index(index, "remove_force index", self.kinds.len())?;
         with_world!(mut self, w => w.remove_force(index).py_err(py).map(drop))?;
         self.kinds.remove(index);
+        self.recipe.forces.remove(index);
         self.recount();
         Ok(())
     }
@@ -825,19 +1096,27 @@ impl PyParticleSystem {
         with_world!(mut self, w => {
             let c = build_collider(py, collider, d)?;
             w.set_collider(index, c).py_err(py)
-        })
+        })?;
+        self.recipe.colliders[index] = collider.clone().unbind();
+        Ok(())
     }
 
     /// Adds a collider (Plane). Returns its index.
     fn add_collider(&mut self, py: Python<'_>, collider: &Bound<'_, PyAny>) -> PyResult<usize> {
         let d = self.dim();
-        with_world!(mut self, w => {
+        let index = with_world!(mut self, w => {
             let c = build_collider(py, collider, d)?;
             w.add_collider(c).py_err(py)
-        })
+        })?;
+        self.recipe.colliders.push(collider.clone().unbind());
+        Ok(index)
     }
 
-    /// Advances by `steps` steps of `dt` (s) with the named integrator.
+    /// Advances by `steps` steps of `dt` (s) with the named integrator;
+    /// rk45 covers each `dt` with the steps its tolerances need. The
+    /// default follows motes' one rule: a call given a step `dt` uses the
+    /// system's fixed-step default (a particle system: symplectic_euler, as
+    /// scenes; first-order systems: rk4), a call given a duration rk45.
     #[pyo3(
         signature = (dt, integrator="symplectic_euler", steps=AnyInt::Fits(1), *, rtol=None, atol=None),
         text_signature = "($self, dt, integrator='symplectic_euler', steps=1, *, rtol=None, atol=None)"
@@ -864,8 +1143,9 @@ impl PyParticleSystem {
         result
     }
 
-    /// Advances by `duration` (s); rk45 picks its own steps, fixed-step
-    /// integrators need `dt`. Returns the step counts.
+    /// Advances by `duration` (s); rk45 (the default of every call given
+    /// a duration) picks its own steps, fixed-step integrators need `dt`.
+    /// Returns the step counts.
     #[pyo3(signature = (duration, integrator="rk45", *, dt=None, rtol=None, atol=None))]
     fn advance(
         &mut self,
@@ -888,6 +1168,62 @@ impl PyParticleSystem {
         result
     }
 
+    /// Advances `duration` (s) frame by frame, `fps` frames per second,
+    /// calling `callback(system, frame)` at each frame (frame 0, the state
+    /// now, first; `frame` has `index`, `time` and `steps`), so that the
+    /// callback can record, plot or steer; returns what it returned, one
+    /// item per frame. Each frame is one `advance` call, the steps a bake
+    /// takes: rk45 by default (within `rtol`, `atol`), or a fixed-step
+    /// integrator with steps of at most `dt` (s). See `frames` for a loop.
+    #[pyo3(signature = (duration, fps=60.0, *, callback=None, integrator="rk45", dt=None, rtol=None, atol=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn run<'py>(
+        slf: &Bound<'py, Self>,
+        duration: f64,
+        fps: f64,
+        callback: Option<&Bound<'py, PyAny>>,
+        integrator: &str,
+        dt: Option<f64>,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let py = slf.py();
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("callback", callback)?;
+        kwargs.set_item("integrator", integrator)?;
+        kwargs.set_item("dt", dt)?;
+        kwargs.set_item("rtol", rtol)?;
+        kwargs.set_item("atol", atol)?;
+        py.import("motes.runner")?
+            .getattr("run")?
+            .call((slf, duration, fps), Some(&kwargs))
+    }
+
+    /// An iterator of the frames of a run of `duration` (s) at `fps`:
+    /// yields each frame (`index`, `time`, `steps`) with the system at its
+    /// time, frame 0 (the state now) first; the loop may change the system
+    /// between frames, and stopping it stops the run. Steps as `run`.
+    #[pyo3(signature = (duration, fps=60.0, *, integrator="rk45", dt=None, rtol=None, atol=None))]
+    fn frames<'py>(
+        slf: &Bound<'py, Self>,
+        duration: f64,
+        fps: f64,
+        integrator: &str,
+        dt: Option<f64>,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let py = slf.py();
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("integrator", integrator)?;
+        kwargs.set_item("dt", dt)?;
+        kwargs.set_item("rtol", rtol)?;
+        kwargs.set_item("atol", atol)?;
+        py.import("motes.runner")?
+            .getattr("frames")?
+            .call((slf, duration, fps), Some(&kwargs))
+    }
+
     /// Sum of all forces (N) at the current state, a new (n, dim) array.
     fn compute_forces<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let (keep, n) = (self.has_callbacks, self.len() as u64);
@@ -902,14 +1238,49 @@ impl PyParticleSystem {
         with_world!(self, w => w.kinetic_energy().to_f64_lossy())
     }
 
-    /// Potential energy (J) of gravity and springs (other forces have none).
-    fn potential_energy(&mut self, py: Python<'_>) -> PyResult<f64> {
+    /// Potential energy (J) of the forces that have one: gravity, springs,
+    /// attractors, n-body gravity, the mouse spring. The others (drag,
+    /// wind, vortices, turbulence, buoyancy, callbacks: see
+    /// `forces_without_potential`) have none and add nothing; with
+    /// `strict=True` any of them raises `InputError` naming them, since the
+    /// energy is then not defined as a function of the state alone.
+    #[pyo3(signature = (*, strict=false))]
+    fn potential_energy(&mut self, py: Python<'_>, strict: bool) -> PyResult<f64> {
+        if strict {
+            let without = self.forces_without_potential();
+            if !without.is_empty() {
+                return Err(raise(
+                    py,
+                    "InputError",
+                    format!(
+                        "potential energy is not defined: {} {} no potential (a force that depends \
+                         on velocity or time, or a field with a curl such as a vortex, whose work \
+                         around a closed path is not zero)",
+                        without.join(", "),
+                        if without.len() == 1 { "has" } else { "have" }
+                    ),
+                ));
+            }
+        }
         with_world!(mut self, w => w.potential_energy().map(|e| e.to_f64_lossy()).py_err(py))
     }
 
-    /// Kinetic plus potential energy (J).
-    fn energy(&mut self, py: Python<'_>) -> PyResult<f64> {
-        Ok(self.kinetic_energy() + self.potential_energy(py)?)
+    /// The forces without a potential, as `"Name (force i)"`: their work is
+    /// not in `potential_energy()`, so `energy()` is not conserved while
+    /// they act (drag takes energy away; a vortex adds or takes it).
+    #[getter]
+    fn forces_without_potential(&self) -> Vec<String> {
+        with_world!(self, w => w
+            .forces_without_potential()
+            .into_iter()
+            .map(|(i, name)| format!("{name} (force {i})"))
+            .collect())
+    }
+
+    /// Kinetic plus potential energy (J), `potential_energy(strict=strict)`.
+    #[pyo3(signature = (*, strict=false))]
+    fn energy(&mut self, py: Python<'_>, strict: bool) -> PyResult<f64> {
+        Ok(self.kinetic_energy() + self.potential_energy(py, strict)?)
     }
 
     /// Total momentum Σ m v (kg·m/s), a new (dim,) array.
@@ -1233,36 +1604,36 @@ impl PyState {
         self.n()
     }
 
-    /// Positions (m), a new (n, dim) array.
+    /// Positions (m), a read-only (n, dim) array.
     #[getter]
     fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        with_state!(self, s => Ok(to_rows(py, s.particles.positions(), s.particles.dim())?.into_any()))
+        with_state!(self, s => read_only(to_rows(py, s.particles.positions(), s.particles.dim())?.into_any()))
     }
 
-    /// Velocities (m/s), a new (n, dim) array.
+    /// Velocities (m/s), a read-only (n, dim) array.
     #[getter]
     fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        with_state!(self, s => Ok(to_rows(py, s.particles.velocities(), s.particles.dim())?.into_any()))
+        with_state!(self, s => read_only(to_rows(py, s.particles.velocities(), s.particles.dim())?.into_any()))
     }
 
-    /// Masses (kg), a new (n,) array.
+    /// Masses (kg), a read-only (n,) array.
     #[getter]
-    fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        with_state!(self, s => to_vec(py, s.particles.masses()).into_any())
+    fn masses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_state!(self, s => read_only(to_vec(py, s.particles.masses()).into_any()))
     }
 
-    /// Which particles are pinned, a new (n,) bool array.
+    /// Which particles are pinned, a read-only (n,) bool array.
     #[getter]
-    fn pinned<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+    fn pinned<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let flags = with_state!(self, s => (0..s.particles.len()).map(|i| s.particles.is_pinned(i)).collect());
-        PyArray1::from_vec(py, flags)
+        read_only(PyArray1::from_vec(py, flags).into_any())
     }
 
-    /// The particles' ids, a new (n,) uint64 array.
+    /// The particles' ids, a read-only (n,) uint64 array.
     #[getter]
-    fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u64>> {
+    fn ids<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let ids = with_state!(self, s => s.particles.ids().iter().map(|i| i.0).collect());
-        PyArray1::from_vec(py, ids)
+        read_only(PyArray1::from_vec(py, ids).into_any())
     }
 
     /// The id the next particle added gets.
@@ -1303,6 +1674,39 @@ impl PyState {
         let (n, t) = with_state!(self, s => (s.particles.len(), s.particles.time().to_f64_lossy()));
         format!("State(n={n}, time={t})")
     }
+
+    /// Pickles as the arguments of `State.from_arrays`, which give it back
+    /// bit for bit.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let d = PyDict::new(py);
+        d.set_item("positions", self.positions(py)?)?;
+        d.set_item("velocities", self.velocities(py)?)?;
+        d.set_item("masses", self.masses(py)?)?;
+        d.set_item("pinned", self.pinned(py)?)?;
+        let ids: Vec<u64> = with_state!(self, s => s.particles.ids().iter().map(|i| i.0).collect());
+        d.set_item("ids", ids)?;
+        d.set_item("next_id", self.next_id())?;
+        d.set_item("time", self.time())?;
+        d.set_item("rk45_step", self.rk45_step())?;
+        let dtype = match self.state {
+            AnyState::F64(_) => f64::DTYPE,
+            AnyState::F32(_) => f32::DTYPE,
+        };
+        d.set_item("dtype", dtype)?;
+        d.set_item("attributes", self.attributes(py)?)?;
+        d.set_item("carry", self.carry(py))?;
+        let rebuild = py.import("motes._pickling")?.getattr("rebuild_state")?;
+        (rebuild, (d,)).into_pyobject(py).map(Bound::into_any)
+    }
+
+    /// A State never changes: a copy is itself.
+    fn __copy__(slf: Py<Self>) -> Py<Self> {
+        slf
+    }
+
+    fn __deepcopy__(slf: Py<Self>, _memo: &Bound<'_, PyAny>) -> Py<Self> {
+        slf
+    }
 }
 
 /// An attribute's values as Python sees them: a scalar or a 1-D array.
@@ -1324,8 +1728,8 @@ fn attribute_array<'py, T: Float>(
     name: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
     match (p.attribute(name), p.attribute_width(name)) {
-        (Some(a), Some(1)) => Ok(to_vec(py, a).into_any()),
-        (Some(a), Some(w)) => Ok(to_rows(py, a, w)?.into_any()),
+        (Some(a), Some(1)) => read_only(to_vec(py, a).into_any()),
+        (Some(a), Some(w)) => read_only(to_rows(py, a, w)?.into_any()),
         _ => Err(no_attribute(py, name, p.attribute_names())),
     }
 }

@@ -260,8 +260,14 @@ class Bake:
 
     @property
     def scene(self) -> Scene:
-        """The scene the bake was made from."""
+        """The scene the bake was made from; ``BakeError`` for a bake of a
+        system built in Python (``motes.bake(ps, ...)``), which has none."""
         s = self.manifest["scene"]
+        if s.get("source") == "<ParticleSystem built in Python>":
+            raise BakeError(
+                f"{self.path}: was baked from a system built in Python (motes.bake(ps, ...)): "
+                "it has no scene"
+            )
         parse = Scene.from_json if s["format"] == "json" else Scene.from_toml
         source = s.get("source", "<bake>")
         # mesh files are read beside the scene the bake was made from

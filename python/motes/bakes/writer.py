@@ -534,6 +534,13 @@ def check_resumable(out: str | os.PathLike[str], manifest: dict[str, Any]) -> No
     that version 3 frames hold, so that its frames and the new ones would
     not be one format. Baking its scene again with ``--force`` gives a
     version-3 bake."""
+    if manifest.get("scene", {}).get("source") == "<ParticleSystem built in Python>":
+        raise BakeError(
+            f"{out}: cannot be resumed: it was baked from a system built in Python "
+            "(motes.bake(ps, ...)), whose forces and colliders are code, not in the bake. Its "
+            "frames are checkpoints: in Python, ps.set_state(motes.State.from_arrays(...)) from "
+            "its last frame and motes.bake(ps, ...) again continue it"
+        )
     version = manifest["format_version"]
     if version == 2:
         raise BakeError(

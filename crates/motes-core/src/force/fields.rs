@@ -12,6 +12,13 @@
 //! the direction flipping discontinuously (which would force adaptive
 //! integrators into tiny steps). With `s = 0` the law is exact `d^(−p)` and a
 //! particle exactly at the centre (or on the axis) feels nothing.
+//!
+//! **Energy.** The attractor is conservative: `f = −∇U` with
+//! `U(d) = strength · (d² + s²)^((1−p)/2) / (1 − p)` per particle (`p ≠ 1`;
+//! `p = 1`: `strength · ½ ln(d² + s²)`), zero at infinity for `p > 1`. The
+//! vortex has no potential: its field circles the axis, so its work around a
+//! circle of radius `d` is `2π d |f|(d)`, not zero; the energy of a system
+//! with one is not conserved, and `potential_energy` leaves the vortex out.
 
 use motes_ode::Real;
 
@@ -44,6 +51,20 @@ impl<T: Real> Falloff<T> {
             falloff,
             softening,
         })
+    }
+
+    /// The potential `U(d)` (J) whose gradient is the radial force
+    /// `|f|(d)`: `strength · (d² + s²)^((1−p)/2) / (1 − p)`, or
+    /// `strength · ½ ln(d² + s²)` for `p = 1`.
+    fn potential(&self, d: T) -> T {
+        let r2 = d * d + self.softening * self.softening;
+        let one = T::one();
+        if self.falloff == one {
+            self.strength * T::lit(0.5) * r2.ln()
+        } else {
+            let e = (one - self.falloff) * T::lit(0.5);
+            self.strength * r2.powf(e) / (one - self.falloff)
+        }
     }
 
     /// `|f| / d = strength · (d² + s²)^(−(p+1)/2)`: the factor that turns
@@ -103,6 +124,27 @@ impl<T: Real> Force<T> for Attractor<T> {
 
     fn bind(&mut self, p: &ParticleView<'_, T>) -> Result<(), MotesError> {
         check_dim("Attractor center", self.center.len(), p.dim)
+    }
+
+    fn has_potential(&self) -> bool {
+        true
+    }
+
+    /// `U = Σ strength · (d² + s²)^((1−p)/2) / (1 − p)` (J; `p = 1`:
+    /// `Σ strength · ½ ln(d² + s²)`), `d` each particle's distance from
+    /// the centre; zero at infinity for `p > 1`. Pinned particles count
+    /// too, though they never move.
+    fn potential_energy(&self, p: &ParticleView<'_, T>) -> T {
+        let d = p.dim;
+        let mut r = [T::zero(); 3];
+        p.x.chunks_exact(d)
+            .map(|x| {
+                for c in 0..d {
+                    r[c] = self.center[c] - x[c];
+                }
+                self.law.potential(norm(&r[..d]))
+            })
+            .sum()
     }
 
     local_force!();

@@ -56,6 +56,10 @@ impl<T: Real> Force<T> for Gravity<T> {
 
     local_force!();
 
+    fn has_potential(&self) -> bool {
+        true
+    }
+
     /// `U = −Σ m g·x` (J), zero at the origin. Pinned particles count too,
     /// though they never move.
     fn potential_energy(&self, p: &ParticleView<'_, T>) -> T {

@@ -128,10 +128,21 @@ pub trait Force<T: Real>: Send + Sync {
     }
 
     /// Potential energy (J) of the conservative part of the force; 0 for
-    /// forces without one (drag, fields, user callbacks).
+    /// forces without one (see [`has_potential`](Force::has_potential)).
     fn potential_energy(&self, p: &ParticleView<'_, T>) -> T {
         let _ = p;
         T::zero()
+    }
+
+    /// Whether [`potential_energy`](Force::potential_energy) is this
+    /// force's potential `U` (`f = −∇U` for its part that depends on
+    /// positions only), so that kinetic plus potential energy holds its
+    /// work. `false` (the default) for forces that have none: those that
+    /// depend on velocity (drag, wind), fields whose curl is not zero (a
+    /// vortex: its work around the axis is not zero, so no potential
+    /// exists), time-dependent ones, user callbacks.
+    fn has_potential(&self) -> bool {
+        false
     }
 
     /// Whether the force may depend on velocities (drag, damping, user

@@ -109,6 +109,10 @@ impl<T: Real> Force<T> for MouseSpring<T> {
         Ok(())
     }
 
+    fn has_potential(&self) -> bool {
+        true
+    }
+
     fn potential_energy(&self, p: &ParticleView<'_, T>) -> T {
         if self.gone {
             return T::zero();

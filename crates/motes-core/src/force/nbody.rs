@@ -485,6 +485,10 @@ impl<T: Real> Force<T> for NBodyGravity<T> {
         Ok(())
     }
 
+    fn has_potential(&self) -> bool {
+        true
+    }
+
     /// `U = −Σ_{i<j} G m_i m_j / √(r² + ε²)` (J), summed exactly (n²).
     fn potential_energy(&self, p: &ParticleView<'_, T>) -> T {
         let d = p.dim;

@@ -348,6 +348,10 @@ impl<T: Real> Force<T> for DampedSprings<T> {
         Ok(())
     }
 
+    fn has_potential(&self) -> bool {
+        true
+    }
+
     /// `U = Σ ½ k_s (|Δx| − r)²` (J).
     fn potential_energy(&self, p: &ParticleView<'_, T>) -> T {
         let Some(rest) = &self.rest_lengths else {
