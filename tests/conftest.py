@@ -16,7 +16,7 @@ def oscillator():
         ps.add_particles(np.array([anchor, bob]), masses=m)
         ps.pin(0)
         ps.add_force(motes.Springs([[0, 1]], stiffness=k, damping=0.0, rest_lengths=1.0))
-        x = ps.positions
+        x = ps.positions.copy()  # the property is read-only
         x[1, 0] += amplitude
         ps.positions = x
         return ps, np.sqrt(k / m)

@@ -59,7 +59,7 @@ def test_non_finite_positions_and_velocities(ps, bad):
         ps.add_particles(x)
     with pytest.raises(motes.InputError, match=r"velocities\[2\] is not finite"):
         ps.add_particles(np.zeros((3, 3)), x)
-    y = ps.positions
+    y = ps.positions.copy()
     y[1, 0] = bad
     with pytest.raises(motes.InputError, match=r"positions\[1\] is not finite"):
         ps.positions = y

@@ -176,11 +176,11 @@ def test_the_names_motes_exports_survive_importing_every_module():
     for info in pkgutil.walk_packages(motes.__path__, "motes."):
         if info.name not in RUNS and not info.name.startswith("motes.bench.peer_"):
             importlib.import_module(info.name)
-    from motes.bakes import reader, writer
+    from motes.bakes import reader, systems, writer
     from motes.scene import Scene
     from motes.viewer import server
 
-    assert motes.bake is writer.bake and motes.resume is writer.resume
+    assert motes.bake is systems.bake and motes.resume is writer.resume
     assert motes.open_bake is reader.open_bake and motes.Bake is reader.Bake
     assert motes.view is server.view and motes.Scene is Scene
     assert callable(motes.export) and motes.export.__module__ == "motes._export"

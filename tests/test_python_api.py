@@ -111,6 +111,24 @@ def test_a_bake_of_a_system_keeps_its_springs_and_says_it_has_no_scene(tmp_path:
     assert np.array_equal(bake[-1].positions, ps.positions)
 
 
+def test_a_bake_of_a_system_exports_and_views_like_any_other(tmp_path: Path) -> None:
+    from plyfile import PlyData
+
+    from motes.viewer.session import BakeSession
+
+    ps = _busy()
+    bake = motes.bake(ps, tmp_path / "b", 0.04, 50)
+    assert not bake.has_scene
+    out = motes.export(bake, "ply", tmp_path / "ply")
+    files = sorted(out.glob("*.ply"))
+    assert len(files) == len(bake) == 3
+    last = PlyData.read(str(files[-1]))["vertex"]
+    assert np.array_equal(np.c_[last["x"], last["y"], last["z"]], bake[-1].positions)
+    session = BakeSession(motes.open_bake(tmp_path / "b"))
+    assert session.info["frames"] == 3 and session.info["colliders"] == []
+    assert session.info["springs"] == len(bake.spring_ids)
+
+
 def test_bake_refuses_what_does_not_fit(tmp_path: Path) -> None:
     ps = _falling()
     with pytest.raises(motes.InputError, match="duration"):
@@ -210,6 +228,18 @@ def test_indexed_setters_change_the_rows_numpy_indexing_names() -> None:
     ps.set_masses([2, 9], [3.0, 4.0])
     m[[2, 9]] = [3.0, 4.0]
     assert np.array_equal(ps.masses, m)
+    heat = np.array(ps.attribute("heat"))
+    ps.set_attribute("heat", [1.5, 2.5], indices=[8, 1])
+    heat[[8, 1]] = [1.5, 2.5]
+    assert np.array_equal(ps.attribute("heat"), heat)
+    ps.set_attribute("heat", 9.0, indices=np.array([0, 3]))
+    heat[[0, 3]] = 9.0
+    assert np.array_equal(ps.attribute("heat"), heat)
+    with pytest.raises(motes.ParticleIndexError):
+        ps.set_attribute("heat", 1.0, indices=[ps.n])
+    with pytest.raises(motes.InputError, match=r"attribute \"heat\"\[2\] is not finite"):
+        ps.set_attribute("heat", [1.0, np.nan], indices=[0, 2])
+    assert np.array_equal(ps.attribute("heat"), heat)
     # nothing changes when anything is wrong
     before = ps.state()
     with pytest.raises(motes.ParticleIndexError):

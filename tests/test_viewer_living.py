@@ -604,7 +604,7 @@ class Conveyor:
     def __call__(self, ps: motes.ParticleSystem) -> None:
         self.frame += 1
         new = ps.add_particles(np.full((2, 3), float(self.frame)))
-        births = ps.attribute("birth")
+        births = np.array(ps.attribute("birth"))  # a writable copy
         births[new] = self.frame
         ps.set_attribute("birth", births)
         ps.remove_particles(np.arange(max(0, ps.n - 6)))

@@ -229,7 +229,7 @@ def _attribute_widths(bake: Bake) -> dict[str, int]:
 def _surfaces_of(bake: Bake) -> list[Surface]:
     """The surfaces of the colliders of the bake's scene (3-D only), the
     planes placed and sized by every frame's particles."""
-    if bake.dim != 3 or not bake.manifest.get("scene"):
+    if bake.dim != 3 or not bake.has_scene:  # a system built in code has none
         return []
     try:
         colliders = list(bake.scene.model.colliders)

@@ -192,9 +192,12 @@ class ParticleSystem:
         """The attributes' names, in the order they were added."""
     def attribute(self, name: str) -> npt.NDArray[np.float64]:
         """The values of attribute ``name``, a new (n,) array ((n, width) for a wider one)."""
-    def set_attribute(self, name: str, values: float | _ArrayLike) -> None:
+    def set_attribute(
+        self, name: str, values: float | _ArrayLike, indices: int | _ArrayLike | None = None
+    ) -> None:
         """Replaces the values of attribute ``name`` (a scalar, one row of
-        ``width`` values, or (n,) / (n, width))."""
+        ``width`` values, or (n,) / (n, width)); with ``indices``, only
+        those particles' ((k,) / (k, width), or one for all of them)."""
     @property
     def attributes(self) -> Attributes:
         """The attributes as a mapping, name -> a new array; assigning an item writes it."""

@@ -133,6 +133,10 @@ pub struct PyParticleSystem {
     recipe: Recipe,
 }
 
+/// An emitter of a [`Recipe`]: the object, the keyword arguments of
+/// `add_emitter`, the particles it was bound to if that matters.
+type EmitterEntry = (Py<PyAny>, Py<PyDict>, Option<Py<PyState>>);
+
 /// The objects a system was given, as it holds them now (a replaced force
 /// replaces its entry, a removed one is gone), each with the particles it
 /// was bound to when its binding depends on them (springs' ends and rest
@@ -146,7 +150,7 @@ struct Recipe {
     forces: Vec<(Py<PyAny>, Option<Py<PyState>>)>,
     colliders: Vec<Py<PyAny>>,
     /// Emitters with the keyword arguments of `add_emitter`.
-    emitters: Vec<(Py<PyAny>, Py<PyDict>, Option<Py<PyState>>)>,
+    emitters: Vec<EmitterEntry>,
     kills: Vec<Py<PyAny>>,
     /// `add_attribute` calls: name, default (None: 0).
     attributes: Vec<(String, Option<Py<PyAny>>)>,
@@ -420,7 +424,7 @@ impl PyParticleSystem {
         d.set_item("forces", forces)?;
         let colliders: Vec<Py<PyAny>> = r.colliders.iter().map(|c| c.clone_ref(py)).collect();
         d.set_item("colliders", colliders)?;
-        let emitters: Vec<(Py<PyAny>, Py<PyDict>, Option<Py<PyState>>)> = r
+        let emitters: Vec<EmitterEntry> = r
             .emitters
             .iter()
             .map(|(e, k, s)| (e.clone_ref(py), k.clone_ref(py), opt(s)))
@@ -796,14 +800,21 @@ impl PyParticleSystem {
     }
 
     /// Replaces the values of attribute `name` (a scalar, one row of
-    /// `width` values for all, or (n,) / (n, width) finite values).
+    /// `width` values for all, or (n,) / (n, width) finite values); with
+    /// `indices` (an int or (k,) ints), only those particles' ((k,) or
+    /// (k, width) values, or one for all of them).
+    #[pyo3(signature = (name, values, indices=None))]
     fn set_attribute(
         &mut self,
         py: Python<'_>,
         name: &str,
         values: &Bound<'_, PyAny>,
+        indices: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
-        with_world!(mut self, w => set_attribute(py, w, name, values))
+        let idx = indices
+            .map(|i| crate::convert::indices(i, "set_attribute indices"))
+            .transpose()?;
+        with_world!(mut self, w => set_attribute(py, w, name, values, idx.as_deref()))
     }
 
     /// Removes the particles at `indices`; the others keep their order and
@@ -1303,18 +1314,36 @@ impl PyParticleSystem {
     }
 }
 
-/// Replaces the values of attribute `name` of a world of float type `T`.
+/// Replaces the values of attribute `name` of a world of float type `T`
+/// (of the particles at `indices` only, if given).
 fn set_attribute<T: Float>(
     py: Python<'_>,
     w: &mut World<T>,
     name: &str,
     values: &Bound<'_, PyAny>,
+    indices: Option<&[i64]>,
 ) -> PyResult<()> {
-    let n = w.particles().len();
+    let len = w.particles().len();
     let names: Vec<String> = w.particles().attribute_names().map(str::to_owned).collect();
     let Some(width) = w.particles().attribute_width(name) else {
         return Err(no_attribute(py, name, names.iter().map(String::as_str)));
     };
+    if let Some(&bad) = indices
+        .unwrap_or_default()
+        .iter()
+        .find(|&&i| !(0..len as i64).contains(&i))
+    {
+        return Err(to_py(
+            py,
+            MotesError::IndexOutOfRange {
+                what: "set_attribute".into(),
+                index: bad,
+                len,
+            },
+        ));
+    }
+    // the rows the values are for: the indices', else every particle's
+    let n = indices.map_or(len, <[i64]>::len);
     let what = format!("attribute {name:?}");
     let (data, shape) = crate::convert::floats_as::<T>(values, &what)?;
     let v: Vec<T> = match (width, &shape[..]) {
@@ -1332,6 +1361,17 @@ fn set_attribute<T: Float>(
                 "{what} must have shape {expected}, got {}",
                 crate::convert::shape_str(&shape)
             )));
+        }
+    };
+    let v = match indices {
+        None => v,
+        Some(idx) => {
+            let mut all = w.particles().attribute(name).unwrap_or_default().to_vec();
+            for (&i, row) in idx.iter().zip(v.chunks_exact(width)) {
+                let i = i as usize;
+                all[i * width..(i + 1) * width].copy_from_slice(row);
+            }
+            all
         }
     };
     let inf_ok = name == motes_core::LIFETIME || name == motes_core::HITS;
@@ -1806,7 +1846,7 @@ impl PyAttributes {
 
     fn __setitem__(&self, py: Python<'_>, name: &str, values: &Bound<'_, PyAny>) -> PyResult<()> {
         let mut s = self.system.bind(py).try_borrow_mut()?;
-        with_world!(mut s, w => set_attribute(py, w, name, values))
+        with_world!(mut s, w => set_attribute(py, w, name, values, None))
     }
 
     fn __contains__(&self, py: Python<'_>, name: &str) -> PyResult<bool> {

@@ -21,7 +21,11 @@ from motes.bakes.schema import attribute_name, check_arrays, check_frame_record
 from motes.ramps import Ramps
 from motes.scene import Scene
 
-__all__ = ["Bake", "Frame", "open_bake"]
+__all__ = ["NO_SCENE", "Bake", "Frame", "open_bake"]
+
+NO_SCENE = "<ParticleSystem built in Python>"
+"""The manifest's ``scene.source`` of a bake of a system built in code
+(``motes.bake(ps, ...)``), which has no scene."""
 
 
 @dataclass(frozen=True)
@@ -259,11 +263,18 @@ class Bake:
         return Ramps.from_json(self.manifest.get("ramps"))
 
     @property
+    def has_scene(self) -> bool:
+        """Whether the bake was made from a scene (not from a system built
+        in Python, ``motes.bake(ps, ...)``)."""
+        s = self.manifest.get("scene")
+        return isinstance(s, dict) and bool(s) and s.get("source") != NO_SCENE
+
+    @property
     def scene(self) -> Scene:
         """The scene the bake was made from; ``BakeError`` for a bake of a
         system built in Python (``motes.bake(ps, ...)``), which has none."""
         s = self.manifest["scene"]
-        if s.get("source") == "<ParticleSystem built in Python>":
+        if not self.has_scene:
             raise BakeError(
                 f"{self.path}: was baked from a system built in Python (motes.bake(ps, ...)): "
                 "it has no scene"

@@ -31,13 +31,13 @@ from motes._motes import FlowSystem, ParticleSystem
 from motes.bakes import writer
 from motes.bakes.format import FORMAT, FORMAT_VERSION, MANIFEST, save_array, seal_header
 from motes.bakes.lock import BakeLock
-from motes.bakes.reader import Bake, open_bake
+from motes.bakes.reader import NO_SCENE, Bake, open_bake
 from motes.runner import Progress, frame_count, frames
 from motes.scene import Scene
 
 __all__ = ["SOURCE", "bake", "bake_system"]
 
-SOURCE = "<ParticleSystem built in Python>"
+SOURCE = NO_SCENE
 """The manifest's ``scene.source`` of a bake of a system built in code."""
 
 

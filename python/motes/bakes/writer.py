@@ -39,7 +39,7 @@ from motes.bakes.format import (
     write_json_atomic,
 )
 from motes.bakes.lock import BakeLock
-from motes.bakes.reader import Bake, Frame, frame_records, open_bake
+from motes.bakes.reader import NO_SCENE, Bake, Frame, frame_records, open_bake
 from motes.bakes.schema import ATTRIBUTE_NAME, record_sha256
 from motes.runner import Progress, Runner
 from motes.scene import Scene
@@ -534,7 +534,7 @@ def check_resumable(out: str | os.PathLike[str], manifest: dict[str, Any]) -> No
     that version 3 frames hold, so that its frames and the new ones would
     not be one format. Baking its scene again with ``--force`` gives a
     version-3 bake."""
-    if manifest.get("scene", {}).get("source") == "<ParticleSystem built in Python>":
+    if manifest.get("scene", {}).get("source") == NO_SCENE:
         raise BakeError(
             f"{out}: cannot be resumed: it was baked from a system built in Python "
             "(motes.bake(ps, ...)), whose forces and colliders are code, not in the bake. Its "
