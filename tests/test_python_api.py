@@ -297,6 +297,20 @@ def test_a_module_level_callback_pickles_and_a_lambda_says_why_not() -> None:
     assert _same(ps, deep)
 
 
+def test_a_copy_keeps_what_was_given_not_what_the_caller_changed_since() -> None:
+    ps = motes.ParticleSystem(dim=3)
+    ps.add_particles(np.zeros((3, 3)))
+    given = {"heat": 1.0}
+    ps.add_attribute("heat", 2.0)
+    ps.add_emitter(motes.Emitter(position=(0, 0, 0), rate=50.0), attributes=given)
+    given["heat"] = 5.0  # after the fact: the system's emitter keeps 1.0
+    ps.step(1e-2, steps=10)
+    twin = pickle.loads(pickle.dumps(ps))
+    ps.step(1e-2, steps=10)
+    twin.step(1e-2, steps=10)
+    assert _same(ps, twin) and 5.0 not in ps.attribute("heat")
+
+
 def test_forces_colliders_and_states_pickle_with_their_parameters() -> None:
     objects = [
         motes.Gravity(g=(0.0, -3.0, 1.0)),

@@ -158,6 +158,16 @@ struct Recipe {
     last: Option<Py<PyState>>,
 }
 
+/// `copy.deepcopy(obj)`, for what the recipe keeps of the caller's objects.
+fn deep_copy(obj: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+    Ok(obj
+        .py()
+        .import("copy")?
+        .getattr("deepcopy")?
+        .call1((obj,))?
+        .unbind())
+}
+
 /// Whether a force object's binding depends on the particles present when
 /// it is added: a declared kind that names particles (pairs, an index) or
 /// derives a default when bound (springs' rest lengths).
@@ -555,9 +565,9 @@ impl PyParticleSystem {
             let d: Vec<_> = values.iter().map(|&v| Real::lit(v)).collect();
             w.particles_mut().add_attribute_wide(name, &d).py_err(py)
         })?;
-        self.recipe
-            .attributes
-            .push((name.to_owned(), default.map(|d| d.clone().unbind())));
+        // a copy: the caller may change its list later
+        let default = default.map(|d| deep_copy(d)).transpose()?;
+        self.recipe.attributes.push((name.to_owned(), default));
         Ok(())
     }
 
@@ -712,6 +722,10 @@ impl PyParticleSystem {
         // the ids an emitter answers must be there when it is made again
         let snap = on_death_of.map(|_| self.snapshot(py)).transpose()?;
         let index = with_world!(mut self, w => w.add_emitter(e).py_err(py))?;
+        // a copy: the caller may change its arrays and dicts later
+        let kwargs = deep_copy(kwargs.as_any())?
+            .into_bound(py)
+            .cast_into::<PyDict>()?;
         self.recipe
             .emitters
             .push((emitter.clone().unbind(), kwargs.unbind(), snap));
