@@ -279,6 +279,72 @@ fn fields_push_as_their_formulas_say() {
 }
 
 #[test]
+fn the_attractor_potential_is_minus_the_integral_of_its_force() {
+    // −∂U/∂x by central differences against the force, for several falloffs
+    // (p = 1 is the logarithm); the vortex declares no potential
+    let x0 = [0.7, -0.4, 1.1, -1.3, 0.2, 0.5];
+    for p in [0.0, 0.5, 1.0, 2.0, 3.0] {
+        let mut w = world(3, &x0, &[0.0; 6], 1.0);
+        w.add_force(Box::new(
+            Attractor::new(&[0.1, 0.2, -0.3], 0.8, p, 0.25).unwrap(),
+        ))
+        .unwrap();
+        assert!(w.forces_without_potential().is_empty());
+        let f = w.compute_forces().unwrap().to_vec();
+        let h = 1e-6;
+        for k in 0..6 {
+            let mut up = x0;
+            up[k] += h;
+            w.particles_mut().set_positions(&up).unwrap();
+            let e_up = w.potential_energy().unwrap();
+            let mut down = x0;
+            down[k] -= h;
+            w.particles_mut().set_positions(&down).unwrap();
+            let e_down = w.potential_energy().unwrap();
+            let grad = -(e_up - e_down) / (2.0 * h);
+            assert!(
+                (grad - f[k]).abs() < 1e-7,
+                "p = {p}, component {k}: {grad} vs {}",
+                f[k]
+            );
+        }
+    }
+    let mut w = world(3, &x0, &[0.0; 6], 1.0);
+    w.add_force(Box::new(
+        Vortex::new(&[0.0; 3], None, 1.0, 1.0, 0.1).unwrap(),
+    ))
+    .unwrap();
+    w.add_force(gravity()).unwrap();
+    assert_eq!(
+        w.forces_without_potential(),
+        vec![(0, "Vortex".to_string())]
+    );
+}
+
+#[test]
+fn the_indexed_setters_change_those_rows_or_nothing() {
+    let mut ps = ParticleSystem::<f64>::new(2).unwrap();
+    ps.add_particles(&[0.0; 8], None, Masses::Uniform(1.0))
+        .unwrap();
+    ps.pin(&[1]).unwrap();
+    ps.set_positions_at(&[2, 0, 2], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+        .unwrap();
+    assert_eq!(ps.positions(), &[3.0, 4.0, 0.0, 0.0, 5.0, 6.0, 0.0, 0.0]);
+    ps.set_velocities_at(&[1, 3], &[1.0, 1.0, 2.0, 2.0])
+        .unwrap();
+    assert_eq!(ps.velocities(), &[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0, 2.0]);
+    ps.set_masses_at(&[3], &[4.0]).unwrap();
+    assert_eq!(ps.masses(), &[1.0, 1.0, 1.0, 4.0]);
+    let before = ps.positions().to_vec();
+    assert!(ps.set_positions_at(&[0, 4], &[0.0; 4]).is_err());
+    assert!(ps.set_positions_at(&[0], &[f64::NAN, 0.0]).is_err());
+    assert!(ps.set_positions_at(&[0], &[0.0; 3]).is_err());
+    assert!(ps.set_masses_at(&[0, 1], &[1.0, 0.0]).is_err());
+    assert_eq!(ps.positions(), &before[..]);
+    assert_eq!(ps.masses(), &[1.0, 1.0, 1.0, 4.0]);
+}
+
+#[test]
 fn flow_particles_trace_their_integral_curves() {
     // rotation about the origin at ω: circles, x(t) = R(ωt) x0
     let omega: f64 = 1.3;
