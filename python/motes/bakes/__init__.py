@@ -2,7 +2,9 @@
 
 - :mod:`~motes.bakes.format`: the folder's layout, the manifest, checksums;
 - :mod:`~motes.bakes.writer`: :func:`bake` and :func:`resume`;
-- :mod:`~motes.bakes.reader`: :func:`open_bake`, :class:`Bake`, :class:`Frame`.
+- :mod:`~motes.bakes.reader`: :func:`open_bake`, :class:`Bake`, :class:`Frame`;
+- :mod:`~motes.bakes.systems`: ``motes.bake``, which bakes a scene through
+  the writer or a system built in Python (``motes.bake(ps, out, duration, fps)``).
 
 The layout is described in ``docs/bakes.md`` and in :mod:`motes.bakes.format`.
 (The package is ``bakes``, not ``bake``: ``motes.bake`` is the function.)
