@@ -255,7 +255,7 @@ _NO_COLLIDERS = _Colliders([], [], [])
 def _surfaces_of(bake: Bake) -> _Colliders:
     """The surfaces of the colliders of the bake (3-D only), the planes
     placed and sized by every frame's particles, and their poses."""
-    if bake.dim != 3 or not bake.manifest.get("scene") or not len(bake):
+    if bake.dim != 3 or not bake.has_scene or not len(bake):  # a system built in code has none
         return _NO_COLLIDERS
     try:
         geometry = bake.colliders

@@ -5,6 +5,8 @@
 - :mod:`~motes.bakes.reader`: :func:`open_bake`, :class:`Bake`, :class:`Frame`;
 - :mod:`~motes.bakes.colliders`: the colliders' geometry and poses a bake
   holds (:class:`ColliderGeometry`, :class:`ColliderPoses`).
+- :mod:`~motes.bakes.systems`: ``motes.bake``, which bakes a scene through
+  the writer or a system built in Python (``motes.bake(ps, out, duration, fps)``).
 
 The layout is described in ``docs/bakes.md`` and in :mod:`motes.bakes.format`.
 (The package is ``bakes``, not ``bake``: ``motes.bake`` is the function.)

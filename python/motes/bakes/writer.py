@@ -40,7 +40,7 @@ from motes.bakes.format import (
     write_json_atomic,
 )
 from motes.bakes.lock import BakeLock
-from motes.bakes.reader import Bake, Frame, frame_records, open_bake
+from motes.bakes.reader import NO_SCENE, Bake, Frame, frame_records, open_bake
 from motes.bakes.schema import ATTRIBUTE_NAME, record_sha256
 from motes.runner import Progress, Runner
 from motes.scene import Scene
@@ -548,6 +548,13 @@ def check_resumable(out: str | os.PathLike[str], manifest: dict[str, Any]) -> No
     of the version this motes writes. A bake of version 3 is resumed as it
     is: the frames added are of version 3 too (without the colliders' poses
     that version 4 adds)."""
+    if manifest.get("scene", {}).get("source") == NO_SCENE:
+        raise BakeError(
+            f"{out}: cannot be resumed: it was baked from a system built in Python "
+            "(motes.bake(ps, ...)), whose forces and colliders are code, not in the bake. Its "
+            "frames are checkpoints: in Python, ps.set_state(motes.State.from_arrays(...)) from "
+            "its last frame and motes.bake(ps, ...) again continue it"
+        )
     version = manifest["format_version"]
     if version == 3:
         return  # resumed as it is: its new frames are of version 3 too
