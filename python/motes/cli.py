@@ -122,6 +122,10 @@ def _parser() -> argparse.ArgumentParser:
     )
     vw.set_defaults(func=_view)
 
+    from motes import render  # motes render: its own module
+
+    render.add_parser(sub)
+
     sch = sub.add_parser(
         "schema",
         help="print the JSON Schema of the scene format (for editors)",

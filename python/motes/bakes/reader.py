@@ -146,6 +146,13 @@ class Frame:
     def __repr__(self) -> str:
         return f"Frame({self.index}, time={self.time:g}, n={self.n})"
 
+    def _repr_png_(self) -> bytes | None:
+        """A notebook's picture of the frame: a static scatter drawn by
+        matplotlib as ``motes render`` draws it (None without matplotlib)."""
+        from motes.render import frame_png
+
+        return frame_png(self)
+
 
 class Bake:
     """A bake folder opened for reading (see :func:`open_bake`)."""

@@ -54,6 +54,7 @@ from motes.viewer.protocol import CommandError, parse_command, parse_include_que
 from motes.viewer.session import BakeSession, LiveSession, live_session_for_scene
 
 if TYPE_CHECKING:
+    from motes.bakes.reader import Bake
     from motes.scene import Scene
 
 __all__ = ["CHROMIUM_ARGS", "Server", "make_app", "serve_bake", "serve_scene", "view"]
@@ -385,7 +386,7 @@ def serve_scene(path: str, host: str, port: int, open_browser: bool) -> None:
 
 
 def view(
-    system: ParticleSystem | FlowSystem | Scene,
+    system: ParticleSystem | FlowSystem | Scene | Bake,
     *,
     title: str = "motes",
     integrator: str = "symplectic_euler",
@@ -398,9 +399,19 @@ def view(
     springs: npt.ArrayLike | None = None,
     on_frame: Callable[[ParticleSystem | FlowSystem], object] | None = None,
     ramps: Ramps | None = None,
+    inline: bool | None = None,
+    width: int | str = "100%",
+    height: int = 520,
 ) -> Server | None:
     """Serves a live view of ``system`` (a ParticleSystem or FlowSystem, or a
-    ``motes.Scene``) and opens it in the browser.
+    ``motes.Scene``), or plays a bake (a ``motes.bakes.Bake`` from
+    ``motes.open_bake``), and opens it in the browser.
+
+    In a Jupyter notebook (``inline`` None: detected; True or False to
+    choose) the page is shown in the cell's output instead, as an IFrame of
+    ``width`` x ``height`` (pixels, or a CSS width) to the server on this
+    machine, and ``view`` returns the running server at once (``.stop()``
+    ends it; the kernel's end does too).
 
     The simulation advances ``1/fps`` s per frame with ``integrator`` and
     steps of at most ``dt``; the page can pause, step, reset it (to its state
@@ -417,8 +428,15 @@ def view(
     draw each particle by its age / lifetime; for a ``Scene`` they replace
     its ``[ramps]``.
     """
+    from motes.bakes.reader import Bake
     from motes.scene import Scene
 
+    if inline is None:
+        inline = _in_notebook()
+    if isinstance(system, Bake):
+        _warn_host(host)
+        server = Server(BakeSession(system), host, port).start()
+        return _show(server, inline, width, height, open_browser, block, until_closed=False)
     if integrator not in _motes.INTEGRATORS:
         raise InputError(
             f"unknown integrator {integrator!r}; valid: {', '.join(_motes.INTEGRATORS)}"
@@ -435,7 +453,7 @@ def view(
     else:
         if not isinstance(system, (_motes.ParticleSystem, _motes.FlowSystem)):
             raise TypeError(
-                f"view takes a ParticleSystem, FlowSystem or Scene, got {type(system).__name__}"
+                f"view takes a ParticleSystem, FlowSystem, Scene or Bake, got {type(system).__name__}"
             )
         pairs = None if springs is None else np.asarray(springs, dtype=np.int64).reshape(-1, 2)
         if (
@@ -455,7 +473,34 @@ def view(
         )
     _warn_host(host)
     server = Server(session, host, port).start()
+    return _show(server, inline, width, height, open_browser, block, until_closed=True)
+
+
+def _in_notebook() -> bool:
+    """Whether this runs in a Jupyter kernel (IPython's ZMQ shell)."""
+    ipython = sys.modules.get("IPython")
+    shell = ipython.get_ipython() if ipython is not None else None
+    return type(shell).__name__ == "ZMQInteractiveShell"
+
+
+def _show(
+    server: Server,
+    inline: bool,
+    width: int | str,
+    height: int,
+    open_browser: bool,
+    block: bool,
+    until_closed: bool,
+) -> Server | None:
+    """Shows ``server``'s page: in the notebook's output (``inline``: returns
+    the server), or in the browser, until done (``block``), or not at all
+    (returns the server)."""
+    if inline:
+        from IPython.display import IFrame, display
+
+        display(IFrame(server.url, width=width, height=height))  # type: ignore[no-untyped-call]
+        return server
     if not block:
         return server
-    _serve_until_done(server, open_browser, until_closed=True)
+    _serve_until_done(server, open_browser, until_closed=until_closed)
     return None

@@ -1,0 +1,288 @@
+"""motes render: videos and frames read back with imageio and Pillow, the
+viewer's colours, the errors (nothing half-written left), Ctrl-C, the
+progress bar only on a terminal; a bake's frame as a notebook picture."""
+
+from __future__ import annotations
+
+import fcntl
+import io
+import os
+import pty
+import re
+import resource
+import signal
+import struct
+import subprocess
+import sys
+import termios
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motes
+from motes import render
+
+imageio = pytest.importorskip("imageio.v3")
+pytest.importorskip("matplotlib")
+from PIL import Image  # noqa: E402  (matplotlib's dependency)
+
+ROOT = Path(__file__).resolve().parents[1]
+MOTES = [sys.executable, "-m", "motes"]
+
+
+@pytest.fixture(scope="module")
+def cloth(tmp_path_factory):
+    text = (ROOT / "scenes" / "cloth.toml").read_text()
+    text = text.replace("counts = [48, 1, 48]", "counts = [8, 1, 6]").replace(
+        "indices = [0, 47]", "indices = [0, 7]"
+    )
+    text = text.replace("duration = 3.0", "duration = 0.3")
+    out = tmp_path_factory.mktemp("cloth") / "cloth.bake"
+    return motes.bake(motes.Scene.from_toml(text), out)
+
+
+@pytest.fixture(scope="module")
+def flow2d(tmp_path_factory):
+    text = (ROOT / "scenes" / "flow.toml").read_text()
+    text = text.replace("duration = 12.566370614359172", "duration = 0.2").replace(
+        "count = 2000", "count = 40"
+    )
+    out = tmp_path_factory.mktemp("flow") / "flow.bake"
+    return motes.bake(motes.Scene.from_toml(text), out)
+
+
+def _cli(*args, **kw):
+    return subprocess.run([*MOTES, *map(str, args)], capture_output=True, text=True, **kw)
+
+
+def _leftovers(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if ".partial" in p.name)
+
+
+# ---------------------------------------------------------------------------
+# what is written, read back
+
+
+def test_mp4_has_every_frame_at_its_size_and_fps(cloth, tmp_path):
+    out = tmp_path / "movie.mp4"
+    r = _cli("render", cloth.path, "--out", out, "--size", "320x240", "--fps", "12")
+    assert r.returncode == 0, r.stderr
+    import imageio.v2 as iio2  # its ffmpeg reader (imageio-ffmpeg)
+
+    reader = iio2.get_reader(out, format="FFMPEG")
+    fps = reader.get_meta_data()["fps"]
+    frames = np.stack([image for image in reader])  # noqa: C416 (list() asks len(): inf)
+    reader.close()
+    assert fps == pytest.approx(12)
+    assert frames.shape == (len(cloth), 240, 320, 3)
+    assert _leftovers(tmp_path) == []
+
+
+def test_gif_has_every_frame_at_its_size_and_duration(cloth, tmp_path):
+    out = tmp_path / "movie.gif"
+    r = _cli("render", cloth.path, "--out", out, "--size", "200x150", "--fps", "10")
+    assert r.returncode == 0, r.stderr
+    with Image.open(out) as gif:
+        assert gif.n_frames == len(cloth)
+        assert gif.size == (200, 150)
+        assert gif.info["duration"] == 100  # ms: 1 / 10 fps
+        assert gif.info["loop"] == 0
+
+
+def test_frames_folder_and_a_slice_of_frames(cloth, tmp_path):
+    out = tmp_path / "frames"
+    r = _cli("render", cloth.path, "--out", f"{out}/", "--size", "160x120", "--frames", "1::2")
+    assert r.returncode == 0, r.stderr
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [f"frame_{k:06d}.png" for k in range(len(range(1, len(cloth), 2)))]
+    for name in names:
+        with Image.open(out / name) as im:
+            assert im.size == (160, 120) and im.mode == "RGB"
+
+
+def test_two_dimensional_bakes_are_drawn_in_the_plane(flow2d, tmp_path):
+    out = render.render(flow2d, tmp_path / "flow.gif", width=120, height=100, color="set")
+    with Image.open(out) as gif:
+        assert gif.n_frames == len(flow2d) and gif.size == (120, 100)
+
+
+# ---------------------------------------------------------------------------
+# the viewer's colours
+
+
+def _viewer_table(name: str) -> np.ndarray:
+    """A colour table of web/src/colormap.ts, parsed from the page's source."""
+    text = (ROOT / "web" / "src" / "colormap.ts").read_text()
+    body = text.split(f"const {name}")[1].split("];")[0]
+    rows = re.findall(r"\[([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+)\]", body)
+    return np.array(rows, dtype=np.float64)
+
+
+def test_colour_tables_are_the_viewers():
+    assert np.array_equal(render.VIRIDIS, _viewer_table("VIRIDIS"))
+    assert np.array_equal(render.PALETTE, _viewer_table("PALETTE"))
+
+
+def test_viridis_is_matplotlibs():
+    from matplotlib import colormaps
+
+    # at the samples, matplotlib's table (of 256); between them, within linear's error
+    at = np.linspace(0, 1, len(render.VIRIDIS))
+    assert np.abs(render.viridis(at) - colormaps["viridis"](at)[:, :3]).max() < 0.005
+    t = np.linspace(0, 1, 1001)
+    assert np.abs(render.viridis(t) - colormaps["viridis"](t)[:, :3]).max() < 0.06
+    assert np.array_equal(render.viridis([-1.0, np.nan, 2.0]), render.VIRIDIS[[0, 0, -1]])
+
+
+def test_speed_colours_map_the_bakes_range(cloth):
+    span = render.value_range(cloth, "speed", range(len(cloth)))
+    speeds = [np.linalg.norm(f.velocities, axis=1) for f in cloth]
+    assert span == (0.0, max(s.max() for s in speeds))
+    frame = cloth[len(cloth) - 1]
+    rgb = render.colors(frame, "speed", span)
+    fastest = int(np.argmax(speeds[-1]))
+    assert np.allclose(rgb[fastest], render.viridis(speeds[-1][fastest] / span[1]))
+
+
+def test_a_single_set_is_drawn_in_the_first_palette_colour(cloth, tmp_path):
+    out = render.render(
+        cloth, tmp_path / "f", color="set", springs=False, axes=False, frames=slice(0, 1)
+    )
+    image = np.asarray(Image.open(out / "frame_000000.png"), dtype=np.int64)
+    colours, counts = np.unique(image.reshape(-1, 3), axis=0, return_counts=True)
+    not_white = [(c, k) for c, k in zip(colours, counts, strict=True) if c.min() < 240]
+    most = max(not_white, key=lambda ck: ck[1])[0]
+    # matplotlib's depth shading lightens far points; the nearest are drawn as given
+    blue = np.round(255 * render.PALETTE[0])
+    assert np.abs(image.reshape(-1, 3) - blue).sum(axis=1).min() <= 3, most
+
+
+def test_camera_frames_all_by_default_and_takes_a_distance():
+    cam = render.Camera()
+    target, half = cam.framed(np.array([0.0, 0.0, -1.0]), np.array([2.0, 4.0, 1.0]))
+    assert np.array_equal(target, [1.0, 2.0, 0.0]) and half == pytest.approx(2.2)
+    cam = render.Camera(distance=3.0, target=(1.0, 1.0, 1.0), fov=90.0)
+    target, half = cam.framed(np.zeros(3), np.ones(3))
+    assert np.array_equal(target, [1.0, 1.0, 1.0]) and half == pytest.approx(3.0)
+
+
+# ---------------------------------------------------------------------------
+# errors: exit 2, a clear message, nothing left
+
+
+def test_missing_bake(tmp_path):
+    r = _cli("render", tmp_path / "nothing.bake", "--out", tmp_path / "m.gif")
+    assert r.returncode == 2
+    assert "nothing.bake" in r.stderr and "Traceback" not in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("name", ["movie.avi", "movie.txt", "movie.mp3"])
+def test_bad_extension(cloth, tmp_path, name):
+    r = _cli("render", cloth.path, "--out", tmp_path / name)
+    assert r.returncode == 2
+    assert ".mp4" in r.stderr and ".gif" in r.stderr and "Traceback" not in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--size", "wide"], "--size"),
+        (["--size", "321x240"], "even"),
+        (["--fps", "0"], "--fps"),
+        (["--target", "1,2"], "--target"),
+        (["--color", "bogus"], "--color"),
+        (["--distance", "-1"], "distance"),
+    ],
+)
+def test_bad_options(cloth, tmp_path, args, words):
+    r = _cli("render", cloth.path, "--out", tmp_path / "m.mp4", *args)
+    assert r.returncode == 2 and words in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_existing_output_is_kept_without_force(cloth, tmp_path):
+    out = tmp_path / "m.gif"
+    out.write_text("mine")
+    r = _cli("render", cloth.path, "--out", out)
+    assert r.returncode == 2 and "--force" in r.stderr
+    assert out.read_text() == "mine"
+    r = _cli("render", cloth.path, "--out", out, "--force", "--size", "64x48")
+    assert r.returncode == 0
+    with Image.open(out) as gif:
+        assert gif.n_frames == len(cloth)
+
+
+def _limited(limit: int):
+    def preexec() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # the write fails with EFBIG instead
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return preexec
+
+
+@pytest.mark.parametrize("name, limit", [("m.gif", 4000), ("frames/", 4000), ("m.mp4", 1000)])
+def test_full_disk_leaves_nothing(cloth, tmp_path, name, limit):
+    r = _cli(
+        "render", cloth.path, "--out", tmp_path / name, "--size", "320x240",
+        preexec_fn=_limited(limit),
+    )  # fmt: skip
+    assert r.returncode == 2, r.stderr
+    assert "cannot write" in r.stderr and "Traceback" not in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_stops_cleanly(cloth, tmp_path):
+    out = tmp_path / "frames"
+    p = subprocess.Popen(
+        [*MOTES, "render", str(cloth.path), "--out", f"{out}/", "--size", "800x600"],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not any(tmp_path.glob(".frames.partial-*/*.png")):
+        time.sleep(0.05)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "interrupted" in err and "nothing written" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_progress_bar_only_on_a_terminal(cloth, tmp_path):
+    r = _cli("render", cloth.path, "--out", tmp_path / "a.gif", "--size", "64x48")
+    assert r.returncode == 0 and "frame/s" not in r.stderr and "it/s" not in r.stderr
+    main, child = pty.openpty()
+    fcntl.ioctl(child, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # 100 columns
+    p = subprocess.Popen(
+        [*MOTES, "render", str(cloth.path), "--out", str(tmp_path / "b.gif"), "--size", "64x48"],
+        stderr=child,
+        stdout=subprocess.DEVNULL,
+    )
+    os.close(child)
+    seen = b""
+    while True:
+        try:
+            chunk = os.read(main, 4096)
+        except OSError:  # the child closed the terminal
+            break
+        if not chunk:
+            break
+        seen += chunk
+    os.close(main)
+    assert p.wait(timeout=60) == 0
+    assert f"/{len(cloth)}".encode() in seen and b"frame" in seen
+
+
+# ---------------------------------------------------------------------------
+# notebooks
+
+
+def test_a_frame_is_a_png_for_notebooks(cloth):
+    png = cloth[1]._repr_png_()
+    assert png is not None
+    with Image.open(io.BytesIO(png)) as im:
+        assert im.format == "PNG" and im.size == (640, 480)
