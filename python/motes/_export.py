@@ -6,11 +6,12 @@ attribute the frame holds.
 
 - ``vtk``: a VTK XML PolyData file (``.vtp``) per frame and a ``.pvd``
   collection with the frame times, for ParaView; particles are vertices,
-  springs are lines; point data ``velocity``, ``speed``, ``id`` (UInt64)
+  springs are lines, cloth's triangles polygons; point data ``velocity``, ``speed``, ``id`` (UInt64)
   and one array per attribute (k components for an (n, k) one).
 - ``ply``: a binary PLY file per frame (Blender, MeshLab): ``vertex`` with
   x, y, z, vx, vy, vz, id and a property per attribute component
-  (``NAME``, or ``NAME[j]``), and ``edge`` (vertex1, vertex2) for the springs.
+  (``NAME``, or ``NAME[j]``), ``edge`` (vertex1, vertex2) for the springs,
+  and, for cloth, ``face`` (vertex_indices) for its triangles.
 - ``csv``: one file, a row per particle and frame:
   ``frame,time,id,x,y,z,vx,vy,vz`` and a column per attribute component
   (full precision; empty in a frame without that attribute).
@@ -18,7 +19,9 @@ attribute the frame holds.
   velocities are time-sampled (one time code per frame), ids (time-sampled
   when the particles change), widths from the ``radius`` attribute or the
   sets' radius, a primvar per attribute (``color`` also as
-  ``displayColor``), and springs as linear ``BasisCurves``; written by
+  ``displayColor``), springs as linear ``BasisCurves``, and each sheet of
+  cloth as a ``Mesh`` under ``/motes/cloth`` (its points time-sampled);
+  written by
   Pixar's ``usd-core`` (the ``usd`` extra).
 
 The colliders of a 3-D bake's scene are exported beside the particles as
@@ -61,6 +64,7 @@ import numpy as np
 
 from motes import _motes
 from motes._errors import BakeError, InputError, SceneError
+from motes._faces import frame_faces, sheets
 from motes._surfaces import Surface, surfaces
 from motes.bakes.reader import Bake, open_bake
 
@@ -278,8 +282,10 @@ def _vtp(
     ids: np.ndarray,
     springs: np.ndarray,
     attributes: dict[str, np.ndarray],
+    faces: np.ndarray | None = None,
 ) -> str:
     n, m = len(x), len(springs)
+    faces = np.zeros((0, 3), dtype=np.int64) if faces is None else faces
     cells = np.arange(n, dtype=np.int64)
     speed = np.sqrt(np.einsum("ij,ij->i", v, v))
     point_data = [
@@ -296,7 +302,7 @@ def _vtp(
             '<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64">',
             "<PolyData>",
             f'<Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="{m}" '
-            'NumberOfStrips="0" NumberOfPolys="0">',
+            f'NumberOfStrips="0" NumberOfPolys="{len(faces)}">',
             '<PointData Scalars="speed" Vectors="velocity">',
             *point_data,
             "</PointData>",
@@ -311,6 +317,16 @@ def _vtp(
             _vtk_array(springs.astype(np.int64).ravel(), "connectivity"),
             _vtk_array(np.arange(1, m + 1, dtype=np.int64) * 2, "offsets"),
             "</Lines>",
+            *(
+                [
+                    "<Polys>",  # cloth: the triangles of its sheets (motes._faces)
+                    _vtk_array(faces.astype(np.int64).ravel(), "connectivity"),
+                    _vtk_array(np.arange(1, len(faces) + 1, dtype=np.int64) * 3, "offsets"),
+                    "</Polys>",
+                ]
+                if len(faces)
+                else []
+            ),
             "</Piece>",
             "</PolyData>",
             "</VTKFile>",
@@ -353,8 +369,15 @@ def _vtp_surfaces(shapes: list[Surface]) -> str:
     )
 
 
+def _faces_of(cloth: list[tuple[str, np.ndarray]], ids: np.ndarray) -> np.ndarray:
+    """The triangles of every sheet of cloth alive in a frame of ``ids``."""
+    parts = [frame_faces(t, np.asarray(ids)) for _, t in cloth]
+    return np.concatenate(parts) if parts else np.zeros((0, 3), dtype=np.int64)
+
+
 def _export_vtk(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
     _attribute_widths(bake)
+    cloth = sheets(bake)
     if shapes:
         (out / "colliders.vtp").write_text(_vtp_surfaces(shapes))
     entries = []
@@ -362,7 +385,8 @@ def _export_vtk(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
         name = f"frame_{f.index:06d}.vtp"
         x = _xyz(f.positions, f.n)
         v = _xyz(f.velocities, f.n).astype(x.dtype)
-        (out / name).write_text(_vtp(x, v, f.ids, f.springs, f.attributes))
+        faces = _faces_of(cloth, f.ids)
+        (out / name).write_text(_vtp(x, v, f.ids, f.springs, f.attributes, faces))
         entries.append(f'<DataSet timestep="{f.time!r}" part="0" file="{name}"/>')
         if shapes:
             entries.append(f'<DataSet timestep="{f.time!r}" part="1" file="colliders.vtp"/>')
@@ -433,6 +457,7 @@ def _ply_surfaces(shapes: list[Surface], out: Path) -> None:
 def _export_ply(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
     id_type = _ply_id_type(bake)
     _attribute_widths(bake)
+    cloth = sheets(bake)
     if shapes:
         _ply_surfaces(shapes, out)
     for f in bake:
@@ -458,6 +483,9 @@ def _export_ply(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
         springs = f.springs.astype("<i4")
         edge = np.empty(len(springs), dtype=[("vertex1", "<i4"), ("vertex2", "<i4")])
         edge["vertex1"], edge["vertex2"] = springs[:, 0], springs[:, 1]
+        faces = _faces_of(cloth, f.ids)
+        face = np.empty(len(faces), dtype=[("k", "u1"), ("v", "<i4", (3,))])
+        face["k"], face["v"] = 3, faces
         header = "\n".join(
             [
                 "ply",
@@ -468,6 +496,11 @@ def _export_ply(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
                 f"element edge {len(springs)}",
                 "property int vertex1",
                 "property int vertex2",
+                *(
+                    [f"element face {len(faces)}", "property list uchar int vertex_indices"]
+                    if cloth
+                    else []
+                ),
                 "end_header",
                 "",
             ]
@@ -476,6 +509,8 @@ def _export_ply(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
             fh.write(header.encode("ascii"))
             fh.write(vertex.tobytes())
             fh.write(edge.tobytes())
+            if cloth:
+                fh.write(face.tobytes())
     return out
 
 
@@ -628,9 +663,42 @@ def _export_usd(bake: Bake, out: Path, shapes: list[Surface]) -> Path:
                 counts = np.full(len(pairs), 2, dtype=np.int32)
                 counts_attr.Set(Vt.IntArray.FromNumpy(counts), once)
             curves.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(x[pairs.ravel()]), f.index)
+    _usd_cloth(stage, bake, frames, ids, constant)
     _usd_surfaces(stage, shapes)
     stage.GetRootLayer().Save()
     return out
+
+
+def _usd_cloth(
+    stage: Any, bake: Bake, frames: list[Any], ids: list[np.ndarray], constant: bool
+) -> None:
+    """Each sheet of cloth as a ``Mesh`` under ``/motes/cloth``, named after
+    its set: its own points (the corners of its faces, in the frame's order)
+    time-sampled, its triangles written once (or per frame when the
+    particles change), double-sided, not subdivided."""
+    import re
+
+    from pxr import Usd, UsdGeom, Vt
+
+    for name, triangles in sheets(bake):
+        safe = re.sub(r"[^A-Za-z0-9_]", "_", name)
+        mesh = UsdGeom.Mesh.Define(stage, f"/motes/cloth/{'_' if safe[:1].isdigit() else ''}{safe}")
+        mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+        mesh.CreateDoubleSidedAttr(True)
+        counts_attr = mesh.CreateFaceVertexCountsAttr()
+        indices_attr = mesh.CreateFaceVertexIndicesAttr()
+        points_attr = mesh.CreatePointsAttr()
+        for i, f in enumerate(frames):
+            faces = frame_faces(triangles, ids[i])
+            used, local = np.unique(faces, return_inverse=True)
+            x = _xyz(f.positions, f.n)[used].astype(np.float32)
+            points_attr.Set(Vt.Vec3fArray.FromNumpy(x), f.index)
+            if not constant or i == 0:
+                at = Usd.TimeCode.Default() if constant else f.index
+                counts = np.full(len(faces), 3, dtype=np.int32)
+                counts_attr.Set(Vt.IntArray.FromNumpy(counts), at)
+                corners = local.reshape(-1).astype(np.int32)
+                indices_attr.Set(Vt.IntArray.FromNumpy(corners), at)
 
 
 def _usd_surfaces(stage: Any, shapes: list[Surface]) -> None:
