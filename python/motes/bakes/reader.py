@@ -149,7 +149,7 @@ class Frame:
     def _repr_png_(self) -> bytes | None:
         """A notebook's picture of the frame: a static scatter drawn by
         matplotlib as ``motes render`` draws it (None without matplotlib)."""
-        from motes.render import frame_png
+        from motes._draw import frame_png
 
         return frame_png(self)
 
