@@ -216,6 +216,25 @@ def test_an_existing_output_is_kept_without_force(cloth, tmp_path):
         assert gif.n_frames == len(cloth)
 
 
+def test_force_replaces_only_what_render_writes(cloth, tmp_path):
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "notes.txt").write_text("keep")
+    (folder / "frame_000000.png").write_text("old")
+    r = _cli("render", cloth.path, "--out", f"{folder}/", "--force", "--size", "64x48")
+    assert r.returncode == 2 and "notes.txt" in r.stderr and "not replaced" in r.stderr
+    assert sorted(p.name for p in folder.iterdir()) == ["frame_000000.png", "notes.txt"]
+    # the bake itself is never replaced
+    r = _cli("render", cloth.path, "--out", f"{cloth.path}/", "--force", "--size", "64x48")
+    assert r.returncode == 2 and "not replaced" in r.stderr
+    assert motes.open_bake(cloth.path).complete
+    # an earlier render of frames is
+    (folder / "notes.txt").unlink()
+    r = _cli("render", cloth.path, "--out", f"{folder}/", "--force", "--size", "64x48")
+    assert r.returncode == 0, r.stderr
+    assert len(list(folder.iterdir())) == len(cloth)
+
+
 def _limited(limit: int):
     def preexec() -> None:
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # the write fails with EFBIG instead

@@ -28,6 +28,7 @@ import argparse
 import errno
 import math
 import os
+import re
 import shutil
 import sys
 from collections.abc import Callable
@@ -198,6 +199,27 @@ def _remove(path: Path) -> None:
             pass
 
 
+_FRAME_FILE = re.compile(r"frame_[0-9]{6}\.png")
+
+
+def _check_replaceable(target: Path, kind: str) -> None:
+    """``--force`` replaces only what ``motes render`` writes: a file of the
+    same kind, or a folder holding nothing but ``frame_NNNNNN.png`` files."""
+    if target.is_symlink():
+        raise RenderError(f"{target} is a link; not replaced")
+    if kind == "frames":
+        if not target.is_dir():
+            raise RenderError(f"{target} is a file, not a folder of frames; not replaced")
+        others = [p.name for p in target.iterdir() if not _FRAME_FILE.fullmatch(p.name)]
+        if others or any(not p.is_file() for p in target.iterdir()):
+            raise RenderError(
+                f"{target} holds other files than frame_NNNNNN.png ({', '.join(sorted(others)[:3])}"
+                f"{', ...' if len(others) > 3 else ''}); not replaced"
+            )
+    elif not target.is_file():
+        raise RenderError(f"{target} is not a file; not replaced")
+
+
 def render(
     bake: Bake | str | os.PathLike[str],
     out: str | os.PathLike[str],
@@ -220,7 +242,9 @@ def render(
     of the bake's frames (default all). ``progress(done, total)`` is called
     after each frame. ``out`` appears only when complete (it is written
     under a temporary name beside it); one that exists is replaced with
-    ``force``, else ``RenderError``."""
+    ``force`` (only a file of the same kind, or a folder of nothing but
+    ``frame_NNNNNN.png`` files: what ``motes render`` writes), else
+    ``RenderError``."""
     from motes.bakes import Bake, open_bake
 
     kind = output_kind(str(out))
@@ -242,6 +266,7 @@ def render(
     if target.exists() or target.is_symlink():
         if not force:
             raise RenderError(f"{target} exists (--force replaces it)")
+        _check_replaceable(target, kind)
     if not target.parent.is_dir():
         raise RenderError(f"--out {out}: the folder {target.parent} does not exist")
     painter = Painter(
