@@ -168,6 +168,35 @@ def test_camera_frames_all_by_default_and_takes_a_distance():
     assert np.array_equal(target, [1.0, 1.0, 1.0]) and half == pytest.approx(3.0)
 
 
+def test_a_2d_camera_puts_each_particle_where_its_target_and_distance_say(flow2d, tmp_path):
+    """Each particle's pixel from the camera's closed form (the view's
+    half-width at the target is distance * tan(fov / 2), the axes' box a
+    fixed part of the picture) is drawn; a pixel far from every particle is not."""
+    size, half, target = 400, 1.5, np.array([0.2, -0.1])
+    camera = render.Camera(target=tuple(target), distance=half / np.tan(np.radians(20.0)))
+    out = render.render(
+        flow2d, tmp_path / "f", camera=camera, color="set", width=size, height=size,
+        axes=False, frames=slice(0, 1),
+    )  # fmt: skip
+    image = np.asarray(Image.open(out / "frame_000000.png"), dtype=np.int64)
+    drawn = image.min(axis=2) < 200  # not the white background
+    aspect = 0.87 / 0.83  # the axes' box: (0.1, 0.1) to (0.97, 0.93) of the picture
+    x = flow2d[0].positions
+    u = (x[:, 0] - target[0]) / (2 * half * aspect) + 0.5
+    v = (x[:, 1] - target[1]) / (2 * half) + 0.5
+    inside = (u > 0.02) & (u < 0.98) & (v > 0.02) & (v < 0.98)
+    assert inside.sum() > len(x) // 2
+    col = np.round((0.1 + 0.87 * u) * size).astype(int)
+    row = np.round(size - (0.1 + 0.83 * v) * size).astype(int)
+    for r, c in zip(row[inside], col[inside], strict=True):
+        assert drawn[r - 1 : r + 2, c - 1 : c + 2].any(), (r, c)
+    far = np.ones_like(drawn)
+    far[: round(0.07 * size)] = False  # the title: the frame's time
+    for r, c in zip(row, col, strict=True):
+        far[max(r - 8, 0) : r + 9, max(c - 8, 0) : c + 9] = False
+    assert not (drawn & far).any()
+
+
 # ---------------------------------------------------------------------------
 # errors: exit 2, a clear message, nothing left
 
