@@ -286,7 +286,15 @@ def test_full_disk_leaves_nothing(cloth, tmp_path, name, limit):
 def test_ctrl_c_stops_cleanly(cloth, tmp_path):
     out = tmp_path / "frames"
     p = subprocess.Popen(
-        [*MOTES, "render", str(cloth.path), "--out", f"{out}/", "--size", "800x600"],
+        [
+            *MOTES,
+            "render",
+            str(cloth.path),
+            "--out",
+            f"{out}/",
+            "--size",
+            "1600x1200",
+        ],  # slow frames
         stderr=subprocess.PIPE,
         text=True,
     )
