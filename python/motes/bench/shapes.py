@@ -16,7 +16,10 @@ The check: the number of particles that end the run inside a shape, from
 a numpy distance to each shape written from its definition (not the
 engine's): none for continuous detection; discrete detection may leave
 some inside (a particle that crossed a face within one step) and is
-reported, not failed.
+reported, not failed. The peers (Warp, Taichi:
+:mod:`motes.bench.shapes_peers`) detect discretely and must end where
+``motes discrete`` does (:func:`agreement`); their counts inside are
+reported too.
 """
 
 from __future__ import annotations
@@ -61,6 +64,8 @@ def shapes(dtype: str, n: int = 1_000_000, steps: int = 20) -> Case:
         ),
         arrays=dict(x=x, v=v),
         work=float(n) * steps,
+        # the peers against motes' discrete run: rounding apart, f32 and f64
+        tolerance=1e-4 if dtype == "float32" else 1e-9,
     )
 
 
@@ -92,16 +97,58 @@ def inside(case: Case, x: np.ndarray) -> int:
     return int(count.sum())
 
 
+#: The share of particles a peer's final positions may leave farther than
+#: the case's tolerance from motes' discrete run: those for which a test on
+#: a threshold (within ε, resting or bouncing, the nearest face of a box)
+#: went the other way in another order of rounding, and which then end a
+#: step or more of motion apart.
+FLIPPED = 1e-3
+
+
+def agreement(case: Case, x: np.ndarray, ref: np.ndarray) -> tuple[bool, int, float]:
+    """Whether the final positions ``x`` (a peer's, discrete detection) are
+    motes' discrete run's ``ref``: all but a share :data:`FLIPPED` of the
+    particles within ``case.tolerance`` (m), and all finite; with how many
+    are farther apart than that and the largest distance (m)."""
+    err = np.linalg.norm(np.asarray(x, np.float64) - ref, axis=1)
+    apart = int(np.count_nonzero(~(err <= case.tolerance)))
+    ok = apart <= FLIPPED * len(ref) and bool(np.all(np.isfinite(x)))
+    return ok, apart, float(np.nanmax(err)) if len(err) else 0.0
+
+
 def check(case: Case, final: dict[str, np.ndarray]) -> str:
-    """Continuous detection leaves no particle inside a shape."""
-    out = []
+    """Continuous detection leaves no particle inside a shape; each peer
+    (discrete detection) ends where motes' discrete run does. Says how many
+    particles each implementation leaves inside a shape."""
+    counts, bad, worst, largest = [], [], 0, 0.0
+    ref = final.get("motes discrete")
     for name, x in sorted(final.items()):
         k = inside(case, x)
         if name == "motes" and k:
             return f"motes: {k} particles end inside a shape"
         if name != "motes":
-            out.append(f"{name}: {k} inside")
-    return "none inside" + (f" ({'; '.join(out)})" if out else "")
+            counts.append(f"{name} {k}")
+        if name.split(" ")[0] == "motes":
+            continue
+        if ref is None or len(ref) != len(x):
+            bad.append(f"{name} differs: no motes discrete run to compare with")
+            continue
+        ok, apart, gap = agreement(case, x, ref)
+        worst, largest = max(worst, apart), max(largest, gap)
+        if not ok:
+            bad.append(
+                f"{name} differs from motes discrete: {apart} of {len(ref)} particles"
+                f" farther than {case.tolerance:g} m (largest {gap:.2e} m)"
+            )
+    if bad:
+        return "; ".join(bad)
+    out = "none inside" + (f" (inside a shape: {', '.join(counts)})" if counts else "")
+    if any(name.split(" ")[0] != "motes" for name in final) and ref is not None:
+        out += (
+            f"; every peer ends where motes discrete does: at most {worst} of {len(ref)}"
+            f" particles farther than {case.tolerance:g} m (largest {largest:.2e} m)"
+        )
+    return out
 
 
 class MotesShapes:
