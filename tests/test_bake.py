@@ -105,6 +105,7 @@ def same_frames(a: Path, b: Path) -> None:
             assert f.read_bytes() == (b / "frames" / name / f.name).read_bytes(), f"{name}/{f.name}"
 
 
+@pytest.mark.smoke
 def test_layout_is_readable_with_numpy_and_json_alone(tmp_path):
     scene = small()
     motes.bake(scene, tmp_path / "b")
@@ -154,6 +155,7 @@ def test_layout_is_readable_with_numpy_and_json_alone(tmp_path):
         ("verlet", "float64"),
     ],
 )
+@pytest.mark.smoke
 def test_frames_are_the_states_of_a_plain_run(tmp_path, integrator, dtype):
     scene = small(integrator, dtype)
     bake = motes.bake(scene, tmp_path / "b")

@@ -51,6 +51,7 @@ def test_rk45_meets_its_tolerance_and_counts_its_steps(oscillator):
         assert stats.evaluations >= 6 * stats.steps_accepted
 
 
+@pytest.mark.smoke
 def test_projectile_with_linear_drag():
     m, k, t = 0.5, 0.2, 1.5
     v0 = np.array([2.0, 5.0, -1.0])
@@ -102,6 +103,7 @@ def drop(restitution, integrator="symplectic_euler", dt=1e-5, h=1.0, bounces=2):
 
 
 @pytest.mark.parametrize("restitution", [0.25, 0.5, 0.8])
+@pytest.mark.smoke
 def test_bounce_heights_for_a_given_restitution(restitution):
     # each bounce leaves at k_r times the impact speed: apex k_r² of the last
     for i, apex in enumerate(drop(restitution)):
@@ -159,6 +161,7 @@ def test_no_particle_ends_a_step_behind_a_plane():
             assert plane.distance(ps.positions).min() >= -plane.epsilon
 
 
+@pytest.mark.smoke
 def test_springs_conserve_momentum():
     rng = np.random.default_rng(7)
     n = 30

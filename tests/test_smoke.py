@@ -1,8 +1,12 @@
 """First gate: the package imports and its public surface is there."""
 
 import numpy as np
+import pytest
 
 import motes
+
+# the whole file is in the smoke subset run against the installed wheel
+pytestmark = pytest.mark.smoke
 
 
 def test_public_names_exist():

@@ -196,6 +196,7 @@ def _get(server, path):
     return r.status, body
 
 
+@pytest.mark.smoke
 def test_bake_routes_serve_info_topology_and_frames(bake_server, cloth_bake):
     status, body = _get(bake_server, "/api/info")
     info = json.loads(body)
