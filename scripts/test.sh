@@ -6,7 +6,7 @@ cd "$(dirname "$0")/.."
 
 if [ ! -x .venv/bin/python ]; then
     echo "scripts/test.sh: no .venv here; run the README's set-up command first:" >&2
-    echo "  python3 -m venv .venv && .venv/bin/pip install -e \".[test]\" && (cd web && npm ci && npm run build) && .venv/bin/motes run" >&2
+    echo "  python3 -m venv .venv && .venv/bin/pip install -e \".[test]\" && .venv/bin/motes run" >&2
     exit 2
 fi
 
