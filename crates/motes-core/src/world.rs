@@ -472,32 +472,27 @@ fn collide<T: Real>(
     let c = p.columns_mut(true);
     let (d, radius) = (c.dim, c.radius);
     let ch = crate::parallel::CHUNK;
-    let resolve = |k: usize,
-                   x: &mut [T],
-                   v: &mut [T],
-                   hits: Option<&mut [T]>,
-                   w: &[T],
-                   f: &[T]|
-     -> usize {
-        let contact = Contact {
-            t,
-            dt,
-            first: k * ch,
-            x_prev: x_prev.map(|xp| &xp[k * ch * d..]),
-            radius,
+    let resolve =
+        |k: usize, x: &mut [T], v: &mut [T], hits: Option<&mut [T]>, w: &[T], f: &[T]| -> usize {
+            let contact = Contact {
+                t,
+                dt,
+                first: k * ch,
+                x_prev: x_prev.map(|xp| &xp[k * ch * d..]),
+                radius,
+            };
+            let block = ContactBlock {
+                dim: d,
+                x,
+                v,
+                w,
+                f,
+                hits,
+                record: None,
+                boxes: None,
+            };
+            resolve_all(colliders, block, &contact)
         };
-        let block = ContactBlock {
-            dim: d,
-            x,
-            v,
-            w,
-            f,
-            hits,
-            record: None,
-            boxes: None,
-        };
-        resolve_all(colliders, block, &contact)
-    };
     let rows = c.rows();
     crate::parallel::run(n, |split| {
         crate::parallel::particle_chunks(split, ch, rows, resolve, (0, |a, b| a + b))
