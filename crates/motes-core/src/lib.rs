@@ -56,7 +56,7 @@ pub use collide::{
     BoxCollider, Capsule, CapsuleCollider, CastShape, Collider, Contact, ContactBlock, Cylinder,
     CylinderCollider, Detection, HitRecord, Key, MAX_HITS, Motion, OrientedBox, PATH_SAMPLES,
     Placement, Plane, PlaneCollider, Pose, Reaction, Response, Shape, ShapeCollider, Sphere,
-    SphereCollider, TriangleMesh, TriangleMeshCollider,
+    SphereCollider, SweptBoxes, TriangleMesh, TriangleMeshCollider,
 };
 pub use emit::emitter::{DeathSource, Emitter, Progress};
 pub use error::MotesError;

@@ -76,7 +76,7 @@ pub(super) fn reach_of<T: Real>((lo, hi): &([T; 3], [T; 3]), epsilon: T) -> T {
 /// Filled once a step, before the block's colliders, and shared by them:
 /// the test against a shape's bounds is then six comparisons a particle,
 /// many particles at a time. A collider that moves a particle extends the
-/// particle's box to its new position ([`SweptBoxes::extend`]), so that
+/// particle's box to its new position (`SweptBoxes::extend`), so that
 /// the box still holds the segment the next collider sweeps (from the
 /// start of the step to where the particle is now).
 #[derive(Debug)]
