@@ -26,7 +26,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from motes.bench import fountain, peer_motes, peer_numpy, peer_taichi, peer_warp, scenes, shapes
+from motes.bench import (
+    fountain,
+    peer_motes,
+    peer_numpy,
+    peer_taichi,
+    peer_warp,
+    scenes,
+    shapes,
+    statue,
+)
 from motes.bench.scenes import Case
 
 if TYPE_CHECKING:
@@ -42,6 +51,7 @@ SCENES = (
     "nbody",
     "fountain",
     "shapes",
+    "statue",
     "nbody_bh",
     "rk45_vs_scipy",
     "scaling",
@@ -59,6 +69,11 @@ VARIANTS: dict[str, dict[str, tuple[Any, ...]]] = {
     "fountain": FOUNTAIN,
     # the peers of this scene are not written yet: motes' two detections
     "shapes": {"motes": shapes.MOTES_VARIANTS},
+    "statue": {
+        "motes": statue.MOTES_VARIANTS,
+        "warp": statue.WARP_VARIANTS,
+        "taichi": statue.TAICHI_VARIANTS,
+    },
 }
 
 
@@ -121,6 +136,11 @@ def cases(scene: str, quick: bool) -> list[Case]:
     if scene == "shapes":
         n, steps = (20_000, 10) if quick else (1_000_000, 20)
         return [shapes.shapes(d, n, steps) for d in ("float32", "float64")]
+    if scene == "statue":
+        n, steps, k = (
+            (20_000, 10, statue.SIZES["1e3"]) if quick else (1_000_000, 20, statue.SIZES["1e5"])
+        )
+        return [statue.statue(d, n, steps, k) for d in ("float32", "float64")]
     return []
 
 
@@ -133,6 +153,8 @@ def compare(case: Case, final: dict[str, np.ndarray]) -> str:
         return fountain.check(case, final)
     if case.scene == "shapes":
         return shapes.check(case, final)
+    if case.scene == "statue":
+        return statue.check(case, final)
     bad = []
     for name, x in final.items():
         if name == "motes":
@@ -273,7 +295,12 @@ def bench_case(case: Case, peers: list[str], repeats: int, log: Log) -> Row:
         row.extra["live particles (motes, end)"] = len(final.get("motes", ()))
     discrete = row.results.get("motes discrete", {}).get("runs")
     continuous = row.results.get("motes", {}).get("runs")
-    if case.scene == "shapes" and discrete and continuous and len(discrete) == len(continuous):
+    if (
+        case.scene in ("shapes", "statue")
+        and discrete
+        and continuous
+        and len(discrete) == len(continuous)
+    ):
         # time of continuous over discrete, paired by round
         costs = [d / c for c, d in zip(continuous, discrete, strict=True)]
         row.extra["continuous / discrete (time, median of rounds)"] = statistics.median(costs)
