@@ -117,14 +117,21 @@ enum Feature {
     Vertex(usize),
 }
 
-/// A triangle as the queries read it, in the hierarchy's order.
+/// A triangle as the queries read it, in the hierarchy's order: what
+/// every query reads (its pseudo-normals, read only for the feature a
+/// query ends on, are kept apart in [`Pseudo`], so that a descent reads
+/// 4 rows a triangle, not 10).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Tri<T> {
     v: [V3<T>; 3],
     /// The unit normal.
     n: V3<T>,
-    /// The angle-weighted pseudo-normals (unit) of the edges and corners
-    /// (closed meshes; the face normal for open ones).
+}
+
+/// The angle-weighted pseudo-normals (unit) of a triangle's edges and
+/// corners (closed meshes; the face normal for open ones).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Pseudo<T> {
     edge_n: [V3<T>; 3],
     vert_n: [V3<T>; 3],
 }
@@ -139,12 +146,239 @@ pub struct TriangleMesh<T> {
     vertices: Vec<V3<T>>,
     triangles: Vec<[u32; 3]>,
     closed: bool,
-    /// The triangles in the hierarchy's leaf order.
+    /// The triangles in the hierarchy's leaf order, and their
+    /// pseudo-normals.
     tris: Vec<Tri<T>>,
+    pseudo: Vec<Pseudo<T>>,
     nodes: Vec<Node<T>>,
     /// The sweep's skin (m): how far outside the grown surface it stops a
     /// particle.
     skin: T,
+    /// Lower bounds on the distance to the surface over a grid.
+    clearance: Clearance,
+}
+
+/// The most cells of a mesh's [`Clearance`] grid (about; 1 byte each).
+const CELLS: usize = 1 << 20;
+/// The largest gap (cells) a [`Clearance`] grid records.
+const CAP: u8 = 32;
+
+/// A grid over a mesh's box grown by a cell: for each cell, a lower bound
+/// on the distance from any point of it to the surface, where that
+/// distance is positive (outside a closed mesh; anywhere for an open one).
+/// A cell is *marked* when it meets the box of a triangle (grown by a
+/// margin); a cell `g` cells (Chebyshev) from the nearest marked one is at
+/// least `(g − 1) h` from the surface. Marked cells, their neighbours and
+/// the cells inside a closed mesh record 0 (nothing known), so the exact
+/// queries run there only: the end-of-step test and the sweep of a
+/// particle far from the surface (most of a rain) read one byte instead
+/// of descending the hierarchy. Built once, in `f64`, from the canonical
+/// mesh, so it depends only on the triangles.
+#[derive(Debug, Clone, PartialEq)]
+struct Clearance {
+    /// The lower corner (m) and the side (m) of the cells.
+    origin: [f64; 3],
+    h: f64,
+    dims: [usize; 3],
+    /// `g − 1` per cell (x slowest, z fastest), at most `CAP − 1`.
+    gap: Vec<u8>,
+    /// Taken off every bound (m): far above the rounding of a distance.
+    margin: f64,
+}
+
+impl Clearance {
+    /// No grid: every query exact.
+    fn none() -> Self {
+        Self {
+            origin: [0.0; 3],
+            h: 1.0,
+            dims: [0; 3],
+            gap: Vec::new(),
+            margin: 0.0,
+        }
+    }
+
+    /// The grid of `mesh` (its hierarchy built).
+    fn new<T: Real>(mesh: &TriangleMesh<T>) -> Self {
+        let f = |v: T| v.to_f64().unwrap_or(f64::NAN);
+        let root = &mesh.nodes[0];
+        let (lo, hi) = (root.lo.map(f), root.hi.map(f));
+        let mut size = 1e-300f64;
+        for c in 0..3 {
+            size = size.max(lo[c].abs()).max(hi[c].abs()).max(hi[c] - lo[c]);
+        }
+        // cells about a triangle's size, within the budget
+        let mut mean = 0.0;
+        for t in &mesh.tris {
+            let mut e = 0.0f64;
+            for c in 0..3 {
+                let vs = t.v.map(|v| f(v[c]));
+                e = e.max(vs[0].max(vs[1]).max(vs[2]) - vs[0].min(vs[1]).min(vs[2]));
+            }
+            mean += e / mesh.tris.len() as f64;
+        }
+        let mut h = mean.max(size * 1e-6);
+        let dims_of = |h: f64| -> [usize; 3] {
+            std::array::from_fn(|c| ((hi[c] - lo[c]) / h).floor() as usize + 3)
+        };
+        while dims_of(h).iter().product::<usize>() > CELLS {
+            h *= 1.1;
+        }
+        let dims = dims_of(h);
+        let origin: [f64; 3] = std::array::from_fn(|c| lo[c] - h);
+        let eps = f(T::epsilon());
+        let margin = 1e-3 * h + 1024.0 * eps * size;
+        let at = |i: usize, j: usize, k: usize| (i * dims[1] + j) * dims[2] + k;
+        let cell = |x: f64, c: usize| -> usize {
+            (((x - origin[c]) / h).floor().max(0.0) as usize).min(dims[c] - 1)
+        };
+        // 0: marked (the surface may pass); 255: not reached yet
+        let mut gap = vec![u8::MAX; dims.iter().product()];
+        let mut queue: Vec<u32> = Vec::new();
+        for t in &mesh.tris {
+            let r: [[usize; 2]; 3] = std::array::from_fn(|c| {
+                let vs = t.v.map(|v| f(v[c]));
+                [
+                    cell(vs[0].min(vs[1]).min(vs[2]) - margin, c),
+                    cell(vs[0].max(vs[1]).max(vs[2]) + margin, c),
+                ]
+            });
+            for i in r[0][0]..=r[0][1] {
+                for j in r[1][0]..=r[1][1] {
+                    for k in r[2][0]..=r[2][1] {
+                        let a = at(i, j, k);
+                        if gap[a] != 0 {
+                            gap[a] = 0;
+                            queue.push(a as u32);
+                        }
+                    }
+                }
+            }
+        }
+        // Chebyshev gaps: a breadth-first search from the marked cells over
+        // the 26 neighbours, up to CAP
+        let mut level = 0u8;
+        while !queue.is_empty() && level + 1 < CAP {
+            level += 1;
+            let mut next = Vec::new();
+            for &a in &queue {
+                let a = a as usize;
+                let (i, j, k) = (
+                    a / (dims[1] * dims[2]),
+                    (a / dims[2]) % dims[1],
+                    a % dims[2],
+                );
+                for di in i.saturating_sub(1)..=(i + 1).min(dims[0] - 1) {
+                    for dj in j.saturating_sub(1)..=(j + 1).min(dims[1] - 1) {
+                        for dk in k.saturating_sub(1)..=(k + 1).min(dims[2] - 1) {
+                            let b = at(di, dj, dk);
+                            if gap[b] == u8::MAX {
+                                gap[b] = level;
+                                next.push(b as u32);
+                            }
+                        }
+                    }
+                }
+            }
+            queue = next;
+        }
+        // cell gap g ≥ 1 bounds the distance by (g − 1) h; unreached: CAP
+        for g in &mut gap {
+            *g = if *g == u8::MAX {
+                CAP - 1
+            } else {
+                g.saturating_sub(1)
+            };
+        }
+        if mesh.closed {
+            // the cells off the surface, in connected pieces (6
+            // neighbours): each is wholly inside or outside; a piece
+            // inside knows nothing
+            let mut piece = vec![u32::MAX; gap.len()];
+            let mut stack = Vec::new();
+            let mut inside = Vec::new();
+            for start in 0..gap.len() {
+                if gap[start] == 0 || piece[start] != u32::MAX {
+                    continue;
+                }
+                let id = inside.len() as u32;
+                let (i, j, k) = (
+                    start / (dims[1] * dims[2]),
+                    (start / dims[2]) % dims[1],
+                    start % dims[2],
+                );
+                let p: V3<T> =
+                    std::array::from_fn(|c| T::lit(origin[c] + ([i, j, k][c] as f64 + 0.5) * h));
+                inside.push(mesh.signed_distance(&p) < T::zero());
+                piece[start] = id;
+                stack.push(start);
+                while let Some(a) = stack.pop() {
+                    let (i, j, k) = (
+                        a / (dims[1] * dims[2]),
+                        (a / dims[2]) % dims[1],
+                        a % dims[2],
+                    );
+                    let mut visit = |b: usize| {
+                        if gap[b] != 0 && piece[b] == u32::MAX {
+                            piece[b] = id;
+                            stack.push(b);
+                        }
+                    };
+                    if i > 0 {
+                        visit(at(i - 1, j, k));
+                    }
+                    if i + 1 < dims[0] {
+                        visit(at(i + 1, j, k));
+                    }
+                    if j > 0 {
+                        visit(at(i, j - 1, k));
+                    }
+                    if j + 1 < dims[1] {
+                        visit(at(i, j + 1, k));
+                    }
+                    if k > 0 {
+                        visit(at(i, j, k - 1));
+                    }
+                    if k + 1 < dims[2] {
+                        visit(at(i, j, k + 1));
+                    }
+                }
+            }
+            for (g, p) in gap.iter_mut().zip(&piece) {
+                if *p != u32::MAX && inside[*p as usize] {
+                    *g = 0;
+                }
+            }
+        }
+        Self {
+            origin,
+            h,
+            dims,
+            gap,
+            margin,
+        }
+    }
+
+    /// A lower bound (m, ≥ 0) on the distance of `x` from the surface
+    /// where that distance is positive; 0 when none is known.
+    #[inline(always)]
+    fn at<T: Real>(&self, x: &V3<T>) -> T {
+        let mut a = 0usize;
+        for c in 0..3 {
+            let u = (x[c].to_f64().unwrap_or(f64::NAN) - self.origin[c]) / self.h;
+            // outside the grid, or not a number: nothing known
+            if !(u >= 0.0 && u < self.dims[c] as f64) {
+                return T::zero();
+            }
+            a = a * self.dims[c] + u as usize;
+        }
+        let g = self.gap[a];
+        if g == 0 {
+            T::zero()
+        } else {
+            T::lit((g as f64 * self.h - self.margin).max(0.0))
+        }
+    }
 }
 
 impl<T: Real> TriangleMesh<T> {
@@ -313,7 +547,7 @@ impl<T: Real> TriangleMesh<T> {
                 vert_sum[t[j] as usize] = add_scaled(&vert_sum[t[j] as usize], angle, &normals[k]);
             }
         }
-        let per_tri: Vec<Tri<T>> = triangles
+        let per_tri: Vec<(Tri<T>, Pseudo<T>)> = triangles
             .iter()
             .enumerate()
             .map(|(k, t)| {
@@ -333,14 +567,16 @@ impl<T: Real> TriangleMesh<T> {
                         n
                     }
                 });
-                Tri {
-                    v: t.map(|i| vertices[i as usize]),
-                    n,
-                    edge_n,
-                    vert_n,
-                }
+                (
+                    Tri {
+                        v: t.map(|i| vertices[i as usize]),
+                        n,
+                    },
+                    Pseudo { edge_n, vert_n },
+                )
             })
             .collect();
+        let (per_tri, per_pseudo): (Vec<Tri<T>>, Vec<Pseudo<T>>) = per_tri.into_iter().unzip();
         // the hierarchy
         let centroids: Vec<V3<T>> = per_tri
             .iter()
@@ -350,6 +586,7 @@ impl<T: Real> TriangleMesh<T> {
         let mut nodes = Vec::with_capacity(2 * per_tri.len() / LEAF + 1);
         split(&per_tri, &centroids, &mut index, 0, &mut nodes);
         let tris: Vec<Tri<T>> = index.iter().map(|&i| per_tri[i as usize]).collect();
+        let pseudo: Vec<Pseudo<T>> = index.iter().map(|&i| per_pseudo[i as usize]).collect();
         let mut size = T::zero();
         for v in &vertices {
             for c in v {
@@ -357,14 +594,18 @@ impl<T: Real> TriangleMesh<T> {
             }
         }
         let skin = T::lit(256.0) * T::epsilon() * size.max(T::min_positive_value());
-        Ok(Self {
+        let mut mesh = Self {
             vertices,
             triangles,
             closed,
             tris,
+            pseudo,
             nodes,
             skin,
-        })
+            clearance: Clearance::none(),
+        };
+        mesh.clearance = Clearance::new(&mesh);
+        Ok(mesh)
     }
 
     /// The vertices (m), in the mesh's canonical order (sorted, exact
@@ -388,7 +629,7 @@ impl<T: Real> TriangleMesh<T> {
     fn nearest(&self, x: &V3<T>) -> (V3<T>, T, V3<T>) {
         let mut best = T::infinity();
         let mut point = self.tris[0].v[0];
-        let mut pn = self.tris[0].n;
+        let mut found = (0usize, Feature::Vertex(0));
         let mut stack = [0u32; 64];
         let mut top = 1;
         stack[0] = 0;
@@ -399,18 +640,18 @@ impl<T: Real> TriangleMesh<T> {
                 continue;
             }
             if node.count > 0 {
-                for t in &self.tris[node.first as usize..(node.first + node.count) as usize] {
+                let first = node.first as usize;
+                for (k, t) in self.tris[first..first + node.count as usize]
+                    .iter()
+                    .enumerate()
+                {
                     let (p, f) = closest_on_triangle(t, x);
                     let d = sub(x, &p);
                     let d2 = dot(&d, &d);
                     if d2 < best {
                         best = d2;
                         point = p;
-                        pn = match f {
-                            Feature::Face => t.n,
-                            Feature::Edge(j) => t.edge_n[j],
-                            Feature::Vertex(j) => t.vert_n[j],
-                        };
+                        found = (first + k, f);
                     }
                 }
                 continue;
@@ -427,6 +668,12 @@ impl<T: Real> TriangleMesh<T> {
             stack[top + 1] = near;
             top += 2;
         }
+        let (k, f) = found;
+        let pn = match f {
+            Feature::Face => self.tris[k].n,
+            Feature::Edge(j) => self.pseudo[k].edge_n[j],
+            Feature::Vertex(j) => self.pseudo[k].vert_n[j],
+        };
         (point, best, pn)
     }
 
@@ -450,8 +697,10 @@ impl<T: Real> TriangleMesh<T> {
                 continue;
             }
             if node.count > 0 {
-                for t in &self.tris[node.first as usize..(node.first + node.count) as usize] {
-                    if let Some((s, n)) = sweep_triangle(t, a, &w, grow, self.closed)
+                let first = node.first as usize;
+                let leaf = first..first + node.count as usize;
+                for (t, ps) in self.tris[leaf.clone()].iter().zip(&self.pseudo[leaf]) {
+                    if let Some((s, n)) = sweep_triangle(t, ps, a, &w, grow, self.closed)
                         && best.is_none_or(|(s0, _)| s < s0)
                     {
                         best = Some((s, n));
@@ -668,6 +917,7 @@ fn edge_entry<T: Real>(a: &V3<T>, w: &V3<T>, p: &V3<T>, q: &V3<T>, r: T) -> Opti
 #[inline(always)]
 fn sweep_triangle<T: Real>(
     t: &Tri<T>,
+    ps: &Pseudo<T>,
     a: &V3<T>,
     w: &V3<T>,
     grow: T,
@@ -721,11 +971,11 @@ fn sweep_triangle<T: Real>(
     for j in 0..3 {
         let (p, q) = (&t.v[j], &t.v[(j + 1) % 3]);
         if let Some((s, normal)) = edge_entry(a, w, p, q, grow) {
-            keep(s, normal, &t.edge_n[j]);
+            keep(s, normal, &ps.edge_n[j]);
         }
         if let Some(s) = ball_entry(a, w, p, grow) {
             let normal = unit(&sub(&add_scaled(a, s, w), p));
-            keep(s, normal, &t.vert_n[j]);
+            keep(s, normal, &ps.vert_n[j]);
         }
     }
     best
@@ -767,6 +1017,20 @@ impl<T: Real> Shape<T> for TriangleMesh<T> {
         out_d(&n)
     }
 
+    /// Far from the surface (outside), the grid's clearance when that is
+    /// at least `limit`, without a query.
+    #[inline(always)]
+    fn distance_below<const D: usize>(&self) -> impl Fn(&[T; D], T) -> T + '_ {
+        move |x: &[T; D], limit: T| {
+            let bound = self.clearance.at(&point3(x));
+            if bound >= limit && bound > T::zero() {
+                bound
+            } else {
+                self.signed_distance(x)
+            }
+        }
+    }
+
     fn bounds(&self) -> Option<([T; 3], [T; 3])> {
         let (lo, hi) = (self.nodes[0].lo, self.nodes[0].hi);
         if self.closed {
@@ -783,6 +1047,13 @@ impl<T: Real> Shape<T> for TriangleMesh<T> {
     fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
         let (a, b) = (point3(a), point3(b));
         if a == b {
+            return None;
+        }
+        // a segment shorter than the clearance where it starts, grown by
+        // the radius and the skin, meets nothing
+        let w = sub(&b, &a);
+        let reach = dot(&w, &w).sqrt() + r + self.skin;
+        if self.clearance.at(&a) > reach {
             return None;
         }
         self.first_impact(&a, &b, r).map(|(s, n)| (s, out_d(&n)))
@@ -1024,6 +1295,53 @@ mod tests {
         let mut flipped = t.clone();
         flipped[4] = [t[4][0], t[4][2], t[4][1]];
         assert!(e(&v, &flipped).contains("consistently oriented"));
+    }
+
+    #[test]
+    fn the_clearance_bounds_the_distance_and_its_shortcuts_change_nothing() {
+        let (v, t) = uv_sphere([0.1, -0.2, 0.3], 0.8, 24);
+        // closed, a container (turned inside out), and open (a cap removed)
+        let inverted: Vec<[i64; 3]> = t.iter().map(|t| [t[0], t[2], t[1]]).collect();
+        for (tris, closed) in [
+            (t.clone(), true),
+            (inverted, true),
+            (t[40..].to_vec(), false),
+        ] {
+            let m = TriangleMesh::<f64>::new(&v, &tris).unwrap();
+            assert_eq!(m.is_closed(), closed);
+            let below = Shape::distance_below::<3>(&m);
+            let mut rnd = lcg(17);
+            let mut known = 0;
+            for _ in 0..4000 {
+                // the sphere's box grown by 0.3 m
+                let x = [2.2 * rnd() - 1.0, 2.2 * rnd() - 1.3, 2.2 * rnd() - 0.8];
+                let d = m.signed_distance(&x);
+                let bound = m.clearance.at(&x);
+                if bound > 0.0 {
+                    known += 1;
+                    assert!(d >= bound, "{x:?}: distance {d} < clearance {bound}");
+                }
+                for limit in [1e-9, 0.02, 0.3] {
+                    let e = below(&x, limit);
+                    assert!(
+                        e == d || (e >= limit && d >= limit),
+                        "{x:?} {limit}: {e} vs {d}"
+                    );
+                }
+                // the sweep's shortcut: the same impact as the descent
+                let y: [f64; 3] = std::array::from_fn(|c| x[c] + 0.4 * rnd() - 0.2);
+                for r in [0.0, 0.05] {
+                    let full = m.first_impact(&x, &y, r);
+                    assert_eq!(m.sweep(&x, &y, r), full, "{x:?} -> {y:?}");
+                }
+            }
+            // most of the box around the mesh (the inside of a container)
+            // is known to be far
+            assert!(
+                known > if m.bounds().is_some() { 500 } else { 100 },
+                "{known}"
+            );
+        }
     }
 
     #[test]

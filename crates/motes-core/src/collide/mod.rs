@@ -319,6 +319,18 @@ pub trait Shape<T: Real>: Send + Sync {
         )
     }
 
+    /// The end-of-step test's distance: the signed distance (m) of `x`
+    /// wherever it is below `limit` (m), and elsewhere any value of at
+    /// least `limit` — a lower bound, which a shape may find faster than
+    /// the distance (a mesh, from a grid of clearances), since the test
+    /// asks only which particles are within `limit` (ε and their radius).
+    /// Default: the distance of [`kernels`](Shape::kernels).
+    #[inline(always)]
+    fn distance_below<const D: usize>(&self) -> impl Fn(&[T; D], T) -> T + '_ {
+        let (distance, _) = self.kernels::<D>();
+        move |x: &[T; D], _limit: T| distance(x)
+    }
+
     /// An axis-aligned box (lower and upper corner, m; the axes past the
     /// shape's dimension 0) holding every point of the solid, so that a
     /// point outside it grown by `g` is farther than `g` from the surface;
@@ -733,7 +745,8 @@ impl<T: Real> Response<T> {
         // three steps' worth of pressing acceleration: explicit Euler's bounce
         // sequence settles at an impact speed of 2 g dt for k_r = 1/2
         let rest_dt = T::lit(3.0) * contact.dt;
-        let (distance, normal) = shape.kernels::<D>();
+        let (_, normal) = shape.kernels::<D>();
+        let distance = shape.distance_below::<D>();
         let mut touched = 0;
         // detect in groups: first every distance of the group, without a
         // branch (the compiler vectorises this), then the rare contacts
@@ -863,12 +876,13 @@ impl<T: Real> Response<T> {
 }
 
 /// The signed distances (m) of a group of particles (`x`, `k × D`) from
-/// `shape`, less their radii, into `dist`; returns the bit set of those
-/// within `epsilon`. Branch-free, so the compiler vectorises it (once for
-/// points, once for particles with radii).
+/// `shape`, less their radii, into `dist` (those beyond `epsilon` may be
+/// lower bounds: see [`Shape::distance_below`]); returns the bit set of
+/// those within `epsilon`. Branch-free, so the compiler vectorises it
+/// (once for points, once for particles with radii).
 #[inline(always)]
 fn distances<T: Real, const D: usize>(
-    distance: &impl Fn(&[T; D]) -> T,
+    distance: &impl Fn(&[T; D], T) -> T,
     x: &[T],
     radius: Option<&[T]>,
     epsilon: T,
@@ -876,10 +890,11 @@ fn distances<T: Real, const D: usize>(
 ) -> u64 {
     let mut near = 0u64;
     for (k, (d, xi)) in dist.iter_mut().zip(x.chunks_exact(D)).enumerate() {
-        let mut s = distance(xi.try_into().expect("rows of D"));
-        if let Some(r) = radius {
-            s -= r[k];
-        }
+        let xi = xi.try_into().expect("rows of D");
+        let s = match radius {
+            Some(r) => distance(xi, epsilon + r[k]) - r[k],
+            None => distance(xi, epsilon),
+        };
         *d = s;
         near |= ((s < epsilon) as u64) << k;
     }
