@@ -156,6 +156,8 @@ pub struct TriangleMesh<T> {
     skin: T,
     /// Lower bounds on the distance to the surface over a grid.
     clearance: Clearance,
+    /// A closed mesh whose normals point in (its inside is the free space).
+    container: bool,
 }
 
 /// The most cells of a mesh's [`Clearance`] grid (about; 1 byte each).
@@ -184,6 +186,8 @@ struct Clearance {
     gap: Vec<u8>,
     /// Taken off every bound (m): far above the rounding of a distance.
     margin: f64,
+    /// Whether the distance is positive outside the grid (not a container).
+    outside: bool,
 }
 
 impl Clearance {
@@ -195,6 +199,7 @@ impl Clearance {
             dims: [0; 3],
             gap: Vec::new(),
             margin: 0.0,
+            outside: false,
         }
     }
 
@@ -356,6 +361,7 @@ impl Clearance {
             dims,
             gap,
             margin,
+            outside: !mesh.container,
         }
     }
 
@@ -364,13 +370,28 @@ impl Clearance {
     #[inline(always)]
     fn at<T: Real>(&self, x: &V3<T>) -> T {
         let mut a = 0usize;
+        let mut out2 = 0.0;
         for c in 0..3 {
             let u = (x[c].to_f64().unwrap_or(f64::NAN) - self.origin[c]) / self.h;
-            // outside the grid, or not a number: nothing known
-            if !(u >= 0.0 && u < self.dims[c] as f64) {
+            if u.is_nan() {
                 return T::zero();
             }
+            if !(u >= 0.0 && u < self.dims[c] as f64) {
+                // outside the grid: a cell's width from the surface, at least
+                let below = -u.min(0.0);
+                let above = (u - self.dims[c] as f64).max(0.0);
+                out2 += (below + above) * (below + above);
+                continue;
+            }
             a = a * self.dims[c] + u as usize;
+        }
+        if out2 > 0.0 {
+            let bound = (out2.sqrt() + 1.0) * self.h - self.margin;
+            return if self.outside && bound > 0.0 {
+                T::lit(bound)
+            } else {
+                T::zero()
+            };
         }
         let g = self.gap[a];
         if g == 0 {
@@ -603,7 +624,14 @@ impl<T: Real> TriangleMesh<T> {
             nodes,
             skin,
             clearance: Clearance::none(),
+            container: false,
         };
+        if closed {
+            // inside out when a point far outside its box is behind it
+            let (lo, hi) = (mesh.nodes[0].lo, mesh.nodes[0].hi);
+            let far: [T; 3] = std::array::from_fn(|c| hi[c] + (hi[c] - lo[c]) + T::one());
+            mesh.container = !(mesh.signed_distance(&far) > T::zero());
+        }
         mesh.clearance = Clearance::new(&mesh);
         Ok(mesh)
     }
@@ -1032,16 +1060,8 @@ impl<T: Real> Shape<T> for TriangleMesh<T> {
     }
 
     fn bounds(&self) -> Option<([T; 3], [T; 3])> {
-        let (lo, hi) = (self.nodes[0].lo, self.nodes[0].hi);
-        if self.closed {
-            // a closed mesh whose normals point in is a container: it is
-            // near every particle outside its box
-            let far: [T; 3] = std::array::from_fn(|c| hi[c] + (hi[c] - lo[c]) + T::one());
-            if !(self.signed_distance(&far) > T::zero()) {
-                return None;
-            }
-        }
-        Some((lo, hi))
+        // a container is near every particle outside its box
+        (!self.container).then_some((self.nodes[0].lo, self.nodes[0].hi))
     }
 
     fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
