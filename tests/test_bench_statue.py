@@ -64,16 +64,18 @@ def test_continuous_detection_leaves_none_inside_and_is_the_same_on_one_and_two_
     import motes
 
     case = statue.statue("float64", n=30_000, steps=30, k=statue.SIZES["1e4"])
-    ends = []
-    for threads in (1, 2):
-        motes.set_num_threads(threads)
-        try:
+    ends, states = [], []
+    before = motes.get_num_threads()
+    try:
+        for threads in (1, 2):
+            motes.set_num_threads(threads)
             runner = statue.MotesStatue(case)
             runner.run()
             ends.append(runner.positions())
-        finally:
-            motes.set_num_threads(0)
-    assert np.array_equal(ends[0], ends[1])
+            states.append(runner.ps.positions.tobytes() + runner.ps.velocities.tobytes())
+    finally:
+        motes.set_num_threads(before)
+    assert states[0] == states[1]
     assert statue.inside(case, ends[0]) == 0
     # the rain reached the statue: some particles moved off their free fall
     free = case.arrays["x"] + case.steps * case.dt * case.arrays["v"]
