@@ -92,7 +92,9 @@ def main(argv: list[str] | None = None) -> int:
         )
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump(dict(args=vars(args), threads=motes.get_num_threads(), rows=rows), fh, indent=1)
+            json.dump(
+                dict(args=vars(args), threads=motes.get_num_threads(), rows=rows), fh, indent=1
+            )
     return 0
 
 

@@ -40,7 +40,9 @@ def test_the_statue_is_closed_and_its_inside_test_agrees_with_winding_numbers(si
     mesh = trimesh.Trimesh(v, t, process=False)
     assert mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0
     rng = np.random.default_rng(3)
-    x = np.c_[rng.uniform(-0.9, 0.9, 4000), rng.uniform(0.02, 2.3, 4000), rng.uniform(-0.9, 0.9, 4000)]
+    x = np.c_[
+        rng.uniform(-0.9, 0.9, 4000), rng.uniform(0.02, 2.3, 4000), rng.uniform(-0.9, 0.9, 4000)
+    ]
     inside = statue.depth(x, k) > 0
     assert 500 < inside.sum() < 3500
     assert np.array_equal(inside, winding_number(v, t, x) > 0.5)

@@ -105,8 +105,8 @@ def statue_mesh(k: int = SIZES["1e5"]) -> tuple[np.ndarray, np.ndarray]:
         q[..., a] = s
         q[..., b] = u[:, None]
         q[..., c] = u[None, :]
-        q = q.reshape(-1, 3)
-        d = q / np.sqrt(q[:, 0] ** 2 + q[:, 1] ** 2 + q[:, 2] ** 2)[:, None]
+        rows = q.reshape(-1, 3)
+        d = rows / np.sqrt(rows[:, 0] ** 2 + rows[:, 1] ** 2 + rows[:, 2] ** 2)[:, None]
         verts.append(np.asarray(HEAD_CENTER) + _displace(d)[:, None] * d)
         i, j = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
         p00 = base + i * (k + 1) + j
@@ -124,10 +124,10 @@ def statue_mesh(k: int = SIZES["1e5"]) -> tuple[np.ndarray, np.ndarray]:
     box = [[q[0], q[1], q[2]] for q in quads] + [[q[0], q[2], q[3]] for q in quads]
     tris.append(np.asarray(box) + base)
     v = np.concatenate(verts)
-    t = np.concatenate(tris)
+    every = np.concatenate(tris)
     # weld the head's seams (bitwise-equal vertices of two cube faces)
     v, inverse = np.unique(v, axis=0, return_inverse=True)
-    return v, inverse.reshape(-1)[t].astype(np.int64)
+    return v, inverse.reshape(-1)[every].astype(np.int64)
 
 
 def depth(x: np.ndarray, k: int = SIZES["1e5"]) -> np.ndarray:
@@ -166,8 +166,8 @@ def depth(x: np.ndarray, k: int = SIZES["1e5"]) -> np.ndarray:
         q[..., axis] = s
         q[..., b] = corners[..., 0]
         q[..., c] = corners[..., 1]
-        q = q.reshape(-1, 3)
-        dirs = q / np.sqrt(q[:, 0] ** 2 + q[:, 1] ** 2 + q[:, 2] ** 2)[:, None]
+        flat = q.reshape(-1, 3)
+        dirs = flat / np.sqrt(flat[:, 0] ** 2 + flat[:, 1] ** 2 + flat[:, 2] ** 2)[:, None]
         p = (np.asarray(HEAD_CENTER) + _displace(dirs)[:, None] * dirs).reshape(-1, 3, 3)
         n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
         n /= np.linalg.norm(n, axis=1)[:, None]
@@ -175,7 +175,8 @@ def depth(x: np.ndarray, k: int = SIZES["1e5"]) -> np.ndarray:
         head[on] = np.einsum("ij,ij->i", n, p[:, 0] - x[on])
     # the plinth (an axis-aligned box) and the ground
     plinth = np.min(np.asarray(PLINTH_HALF) - np.abs(x - PLINTH_CENTER), axis=1)
-    return np.maximum(np.maximum(head, plinth), -x[:, 1])
+    out: np.ndarray = np.maximum(np.maximum(head, plinth), -x[:, 1])
+    return out
 
 
 def statue(dtype: str, n: int = 1_000_000, steps: int = 20, k: int = SIZES["1e5"]) -> Case:
