@@ -34,6 +34,7 @@ from motes.bench import (
     peer_warp,
     scenes,
     shapes,
+    shapes_peers,
     statue,
 )
 from motes.bench.scenes import Case
@@ -67,8 +68,11 @@ FOUNTAIN: dict[str, tuple[Any, ...]] = {
 #: The scenes measured as variants of each implementation, and those variants.
 VARIANTS: dict[str, dict[str, tuple[Any, ...]]] = {
     "fountain": FOUNTAIN,
-    # the peers of this scene are not written yet: motes' two detections
-    "shapes": {"motes": shapes.MOTES_VARIANTS},
+    "shapes": {
+        "motes": shapes.MOTES_VARIANTS,
+        "warp": shapes_peers.WARP_VARIANTS,
+        "taichi": shapes_peers.TAICHI_VARIANTS,
+    },
     "statue": {
         "motes": statue.MOTES_VARIANTS,
         "warp": statue.WARP_VARIANTS,
@@ -276,11 +280,12 @@ def bench_case(case: Case, peers: list[str], repeats: int, log: Log) -> Row:
     for res in row.results.values():
         res["median"] = statistics.median(res["runs"])
     row.check = compare(case, final)
-    if case.scene == "fountain":
+    if case.scene in VARIANTS:
         for peer in PEERS:
             best = row.best(peer)
             if best is not None and peer != "motes":
                 row.extra[f"best {peer}"] = f"{best[0]} ({fmt(best[1])})"
+    if case.scene == "fountain":
         static = row.results.get("motes static", {}).get("runs")
         living = row.results.get("motes", {}).get("runs")
         if static and living and len(static) == len(living):

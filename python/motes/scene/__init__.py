@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,7 +38,9 @@ from motes._errors import SceneError
 from motes._motes import FlowSystem, ParticleSystem
 from motes.ramps import Ramps
 from motes.scene import compile as _compile
-from motes.scene import document, meshes
+from motes.scene import document
+from motes.scene import meshes as mesh_files
+from motes.scene import overrides as _overrides
 from motes.scene.checks import check, valid_parts
 from motes.scene.models import (
     COLLIDER_MODELS,
@@ -63,6 +66,7 @@ from motes.scene.models import (
     SpringGroup,
     UniformFlowField,
 )
+from motes.scene.overrides import Override
 from motes.scene.problems import Problem, Problems, describe, pydantic_problems
 from motes.scene.reference import json_schema, reference_markdown
 
@@ -155,8 +159,18 @@ class Scene:
     # -- loading -----------------------------------------------------------
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> Scene:
-        """Reads and validates a scene file (``.toml``, or ``.json`` for JSON)."""
+    def load(
+        cls,
+        path: str | os.PathLike[str],
+        *,
+        overrides: Mapping[str, Any] | Sequence[Override] = (),
+    ) -> Scene:
+        """Reads and validates a scene file (``.toml``, or ``.json`` for JSON).
+
+        ``overrides`` replace keys of the file before it is validated: a
+        mapping of key path to value (``{"simulation.duration": 2.0,
+        "forces[0].strength": 5.0}``, see :mod:`motes.scene.overrides`).
+        A scene with overrides keeps its text as JSON, with them applied."""
         p = Path(path)
         try:
             if p.exists() and not p.is_dir() and not p.is_file():  # reading would never end
@@ -173,23 +187,39 @@ class Scene:
                 [Problem(str(p), None, None, "", f"cannot read: {e.strerror}")]
             ) from None
         fmt = "json" if p.suffix.lower() == ".json" else "toml"
-        return cls._parse(raw, fmt, str(p), p.parent)
+        return cls._parse(raw, fmt, str(p), p.parent, overrides=overrides)
 
     @classmethod
     def from_toml(
-        cls, text: str, source: str = "<string>", folder: str | os.PathLike[str] | None = None
+        cls,
+        text: str,
+        source: str = "<string>",
+        folder: str | os.PathLike[str] | None = None,
+        *,
+        meshes: dict[int, tuple[Any, Any]] | None = None,
+        overrides: Mapping[str, Any] | Sequence[Override] = (),
     ) -> Scene:
         """Validates a scene given as TOML text; its mesh files (``path``
         of a triangle mesh) are read from ``folder`` (without one, a scene
-        that names a file is refused)."""
-        return cls._parse(text, "toml", source, None if folder is None else Path(folder))
+        that names a file is refused). ``meshes``: the (vertices,
+        triangles) of collider i's mesh file, taken instead of reading it
+        (a bake's own copy); ``overrides`` as for :meth:`load`."""
+        return cls._parse(
+            text, "toml", source, None if folder is None else Path(folder), meshes, overrides
+        )
 
     @classmethod
     def from_json(
-        cls, text: str, source: str = "<string>", folder: str | os.PathLike[str] | None = None
+        cls,
+        text: str,
+        source: str = "<string>",
+        folder: str | os.PathLike[str] | None = None,
+        *,
+        meshes: dict[int, tuple[Any, Any]] | None = None,
     ) -> Scene:
-        """Validates a scene given as JSON text (``folder`` as for :meth:`from_toml`)."""
-        return cls._parse(text, "json", source, None if folder is None else Path(folder))
+        """Validates a scene given as JSON text (``folder`` and ``meshes``
+        as for :meth:`from_toml`)."""
+        return cls._parse(text, "json", source, None if folder is None else Path(folder), meshes)
 
     @classmethod
     def from_dict(
@@ -205,12 +235,46 @@ class Scene:
         )
 
     @classmethod
-    def _parse(cls, raw: bytes | str, fmt: str, source: str, folder: Path | None = None) -> Scene:
+    def _parse(
+        cls,
+        raw: bytes | str,
+        fmt: str,
+        source: str,
+        folder: Path | None = None,
+        meshes: dict[int, tuple[Any, Any]] | None = None,
+        overrides: Mapping[str, Any] | Sequence[Override] = (),
+    ) -> Scene:
         try:
             doc = document.parse(raw, source, fmt)
         except document.SyntaxProblem as e:
             raise SceneError([Problem(source, e.line, e.column, "", e.message)]) from None
         text = raw if isinstance(raw, str) else document.decode(raw)
+        changes = _overrides.from_mapping(overrides)
+        if changes:
+            if not isinstance(doc.data, dict):
+                raise SceneError(
+                    [Problem(source, 1, 1, "", f"a scene is a table, got {describe(doc.data)}")]
+                )
+            changes = _overrides.apply(doc.data, changes)
+            try:
+                scene = cls._validate(doc, text, fmt, source, folder, meshes)
+            except SceneError as e:
+                raise SceneError(_overrides.relabel(e.problems, changes)) from None
+            # the text says what was run: the file's data with the overrides
+            text = json.dumps(doc.data, indent=2, default=str)
+            return cls(scene.model, text, "json", source)
+        return cls._validate(doc, text, fmt, source, folder, meshes)
+
+    @classmethod
+    def _validate(
+        cls,
+        doc: document.Document,
+        text: str,
+        fmt: str,
+        source: str,
+        folder: Path | None,
+        meshes: dict[int, tuple[Any, Any]] | None = None,
+    ) -> Scene:
         problems = Problems(doc)
         if not isinstance(doc.data, dict):
             problems.add((), f"a scene is a table of settings, got {describe(doc.data)}")
@@ -223,11 +287,11 @@ class Scene:
         except ValidationError as e:
             pydantic_problems(e, doc, problems)
             parts = valid_parts(doc.data)
-            parts.colliders = meshes.resolve(parts.colliders, problems, folder)
+            parts.colliders = mesh_files.resolve(parts.colliders, problems, folder, meshes)
             check(parts, doc, problems)
             raise SceneError(problems.sorted()) from None
         # mesh files read into the model, before the checks that make the parts
-        colliders = meshes.resolve(list(model.colliders), problems, folder)
+        colliders = mesh_files.resolve(list(model.colliders), problems, folder, meshes)
         model = model.model_copy(update={"colliders": colliders})
         check(model, doc, problems)
         if problems.items:
