@@ -35,6 +35,7 @@ from motes.bench import (
     scenes,
     shapes,
     shapes_peers,
+    statue,
 )
 from motes.bench.scenes import Case
 
@@ -51,6 +52,7 @@ SCENES = (
     "nbody",
     "fountain",
     "shapes",
+    "statue",
     "nbody_bh",
     "rk45_vs_scipy",
     "scaling",
@@ -70,6 +72,11 @@ VARIANTS: dict[str, dict[str, tuple[Any, ...]]] = {
         "motes": shapes.MOTES_VARIANTS,
         "warp": shapes_peers.WARP_VARIANTS,
         "taichi": shapes_peers.TAICHI_VARIANTS,
+    },
+    "statue": {
+        "motes": statue.MOTES_VARIANTS,
+        "warp": statue.WARP_VARIANTS,
+        "taichi": statue.TAICHI_VARIANTS,
     },
 }
 
@@ -133,6 +140,11 @@ def cases(scene: str, quick: bool) -> list[Case]:
     if scene == "shapes":
         n, steps = (20_000, 10) if quick else (1_000_000, 20)
         return [shapes.shapes(d, n, steps) for d in ("float32", "float64")]
+    if scene == "statue":
+        n, steps, k = (
+            (20_000, 10, statue.SIZES["1e3"]) if quick else (1_000_000, 20, statue.SIZES["1e5"])
+        )
+        return [statue.statue(d, n, steps, k) for d in ("float32", "float64")]
     return []
 
 
@@ -145,6 +157,8 @@ def compare(case: Case, final: dict[str, np.ndarray]) -> str:
         return fountain.check(case, final)
     if case.scene == "shapes":
         return shapes.check(case, final)
+    if case.scene == "statue":
+        return statue.check(case, final)
     bad = []
     for name, x in final.items():
         if name == "motes":
@@ -286,7 +300,12 @@ def bench_case(case: Case, peers: list[str], repeats: int, log: Log) -> Row:
         row.extra["live particles (motes, end)"] = len(final.get("motes", ()))
     discrete = row.results.get("motes discrete", {}).get("runs")
     continuous = row.results.get("motes", {}).get("runs")
-    if case.scene == "shapes" and discrete and continuous and len(discrete) == len(continuous):
+    if (
+        case.scene in ("shapes", "statue")
+        and discrete
+        and continuous
+        and len(discrete) == len(continuous)
+    ):
         # time of continuous over discrete, paired by round
         costs = [d / c for c, d in zip(continuous, discrete, strict=True)]
         row.extra["continuous / discrete (time, median of rounds)"] = statistics.median(costs)
