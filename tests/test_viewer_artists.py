@@ -638,3 +638,21 @@ def test_collider_objects_give_the_page_what_the_same_scene_colliders_give():
         objects.append(getattr(motes, classes[c["type"]])(**keys))
     assert vsession.colliders_of_kinds(objects) == vsession._colliders_of(scene)
     assert vsession.colliders_of_kinds([motes.Gravity(), object()]) == [], "not colliders"
+
+
+def test_a_system_built_in_code_shows_the_colliders_it_was_given():
+    """``motes.view(ps)`` of a system built in code: the page's collider
+    list is taken from ``ps.colliders`` (the objects given, a replaced one
+    replaced); it was empty before the system listed them."""
+    ball = motes.Sphere(center=(0, 1, 0), radius=0.5)
+    ground = motes.Plane(point=(0, 0, 0), normal=(0, 1, 0))
+    ps = motes.ParticleSystem(dim=3)
+    ps.add_particles(np.zeros((2, 3)) + [0, 3, 0], np.zeros((2, 3)))
+    ps.add_collider(motes.Box(center=(2, 0, 0), half_extents=(1, 1, 1)))
+    ps.add_collider(ground)
+    ps.set_collider(0, ball)
+    assert ps.colliders == [ball, ground]
+    session = vsession.LiveSession(ps)
+    # the same list as those colliders written in a scene (the test above)
+    assert session.info["colliders"] == vsession.colliders_of_kinds([ball, ground])
+    assert [c["type"] for c in session.info["colliders"]] == ["sphere", "plane"]

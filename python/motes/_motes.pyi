@@ -363,6 +363,11 @@ class ParticleSystem:
     @property
     def n_forces(self) -> int:
         """Number of force objects."""
+    @property
+    def colliders(self) -> list[Kind]:
+        """The collider objects given to the system (``add_collider``, as
+        replaced by ``set_collider``), in the order they act: a new list of
+        the same objects (what ``motes.view(ps)`` draws)."""
     def add_collider(self, collider: Kind) -> int:
         """Adds a collider; returns its index."""
     def set_collider(self, index: int, collider: Kind) -> None:

@@ -1126,6 +1126,14 @@ impl PyParticleSystem {
         Ok(())
     }
 
+    /// The collider objects given to the system (`add_collider`, as
+    /// replaced by `set_collider`), in the order they act: a new list of
+    /// the same objects (what `motes.view(ps)` draws).
+    #[getter]
+    fn colliders<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyList>> {
+        pyo3::types::PyList::new(py, self.recipe.colliders.iter().map(|c| c.clone_ref(py)))
+    }
+
     /// Adds a collider (Plane). Returns its index.
     fn add_collider(&mut self, py: Python<'_>, collider: &Bound<'_, PyAny>) -> PyResult<usize> {
         let d = self.dim();
