@@ -71,6 +71,9 @@ def _manifest(
         "static": {},
         "status": "running",
         "frames": [],
+        # a system built in code keeps no collider geometry a bake can store
+        # (its colliders are the objects it was given): none, and no poses
+        "colliders": [],
     }
     seal_header(manifest)
     return manifest
