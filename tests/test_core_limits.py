@@ -172,7 +172,11 @@ scene = Scene.load(sys.argv[1])
 with open("/proc/self/statm") as f:
     before = int(f.read().split()[1]) * resource.getpagesize()
 ps = scene.build()
-after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+# this process's own peak (VmHWM): ru_maxrss would keep the peak of the
+# process that spawned it (Linux carries it across exec), a test runner
+# grown past the build
+with open("/proc/self/status") as f:
+    after = next(int(line.split()[1]) for line in f if line.startswith("VmHWM:")) * 1024
 print(len(ps.positions), count_springs(scene.model), after - before)
 """
 
