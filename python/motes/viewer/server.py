@@ -305,6 +305,10 @@ class Server:
             ws_per_message_deflate=False,
             ws_max_size=1 << 16,
             lifespan="off",
+            # a page left open keeps its connections: stopping waits 2 s for
+            # them, then closes them (without a limit uvicorn waits for them
+            # for ever)
+            timeout_graceful_shutdown=2,
         )
         self.server = uvicorn.Server(config)
         self.thread = threading.Thread(
