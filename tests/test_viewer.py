@@ -454,6 +454,30 @@ def test_motes_view_cli_serves_a_bake_and_refuses_a_scene_without_live(tmp_path,
     assert r.returncode == 2 and "no such bake folder" in r.stderr
 
 
+def test_motes_view_stops_on_sigint_even_when_started_with_sigint_ignored(cloth_bake):
+    # a shell without job control starts background commands with SIGINT
+    # ignored (CI scripts, `motes view ... &`); the server must still stop
+    # on Ctrl-C / `kill -INT`, as it does on SIGTERM
+    import signal
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "motes", "view", str(cloth_bake.path), "--no-browser"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+    )
+    try:
+        line = proc.stdout.readline()  # type: ignore[union-attr]
+        assert line.startswith("motes view: serving http://127.0.0.1:")
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=15) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=20)
+
+
 def test_view_warns_when_listening_beyond_this_machine(capsys):
     vserver._warn_host("0.0.0.0")
     assert "warning: listening on 0.0.0.0" in capsys.readouterr().err

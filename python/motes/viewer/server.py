@@ -352,6 +352,11 @@ def _serve_until_done(server: Server, open_browser: bool, until_closed: bool) ->
             raise KeyboardInterrupt
 
         signal.signal(signal.SIGTERM, stop)  # `kill` stops it as cleanly as Ctrl-C
+        # a shell without job control starts `motes view &` with SIGINT
+        # ignored, and Python then leaves it so: Ctrl-C (or `kill -INT`)
+        # would not stop the server, as uvicorn's own server does not
+        # let happen either
+        signal.signal(signal.SIGINT, stop)
     if open_browser:
         threading.Thread(target=webbrowser.open, args=(server.url,), daemon=True).start()
     try:
