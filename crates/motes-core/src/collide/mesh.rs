@@ -171,16 +171,26 @@ const CAP: u8 = 32;
 /// A cell is *marked* when it meets the box of a triangle (grown by a
 /// margin); a cell `g` cells (Chebyshev) from the nearest marked one is at
 /// least `(g − 1) h` from the surface. Marked cells, their neighbours and
-/// the cells inside a closed mesh record 0 (nothing known), so the exact
-/// queries run there only: the end-of-step test and the sweep of a
-/// particle far from the surface (most of a rain) read one byte instead
-/// of descending the hierarchy. Built once, in `f64`, from the canonical
-/// mesh, so it depends only on the triangles.
-#[derive(Debug, Clone, PartialEq)]
+/// the cells inside a closed mesh record 0, so the exact queries run there
+/// only: the end-of-step test and the sweep of a particle far from the
+/// surface (most of a rain) read one byte instead of descending the
+/// hierarchy. For the marked cells and their neighbours (the *band*), the
+/// signed distance `d_c` of the cell's centre `c` is kept too: the signed
+/// distance is 1-Lipschitz, so a point `x` of the cell is at least
+/// `d_c − |x − c|` (signed) and at most `|d_c| + |x − c|` (unsigned) from
+/// the surface. The first bound lets most of the band skip the exact
+/// queries as well; the second starts the nearest-point descents of the
+/// rest with a radius, which prunes the hierarchy from the first node and
+/// finds the same point (see [`TriangleMesh::nearest_within`]). Built once
+/// from the canonical mesh, so it depends only on the triangles.
+#[derive(Debug, Clone)]
 struct Clearance {
     /// The lower corner (m) and the side (m) of the cells.
     origin: [f64; 3],
     h: f64,
+    /// `1 / h` (1/m): a point's cell, to within a rounding (which the
+    /// margin covers).
+    inv_h: f64,
     dims: [usize; 3],
     /// `g − 1` per cell (x slowest, z fastest), at most `CAP − 1`.
     gap: Vec<u8>,
@@ -188,6 +198,24 @@ struct Clearance {
     margin: f64,
     /// Whether the distance is positive outside the grid (not a container).
     outside: bool,
+    /// Per cell, the signed distance (m) of its centre, rounded down to
+    /// `f32`, in the band; NaN elsewhere (nothing known there).
+    centre: Vec<f32>,
+}
+
+impl PartialEq for Clearance {
+    /// The same grid, to the bit (the centre distances' NaNs included).
+    fn eq(&self, o: &Self) -> bool {
+        let bits = |v: &[f32]| v.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+        self.origin == o.origin
+            && self.h == o.h
+            && self.inv_h == o.inv_h
+            && self.dims == o.dims
+            && self.gap == o.gap
+            && self.margin == o.margin
+            && self.outside == o.outside
+            && bits(&self.centre) == bits(&o.centre)
+    }
 }
 
 impl Clearance {
@@ -196,10 +224,12 @@ impl Clearance {
         Self {
             origin: [0.0; 3],
             h: 1.0,
+            inv_h: 1.0,
             dims: [0; 3],
             gap: Vec::new(),
             margin: 0.0,
             outside: false,
+            centre: Vec::new(),
         }
     }
 
@@ -295,6 +325,59 @@ impl Clearance {
                 g.saturating_sub(1)
             };
         }
+        // the band's centre distances (rounded down to f32, so that they
+        // stay below the distance); each descent starts from the bound the
+        // previous cell of its row gives (the distance is 1-Lipschitz), which
+        // finds the same point (`nearest_within`) at a fraction of the cost
+        let mut centre = vec![f32::NAN; gap.len()];
+        let slab = dims[1] * dims[2];
+        let fill = |i: usize, out: &mut [f32]| {
+            let mut previous: Option<(usize, f64)> = None;
+            for (b, out) in out.iter_mut().enumerate() {
+                let a = i * slab + b;
+                if gap[a] != 0 {
+                    continue;
+                }
+                let ijk = [i, b / dims[2], b % dims[2]];
+                let p: V3<T> =
+                    std::array::from_fn(|c| T::lit(origin[c] + (ijk[c] as f64 + 0.5) * h));
+                let near = previous
+                    .filter(|&(prev, _)| prev + 1 == a && ijk[2] > 0)
+                    .and_then(|(_, d)| {
+                        let u = T::lit((d + h) * (1.0 + 1e-3) + margin);
+                        mesh.nearest_within(&p, u * u)
+                    })
+                    .or_else(|| mesh.nearest_within(&p, T::infinity()));
+                let Some((q, d2, pn)) = near else {
+                    continue;
+                };
+                let mut d = f(d2.sqrt());
+                if mesh.closed && dot(&sub(&p, &q), &pn) < T::zero() {
+                    d = -d;
+                }
+                previous = Some((a, d.abs()));
+                let down = d as f32;
+                *out = if down as f64 > d {
+                    down.next_down()
+                } else {
+                    down
+                };
+            }
+        };
+        // each cell on its own: the same values on any number of threads
+        crate::parallel::run(mesh.tris.len(), |split| {
+            if split {
+                use rayon::prelude::*;
+                centre
+                    .par_chunks_mut(slab)
+                    .enumerate()
+                    .for_each(|(i, out)| fill(i, out));
+            } else {
+                for (i, out) in centre.chunks_mut(slab).enumerate() {
+                    fill(i, out);
+                }
+            }
+        });
         if mesh.closed {
             // the cells off the surface, in connected pieces (6
             // neighbours): each is wholly inside or outside; a piece
@@ -358,10 +441,12 @@ impl Clearance {
         Self {
             origin,
             h,
+            inv_h: 1.0 / h,
             dims,
             gap,
             margin,
             outside: !mesh.container,
+            centre,
         }
     }
 
@@ -372,7 +457,7 @@ impl Clearance {
         let mut a = 0usize;
         let mut out2 = 0.0;
         for c in 0..3 {
-            let u = (x[c].to_f64().unwrap_or(f64::NAN) - self.origin[c]) / self.h;
+            let u = (x[c].to_f64().unwrap_or(f64::NAN) - self.origin[c]) * self.inv_h;
             if u.is_nan() {
                 return T::zero();
             }
@@ -394,11 +479,54 @@ impl Clearance {
             };
         }
         let g = self.gap[a];
-        if g == 0 {
-            T::zero()
-        } else {
-            T::lit((g as f64 * self.h - self.margin).max(0.0))
+        if g != 0 {
+            return T::lit((g as f64 * self.h - self.margin).max(0.0));
         }
+        match self.centre_of(x, a) {
+            Some((dc, off)) => T::lit((dc - off - self.margin).max(0.0)),
+            None => T::zero(),
+        }
+    }
+
+    /// An upper bound (m) on the distance of `x` from the surface, where
+    /// the grid knows one (in the band).
+    #[inline(always)]
+    fn reach<T: Real>(&self, x: &V3<T>) -> Option<T> {
+        let mut a = 0usize;
+        for c in 0..3 {
+            let u = (x[c].to_f64().unwrap_or(f64::NAN) - self.origin[c]) * self.inv_h;
+            if !(u >= 0.0 && u < self.dims[c] as f64) {
+                return None;
+            }
+            a = a * self.dims[c] + u as usize;
+        }
+        if self.gap[a] != 0 {
+            return None;
+        }
+        self.centre_of(x, a)
+            .map(|(dc, off)| T::lit(dc.abs() + off + self.margin))
+    }
+
+    /// The centre distance (m) of cell `a` (holding `x`) and the distance
+    /// (m) from its centre to `x`; `None` where the centre is not known.
+    #[inline(always)]
+    fn centre_of<T: Real>(&self, x: &V3<T>, a: usize) -> Option<(f64, f64)> {
+        let dc = self.centre[a];
+        if dc.is_nan() {
+            return None;
+        }
+        let ijk = [
+            a / (self.dims[1] * self.dims[2]),
+            (a / self.dims[2]) % self.dims[1],
+            a % self.dims[2],
+        ];
+        let mut off2 = 0.0;
+        for c in 0..3 {
+            let e = x[c].to_f64().unwrap_or(f64::NAN)
+                - (self.origin[c] + (ijk[c] as f64 + 0.5) * self.h);
+            off2 += e * e;
+        }
+        Some((dc as f64, off2.sqrt()))
     }
 }
 
@@ -655,9 +783,27 @@ impl<T: Real> TriangleMesh<T> {
     /// the hierarchy (nearer child first; a node farther than the best so
     /// far is skipped).
     fn nearest(&self, x: &V3<T>) -> (V3<T>, T, V3<T>) {
-        let mut best = T::infinity();
+        if let Some(u) = self.clearance.reach(x)
+            && let Some(near) = self.nearest_within(x, u * u)
+        {
+            return near;
+        }
+        self.nearest_within(x, T::infinity()).unwrap_or((
+            self.tris[0].v[0],
+            T::infinity(),
+            self.pseudo[0].vert_n[0],
+        ))
+    }
+
+    /// [`nearest`](Self::nearest) among the points closer than `√below`
+    /// (m); `None` when there is none. The same descent with `below` as its
+    /// best distance so far: the triangles it visits keep their order, so
+    /// when the nearest point is closer than `√below` it is the one the
+    /// unbounded descent finds, to the bit.
+    fn nearest_within(&self, x: &V3<T>, below: T) -> Option<(V3<T>, T, V3<T>)> {
+        let mut best = below;
         let mut point = self.tris[0].v[0];
-        let mut found = (0usize, Feature::Vertex(0));
+        let mut found = None;
         let mut stack = [0u32; 64];
         let mut top = 1;
         stack[0] = 0;
@@ -679,7 +825,7 @@ impl<T: Real> TriangleMesh<T> {
                     if d2 < best {
                         best = d2;
                         point = p;
-                        found = (first + k, f);
+                        found = Some((first + k, f));
                     }
                 }
                 continue;
@@ -696,13 +842,30 @@ impl<T: Real> TriangleMesh<T> {
             stack[top + 1] = near;
             top += 2;
         }
-        let (k, f) = found;
+        let (k, f) = found?;
         let pn = match f {
             Feature::Face => self.tris[k].n,
             Feature::Edge(j) => self.pseudo[k].edge_n[j],
             Feature::Vertex(j) => self.pseudo[k].vert_n[j],
         };
-        (point, best, pn)
+        Some((point, best, pn))
+    }
+
+    /// The normal at `x` from its nearest point, squared distance and
+    /// pseudo-normal ([`nearest`](Self::nearest)): from the nearest point
+    /// towards `x` (away from it inside a closed mesh); on the surface, the
+    /// pseudo-normal.
+    #[inline(always)]
+    fn normal_from(&self, x: &V3<T>, (p, d2, pn): (V3<T>, T, V3<T>)) -> V3<T> {
+        if !(d2 > T::zero()) {
+            return pn;
+        }
+        let n = unit(&sub(x, &p));
+        if self.closed && dot(&n, &pn) < T::zero() {
+            n.map(|c| -c)
+        } else {
+            n
+        }
     }
 
     /// The first impact of the segment `a` → `b` with the triangles grown
@@ -954,6 +1117,13 @@ fn sweep_triangle<T: Real>(
     let n = t.n;
     let da = dot(&sub(a, &t.v[0]), &n);
     let dw = dot(w, &n);
+    // the grown triangle lies within `grow` of its plane: a segment that
+    // stays on one side, twice as far (far above the roundings), meets none
+    // of it
+    let (db, far) = (da + dw, grow + grow);
+    if (da > far && db > far) || (da < -far && db < -far) {
+        return None;
+    }
     let sigma = if closed || da >= T::zero() {
         T::one()
     } else {
@@ -1034,15 +1204,21 @@ impl<T: Real> Shape<T> for TriangleMesh<T> {
     /// mesh); on the surface, the nearest feature's pseudo-normal.
     fn normal<const D: usize>(&self, x: &[T; D]) -> [T; D] {
         let x = point3(x);
-        let (p, d2, pn) = self.nearest(&x);
-        if !(d2 > T::zero()) {
-            return out_d(&pn);
+        out_d(&self.normal_from(&x, self.nearest(&x)))
+    }
+
+    /// The descent bounded by the distance already known (the same
+    /// nearest point: see [`TriangleMesh::nearest_within`]).
+    #[inline(always)]
+    fn normal_near<const D: usize>(&self) -> impl Fn(&[T; D], T) -> [T; D] + '_ {
+        move |x: &[T; D], d: T| {
+            let x = point3(x);
+            let u = d.abs() * (T::one() + T::lit(64.0) * T::epsilon()) + self.skin;
+            let near = self
+                .nearest_within(&x, u * u)
+                .unwrap_or_else(|| self.nearest(&x));
+            out_d(&self.normal_from(&x, near))
         }
-        let mut n = unit(&sub(&x, &p));
-        if self.closed && dot(&n, &pn) < T::zero() {
-            n = n.map(|c| -c);
-        }
-        out_d(&n)
     }
 
     /// Far from the surface (outside), the grid's clearance when that is
@@ -1084,6 +1260,10 @@ impl<T: Real> CastShape<T> for TriangleMesh<T> {
     type Cast<U: Real> = TriangleMesh<U>;
 
     fn cast<U: Real>(&self) -> Result<TriangleMesh<U>, MotesError> {
+        // to its own type: the same mesh, without building it again
+        if let Some(same) = (self as &dyn std::any::Any).downcast_ref::<TriangleMesh<U>>() {
+            return Ok(same.clone());
+        }
         let v: Vec<[U; 3]> = self.vertices.iter().map(|v| v.map(cast)).collect();
         let t: Vec<[i64; 3]> = self.triangles.iter().map(|t| t.map(i64::from)).collect();
         TriangleMesh::new(&v, &t)
@@ -1361,6 +1541,46 @@ mod tests {
                 known > if m.bounds().is_some() { 500 } else { 100 },
                 "{known}"
             );
+        }
+    }
+
+    #[test]
+    fn the_bands_centre_distances_bound_the_distance_and_start_the_same_descent() {
+        let (v, t) = uv_sphere([0.1, -0.2, 0.3], 0.8, 32);
+        let open: Vec<[i64; 3]> = t[60..].to_vec();
+        for tris in [t.clone(), open] {
+            let m = TriangleMesh::<f64>::new(&v, &tris).unwrap();
+            let h = m.clearance.h;
+            let mut rnd = lcg(23);
+            let (mut shortcut, mut bounded) = (0, 0);
+            for _ in 0..20_000 {
+                // within three cells of the sphere's surface
+                let dir = unit(&[rnd() - 0.5, rnd() - 0.5, rnd() - 0.5]);
+                let rad = 0.8 + 3.0 * h * (2.0 * rnd() - 1.0);
+                let x = [0.1 + rad * dir[0], -0.2 + rad * dir[1], 0.3 + rad * dir[2]];
+                let full = m.nearest_within(&x, f64::INFINITY).unwrap();
+                let d = m.signed_distance(&x);
+                let lower = m.clearance.at(&x);
+                assert!(
+                    lower == 0.0 || d >= lower,
+                    "{x:?}: distance {d} < bound {lower}"
+                );
+                // in the band, yet known to be away from the surface
+                if lower > 0.0 && m.clearance.reach(&x).is_some() {
+                    shortcut += 1;
+                }
+                if let Some(u) = m.clearance.reach(&x) {
+                    bounded += 1;
+                    assert!(d.abs() < u, "{x:?}: distance {d} ≥ reach {u}");
+                    let near = m.nearest_within(&x, u * u).unwrap();
+                    assert_eq!(near, full, "{x:?}");
+                }
+                assert_eq!(m.nearest(&x), full, "{x:?}");
+            }
+            // the band is where these points are: most have both bounds
+            assert!(bounded > 10_000, "{bounded}");
+            eprintln!("{bounded} bounded, {shortcut} skipped in the band");
+            assert!(shortcut > 2_000, "{shortcut}");
         }
     }
 

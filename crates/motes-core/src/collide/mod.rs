@@ -402,6 +402,17 @@ pub trait Shape<T: Real>: Send + Sync {
         )
     }
 
+    /// [`normal`](Shape::normal) at a point `x` whose signed distance
+    /// `d` (m, as [`distance_below`](Shape::distance_below) gave it, up to
+    /// a rounding) is known: the same normal, which a shape may find faster
+    /// from `d` (a mesh starts its descent with that radius). Default: the
+    /// normal of [`kernels`](Shape::kernels).
+    #[inline(always)]
+    fn normal_near<const D: usize>(&self) -> impl Fn(&[T; D], T) -> [T; D] + '_ {
+        let (_, normal) = self.kernels::<D>();
+        move |x: &[T; D], _d: T| normal(x)
+    }
+
     /// The end-of-step test's distance: the signed distance (m) of `x`
     /// wherever it is below `limit` (m), and elsewhere any value of at
     /// least `limit` — a lower bound, which a shape may find faster than
@@ -846,7 +857,7 @@ impl<T: Real> Response<T> {
         // three steps' worth of pressing acceleration: explicit Euler's bounce
         // sequence settles at an impact speed of 2 g dt for k_r = 1/2
         let rest_dt = T::lit(3.0) * contact.dt;
-        let (_, normal) = shape.kernels::<D>();
+        let normal = shape.normal_near::<D>();
         let distance = shape.distance_below::<D>();
         let mut touched = 0;
         // detect in groups: first every distance of the group, without a
@@ -893,6 +904,8 @@ impl<T: Real> Response<T> {
                 if wi == T::zero() {
                     continue;
                 }
+                // the centre's distance, for the normal
+                let r_k = rg.map_or(T::zero(), |r| r[k]);
                 let r = k * D..(k + 1) * D;
                 let (xi, vi, fi) = (&mut xg[r.clone()], &mut vg[r.clone()], &fg[r]);
                 let i = g * GROUP + k;
@@ -912,14 +925,14 @@ impl<T: Real> Response<T> {
                             *h = T::infinity();
                         }
                         if let (false, Some(rec)) = (dead, record) {
-                            let n = normal(xi.as_ref().try_into().expect("a row"));
+                            let n = normal(xi.as_ref().try_into().expect("a row"), d + r_k);
                             rec.write(i, contact.t, &on_surface(xi, &n), &n);
                         }
                         touched += 1;
                         continue;
                     }
                     Reaction::Stick => {
-                        let n = normal(xi.as_ref().try_into().expect("a row"));
+                        let n = normal(xi.as_ref().try_into().expect("a row"), d + r_k);
                         if let Some(rec) = record {
                             let vn = dot(vi, &n);
                             if vn < T::zero() {
@@ -947,7 +960,7 @@ impl<T: Real> Response<T> {
                     }
                     Reaction::Bounce | Reaction::Slide => {}
                 }
-                let n = normal(xi.as_ref().try_into().expect("a row"));
+                let n = normal(xi.as_ref().try_into().expect("a row"), d + r_k);
                 let mut changed = false;
 
                 // respond: heading in
