@@ -422,3 +422,100 @@ def test_the_viewer_s_pose_fixture_is_what_a_bake_stores_now():
         sys.path.remove(str(ROOT / "scripts"))
     committed = json.loads((ROOT / "web" / "tests" / "poses.json").read_text())
     assert committed == viewer_poses.fixture(), "run python scripts/viewer_poses.py"
+
+
+# -- a system built in code: motes.bake(ps, ...) stores its colliders ---------------
+
+SPHERE_C = np.array([0.0, 1.0, 0.0])
+BOX_C = np.array([1.0, 0.5, 0.0])
+BOX_HALF = [0.1, 0.2, 0.3]
+BOX_Q = [0.8, 0.0, 0.6, 0.0]  # a turn of 2 acos(0.8) about y
+BOX_U = np.array([0.0, 0.0, 1.0])
+"""The box's velocity (m/s)."""
+TRI_V = np.array([[-2.0, 0.0, -2.0], [2.0, 0.0, -2.0], [0.0, 0.0, 2.0]])
+
+
+@pytest.fixture(scope="module")
+def code_built(tmp_path_factory) -> motes.Bake:
+    """A system built in Python with a sphere, a moving turned box and a
+    one-triangle mesh, baked 0.5 s at 10 fps."""
+    ps = motes.ParticleSystem(dim=3)
+    ps.add_particles(np.array([[0.0, 2.0, 0.0], [1.0, 2.0, 0.0]]))
+    ps.add_force(motes.Gravity())
+    ps.add_collider(motes.Sphere(center=SPHERE_C.tolist(), radius=0.5))
+    ps.add_collider(
+        motes.Box(center=BOX_C.tolist(), half_extents=BOX_HALF, rotation=BOX_Q, velocity=BOX_U)
+    )
+    ps.add_collider(motes.TriangleMesh(vertices=TRI_V, triangles=[[0, 1, 2]]))
+    out = tmp_path_factory.mktemp("code") / "b"
+    motes.bake(ps, out, 0.5, 10, integrator="symplectic_euler", dt=1e-3)
+    return motes.open_bake(out)  # read back (and checked) from the files
+
+
+def test_a_bake_of_a_system_built_in_code_stores_the_colliders_it_was_given(code_built):
+    assert not code_built.has_scene and code_built.version == 4
+    stored = code_built.colliders
+    assert [g.type for g in stored] == ["sphere", "box", "triangle_mesh"]
+    assert stored[0].shape == {"center": [0.0, 1.0, 0.0], "radius": 0.5, "inside": False}
+    assert stored[1].shape == {
+        "center": BOX_C.tolist(),
+        "half_extents": BOX_HALF,
+        "rotation": BOX_Q,
+    }
+    assert stored[2].shape == {}
+    assert np.array_equal(stored[2].vertices, TRI_V)
+    assert np.array_equal(stored[2].triangles, [[0, 1, 2]])
+    np.testing.assert_array_equal(stored[0].origin, SPHERE_C)
+    np.testing.assert_array_equal(stored[1].origin, BOX_C)
+    np.testing.assert_array_equal(stored[2].origin, [0.0, 0.0, 0.0])
+    # the manifest passes the format's schema, and the mesh is in static/
+    manifest = json.loads((code_built.path / "manifest.json").read_text())
+    schema.check_manifest("manifest.json", manifest)
+    assert (code_built.path / "static" / "collider.2.vertices.npy").is_file()
+
+
+def test_a_bake_of_a_system_built_in_code_stores_where_its_box_moved(code_built):
+    assert len(code_built) == 6
+    for f in code_built:
+        poses = f.collider_poses
+        assert len(poses) == 3
+        np.testing.assert_allclose(poses.positions[1], BOX_C + BOX_U * f.time, rtol=0, atol=1e-14)
+        np.testing.assert_array_equal(poses.positions[0], SPHERE_C)
+        for i in range(3):
+            np.testing.assert_array_equal(poses.rotations[i], [1.0, 0.0, 0.0, 0.0])
+
+
+def test_a_bake_of_a_system_built_in_code_exports_and_views_its_colliders(code_built, tmp_path):
+    from motes.viewer.session import BakeSession
+
+    motes.export(code_built, "ply", tmp_path / "ply")
+    last = code_built[-1]
+    ply = plyfile.PlyData.read(str(tmp_path / "ply" / f"colliders_{last.index:06d}.ply"))
+    x = np.stack([ply["vertex"][k] for k in "xyz"], axis=1)
+    faces = np.stack(ply["face"]["vertex_indices"])
+    which = np.asarray(ply["face"]["collider"])
+    assert sorted(set(which.tolist())) == [0, 1, 2]
+    # the sphere's surface is at its radius from its centre (a polyhedron
+    # inscribed in it: within 1%), the box's corners where the box has moved
+    r = np.linalg.norm(x[faces[which == 0].ravel()] - SPHERE_C, axis=1)
+    assert np.all(r <= 0.5 + 1e-12) and np.all(r > 0.495)
+    w, qx, qy, qz = BOX_Q
+    turn = np.array(
+        [
+            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - w * qz), 2 * (qx * qz + w * qy)],
+            [2 * (qx * qy + w * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - w * qx)],
+            [2 * (qx * qz - w * qy), 2 * (qy * qz + w * qx), 1 - 2 * (qx * qx + qy * qy)],
+        ]
+    )
+    local = (x[faces[which == 1].ravel()] - (BOX_C + BOX_U * last.time)) @ turn
+    np.testing.assert_allclose(np.abs(local), np.broadcast_to(BOX_HALF, local.shape), atol=1e-12)
+    # the viewer draws them, the box moving by its stored poses (the page's keys)
+    info = BakeSession(code_built).info["colliders"]
+    assert [c["type"] for c in info] == ["sphere", "box", "triangle_mesh"]
+    assert "keys" not in info[0] and "keys" not in info[2]
+    keys = info[1]["keys"]
+    assert [k["t"] for k in keys] == code_built.times.tolist()
+    np.testing.assert_allclose(
+        [k["center"] for k in keys], BOX_C + np.outer(code_built.times, BOX_U), atol=1e-14
+    )
+    assert info[2]["vertices"] == TRI_V.tolist()

@@ -120,12 +120,16 @@ def test_a_bake_of_a_system_exports_and_views_like_any_other(tmp_path: Path) -> 
     bake = motes.bake(ps, tmp_path / "b", 0.04, 50)
     assert not bake.has_scene
     out = motes.export(bake, "ply", tmp_path / "ply")
-    files = sorted(out.glob("*.ply"))
+    files = sorted(out.glob("frame_*.ply"))
     assert len(files) == len(bake) == 3
+    assert (out / "colliders.ply").is_file()  # the plane, which does not move
     last = PlyData.read(str(files[-1]))["vertex"]
     assert np.array_equal(np.c_[last["x"], last["y"], last["z"]], bake[-1].positions)
     session = BakeSession(motes.open_bake(tmp_path / "b"))
-    assert session.info["frames"] == 3 and session.info["colliders"] == []
+    assert session.info["frames"] == 3
+    assert session.info["colliders"] == [
+        {"type": "plane", "point": [0.0, -2.0, 0.0], "normal": [0.0, 1.0, 0.0]}
+    ]
     assert session.info["springs"] == len(bake.spring_ids)
 
 

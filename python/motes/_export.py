@@ -24,7 +24,8 @@ attribute the frame holds.
   written by
   Pixar's ``usd-core`` (the ``usd`` extra).
 
-The colliders of a 3-D bake's scene are exported beside the particles as
+The colliders of a 3-D bake (its scene's, or those a system built in
+Python held: ``motes.bake(ps, ...)``) are exported beside the particles as
 surfaces (``motes._surfaces``): ``colliders.vtp`` in the VTK folder (a
 triangle mesh, cell data ``collider``: the collider's index in the scene;
 listed in the ``.pvd`` as part 1 of every time step), ``colliders.ply``
@@ -259,7 +260,7 @@ _NO_COLLIDERS = _Colliders([], [], [])
 def _surfaces_of(bake: Bake) -> _Colliders:
     """The surfaces of the colliders of the bake (3-D only), the planes
     placed and sized by every frame's particles, and their poses."""
-    if bake.dim != 3 or not bake.has_scene or not len(bake):  # a system built in code has none
+    if bake.dim != 3 or not len(bake):
         return _NO_COLLIDERS
     try:
         geometry = bake.colliders

@@ -30,6 +30,11 @@ motion: velocities or keys). A point ``y`` of the shape as given is at
 ``position + R(rotation) (y − origin)``. 2-D bakes have z = 0 and
 rotations about z.
 
+A bake of a system built in Python (``motes.bake(ps, ...)``) stores the
+same of the colliders the system holds (``ParticleSystem.colliders``, the
+objects given to ``add_collider``; :func:`geometry_of_system`): their
+names are null.
+
 Bakes of earlier versions store none of this; :func:`geometry_of_scene`
 and :func:`poses_of_scene` give the same from their scene (its mesh files
 must still be where the scene was), through the same engine code.
@@ -43,6 +48,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from motes import _motes
+from motes._errors import InputError
 
 if TYPE_CHECKING:
     from motes.scene import Scene
@@ -52,6 +58,7 @@ __all__ = [
     "ColliderGeometry",
     "ColliderPoses",
     "geometry_of_scene",
+    "geometry_of_system",
     "mesh_arrays",
     "poses_of_scene",
     "records",
@@ -184,6 +191,49 @@ def geometry_of_scene(scene: Scene, system: Any = None) -> list[ColliderGeometry
             triangles = np.asarray(c.triangles, dtype=np.int64).reshape(-1, 3)
         origin = np.asarray(origins[i], dtype=np.float64)
         out.append(ColliderGeometry(i, c.name, c.type, origin, shape, vertices, triangles))
+    return out
+
+
+def _plain(value: Any) -> Any:
+    """A shape value as JSON holds it: numbers, booleans and lists of numbers."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [float(x) for x in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    return float(value)
+
+
+def geometry_of_system(system: Any) -> list[ColliderGeometry]:
+    """The geometry of the colliders of ``system`` (a ``ParticleSystem``
+    built in code), in its order: each one's scene type and shape keys as
+    the object given to ``add_collider`` holds them (its ``parameters()``),
+    a triangle mesh's arrays, and the origins from the engine. Names are
+    None (the objects have none)."""
+    from motes import _kinds
+
+    kinds = list(getattr(system, "colliders", None) or [])
+    if not kinds:
+        return []
+    types = {spec["name"]: t for t, spec in _kinds.by_scene_type("collider").items()}
+    origins, _, _ = system.collider_poses(0.0)
+    out = []
+    for i, k in enumerate(kinds):
+        kind = getattr(k, "kind", None)
+        if kind not in types:
+            raise InputError(
+                f"collider {i}: {type(k).__name__} is not a collider a bake can describe "
+                f"(one of {', '.join(sorted(types.values()))})"
+            )
+        given = k.parameters()
+        shape = {key: _plain(given[key]) for key in SHAPE_KEYS if given.get(key) is not None}
+        vertices = triangles = None
+        if types[kind] == "triangle_mesh":
+            vertices = np.asarray(given["vertices"], dtype=np.float64).reshape(-1, 3)
+            triangles = np.asarray(given["triangles"], dtype=np.int64).reshape(-1, 3)
+        origin = np.asarray(origins[i], dtype=np.float64)
+        out.append(ColliderGeometry(i, None, types[kind], origin, shape, vertices, triangles))
     return out
 
 

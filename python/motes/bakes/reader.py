@@ -334,13 +334,14 @@ class Bake:
         """Every collider of the bake's scene, in its order, as it is given
         (see :mod:`motes.bakes.colliders`): type, name, the shape's keys, a
         triangle mesh's vertices and triangles, and the origin its motion
-        turns it about. Version 4 stores them; before, they come from the
-        scene (``SceneError`` if a mesh file it names is gone). Flow bakes
-        have none."""
+        turns it about. Version 4 stores them (a bake of a system built in
+        Python, those the system held); before, they come from the scene
+        (``SceneError`` if a mesh file it names is gone). Flow bakes have
+        none."""
         records = self.manifest.get("colliders")
         if records is None:
-            if self.manifest["system"] != "particles":
-                return []
+            if self.manifest["system"] != "particles" or not self.has_scene:
+                return []  # before version 4, a system built in code stored none
             return geometry_of_scene(self.scene)
         stored = self._stored_meshes() or {}
         out = []
@@ -371,7 +372,11 @@ class Bake:
         rows = f._array("colliders")
         if rows is not None:
             return ColliderPoses.from_rows(rows)
-        if self.manifest.get("colliders") is not None or self.manifest["system"] != "particles":
+        if (
+            self.manifest.get("colliders") is not None
+            or self.manifest["system"] != "particles"
+            or not self.has_scene
+        ):
             return ColliderPoses(np.zeros((0, 3)), np.zeros((0, 4)))  # a bake without colliders
         if self._scene_poses is None:
             self._scene_poses = poses_of_scene(self.scene, self.times)

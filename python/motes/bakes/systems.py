@@ -7,7 +7,11 @@ and exports like any other. What it cannot have is a scene: its forces,
 colliders and emitters are Python objects, so the manifest's ``scene``
 record says where it came from (``source`` is :data:`SOURCE`) and holds no
 scene; such a bake is not resumed (its frames are whole checkpoints, so
-``ps.set_state`` from a frame continues it in Python).
+``ps.set_state`` from a frame continues it in Python). Its colliders are
+stored as a scene's are (:mod:`motes.bakes.colliders`): the geometry of
+each object the system holds (``ParticleSystem.colliders``), a triangle
+mesh's arrays, and every frame each collider's pose from the engine, so
+that renders, exports and the viewer draw them where they were.
 
 :func:`bake` is ``motes.bake``: it takes a scene (or a scene file) as
 :func:`motes.bakes.writer.bake` does, or a system with its duration and
@@ -29,6 +33,7 @@ from motes import _motes
 from motes._errors import BakeWriteError, InputError
 from motes._motes import FlowSystem, ParticleSystem
 from motes.bakes import writer
+from motes.bakes.colliders import ColliderGeometry, geometry_of_system, mesh_arrays, records
 from motes.bakes.format import FORMAT, FORMAT_VERSION, MANIFEST, save_array, seal_header
 from motes.bakes.lock import BakeLock
 from motes.bakes.reader import NO_SCENE, Bake, open_bake
@@ -51,7 +56,11 @@ def _scene_text(title: str) -> str:
 
 
 def _manifest(
-    system: ParticleSystem | FlowSystem, title: str, fps: float, planned: int
+    system: ParticleSystem | FlowSystem,
+    title: str,
+    fps: float,
+    planned: int,
+    geometry: list[ColliderGeometry],
 ) -> dict[str, Any]:
     """The manifest of a new bake of ``system`` (the keys of a scene's bake)."""
     particles = isinstance(system, ParticleSystem)
@@ -71,9 +80,8 @@ def _manifest(
         "static": {},
         "status": "running",
         "frames": [],
-        # a system built in code keeps no collider geometry a bake can store
-        # (its colliders are the objects it was given): none, and no poses
-        "colliders": [],
+        # the objects given to add_collider, described as a scene's colliders
+        "colliders": records(geometry),
     }
     seal_header(manifest)
     return manifest
@@ -110,7 +118,8 @@ def bake_system(
     planned = frame_count(duration, fps)
     with BakeLock(out):
         writer._prepare_folder(out, force)
-        manifest = _manifest(system, title, float(fps), planned)
+        geometry = geometry_of_system(system) if isinstance(system, ParticleSystem) else []
+        manifest = _manifest(system, title, float(fps), planned, geometry)
         current = out / MANIFEST
         try:
             for sub in ("static", "frames"):
@@ -120,12 +129,15 @@ def bake_system(
                 springs = np.asarray(system.ids, dtype=np.uint64)[pairs].reshape(-1, 2)
             else:
                 springs = np.zeros((0, 2), dtype=np.uint64)
-            current = out / "static" / "springs.npy"
-            manifest["static"] = {"springs": save_array(current, springs)}
+            static = {}
+            for name, array in (("springs", springs), *mesh_arrays(geometry)):
+                current = out / "static" / f"{name}.npy"
+                static[name] = save_array(current, array)
+            manifest["static"] = static
         except OSError as e:
             raise writer._write_error(out, "the static files", current, e) from None
         writer._save_manifest(out, manifest)
-        _write_frames(out, manifest, system, steps, planned, progress)
+        _write_frames(out, manifest, system, steps, planned, progress, bool(geometry))
     return open_bake(out, verify=False)
 
 
@@ -136,9 +148,11 @@ def _write_frames(
     steps: Any,
     planned: int,
     progress: Callable[[Progress], None] | None,
+    colliders: bool = False,
 ) -> None:
     """Writes each frame of ``steps`` (a :func:`motes.runner.frames`) as
-    the writer of scenes does, then the manifest with how it ended."""
+    the writer of scenes does (with each collider's pose when ``colliders``),
+    then the manifest with how it ended."""
     frame_writer = writer._Writer(out)
     start = time.perf_counter()
     status, error = "failed", None
@@ -146,7 +160,7 @@ def _write_frames(
     try:
         for frame in steps:
             particle_steps += frame.steps * system.n
-            frame_writer.put(frame.index, frame.time, writer._state(system))
+            frame_writer.put(frame.index, frame.time, writer._state(system, colliders))
             if progress:
                 progress(
                     Progress(

@@ -64,6 +64,44 @@ def _colliders_of(scene: Scene | None) -> list[dict[str, Any]]:
     return out
 
 
+def _colliders_of_bake(bake: Bake) -> list[dict[str, Any]]:
+    """What the page draws of the colliders a bake stores without a scene
+    (a system built in Python, ``motes.bake(ps, ...)``): each one's type
+    and geometry, and, for one that moves over the bake, its stored pose
+    at every frame as the page's ``keys`` (its origin at ``center``,
+    turned by ``rotation``), between which the page interpolates."""
+    try:
+        geometry = bake.colliders
+        if not geometry:
+            return []
+        poses = [bake.collider_poses(i) for i in range(len(bake))]
+    except MotesError as e:
+        log.warning("%s: its colliders are not drawn: %s", bake.path, e)
+        return []
+    times = bake.times
+    out = []
+    for g in geometry:
+        c: dict[str, Any] = {"type": g.type} | dict(g.shape)
+        if g.name is not None:
+            c["name"] = g.name
+        if g.vertices is not None and g.triangles is not None:
+            c["vertices"] = g.vertices.tolist()
+            c["triangles"] = g.triangles.tolist()
+        rows = [p.rows()[g.index] for p in poses if len(p) > g.index]
+        if len(rows) == len(poses) and any(not np.array_equal(r, rows[0]) for r in rows):
+            c["keys"] = [
+                {"t": float(t), "center": r[:3].tolist(), "rotation": r[3:].tolist()}
+                for t, r in zip(times, rows, strict=True)
+            ]
+        elif rows and not np.array_equal(rows[0], [*g.origin, 1.0, 0.0, 0.0, 0.0]):
+            # at rest, but not where it is given: one key places it
+            c["keys"] = [
+                {"t": 0.0, "center": rows[0][:3].tolist(), "rotation": rows[0][3:].tolist()}
+            ]
+        out.append(c)
+    return out
+
+
 # the keys of the colliders' geometry the page reads (web/src/shapes.ts)
 _GEOMETRY = (
     "name",
@@ -234,7 +272,7 @@ class BakeSession:
             "springs": int(len(springs)),
             "velocities": bake.manifest["system"] == "particles",
             "attributes": [{"name": k, "width": w} for k, w in attributes.items()],
-            "colliders": _colliders_of(scene),
+            "colliders": _colliders_of(scene) if scene is not None else _colliders_of_bake(bake),
             "pinned": _pinned_of_scene(scene),
             "ramps": bake.ramps.to_json(),
         }
