@@ -342,3 +342,113 @@ def test_a_frame_is_a_png_for_notebooks(cloth):
     assert png is not None
     with Image.open(io.BytesIO(png)) as im:
         assert im.format == "PNG" and im.size == (640, 480)
+
+
+# ---------------------------------------------------------------------------
+# the colliders, where each frame has them
+
+
+def _moving_sphere(out: Path) -> motes.Bake:
+    """A sphere of radius 0.3 m at (0, 1, 0) moving at 1 m/s along +x,
+    baked 1 s at 2 fps; two particles out of its way."""
+    ps = motes.ParticleSystem(dim=3)
+    ps.add_particles(np.array([[-1.5, 2.4, 0.0], [1.5, 2.4, 0.0]]))
+    ps.add_collider(motes.Sphere(center=[0.0, 1.0, 0.0], radius=0.3, velocity=[1.0, 0.0, 0.0]))
+    return motes.bake(ps, out, 1.0, 2, integrator="symplectic_euler", dt=1e-2)
+
+
+def _collider_pixels(bake: motes.Bake, tmp_path: Path, camera: render.Camera, size: int):
+    """Per frame, the pixels a render with colliders draws differently
+    from one without them."""
+    shown = render.render(
+        bake, tmp_path / "with", camera=camera, width=size, height=size, axes=False
+    )
+    hidden = render.render(
+        bake, tmp_path / "without", camera=camera, width=size, height=size, axes=False,
+        colliders=False,
+    )  # fmt: skip
+    out = []
+    for k in range(len(bake)):
+        a = np.asarray(Image.open(shown / f"frame_{k:06d}.png"), dtype=np.int64)
+        b = np.asarray(Image.open(hidden / f"frame_{k:06d}.png"), dtype=np.int64)
+        out.append(np.abs(a - b).max(axis=2) > 8)
+    return out
+
+
+def test_a_sphere_collider_is_drawn_as_a_disc_that_moves_with_its_pose(tmp_path):
+    """Seen from +z at the sphere's height, the sphere is a disc about the
+    picture's middle at frame 0 (the camera looks at its centre) and 1 m to
+    the right at 1 s; the disc's width over that shift is its diameter over
+    1 m, a ratio no drawing constant enters."""
+    bake = _moving_sphere(tmp_path / "b")
+    size = 400
+    camera = render.Camera(azimuth=0.0, elevation=0.0, target=(0.0, 1.0, 0.0), distance=4.0)
+    masks = _collider_pixels(bake, tmp_path, camera, size)
+    assert len(masks) == 3
+    centres, widths = [], []
+    for mask in masks:
+        rows, cols = np.nonzero(mask)
+        assert len(rows) > 100
+        centres.append((cols.mean(), rows.mean()))
+        width, height = np.ptp(cols) + 1, np.ptp(rows) + 1
+        assert abs(width - height) <= 0.06 * width  # a disc, not an ellipse
+        widths.append(width)
+    # frame 0: the disc covers the middle of the picture, centred near it
+    # (matplotlib's 3-D axes sit a few pixels off the picture's centre)
+    assert masks[0][size // 2, size // 2]
+    assert abs(centres[0][0] - size / 2) < 0.02 * size
+    assert abs(centres[0][1] - size / 2) < 0.02 * size
+    # at 1 s it has left the middle, moved right (+x) and not up or down
+    assert not masks[-1][size // 2, size // 2]
+    shift = centres[-1][0] - centres[0][0]
+    assert shift > 0.1 * size and abs(centres[-1][1] - centres[0][1]) < 3
+    assert widths[0] / shift == pytest.approx(0.6, rel=0.1)
+    # half way at 0.5 s
+    assert centres[1][0] - centres[0][0] == pytest.approx(shift / 2, rel=0.05)
+
+
+def test_without_colliders_the_pictures_are_those_of_the_particles_alone(tmp_path):
+    bake = _moving_sphere(tmp_path / "b")
+    r = _cli(
+        "render", bake.path, "--out", tmp_path / "cli", "--size", "200x200", "--no-colliders",
+        "--no-axes",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    alone = render.render(
+        bake, tmp_path / "api", width=200, height=200, axes=False, colliders=False
+    )
+    drawn = render.render(bake, tmp_path / "drawn", width=200, height=200, axes=False)
+    for k in range(len(bake)):
+        a = np.asarray(Image.open(tmp_path / "cli" / f"frame_{k:06d}.png"))
+        assert np.array_equal(a, np.asarray(Image.open(alone / f"frame_{k:06d}.png")))
+        assert not np.array_equal(a, np.asarray(Image.open(drawn / f"frame_{k:06d}.png")))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_every_kind_of_collider_is_drawn(dim, tmp_path):
+    from matplotlib.patches import Polygon
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    z = [0.0] * (dim - 2)
+    ps = motes.ParticleSystem(dim=dim)
+    ps.add_particles(np.array([[-1.0, 2.0, *z], [1.0, -0.2, *z]]))
+    ps.add_collider(motes.Plane(point=[0.0, -0.5, *z], normal=[0.2, 1.0, *z]))
+    ps.add_collider(motes.Sphere(center=[-1.0, 1.0, *z], radius=0.4))
+    ps.add_collider(motes.Box(center=[1.0, 1.0, *z], half_extents=[0.3, 0.1, *[0.2] * (dim - 2)]))
+    ps.add_collider(motes.Capsule(a=[-1.5, -0.2, *z], b=[-0.5, 0.3, *z], radius=0.15))
+    ps.add_collider(motes.Cylinder(a=[0.5, -0.2, *z], b=[1.5, 0.3, *z], radius=0.15))
+    kinds = 5
+    if dim == 3:
+        ps.add_collider(
+            motes.TriangleMesh(
+                vertices=[[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.5, 0.5]], triangles=[[0, 1, 2]]
+            )
+        )
+        kinds = 6
+    bake = motes.bake(ps, tmp_path / "b", 0.1, 10)
+    painter = render.Painter(bake, render.Camera(), [0, 1])
+    painter.draw(1)
+    kind = Poly3DCollection if dim == 3 else Polygon
+    assert sum(isinstance(a, kind) for a in painter.artists) == kinds
+    masks = _collider_pixels(bake, tmp_path, render.Camera(), 200)
+    assert all(m.sum() > 200 for m in masks)

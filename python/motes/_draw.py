@@ -1,7 +1,18 @@
 """Drawing a bake's frames with matplotlib (for ``motes render`` and the
-picture of a frame in a notebook): the viewer's colours, sizes and camera.
-See :mod:`motes.render`. Reads frames through their own attributes only (no
-import of :mod:`motes.bakes`, so a bake's ``Frame`` may draw itself).
+picture of a frame in a notebook): the viewer's colours, sizes and camera,
+and the bake's colliders where each frame has them. See :mod:`motes.render`.
+Reads frames through their own attributes only (no import of
+:mod:`motes.bakes`, so a bake's ``Frame`` may draw itself).
+
+The colliders are drawn as the viewer draws them, in its colour
+(:data:`COLLIDER_COLOR`): in 3-D a translucent, shaded surface of each (the
+triangles of :mod:`motes._surfaces`, as the exports write them: an
+icosphere, a box, a capsule, a cylinder, a mesh's own triangles; a plane
+the polygon where it cuts the cube the view frames), in 2-D
+the outline of each (a circle, a rectangle, a stadium, a plane's line
+across the view) over a faint fill of its solid side. Each is placed at
+every frame by the bake's poses (``Bake.collider_poses``): a point ``y`` of
+the shape as given at ``position + R (y - origin)``.
 """
 
 from __future__ import annotations
@@ -19,6 +30,7 @@ if TYPE_CHECKING:
     from motes.bakes.reader import Bake, Frame
 
 __all__ = [
+    "COLLIDER_COLOR",
     "COLOR_MODES",
     "Camera",
     "Painter",
@@ -65,6 +77,10 @@ PALETTE = np.array(
         [0.09, 0.745, 0.812],
     ]
 )
+COLLIDER_COLOR = (0x6F / 255, 0xA8 / 255, 0xDC / 255)
+"""The colliders' colour (the viewer's, web/src/shapes.ts)."""
+LIGHT = np.array([0.3, 0.8, 0.52]) / np.linalg.norm([0.3, 0.8, 0.52])
+"""The direction (scene axes, y up) the colliders' surfaces are lit from."""
 CONSTANT = (0.8, 0.8, 0.8)
 """The colour of the ``constant`` mode (the viewer's)."""
 BORN_LATER = (0.95, 0.95, 0.95)
@@ -323,6 +339,191 @@ def bounds(bake: Bake, frames: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
 
 
 # ---------------------------------------------------------------------------
+# the colliders
+
+
+def _rotation(q: Any) -> np.ndarray:
+    """The rotation matrix of the quaternion (w, x, y, z), normalised."""
+    w, x, y, z = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def outline_2d(part: Any, segments: int = 64) -> np.ndarray:
+    """(k, 2) the closed outline (m) of a 2-D collider as given (its scene
+    part's attributes: ``type``, ``center``, ``radius``, ...), as the
+    viewer draws it (web/src/shapes.ts ``outline2d``): a circle, a turned
+    rectangle, a stadium, a cylinder's rectangle; empty for a plane (a
+    line, drawn across the view) and a type without an outline."""
+
+    def arc(c: np.ndarray, r: float, start: float, stop: float, k: int) -> np.ndarray:
+        t = np.linspace(start, stop, k + 1)
+        return np.stack([c[0] + r * np.cos(t), c[1] + r * np.sin(t)], axis=1)
+
+    if part.type == "sphere":
+        return arc(np.asarray(part.center, dtype=np.float64), part.radius, 0, 2 * math.pi, segments)
+    if part.type == "box":
+        hx, hy = np.asarray(part.half_extents, dtype=np.float64)[:2]
+        corners = np.array([[-hx, -hy, 0], [hx, -hy, 0], [hx, hy, 0], [-hx, hy, 0], [-hx, -hy, 0]])
+        m = _rotation(part.rotation if part.rotation is not None else [1.0, 0.0, 0.0, 0.0])
+        out: np.ndarray = (corners @ m.T)[:, :2] + np.asarray(part.center, dtype=np.float64)[:2]
+        return out
+    if part.type in ("capsule", "cylinder"):
+        a = np.asarray(part.a, dtype=np.float64)[:2]
+        b = np.asarray(part.b, dtype=np.float64)[:2]
+        if not np.linalg.norm(b - a) > 0:
+            return np.zeros((0, 2))
+        th = math.atan2(b[1] - a[1], b[0] - a[0])
+        r = float(part.radius)
+        n = np.array([-math.sin(th), math.cos(th)]) * r
+        if part.type == "cylinder":
+            return np.array([a - n, b - n, b + n, a + n, a - n])
+        half = max(2, round(segments / 2))
+        around = np.concatenate(
+            [
+                arc(b, r, th - math.pi / 2, th + math.pi / 2, half),
+                arc(a, r, th + math.pi / 2, th + 3 * math.pi / 2, half),
+            ]
+        )
+        return np.concatenate([around, around[:1]])
+    return np.zeros((0, 2))
+
+
+def plane_in_box(
+    point: np.ndarray, normal: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
+    """(k, 3) the corners, in order around it, of the polygon where the
+    plane through ``point`` of ``normal`` cuts the box [lo, hi] (m); empty
+    when it misses the box."""
+    n = np.asarray(normal, dtype=np.float64)
+    n = n / np.linalg.norm(n)
+    corners = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    side = (corners - point) @ n
+    found = []
+    for i in range(8):
+        for j in range(i + 1, 8):
+            if bin(i ^ j).count("1") != 1:  # the 12 edges join corners one bit apart
+                continue
+            a, b = side[i], side[j]
+            if (a < 0 < b) or (b < 0 < a):
+                found.append(corners[i] + a / (a - b) * (corners[j] - corners[i]))
+        if side[i] == 0:
+            found.append(corners[i])
+    if len(found) < 3:
+        return np.zeros((0, 3))
+    ring = np.unique(np.round(np.asarray(found), 12), axis=0)
+    if len(ring) < 3:
+        return np.zeros((0, 3))
+    middle = ring.mean(axis=0)
+    u = ring[0] - middle
+    u = u / np.linalg.norm(u) if np.linalg.norm(u) > 0 else np.cross(n, [1.0, 0.0, 0.0])
+    v = np.cross(n, u)
+    angles = np.arctan2((ring - middle) @ v, (ring - middle) @ u)
+    out: np.ndarray = ring[np.argsort(angles)]
+    return out
+
+
+class _Colliders:
+    """The colliders of a bake as the painter draws them: their shapes as
+    given, and where each frame puts them (the bake's poses)."""
+
+    def __init__(self, bake: Bake, dim: int, target: np.ndarray, half: float) -> None:
+        import warnings
+
+        from motes._errors import MotesError
+
+        self.bake, self.dim, self.half = bake, dim, half
+        self.target = np.zeros(3)
+        self.target[:dim] = target[:dim]
+        try:
+            self.geometry = list(getattr(bake, "colliders", None) or [])
+        except MotesError as e:  # a mesh file the scene of an old bake names is gone
+            warnings.warn(f"{bake.path}: the colliders are not drawn: {e}", stacklevel=4)
+            self.geometry = []
+        self.parts = [g.part() for g in self.geometry]
+        self.surfaces: list[Any] = []
+        if dim == 3 and self.parts:
+            from motes._surfaces import surfaces
+
+            # a plane is a square about the foot of the view's target, as wide as the view
+            self.surfaces = surfaces(self.parts, 3, self.target, 1.5 * half)
+        self.outlines = [outline_2d(p) if dim == 2 else np.zeros((0, 2)) for p in self.parts]
+
+    def __bool__(self) -> bool:
+        return bool(self.geometry)
+
+    def poses(self, i: int) -> Any:
+        return self.bake.collider_poses(i)
+
+    def triangles(self, i: int) -> list[tuple[int, str, np.ndarray]]:
+        """3-D: (collider index, type, (m, 3, 3) triangles' corners, m) at frame ``i``."""
+        poses = self.poses(i)
+        out = []
+        for s in self.surfaces:
+            if s.index >= len(poses):
+                continue
+            if s.type == "plane":
+                part, k = self.parts[s.index], s.index
+                m = poses.matrix(k)
+                point = m @ (np.asarray(part.point, dtype=np.float64) - self.geometry[k].origin)
+                normal = m @ np.asarray(part.normal, dtype=np.float64)
+                polygon = plane_in_box(
+                    point + poses.positions[k],
+                    normal,
+                    self.target - self.half,
+                    self.target + self.half,
+                )
+                if len(polygon) >= 3:  # a fan of triangles from the first corner
+                    fan = [
+                        [polygon[0], polygon[j], polygon[j + 1]] for j in range(1, len(polygon) - 1)
+                    ]
+                    out.append((k, "plane", np.asarray(fan)))
+                continue
+            placed = s.posed(
+                self.geometry[s.index].origin,
+                poses.positions[s.index],
+                poses.rotations[s.index],
+            )
+            out.append((s.index, s.type, placed.vertices[placed.triangles]))
+        return out
+
+    def shapes_2d(self, i: int) -> list[tuple[int, str, np.ndarray]]:
+        """2-D: (collider index, type, (k, 2) points, m) at frame ``i``: a
+        closed outline, or a plane's two ends of its line across the view
+        then the two far corners of its solid side."""
+        poses = self.poses(i)
+        out = []
+        for k, (g, part) in enumerate(zip(self.geometry, self.parts, strict=True)):
+            if k >= len(poses):
+                continue
+            m = poses.matrix(k)[:2, :2]
+            position, origin = poses.positions[k][:2], g.origin[:2]
+            if part.type == "plane":
+                point = np.asarray(part.point, dtype=np.float64)[:2]
+                normal = np.asarray(part.normal, dtype=np.float64)[:2]
+                normal = normal / np.linalg.norm(normal)
+                point = m @ (point - origin) + position
+                normal = m @ normal
+                along = np.array([-normal[1], normal[0]])
+                # the foot of the view's target on the line, and a reach past the view
+                foot = point + np.dot(self.target[:2] - point, along) * along
+                reach = 4.0 * self.half
+                ends = np.array([foot - reach * along, foot + reach * along])
+                solid = ends[::-1] - reach * normal
+                out.append((k, "plane", np.concatenate([ends, solid])))
+            elif len(self.outlines[k]):
+                out.append((k, part.type, (self.outlines[k] - origin) @ m.T + position))
+        return out
+
+
+# ---------------------------------------------------------------------------
 # drawing
 
 
@@ -351,6 +552,7 @@ class Painter:
         dpi: int = 100,
         springs: bool = True,
         axes: bool = True,
+        colliders: bool = True,
     ) -> None:
         _matplotlib()
         from matplotlib.figure import Figure
@@ -393,6 +595,7 @@ class Painter:
             self.ax.set_axis_off()
         self.title = self.figure.text(0.02, 0.97, "", va="top", fontsize=10)
         self.artists: list[Any] = []
+        self.colliders = _Colliders(bake, self.dim, self.target, self.half) if colliders else None
         # points per metre, roughly: the view's width (2 half) across the axes
         self.points_per_m = 0.75 * width / dpi * 72 / (2 * self.half)
 
@@ -400,6 +603,40 @@ class Painter:
         if self.dim == 3:
             return p[:, 0], -p[:, 2], p[:, 1]
         return p[:, 0], p[:, 1]
+
+    def _draw_colliders(self, i: int) -> None:
+        """The colliders where frame ``i`` has them (see the module's text)."""
+        assert self.colliders is not None
+        if self.dim == 3:
+            from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+            for k, kind, corners in self.colliders.triangles(i):
+                inside = kind == "sphere" and bool(self.colliders.parts[k].inside)
+                polygons = corners[..., [0, 2, 1]] * np.array([1.0, -1.0, 1.0])
+                # shaded by a light from above and in front (both sides lit alike)
+                normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+                length = np.linalg.norm(normals, axis=1)
+                lit = np.abs(normals @ LIGHT) / np.where(length > 0, length, 1.0)
+                rgba = np.empty((len(corners), 4))
+                rgba[:, :3] = np.asarray(COLLIDER_COLOR) * (0.65 + 0.35 * lit)[:, None]
+                rgba[:, 3] = 0.08 if inside else 0.22
+                surface = Poly3DCollection(
+                    polygons, facecolors=rgba, edgecolors="none", linewidths=0
+                )
+                self.ax.add_collection3d(surface)
+                self.artists.append(surface)
+            return
+        from matplotlib.patches import Polygon
+
+        for _, kind, points in self.colliders.shapes_2d(i):
+            if kind == "plane":
+                fill = Polygon(points, closed=True, facecolor=(*COLLIDER_COLOR, 0.12), lw=0)
+                (line,) = self.ax.plot(points[:2, 0], points[:2, 1], color=COLLIDER_COLOR, lw=1.2)
+            else:
+                fill = Polygon(points, closed=True, facecolor=(*COLLIDER_COLOR, 0.22), lw=0)
+                (line,) = self.ax.plot(points[:, 0], points[:, 1], color=COLLIDER_COLOR, lw=1.2)
+            self.ax.add_patch(fill)
+            self.artists += [fill, line]
 
     def draw(self, i: int) -> np.ndarray:
         """(height, width, 3) uint8 the picture of frame ``i``."""
@@ -413,6 +650,8 @@ class Painter:
         d = np.where(np.isfinite(d), d, 0.01 * 2 * self.half)  # no radius: 1% of the view
         # marker areas (points squared), at least 2 pixels across (as the page draws)
         sizes = np.maximum(d * self.points_per_m, 2 * 72 / self.dpi) ** 2
+        if self.colliders:
+            self._draw_colliders(i)
         if self.springs and frame.n:
             pairs = frame.springs
             if len(pairs):

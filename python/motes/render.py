@@ -4,7 +4,9 @@ Each frame is drawn by matplotlib (the Agg backend, no display needed) as a
 scatter of the particles, coloured as the viewer colours them (the same
 viridis samples for quantities, the same Tableau 10 palette for sets, the
 same colour ramps over life; :func:`colors`), sized by their radius, with
-the springs as faint lines, seen by a :class:`Camera`. The frames go to
+the springs as faint lines and the colliders in the viewer's colour where
+each frame has them (translucent surfaces in 3-D, outlines in 2-D; see
+:mod:`motes._draw`), seen by a :class:`Camera`. The frames go to
 
 - an MP4 (H.264, through imageio and the ffmpeg that ``imageio-ffmpeg``
   ships),
@@ -39,6 +41,7 @@ import numpy as np
 
 from motes._draw import (
     BORN_LATER,
+    COLLIDER_COLOR,
     COLOR_MODES,
     CONSTANT,
     PALETTE,
@@ -61,6 +64,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "BORN_LATER",
+    "COLLIDER_COLOR",
     "COLOR_MODES",
     "CONSTANT",
     "FORMATS",
@@ -232,6 +236,7 @@ def render(
     frames: slice | None = None,
     springs: bool = True,
     axes: bool = True,
+    colliders: bool = True,
     force: bool = False,
     progress: Callable[[int, int], None] | None = None,
 ) -> Path:
@@ -239,7 +244,8 @@ def render(
     folder) and writes them to ``out``: a ``.mp4``, a ``.gif``, or a folder
     of PNG frames; returns ``out``. ``fps`` (frames per second of video;
     default the bake's), ``width`` x ``height`` pixels, ``frames`` a slice
-    of the bake's frames (default all). ``progress(done, total)`` is called
+    of the bake's frames (default all); ``springs``, ``axes`` and
+    ``colliders`` whether to draw them. ``progress(done, total)`` is called
     after each frame. ``out`` appears only when complete (it is written
     under a temporary name beside it); one that exists is replaced with
     ``force`` (only a file of the same kind, or a folder of nothing but
@@ -270,7 +276,15 @@ def render(
     if not target.parent.is_dir():
         raise RenderError(f"--out {out}: the folder {target.parent} does not exist")
     painter = Painter(
-        bake, camera, chosen, color=color, width=width, height=height, springs=springs, axes=axes
+        bake,
+        camera,
+        chosen,
+        color=color,
+        width=width,
+        height=height,
+        springs=springs,
+        axes=axes,
+        colliders=colliders,
     )
     suffix = "" if kind == "frames" else target.suffix
     partial = target.parent / f".{target.stem}.partial-{os.getpid()}{suffix}"
@@ -367,6 +381,7 @@ def add_parser(sub: Any) -> None:
     r.add_argument("--frames", default=None, help="which frames, START:STOP[:STEP] (all)")
     r.add_argument("--no-springs", action="store_true", help="do not draw the springs")
     r.add_argument("--no-axes", action="store_true", help="hide the axes")
+    r.add_argument("--no-colliders", action="store_true", help="do not draw the colliders")
     r.add_argument("--no-progress", action="store_true", help="do not show a progress bar")
     r.set_defaults(func=command)
 
@@ -410,6 +425,7 @@ def command(args: argparse.Namespace) -> int:
                 frames=chosen,
                 springs=not args.no_springs,
                 axes=not args.no_axes,
+                colliders=not args.no_colliders,
                 force=args.force,
                 progress=lambda done, total: bar.update(done - bar.n),
             )
