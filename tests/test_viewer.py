@@ -454,6 +454,50 @@ def test_motes_view_cli_serves_a_bake_and_refuses_a_scene_without_live(tmp_path,
     assert r.returncode == 2 and "no such bake folder" in r.stderr
 
 
+def test_motes_view_live_applies_set_to_the_session(tmp_path):
+    chain = ROOT / "scenes" / "chain.toml"
+    proc = subprocess.Popen(
+        [
+            *(sys.executable, "-m", "motes", "view", str(chain), "--live", "--no-browser"),
+            *("--set", "springs[0].stiffness=900", "--set", "particles.chain.count=11"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        line = proc.stdout.readline()  # type: ignore[union-attr]
+        assert line.startswith("motes view: serving http://127.0.0.1:"), line
+        port = int(line.split("127.0.0.1:")[1].split("/")[0])
+        token = line.split("?token=")[1].split()[0]
+        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+        conn.request("GET", f"/api/info?token={token}")
+        info = json.loads(conn.getresponse().read())
+    finally:
+        proc.terminate()
+        _, err = proc.communicate(timeout=20)
+    assert "Traceback" not in err
+    # the session runs the scene with the keys replaced: 11 particles (the
+    # file has 21), joined by 10 springs of the stiffness given
+    assert info["mode"] == "live" and info["n"] == 11 and info["springs"] == 10
+    stiffness = {p["key"]: p["value"] for p in info["parameters"]}["springs.0.stiffness"]
+    assert stiffness == 900.0
+    # a key the scene cannot take, and --set on a bake: exit 2, saying why
+    r = subprocess.run(
+        [sys.executable, "-m", "motes", "view", str(chain), "--live", "--no-browser",
+         "--set", "springs[0].stiffness=-1"],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert r.returncode == 2 and "springs[0].stiffness" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr
+    r = subprocess.run(
+        [sys.executable, "-m", "motes", "view", str(tmp_path), "--no-browser",
+         "--set", "springs[0].stiffness=900"],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert r.returncode == 2 and "--live" in r.stderr, r.stderr
+
+
 def test_view_warns_when_listening_beyond_this_machine(capsys):
     vserver._warn_host("0.0.0.0")
     assert "warning: listening on 0.0.0.0" in capsys.readouterr().err

@@ -179,6 +179,7 @@ def _parser() -> argparse.ArgumentParser:
     vw.add_argument(
         "--no-browser", action="store_true", help="print the URL, do not open a browser"
     )
+    _set_option(vw)  # a live scene's keys (a bake is played as it was baked)
     vw.set_defaults(func=_view)
 
     from motes import render  # motes render: its own module
@@ -406,8 +407,13 @@ def _view(args: argparse.Namespace) -> int:
     if args.live:
         if target.is_dir():
             raise InputError(f"{target} is a bake; --live runs a scene file (motes view {target})")
-        server.serve_scene(str(target), args.host, args.port, not args.no_browser)
+        _serve_live(args, target)
     else:
+        if args.set:
+            raise InputError(
+                f"--set changes a scene's keys: it applies to a live scene (motes view SCENE "
+                f"--live --set KEY=VALUE); {target} is played as it was baked"
+            )
         if target.is_file():
             raise InputError(
                 f"{target} is a scene: watch it live with `motes view {target} --live`, "
@@ -415,6 +421,19 @@ def _view(args: argparse.Namespace) -> int:
             )
         server.serve_bake(str(target), args.host, args.port, not args.no_browser)
     return EXIT_OK
+
+
+def _serve_live(args: argparse.Namespace, target: Path) -> None:
+    """``motes view SCENE --live``: the scene with the command line's
+    ``--set`` keys (validated as the file's own), run live on the server."""
+    from motes.scene import Scene
+    from motes.viewer import server
+    from motes.viewer.session import live_session_for_scene
+
+    scene = Scene.load(str(target), overrides=_overrides(args, shorthands=False))
+    server._warn_host(args.host)
+    live = server.Server(live_session_for_scene(scene), args.host, args.port).start()
+    server._serve_until_done(live, not args.no_browser, until_closed=False)
 
 
 def _schema(args: argparse.Namespace) -> int:
