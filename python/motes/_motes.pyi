@@ -535,6 +535,11 @@ class UniformFlow:
     """The same velocity everywhere (m/s)."""
 
     def __new__(cls, velocity: _Vector) -> Self: ...
+    @property
+    def velocity(self) -> list[float]:
+        """The velocity (m/s), a new list."""
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle and ``copy.deepcopy``: the velocity it was given."""
 
 @final
 class RotationFlow:
@@ -547,6 +552,14 @@ class RotationFlow:
     """
 
     def __new__(cls, center: _Vector, angular_velocity: float | _Vector | None = None) -> Self: ...
+    @property
+    def center(self) -> list[float]:
+        """The centre (m), a new list."""
+    @property
+    def angular_velocity(self) -> list[float]:
+        """The angular velocity (rad/s): one number in 2-D, three in 3-D, a new list."""
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle and ``copy.deepcopy``: the centre and angular velocity it was given."""
 
 @final
 class FlowSystem:
@@ -576,6 +589,12 @@ class FlowSystem:
     time: float
     rk45_step: float | None
     """The step size (s) rk45 tries first on its next step; None until it has taken one."""
+    tolerances: tuple[float, float]
+    """rk45's (rtol, atol) for the next steps: the last given to ``step``,
+    ``advance``, ``run`` or ``frames``, else (1e-6, 1e-9)."""
+    @property
+    def field(self) -> UniformFlow | RotationFlow | Callable[[_Forces, float], _ArrayLike]:
+        """The velocity field it was given."""
     def step(
         self,
         dt: float,
@@ -596,6 +615,43 @@ class FlowSystem:
         rtol: float | None = None,
         atol: float | None = None,
     ) -> Stats: ...
+    def run(
+        self,
+        duration: float,
+        fps: float = 60.0,
+        *,
+        callback: Callable[[FlowSystem, Any], Any] | None = None,
+        integrator: str = "rk45",
+        dt: float | None = None,
+        rtol: float | None = None,
+        atol: float | None = None,
+    ) -> list[Any]:
+        """Advances ``duration`` (s) frame by frame, ``fps`` frames a second,
+        calling ``callback(system, frame)`` at each frame (frame 0, the
+        state now, first; ``frame`` is a ``motes.runner.Frame``: ``index``,
+        ``time``, ``steps``). Returns what the callback returned, one item
+        per frame. Each frame is one ``advance`` call, the steps a bake
+        takes: rk45 by default, or a fixed-step integrator (euler,
+        midpoint, rk4) with steps of at most ``dt`` (s)."""
+    def frames(
+        self,
+        duration: float,
+        fps: float = 60.0,
+        *,
+        integrator: str = "rk45",
+        dt: float | None = None,
+        rtol: float | None = None,
+        atol: float | None = None,
+    ) -> Iterator[Any]:
+        """The frames of ``run`` as an iterator: each ``motes.runner.Frame``
+        is yielded with the system at its time; the loop may change the
+        system between frames, and leaving it stops the run."""
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle and ``copy.deepcopy``: the field it was given, the
+        positions, time, rk45's next step and tolerances; the copy
+        continues bitwise like the original. A callable field must be
+        picklable itself (a module-level function) for pickle;
+        ``copy.deepcopy`` shares it."""
 
 def integrate(
     system: Any,

@@ -8,15 +8,19 @@ a snapshot of the particles it was bound to, the settings, and the system's
 same way as the first time, and restoring the state last gives a system
 that continues bitwise like the original. ``copy.deepcopy`` goes the same
 way (without serialising).
+
+``FlowSystem.__reduce__`` gives :func:`rebuild_flow` its field (the object
+it was given), positions, time, rk45's next step and tolerances: all of a
+flow's state.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from motes._motes import ParticleSystem, State
+from motes._motes import FlowSystem, ParticleSystem, State
 
-__all__ = ["rebuild_state", "rebuild_system"]
+__all__ = ["rebuild_flow", "rebuild_state", "rebuild_system"]
 
 
 def rebuild_state(arrays: dict[str, Any]) -> State:
@@ -52,3 +56,11 @@ def rebuild_system(recipe: dict[str, Any]) -> ParticleSystem:
     ps.tolerances = recipe["tolerances"]
     ps.set_state(recipe["state"])
     return ps
+
+
+def rebuild_flow(recipe: dict[str, Any]) -> FlowSystem:
+    """The flow ``recipe`` describes (see ``FlowSystem.__reduce__``)."""
+    flow = FlowSystem(recipe["positions"], recipe["field"], time=recipe["time"])
+    flow.tolerances = tuple(recipe["tolerances"])
+    flow.rk45_step = recipe["rk45_step"]
+    return flow

@@ -176,16 +176,8 @@ def _runner(
         fps=fps,
         integrator=integrator,
         dt=dt if dt is not None else 1e-3,
-        rtol=rtol
-        if rtol is not None
-        else system.tolerances[0]
-        if isinstance(system, ParticleSystem)
-        else 1e-6,
-        atol=atol
-        if atol is not None
-        else system.tolerances[1]
-        if isinstance(system, ParticleSystem)
-        else 1e-9,
+        rtol=rtol if rtol is not None else system.tolerances[0],
+        atol=atol if atol is not None else system.tolerances[1],
         start=system.time,
     )
     return runner, frame_count(duration, fps)

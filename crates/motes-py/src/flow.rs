@@ -2,6 +2,7 @@
 
 use motes_core::{FlowField, FlowSystem, MotesError, RotationFlow, UniformFlow};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::convert::{floats, rows, shape_str, to_rows, type_name, vector};
 use crate::errors::{IntoPy, guard};
@@ -13,15 +14,38 @@ use crate::system::{PyStats, kind, step_count, tolerances};
 #[derive(Clone)]
 pub struct PyUniformFlow {
     inner: UniformFlow<f64>,
+    /// The velocity given (m/s), for pickle and copy.
+    velocity: Vec<f64>,
 }
 
 #[pymethods]
 impl PyUniformFlow {
     #[new]
     fn new(py: Python<'_>, velocity: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let velocity = vector(velocity, "UniformFlow velocity")?;
         Ok(Self {
-            inner: UniformFlow::new(&vector(velocity, "UniformFlow velocity")?).py_err(py)?,
+            inner: UniformFlow::new(&velocity).py_err(py)?,
+            velocity,
         })
+    }
+
+    /// The velocity (m/s), a new list.
+    #[getter]
+    fn velocity(&self) -> Vec<f64> {
+        self.velocity.clone()
+    }
+
+    /// Pickles (and copies) as the velocity it was given.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        let py = slf.py();
+        let velocity = slf.get().velocity.clone();
+        (slf.get_type(), (velocity,))
+            .into_pyobject(py)
+            .map(Bound::into_any)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("UniformFlow(velocity={:?})", self.velocity)
     }
 }
 
@@ -31,6 +55,9 @@ impl PyUniformFlow {
 #[derive(Clone)]
 pub struct PyRotationFlow {
     inner: RotationFlow<f64>,
+    /// The centre (m) and angular velocity (rad/s) given, for pickle and copy.
+    center: Vec<f64>,
+    angular_velocity: Vec<f64>,
 }
 
 #[pymethods]
@@ -51,7 +78,40 @@ impl PyRotationFlow {
         };
         Ok(Self {
             inner: RotationFlow::new(&c, &w).py_err(py)?,
+            center: c,
+            angular_velocity: w,
         })
+    }
+
+    /// The centre (m), a new list.
+    #[getter]
+    fn center(&self) -> Vec<f64> {
+        self.center.clone()
+    }
+
+    /// The angular velocity (rad/s): one number in 2-D, three in 3-D, a new list.
+    #[getter]
+    fn angular_velocity(&self) -> Vec<f64> {
+        self.angular_velocity.clone()
+    }
+
+    /// Pickles (and copies) as the centre and angular velocity it was given.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        let py = slf.py();
+        let this = slf.get();
+        (
+            slf.get_type(),
+            (this.center.clone(), this.angular_velocity.clone()),
+        )
+            .into_pyobject(py)
+            .map(Bound::into_any)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "RotationFlow(center={:?}, angular_velocity={:?})",
+            self.center, self.angular_velocity
+        )
     }
 }
 
@@ -101,10 +161,24 @@ impl FlowField<f64> for CallableFlow {
 pub struct PyFlowSystem {
     inner: FlowSystem<f64>,
     has_callback: bool,
+    /// The field given (a `UniformFlow`, a `RotationFlow` or a callable),
+    /// for pickle and `copy.deepcopy`.
+    field: Py<PyAny>,
+    /// The tolerances of rk45 (relative, absolute in m) the steps use.
+    tolerances: (f64, f64),
 }
 
 impl PyFlowSystem {
-    fn run<T: Send>(
+    /// Sets rk45's tolerances (when given), remembering them for pickle.
+    fn use_tolerances(&mut self, py: Python<'_>, given: Option<(f64, f64)>) -> PyResult<()> {
+        if let Some((rtol, atol)) = given {
+            self.inner.set_tolerances(rtol, atol).py_err(py)?;
+            self.tolerances = (rtol, atol);
+        }
+        Ok(())
+    }
+
+    fn call<T: Send>(
         &mut self,
         py: Python<'_>,
         f: impl FnOnce(&mut FlowSystem<f64>) -> Result<T, MotesError> + Send,
@@ -172,7 +246,31 @@ impl PyFlowSystem {
         Ok(Self {
             inner,
             has_callback,
+            field: field.clone().unbind(),
+            tolerances: (
+                motes_ode::DormandPrince45::<f64>::DEFAULT_RTOL,
+                motes_ode::DormandPrince45::<f64>::DEFAULT_ATOL,
+            ),
         })
+    }
+
+    /// The velocity field it was given: a `UniformFlow`, a `RotationFlow`
+    /// or the callable.
+    #[getter]
+    fn field(&self, py: Python<'_>) -> Py<PyAny> {
+        self.field.clone_ref(py)
+    }
+
+    /// The tolerances of rk45 (relative, absolute in m) that the next step
+    /// uses (the `rtol` and `atol` last given, else 1e-6 and 1e-9).
+    #[getter]
+    fn tolerances(&self) -> (f64, f64) {
+        self.tolerances
+    }
+
+    #[setter(tolerances)]
+    fn assign_tolerances(&mut self, py: Python<'_>, value: (f64, f64)) -> PyResult<()> {
+        self.use_tolerances(py, Some(value))
     }
 
     /// Spatial dimension.
@@ -254,10 +352,8 @@ impl PyFlowSystem {
     ) -> PyResult<()> {
         let kind = kind(py, integrator)?;
         let steps = step_count(steps)?;
-        if let Some((rtol, atol)) = tolerances(rtol, atol) {
-            self.inner.set_tolerances(rtol, atol).py_err(py)?;
-        }
-        self.run(py, |f| f.step(dt, kind, steps))
+        self.use_tolerances(py, tolerances(rtol, atol))?;
+        self.call(py, |f| f.step(dt, kind, steps))
     }
 
     /// Advances by `duration` (s); rk45 (the default of every call given
@@ -273,11 +369,81 @@ impl PyFlowSystem {
         atol: Option<f64>,
     ) -> PyResult<PyStats> {
         let kind = kind(py, integrator)?;
-        if let Some((rtol, atol)) = tolerances(rtol, atol) {
-            self.inner.set_tolerances(rtol, atol).py_err(py)?;
-        }
-        self.run(py, |f| f.advance(duration, kind, dt))
+        self.use_tolerances(py, tolerances(rtol, atol))?;
+        self.call(py, |f| f.advance(duration, kind, dt))
             .map(PyStats::from)
+    }
+
+    /// Advances `duration` (s) frame by frame, `fps` frames per second,
+    /// calling `callback(system, frame)` at each frame (frame 0, the state
+    /// now, first; `frame` has `index`, `time` and `steps`); returns what
+    /// it returned, one item per frame. Each frame is one `advance` call,
+    /// the steps a bake takes: rk45 by default (within `rtol`, `atol`), or
+    /// a fixed-step integrator (euler, midpoint, rk4) with steps of at
+    /// most `dt` (s). See `frames` for a loop. As `ParticleSystem.run`.
+    #[pyo3(signature = (duration, fps=60.0, *, callback=None, integrator="rk45", dt=None, rtol=None, atol=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn run<'py>(
+        slf: &Bound<'py, Self>,
+        duration: f64,
+        fps: f64,
+        callback: Option<&Bound<'py, PyAny>>,
+        integrator: &str,
+        dt: Option<f64>,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let py = slf.py();
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("callback", callback)?;
+        kwargs.set_item("integrator", integrator)?;
+        kwargs.set_item("dt", dt)?;
+        kwargs.set_item("rtol", rtol)?;
+        kwargs.set_item("atol", atol)?;
+        py.import("motes.runner")?
+            .getattr("run")?
+            .call((slf, duration, fps), Some(&kwargs))
+    }
+
+    /// An iterator of the frames of a run of `duration` (s) at `fps`:
+    /// yields each frame (`index`, `time`, `steps`) with the system at its
+    /// time, frame 0 (the state now) first; the loop may change the system
+    /// between frames, and stopping it stops the run. Steps as `run`.
+    #[pyo3(signature = (duration, fps=60.0, *, integrator="rk45", dt=None, rtol=None, atol=None))]
+    fn frames<'py>(
+        slf: &Bound<'py, Self>,
+        duration: f64,
+        fps: f64,
+        integrator: &str,
+        dt: Option<f64>,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let py = slf.py();
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("integrator", integrator)?;
+        kwargs.set_item("dt", dt)?;
+        kwargs.set_item("rtol", rtol)?;
+        kwargs.set_item("atol", atol)?;
+        py.import("motes.runner")?
+            .getattr("frames")?
+            .call((slf, duration, fps), Some(&kwargs))
+    }
+
+    /// What pickle and `copy.deepcopy` use: the field it was given, its
+    /// positions, time, rk45's next step and tolerances. Made again from
+    /// them, the copy continues bitwise like the original. A callable
+    /// field must itself be picklable (a module-level function, not a
+    /// lambda) for pickle; `copy.deepcopy` shares it.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let d = PyDict::new(py);
+        d.set_item("positions", self.positions(py)?)?;
+        d.set_item("field", self.field.clone_ref(py))?;
+        d.set_item("time", self.inner.time())?;
+        d.set_item("rk45_step", self.inner.rk45_next_step())?;
+        d.set_item("tolerances", self.tolerances)?;
+        let rebuild = py.import("motes._pickling")?.getattr("rebuild_flow")?;
+        (rebuild, (d,)).into_pyobject(py).map(Bound::into_any)
     }
 
     fn __repr__(&self) -> String {
