@@ -452,3 +452,46 @@ def test_every_kind_of_collider_is_drawn(dim, tmp_path):
     assert sum(isinstance(a, kind) for a in painter.artists) == kinds
     masks = _collider_pixels(bake, tmp_path, render.Camera(), 200)
     assert all(m.sum() > 200 for m in masks)
+
+
+def test_a_plane_is_cut_to_the_view_s_cube_as_the_closed_form_has_it():
+    from motes._draw import plane_in_box
+
+    lo, hi = -np.ones(3), np.ones(3)
+    # the ground through the middle: the square of the cube's side
+    square = plane_in_box(np.zeros(3), np.array([0.0, 1.0, 0.0]), lo, hi)
+    assert len(square) == 4
+    np.testing.assert_allclose(np.abs(square), np.broadcast_to([1.0, 0.0, 1.0], (4, 3)))
+    # x + y + z = 0: the regular hexagon through the midpoints of six edges,
+    # its corners sqrt(2) from the middle and 60 degrees apart, in order
+    hexagon = plane_in_box(np.zeros(3), np.ones(3), lo, hi)
+    assert len(hexagon) == 6
+    np.testing.assert_allclose(np.linalg.norm(hexagon, axis=1), np.sqrt(2), rtol=1e-12)
+    np.testing.assert_allclose(hexagon.sum(axis=1), 0.0, atol=1e-12)
+    turns = np.einsum("ij,ij->i", hexagon, np.roll(hexagon, -1, axis=0)) / 2
+    np.testing.assert_allclose(turns, np.cos(np.pi / 3), rtol=1e-12)
+    # a plane that misses the cube draws nothing
+    assert len(plane_in_box(np.array([0.0, 5.0, 0.0]), np.array([0.0, 1.0, 0.0]), lo, hi)) == 0
+
+
+def test_a_2d_circle_collider_is_drawn_where_the_camera_and_its_pose_put_it(tmp_path):
+    """In 2-D, a moving circle's pixels are centred where the camera's
+    closed form (as in the 2-D camera test above) puts its centre at each
+    frame's time, and span its diameter."""
+    ps = motes.ParticleSystem(dim=2)
+    ps.add_particles(np.array([[-1.8, 1.8], [1.8, -1.8]]))
+    ps.add_collider(motes.Sphere(center=[-0.5, 0.2], radius=0.25, velocity=[1.0, 0.0]))
+    bake = motes.bake(ps, tmp_path / "b", 1.0, 2, integrator="symplectic_euler", dt=1e-2)
+    size, half, target = 400, 1.5, np.array([0.0, 0.0])
+    camera = render.Camera(target=tuple(target), distance=half / np.tan(np.radians(20.0)))
+    masks = _collider_pixels(bake, tmp_path, camera, size)
+    aspect = 0.87 / 0.83  # the axes' box: (0.1, 0.1) to (0.97, 0.93) of the picture
+    for frame, mask in zip(bake, masks, strict=True):
+        centre = np.array([-0.5 + frame.time, 0.2])
+        u = (centre[0] - target[0]) / (2 * half * aspect) + 0.5
+        v = (centre[1] - target[1]) / (2 * half) + 0.5
+        col, row = (0.1 + 0.87 * u) * size, size - (0.1 + 0.83 * v) * size
+        rows, cols = np.nonzero(mask)
+        assert abs(cols.mean() - col) < 1.5 and abs(rows.mean() - row) < 1.5
+        # the diameter: 2 r over the view's height of 2 half, across 83% of the picture
+        assert np.ptp(rows) + 1 == pytest.approx(2 * 0.25 / (2 * half) * 0.83 * size, abs=3)

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from motes._errors import InputError
+from motes._errors import InputError, MotesError
 
 if TYPE_CHECKING:
     from motes.bakes.reader import Bake, Frame
@@ -40,6 +40,8 @@ __all__ = [
     "colors",
     "diameters",
     "frame_png",
+    "outline_2d",
+    "plane_in_box",
     "value_range",
     "viridis",
 ]
@@ -436,8 +438,6 @@ class _Colliders:
 
     def __init__(self, bake: Bake, dim: int, target: np.ndarray, half: float) -> None:
         import warnings
-
-        from motes._errors import MotesError
 
         self.bake, self.dim, self.half = bake, dim, half
         self.target = np.zeros(3)
