@@ -452,8 +452,9 @@ class _Colliders:
         if dim == 3 and self.parts:
             from motes._surfaces import surfaces
 
-            # a plane is a square about the foot of the view's target, as wide as the view
-            self.surfaces = surfaces(self.parts, 3, self.target, 1.5 * half)
+            # the shapes' triangles as the exports make them (a plane's square
+            # is not drawn: triangles() cuts the plane to the view's cube)
+            self.surfaces = surfaces(self.parts, 3, self.target, half)
         self.outlines = [outline_2d(p) if dim == 2 else np.zeros((0, 2)) for p in self.parts]
 
     def __bool__(self) -> bool:
