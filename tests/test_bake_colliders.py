@@ -519,3 +519,43 @@ def test_a_bake_of_a_system_built_in_code_exports_and_views_its_colliders(code_b
         [k["center"] for k in keys], BOX_C + np.outer(code_built.times, BOX_U), atol=1e-14
     )
     assert info[2]["vertices"] == TRI_V.tolist()
+
+
+def test_a_scene_s_bake_and_a_bake_of_the_system_it_builds_store_the_same_colliders(tmp_path):
+    """Two routes to the stored colliders: a scene's models (``motes.bake(scene)``)
+    and the objects its build gave the system (``motes.bake(scene.build(), ...)``)."""
+    from test_viewer import SHAPE_COLLIDERS, SHAPES
+
+    from motes.viewer.session import _colliders_of
+
+    moving = SHAPE_COLLIDERS.replace(
+        "radius = 0.5\n", "radius = 0.5\nvelocity = [0.5, 0.0, 0.0]\n", 1
+    )
+    assert moving != SHAPE_COLLIDERS
+    scene = motes.Scene.from_toml(SHAPES + moving)
+    by_scene = motes.bake(scene, tmp_path / "scene.bake")
+    by_code = motes.bake(scene.build(), tmp_path / "code.bake", 1.0, 30, integrator="rk4", dt=1e-3)
+    assert by_code.has_scene is False and len(by_code) == len(by_scene) == 31
+    for a, b in zip(by_scene.colliders, by_code.colliders, strict=True):
+        assert (a.index, a.name, a.type, a.shape) == (b.index, b.name, b.type, b.shape)
+        assert np.array_equal(a.origin, b.origin)
+        for x, y in ((a.vertices, b.vertices), (a.triangles, b.triangles)):
+            assert (x is None and y is None) or np.array_equal(x, y)
+    for k in range(len(by_scene)):
+        assert by_scene.times[k] == by_code.times[k]
+        assert np.array_equal(by_scene.collider_poses(k).rows(), by_code.collider_poses(k).rows())
+    # the page draws the same shapes (the scene's sphere moves by its velocity,
+    # the code's by the stored poses)
+    drawn = _drawn(by_code)
+    for a, b in zip(_colliders_of(scene), drawn, strict=True):
+        a = {k: v for k, v in a.items() if k not in ("velocity", "keys")}
+        b = {k: v for k, v in b.items() if k != "keys"}
+        assert a == b
+    assert "keys" in drawn[0] and all("keys" not in c for c in drawn[1:])
+
+
+def _drawn(bake):
+    """The colliders the viewer page is sent for ``bake``."""
+    from motes.viewer.session import BakeSession
+
+    return BakeSession(bake).info["colliders"]
