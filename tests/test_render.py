@@ -342,3 +342,156 @@ def test_a_frame_is_a_png_for_notebooks(cloth):
     assert png is not None
     with Image.open(io.BytesIO(png)) as im:
         assert im.format == "PNG" and im.size == (640, 480)
+
+
+# ---------------------------------------------------------------------------
+# the colliders, where each frame has them
+
+
+def _moving_sphere(out: Path) -> motes.Bake:
+    """A sphere of radius 0.3 m at (0, 1, 0) moving at 1 m/s along +x,
+    baked 1 s at 2 fps; two particles out of its way."""
+    ps = motes.ParticleSystem(dim=3)
+    ps.add_particles(np.array([[-1.5, 2.4, 0.0], [1.5, 2.4, 0.0]]))
+    ps.add_collider(motes.Sphere(center=[0.0, 1.0, 0.0], radius=0.3, velocity=[1.0, 0.0, 0.0]))
+    return motes.bake(ps, out, 1.0, 2, integrator="symplectic_euler", dt=1e-2)
+
+
+def _collider_pixels(bake: motes.Bake, tmp_path: Path, camera: render.Camera, size: int):
+    """Per frame, the pixels a render with colliders draws differently
+    from one without them."""
+    shown = render.render(
+        bake, tmp_path / "with", camera=camera, width=size, height=size, axes=False
+    )
+    hidden = render.render(
+        bake, tmp_path / "without", camera=camera, width=size, height=size, axes=False,
+        colliders=False,
+    )  # fmt: skip
+    out = []
+    for k in range(len(bake)):
+        a = np.asarray(Image.open(shown / f"frame_{k:06d}.png"), dtype=np.int64)
+        b = np.asarray(Image.open(hidden / f"frame_{k:06d}.png"), dtype=np.int64)
+        out.append(np.abs(a - b).max(axis=2) > 8)
+    return out
+
+
+def test_a_sphere_collider_is_drawn_as_a_disc_that_moves_with_its_pose(tmp_path):
+    """Seen from +z at the sphere's height, the sphere is a disc about the
+    picture's middle at frame 0 (the camera looks at its centre) and 1 m to
+    the right at 1 s; the disc's width over that shift is its diameter over
+    1 m, a ratio no drawing constant enters."""
+    bake = _moving_sphere(tmp_path / "b")
+    size = 400
+    camera = render.Camera(azimuth=0.0, elevation=0.0, target=(0.0, 1.0, 0.0), distance=4.0)
+    masks = _collider_pixels(bake, tmp_path, camera, size)
+    assert len(masks) == 3
+    centres, widths = [], []
+    for mask in masks:
+        rows, cols = np.nonzero(mask)
+        assert len(rows) > 100
+        centres.append((cols.mean(), rows.mean()))
+        width, height = np.ptp(cols) + 1, np.ptp(rows) + 1
+        assert abs(width - height) <= 0.06 * width  # a disc, not an ellipse
+        widths.append(width)
+    # frame 0: the disc covers the middle of the picture, centred near it
+    # (matplotlib's 3-D axes sit a few pixels off the picture's centre)
+    assert masks[0][size // 2, size // 2]
+    assert abs(centres[0][0] - size / 2) < 0.02 * size
+    assert abs(centres[0][1] - size / 2) < 0.02 * size
+    # at 1 s it has left the middle, moved right (+x) and not up or down
+    assert not masks[-1][size // 2, size // 2]
+    shift = centres[-1][0] - centres[0][0]
+    assert shift > 0.1 * size and abs(centres[-1][1] - centres[0][1]) < 3
+    assert widths[0] / shift == pytest.approx(0.6, rel=0.1)
+    # half way at 0.5 s
+    assert centres[1][0] - centres[0][0] == pytest.approx(shift / 2, rel=0.05)
+
+
+def test_without_colliders_the_pictures_are_those_of_the_particles_alone(tmp_path):
+    bake = _moving_sphere(tmp_path / "b")
+    r = _cli(
+        "render", bake.path, "--out", tmp_path / "cli", "--size", "200x200", "--no-colliders",
+        "--no-axes",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    alone = render.render(
+        bake, tmp_path / "api", width=200, height=200, axes=False, colliders=False
+    )
+    drawn = render.render(bake, tmp_path / "drawn", width=200, height=200, axes=False)
+    for k in range(len(bake)):
+        a = np.asarray(Image.open(tmp_path / "cli" / f"frame_{k:06d}.png"))
+        assert np.array_equal(a, np.asarray(Image.open(alone / f"frame_{k:06d}.png")))
+        assert not np.array_equal(a, np.asarray(Image.open(drawn / f"frame_{k:06d}.png")))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_every_kind_of_collider_is_drawn(dim, tmp_path):
+    from matplotlib.patches import Polygon
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    z = [0.0] * (dim - 2)
+    ps = motes.ParticleSystem(dim=dim)
+    ps.add_particles(np.array([[-1.0, 2.0, *z], [1.0, -0.2, *z]]))
+    ps.add_collider(motes.Plane(point=[0.0, -0.5, *z], normal=[0.2, 1.0, *z]))
+    ps.add_collider(motes.Sphere(center=[-1.0, 1.0, *z], radius=0.4))
+    ps.add_collider(motes.Box(center=[1.0, 1.0, *z], half_extents=[0.3, 0.1, *[0.2] * (dim - 2)]))
+    ps.add_collider(motes.Capsule(a=[-1.5, -0.2, *z], b=[-0.5, 0.3, *z], radius=0.15))
+    ps.add_collider(motes.Cylinder(a=[0.5, -0.2, *z], b=[1.5, 0.3, *z], radius=0.15))
+    kinds = 5
+    if dim == 3:
+        ps.add_collider(
+            motes.TriangleMesh(
+                vertices=[[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.5, 0.5]], triangles=[[0, 1, 2]]
+            )
+        )
+        kinds = 6
+    bake = motes.bake(ps, tmp_path / "b", 0.1, 10)
+    painter = render.Painter(bake, render.Camera(), [0, 1])
+    painter.draw(1)
+    kind = Poly3DCollection if dim == 3 else Polygon
+    assert sum(isinstance(a, kind) for a in painter.artists) == kinds
+    masks = _collider_pixels(bake, tmp_path, render.Camera(), 200)
+    assert all(m.sum() > 200 for m in masks)
+
+
+def test_a_plane_is_cut_to_the_view_s_cube_as_the_closed_form_has_it():
+    from motes._draw import plane_in_box
+
+    lo, hi = -np.ones(3), np.ones(3)
+    # the ground through the middle: the square of the cube's side
+    square = plane_in_box(np.zeros(3), np.array([0.0, 1.0, 0.0]), lo, hi)
+    assert len(square) == 4
+    np.testing.assert_allclose(np.abs(square), np.broadcast_to([1.0, 0.0, 1.0], (4, 3)))
+    # x + y + z = 0: the regular hexagon through the midpoints of six edges,
+    # its corners sqrt(2) from the middle and 60 degrees apart, in order
+    hexagon = plane_in_box(np.zeros(3), np.ones(3), lo, hi)
+    assert len(hexagon) == 6
+    np.testing.assert_allclose(np.linalg.norm(hexagon, axis=1), np.sqrt(2), rtol=1e-12)
+    np.testing.assert_allclose(hexagon.sum(axis=1), 0.0, atol=1e-12)
+    turns = np.einsum("ij,ij->i", hexagon, np.roll(hexagon, -1, axis=0)) / 2
+    np.testing.assert_allclose(turns, np.cos(np.pi / 3), rtol=1e-12)
+    # a plane that misses the cube draws nothing
+    assert len(plane_in_box(np.array([0.0, 5.0, 0.0]), np.array([0.0, 1.0, 0.0]), lo, hi)) == 0
+
+
+def test_a_2d_circle_collider_is_drawn_where_the_camera_and_its_pose_put_it(tmp_path):
+    """In 2-D, a moving circle's pixels are centred where the camera's
+    closed form (as in the 2-D camera test above) puts its centre at each
+    frame's time, and span its diameter."""
+    ps = motes.ParticleSystem(dim=2)
+    ps.add_particles(np.array([[-1.8, 1.8], [1.8, -1.8]]))
+    ps.add_collider(motes.Sphere(center=[-0.5, 0.2], radius=0.25, velocity=[1.0, 0.0]))
+    bake = motes.bake(ps, tmp_path / "b", 1.0, 2, integrator="symplectic_euler", dt=1e-2)
+    size, half, target = 400, 1.5, np.array([0.0, 0.0])
+    camera = render.Camera(target=tuple(target), distance=half / np.tan(np.radians(20.0)))
+    masks = _collider_pixels(bake, tmp_path, camera, size)
+    aspect = 0.87 / 0.83  # the axes' box: (0.1, 0.1) to (0.97, 0.93) of the picture
+    for frame, mask in zip(bake, masks, strict=True):
+        centre = np.array([-0.5 + frame.time, 0.2])
+        u = (centre[0] - target[0]) / (2 * half * aspect) + 0.5
+        v = (centre[1] - target[1]) / (2 * half) + 0.5
+        col, row = (0.1 + 0.87 * u) * size, size - (0.1 + 0.83 * v) * size
+        rows, cols = np.nonzero(mask)
+        assert abs(cols.mean() - col) < 1.5 and abs(rows.mean() - row) < 1.5
+        # the diameter: 2 r over the view's height of 2 half, across 83% of the picture
+        assert np.ptp(rows) + 1 == pytest.approx(2 * 0.25 / (2 * half) * 0.83 * size, abs=3)
