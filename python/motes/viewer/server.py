@@ -336,30 +336,32 @@ class Server:
 
 
 def _serve_until_done(server: Server, open_browser: bool, until_closed: bool) -> None:
-    # the URL holds the session's token: whoever has it can watch (and, live,
-    # drive) the session, as with a Jupyter server's
-    print(f"motes view: serving {server.url}  (Ctrl-C to stop)", flush=True)
-    if server.host in WILDCARD:
-        print(
-            f"motes view: from another machine, use this machine's name or address instead "
-            f"of 127.0.0.1, with the same port and ?token={server.token}",
-            flush=True,
-        )
-    if threading.current_thread() is threading.main_thread():
-        import signal
-
-        def stop(signum: int, frame: FrameType | None) -> None:
-            raise KeyboardInterrupt
-
-        signal.signal(signal.SIGTERM, stop)  # `kill` stops it as cleanly as Ctrl-C
-        # a shell without job control starts `motes view &` with SIGINT
-        # ignored, and Python then leaves it so: Ctrl-C (or `kill -INT`)
-        # would not stop the server, as uvicorn's own server does not
-        # let happen either
-        signal.signal(signal.SIGINT, stop)
-    if open_browser:
-        threading.Thread(target=webbrowser.open, args=(server.url,), daemon=True).start()
     try:
+        # before the URL is printed: whoever reads it may stop the server at
+        # once
+        if threading.current_thread() is threading.main_thread():
+            import signal
+
+            def stop(signum: int, frame: FrameType | None) -> None:
+                raise KeyboardInterrupt
+
+            signal.signal(signal.SIGTERM, stop)  # `kill` stops it as cleanly as Ctrl-C
+            # a shell without job control starts `motes view &` with SIGINT
+            # ignored, and Python then leaves it so: Ctrl-C (or `kill -INT`)
+            # would not stop the server, as uvicorn's own server does not
+            # let happen either
+            signal.signal(signal.SIGINT, stop)
+        # the URL holds the session's token: whoever has it can watch (and,
+        # live, drive) the session, as with a Jupyter server's
+        print(f"motes view: serving {server.url}  (Ctrl-C to stop)", flush=True)
+        if server.host in WILDCARD:
+            print(
+                f"motes view: from another machine, use this machine's name or address "
+                f"instead of 127.0.0.1, with the same port and ?token={server.token}",
+                flush=True,
+            )
+        if open_browser:
+            threading.Thread(target=webbrowser.open, args=(server.url,), daemon=True).start()
         idle_since: float | None = None
         while server.thread.is_alive():
             time.sleep(0.2)
