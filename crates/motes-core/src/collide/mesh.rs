@@ -181,7 +181,7 @@ const CAP: u8 = 32;
 /// the surface. The first bound lets most of the band skip the exact
 /// queries as well; the second starts the nearest-point descents of the
 /// rest with a radius, which prunes the hierarchy from the first node and
-/// finds the same point (see [`TriangleMesh::nearest_within`]). Built once
+/// finds the same point (see `TriangleMesh::nearest_within`). Built once
 /// from the canonical mesh, so it depends only on the triangles.
 #[derive(Debug, Clone)]
 struct Clearance {
@@ -1208,7 +1208,7 @@ impl<T: Real> Shape<T> for TriangleMesh<T> {
     }
 
     /// The descent bounded by the distance already known (the same
-    /// nearest point: see [`TriangleMesh::nearest_within`]).
+    /// nearest point: see `TriangleMesh::nearest_within`).
     #[inline(always)]
     fn normal_near<const D: usize>(&self) -> impl Fn(&[T; D], T) -> [T; D] + '_ {
         move |x: &[T; D], d: T| {
