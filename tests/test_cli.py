@@ -42,7 +42,10 @@ def test_help():
 def test_version():
     r = motes_cli("--version")
     assert r.returncode == 0
-    assert r.stdout.strip() == f"motes {motes.__version__}"
+    levels = ", ".join(motes.simd_levels())
+    assert r.stdout.strip() == (
+        f"motes {motes.__version__}, SIMD {motes.simd_level()} (this CPU: {levels})"
+    )
 
 
 def test_run_help():

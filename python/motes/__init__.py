@@ -45,6 +45,9 @@ from motes._motes import (
     integrate,
     memory_bandwidth,
     set_num_threads,
+    set_simd_level,
+    simd_level,
+    simd_levels,
 )
 from motes.ramps import Ramp, Ramps
 
@@ -70,6 +73,25 @@ def _check_thread_variable() -> None:
 
 
 _check_thread_variable()
+
+
+def _check_simd_variable() -> None:
+    """Warns once, at import, when MOTES_SIMD names no level this CPU has."""
+    import warnings
+
+    from motes import _motes
+
+    try:
+        _motes.simd_level_from_env()
+    except MotesError as e:
+        warnings.warn(
+            f"{e}; motes uses the widest level this CPU has ({simd_level()})",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+
+
+_check_simd_variable()
 
 
 def _register_attributes() -> None:
@@ -139,5 +161,8 @@ __all__ = [
     "integrate",
     "memory_bandwidth",
     "set_num_threads",
+    "set_simd_level",
+    "simd_level",
+    "simd_levels",
     *_kinds.__all__,
 ]

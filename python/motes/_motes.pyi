@@ -48,6 +48,10 @@ __all__ = [
     "integrate",
     "set_num_threads",
     "get_num_threads",
+    "simd_level",
+    "simd_levels",
+    "set_simd_level",
+    "simd_level_from_env",
     "memory_bandwidth",
     "_parse_toml",
 ]
@@ -631,6 +635,27 @@ def get_num_threads() -> int:
     ``set_num_threads`` if it was called, else the ``MOTES_NUM_THREADS``
     environment variable, else every core.
     """
+
+def simd_level() -> str:
+    """The SIMD level motes' kernels run at: ``"baseline"``, ``"avx2"`` or ``"avx512"``.
+
+    ``set_simd_level`` if it was called, else the ``MOTES_SIMD`` environment
+    variable (read once), else the widest level this CPU has. Results are
+    bitwise the same at every level.
+    """
+
+def simd_levels() -> list[str]:
+    """The SIMD levels this CPU can run, narrowest first."""
+
+def set_simd_level(level: str) -> None:
+    """Makes motes' kernels run at ``level`` (one of ``simd_levels()``, or ``"auto"``).
+
+    An unknown name or a level this CPU lacks raises ``motes.InputError``.
+    Results are bitwise the same at every level; only the speed changes.
+    """
+
+def simd_level_from_env() -> str:
+    """The level ``MOTES_SIMD`` asks for (``motes.InputError`` if it names none this CPU has)."""
 
 def memory_bandwidth(n: int = 20_000_000, repeats: int = 5) -> float:
     """Measured memory bandwidth (bytes/s).

@@ -67,7 +67,10 @@ def _parser() -> argparse.ArgumentParser:
         prog="motes",
         description="motes: a physically based particle-system engine (Witkin's model).",
     )
-    parser.add_argument("--version", action="version", version=f"motes {_motes.__version__}")
+    simd = f"SIMD {_motes.simd_level()} (this CPU: {', '.join(_motes.simd_levels())})"
+    parser.add_argument(
+        "--version", action="version", version=f"motes {_motes.__version__}, {simd}"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     output = _output_options()
 

@@ -33,6 +33,7 @@ use motes_ode::{Real, symplectic_euler_update};
 use crate::collide::{Contact, ContactBlock, SweptBoxes, resolve_all};
 use crate::parallel::{BLOCK, FUSED_CHUNK as CHUNK, Rows};
 use crate::particles::{Attributes, Columns};
+use crate::simd::{Kernel, dispatch};
 use crate::{Collider, Force, ParticleView, Stage};
 
 /// The first non-finite particle found: `(step within the call, index)`.
@@ -122,8 +123,8 @@ pub(crate) fn run<T: Real>(
                     attributes,
                 };
                 match dim {
-                    2 => run_chunk::<T, 2>(job, rows),
-                    _ => run_chunk::<T, 3>(job, rows),
+                    2 => dispatch(ChunkKernel::<T, 2> { job, rows }),
+                    _ => dispatch(ChunkKernel::<T, 3> { job, rows }),
                 }
             };
         let rows = Rows {
@@ -189,7 +190,22 @@ impl<T: Real> Scratch<T> {
     }
 }
 
+/// [`run_chunk`] as a [`Kernel`]: compiled once per SIMD level.
+struct ChunkKernel<'a, 'r, T: Real, const D: usize> {
+    job: &'a Job<'a, T>,
+    rows: BlockRows<'r, T>,
+}
+
+impl<T: Real, const D: usize> Kernel for ChunkKernel<'_, '_, T, D> {
+    type Output = Bad;
+    #[inline(always)]
+    fn run(self) -> Bad {
+        run_chunk::<T, D>(self.job, self.rows)
+    }
+}
+
 /// One chunk: block by block, every step of a block before the next block.
+#[inline(always)]
 fn run_chunk<T: Real, const D: usize>(job: &Job<'_, T>, rows: BlockRows<'_, T>) -> Bad {
     let mut scratch = Scratch::new();
     let mut bad: Bad = None;
@@ -280,7 +296,7 @@ struct Block<'a, T> {
 
 /// Every step of the job on one block; returns the step and particle (in
 /// the block) of the first non-finite value.
-#[inline]
+#[inline(always)]
 fn steps_block<T: Real, const D: usize>(job: &Job<'_, T>, b: Block<'_, T>) -> Bad {
     let Block {
         first,
@@ -621,7 +637,21 @@ fn living_rows<T: Real, const D: usize>(
         );
         return earliest(ra, rb);
     }
-    living_chunk::<T, D>(s, rows)
+    dispatch(LivingKernel::<T, D> { s, rows })
+}
+
+/// [`living_chunk`] as a [`Kernel`]: compiled once per SIMD level.
+struct LivingKernel<'a, 'r, T: Real, const D: usize> {
+    s: &'a Shared<'a, T>,
+    rows: LivingRows<'r, T>,
+}
+
+impl<T: Real, const D: usize> Kernel for LivingKernel<'_, '_, T, D> {
+    type Output = Bad;
+    #[inline(always)]
+    fn run(self) -> Bad {
+        living_chunk::<T, D>(self.s, self.rows)
+    }
 }
 
 /// One block's ages, impact counts and death marks beside [`Scratch`].
@@ -632,6 +662,7 @@ struct BlockLife<T> {
 }
 
 /// Rows of a living job on this thread, block by block.
+#[inline(always)]
 fn living_chunk<T: Real, const D: usize>(s: &Shared<'_, T>, mut rows: LivingRows<'_, T>) -> Bad {
     let mut scratch = Scratch::new();
     let mut life = BlockLife {
@@ -653,6 +684,7 @@ fn living_chunk<T: Real, const D: usize>(s: &Shared<'_, T>, mut rows: LivingRows
 
 /// Every step of a living job on one block of at most [`BLOCK`] rows;
 /// returns the step and row of the first non-finite value.
+#[inline(always)]
 fn living_block<T: Real, const D: usize>(
     s: &Shared<'_, T>,
     rows: LivingRows<'_, T>,
@@ -814,6 +846,7 @@ fn living_block<T: Real, const D: usize>(
 /// before this call and is left as it is. Written without branches, one
 /// loop for each set of columns present, so that the compiler can take
 /// several rows at a time: it runs on every row of a block at every step.
+#[inline(always)]
 fn mark_dead<T: Real>(
     dead: &mut [u8],
     age: Option<&[T]>,

@@ -50,6 +50,7 @@ mod life;
 mod math;
 mod parallel;
 mod particles;
+pub mod simd;
 mod world;
 
 pub use collide::{
@@ -73,6 +74,7 @@ pub use particles::{
     LIFETIME, MAX_ATTRIBUTE_WIDTH, Masses, ParticleId, ParticleSystem, ParticleView, RADIUS, Remap,
     built_in_width, check_attribute_name,
 };
+pub use simd::{SimdLevel, set_simd_level, simd_level, simd_level_from_env, supported_levels};
 pub use world::{Model, Plan, Route, Stage, State, Workspace, World};
 
 /// The names most programs need.

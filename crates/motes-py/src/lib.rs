@@ -45,6 +45,10 @@ fn _motes(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(set_num_threads, m)?)?;
     m.add_function(wrap_pyfunction!(get_num_threads, m)?)?;
     m.add_function(wrap_pyfunction!(memory_bandwidth, m)?)?;
+    m.add_function(wrap_pyfunction!(simd_level, m)?)?;
+    m.add_function(wrap_pyfunction!(simd_levels, m)?)?;
+    m.add_function(wrap_pyfunction!(set_simd_level, m)?)?;
+    m.add_function(wrap_pyfunction!(simd_level_from_env, m)?)?;
     m.add_function(wrap_pyfunction!(document::parse_toml, m)?)?;
     Ok(())
 }
@@ -67,6 +71,43 @@ fn set_num_threads(py: Python<'_>, threads: convert::AnyInt) -> PyResult<()> {
 #[pyfunction]
 fn get_num_threads() -> usize {
     motes_core::num_threads()
+}
+
+/// The SIMD level motes' kernels run at (`"baseline"`, `"avx2"` or
+/// `"avx512"`): `set_simd_level`'s, else the `MOTES_SIMD` environment
+/// variable's, else the widest this CPU has.
+#[pyfunction]
+fn simd_level() -> &'static str {
+    motes_core::simd_level().name()
+}
+
+/// The SIMD levels this CPU can run, narrowest first.
+#[pyfunction]
+fn simd_levels() -> Vec<&'static str> {
+    motes_core::supported_levels()
+        .into_iter()
+        .map(|l| l.name())
+        .collect()
+}
+
+/// Makes motes' kernels run at the SIMD level `level` (a name of
+/// `simd_levels()`, or `"auto"`: the widest); results are bitwise the same
+/// at every level. An unknown name or a level this CPU lacks raises
+/// `motes.MotesError`.
+#[pyfunction]
+fn set_simd_level(py: Python<'_>, level: &str) -> PyResult<()> {
+    motes_core::SimdLevel::from_name(level)
+        .and_then(motes_core::set_simd_level)
+        .map_err(|e| errors::to_py(py, e))
+}
+
+/// The level `MOTES_SIMD` asks for; raises `motes.MotesError` (naming the
+/// variable) for an unknown name or a level this CPU lacks.
+#[pyfunction]
+fn simd_level_from_env(py: Python<'_>) -> PyResult<&'static str> {
+    motes_core::simd_level_from_env()
+        .map(|l| l.name())
+        .map_err(|e| errors::to_py(py, e))
 }
 
 /// The most repeats `memory_bandwidth` takes (each one pass over the arrays).

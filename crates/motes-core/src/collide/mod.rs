@@ -48,6 +48,7 @@ use crate::MotesError;
 use crate::kinds::{
     Category, ColliderKind, Declared, Param, ParamDefault, ParamKind, Params, Spec, kinds,
 };
+use crate::simd::{Kernel, dispatch};
 
 use crate::math::{check_at_least, check_dim, check_vector, dot, norm};
 
@@ -670,6 +671,7 @@ impl<T: Real> Response<T> {
     /// travels the rest of the step with its new velocity and is swept
     /// again, up to [`MAX_HITS`] impacts; a stuck or killed particle stays
     /// where it met the surface. Returns how many particles it changed.
+    #[inline(always)]
     fn sweep_block<S: Shape<T>, const D: usize>(
         &self,
         shape: &S,
@@ -802,6 +804,7 @@ impl<T: Real> Response<T> {
     /// sweep first when `continuous` and the start positions are given,
     /// then the discrete test at the end of the step (which also catches
     /// particles that started inside, and settles resting contact).
+    #[inline(always)]
     fn resolve<S: Shape<T>, const D: usize>(
         &self,
         shape: &S,
@@ -1171,6 +1174,50 @@ impl<T: Real, S: Shape<T>> ShapeCollider<S, T> {
     }
 }
 
+/// [`Response::resolve`] on one block as a [`Kernel`]: compiled once per
+/// SIMD level, the shape's distances and sweeps inlined into each copy.
+struct RestKernel<'a, 'b, S, T: Real, const D: usize> {
+    response: &'a Response<T>,
+    shape: &'a S,
+    block: ContactBlock<'b, T>,
+    contact: &'a Contact<'a, T>,
+    continuous: bool,
+}
+
+impl<S: Shape<T>, T: Real, const D: usize> Kernel for RestKernel<'_, '_, S, T, D> {
+    type Output = usize;
+    #[inline(always)]
+    fn run(self) -> usize {
+        self.response
+            .resolve::<S, D>(self.shape, self.block, self.contact, self.continuous)
+    }
+}
+
+/// [`Response::resolve_moving`] on one block as a [`Kernel`] (its own
+/// copies, apart from those of a shape at rest: see there).
+struct MovingKernel<'a, 'b, S, T: Real, const D: usize> {
+    response: &'a Response<T>,
+    shape: &'a S,
+    motion: &'a Motion,
+    block: ContactBlock<'b, T>,
+    contact: &'a Contact<'a, T>,
+    continuous: bool,
+}
+
+impl<S: Shape<T>, T: Real, const D: usize> Kernel for MovingKernel<'_, '_, S, T, D> {
+    type Output = usize;
+    #[inline(always)]
+    fn run(self) -> usize {
+        self.response.resolve_moving::<S, D>(
+            self.shape,
+            self.motion,
+            self.block,
+            self.contact,
+            self.continuous,
+        )
+    }
+}
+
 impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
     fn name(&self) -> String {
         S::NAME.into()
@@ -1232,21 +1279,24 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
                 record,
                 boxes: None,
             };
+            let (response, shape) = (&self.response, &self.shape);
             let moved = match dim {
-                2 => self.response.resolve_moving::<S, 2>(
-                    &self.shape,
+                2 => dispatch(MovingKernel::<S, T, 2> {
+                    response,
+                    shape,
                     motion,
                     block,
                     contact,
                     continuous,
-                ),
-                _ => self.response.resolve_moving::<S, 3>(
-                    &self.shape,
+                }),
+                _ => dispatch(MovingKernel::<S, T, 3> {
+                    response,
+                    shape,
                     motion,
                     block,
                     contact,
                     continuous,
-                ),
+                }),
             };
             if let Some(mut boxes) = boxes {
                 let radius = contact
@@ -1259,13 +1309,22 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
             }
             return moved;
         }
+        let (response, shape) = (&self.response, &self.shape);
         match block.dim {
-            2 => self
-                .response
-                .resolve::<S, 2>(&self.shape, block, contact, continuous),
-            _ => self
-                .response
-                .resolve::<S, 3>(&self.shape, block, contact, continuous),
+            2 => dispatch(RestKernel::<S, T, 2> {
+                response,
+                shape,
+                block,
+                contact,
+                continuous,
+            }),
+            _ => dispatch(RestKernel::<S, T, 3> {
+                response,
+                shape,
+                block,
+                contact,
+                continuous,
+            }),
         }
     }
 

@@ -467,11 +467,13 @@ impl<T: Real> Response<T> {
     /// `motion`: as [`resolve`](Response::resolve) for a shape at rest, with
     /// every position taken in the shape's rest frame at its time and every
     /// velocity relative to the surface (see the [module](self)).
-    // kept out of line, so that the path of a collider at rest keeps its
-    // inlining (the shapes' sweeps are `inline(always)` for the same reason:
-    // with a second caller here, the compiler stopped inlining them there,
-    // and a still sphere's continuous detection ran 1.45× slower)
-    #[inline(never)]
+    // inlined only into its own kernel's copies (`MovingKernel`, one per
+    // SIMD level), apart from those of a collider at rest, so that the
+    // path at rest keeps its inlining (the shapes' sweeps are
+    // `inline(always)` for the same reason: with a second caller here,
+    // the compiler once stopped inlining them there, and a still sphere's
+    // continuous detection ran 1.45× slower)
+    #[inline(always)]
     pub(super) fn resolve_moving<S: Shape<T>, const D: usize>(
         &self,
         shape: &S,

@@ -4,7 +4,7 @@
 
 use motes_ode::Real;
 
-use crate::force::{LocalForce, local_force};
+use crate::force::{BlockForce, LocalForce, local_force, local_kernels};
 use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec, Value};
 use crate::math::{check_dim, check_vector, norm};
 use crate::{Force, MotesError, ParticleView};
@@ -103,8 +103,9 @@ impl<T: Real> Force<T> for Buoyancy<T> {
     local_force!();
 }
 
-impl<T: Real> LocalForce<T> for Buoyancy<T> {
-    fn apply_local(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
+impl<T: Real> BlockForce<T> for Buoyancy<T> {
+    #[inline(always)]
+    fn add_block(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
         let (Some(a), Some(e)) = (p.attribute(&self.attribute), self.direction.as_deref()) else {
             return;
         };
@@ -119,6 +120,10 @@ impl<T: Real> LocalForce<T> for Buoyancy<T> {
             }
         }
     }
+}
+
+impl<T: Real> LocalForce<T> for Buoyancy<T> {
+    local_kernels!();
 }
 
 impl<T: Real> Declared for Buoyancy<T> {

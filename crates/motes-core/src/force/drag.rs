@@ -2,7 +2,7 @@
 
 use motes_ode::Real;
 
-use crate::force::{LocalForce, local_force};
+use crate::force::{BlockForce, LocalForce, local_force, local_kernels};
 use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
 
 use crate::math::check_at_least;
@@ -36,20 +36,26 @@ impl<T: Real> Force<T> for Drag<T> {
     local_force!();
 }
 
-impl<T: Real> LocalForce<T> for Drag<T> {
-    fn apply_local(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
+impl<T: Real> BlockForce<T> for Drag<T> {
+    #[inline(always)]
+    fn add_block(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
         let k = self.k;
         for (f, &v) in f.iter_mut().zip(p.v) {
             *f -= k * v;
         }
     }
 
-    fn assign_local(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
+    #[inline(always)]
+    fn assign_block(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
         let k = self.k;
         for (f, &v) in f.iter_mut().zip(p.v) {
             *f = T::zero() - k * v;
         }
     }
+}
+
+impl<T: Real> LocalForce<T> for Drag<T> {
+    local_kernels!();
 }
 
 impl<T: Real> Declared for Drag<T> {

@@ -22,7 +22,7 @@
 
 use motes_ode::Real;
 
-use crate::force::{LocalForce, local_force};
+use crate::force::{BlockForce, LocalForce, local_force, local_kernels};
 use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
 use crate::math::{check_at_least, check_dim, check_vector, dot, norm};
 use crate::{Force, MotesError, ParticleView};
@@ -150,8 +150,9 @@ impl<T: Real> Force<T> for Attractor<T> {
     local_force!();
 }
 
-impl<T: Real> LocalForce<T> for Attractor<T> {
-    fn apply_local(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
+impl<T: Real> BlockForce<T> for Attractor<T> {
+    #[inline(always)]
+    fn add_block(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
         let d = p.dim;
         let mut r = [T::zero(); 3];
         for (x, f) in p.x.chunks_exact(d).zip(f.chunks_exact_mut(d)) {
@@ -168,6 +169,10 @@ impl<T: Real> LocalForce<T> for Attractor<T> {
             }
         }
     }
+}
+
+impl<T: Real> LocalForce<T> for Attractor<T> {
+    local_kernels!();
 }
 
 /// A vortex: pushes particles around an axis through `center`, tangentially,
@@ -268,8 +273,9 @@ impl<T: Real> Force<T> for Vortex<T> {
     local_force!();
 }
 
-impl<T: Real> LocalForce<T> for Vortex<T> {
-    fn apply_local(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
+impl<T: Real> BlockForce<T> for Vortex<T> {
+    #[inline(always)]
+    fn add_block(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
         let d = p.dim;
         let a = self.axis;
         for (x, f) in p.x.chunks_exact(d).zip(f.chunks_exact_mut(d)) {
@@ -301,6 +307,10 @@ impl<T: Real> LocalForce<T> for Vortex<T> {
             }
         }
     }
+}
+
+impl<T: Real> LocalForce<T> for Vortex<T> {
+    local_kernels!();
 }
 
 /// The parameters of the falloff law, shared by the fields.
@@ -464,8 +474,9 @@ impl<T: Real> Force<T> for Wind<T> {
     local_force!();
 }
 
-impl<T: Real> LocalForce<T> for Wind<T> {
-    fn apply_local(&self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) {
+impl<T: Real> BlockForce<T> for Wind<T> {
+    #[inline(always)]
+    fn add_block(&self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) {
         let (w, k, d) = (self.at(t), self.k, p.dim);
         for (f, v) in f.chunks_exact_mut(d).zip(p.v.chunks_exact(d)) {
             for c in 0..d {
@@ -473,6 +484,10 @@ impl<T: Real> LocalForce<T> for Wind<T> {
             }
         }
     }
+}
+
+impl<T: Real> LocalForce<T> for Wind<T> {
+    local_kernels!();
 }
 
 impl<T: Real> Declared for Wind<T> {

@@ -2,7 +2,7 @@
 
 use motes_ode::Real;
 
-use crate::force::{LocalForce, local_force};
+use crate::force::{BlockForce, LocalForce, local_force, local_kernels};
 use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
 
 use crate::math::{check_dim, check_vector, dot};
@@ -70,8 +70,10 @@ impl<T: Real> Force<T> for Gravity<T> {
     }
 }
 
-impl<T: Real> LocalForce<T> for Gravity<T> {
-    fn apply_local(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
+impl<T: Real> BlockForce<T> for Gravity<T> {
+    #[inline(always)]
+    fn add_block(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
+        #[inline(always)]
         fn kernel<T: Real, const D: usize>(g: &[T], m: &[T], f: &mut [T]) {
             let g: [T; D] = std::array::from_fn(|c| g[c]);
             for (f, &m) in f.chunks_exact_mut(D).zip(m) {
@@ -86,7 +88,9 @@ impl<T: Real> LocalForce<T> for Gravity<T> {
         }
     }
 
-    fn assign_local(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
+    #[inline(always)]
+    fn assign_block(&self, p: &ParticleView<'_, T>, _t: T, f: &mut [T]) {
+        #[inline(always)]
         fn kernel<T: Real, const D: usize>(g: &[T], m: &[T], f: &mut [T]) {
             let g: [T; D] = std::array::from_fn(|c| g[c]);
             for (f, &m) in f.chunks_exact_mut(D).zip(m) {
@@ -100,6 +104,10 @@ impl<T: Real> LocalForce<T> for Gravity<T> {
             _ => kernel::<T, 3>(&self.g, p.m, f),
         }
     }
+}
+
+impl<T: Real> LocalForce<T> for Gravity<T> {
+    local_kernels!();
 }
 
 impl<T: Real> Declared for Gravity<T> {

@@ -180,6 +180,76 @@ pub trait LocalForce<T: Real>: Sync {
     }
 }
 
+/// The block evaluation of a built-in local force, compiled once per SIMD
+/// level: [`local_kernels`] writes the force's [`LocalForce`] methods as
+/// [`dispatch`](crate::simd::dispatch)es of these (both
+/// `#[inline(always)]` in every implementation, so that the whole loop is
+/// compiled for each level).
+pub(crate) trait BlockForce<T: Real>: Sync {
+    /// What [`LocalForce::apply_local`] does.
+    fn add_block(&self, p: &ParticleView<'_, T>, t: T, f: &mut [T]);
+
+    /// What [`LocalForce::assign_local`] does.
+    #[inline(always)]
+    fn assign_block(&self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) {
+        f.fill(T::zero());
+        self.add_block(p, t, f);
+    }
+}
+
+/// One call of a [`BlockForce`] as a [`Kernel`](crate::simd::Kernel).
+pub(crate) struct BlockKernel<'a, 'v, F: ?Sized, T> {
+    /// The force.
+    pub force: &'a F,
+    /// The block of particles.
+    pub p: &'a ParticleView<'v, T>,
+    /// The time (s).
+    pub t: T,
+    /// The block's accumulators (N).
+    pub f: &'a mut [T],
+    /// Whether to write `0 + force` ([`BlockForce::assign_block`]) rather
+    /// than add.
+    pub assign: bool,
+}
+
+impl<T: Real, F: BlockForce<T> + ?Sized> crate::simd::Kernel for BlockKernel<'_, '_, F, T> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        if self.assign {
+            self.force.assign_block(self.p, self.t, self.f);
+        } else {
+            self.force.add_block(self.p, self.t, self.f);
+        }
+    }
+}
+
+/// Implements [`LocalForce`] of a force in terms of its [`BlockForce`],
+/// dispatched to the SIMD level in use.
+macro_rules! local_kernels {
+    () => {
+        fn apply_local(&self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) {
+            crate::simd::dispatch(crate::force::BlockKernel {
+                force: self,
+                p,
+                t,
+                f,
+                assign: false,
+            });
+        }
+        fn assign_local(&self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) {
+            crate::simd::dispatch(crate::force::BlockKernel {
+                force: self,
+                p,
+                t,
+                f,
+                assign: true,
+            });
+        }
+    };
+}
+pub(crate) use local_kernels;
+
 /// Implements [`Force::apply`] and [`Force::as_local`] of a local force in
 /// terms of its [`LocalForce::apply_local`].
 macro_rules! local_force {

@@ -30,6 +30,7 @@ use crate::force::Scratch;
 use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
 
 use crate::math::check_at_least;
+use crate::simd::{Kernel, dispatch};
 use crate::{Force, MotesError, ParticleView};
 
 /// How the n-body sum is computed.
@@ -160,33 +161,56 @@ impl<T: Real> NBodyGravity<T> {
         }
     }
 
-    fn all_pairs<const D: usize>(&self, p: &ParticleView<'_, T>, f: &mut [T]) {
+    /// The all-pairs sum on the targets `first..first + f.len()/D`, added
+    /// into their rows `f` (N), 32 targets at a time against every source.
+    #[inline(always)]
+    fn pairs_targets<const D: usize>(&self, x: &[T], m: &[T], first: usize, f: &mut [T]) {
         const LANES: usize = 32;
+        let n = m.len();
+        for (g, fg) in f.chunks_mut(LANES * D).enumerate() {
+            let t0 = first + g * LANES;
+            let count = fg.len() / D;
+            let mut xt = [[T::zero(); D]; LANES];
+            for (k, xt) in xt.iter_mut().enumerate().take(count) {
+                xt.copy_from_slice(&x[(t0 + k) * D..(t0 + k + 1) * D]);
+            }
+            let mut acc = [[T::zero(); D]; LANES];
+            for j in 0..n {
+                let xs: [T; D] = std::array::from_fn(|c| x[j * D + c]);
+                let ms = m[j];
+                for k in 0..LANES {
+                    self.pull::<D>(&xt[k], &xs, ms, &mut acc[k]);
+                }
+            }
+            for k in 0..count {
+                let mi = m[t0 + k];
+                for c in 0..D {
+                    fg[k * D + c] += mi * acc[k][c];
+                }
+            }
+        }
+    }
+
+    /// The Barnes–Hut walk for the targets at tree positions `first..`,
+    /// one row of `out` each: their accelerations per unit mass.
+    #[inline(always)]
+    fn walk_targets<const D: usize>(&self, tr: &Tree<T>, theta2: T, first: usize, out: &mut [T]) {
+        for (j, a) in out.chunks_exact_mut(D).enumerate() {
+            self.walk::<D>(tr, theta2, first + j, a);
+        }
+    }
+
+    fn all_pairs<const D: usize>(&self, p: &ParticleView<'_, T>, f: &mut [T]) {
         let n = p.len();
         let (x, m) = (p.x, p.m);
         let targets = |first: usize, f: &mut [T]| {
-            for (g, fg) in f.chunks_mut(LANES * D).enumerate() {
-                let t0 = first + g * LANES;
-                let count = fg.len() / D;
-                let mut xt = [[T::zero(); D]; LANES];
-                for (k, xt) in xt.iter_mut().enumerate().take(count) {
-                    xt.copy_from_slice(&x[(t0 + k) * D..(t0 + k + 1) * D]);
-                }
-                let mut acc = [[T::zero(); D]; LANES];
-                for j in 0..n {
-                    let xs: [T; D] = std::array::from_fn(|c| x[j * D + c]);
-                    let ms = m[j];
-                    for k in 0..LANES {
-                        self.pull::<D>(&xt[k], &xs, ms, &mut acc[k]);
-                    }
-                }
-                for k in 0..count {
-                    let mi = m[t0 + k];
-                    for c in 0..D {
-                        fg[k * D + c] += mi * acc[k][c];
-                    }
-                }
-            }
+            dispatch(PairsKernel::<T, D> {
+                this: self,
+                x,
+                m,
+                first,
+                f,
+            })
         };
         // each target costs n pairs: worth splitting from a few hundred
         crate::parallel::run_above(512, n, |split| {
@@ -199,6 +223,50 @@ impl<T: Real> NBodyGravity<T> {
                 targets(0, f);
             }
         });
+    }
+
+    /// The acceleration per unit mass (m/s², less `m_i`) of the particle
+    /// at tree position `k`, into `acc_out`: the Barnes–Hut walk.
+    #[inline(always)]
+    fn walk<const D: usize>(&self, tr: &Tree<T>, theta2: T, k: usize, acc_out: &mut [T]) {
+        let i = tr.order[k];
+        let xi: [T; D] = std::array::from_fn(|c| tr.sorted_x[k * D + c]);
+        let mut acc = [T::zero(); D];
+        let mut stack = [0u32; 8 * MAX_DEPTH + 8];
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let cell = &tr.cells[stack[top] as usize];
+            if cell.mass == T::zero() {
+                continue;
+            }
+            if cell.first == 0 {
+                let (start, end) = (cell.head as usize, (cell.head + cell.count) as usize);
+                for q in start..end {
+                    if tr.order[q] != i {
+                        let xj: [T; D] = std::array::from_fn(|c| tr.sorted_x[q * D + c]);
+                        self.pull::<D>(&xi, &xj, tr.sorted_m[q], &mut acc);
+                    }
+                }
+                continue;
+            }
+            let com: [T; D] = std::array::from_fn(|c| cell.com[c]);
+            let mut r2 = T::zero();
+            for c in 0..D {
+                r2 += (com[c] - xi[c]) * (com[c] - xi[c]);
+            }
+            let size = T::lit(2.0) * cell.half;
+            if size * size < theta2 * r2 {
+                self.pull::<D>(&xi, &com, cell.mass, &mut acc);
+            } else {
+                // children pushed last-first, so they are visited in order
+                for ch in (cell.first..cell.first + (1 << D)).rev() {
+                    stack[top] = ch;
+                    top += 1;
+                }
+            }
+        }
+        acc_out.copy_from_slice(&acc);
     }
 
     fn barnes_hut<const D: usize>(
@@ -216,47 +284,6 @@ impl<T: Real> NBodyGravity<T> {
         let this = self;
         let tr = &*tree;
         let theta2 = theta * theta;
-        // the acceleration per unit mass of the particle at tree position k
-        let target = |k: usize, acc_out: &mut [T]| {
-            let i = tr.order[k];
-            let xi: [T; D] = std::array::from_fn(|c| tr.sorted_x[k * D + c]);
-            let mut acc = [T::zero(); D];
-            let mut stack = [0u32; 8 * MAX_DEPTH + 8];
-            let mut top = 1;
-            while top > 0 {
-                top -= 1;
-                let cell = &tr.cells[stack[top] as usize];
-                if cell.mass == T::zero() {
-                    continue;
-                }
-                if cell.first == 0 {
-                    let (start, end) = (cell.head as usize, (cell.head + cell.count) as usize);
-                    for q in start..end {
-                        if tr.order[q] != i {
-                            let xj: [T; D] = std::array::from_fn(|c| tr.sorted_x[q * D + c]);
-                            this.pull::<D>(&xi, &xj, tr.sorted_m[q], &mut acc);
-                        }
-                    }
-                    continue;
-                }
-                let com: [T; D] = std::array::from_fn(|c| cell.com[c]);
-                let mut r2 = T::zero();
-                for c in 0..D {
-                    r2 += (com[c] - xi[c]) * (com[c] - xi[c]);
-                }
-                let size = T::lit(2.0) * cell.half;
-                if size * size < theta2 * r2 {
-                    this.pull::<D>(&xi, &com, cell.mass, &mut acc);
-                } else {
-                    // children pushed last-first, so they are visited in order
-                    for ch in (cell.first..cell.first + (1 << D)).rev() {
-                        stack[top] = ch;
-                        top += 1;
-                    }
-                }
-            }
-            acc_out.copy_from_slice(&acc);
-        };
         crate::parallel::run_above(1024, n, |split| {
             let ch = 512;
             if split {
@@ -264,9 +291,13 @@ impl<T: Real> NBodyGravity<T> {
                     .par_chunks_mut(ch * D)
                     .enumerate()
                     .for_each(|(k, out)| {
-                        for (j, a) in out.chunks_exact_mut(D).enumerate() {
-                            target(k * ch + j, a);
-                        }
+                        dispatch(WalkKernel::<T, D> {
+                            this,
+                            tr,
+                            theta2,
+                            first: k * ch,
+                            out,
+                        })
                     });
                 f.par_chunks_mut(ch * D).enumerate().for_each(|(k, fc)| {
                     for (j, fi) in fc.chunks_exact_mut(D).enumerate() {
@@ -278,9 +309,13 @@ impl<T: Real> NBodyGravity<T> {
                     }
                 });
             } else {
-                for (k, a) in sorted_a.chunks_exact_mut(D).enumerate() {
-                    target(k, a);
-                }
+                dispatch(WalkKernel::<T, D> {
+                    this,
+                    tr,
+                    theta2,
+                    first: 0,
+                    out: &mut sorted_a,
+                });
                 for (i, fi) in f.chunks_exact_mut(D).enumerate() {
                     let a = &sorted_a[tr.rank[i] as usize * D..][..D];
                     for c in 0..D {
@@ -290,6 +325,43 @@ impl<T: Real> NBodyGravity<T> {
             }
         });
         tree.sorted_a = sorted_a;
+    }
+}
+
+/// [`NBodyGravity::pairs_targets`] as a [`Kernel`]: compiled once per SIMD
+/// level.
+struct PairsKernel<'a, T: Real, const D: usize> {
+    this: &'a NBodyGravity<T>,
+    x: &'a [T],
+    m: &'a [T],
+    first: usize,
+    f: &'a mut [T],
+}
+
+impl<T: Real, const D: usize> Kernel for PairsKernel<'_, T, D> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        self.this
+            .pairs_targets::<D>(self.x, self.m, self.first, self.f);
+    }
+}
+
+/// [`NBodyGravity::walk_targets`] as a [`Kernel`].
+struct WalkKernel<'a, T: Real, const D: usize> {
+    this: &'a NBodyGravity<T>,
+    tr: &'a Tree<T>,
+    theta2: T,
+    first: usize,
+    out: &'a mut [T],
+}
+
+impl<T: Real, const D: usize> Kernel for WalkKernel<'_, T, D> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        self.this
+            .walk_targets::<D>(self.tr, self.theta2, self.first, self.out);
     }
 }
 

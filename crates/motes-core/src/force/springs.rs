@@ -6,6 +6,7 @@ use crate::force::Scratch;
 use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
 
 use crate::math::{dot, norm};
+use crate::simd::{Kernel, dispatch};
 use crate::{Force, MotesError, ParticleId, ParticleView};
 
 /// Damped springs between pairs of particles. For a spring joining `a` and
@@ -455,9 +456,21 @@ impl<T: Real> DampedSprings<T> {
                 buffer
                     .par_chunks_mut(ch * D)
                     .enumerate()
-                    .for_each(|(k, out)| this.spring_forces::<D>(p, k * ch, out));
+                    .for_each(|(k, out)| {
+                        dispatch(SpringKernel::<T, D> {
+                            this,
+                            p,
+                            first: k * ch,
+                            out,
+                        })
+                    });
             } else {
-                this.spring_forces::<D>(p, 0, buffer);
+                dispatch(SpringKernel::<T, D> {
+                    this,
+                    p,
+                    first: 0,
+                    out: buffer,
+                });
             }
             let buffer = &*buffer;
             if !split {
@@ -475,6 +488,7 @@ impl<T: Real> DampedSprings<T> {
     /// formula. A spring whose ends coincide has no direction: `1/|Δx|` is
     /// taken as 0, which makes its force zero (branch-free, so the loop
     /// vectorises).
+    #[inline(always)]
     fn spring_forces<const D: usize>(&self, p: &ParticleView<'_, T>, first: usize, out: &mut [T]) {
         // Measured: for small systems (a chain, a rope) the run kernel is
         // faster; for large ones the gathering kernel vectorises better over
@@ -503,6 +517,7 @@ impl<T: Real> DampedSprings<T> {
 
     /// [`spring_forces`](Self::spring_forces) of a run: springs
     /// `first + j` join particles `a + j` and `b + j`.
+    #[inline(always)]
     fn run_forces<const D: usize>(
         &self,
         p: &ParticleView<'_, T>,
@@ -541,6 +556,7 @@ impl<T: Real> DampedSprings<T> {
     /// [`spring_forces`](Self::spring_forces) of springs anywhere, their
     /// particles gathered by index.
     #[allow(unsafe_code)]
+    #[inline(always)]
     fn gathered_forces<const D: usize>(
         &self,
         p: &ParticleView<'_, T>,
@@ -742,10 +758,56 @@ impl<T: Real> DampedSprings<T> {
     }
 }
 
+/// [`DampedSprings::spring_forces`] as a [`Kernel`]: compiled once per SIMD
+/// level.
+struct SpringKernel<'a, 'v, T: Real, const D: usize> {
+    this: &'a DampedSprings<T>,
+    p: &'a ParticleView<'v, T>,
+    first: usize,
+    out: &'a mut [T],
+}
+
+impl<T: Real, const D: usize> Kernel for SpringKernel<'_, '_, T, D> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        self.this.spring_forces::<D>(self.p, self.first, self.out);
+    }
+}
+
+/// [`accumulate_block_at`] as a [`Kernel`].
+struct AccumulateKernel<'a, T, const D: usize> {
+    bl: &'a Blocked<T>,
+    bx: &'a [T],
+    bv: &'a [T],
+    k: usize,
+    acc: &'a mut [T],
+}
+
+impl<T: Real, const D: usize> Kernel for AccumulateKernel<'_, T, D> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        accumulate_block_at::<T, D>(self.bl, self.bx, self.bv, self.k, self.acc);
+    }
+}
+
 /// The spring forces on the particles of block `k` into its accumulator
 /// `acc` (`[component][particle in block]`), run by run; see
-/// [`DampedSprings::apply_runs`].
+/// [`DampedSprings::apply_runs`]. Compiled once per SIMD level.
 fn accumulate_block<T: Real, const D: usize>(
+    bl: &Blocked<T>,
+    bx: &[T],
+    bv: &[T],
+    k: usize,
+    acc: &mut [T],
+) {
+    dispatch(AccumulateKernel::<T, D> { bl, bx, bv, k, acc });
+}
+
+/// The body of [`accumulate_block`].
+#[inline(always)]
+fn accumulate_block_at<T: Real, const D: usize>(
     bl: &Blocked<T>,
     bx: &[T],
     bv: &[T],

@@ -59,7 +59,7 @@
 
 use motes_ode::Real;
 
-use crate::force::{LocalForce, local_force};
+use crate::force::{BlockForce, LocalForce, local_force, local_kernels};
 use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
 use crate::math::check_at_least;
 use crate::{Force, MotesError, ParticleView};
@@ -429,9 +429,41 @@ const LANES: usize = 16;
 type Lanes<const N: usize> = [[f64; LANES]; N];
 
 /// [`curl_3d`] at [`LANES`] points `p[..][l]` at once, into `c[..][l]`,
-/// bitwise the same.
+/// bitwise the same; compiled once per SIMD level (kept out of line: the
+/// drag loop around it is small).
 #[inline(never)]
 fn curl_3d_lanes(key: u64, p: &Lanes<4>, c: &mut Lanes<3>) {
+    crate::simd::dispatch(CurlLanes {
+        key,
+        p,
+        c,
+        walk: curl_3d_walk,
+    });
+}
+
+/// One call of a lane walk ([`curl_3d_walk`], [`curl_2d_walk`]) as a
+/// [`Kernel`](crate::simd::Kernel).
+struct CurlLanes<'a, W, const N: usize, const D: usize> {
+    key: u64,
+    p: &'a Lanes<N>,
+    c: &'a mut Lanes<D>,
+    /// The walk, a function item (so that the call is direct and inlined).
+    walk: W,
+}
+
+impl<W: Fn(u64, &Lanes<N>, &mut Lanes<D>), const N: usize, const D: usize> crate::simd::Kernel
+    for CurlLanes<'_, W, N, D>
+{
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        (self.walk)(self.key, self.p, self.c);
+    }
+}
+
+/// The body of [`curl_3d_lanes`].
+#[inline(always)]
+fn curl_3d_walk(key: u64, p: &Lanes<4>, c: &mut Lanes<3>) {
     *c = [[0.0; LANES]; 3];
     corners_lanes(key, p, |l, w, r, bits| {
         let g = [0, 1, 2].map(|f| GRAD4_BITS.gradient(bits, f));
@@ -444,9 +476,20 @@ fn curl_3d_lanes(key: u64, p: &Lanes<4>, c: &mut Lanes<3>) {
 }
 
 /// [`curl_2d`] at [`LANES`] points `p[..][l]` at once, into `c[..][l]`,
-/// bitwise the same.
+/// bitwise the same; compiled once per SIMD level.
 #[inline(never)]
 fn curl_2d_lanes(key: u64, p: &Lanes<3>, c: &mut Lanes<2>) {
+    crate::simd::dispatch(CurlLanes {
+        key,
+        p,
+        c,
+        walk: curl_2d_walk,
+    });
+}
+
+/// The body of [`curl_2d_lanes`].
+#[inline(always)]
+fn curl_2d_walk(key: u64, p: &Lanes<3>, c: &mut Lanes<2>) {
     *c = [[0.0; LANES]; 2];
     corners_lanes(key, p, |l, w, r, bits| {
         let mut u = [c[0][l], c[1][l]];
@@ -612,14 +655,19 @@ impl<T: Real> Turbulence<T> {
     }
 }
 
-impl<T: Real> LocalForce<T> for Turbulence<T> {
-    fn apply_local(&self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) {
+impl<T: Real> BlockForce<T> for Turbulence<T> {
+    #[inline(always)]
+    fn add_block(&self, p: &ParticleView<'_, T>, t: T, f: &mut [T]) {
         if p.dim == 2 {
             self.drag_lanes::<2, 3>(p, t, f, RMS_2D, curl_2d_lanes);
         } else {
             self.drag_lanes::<3, 4>(p, t, f, RMS_3D, curl_3d_lanes);
         }
     }
+}
+
+impl<T: Real> LocalForce<T> for Turbulence<T> {
+    local_kernels!();
 }
 
 impl<T: Real> Declared for Turbulence<T> {
