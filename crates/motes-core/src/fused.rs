@@ -199,7 +199,7 @@ struct ChunkKernel<'a, 'r, T: Real, const D: usize> {
 impl<T: Real, const D: usize> Kernel for ChunkKernel<'_, '_, T, D> {
     type Output = Bad;
     #[inline(always)]
-    fn run(self) -> Bad {
+    fn run<const L: u8>(self) -> Bad {
         run_chunk::<T, D>(self.job, self.rows)
     }
 }
@@ -649,7 +649,7 @@ struct LivingKernel<'a, 'r, T: Real, const D: usize> {
 impl<T: Real, const D: usize> Kernel for LivingKernel<'_, '_, T, D> {
     type Output = Bad;
     #[inline(always)]
-    fn run(self) -> Bad {
+    fn run<const L: u8>(self) -> Bad {
         living_chunk::<T, D>(self.s, self.rows)
     }
 }

@@ -189,15 +189,25 @@ pub fn set_simd_level(level: SimdLevel) -> Result<(), MotesError> {
 pub(crate) trait Kernel {
     /// What the kernel returns.
     type Output;
-    /// Does the work (`#[inline(always)]` in every implementation).
-    fn run(self) -> Self::Output;
+    /// The widest level worth running it at: a kernel that wider
+    /// registers do not speed up (one bound by division and square root,
+    /// whose throughput per element is the same at 256 and 512 bits) says
+    /// so here, and runs at this level when a wider one is chosen.
+    const WIDEST: SimdLevel = SimdLevel::Avx512;
+    /// Does the work (`#[inline(always)]` in every implementation), in the
+    /// copy for level `L` (0 baseline, 1 avx2, 2 avx512). A kernel whose
+    /// body passes closures down passes `L` on to the function that makes
+    /// them: each level's copy then has closures of its own, each with one
+    /// caller, which the compiler inlines (shared by three copies, a large
+    /// one stays out of line, compiled for the baseline).
+    fn run<const L: u8>(self) -> Self::Output;
 }
 
 /// Runs `kernel` compiled for the current [`simd_level`]: one relaxed load
 /// and a branch, then a call of the level's copy.
 #[inline]
 pub(crate) fn dispatch<K: Kernel>(kernel: K) -> K::Output {
-    match simd_level() {
+    match simd_level().min(K::WIDEST) {
         #[cfg(target_arch = "x86_64")]
         SimdLevel::Avx512 => x86::avx512(kernel),
         #[cfg(target_arch = "x86_64")]
@@ -211,7 +221,7 @@ pub(crate) fn dispatch<K: Kernel>(kernel: K) -> K::Output {
 /// caller (where it would change the caller's inlining).
 #[inline(never)]
 fn baseline<K: Kernel>(kernel: K) -> K::Output {
-    kernel.run()
+    kernel.run::<0>()
 }
 
 /// The x86-64 levels: detection, and the copies of each kernel.
@@ -242,14 +252,14 @@ mod x86 {
 
     #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,f16c,lzcnt,movbe")]
     fn run_v3<K: Kernel>(kernel: K) -> K::Output {
-        kernel.run()
+        kernel.run::<1>()
     }
 
     #[target_feature(
         enable = "avx,avx2,fma,bmi1,bmi2,f16c,lzcnt,movbe,avx512f,avx512bw,avx512cd,avx512dq,avx512vl"
     )]
     fn run_v4<K: Kernel>(kernel: K) -> K::Output {
-        kernel.run()
+        kernel.run::<2>()
     }
 
     /// `kernel` compiled for x86-64-v3.

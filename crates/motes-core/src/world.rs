@@ -1800,8 +1800,8 @@ fn symplectic_euler_parallel<T: Real>(p: &mut ParticleSystem<T>, dt: T) {
     let c = p.columns_mut(true);
     let d = c.dim;
     let update = |x: &mut [T], v: &mut [T], w: &[T], f: &[T]| match d {
-        2 => update_rows::<T, 2>(dt, x, v, w, f),
-        _ => update_rows::<T, 3>(dt, x, v, w, f),
+        2 => crate::simd::dispatch(UpdateKernel::<T, 2> { dt, x, v, w, f }),
+        _ => crate::simd::dispatch(UpdateKernel::<T, 3> { dt, x, v, w, f }),
     };
     let rows = c.rows();
     crate::parallel::run(n, |split| {
@@ -1811,6 +1811,24 @@ fn symplectic_euler_parallel<T: Real>(p: &mut ParticleSystem<T>, dt: T) {
         crate::parallel::particle_chunks(split, ch, rows, op, ((), |_, _| ()))
     });
     p.set_time(t0 + dt);
+}
+
+/// [`update_rows`] as a [`Kernel`](crate::simd::Kernel): compiled once per
+/// SIMD level.
+struct UpdateKernel<'a, T, const D: usize> {
+    dt: T,
+    x: &'a mut [T],
+    v: &'a mut [T],
+    w: &'a [T],
+    f: &'a [T],
+}
+
+impl<T: Real, const D: usize> crate::simd::Kernel for UpdateKernel<'_, T, D> {
+    type Output = ();
+    #[inline(always)]
+    fn run<const L: u8>(self) {
+        update_rows::<T, D>(self.dt, self.x, self.v, self.w, self.f);
+    }
 }
 
 /// Symplectic Euler's update of particles whose forces are known:

@@ -1187,7 +1187,7 @@ struct RestKernel<'a, 'b, S, T: Real, const D: usize> {
 impl<S: Shape<T>, T: Real, const D: usize> Kernel for RestKernel<'_, '_, S, T, D> {
     type Output = usize;
     #[inline(always)]
-    fn run(self) -> usize {
+    fn run<const L: u8>(self) -> usize {
         self.response
             .resolve::<S, D>(self.shape, self.block, self.contact, self.continuous)
     }
@@ -1207,7 +1207,7 @@ struct MovingKernel<'a, 'b, S, T: Real, const D: usize> {
 impl<S: Shape<T>, T: Real, const D: usize> Kernel for MovingKernel<'_, '_, S, T, D> {
     type Output = usize;
     #[inline(always)]
-    fn run(self) -> usize {
+    fn run<const L: u8>(self) -> usize {
         self.response.resolve_moving::<S, D>(
             self.shape,
             self.motion,

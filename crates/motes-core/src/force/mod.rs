@@ -215,7 +215,7 @@ pub(crate) struct BlockKernel<'a, 'v, F: ?Sized, T> {
 impl<T: Real, F: BlockForce<T> + ?Sized> crate::simd::Kernel for BlockKernel<'_, '_, F, T> {
     type Output = ();
     #[inline(always)]
-    fn run(self) {
+    fn run<const L: u8>(self) {
         if self.assign {
             self.force.assign_block(self.p, self.t, self.f);
         } else {

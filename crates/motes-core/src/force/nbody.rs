@@ -30,7 +30,7 @@ use crate::force::Scratch;
 use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
 
 use crate::math::check_at_least;
-use crate::simd::{Kernel, dispatch};
+use crate::simd::{Kernel, SimdLevel, dispatch};
 use crate::{Force, MotesError, ParticleView};
 
 /// How the n-body sum is computed.
@@ -163,29 +163,49 @@ impl<T: Real> NBodyGravity<T> {
 
     /// The all-pairs sum on the targets `first..first + f.len()/D`, added
     /// into their rows `f` (N), 32 targets at a time against every source.
+    /// The targets' positions and sums are held by component
+    /// (`[component][target]`), so the loop over targets is one vector
+    /// operation per component at any register width, without shuffles;
+    /// each pair is [`pull`](Self::pull)'s operations in its order.
     #[inline(always)]
     fn pairs_targets<const D: usize>(&self, x: &[T], m: &[T], first: usize, f: &mut [T]) {
         const LANES: usize = 32;
         let n = m.len();
+        let soft2 = self.softening * self.softening;
         for (g, fg) in f.chunks_mut(LANES * D).enumerate() {
             let t0 = first + g * LANES;
             let count = fg.len() / D;
-            let mut xt = [[T::zero(); D]; LANES];
-            for (k, xt) in xt.iter_mut().enumerate().take(count) {
-                xt.copy_from_slice(&x[(t0 + k) * D..(t0 + k + 1) * D]);
+            let mut xt = [[T::zero(); LANES]; D];
+            for k in 0..count {
+                for (c, xt) in xt.iter_mut().enumerate() {
+                    xt[k] = x[(t0 + k) * D + c];
+                }
             }
-            let mut acc = [[T::zero(); D]; LANES];
+            let mut acc = [[T::zero(); LANES]; D];
             for j in 0..n {
                 let xs: [T; D] = std::array::from_fn(|c| x[j * D + c]);
-                let ms = m[j];
+                let gm = self.g * m[j];
                 for k in 0..LANES {
-                    self.pull::<D>(&xt[k], &xs, ms, &mut acc[k]);
+                    let d: [T; D] = std::array::from_fn(|c| xs[c] - xt[c][k]);
+                    let mut r2 = soft2;
+                    for dc in &d {
+                        r2 += *dc * *dc;
+                    }
+                    let inv = if r2 > T::zero() {
+                        T::one() / (r2 * r2.sqrt())
+                    } else {
+                        T::zero()
+                    };
+                    let s = gm * inv;
+                    for c in 0..D {
+                        acc[c][k] += s * d[c];
+                    }
                 }
             }
             for k in 0..count {
                 let mi = m[t0 + k];
                 for c in 0..D {
-                    fg[k * D + c] += mi * acc[k][c];
+                    fg[k * D + c] += mi * acc[c][k];
                 }
             }
         }
@@ -340,8 +360,11 @@ struct PairsKernel<'a, T: Real, const D: usize> {
 
 impl<T: Real, const D: usize> Kernel for PairsKernel<'_, T, D> {
     type Output = ();
+    // one division and one square root a pair: 512-bit registers ran it
+    // 5–7% slower than 256-bit ones (the bench's nbody scene, f32 and f64)
+    const WIDEST: SimdLevel = SimdLevel::Avx2;
     #[inline(always)]
-    fn run(self) {
+    fn run<const L: u8>(self) {
         self.this
             .pairs_targets::<D>(self.x, self.m, self.first, self.f);
     }
@@ -359,7 +382,7 @@ struct WalkKernel<'a, T: Real, const D: usize> {
 impl<T: Real, const D: usize> Kernel for WalkKernel<'_, T, D> {
     type Output = ();
     #[inline(always)]
-    fn run(self) {
+    fn run<const L: u8>(self) {
         self.this
             .walk_targets::<D>(self.tr, self.theta2, self.first, self.out);
     }

@@ -737,12 +737,7 @@ impl<T: Real> DampedSprings<T> {
             }
             let (bx, bv) = (&*bx, &*bv);
             let block = |k: usize, acc: &mut [T], fc: &mut [T]| {
-                accumulate_block::<T, D>(bl, bx, bv, k, acc);
-                for (i, fi) in fc.chunks_exact_mut(D).enumerate() {
-                    for c in 0..D {
-                        fi[c] += acc[c * B + i];
-                    }
-                }
+                accumulate_block::<T, D>(bl, bx, bv, k, acc, fc);
             };
             if split {
                 acc.par_chunks_mut(B * D)
@@ -770,7 +765,7 @@ struct SpringKernel<'a, 'v, T: Real, const D: usize> {
 impl<T: Real, const D: usize> Kernel for SpringKernel<'_, '_, T, D> {
     type Output = ();
     #[inline(always)]
-    fn run(self) {
+    fn run<const L: u8>(self) {
         self.this.spring_forces::<D>(self.p, self.first, self.out);
     }
 }
@@ -782,27 +777,42 @@ struct AccumulateKernel<'a, T, const D: usize> {
     bv: &'a [T],
     k: usize,
     acc: &'a mut [T],
+    fc: &'a mut [T],
 }
 
 impl<T: Real, const D: usize> Kernel for AccumulateKernel<'_, T, D> {
     type Output = ();
     #[inline(always)]
-    fn run(self) {
+    fn run<const L: u8>(self) {
         accumulate_block_at::<T, D>(self.bl, self.bx, self.bv, self.k, self.acc);
+        for (i, fi) in self.fc.chunks_exact_mut(D).enumerate() {
+            for c in 0..D {
+                fi[c] += self.acc[c * B + i];
+            }
+        }
     }
 }
 
 /// The spring forces on the particles of block `k` into its accumulator
 /// `acc` (`[component][particle in block]`), run by run; see
-/// [`DampedSprings::apply_runs`]. Compiled once per SIMD level.
+/// [`DampedSprings::apply_runs`]; then adds it to the block's rows `fc`
+/// of the particles' forces (N). Compiled once per SIMD level.
 fn accumulate_block<T: Real, const D: usize>(
     bl: &Blocked<T>,
     bx: &[T],
     bv: &[T],
     k: usize,
     acc: &mut [T],
+    fc: &mut [T],
 ) {
-    dispatch(AccumulateKernel::<T, D> { bl, bx, bv, k, acc });
+    dispatch(AccumulateKernel::<T, D> {
+        bl,
+        bx,
+        bv,
+        k,
+        acc,
+        fc,
+    });
 }
 
 /// The body of [`accumulate_block`].

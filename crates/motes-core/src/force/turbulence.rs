@@ -433,37 +433,43 @@ type Lanes<const N: usize> = [[f64; LANES]; N];
 /// drag loop around it is small).
 #[inline(never)]
 fn curl_3d_lanes(key: u64, p: &Lanes<4>, c: &mut Lanes<3>) {
-    crate::simd::dispatch(CurlLanes {
-        key,
-        p,
-        c,
-        walk: curl_3d_walk,
-    });
+    crate::simd::dispatch(Curl3d { key, p, c });
 }
 
-/// One call of a lane walk ([`curl_3d_walk`], [`curl_2d_walk`]) as a
-/// [`Kernel`](crate::simd::Kernel).
-struct CurlLanes<'a, W, const N: usize, const D: usize> {
+/// One call of [`curl_3d_walk`] as a [`Kernel`](crate::simd::Kernel).
+struct Curl3d<'a> {
     key: u64,
-    p: &'a Lanes<N>,
-    c: &'a mut Lanes<D>,
-    /// The walk, a function item (so that the call is direct and inlined).
-    walk: W,
+    p: &'a Lanes<4>,
+    c: &'a mut Lanes<3>,
 }
 
-impl<W: Fn(u64, &Lanes<N>, &mut Lanes<D>), const N: usize, const D: usize> crate::simd::Kernel
-    for CurlLanes<'_, W, N, D>
-{
+impl crate::simd::Kernel for Curl3d<'_> {
     type Output = ();
     #[inline(always)]
-    fn run(self) {
-        (self.walk)(self.key, self.p, self.c);
+    fn run<const L: u8>(self) {
+        curl_3d_walk::<L>(self.key, self.p, self.c);
     }
 }
 
-/// The body of [`curl_3d_lanes`].
+/// One call of [`curl_2d_walk`] as a [`Kernel`](crate::simd::Kernel).
+struct Curl2d<'a> {
+    key: u64,
+    p: &'a Lanes<3>,
+    c: &'a mut Lanes<2>,
+}
+
+impl crate::simd::Kernel for Curl2d<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<const L: u8>(self) {
+        curl_2d_walk::<L>(self.key, self.p, self.c);
+    }
+}
+
+/// The body of [`curl_3d_lanes`], in the copy for SIMD level `L` (see
+/// [`Kernel::run`](crate::simd::Kernel::run)).
 #[inline(always)]
-fn curl_3d_walk(key: u64, p: &Lanes<4>, c: &mut Lanes<3>) {
+fn curl_3d_walk<const L: u8>(key: u64, p: &Lanes<4>, c: &mut Lanes<3>) {
     *c = [[0.0; LANES]; 3];
     corners_lanes(key, p, |l, w, r, bits| {
         let g = [0, 1, 2].map(|f| GRAD4_BITS.gradient(bits, f));
@@ -479,17 +485,12 @@ fn curl_3d_walk(key: u64, p: &Lanes<4>, c: &mut Lanes<3>) {
 /// bitwise the same; compiled once per SIMD level.
 #[inline(never)]
 fn curl_2d_lanes(key: u64, p: &Lanes<3>, c: &mut Lanes<2>) {
-    crate::simd::dispatch(CurlLanes {
-        key,
-        p,
-        c,
-        walk: curl_2d_walk,
-    });
+    crate::simd::dispatch(Curl2d { key, p, c });
 }
 
-/// The body of [`curl_2d_lanes`].
+/// The body of [`curl_2d_lanes`], in the copy for SIMD level `L`.
 #[inline(always)]
-fn curl_2d_walk(key: u64, p: &Lanes<3>, c: &mut Lanes<2>) {
+fn curl_2d_walk<const L: u8>(key: u64, p: &Lanes<3>, c: &mut Lanes<2>) {
     *c = [[0.0; LANES]; 2];
     corners_lanes(key, p, |l, w, r, bits| {
         let mut u = [c[0][l], c[1][l]];
