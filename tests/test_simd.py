@@ -86,7 +86,10 @@ def test_the_variable_forces_a_level_and_a_bad_one_warns():
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=False
     )
     assert r.stdout.strip() == best
-    for bad in ["sse9", *(level for level in ("avx2", "avx512") if level not in motes.simd_levels())]:
+    for bad in [
+        "sse9",
+        *(level for level in ("avx2", "avx512") if level not in motes.simd_levels()),
+    ]:
         env = dict(os.environ, MOTES_SIMD=bad)
         r = subprocess.run(
             [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=False

@@ -8,8 +8,8 @@
 //! the CPU has, or the one the `MOTES_SIMD` environment variable (or
 //! [`set_simd_level`]) names.
 //!
-//! How: each kernel is a [`Kernel`] whose [`run`](Kernel::run) is
-//! `#[inline(always)]`, as is everything heavy it calls; [`dispatch`] calls
+//! How: each kernel is a `Kernel` (crate-private) whose `run` is
+//! `#[inline(always)]`, as is everything heavy it calls; `dispatch` calls
 //! it through a small function compiled with `#[target_feature(enable =
 //! …)]`, so the whole inner loop is inlined into that function and
 //! compiled for the level's instructions. Kernels that reach a trait

@@ -786,8 +786,8 @@ impl<T: Real, const D: usize> Kernel for AccumulateKernel<'_, T, D> {
     fn run<const L: u8>(self) {
         accumulate_block_at::<T, D>(self.bl, self.bx, self.bv, self.k, self.acc);
         for (i, fi) in self.fc.chunks_exact_mut(D).enumerate() {
-            for c in 0..D {
-                fi[c] += self.acc[c * B + i];
+            for (c, fi) in fi.iter_mut().enumerate() {
+                *fi += self.acc[c * B + i];
             }
         }
     }
