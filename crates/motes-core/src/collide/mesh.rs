@@ -46,6 +46,7 @@ use super::{CastShape, Shape, ShapeCollider, shared_params};
 use crate::MotesError;
 use crate::kinds::{Category, Declared, Param, ParamDefault, ParamKind, Params, Spec};
 use crate::math::cast;
+use crate::simd::{Kernel, dispatch};
 
 type V3<T> = [T; 3];
 
@@ -468,7 +469,7 @@ impl Clearance {
                 out2 += (below + above) * (below + above);
                 continue;
             }
-            a = a * self.dims[c] + u as usize;
+            a = a * self.dims[c] + u as i64 as usize;
         }
         if out2 > 0.0 {
             let bound = (out2.sqrt() + 1.0) * self.h - self.margin;
@@ -498,7 +499,7 @@ impl Clearance {
             if !(u >= 0.0 && u < self.dims[c] as f64) {
                 return None;
             }
-            a = a * self.dims[c] + u as usize;
+            a = a * self.dims[c] + u as i64 as usize;
         }
         if self.gap[a] != 0 {
             return None;
@@ -801,6 +802,26 @@ impl<T: Real> TriangleMesh<T> {
     /// when the nearest point is closer than `√below` it is the one the
     /// unbounded descent finds, to the bit.
     fn nearest_within(&self, x: &V3<T>, below: T) -> Option<(V3<T>, T, V3<T>)> {
+        // compiled for the chosen SIMD level (called out of line from the
+        // shape's closures, it would otherwise run as the baseline's code)
+        dispatch(Descent {
+            mesh: self,
+            x,
+            below,
+        })
+    }
+
+    /// The signed distance of `x`, out of line: the end-of-step test's
+    /// closure, which calls it where the grid knows no bound, stays small
+    /// enough to be inlined into each SIMD level's copy of the response.
+    #[inline(never)]
+    fn exact_distance(&self, x: &V3<T>) -> T {
+        self.signed_distance(x)
+    }
+
+    /// [`nearest_within`](Self::nearest_within)'s descent.
+    #[inline(always)]
+    fn descend(&self, x: &V3<T>, below: T) -> Option<(V3<T>, T, V3<T>)> {
         let mut best = below;
         let mut point = self.tris[0].v[0];
         let mut found = None;
@@ -872,6 +893,18 @@ impl<T: Real> TriangleMesh<T> {
     /// by `r`: through the hierarchy, each node's box grown by `r` and the
     /// skin, nodes the segment meets after the best impact so far skipped.
     fn first_impact(&self, a: &V3<T>, b: &V3<T>, r: T) -> Option<(T, V3<T>)> {
+        // compiled for the chosen SIMD level, as `nearest_within`
+        dispatch(Impact {
+            mesh: self,
+            a,
+            b,
+            r,
+        })
+    }
+
+    /// [`first_impact`](Self::first_impact)'s descent.
+    #[inline(always)]
+    fn impact(&self, a: &V3<T>, b: &V3<T>, r: T) -> Option<(T, V3<T>)> {
         let grow = r + self.skin;
         let w = sub(b, a);
         let inv: V3<T> = w.map(|c| T::one() / c);
@@ -904,6 +937,37 @@ impl<T: Real> TriangleMesh<T> {
             top += 2;
         }
         best
+    }
+}
+
+/// A nearest-point descent as a [`Kernel`].
+struct Descent<'a, T> {
+    mesh: &'a TriangleMesh<T>,
+    x: &'a V3<T>,
+    below: T,
+}
+
+impl<T: Real> Kernel for Descent<'_, T> {
+    type Output = Option<(V3<T>, T, V3<T>)>;
+    #[inline(always)]
+    fn run<const L: u8>(self) -> Self::Output {
+        self.mesh.descend(self.x, self.below)
+    }
+}
+
+/// A sweep through the hierarchy as a [`Kernel`].
+struct Impact<'a, T> {
+    mesh: &'a TriangleMesh<T>,
+    a: &'a V3<T>,
+    b: &'a V3<T>,
+    r: T,
+}
+
+impl<T: Real> Kernel for Impact<'_, T> {
+    type Output = Option<(T, V3<T>)>;
+    #[inline(always)]
+    fn run<const L: u8>(self) -> Self::Output {
+        self.mesh.impact(self.a, self.b, self.r)
     }
 }
 
@@ -1003,6 +1067,7 @@ fn segment_meets_box<T: Real>(node: &Node<T>, a: &V3<T>, inv: &V3<T>, grow: T, l
 /// The point of triangle `t` nearest `x`, and the feature it is on
 /// (Ericson, *Real-Time Collision Detection*, 5.1.5: by the Voronoi regions
 /// of the corners, edges and face).
+#[inline(always)]
 fn closest_on_triangle<T: Real>(t: &Tri<T>, x: &V3<T>) -> (V3<T>, Feature) {
     let [a, b, c] = t.v;
     let ab = sub(&b, &a);
@@ -1230,7 +1295,7 @@ impl<T: Real> Shape<T> for TriangleMesh<T> {
             if bound >= limit && bound > T::zero() {
                 bound
             } else {
-                self.signed_distance(x)
+                self.exact_distance(&point3(x))
             }
         }
     }
@@ -1240,6 +1305,7 @@ impl<T: Real> Shape<T> for TriangleMesh<T> {
         (!self.container).then_some((self.nodes[0].lo, self.nodes[0].hi))
     }
 
+    #[inline(always)]
     fn sweep<const D: usize>(&self, a: &[T; D], b: &[T; D], r: T) -> Option<(T, [T; D])> {
         let (a, b) = (point3(a), point3(b));
         if a == b {
