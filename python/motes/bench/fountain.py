@@ -186,7 +186,9 @@ def _warp(case: Case, noise: str) -> tuple[Any, dict[str, Any]]:
     if _wp is None:
         import warp as wp
 
-        wp.config.quiet = True
+        from motes.bench.peer_warp import quiet
+
+        quiet(wp)
         wp.init()
         _wp = wp
     key = (case.dtype, noise)

@@ -18,12 +18,21 @@ name = "warp"
 _wp = None
 
 
+def quiet(wp: Any) -> None:
+    """Turns Warp's start-up messages off: ``config.log_level`` from Warp
+    1.20 on, ``config.quiet`` before it."""
+    if hasattr(wp.config, "log_level"):
+        wp.config.log_level = 30  # logging.WARNING
+    else:
+        wp.config.quiet = True
+
+
 def _warp():
     global _wp
     if _wp is None:
         import warp as wp
 
-        wp.config.quiet = True
+        quiet(wp)
         wp.init()
         _wp = wp
         _define(wp)

@@ -309,7 +309,9 @@ def _warp(dtype: str) -> tuple[Any, dict[str, Any]]:
     if _wp is None:
         import warp as wp
 
-        wp.config.quiet = True
+        from motes.bench.peer_warp import quiet
+
+        quiet(wp)
         wp.init()
         _wp = wp
     if dtype not in _WK:
