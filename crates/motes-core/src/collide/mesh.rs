@@ -1642,6 +1642,9 @@ mod tests {
                     assert_eq!(near, full, "{x:?}");
                 }
                 assert_eq!(m.nearest(&x), full, "{x:?}");
+                // the response's normal, its descent bounded by the distance
+                let near = Shape::normal_near::<3>(&m);
+                assert_eq!(near(&x, d), m.normal(&x), "{x:?}");
             }
             // the band is where these points are: most have both bounds
             assert!(bounded > 10_000, "{bounded}");
