@@ -7,7 +7,7 @@ use pyo3::types::PyDict;
 use crate::convert::{floats, rows, shape_str, to_rows, type_name, vector};
 use crate::errors::{IntoPy, guard};
 use crate::forces::callable_name;
-use crate::system::{PyStats, kind, step_count, tolerances};
+use crate::system::{PyStats, RunnerSteps, kind, step_count, through_runner, tolerances};
 
 /// A uniform flow of velocity `velocity` (m/s).
 #[pyclass(name = "UniformFlow", module = "motes", frozen, from_py_object)]
@@ -393,16 +393,13 @@ impl PyFlowSystem {
         rtol: Option<f64>,
         atol: Option<f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let py = slf.py();
-        let kwargs = PyDict::new(py);
-        kwargs.set_item("callback", callback)?;
-        kwargs.set_item("integrator", integrator)?;
-        kwargs.set_item("dt", dt)?;
-        kwargs.set_item("rtol", rtol)?;
-        kwargs.set_item("atol", atol)?;
-        py.import("motes.runner")?
-            .getattr("run")?
-            .call((slf, duration, fps), Some(&kwargs))
+        let steps = RunnerSteps {
+            integrator,
+            dt,
+            rtol,
+            atol,
+        };
+        through_runner(slf.as_any(), "run", duration, fps, callback, steps)
     }
 
     /// An iterator of the frames of a run of `duration` (s) at `fps`:
@@ -419,15 +416,13 @@ impl PyFlowSystem {
         rtol: Option<f64>,
         atol: Option<f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let py = slf.py();
-        let kwargs = PyDict::new(py);
-        kwargs.set_item("integrator", integrator)?;
-        kwargs.set_item("dt", dt)?;
-        kwargs.set_item("rtol", rtol)?;
-        kwargs.set_item("atol", atol)?;
-        py.import("motes.runner")?
-            .getattr("frames")?
-            .call((slf, duration, fps), Some(&kwargs))
+        let steps = RunnerSteps {
+            integrator,
+            dt,
+            rtol,
+            atol,
+        };
+        through_runner(slf.as_any(), "frames", duration, fps, None, steps)
     }
 
     /// What pickle and `copy.deepcopy` use: the field it was given, its

@@ -1259,16 +1259,13 @@ impl PyParticleSystem {
         rtol: Option<f64>,
         atol: Option<f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let py = slf.py();
-        let kwargs = PyDict::new(py);
-        kwargs.set_item("callback", callback)?;
-        kwargs.set_item("integrator", integrator)?;
-        kwargs.set_item("dt", dt)?;
-        kwargs.set_item("rtol", rtol)?;
-        kwargs.set_item("atol", atol)?;
-        py.import("motes.runner")?
-            .getattr("run")?
-            .call((slf, duration, fps), Some(&kwargs))
+        let steps = RunnerSteps {
+            integrator,
+            dt,
+            rtol,
+            atol,
+        };
+        through_runner(slf.as_any(), "run", duration, fps, callback, steps)
     }
 
     /// An iterator of the frames of a run of `duration` (s) at `fps`:
@@ -1285,15 +1282,13 @@ impl PyParticleSystem {
         rtol: Option<f64>,
         atol: Option<f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let py = slf.py();
-        let kwargs = PyDict::new(py);
-        kwargs.set_item("integrator", integrator)?;
-        kwargs.set_item("dt", dt)?;
-        kwargs.set_item("rtol", rtol)?;
-        kwargs.set_item("atol", atol)?;
-        py.import("motes.runner")?
-            .getattr("frames")?
-            .call((slf, duration, fps), Some(&kwargs))
+        let steps = RunnerSteps {
+            integrator,
+            dt,
+            rtol,
+            atol,
+        };
+        through_runner(slf.as_any(), "frames", duration, fps, None, steps)
     }
 
     /// Sum of all forces (N) at the current state, a new (n, dim) array.
@@ -1980,4 +1975,38 @@ fn column_or<'py, T: Float>(
         Some(a) => to_vec(py, a).into_any(),
         None => to_vec(py, &vec![T::lit(fill); p.len()]).into_any(),
     }
+}
+
+/// How `run` and `frames` step: the integrator's name, its step (s) and
+/// rk45's tolerances, as given.
+pub(crate) struct RunnerSteps<'a> {
+    pub integrator: &'a str,
+    pub dt: Option<f64>,
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+}
+
+/// `motes.runner.run` or `motes.runner.frames` (`which`) on `system` (a
+/// `ParticleSystem` or a `FlowSystem`): the frame loop is written once,
+/// in Python.
+pub(crate) fn through_runner<'py>(
+    system: &Bound<'py, PyAny>,
+    which: &str,
+    duration: f64,
+    fps: f64,
+    callback: Option<&Bound<'py, PyAny>>,
+    steps: RunnerSteps<'_>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let py = system.py();
+    let kwargs = PyDict::new(py);
+    if which == "run" {
+        kwargs.set_item("callback", callback)?;
+    }
+    kwargs.set_item("integrator", steps.integrator)?;
+    kwargs.set_item("dt", steps.dt)?;
+    kwargs.set_item("rtol", steps.rtol)?;
+    kwargs.set_item("atol", steps.atol)?;
+    py.import("motes.runner")?
+        .getattr(which)?
+        .call((system, duration, fps), Some(&kwargs))
 }
