@@ -429,14 +429,15 @@ def _view(args: argparse.Namespace) -> int:
 def _serve_live(args: argparse.Namespace, target: Path) -> None:
     """``motes view SCENE --live``: the scene with the command line's
     ``--set`` keys (validated as the file's own), run live on the server."""
-    from motes.scene import Scene
     from motes.viewer import server
-    from motes.viewer.session import live_session_for_scene
 
-    scene = Scene.load(str(target), overrides=_overrides(args, shorthands=False))
-    server._warn_host(args.host)
-    live = server.Server(live_session_for_scene(scene), args.host, args.port).start()
-    server._serve_until_done(live, not args.no_browser, until_closed=False)
+    server.serve_scene(
+        str(target),
+        args.host,
+        args.port,
+        not args.no_browser,
+        overrides=_overrides(args, shorthands=False),
+    )
 
 
 def _schema(args: argparse.Namespace) -> int:

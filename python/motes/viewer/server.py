@@ -29,7 +29,7 @@ import sys
 import threading
 import time
 import webbrowser
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
@@ -56,6 +56,7 @@ from motes.viewer.session import BakeSession, LiveSession, live_session_for_scen
 if TYPE_CHECKING:
     from motes.bakes.reader import Bake
     from motes.scene import Scene
+    from motes.scene.overrides import Override
 
 __all__ = ["CHROMIUM_ARGS", "Server", "make_app", "serve_bake", "serve_scene", "view"]
 
@@ -400,11 +401,20 @@ def serve_bake(path: str, host: str, port: int, open_browser: bool) -> None:
     _serve_until_done(server, open_browser, until_closed=False)
 
 
-def serve_scene(path: str, host: str, port: int, open_browser: bool) -> None:
+def serve_scene(
+    path: str,
+    host: str,
+    port: int,
+    open_browser: bool,
+    overrides: Sequence[Override] = (),
+) -> None:
+    """Runs the scene at ``path`` live, with ``overrides`` (``--set``)
+    applied and validated as the file's own keys, until Ctrl-C."""
     from motes.scene import Scene
 
+    scene = Scene.load(path, overrides=overrides)
     _warn_host(host)
-    server = Server(live_session_for_scene(Scene.load(path)), host, port).start()
+    server = Server(live_session_for_scene(scene), host, port).start()
     _serve_until_done(server, open_browser, until_closed=False)
 
 

@@ -811,14 +811,6 @@ impl<T: Real> TriangleMesh<T> {
         })
     }
 
-    /// The signed distance of `x`, out of line: the end-of-step test's
-    /// closure, which calls it where the grid knows no bound, stays small
-    /// enough to be inlined into each SIMD level's copy of the response.
-    #[inline(never)]
-    fn exact_distance(&self, x: &V3<T>) -> T {
-        self.signed_distance(x)
-    }
-
     /// [`nearest_within`](Self::nearest_within)'s descent.
     #[inline(always)]
     fn descend(&self, x: &V3<T>, below: T) -> Option<(V3<T>, T, V3<T>)> {
@@ -1295,7 +1287,7 @@ impl<T: Real> Shape<T> for TriangleMesh<T> {
             if bound >= limit && bound > T::zero() {
                 bound
             } else {
-                self.exact_distance(&point3(x))
+                self.signed_distance(x)
             }
         }
     }
@@ -1648,7 +1640,6 @@ mod tests {
             }
             // the band is where these points are: most have both bounds
             assert!(bounded > 10_000, "{bounded}");
-            eprintln!("{bounded} bounded, {shortcut} skipped in the band");
             assert!(shortcut > 2_000, "{shortcut}");
         }
     }
