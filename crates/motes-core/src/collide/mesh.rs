@@ -89,6 +89,16 @@ fn point3<T: Real, const D: usize>(x: &[T; D]) -> V3<T> {
     std::array::from_fn(|c| if c < D { x[c] } else { T::zero() })
 }
 
+/// The bits of the first `rows` (≤ 64) particles of a group.
+#[inline(always)]
+fn rows_of(rows: usize) -> u64 {
+    if rows >= 64 {
+        u64::MAX
+    } else {
+        (1u64 << rows) - 1
+    }
+}
+
 #[inline(always)]
 fn out_d<T: Real, const D: usize>(n: &V3<T>) -> [T; D] {
     std::array::from_fn(|c| n[c])
@@ -455,37 +465,91 @@ impl Clearance {
     /// where that distance is positive; 0 when none is known.
     #[inline(always)]
     fn at<T: Real>(&self, x: &V3<T>) -> T {
+        match self.at_cell(x) {
+            Ok(bound) => T::lit(bound),
+            Err(a) => T::lit(self.in_band(x, a)),
+        }
+    }
+
+    /// [`at`](Self::at) for the `candidates` of a group (bit `k`: row `k`
+    /// of `x`, `D` columns) into `out`: first every candidate's cell
+    /// (without a branch, so that the look-ups of the group overlap in
+    /// memory), then the band's centre bounds of the few in the band.
+    #[inline(always)]
+    fn at_group<T: Real, const D: usize>(&self, x: &[T], candidates: u64, out: &mut [T; 64]) {
+        let mut band = 0u64;
+        let mut cell = [0u32; 64];
+        let mut left = candidates;
+        while left != 0 {
+            let k = left.trailing_zeros() as usize;
+            left &= left - 1;
+            let p = point3::<T, D>(x[k * D..(k + 1) * D].try_into().expect("rows of D"));
+            let (bound, a, in_band) = self.at_cell_flat(&p);
+            out[k] = T::lit(bound);
+            cell[k] = a as u32;
+            band |= (in_band as u64) << k;
+        }
+        while band != 0 {
+            let k = band.trailing_zeros() as usize;
+            band &= band - 1;
+            let p = point3::<T, D>(x[k * D..(k + 1) * D].try_into().expect("rows of D"));
+            out[k] = T::lit(self.in_band(&p, cell[k] as usize));
+        }
+    }
+
+    /// The bound of [`at`](Self::at) (m) where the cell of `x` (or its
+    /// being outside the grid) settles it; else `Err` with the index of
+    /// its cell, which is in the band.
+    #[inline(always)]
+    fn at_cell<T: Real>(&self, x: &V3<T>) -> Result<f64, usize> {
+        match self.at_cell_flat(x) {
+            (_, a, true) => Err(a),
+            (bound, _, false) => Ok(bound),
+        }
+    }
+
+    /// [`at_cell`](Self::at_cell) without a branch: the bound (m), the
+    /// cell (0 outside the grid) and whether the cell is in the band (then
+    /// the bound is that of [`in_band`](Self::in_band)).
+    #[inline(always)]
+    fn at_cell_flat<T: Real>(&self, x: &V3<T>) -> (f64, usize, bool) {
         let mut a = 0usize;
         let mut out2 = 0.0;
+        let mut inside = true;
+        let mut nan = false;
         for c in 0..3 {
             let u = (x[c].to_f64().unwrap_or(f64::NAN) - self.origin[c]) * self.inv_h;
-            if u.is_nan() {
-                return T::zero();
-            }
-            if !(u >= 0.0 && u < self.dims[c] as f64) {
-                // outside the grid: a cell's width from the surface, at least
-                let below = -u.min(0.0);
-                let above = (u - self.dims[c] as f64).max(0.0);
-                out2 += (below + above) * (below + above);
-                continue;
-            }
-            a = a * self.dims[c] + u as i64 as usize;
+            nan |= u.is_nan();
+            let within = u >= 0.0 && u < self.dims[c] as f64;
+            inside &= within;
+            // outside the grid: a cell's width from the surface, at least
+            let below = -u.min(0.0);
+            let above = (u - self.dims[c] as f64).max(0.0);
+            out2 += (below + above) * (below + above);
+            a = a * self.dims[c] + if within { u as i64 as usize } else { 0 };
         }
-        if out2 > 0.0 {
-            let bound = (out2.sqrt() + 1.0) * self.h - self.margin;
-            return if self.outside && bound > 0.0 {
-                T::lit(bound)
-            } else {
-                T::zero()
-            };
-        }
+        let a = if inside { a } else { 0 };
         let g = self.gap[a];
-        if g != 0 {
-            return T::lit((g as f64 * self.h - self.margin).max(0.0));
-        }
+        let far = (out2.sqrt() + 1.0) * self.h - self.margin;
+        let far = if self.outside && far > 0.0 { far } else { 0.0 };
+        let gapped = (g as f64 * self.h - self.margin).max(0.0);
+        let bound = if nan {
+            0.0
+        } else if !inside {
+            far
+        } else {
+            gapped
+        };
+        (bound, a, !nan && inside && g == 0)
+    }
+
+    /// The bound of [`at`](Self::at) (m) at `x` in the band cell `a`:
+    /// from the centre's distance, where it is known.
+    #[inline(always)]
+    fn in_band<T: Real>(&self, x: &V3<T>, a: usize) -> f64 {
         match self.centre_of(x, a) {
-            Some((dc, off)) => T::lit((dc - off - self.margin).max(0.0)),
-            None => T::zero(),
+            Some((dc, off)) => (dc - off - self.margin).max(0.0),
+            None => 0.0,
         }
     }
 
@@ -1279,17 +1343,71 @@ impl<T: Real> Shape<T> for TriangleMesh<T> {
     }
 
     /// Far from the surface (outside), the grid's clearance when that is
-    /// at least `limit`, without a query.
+    /// at least ε and the radius, without a query; the exact distance of
+    /// the rest.
     #[inline(always)]
-    fn distance_below<const D: usize>(&self) -> impl Fn(&[T; D], T) -> T + '_ {
-        move |x: &[T; D], limit: T| {
-            let bound = self.clearance.at(&point3(x));
-            if bound >= limit && bound > T::zero() {
-                bound
+    fn distances_below<const D: usize>(
+        &self,
+        x: &[T],
+        radius: Option<&[T]>,
+        epsilon: T,
+        candidates: u64,
+        dist: &mut [T],
+    ) -> u64 {
+        // a shape without bounds is given every bit of the group
+        let candidates = candidates & rows_of(x.len() / D);
+        let mut bound = [T::zero(); 64];
+        self.clearance.at_group::<T, D>(x, candidates, &mut bound);
+        let mut near = 0u64;
+        let mut left = candidates;
+        while left != 0 {
+            let k = left.trailing_zeros() as usize;
+            left &= left - 1;
+            let r = radius.map_or(T::zero(), |r| r[k]);
+            let b = bound[k];
+            let d = if b >= epsilon + r && b > T::zero() {
+                b
             } else {
-                self.signed_distance(x)
-            }
+                self.signed_distance::<D>(x[k * D..(k + 1) * D].try_into().expect("rows of D"))
+            };
+            let s = if radius.is_some() { d - r } else { d };
+            dist[k] = s;
+            near |= ((s < epsilon) as u64) << k;
         }
+        near
+    }
+
+    /// From the grid: the clearance where a particle's segment starts
+    /// exceeds its length, the radius and ε (the distance is 1-Lipschitz,
+    /// and the clearance's margin covers the roundings of the sweep's and
+    /// the test's distances).
+    #[inline(always)]
+    fn stay_clear<const D: usize>(
+        &self,
+        a: &[T],
+        b: &[T],
+        radius: Option<&[T]>,
+        epsilon: T,
+        candidates: u64,
+    ) -> u64 {
+        let candidates = candidates & rows_of(a.len() / D);
+        let mut bound = [T::zero(); 64];
+        self.clearance.at_group::<T, D>(a, candidates, &mut bound);
+        let limit = epsilon.max(self.skin);
+        let mut clear = 0u64;
+        let mut left = candidates;
+        while left != 0 {
+            let k = left.trailing_zeros() as usize;
+            left &= left - 1;
+            let r = radius.map_or(T::zero(), |r| r[k]);
+            let mut w2 = T::zero();
+            for c in 0..D {
+                let w = b[k * D + c] - a[k * D + c];
+                w2 += w * w;
+            }
+            clear |= ((bound[k] > w2.sqrt() + r + limit) as u64) << k;
+        }
+        clear
     }
 
     fn bounds(&self) -> Option<([T; 3], [T; 3])> {
@@ -1567,9 +1685,14 @@ mod tests {
         ] {
             let m = TriangleMesh::<f64>::new(&v, &tris).unwrap();
             assert_eq!(m.is_closed(), closed);
-            let below = Shape::distance_below::<3>(&m);
+            let below = |x: &[f64; 3], limit: f64| {
+                let mut dist = [0.0; 1];
+                Shape::distances_below::<3>(&m, x, None, limit, 1, &mut dist);
+                dist[0]
+            };
             let mut rnd = lcg(17);
             let mut known = 0;
+            let (mut starts, mut ends) = (Vec::new(), Vec::new());
             for _ in 0..4000 {
                 // the sphere's box grown by 0.3 m
                 let x = [2.2 * rnd() - 1.0, 2.2 * rnd() - 1.3, 2.2 * rnd() - 0.8];
@@ -1592,7 +1715,51 @@ mod tests {
                     let full = m.first_impact(&x, &y, r);
                     assert_eq!(m.sweep(&x, &y, r), full, "{x:?} -> {y:?}");
                 }
+                // a step of a few cm
+                starts.extend(x);
+                ends.extend(std::array::from_fn::<f64, 3, _>(|c| {
+                    x[c] + 0.06 * rnd() - 0.03
+                }));
             }
+            // in groups of 64, some of each left out: the group's bounds
+            // are the point's, and a step proven clear meets nothing and
+            // ends beyond ε and its radius
+            let (mut clear, mut shown) = (0, 0);
+            for (g, (a, b)) in starts.chunks(3 * 64).zip(ends.chunks(3 * 64)).enumerate() {
+                let rows = a.len() / 3;
+                let candidates = (0x5f3a_9c61_d2e4_b7a8u64 >> (g % 7)) & (u64::MAX >> (64 - rows));
+                let mut bound = [0.0; 64];
+                m.clearance.at_group::<f64, 3>(a, candidates, &mut bound);
+                let radius = vec![0.05; rows];
+                // every bit, as a shape without bounds is given: only the rows
+                let mut dist = [0.0; 64];
+                let all = Shape::distances_below::<3>(&m, a, None, 0.3, u64::MAX, &mut dist);
+                assert_eq!(all & !rows_of(rows), 0);
+                for (r, eps) in [(None, 1e-9), (Some(&radius[..]), 0.02)] {
+                    let stay = Shape::stay_clear::<3>(&m, a, b, r, eps, candidates);
+                    assert_eq!(stay & !candidates, 0);
+                    for k in (0..rows).filter(|k| candidates >> k & 1 == 1) {
+                        let (x, y): ([f64; 3], [f64; 3]) = (
+                            a[3 * k..3 * k + 3].try_into().unwrap(),
+                            b[3 * k..3 * k + 3].try_into().unwrap(),
+                        );
+                        assert_eq!(bound[k].to_bits(), m.clearance.at(&x).to_bits());
+                        if stay >> k & 1 == 1 {
+                            let rk = r.map_or(0.0, |r| r[k]);
+                            clear += 1;
+                            assert_eq!(m.first_impact(&x, &y, rk), None, "{x:?} -> {y:?}");
+                            for i in 0..=16 {
+                                let s = i as f64 / 16.0;
+                                let p: [f64; 3] = std::array::from_fn(|c| x[c] + s * (y[c] - x[c]));
+                                assert!(m.signed_distance(&p) - rk >= eps, "{p:?}");
+                            }
+                        } else {
+                            shown += 1;
+                        }
+                    }
+                }
+            }
+            assert!(clear > 100 && shown > 100, "{clear} {shown}");
             // most of the box around the mesh (the inside of a container)
             // is known to be far
             assert!(

@@ -404,7 +404,7 @@ pub trait Shape<T: Real>: Send + Sync {
     }
 
     /// [`normal`](Shape::normal) at a point `x` whose signed distance
-    /// `d` (m, as [`distance_below`](Shape::distance_below) gave it, up to
+    /// `d` (m, as [`distances_below`](Shape::distances_below) gave it, up to
     /// a rounding) is known: the same normal, which a shape may find faster
     /// from `d` (a mesh starts its descent with that radius). Default: the
     /// normal of [`kernels`](Shape::kernels).
@@ -414,16 +414,54 @@ pub trait Shape<T: Real>: Send + Sync {
         move |x: &[T; D], _d: T| normal(x)
     }
 
-    /// The end-of-step test's distance: the signed distance (m) of `x`
-    /// wherever it is below `limit` (m), and elsewhere any value of at
-    /// least `limit` — a lower bound, which a shape may find faster than
-    /// the distance (a mesh, from a grid of clearances), since the test
-    /// asks only which particles are within `limit` (ε and their radius).
-    /// Default: the distance of [`kernels`](Shape::kernels).
+    /// The end-of-step test's distances (m, less the radii) of the
+    /// `candidates` of a group of particles (bit `k`: row `k` of `x`, `k ×
+    /// D`; radii `radius`) into `dist`: the signed distance wherever it is
+    /// below `epsilon`, and elsewhere any value of at least `epsilon` — a
+    /// lower bound, which a shape may find faster than the distance (a
+    /// mesh, from a grid of clearances), since the test asks only which
+    /// particles are within ε. Returns the bit set of the candidates
+    /// within `epsilon`. Default: the distances of
+    /// [`kernels`](Shape::kernels), one by one for a few candidates and the
+    /// whole group at once (vectorised) for many, the same bits either way.
     #[inline(always)]
-    fn distance_below<const D: usize>(&self) -> impl Fn(&[T; D], T) -> T + '_ {
+    fn distances_below<const D: usize>(
+        &self,
+        x: &[T],
+        radius: Option<&[T]>,
+        epsilon: T,
+        candidates: u64,
+        dist: &mut [T],
+    ) -> u64 {
         let (distance, _) = self.kernels::<D>();
-        move |x: &[T; D], _limit: T| distance(x)
+        if candidates.count_ones() <= SPARSE {
+            sparse_distances::<T, D>(&distance, x, radius, epsilon, candidates, dist)
+        } else {
+            candidates
+                & match radius {
+                    // one loop for points, one for particles with radii
+                    None => distances::<T, D>(&distance, x, None, epsilon, dist),
+                    Some(r) => distances::<T, D>(&distance, x, Some(r), epsilon, dist),
+                }
+        }
+    }
+
+    /// The `candidates` of a group of particles (bit `k`: row `k` of `a`
+    /// and `b`, `k × D`; radii `radius`) whose motion over the step, from
+    /// `a` to `b` (m), is proven by a cheap bound to stay farther than
+    /// their radius and `epsilon` from the surface: the sweep finds no
+    /// impact for them and the end-of-step test finds them beyond ε, so a
+    /// continuous collider skips both. Default: none is known.
+    #[inline(always)]
+    fn stay_clear<const D: usize>(
+        &self,
+        _a: &[T],
+        _b: &[T],
+        _radius: Option<&[T]>,
+        _epsilon: T,
+        _candidates: u64,
+    ) -> u64 {
+        0
     }
 
     /// An axis-aligned box (lower and upper corner, m; the axes past the
@@ -714,21 +752,34 @@ impl<T: Real> Response<T> {
                 None => u64::MAX >> (64 - (j - i)),
             }
         };
+        // the near ones of the group at `i`, less those proven to stay
+        // clear over the step: the end-of-step test (which reads `masks`)
+        // would find those beyond ε as well, so it leaves them out too
+        let near_of = |x: &[T], i: usize, masks: &mut [u64; MASKS]| {
+            let j = k.min(i + 64);
+            let g0 = contact.first + i;
+            let near = next(x, i, masks);
+            let clear = shape.stay_clear::<D>(
+                &x_prev[i * D..j * D],
+                &x[i * D..j * D],
+                contact.radius.map(|r| &r[g0..g0 + j - i]),
+                self.epsilon,
+                near,
+            );
+            if let Some(m) = masks.get_mut(i / 64) {
+                *m = near & !clear;
+            }
+            near & !clear
+        };
         let mut group = 0;
-        let mut near = if k > 0 { next(block.x, 0, masks) } else { 0 };
-        if let Some(m) = masks.first_mut() {
-            *m = near;
-        }
+        let mut near = if k > 0 { near_of(block.x, 0, masks) } else { 0 };
         loop {
             if near == 0 {
                 group += 64;
                 if group >= k {
                     break;
                 }
-                near = next(block.x, group, masks);
-                if let Some(m) = masks.get_mut(group / 64) {
-                    *m = near;
-                }
+                near = near_of(block.x, group, masks);
                 continue;
             }
             let i = group + near.trailing_zeros() as usize;
@@ -861,7 +912,6 @@ impl<T: Real> Response<T> {
         // sequence settles at an impact speed of 2 g dt for k_r = 1/2
         let rest_dt = T::lit(3.0) * contact.dt;
         let normal = shape.normal_near::<D>();
-        let distance = shape.distance_below::<D>();
         let mut touched = 0;
         // detect in groups: first every distance of the group, without a
         // branch (the compiler vectorises this), then the rare contacts
@@ -884,20 +934,8 @@ impl<T: Real> Response<T> {
             if candidates == 0 {
                 continue;
             }
-            // bit k: particle k of the group is within ε; the few
-            // candidates of a group one by one, many all at once
-            let mut near = if candidates.count_ones() <= SPARSE {
-                sparse_distances::<T, D>(&distance, xg, rg, self.epsilon, candidates, &mut dist)
-            } else {
-                candidates
-                    & match rg {
-                        // one loop for points, one for particles with radii
-                        None => distances::<T, D>(&distance, xg, None, self.epsilon, &mut dist),
-                        Some(r) => {
-                            distances::<T, D>(&distance, xg, Some(r), self.epsilon, &mut dist)
-                        }
-                    }
-            };
+            // bit k: particle k of the group is within ε
+            let mut near = shape.distances_below::<D>(xg, rg, self.epsilon, candidates, &mut dist);
             // those the loop below may move, whose boxes then grow
             let moved = near;
             while near != 0 {
@@ -1009,14 +1047,13 @@ impl<T: Real> Response<T> {
     }
 }
 
-/// The signed distances (m) of a group of particles (`x`, `k × D`) from
-/// `shape`, less their radii, into `dist` (those beyond `epsilon` may be
-/// lower bounds: see [`Shape::distance_below`]); returns the bit set of
-/// those within `epsilon`. Branch-free, so the compiler vectorises it
+/// The signed distances (m) of a group of particles (`x`, `k × D`) from a
+/// shape (`distance`), less their radii, into `dist`; returns the bit set
+/// of those within `epsilon`. Branch-free, so the compiler vectorises it
 /// (once for points, once for particles with radii).
 #[inline(always)]
 fn distances<T: Real, const D: usize>(
-    distance: &impl Fn(&[T; D], T) -> T,
+    distance: &impl Fn(&[T; D]) -> T,
     x: &[T],
     radius: Option<&[T]>,
     epsilon: T,
@@ -1026,8 +1063,8 @@ fn distances<T: Real, const D: usize>(
     for (k, (d, xi)) in dist.iter_mut().zip(x.chunks_exact(D)).enumerate() {
         let xi = xi.try_into().expect("rows of D");
         let s = match radius {
-            Some(r) => distance(xi, epsilon + r[k]) - r[k],
-            None => distance(xi, epsilon),
+            Some(r) => distance(xi) - r[k],
+            None => distance(xi),
         };
         *d = s;
         near |= ((s < epsilon) as u64) << k;
@@ -1045,7 +1082,7 @@ const SPARSE: u32 = 12;
 /// set of the candidates within `epsilon`.
 #[inline(always)]
 fn sparse_distances<T: Real, const D: usize>(
-    distance: &impl Fn(&[T; D], T) -> T,
+    distance: &impl Fn(&[T; D]) -> T,
     x: &[T],
     radius: Option<&[T]>,
     epsilon: T,
@@ -1058,8 +1095,8 @@ fn sparse_distances<T: Real, const D: usize>(
         candidates &= candidates - 1;
         let xi = x[k * D..(k + 1) * D].try_into().expect("rows of D");
         let s = match radius {
-            Some(r) => distance(xi, epsilon + r[k]) - r[k],
-            None => distance(xi, epsilon),
+            Some(r) => distance(xi) - r[k],
+            None => distance(xi),
         };
         dist[k] = s;
         near |= ((s < epsilon) as u64) << k;
