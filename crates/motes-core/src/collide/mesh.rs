@@ -40,6 +40,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use motes_ode::Real;
+use std::sync::OnceLock;
 
 use super::shapes::ball_entry;
 use super::{CastShape, Shape, ShapeCollider, shared_params};
@@ -165,8 +166,11 @@ pub struct TriangleMesh<T> {
     /// The sweep's skin (m): how far outside the grown surface it stops a
     /// particle.
     skin: T,
-    /// Lower bounds on the distance to the surface over a grid.
-    clearance: Clearance,
+    /// Lower bounds on the distance to the surface over a grid, built when
+    /// the mesh is added to a system ([`Shape::prepare`]) or at the first
+    /// query that reads it, so that a mesh only declared or checked never
+    /// pays for it.
+    clearance: Lazy,
     /// A closed mesh whose normals point in (its inside is the free space).
     container: bool,
 }
@@ -175,6 +179,31 @@ pub struct TriangleMesh<T> {
 const CELLS: usize = 1 << 20;
 /// The largest gap (cells) a [`Clearance`] grid records.
 const CAP: u8 = 32;
+/// The subcells along each edge of a band cell of a [`Clearance`] grid.
+const SUB: usize = 2;
+
+/// A mesh's [`Clearance`] grid, built once on first use. Equal whether
+/// built or not (it is a function of the mesh).
+#[derive(Debug, Clone, Default)]
+struct Lazy(OnceLock<Clearance>);
+
+impl PartialEq for Lazy {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// Where a point is in a [`Clearance`] grid.
+#[derive(Debug, Clone, Copy, Default)]
+struct Cell {
+    /// The cell's index; 0 outside the grid.
+    a: usize,
+    /// Whether the point is in the grid (and not NaN).
+    inside: bool,
+    nan: bool,
+    /// How far outside the grid (cells, squared; 0 in it).
+    out2: f64,
+}
 
 /// A grid over a mesh's box grown by a cell: for each cell, a lower bound
 /// on the distance from any point of it to the surface, where that
@@ -209,9 +238,17 @@ struct Clearance {
     margin: f64,
     /// Whether the distance is positive outside the grid (not a container).
     outside: bool,
-    /// Per cell, the signed distance (m) of its centre, rounded down to
-    /// `f32`, in the band; NaN elsewhere (nothing known there).
-    centre: Vec<f32>,
+    /// Per cell of the band, where its subcells' distances start in
+    /// `sub`; `u32::MAX` elsewhere (nothing known there).
+    band: Vec<u32>,
+    /// The signed distances (m) of the centres of the band's subcells
+    /// (`SUB³` a cell, `x` slowest), rounded down to `f32`; NaN where
+    /// none was found.
+    sub: Vec<f32>,
+    /// Bit `a % 64` of word `a / 64`: whether cell `a` has a gap (is at
+    /// least `h` less the margin from the surface) — the gaps' first look,
+    /// 64 times smaller, which stays in the cache.
+    far: Vec<u64>,
 }
 
 impl PartialEq for Clearance {
@@ -225,25 +262,12 @@ impl PartialEq for Clearance {
             && self.gap == o.gap
             && self.margin == o.margin
             && self.outside == o.outside
-            && bits(&self.centre) == bits(&o.centre)
+            && self.band == o.band
+            && bits(&self.sub) == bits(&o.sub)
     }
 }
 
 impl Clearance {
-    /// No grid: every query exact.
-    fn none() -> Self {
-        Self {
-            origin: [0.0; 3],
-            h: 1.0,
-            inv_h: 1.0,
-            dims: [0; 3],
-            gap: Vec::new(),
-            margin: 0.0,
-            outside: false,
-            centre: Vec::new(),
-        }
-    }
-
     /// The grid of `mesh` (its hierarchy built).
     fn new<T: Real>(mesh: &TriangleMesh<T>) -> Self {
         let f = |v: T| v.to_f64().unwrap_or(f64::NAN);
@@ -336,59 +360,71 @@ impl Clearance {
                 g.saturating_sub(1)
             };
         }
-        // the band's centre distances (rounded down to f32, so that they
-        // stay below the distance); each descent starts from the bound the
-        // previous cell of its row gives (the distance is 1-Lipschitz), which
-        // finds the same point (`nearest_within`) at a fraction of the cost
-        let mut centre = vec![f32::NAN; gap.len()];
+        // the distances of the band's subcell centres (rounded down to f32,
+        // so that they stay below the distance); each descent starts from
+        // the bound the previous subcell gives (the distance is
+        // 1-Lipschitz), which finds the same point (`nearest_within`) at a
+        // fraction of the cost
         let slab = dims[1] * dims[2];
-        let fill = |i: usize, out: &mut [f32]| {
-            let mut previous: Option<(usize, f64)> = None;
-            for (b, out) in out.iter_mut().enumerate() {
-                let a = i * slab + b;
-                if gap[a] != 0 {
+        let fill = |i: usize| -> Vec<f32> {
+            let mut out = Vec::new();
+            let mut previous: Option<(V3<f64>, f64)> = None;
+            for b in 0..slab {
+                if gap[i * slab + b] != 0 {
                     continue;
                 }
                 let ijk = [i, b / dims[2], b % dims[2]];
-                let p: V3<T> =
-                    std::array::from_fn(|c| T::lit(origin[c] + (ijk[c] as f64 + 0.5) * h));
-                let near = previous
-                    .filter(|&(prev, _)| prev + 1 == a && ijk[2] > 0)
-                    .and_then(|(_, d)| {
-                        let u = T::lit((d + h) * (1.0 + 1e-3) + margin);
-                        mesh.nearest_within(&p, u * u)
-                    })
-                    .or_else(|| mesh.nearest_within(&p, T::infinity()));
-                let Some((q, d2, pn)) = near else {
-                    continue;
-                };
-                let mut d = f(d2.sqrt());
-                if mesh.closed && dot(&sub(&p, &q), &pn) < T::zero() {
-                    d = -d;
+                for s in 0..SUB * SUB * SUB {
+                    let sijk = [s / (SUB * SUB), (s / SUB) % SUB, s % SUB];
+                    let c: V3<f64> = std::array::from_fn(|c| {
+                        origin[c] + (ijk[c] as f64 + (sijk[c] as f64 + 0.5) / SUB as f64) * h
+                    });
+                    let p: V3<T> = c.map(T::lit);
+                    let near = previous
+                        .and_then(|(q, d)| {
+                            let step = sub(&c, &q);
+                            let u = (d + dot(&step, &step).sqrt()) * (1.0 + 1e-3) + margin;
+                            let u = T::lit(u);
+                            mesh.nearest_within(&p, u * u)
+                        })
+                        .or_else(|| mesh.nearest_within(&p, T::infinity()));
+                    let Some((q, d2, pn)) = near else {
+                        out.push(f32::NAN);
+                        continue;
+                    };
+                    let mut d = f(d2.sqrt());
+                    if mesh.closed && dot(&sub(&p, &q), &pn) < T::zero() {
+                        d = -d;
+                    }
+                    previous = Some((c, d.abs()));
+                    let down = d as f32;
+                    out.push(if down as f64 > d {
+                        down.next_down()
+                    } else {
+                        down
+                    });
                 }
-                previous = Some((a, d.abs()));
-                let down = d as f32;
-                *out = if down as f64 > d {
-                    down.next_down()
-                } else {
-                    down
-                };
             }
+            out
         };
-        // each cell on its own: the same values on any number of threads
-        crate::parallel::run(mesh.tris.len(), |split| {
+        // each slab on its own: the same values on any number of threads
+        let slabs: Vec<Vec<f32>> = crate::parallel::run(mesh.tris.len(), |split| {
             if split {
                 use rayon::prelude::*;
-                centre
-                    .par_chunks_mut(slab)
-                    .enumerate()
-                    .for_each(|(i, out)| fill(i, out));
+                (0..dims[0]).into_par_iter().map(fill).collect()
             } else {
-                for (i, out) in centre.chunks_mut(slab).enumerate() {
-                    fill(i, out);
-                }
+                (0..dims[0]).map(fill).collect()
             }
         });
+        let subs: Vec<f32> = slabs.concat();
+        let mut band = vec![u32::MAX; gap.len()];
+        let mut next = 0u32;
+        for (a, g) in gap.iter().enumerate() {
+            if *g == 0 {
+                band[a] = next;
+                next += (SUB * SUB * SUB) as u32;
+            }
+        }
         if mesh.closed {
             // the cells off the surface, in connected pieces (6
             // neighbours): each is wholly inside or outside; a piece
@@ -449,6 +485,10 @@ impl Clearance {
                 }
             }
         }
+        let mut far = vec![0u64; gap.len().div_ceil(64)];
+        for (a, &g) in gap.iter().enumerate() {
+            far[a / 64] |= ((g >= 1) as u64) << (a % 64);
+        }
         Self {
             origin,
             h,
@@ -457,7 +497,9 @@ impl Clearance {
             gap,
             margin,
             outside: !mesh.container,
-            centre,
+            band,
+            sub: subs,
+            far,
         }
     }
 
@@ -465,54 +507,62 @@ impl Clearance {
     /// where that distance is positive; 0 when none is known.
     #[inline(always)]
     fn at<T: Real>(&self, x: &V3<T>) -> T {
-        match self.at_cell(x) {
-            Ok(bound) => T::lit(bound),
-            Err(a) => T::lit(self.in_band(x, a)),
-        }
+        let cell = self.locate(x);
+        let (g, first) = self.look(&cell);
+        T::lit(self.settle(x, &cell, g, first))
     }
 
     /// [`at`](Self::at) for the `candidates` of a group (bit `k`: row `k`
-    /// of `x`, `D` columns) into `out`: first every candidate's cell
-    /// (without a branch, so that the look-ups of the group overlap in
-    /// memory), then the band's centre bounds of the few in the band.
+    /// of `x`, `D` columns) into `out`, where only whether it exceeds
+    /// `need[k]` (m) matters: `out[k]` is `at(x_k)`, or a lower bound of
+    /// it above `need[k]`. In passes over the group, each without a
+    /// branch that depends on what it reads, so that the group's look-ups
+    /// overlap in memory: every candidate's cell and its far bit (a table
+    /// that stays in the cache; a far cell gives `h` less the margin,
+    /// which is all most steps need); then the gap and the band entry of
+    /// the rest; then their bounds, from the band's distances.
     #[inline(always)]
-    fn at_group<T: Real, const D: usize>(&self, x: &[T], candidates: u64, out: &mut [T; 64]) {
-        let mut band = 0u64;
-        let mut cell = [0u32; 64];
+    fn at_group<T: Real, const D: usize>(
+        &self,
+        x: &[T],
+        candidates: u64,
+        need: &[T; 64],
+        out: &mut [T; 64],
+    ) {
+        let row = |k: usize| point3::<T, D>(x[k * D..(k + 1) * D].try_into().expect("rows of D"));
+        let cheap = T::lit((self.h - self.margin).max(0.0));
+        let mut cells = [Cell::default(); 64];
+        let mut slow = 0u64;
         let mut left = candidates;
         while left != 0 {
             let k = left.trailing_zeros() as usize;
             left &= left - 1;
-            let p = point3::<T, D>(x[k * D..(k + 1) * D].try_into().expect("rows of D"));
-            let (bound, a, in_band) = self.at_cell_flat(&p);
-            out[k] = T::lit(bound);
-            cell[k] = a as u32;
-            band |= (in_band as u64) << k;
+            let cell = self.locate(&row(k));
+            let a = cell.a;
+            let far = cell.inside && self.far.get(a / 64).is_some_and(|w| w >> (a % 64) & 1 == 1);
+            out[k] = cheap;
+            slow |= (!(far && cheap > need[k]) as u64) << k;
+            cells[k] = cell;
         }
-        while band != 0 {
-            let k = band.trailing_zeros() as usize;
-            band &= band - 1;
-            let p = point3::<T, D>(x[k * D..(k + 1) * D].try_into().expect("rows of D"));
-            out[k] = T::lit(self.in_band(&p, cell[k] as usize));
+        let mut looked = [(0u8, u32::MAX); 64];
+        let mut left = slow;
+        while left != 0 {
+            let k = left.trailing_zeros() as usize;
+            left &= left - 1;
+            looked[k] = self.look(&cells[k]);
         }
-    }
-
-    /// The bound of [`at`](Self::at) (m) where the cell of `x` (or its
-    /// being outside the grid) settles it; else `Err` with the index of
-    /// its cell, which is in the band.
-    #[inline(always)]
-    fn at_cell<T: Real>(&self, x: &V3<T>) -> Result<f64, usize> {
-        match self.at_cell_flat(x) {
-            (_, a, true) => Err(a),
-            (bound, _, false) => Ok(bound),
+        while slow != 0 {
+            let k = slow.trailing_zeros() as usize;
+            slow &= slow - 1;
+            let (g, first) = looked[k];
+            out[k] = T::lit(self.settle(&row(k), &cells[k], g, first));
         }
     }
 
-    /// [`at_cell`](Self::at_cell) without a branch: the bound (m), the
-    /// cell (0 outside the grid) and whether the cell is in the band (then
-    /// the bound is that of [`in_band`](Self::in_band)).
+    /// The cell of `x`: its index (0 outside the grid), whether it is in
+    /// the grid, and how far outside (in cells, squared).
     #[inline(always)]
-    fn at_cell_flat<T: Real>(&self, x: &V3<T>) -> (f64, usize, bool) {
+    fn locate<T: Real>(&self, x: &V3<T>) -> Cell {
         let mut a = 0usize;
         let mut out2 = 0.0;
         let mut inside = true;
@@ -528,28 +578,41 @@ impl Clearance {
             out2 += (below + above) * (below + above);
             a = a * self.dims[c] + if within { u as i64 as usize } else { 0 };
         }
-        let a = if inside { a } else { 0 };
-        let g = self.gap[a];
-        let far = (out2.sqrt() + 1.0) * self.h - self.margin;
-        let far = if self.outside && far > 0.0 { far } else { 0.0 };
-        let gapped = (g as f64 * self.h - self.margin).max(0.0);
-        let bound = if nan {
-            0.0
-        } else if !inside {
-            far
-        } else {
-            gapped
-        };
-        (bound, a, !nan && inside && g == 0)
+        Cell {
+            a: if inside { a } else { 0 },
+            inside: inside && !nan,
+            nan,
+            out2,
+        }
     }
 
-    /// The bound of [`at`](Self::at) (m) at `x` in the band cell `a`:
-    /// from the centre's distance, where it is known.
+    /// The gap and the band entry of a cell in the grid (`(0,
+    /// u32::MAX)` outside it).
     #[inline(always)]
-    fn in_band<T: Real>(&self, x: &V3<T>, a: usize) -> f64 {
-        match self.centre_of(x, a) {
-            Some((dc, off)) => (dc - off - self.margin).max(0.0),
-            None => 0.0,
+    fn look(&self, cell: &Cell) -> (u8, u32) {
+        if cell.inside {
+            (self.gap[cell.a], self.band[cell.a])
+        } else {
+            (0, u32::MAX)
+        }
+    }
+
+    /// The bound of [`at`](Self::at) (m) at `x` in `cell`, of gap `g` and
+    /// band entry `first`.
+    #[inline(always)]
+    fn settle<T: Real>(&self, x: &V3<T>, cell: &Cell, g: u8, first: u32) -> f64 {
+        if cell.nan {
+            0.0
+        } else if !cell.inside {
+            let far = (cell.out2.sqrt() + 1.0) * self.h - self.margin;
+            if self.outside && far > 0.0 { far } else { 0.0 }
+        } else if g != 0 {
+            (g as f64 * self.h - self.margin).max(0.0)
+        } else {
+            match self.centre_of(x, cell.a, first) {
+                Some((dc, off)) => (dc - off - self.margin).max(0.0),
+                None => 0.0,
+            }
         }
     }
 
@@ -568,16 +631,16 @@ impl Clearance {
         if self.gap[a] != 0 {
             return None;
         }
-        self.centre_of(x, a)
+        self.centre_of(x, a, self.band[a])
             .map(|(dc, off)| T::lit(dc.abs() + off + self.margin))
     }
 
-    /// The centre distance (m) of cell `a` (holding `x`) and the distance
-    /// (m) from its centre to `x`; `None` where the centre is not known.
+    /// The distance (m) of the centre of the subcell of cell `a` (in the
+    /// band, its subcells from `first` in `sub`) that holds `x`, and the
+    /// distance (m) from that centre to `x`; `None` where it is not known.
     #[inline(always)]
-    fn centre_of<T: Real>(&self, x: &V3<T>, a: usize) -> Option<(f64, f64)> {
-        let dc = self.centre[a];
-        if dc.is_nan() {
+    fn centre_of<T: Real>(&self, x: &V3<T>, a: usize, first: u32) -> Option<(f64, f64)> {
+        if first == u32::MAX {
             return None;
         }
         let ijk = [
@@ -585,13 +648,22 @@ impl Clearance {
             (a / self.dims[2]) % self.dims[1],
             a % self.dims[2],
         ];
-        let mut off2 = 0.0;
+        let x: V3<f64> = x.map(|c| c.to_f64().unwrap_or(f64::NAN));
+        // the subcell: any would give a bound, the one holding x the best
+        let mut s = 0;
+        let mut centre = [0.0; 3];
         for c in 0..3 {
-            let e = x[c].to_f64().unwrap_or(f64::NAN)
-                - (self.origin[c] + (ijk[c] as f64 + 0.5) * self.h);
-            off2 += e * e;
+            let u = ((x[c] - self.origin[c]) * self.inv_h - ijk[c] as f64) * SUB as f64;
+            let k = (u.max(0.0) as usize).min(SUB - 1);
+            s = s * SUB + k;
+            centre[c] = self.origin[c] + (ijk[c] as f64 + (k as f64 + 0.5) / SUB as f64) * self.h;
         }
-        Some((dc as f64, off2.sqrt()))
+        let dc = self.sub[first as usize + s];
+        if dc.is_nan() {
+            return None;
+        }
+        let e = sub(&x, &centre);
+        Some((dc as f64, dot(&e, &e).sqrt()))
     }
 }
 
@@ -816,7 +888,7 @@ impl<T: Real> TriangleMesh<T> {
             pseudo,
             nodes,
             skin,
-            clearance: Clearance::none(),
+            clearance: Lazy::default(),
             container: false,
         };
         if closed {
@@ -825,7 +897,6 @@ impl<T: Real> TriangleMesh<T> {
             let far: [T; 3] = std::array::from_fn(|c| hi[c] + (hi[c] - lo[c]) + T::one());
             mesh.container = !(mesh.signed_distance(&far) > T::zero());
         }
-        mesh.clearance = Clearance::new(&mesh);
         Ok(mesh)
     }
 
@@ -843,12 +914,20 @@ impl<T: Real> TriangleMesh<T> {
         self.closed
     }
 
+    /// The clearance grid, built on the first call.
+    #[inline(always)]
+    fn grid(&self) -> &Clearance {
+        self.clearance.0.get_or_init(|| Clearance::new(self))
+    }
+
     /// The nearest point of the mesh to `x`, the squared distance (m²) and
     /// the pseudo-normal of the feature it is on: a best-first descent of
     /// the hierarchy (nearer child first; a node farther than the best so
     /// far is skipped).
     fn nearest(&self, x: &V3<T>) -> (V3<T>, T, V3<T>) {
-        if let Some(u) = self.clearance.reach(x)
+        // the grid where it is built (never building it: its own build
+        // asks for distances)
+        if let Some(u) = self.clearance.0.get().and_then(|g| g.reach(x))
             && let Some(near) = self.nearest_within(x, u * u)
         {
             return near;
@@ -1356,8 +1435,15 @@ impl<T: Real> Shape<T> for TriangleMesh<T> {
     ) -> u64 {
         // a shape without bounds is given every bit of the group
         let candidates = candidates & rows_of(x.len() / D);
+        let mut need = [epsilon; 64];
+        if let Some(r) = radius {
+            for (n, r) in need.iter_mut().zip(r) {
+                *n = epsilon + *r;
+            }
+        }
         let mut bound = [T::zero(); 64];
-        self.clearance.at_group::<T, D>(x, candidates, &mut bound);
+        self.grid()
+            .at_group::<T, D>(x, candidates, &need, &mut bound);
         let mut near = 0u64;
         let mut left = candidates;
         while left != 0 {
@@ -1391,23 +1477,38 @@ impl<T: Real> Shape<T> for TriangleMesh<T> {
         candidates: u64,
     ) -> u64 {
         let candidates = candidates & rows_of(a.len() / D);
-        let mut bound = [T::zero(); 64];
-        self.clearance.at_group::<T, D>(a, candidates, &mut bound);
         let limit = epsilon.max(self.skin);
+        // what the clearance at the start must exceed: the step's length,
+        // the radius and ε
+        let mut need = [T::zero(); 64];
+        for (k, (n, (a, b))) in need
+            .iter_mut()
+            .zip(a.chunks_exact(D).zip(b.chunks_exact(D)))
+            .enumerate()
+        {
+            let mut w2 = T::zero();
+            for c in 0..D {
+                let w = b[c] - a[c];
+                w2 += w * w;
+            }
+            *n = w2.sqrt() + radius.map_or(T::zero(), |r| r[k]) + limit;
+        }
+        let mut bound = [T::zero(); 64];
+        self.grid()
+            .at_group::<T, D>(a, candidates, &need, &mut bound);
         let mut clear = 0u64;
         let mut left = candidates;
         while left != 0 {
             let k = left.trailing_zeros() as usize;
             left &= left - 1;
-            let r = radius.map_or(T::zero(), |r| r[k]);
-            let mut w2 = T::zero();
-            for c in 0..D {
-                let w = b[k * D + c] - a[k * D + c];
-                w2 += w * w;
-            }
-            clear |= ((bound[k] > w2.sqrt() + r + limit) as u64) << k;
+            clear |= ((bound[k] > need[k]) as u64) << k;
         }
         clear
+    }
+
+    /// The clearance grid.
+    fn prepare(&self) {
+        self.grid();
     }
 
     fn bounds(&self) -> Option<([T; 3], [T; 3])> {
@@ -1425,7 +1526,7 @@ impl<T: Real> Shape<T> for TriangleMesh<T> {
         // the radius and the skin, meets nothing
         let w = sub(&b, &a);
         let reach = dot(&w, &w).sqrt() + r + self.skin;
-        if self.clearance.at(&a) > reach {
+        if self.grid().at(&a) > reach {
             return None;
         }
         self.first_impact(&a, &b, r).map(|(s, n)| (s, out_d(&n)))
@@ -1697,7 +1798,7 @@ mod tests {
                 // the sphere's box grown by 0.3 m
                 let x = [2.2 * rnd() - 1.0, 2.2 * rnd() - 1.3, 2.2 * rnd() - 0.8];
                 let d = m.signed_distance(&x);
-                let bound = m.clearance.at(&x);
+                let bound = m.grid().at(&x);
                 if bound > 0.0 {
                     known += 1;
                     assert!(d >= bound, "{x:?}: distance {d} < clearance {bound}");
@@ -1729,7 +1830,9 @@ mod tests {
                 let rows = a.len() / 3;
                 let candidates = (0x5f3a_9c61_d2e4_b7a8u64 >> (g % 7)) & (u64::MAX >> (64 - rows));
                 let mut bound = [0.0; 64];
-                m.clearance.at_group::<f64, 3>(a, candidates, &mut bound);
+                let need: [f64; 64] = std::array::from_fn(|k| [0.0, 0.01, 0.05, 0.2][k % 4]);
+                m.grid()
+                    .at_group::<f64, 3>(a, candidates, &need, &mut bound);
                 let radius = vec![0.05; rows];
                 // every bit, as a shape without bounds is given: only the rows
                 let mut dist = [0.0; 64];
@@ -1743,7 +1846,15 @@ mod tests {
                             a[3 * k..3 * k + 3].try_into().unwrap(),
                             b[3 * k..3 * k + 3].try_into().unwrap(),
                         );
-                        assert_eq!(bound[k].to_bits(), m.clearance.at(&x).to_bits());
+                        // the bound, or a lower one above what is needed
+                        let full = m.grid().at(&x);
+                        assert!(
+                            bound[k].to_bits() == full.to_bits()
+                                || (bound[k] > need[k] && bound[k] <= full),
+                            "{x:?}: {} vs {full} (need {})",
+                            bound[k],
+                            need[k]
+                        );
                         if stay >> k & 1 == 1 {
                             let rk = r.map_or(0.0, |r| r[k]);
                             clear += 1;
@@ -1775,7 +1886,7 @@ mod tests {
         let open: Vec<[i64; 3]> = t[60..].to_vec();
         for tris in [t.clone(), open] {
             let m = TriangleMesh::<f64>::new(&v, &tris).unwrap();
-            let h = m.clearance.h;
+            let h = m.grid().h;
             let mut rnd = lcg(23);
             let (mut shortcut, mut bounded) = (0, 0);
             for _ in 0..20_000 {
@@ -1785,16 +1896,16 @@ mod tests {
                 let x = [0.1 + rad * dir[0], -0.2 + rad * dir[1], 0.3 + rad * dir[2]];
                 let full = m.nearest_within(&x, f64::INFINITY).unwrap();
                 let d = m.signed_distance(&x);
-                let lower = m.clearance.at(&x);
+                let lower = m.grid().at(&x);
                 assert!(
                     lower == 0.0 || d >= lower,
                     "{x:?}: distance {d} < bound {lower}"
                 );
                 // in the band, yet known to be away from the surface
-                if lower > 0.0 && m.clearance.reach(&x).is_some() {
+                if lower > 0.0 && m.grid().reach(&x).is_some() {
                     shortcut += 1;
                 }
-                if let Some(u) = m.clearance.reach(&x) {
+                if let Some(u) = m.grid().reach(&x) {
                     bounded += 1;
                     assert!(d.abs() < u, "{x:?}: distance {d} ≥ reach {u}");
                     let near = m.nearest_within(&x, u * u).unwrap();

@@ -464,6 +464,12 @@ pub trait Shape<T: Real>: Send + Sync {
         0
     }
 
+    /// Builds what the shape's queries need ahead of the first step (a
+    /// mesh's clearance grid), when it is added to a system rather than
+    /// when it is made, so that a shape only declared or checked never
+    /// pays for it. Default: nothing.
+    fn prepare(&self) {}
+
     /// An axis-aligned box (lower and upper corner, m; the axes past the
     /// shape's dimension 0) holding every point of the solid, so that a
     /// point outside it grown by `g` is farther than `g` from the surface;
@@ -1298,7 +1304,9 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
     }
 
     fn bind(&mut self, dim: usize) -> Result<(), MotesError> {
-        check_dim(&format!("{} point", S::NAME), self.shape.dim(), dim)
+        check_dim(&format!("{} point", S::NAME), self.shape.dim(), dim)?;
+        self.shape.prepare();
+        Ok(())
     }
 
     fn resolve(&self, mut block: ContactBlock<'_, T>, contact: &Contact<'_, T>) -> usize {
