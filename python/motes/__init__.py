@@ -115,6 +115,10 @@ _LAZY = {
     "Bake": ("motes.bakes.reader", "Bake"),
     "export": ("motes._export", "export"),
     "view": ("motes.viewer.server", "view"),
+    # sweeps import Dask, xarray and Zarr (the sweep extra) only when they run
+    "sweep": ("motes.sweeps", "sweep"),
+    "open_sweep": ("motes.sweeps", "open_sweep"),
+    "plot_sweep": ("motes.sweeps", "plot_sweep"),
 }
 
 
@@ -138,6 +142,9 @@ __all__ = [
     "export",
     "solve_ivp",
     "open_bake",
+    "open_sweep",
+    "plot_sweep",
+    "sweep",
     "resume",
     "view",
     "FlowSystem",

@@ -188,6 +188,9 @@ def _parser() -> argparse.ArgumentParser:
     from motes import render  # motes render: its own module
 
     render.add_parser(sub)
+    from motes.sweeps import command as sweep  # motes sweep: Dask imported when it runs
+
+    sweep.add_parser(sub, output, _set_option, _sweep)
 
     sch = sub.add_parser(
         "schema",
@@ -305,6 +308,13 @@ def _bench(args: argparse.Namespace) -> int:
     from motes import bench
 
     return bench.main(args.bench_args)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from motes.sweeps import command
+
+    overrides = _overrides(args, shorthands=False)
+    return command.command(args, _console(args), overrides, _no_bar(args))
 
 
 def _overrides(args: argparse.Namespace, *, shorthands: bool) -> list[Override]:

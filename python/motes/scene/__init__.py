@@ -216,10 +216,13 @@ class Scene:
         folder: str | os.PathLike[str] | None = None,
         *,
         meshes: dict[int, tuple[Any, Any]] | None = None,
+        overrides: Mapping[str, Any] | Sequence[Override] = (),
     ) -> Scene:
-        """Validates a scene given as JSON text (``folder`` and ``meshes``
-        as for :meth:`from_toml`)."""
-        return cls._parse(text, "json", source, None if folder is None else Path(folder), meshes)
+        """Validates a scene given as JSON text (``folder``, ``meshes`` and
+        ``overrides`` as for :meth:`from_toml`)."""
+        return cls._parse(
+            text, "json", source, None if folder is None else Path(folder), meshes, overrides
+        )
 
     @classmethod
     def from_dict(

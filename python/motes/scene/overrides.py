@@ -2,8 +2,8 @@
 KEY=VALUE``, ``Scene.load(path, overrides={...})``), validated with the rest.
 
 A key is a path as messages write it: ``simulation.duration``,
-``forces[1].strength``; an entry of an array of tables may also be named by
-its ``name`` (``particles.spray.count``). A value is a TOML value (``2``,
+``forces[1].strength`` (or ``forces.1.strength``); an entry of an array of
+tables may also be named by its ``name`` (``particles.spray.count``). A value is a TOML value (``2``,
 ``1e-3``, ``[0, -9.81, 0]``, ``true``, ``"rk4"``); text that is not one is
 taken as a string, so that ``integrator=rk4`` needs no quotes. Tables on the
 way that the scene lacks are made (``ramps.color=...``); array entries must
@@ -21,6 +21,7 @@ Example::
 
 from __future__ import annotations
 
+import difflib
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -121,9 +122,13 @@ def _entry(node: list[Any], part: str | int, done: KeyPath, o: Override) -> int:
     names = [e.get("name") if isinstance(e, dict) else None for e in node]
     if part in names:
         return names.index(part)
+    if part.isdigit():  # forces.1.k: an index written with a dot
+        return _entry(node, int(part), done, o)
     known = ", ".join(repr(n) for n in names if isinstance(n, str))
+    close = difflib.get_close_matches(part, [n for n in names if isinstance(n, str)], n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
     raise InputError(
-        f"{o.origin}: {where} has no entry named {part!r}"
+        f"{o.origin}: {where} has no entry named {part!r}{hint}"
         + (f" (its entries: {known}); or give an index, as in {where}[0]" if known else "")
     )
 

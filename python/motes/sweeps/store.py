@@ -1,0 +1,266 @@
+"""A sweep's folder: its record (``sweep.json``), its results (a Zarr store,
+``results.zarr``, that xarray opens) and the runs' bakes (``bakes/``).
+
+The results hold one variable per metric over the dimensions of the runs
+(one per swept key, or ``run``), vectors with one more, ``axis``; every
+array is chunked one run to a chunk, so writing a run's values (a region
+write) touches no other run's chunk. A run's ``status`` (0 not run yet, 1
+done, 2 failed, with its ``error``) is written after its values: a run is
+recorded only once complete, and ``--resume`` runs those still at 0.
+The client writes every region as the runs come back, so the workers
+need no shared folder, and no two writes race.
+
+``sweep.json`` names the sweep (scene, parameters, design, metrics,
+bakes, motes version): a folder holding another sweep is refused.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from motes import _motes
+from motes._errors import InputError, MotesError
+from motes.sweeps.design import Design
+from motes.sweeps.task import BUILTIN, FAILED, OK, Result
+
+__all__ = ["RECORD", "RESULTS", "Store", "identity", "read_record"]
+
+RECORD = "sweep.json"
+RESULTS = "results.zarr"
+BAKES = "bakes"
+FORMAT = 1
+AXES = ("x", "y", "z")
+
+
+def identity(record: dict[str, Any]) -> str:
+    """The hash that names a sweep: of all its record says but its own id."""
+    body = {k: v for k, v in record.items() if k != "id"}
+    text = json.dumps(body, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def read_record(folder: Path) -> dict[str, Any] | None:
+    """The record of the sweep in ``folder``, None if it has none;
+    ``InputError`` if it is not one."""
+    path = folder / RECORD
+    if not path.is_file():
+        return None
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise InputError(f"{path}: not a sweep's record ({e})") from None
+    if not isinstance(record, dict) or record.get("format") != FORMAT:
+        raise InputError(f"{path}: not a sweep's record of format {FORMAT}")
+    return record
+
+
+def _differences(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
+    names = {
+        "scene": "the scene",
+        "design": "the parameters or the design",
+        "metrics": "the metrics",
+        "bake": "--bake",
+        "motes_version": "the motes version",
+    }
+    return [say for key, say in names.items() if a.get(key) != b.get(key)]
+
+
+def _coord(values: tuple[Any, ...]) -> np.ndarray:
+    """A parameter's values as a coordinate (a vector or table value as its JSON)."""
+    if all(isinstance(v, (int, float, bool)) for v in values):
+        return np.asarray(values)
+    # text as variable-length strings (Zarr 3 has no specified fixed-length ones)
+    return np.asarray([v if isinstance(v, str) else json.dumps(v) for v in values], dtype=object)
+
+
+class Store:
+    """The results of a sweep in ``folder``."""
+
+    def __init__(self, folder: Path, record: dict[str, Any], design: Design, dim: int) -> None:
+        self.folder = folder
+        self.record = record
+        self.design = design
+        self.dim = dim
+        self._group: Any = None
+
+    @property
+    def path(self) -> Path:
+        return self.folder / RESULTS
+
+    # -- making and opening ---------------------------------------------------
+
+    @classmethod
+    def prepare(
+        cls, folder: Path, record: dict[str, Any], design: Design, dim: int, *, force: bool
+    ) -> Store:
+        """The store of the sweep ``record`` in ``folder``: made (the folder
+        missing or empty, or ``force``), or the one there if it holds this
+        sweep; ``InputError`` if it holds another or something else."""
+        store = cls(folder, record, design, dim)
+        if folder.exists() and not folder.is_dir():
+            raise InputError(f"--out {folder}: is a file, not a folder")
+        held = read_record(folder) if folder.is_dir() else None
+        if force and folder.is_dir() and any(folder.iterdir()):
+            if held is None:
+                raise InputError(
+                    f"--out {folder}: holds files that are not a sweep; --force replaces only a "
+                    "sweep's folder"
+                )
+            shutil.rmtree(folder)
+            held = None
+        if held is not None:
+            if held.get("id") != record["id"]:
+                differs = ", ".join(_differences(held, record)) or "its record"
+                raise InputError(
+                    f"--out {folder}: holds a different sweep ({differs} differ); give another "
+                    "folder, --force to replace it, or --resume to continue the one there"
+                )
+            if not store.path.is_dir():
+                store._create()
+            return store
+        if folder.is_dir() and any(folder.iterdir()):
+            raise InputError(f"--out {folder}: is not empty and holds no sweep")
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = folder / (RECORD + ".tmp")
+        tmp.write_text(json.dumps(record, indent=2))
+        os.replace(tmp, folder / RECORD)
+        store._create()
+        return store
+
+    def _template(self) -> Any:
+        import dask.array as da
+        import xarray as xr
+
+        design = self.design
+        dims = design.dims()
+        shape = design.shape
+        chunks = (1,) * len(shape)
+        data: dict[str, Any] = {}
+        for name, (unit, description, per_axis) in BUILTIN.items():
+            integer = name in ("particles", "steps")
+            if per_axis:
+                arr = da.full((*shape, self.dim), np.nan, chunks=(*chunks, self.dim))
+                var = xr.Variable((*dims, "axis"), arr)
+            else:
+                fill: Any = -1 if integer else np.nan
+                arr = da.full(shape, fill, dtype=np.int64 if integer else np.float64, chunks=chunks)
+                var = xr.Variable(dims, arr)
+            var.attrs = (
+                {"units": unit, "long_name": description} if unit else {"long_name": description}
+            )
+            data[name] = var
+        status = xr.Variable(dims, da.zeros(shape, dtype=np.int8, chunks=chunks))
+        status.attrs = {
+            "long_name": "0: not run yet, 1: done, 2: failed (see error)",
+            "flag_values": [0, 1, 2],
+            "flag_meanings": "missing done failed",
+        }
+        data["status"] = status
+        data["error"] = xr.Variable(dims, np.full(shape, "", dtype=object))
+        data["error"].attrs = {"long_name": "why the run failed (empty if it did not)"}
+        coords: dict[str, Any] = {"axis": np.asarray(AXES[: self.dim], dtype=object)}
+        for key, values in design.coords().items():
+            coords[key] = (dims[0], _coord(values)) if design.along_runs else _coord(values)
+        if design.along_runs:
+            coords["run"] = np.arange(design.size)
+        ds = xr.Dataset(data, coords=coords)
+        ds.attrs = self._attrs()
+        return ds
+
+    def _attrs(self) -> dict[str, Any]:
+        return {
+            "title": self.record.get("title") or self.record["source"],
+            "motes_sweep": self.record["id"],
+            "design": self.design.kind,
+            "scene": self.record["source"],
+            "motes_version": self.record["motes_version"],
+        }
+
+    def _create(self) -> None:
+        ds = self._template()
+        tmp = self.folder / (RESULTS + ".tmp")
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        encoding = {"error": {"chunks": (1,) * len(self.design.shape)}}
+        ds.to_zarr(tmp, mode="w-", compute=False, consolidated=False, encoding=encoding)
+        os.replace(tmp, self.path)
+
+    def group(self) -> Any:
+        import zarr
+
+        if self._group is None:
+            self._group = zarr.open_group(self.path, mode="r+")
+        return self._group
+
+    # -- the runs -------------------------------------------------------------
+
+    def status(self) -> np.ndarray:
+        """Each run's status, flat in run order."""
+        return np.asarray(self.group()["status"][...]).reshape(-1)
+
+    def _add(self, name: str, value: np.ndarray) -> None:
+        """Makes the variable of a user metric from its first value."""
+        import dask.array as da
+        import xarray as xr
+
+        dims = self.design.dims()
+        shape = self.design.shape
+        extra = tuple(f"{name}_{k}" for k in range(value.ndim))
+        dtype = value.dtype if value.dtype.kind in "fcb" else np.dtype(np.float64)
+        if value.dtype.kind in "iu":
+            dtype = np.dtype(np.float64)  # NaN marks a run without it
+        fill: Any = False if dtype.kind == "b" else np.nan
+        arr = da.full(
+            (*shape, *value.shape),
+            fill,
+            dtype=dtype,
+            chunks=(*(1,) * len(shape), *value.shape),
+        )
+        ds = xr.Dataset({name: xr.Variable((*dims, *extra), arr)}, attrs=self._attrs())
+        ds[name].attrs = {"long_name": f"metric {name} (a function of the final system)"}
+        ds.to_zarr(self.path, mode="a", compute=False, consolidated=False)
+        self._group = None
+
+    def write(self, result: Result) -> None:
+        """Records a run: its values, then its status (last)."""
+        g = self.group()
+        at = self.design.place(result.index)
+        for name, value in result.values.items():
+            value = np.asarray(value)
+            if name not in g:
+                if value.dtype.kind not in "biufc":
+                    raise MotesError(
+                        f"metric {name!r}: a number or an array of numbers, got {value!r}"
+                    )
+                self._add(name, value)
+                g = self.group()
+            arr = g[name]
+            want = tuple(arr.shape[len(at) :])
+            if value.shape != want:
+                result = Result(
+                    result.index,
+                    FAILED,
+                    f"metric {name!r}: shape {value.shape}, other runs gave {want}",
+                    {},
+                )
+                break
+        else:
+            for name, value in result.values.items():
+                g[name][at] = np.asarray(value)
+        g["error"][at] = result.error
+        g["status"][at] = np.int8(result.status if result.status in (OK, FAILED) else FAILED)
+
+
+def check_version(record: dict[str, Any], folder: Path) -> None:
+    if record.get("motes_version") != _motes.__version__:
+        raise InputError(
+            f"{folder}: a sweep of motes {record.get('motes_version')}, this is "
+            f"{_motes.__version__}; its runs would not give the same bits"
+        )
