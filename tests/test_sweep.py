@@ -433,7 +433,7 @@ def test_importing_motes_loads_no_dask_and_a_missing_extra_names_the_pip_command
     assert r.stdout.strip() == "[]", r.stderr
     import importlib.util
 
-    from motes import sweeps
+    from motes.sweeps import task as sweeps
 
     real = importlib.util.find_spec
     monkeypatch.setattr(
@@ -441,3 +441,30 @@ def test_importing_motes_loads_no_dask_and_a_missing_extra_names_the_pip_command
     )
     with pytest.raises(motes.MotesError, match=r'pip install "motes\[sweep\]"'):
         sweeps.need()
+
+
+def frames_baked(system, bake):
+    """A user metric of the run's bake: its frame count."""
+    return len(bake)
+
+
+def test_bake_writes_each_run_and_a_metric_may_read_it(client, scene_file, tmp_path):
+    out = tmp_path / "s"
+    params = {"colliders.ground.restitution": "0.3,0.7"}
+    with pytest.raises(motes.InputError, match="give bake=True"):
+        motes.sweep(scene_file, params, metrics={"n": frames_baked}, client=client, out=out)
+    ds = motes.sweep(
+        scene_file,
+        params,
+        metrics={"n": frames_baked, "final": final_state},
+        client=client,
+        out=out,
+        bake=True,
+    )
+    assert (ds["status"].values == 1).all()
+    for i, r in enumerate((0.3, 0.7)):
+        bake = motes.open_bake(out / "bakes" / f"run-{i:05d}")  # checksums verified
+        assert len(bake) == ds["n"].values[i] == 7  # 0.3 s at 20 frames/s
+        ps = _alone(scene_file, {"colliders[0].restitution": r})
+        assert np.array_equal(np.asarray(bake[-1].positions), np.asarray(ps.positions))
+        assert np.array_equal(ds["final"].values[i], _state(ps))

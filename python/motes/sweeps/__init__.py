@@ -25,7 +25,6 @@ Example::
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import shutil
 import tempfile
@@ -38,8 +37,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from motes import _motes
-from motes._errors import InputError, MotesError, SceneError
-from motes.sweeps.task import BUILTIN, FAILED, OK, Common, Result, run_one, takes_bake
+from motes._errors import InputError, SceneError
+from motes.sweeps.task import BUILTIN, FAILED, OK, Common, Result, need, run_one, takes_bake
 
 if TYPE_CHECKING:  # the designs import the scene's models (pydantic): loaded when used
     from motes.scene import Scene
@@ -47,19 +46,6 @@ if TYPE_CHECKING:  # the designs import the scene's models (pydantic): loaded wh
     from motes.sweeps.design import Design, Param
 
 __all__ = ["Plan", "open_sweep", "plan", "plot_sweep", "sweep"]
-
-NEEDS = ("dask", "distributed", "xarray", "zarr")
-INSTALL = 'pip install "motes[sweep]"'
-
-
-def need() -> None:
-    """``MotesError`` naming the pip command if the sweep extra is missing."""
-    missing = [m for m in NEEDS if importlib.util.find_spec(m) is None]
-    if missing:
-        raise MotesError(
-            f"motes sweep needs {', '.join(missing)} (the sweep extra): {INSTALL} "
-            "(or pip install dask distributed xarray zarr)"
-        )
 
 
 def _cores() -> int:
@@ -451,18 +437,9 @@ def open_sweep(folder: str | os.PathLike[str]) -> Any:
     """The results of the sweep in ``folder``: an ``xarray.Dataset`` (read
     lazily) with one variable per metric, ``status`` (0 not run, 1 done, 2
     failed) and ``error``, over one dimension per swept key (or ``run``)."""
-    need()
-    import xarray as xr
+    from motes.sweeps.store import open_results
 
-    from motes.sweeps.store import RESULTS, read_record
-
-    path = Path(folder)
-    record = read_record(path) if path.is_dir() else None
-    if record is None or not (path / RESULTS).is_dir():
-        raise InputError(f"{path}: holds no sweep (no sweep.json and results.zarr)")
-    ds = xr.open_dataset(path / RESULTS, engine="zarr", consolidated=False, chunks=None)
-    ds.attrs["folder"] = str(path)
-    return ds
+    return open_results(folder)
 
 
 def plot_sweep(source: Any, metric: str, **kwargs: Any) -> Any:

@@ -127,8 +127,9 @@ def command(args: argparse.Namespace, console: Any, overrides: list[Any], no_bar
     """Runs ``motes sweep``; ``console`` says and emits (motes.cli's),
     ``overrides`` are the --set ones, ``no_bar`` hides the progress bar."""
     from motes._errors import InputError
-    from motes.sweeps import execute, need, plan, resume_plan
+    from motes.sweeps import execute, plan, resume_plan
     from motes.sweeps.design import label
+    from motes.sweeps.task import need
 
     need()
     if args.resume:

@@ -74,9 +74,9 @@ def plot_sweep(
             'plots need matplotlib: pip install "motes[render]" (or matplotlib)'
         ) from None
     if isinstance(source, (str, os.PathLike)):
-        from motes.sweeps import open_sweep
+        from motes.sweeps.store import open_results
 
-        source = open_sweep(source)
+        source = open_results(source)
     ds = source
     data, ylabel = _metric(ds, metric)
     along_runs = "run" in ds["status"].dims

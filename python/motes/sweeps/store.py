@@ -30,7 +30,7 @@ from motes._errors import InputError, MotesError
 from motes.sweeps.design import Design
 from motes.sweeps.task import BUILTIN, FAILED, OK, Result
 
-__all__ = ["RECORD", "RESULTS", "Store", "identity", "read_record"]
+__all__ = ["RECORD", "RESULTS", "Store", "identity", "open_results", "read_record"]
 
 RECORD = "sweep.json"
 RESULTS = "results.zarr"
@@ -264,3 +264,19 @@ def check_version(record: dict[str, Any], folder: Path) -> None:
             f"{folder}: a sweep of motes {record.get('motes_version')}, this is "
             f"{_motes.__version__}; its runs would not give the same bits"
         )
+
+
+def open_results(folder: str | os.PathLike[str]) -> Any:
+    """The Dataset of the sweep in ``folder`` (see :func:`motes.open_sweep`)."""
+    from motes.sweeps.task import need
+
+    need()
+    import xarray as xr
+
+    path = Path(folder)
+    record = read_record(path) if path.is_dir() else None
+    if record is None or not (path / RESULTS).is_dir():
+        raise InputError(f"{path}: holds no sweep (no sweep.json and results.zarr)")
+    ds = xr.open_dataset(path / RESULTS, engine="zarr", consolidated=False, chunks=None)
+    ds.attrs["folder"] = str(path)
+    return ds

@@ -28,7 +28,7 @@ import numpy as np
 
 from motes import _motes
 
-__all__ = ["BUILTIN", "Common", "Result", "builtin_metrics", "run_one", "run_scene"]
+__all__ = ["BUILTIN", "Common", "Result", "builtin_metrics", "need", "run_one", "run_scene"]
 
 OK = 1
 FAILED = 2
@@ -68,6 +68,24 @@ class Result:
     status: int
     error: str
     values: dict[str, Any]
+
+
+NEEDS = ("dask", "distributed", "xarray", "zarr")
+INSTALL = 'pip install "motes[sweep]"'
+
+
+def need() -> None:
+    """``MotesError`` naming the pip command if the sweep extra is missing."""
+    import importlib.util
+
+    from motes._errors import MotesError
+
+    missing = [m for m in NEEDS if importlib.util.find_spec(m) is None]
+    if missing:
+        raise MotesError(
+            f"motes sweep needs {', '.join(missing)} (the sweep extra): {INSTALL} "
+            "(or pip install dask distributed xarray zarr)"
+        )
 
 
 def bake_name(index: int) -> str:
