@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 
 import motes
+import motes.sweeps
 from motes.runner import Runner
 
 pytest.importorskip("distributed")
@@ -468,3 +469,27 @@ def test_bake_writes_each_run_and_a_metric_may_read_it(client, scene_file, tmp_p
         ps = _alone(scene_file, {"colliders[0].restitution": r})
         assert np.array_equal(np.asarray(bake[-1].positions), np.asarray(ps.positions))
         assert np.array_equal(ds["final"].values[i], _state(ps))
+
+
+def test_the_example_sweep_file_is_valid_and_runs_small(client, tmp_path):
+    from motes.sweeps.command import read_sweep_file
+
+    example = ROOT / "scenes" / "sweeps" / "spray.toml"
+    found = read_sweep_file(str(example))
+    assert found is not None
+    scene_path, fixed, swept = found
+    assert Path(scene_path).resolve() == (ROOT / "scenes" / "spray.toml").resolve()
+    scene = motes.Scene.load(scene_path, overrides=fixed)
+    whole = motes.sweeps.plan(scene, swept)  # every one of its runs is a valid scene
+    assert whole.design.shape == (8, 5, 3)
+    assert whole.record["title"] == "Bouncing spray: restitution × drag"
+    # the file with the command line's --param and --set on top, made small
+    out = tmp_path / "s"
+    r = _sweep_cli(str(example), "--param", "colliders.ground.restitution=0.2,0.9",
+                   "--param", "simulation.seed=1", "--set", "particles.spray.count=30",
+                   "--set", "simulation.duration=0.2", "--out", str(out),
+                   "--scheduler", client.scheduler.address, "--json")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    ds = motes.open_sweep(out)
+    assert ds["status"].shape == (2, 5, 1) and (ds["status"].values == 1).all()
+    assert (ds["particles"].values == 30).all()

@@ -1,5 +1,18 @@
 """``motes sweep``: a scene run over a design of parameter values, on Dask.
 
+SCENE is a scene file, or a sweep file: a TOML file with the scene's path
+(``scene``, relative to the sweep file), the keys set in every run
+(``[set]``, as ``--set``) and the swept keys (``[param]``, KEY = SPEC as
+``--param``, or an array of values); ``--param`` and ``--set`` on the
+command line add to it (a key given again replaces the file's)::
+
+    scene = "../spray.toml"
+    [set]
+    "simulation.duration" = 2.0
+    [param]
+    "colliders.ground.restitution" = "0.2:0.9:8"
+    "simulation.seed" = 3
+
 This module only declares the command; Dask and the rest are imported
 when it runs (``motes --help`` stays quick).
 """
@@ -105,6 +118,48 @@ def add_parser(
     s.set_defaults(func=func)
 
 
+SWEEP_FILE_KEYS = ("scene", "set", "param", "title", "description")
+
+
+def read_sweep_file(path: str) -> tuple[str, dict[str, Any], dict[str, Any]] | None:
+    """(the scene's path, the keys set, the swept keys) of the sweep file
+    ``path``; None if ``path`` is a scene file (it has no ``scene`` key)."""
+    from pathlib import Path
+
+    from motes._errors import InputError, SceneError
+    from motes.scene import document
+    from motes.scene.problems import Problem
+
+    p = Path(path)
+    if p.suffix.lower() != ".toml" or not p.is_file():
+        return None
+    try:
+        doc = document.parse(p.read_bytes(), str(p), "toml")
+    except document.SyntaxProblem as e:
+        raise SceneError([Problem(str(p), e.line, e.column, "", e.message)]) from None
+    except OSError:
+        return None  # Scene.load says why
+    data = doc.data
+    if not isinstance(data, dict) or "scene" not in data:
+        return None
+    for key in data:
+        if key not in SWEEP_FILE_KEYS:
+            raise InputError(
+                f"{p}: unknown key `{key}` in a sweep file (it takes {', '.join(SWEEP_FILE_KEYS)})"
+            )
+    scene = data["scene"]
+    if not isinstance(scene, str):
+        raise InputError(f"{p}: scene: the path of the scene file (text), got {scene!r}")
+    tables = {}
+    for name in ("set", "param"):
+        table = data.get(name, {})
+        if not isinstance(table, dict):
+            raise InputError(f"{p}: [{name}] must be a table of KEY = VALUE")
+        tables[name] = table
+    fixed = {k: data[k] for k in ("title", "description") if k in data}  # the scene's own keys
+    return str(p.parent / scene), {**fixed, **tables["set"]}, tables["param"]
+
+
 def _check_plots(plots: list[str], names: list[str], dim: int) -> None:
     from motes._errors import InputError
     from motes.sweeps.store import AXES
@@ -143,17 +198,29 @@ def command(args: argparse.Namespace, console: Any, overrides: list[Any], no_bar
     else:
         if args.scene is None:
             raise InputError("motes sweep SCENE --param KEY=SPEC ... --out DIR: give the scene")
-        if not args.param:
-            raise InputError("motes sweep: give at least one --param KEY=SPEC")
         if args.out is None:
             raise InputError("motes sweep: give --out DIR, the folder of the results")
         out = args.out
         from motes.scene import Scene
+        from motes.scene.overrides import Override, parse_key
+        from motes.sweeps.design import param, parse_param
 
-        scene = Scene.load(args.scene, overrides=overrides) if overrides else args.scene
+        scene_path = args.scene
+        params = [parse_param(text) for text in args.param]
+        sweep_file = read_sweep_file(args.scene)
+        if sweep_file is not None:
+            scene_path, fixed, swept = sweep_file
+            given = {p.key: p for p in params}  # in the file's order, the command line's first
+            from_file = [given.pop(str(k), None) or param(str(k), v) for k, v in swept.items()]
+            params = from_file + list(given.values())
+            overrides = [
+                Override(parse_key(str(k), f"{args.scene}: set.{k}"), v, f"{args.scene}: set.{k}")
+                for k, v in fixed.items()
+            ] + list(overrides)
+        scene = Scene.load(scene_path, overrides=overrides) if overrides else scene_path
         the_plan = plan(
             scene,
-            args.param,
+            params,
             design="zip" if args.zip else "product",
             samples=args.samples,
             sample_seed=args.sample_seed,

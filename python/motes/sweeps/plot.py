@@ -146,4 +146,4 @@ def plot_sweep(
 
 
 def _tick(v: Any) -> str:
-    return f"{v:g}" if isinstance(v, (float, np.floating)) else str(v)
+    return f"{v:.4g}" if isinstance(v, (float, np.floating)) else str(v)
