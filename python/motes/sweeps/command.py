@@ -211,7 +211,9 @@ def command(args: argparse.Namespace, console: Any, overrides: list[Any], no_bar
         if sweep_file is not None:
             scene_path, fixed, swept = sweep_file
             given = {p.key: p for p in params}  # in the file's order, the command line's first
-            from_file = [given.pop(str(k), None) or param(str(k), v) for k, v in swept.items()]
+            from_file = [
+                given.pop(str(k)) if str(k) in given else param(str(k), v) for k, v in swept.items()
+            ]
             params = from_file + list(given.values())
             overrides = [
                 Override(parse_key(str(k), f"{args.scene}: set.{k}"), v, f"{args.scene}: set.{k}")
