@@ -325,19 +325,22 @@ def execute(
         )
         pending = dict(zip(futures, missing, strict=True))
         ran = failed = 0
-        for future in as_completed(futures):
-            index = pending.pop(future)
-            try:
-                result: Result = future.result()
-            except Exception as e:  # the task never gave a result (KilledWorker)
-                result = Result(index, FAILED, f"{type(e).__name__}: {e}", {})
-            future.release()
-            store.write(result)
-            ran += 1
-            failed += result.status != OK
-            done += 1
-            if progress is not None:
-                progress(done, total, result)
+        # the results that came back since the last write are written together
+        finished = as_completed(futures, with_results=True, raise_errors=False)
+        for batch in finished.batches():
+            results = []
+            for future, got in batch:
+                index = pending.pop(future)
+                if not isinstance(got, Result):  # no result: the task raised (KilledWorker)
+                    got = Result(index, FAILED, f"{type(got).__name__}: {got}", {})
+                results.append(got)
+                future.release()
+            for result in store.write(results):
+                ran += 1
+                failed += result.status != OK
+                done += 1
+                if progress is not None:
+                    progress(done, total, result)
         return ran, failed
     finally:
         for future in pending:

@@ -20,13 +20,14 @@ import hashlib
 import json
 import os
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from motes import _motes
-from motes._errors import InputError, MotesError
+from motes._errors import InputError
 from motes.sweeps.design import Design
 from motes.sweeps.task import BUILTIN, FAILED, OK, Result
 
@@ -89,6 +90,7 @@ class Store:
         self.design = design
         self.dim = dim
         self._group: Any = None
+        self._arrays: dict[str, Any] = {}
 
     @property
     def path(self) -> Path:
@@ -197,13 +199,19 @@ class Store:
 
         if self._group is None:
             self._group = zarr.open_group(self.path, mode="r+")
+            self._arrays = dict(self._group.arrays())  # opened once: metadata reads are slow
         return self._group
+
+    def array(self, name: str) -> Any:
+        """The Zarr array of variable ``name``, None if the store has none."""
+        self.group()
+        return self._arrays.get(name)
 
     # -- the runs -------------------------------------------------------------
 
     def status(self) -> np.ndarray:
         """Each run's status, flat in run order."""
-        return np.asarray(self.group()["status"][...]).reshape(-1)
+        return np.asarray(self.array("status")[...]).reshape(-1)
 
     def _add(self, name: str, value: np.ndarray) -> None:
         """Makes the variable of a user metric from its first value."""
@@ -228,34 +236,55 @@ class Store:
         ds.to_zarr(self.path, mode="a", compute=False, consolidated=False)
         self._group = None
 
-    def write(self, result: Result) -> None:
-        """Records a run: its values, then its status (last)."""
-        g = self.group()
-        at = self.design.place(result.index)
+    def _checked(self, result: Result) -> Result:
+        """``result``, or a failed run where a user metric's value is not a
+        number or an array of numbers of the shape of the other runs' (its
+        variable is made from the first value)."""
+        lead = len(self.design.shape)
         for name, value in result.values.items():
             value = np.asarray(value)
-            if name not in g:
-                if value.dtype.kind not in "biufc":
-                    raise MotesError(
-                        f"metric {name!r}: a number or an array of numbers, got {value!r}"
-                    )
+            if value.dtype.kind not in "biufc":
+                error = f"metric {name!r}: not a number or an array of numbers ({value.dtype})"
+                return Result(result.index, FAILED, error, {})
+            if self.array(name) is None:
                 self._add(name, value)
-                g = self.group()
-            arr = g[name]
-            want = tuple(arr.shape[len(at) :])
+            want = tuple(self.array(name).shape[lead:])
             if value.shape != want:
-                result = Result(
-                    result.index,
-                    FAILED,
-                    f"metric {name!r}: shape {value.shape}, other runs gave {want}",
-                    {},
-                )
-                break
-        else:
-            for name, value in result.values.items():
-                g[name][at] = np.asarray(value)
-        g["error"][at] = result.error
-        g["status"][at] = np.int8(result.status if result.status in (OK, FAILED) else FAILED)
+                error = f"metric {name!r}: shape {value.shape}, other runs gave {want}"
+                return Result(result.index, FAILED, error, {})
+        return result
+
+    def write(self, results: Sequence[Result]) -> list[Result]:
+        """Records runs: their values, then their status (last), each
+        variable in one write for them all (each run's chunks its own).
+        Returns the results as recorded (a metric of the wrong shape makes
+        a failed run)."""
+        results = [self._checked(r) for r in results]
+        if not results:
+            return results
+        names = sorted({name for r in results for name in r.values})
+        for name in names:
+            have = [r for r in results if name in r.values]
+            values = np.stack([np.asarray(r.values[name]) for r in have])
+            _put(self.array(name), [self.design.place(r.index) for r in have], values)
+        places = [self.design.place(r.index) for r in results]
+        _put(self.array("error"), places, np.asarray([r.error for r in results], dtype=object))
+        status = [r.status if r.status in (OK, FAILED) else FAILED for r in results]
+        _put(self.array("status"), places, np.asarray(status, dtype=np.int8))
+        return results
+
+
+def _put(array: Any, places: list[tuple[int, ...]], values: np.ndarray) -> None:
+    """Writes ``values[i]`` (a number or an array, the trailing dimensions)
+    at ``places[i]`` of ``array``, in one coordinate selection."""
+    n = len(places)
+    trailing = values.shape[1:]
+    lead = np.asarray(places, dtype=np.int64).reshape(n, -1).T
+    shape = (n, *trailing)
+    coords = [np.broadcast_to(c.reshape((n,) + (1,) * len(trailing)), shape) for c in lead]
+    grids: np.ndarray = np.indices(trailing)  # one index array per trailing dimension
+    coords += [np.broadcast_to(grids[k][None], shape) for k in range(len(trailing))]
+    array.vindex[tuple(c.ravel() for c in coords)] = values.reshape(-1)
 
 
 def check_version(record: dict[str, Any], folder: Path) -> None:
