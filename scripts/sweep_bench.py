@@ -115,11 +115,11 @@ def main() -> int:
     tmp = Path(tempfile.mkdtemp(prefix="motes-sweep-bench-"))
     small = tmp / "small.toml"
     small.write_text(SMALL)
-    # about a second a run on one thread (the spray scene, 2,000 particles)
+    # about a second a run on one thread (10,000 particles, 8,000 steps)
     long = tmp / "long.toml"
     long.write_text(
-        SMALL.replace("count = 50", "count = 2000")
-        .replace("duration = 0.2", "duration = 2.0")
+        SMALL.replace("count = 50", "count = 10000")
+        .replace("duration = 0.2", "duration = 4.0")
         .replace("dt = 2e-3", "dt = 5e-4")
     )
     emit(
