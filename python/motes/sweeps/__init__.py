@@ -261,10 +261,6 @@ def dashboard_of(client: Any) -> str | None:
 # -- running ----------------------------------------------------------------------
 
 
-def _same(common: Common) -> Common:
-    return common
-
-
 def execute(
     the_plan: Plan,
     out: str | os.PathLike[str],
@@ -289,6 +285,7 @@ def execute(
     folder = Path(out)
     dask_client, close, per_run = _connect(client, scheduler, workers, threads, timeout)
     pending: dict[Any, int] = {}
+    registered: str | None = None
     try:
         store = Store.prepare(folder, the_plan.record, the_plan.design, the_plan.dim, force=force)
         check_version(the_plan.record, folder)
@@ -311,15 +308,18 @@ def execute(
             bakes,
             per_run,
         )
+        from motes.sweeps.cluster import Shared
+
         prefix = f"motes-sweep-{the_plan.record['id'][:12]}"
-        # a task that gives the shared part (not scattered data: the scheduler
-        # holds it in the task and makes it again where a worker that held it dies)
-        shared = dask_client.submit(_same, common, key=f"{prefix}-common-{uuid.uuid4().hex[:8]}")
+        # the common part goes to every worker once, a worker that joins later too
+        plugin = f"{prefix}-common-{uuid.uuid4().hex[:8]}"
+        dask_client.register_plugin(Shared(plugin, common), name=plugin)
+        registered = plugin
         futures = dask_client.map(
             run_one,
             missing,
             [the_plan.texts[i] for i in missing],
-            [shared] * len(missing),
+            [plugin] * len(missing),
             key=[f"{prefix}-{i}" for i in missing],
             pure=False,
         )
@@ -345,6 +345,11 @@ def execute(
     finally:
         for future in pending:
             future.cancel()
+        if registered is not None:  # the cluster may outlive the sweep
+            try:
+                dask_client.unregister_worker_plugin(registered)
+            except Exception:  # the cluster went away: nothing to tidy
+                pass
         for thing in close:
             thing.close()
 

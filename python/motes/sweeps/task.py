@@ -157,11 +157,20 @@ def _error(e: BaseException) -> str:
     return f"{type(e).__name__}: {e}"
 
 
-def run_one(index: int, text: str, common: Common) -> Result:
-    """Runs run ``index`` of a sweep (its scene JSON ``text``) and returns its metrics."""
+COMMONS: dict[str, Common] = {}
+"""The common parts of the sweeps this worker runs, by key (set by
+:class:`motes.sweeps.cluster.Shared`)."""
+
+
+def run_one(index: int, text: str, common: Common | str) -> Result:
+    """Runs run ``index`` of a sweep (its scene JSON ``text``) and returns
+    its metrics; ``common`` is the sweep's common part or its key in
+    :data:`COMMONS`."""
     from motes.scene import Scene
 
     start = time.perf_counter()
+    if isinstance(common, str):
+        common = COMMONS[common]
     if common.threads is not None and _motes.get_num_threads() != common.threads:
         _motes.set_num_threads(common.threads)
     try:
