@@ -236,6 +236,7 @@ def test_a_worker_killed_during_a_sweep_leaves_every_run_done_exactly_once(
         out=tmp_path / "s",
         progress=progress,
     )
+    client.wait_for_workers(2, timeout=60)  # the killed one, restarted by its nanny
     assert killed and killed[0] not in _workers(client).values()
     assert sorted(seen) == list(range(16))  # each run once
     assert (ds["status"].values == 1).all()
@@ -266,25 +267,25 @@ def test_resume_after_the_client_is_killed_runs_only_what_is_missing(client, sce
     out = tmp_path / "s"
     address = client.scheduler.address
     # longer runs, so that the client is killed half way
-    args = [str(scene_file), "--param", "colliders.ground.restitution=0.1:0.9:12",
-            "--set", "simulation.duration=1.5", "--set", "particles.spray.count=400",
+    args = [str(scene_file), "--param", "colliders.ground.restitution=0.1:0.9:40",
+            "--set", "simulation.duration=3", "--set", "particles.spray.count=5000",
             "--out", str(out), "--scheduler", address, "--no-progress"]  # fmt: skip
     proc = subprocess.Popen([sys.executable, "-m", "motes", "sweep", *args])
     try:
         deadline = time.monotonic() + 120
         while (_status(out) == 1).sum() < 3 and proc.poll() is None:
             assert time.monotonic() < deadline
-            time.sleep(0.05)
+            time.sleep(0.02)
         proc.send_signal(signal.SIGKILL)
     finally:
         proc.wait(timeout=30)
     before = motes.open_sweep(out).load()
     done = before["status"].values == 1
-    assert 3 <= done.sum() < 12, "the client should have been killed half way"
+    assert 3 <= done.sum() < 40, "the client should have been killed half way"
     r = _sweep_cli("--resume", str(out), "--scheduler", address, "--json")
     assert r.returncode == 0, r.stderr
     summary = json.loads(r.stdout)
-    assert summary["ran"] == 12 - done.sum() and summary["recorded_before"] == done.sum()
+    assert summary["ran"] == 40 - done.sum() and summary["recorded_before"] == done.sum()
     after = motes.open_sweep(out).load()
     assert (after["status"].values == 1).all()
     # the runs done before were not run again: their wall times are the same bits
@@ -294,13 +295,22 @@ def test_resume_after_the_client_is_killed_runs_only_what_is_missing(client, sce
 def test_a_run_that_blows_up_is_a_failed_run_with_its_error(client, scene_file, tmp_path):
     # a feather-light particle makes the drag far too stiff for the time step
     params = {"particles.spray.mass": "0.01,1e-300", "forces.0.g": "[0,-9.81,0],[0,-5,0]"}
-    ds = motes.sweep(scene_file, params, client=client, out=tmp_path / "s")
+    ds = motes.sweep(scene_file, params, client=client)  # no out: kept in memory
     assert ds["status"].values.tolist() == [[1, 1], [2, 2]]
     assert (ds["error"].values[0] == "").all()
     assert all("SolverError" in e and "non-finite" in e for e in ds["error"].values[1])
     assert np.isnan(ds["energy"].values[1]).all() and not np.isnan(ds["energy"].values[0]).any()
     # a vector value is a coordinate as its JSON
     assert ds["forces.0.g"].values.tolist() == ["[0, -9.81, 0]", "[0, -5, 0]"]
+    # the command's summary lists the failed runs with their values; the sweep succeeded
+    r = _sweep_cli(str(scene_file), "--param", "particles.spray.mass=0.01,1e-300",
+                   "--out", str(tmp_path / "s"), "--scheduler", client.scheduler.address,
+                   "--json")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    failed = json.loads(r.stdout)["failed"]
+    assert [f["run"] for f in failed] == [1]
+    assert failed[0]["values"] == {"particles.spray.mass": 1e-300}
+    assert "SolverError" in failed[0]["error"]
 
 
 def test_motes_sweep_on_its_own_local_cluster_with_a_plot(scene_file, tmp_path):
@@ -493,3 +503,41 @@ def test_the_example_sweep_file_is_valid_and_runs_small(client, tmp_path):
     ds = motes.open_sweep(out)
     assert ds["status"].shape == (2, 5, 1) and (ds["status"].values == 1).all()
     assert (ds["particles"].values == 30).all()
+
+
+def test_ctrl_c_stops_the_sweep_and_its_local_cluster_and_says_how_to_resume(scene_file, tmp_path):
+    out = tmp_path / "s"
+    args = [sys.executable, "-m", "motes", "sweep", str(scene_file),
+            "--param", "colliders.ground.restitution=0.1:0.9:400",
+            "--set", "particles.spray.count=2000", "--out", str(out), "--workers", "2"]  # fmt: skip
+    # SIGINT as a terminal sends it (a shell's background jobs start with it ignored)
+    proc = subprocess.Popen(
+        args,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while (_status(out) > 0).sum() < 1 and proc.poll() is None:
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        children = subprocess.run(
+            ["pgrep", "-P", str(proc.pid)], capture_output=True, text=True
+        ).stdout.split()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert f"motes sweep --resume {out}" in err and "Traceback" not in err, err
+    assert children, "the LocalCluster's processes"
+    deadline = time.monotonic() + 30
+    while any(Path(f"/proc/{c}").exists() for c in children):
+        assert time.monotonic() < deadline, "the cluster's processes outlived the sweep"
+        time.sleep(0.1)
+    done = (_status(out) > 0).sum()
+    assert 1 <= done < 400

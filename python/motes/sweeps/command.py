@@ -183,7 +183,6 @@ def command(args: argparse.Namespace, console: Any, overrides: list[Any], no_bar
     ``overrides`` are the --set ones, ``no_bar`` hides the progress bar."""
     from motes._errors import InputError
     from motes.sweeps import execute, plan, resume_plan
-    from motes.sweeps.design import label
     from motes.sweeps.task import need
 
     need()
@@ -277,31 +276,48 @@ def command(args: argparse.Namespace, console: Any, overrides: list[Any], no_bar
 
     start = time.perf_counter()
     try:
-        ran, failed = execute(
-            the_plan,
-            out,
-            scheduler=args.scheduler,
-            workers=args.workers,
-            threads=args.threads,
-            timeout=args.timeout,
-            force=args.force,
-            progress=progress,
-            started=started,
+        try:
+            ran, failed = execute(
+                the_plan,
+                out,
+                scheduler=args.scheduler,
+                workers=args.workers,
+                threads=args.threads,
+                timeout=args.timeout,
+                force=args.force,
+                progress=progress,
+                started=started,
+            )
+        finally:
+            if bar is not None:
+                bar.close()
+        _report(
+            console, the_plan, out, ran, failed, time.perf_counter() - start, summary, args.plot
         )
     except KeyboardInterrupt:
-        if bar is not None:
-            bar.close()
         console.warn(
             f"motes sweep: interrupted; the runs recorded stay in {out}; continue with: "
             f"motes sweep --resume {shlex.quote(str(out))}"
         )
         raise
-    finally:
-        if bar is not None:
-            bar.close()
-    wall = time.perf_counter() - start
-    from motes.sweeps import open_sweep
+    return 0
 
+
+def _report(
+    console: Any,
+    the_plan: Any,
+    out: str,
+    ran: int,
+    failed: int,
+    wall: float,
+    summary: dict[str, Any],
+    plot: list[str],
+) -> None:
+    """The summary of a sweep that ended: runs, failures, plots."""
+    from motes.sweeps import open_sweep
+    from motes.sweeps.design import label
+
+    design = the_plan.design
     ds = open_sweep(out)
     status = ds["status"].values.reshape(-1)
     errors = ds["error"].values.reshape(-1)
@@ -317,7 +333,7 @@ def command(args: argparse.Namespace, console: Any, overrides: list[Any], no_bar
     for f in failures:
         console.say(f"  run {f['run']} [{label(f['values'])}] failed: {f['error']}")
     plots = []
-    for metric in args.plot:
+    for metric in plot:
         from motes.sweeps.plot import plot_sweep
 
         path = f"{out}/plot-{metric}.png"
@@ -333,4 +349,3 @@ def command(args: argparse.Namespace, console: Any, overrides: list[Any], no_bar
         plots=plots,
     )
     console.emit(summary)
-    return 0

@@ -42,7 +42,6 @@ import numpy as np
 
 from motes._errors import InputError
 from motes.scene.overrides import KeyPath, parse_key, parse_value
-from motes.scene.problems import path_str
 
 __all__ = ["DESIGNS", "Design", "Param", "param", "parse_param", "split_list"]
 
@@ -297,12 +296,17 @@ class Design:
             yield i, self.values_of(i)
 
     def record(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "kind": self.kind,
             "samples": self.samples,
             "sample_seed": self.sample_seed,
             "params": [p.record() for p in self.params],
         }
+        if self.kind == "samples":
+            # the draws themselves: a sweep continued with other draws (another
+            # numpy) is another sweep (its record's hash differs)
+            out["points"] = [list(v) for v in self._values]
+        return out
 
 
 def label(values: Mapping[str, Any]) -> str:
@@ -314,7 +318,3 @@ def _text(v: Any) -> str:
     if isinstance(v, float):
         return f"{v:g}"
     return str(v)
-
-
-def key_text(path: KeyPath) -> str:
-    return path_str(path)

@@ -307,5 +307,10 @@ def open_results(folder: str | os.PathLike[str]) -> Any:
     if record is None or not (path / RESULTS).is_dir():
         raise InputError(f"{path}: holds no sweep (no sweep.json and results.zarr)")
     ds = xr.open_dataset(path / RESULTS, engine="zarr", consolidated=False, chunks=None)
+    # the built-in metrics first, then the sweep's own, then status and error
+    names = [str(n) for n in ds.data_vars]
+    first = [n for n in BUILTIN if n in names]
+    last = ["status", "error"]
+    ds = ds[first + sorted(n for n in names if n not in first and n not in last) + last]
     ds.attrs["folder"] = str(path)
     return ds

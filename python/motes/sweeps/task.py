@@ -1,9 +1,11 @@
 """One run of a sweep, as a Dask worker runs it.
 
-A task carries the run's scene document (JSON text, its values applied and
-validated on the client) and the sweep's :class:`Common` part (the scene's
-source and folder, its mesh arrays, the metric functions, where bakes go,
-the threads per run), never a live engine object. The worker builds the
+A task carries the run's index and scene document (JSON text, its values
+applied and validated on the client) and the key of the sweep's
+:class:`Common` part (the scene's source and folder, its mesh arrays, the
+metric functions, where bakes go, the threads per run), which every worker
+holds in :data:`COMMONS` (:mod:`motes.sweeps.cluster` puts it there);
+never a live engine object. The worker builds the
 system from the text, runs it frame by frame as ``motes run`` does (each
 frame one ``advance``, then on to ``duration`` where it falls between
 frames; with ``bake`` the frames are written as ``motes run --out``
