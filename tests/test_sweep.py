@@ -326,6 +326,17 @@ def test_motes_sweep_on_its_own_local_cluster_with_a_plot(scene_file, tmp_path):
     ds = motes.open_sweep(out)
     ps = _alone(scene_file, {"colliders[0].restitution": 0.8, "simulation.seed": 1})
     assert ds["energy"].values[1, 1] == ps.energy()
+    # complete: --resume has nothing to run, and starts no cluster for it
+    r = _sweep_cli("--resume", str(out), "--json")
+    assert r.returncode == 0, r.stderr
+    again = json.loads(r.stdout)
+    assert again["ran"] == 0 and again["recorded_before"] == 4 and "dashboard" not in again
+    # a sweep of another motes is not continued: its runs would not give the same bits
+    record = json.loads((out / "sweep.json").read_text())
+    record["motes_version"] = "0.0.1"
+    (out / "sweep.json").write_text(json.dumps(record))
+    r = _sweep_cli("--resume", str(out))
+    assert r.returncode == 2 and "a sweep of motes 0.0.1, this is" in r.stderr, r.stderr
 
 
 def _free_port() -> int:

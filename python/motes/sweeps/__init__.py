@@ -280,15 +280,20 @@ def execute(
     each run is written."""
     from distributed import as_completed
 
-    from motes.sweeps.store import BAKES, Store, check_version
+    from motes.sweeps.store import BAKES, RESULTS, Store
 
     folder = Path(out)
+    # refused before a cluster starts: another sweep in the folder, another motes
+    held = Store.check(folder, the_plan.record, force=force)
+    if held is not None and (folder / RESULTS).is_dir():
+        there = Store(folder, the_plan.record, the_plan.design, the_plan.dim)
+        if not (there.status() == 0).any():
+            return 0, 0  # every run recorded: no cluster needed
     dask_client, close, per_run = _connect(client, scheduler, workers, threads, timeout)
     pending: dict[Any, int] = {}
     registered: str | None = None
     try:
         store = Store.prepare(folder, the_plan.record, the_plan.design, the_plan.dim, force=force)
-        check_version(the_plan.record, folder)
         status = store.status()
         missing = [int(i) for i in np.flatnonzero(status == 0)]
         total = the_plan.size

@@ -341,6 +341,7 @@ def _report(
         plots.append(path)
         console.say(f"  wrote {path}")
     console.say(f"  open the results with motes.open_sweep({str(out)!r})")
+    summary.setdefault("recorded_before", int((status > 0).sum()) - ran)
     summary.update(
         ran=ran,
         failed=failures,

@@ -26,7 +26,6 @@ from typing import Any
 
 import numpy as np
 
-from motes import _motes
 from motes._errors import InputError
 from motes.sweeps.design import Design
 from motes.sweeps.task import BUILTIN, FAILED, OK, Result
@@ -98,14 +97,12 @@ class Store:
 
     # -- making and opening ---------------------------------------------------
 
-    @classmethod
-    def prepare(
-        cls, folder: Path, record: dict[str, Any], design: Design, dim: int, *, force: bool
-    ) -> Store:
-        """The store of the sweep ``record`` in ``folder``: made (the folder
-        missing or empty, or ``force``), or the one there if it holds this
-        sweep; ``InputError`` if it holds another or something else."""
-        store = cls(folder, record, design, dim)
+    @staticmethod
+    def check(folder: Path, record: dict[str, Any], *, force: bool) -> dict[str, Any] | None:
+        """What ``folder`` holds, checked before anything starts (nothing
+        written): the record of this sweep there, None if it holds none (or
+        ``force`` replaces it); ``InputError`` if it holds another sweep or
+        something else."""
         if folder.exists() and not folder.is_dir():
             raise InputError(f"--out {folder}: is a file, not a folder")
         held = read_record(folder) if folder.is_dir() else None
@@ -115,20 +112,39 @@ class Store:
                     f"--out {folder}: holds files that are not a sweep; --force replaces only a "
                     "sweep's folder"
                 )
-            shutil.rmtree(folder)
-            held = None
+            return None
         if held is not None:
+            if held.get("motes_version") != record["motes_version"]:
+                raise InputError(
+                    f"{folder}: a sweep of motes {held.get('motes_version')}, this is "
+                    f"{record['motes_version']}; its runs would not give the same bits"
+                )
             if held.get("id") != record["id"]:
                 differs = ", ".join(_differences(held, record)) or "its record"
                 raise InputError(
                     f"--out {folder}: holds a different sweep ({differs} differ); give another "
                     "folder, --force to replace it, or --resume to continue the one there"
                 )
+            return held
+        if folder.is_dir() and any(folder.iterdir()):
+            raise InputError(f"--out {folder}: is not empty and holds no sweep")
+        return None
+
+    @classmethod
+    def prepare(
+        cls, folder: Path, record: dict[str, Any], design: Design, dim: int, *, force: bool
+    ) -> Store:
+        """The store of the sweep ``record`` in ``folder``: made (the folder
+        missing or empty, or ``force``), or the one there if it holds this
+        sweep; ``InputError`` if it holds another or something else."""
+        store = cls(folder, record, design, dim)
+        held = cls.check(folder, record, force=force)
+        if held is None and folder.is_dir() and any(folder.iterdir()):
+            shutil.rmtree(folder)  # --force, of a sweep's folder
+        if held is not None:
             if not store.path.is_dir():
                 store._create()
             return store
-        if folder.is_dir() and any(folder.iterdir()):
-            raise InputError(f"--out {folder}: is not empty and holds no sweep")
         folder.mkdir(parents=True, exist_ok=True)
         tmp = folder / (RECORD + ".tmp")
         tmp.write_text(json.dumps(record, indent=2))
@@ -285,14 +301,6 @@ def _put(array: Any, places: list[tuple[int, ...]], values: np.ndarray) -> None:
     grids: np.ndarray = np.indices(trailing)  # one index array per trailing dimension
     coords += [np.broadcast_to(grids[k][None], shape) for k in range(len(trailing))]
     array.vindex[tuple(c.ravel() for c in coords)] = values.reshape(-1)
-
-
-def check_version(record: dict[str, Any], folder: Path) -> None:
-    if record.get("motes_version") != _motes.__version__:
-        raise InputError(
-            f"{folder}: a sweep of motes {record.get('motes_version')}, this is "
-            f"{_motes.__version__}; its runs would not give the same bits"
-        )
 
 
 def open_results(folder: str | os.PathLike[str]) -> Any:
