@@ -196,6 +196,11 @@ def test_a_plot_of_a_metric_against_a_key_with_a_seed_band_and_a_heatmap(grid, t
     # the line is the mean over the seeds (and over the drag, which is averaged)
     mean = ds["energy"].mean(dim=["forces.1.k", "simulation.seed"]).values
     assert np.allclose(ax.lines[0].get_ydata(), mean)
+    # the band: the seeds' lowest and highest of the mean over the drag
+    per_seed = ds["energy"].mean(dim="forces.1.k")
+    band = ax.collections[0].get_paths()[0].vertices[:, 1]
+    assert np.isclose(band.max(), per_seed.max().item())
+    assert np.isclose(band.min(), per_seed.min().item())
     heat = motes.plot_sweep(ds, "center_of_mass.y", out=tmp_path / "h.png")
     hax = heat.axes[0]
     assert (hax.get_xlabel(), hax.get_ylabel()) == ("colliders.ground.restitution", "forces.1.k")

@@ -12,6 +12,7 @@ Failed runs count as missing.
 from __future__ import annotations
 
 import os
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -112,8 +113,9 @@ def plot_sweep(
         averaged = [k for k in data.dims if k not in (x, y) and k not in seeds]
         if averaged:
             title += f" (mean over {', '.join(map(str, averaged))})"
-        over = [k for k in data.dims if k not in (x, y)]
-        mean = data.mean(dim=over) if over else data
+        # the other keys averaged over first; the seeds' spread is that of these means
+        reduced = data.mean(dim=averaged) if averaged else data
+        mean = reduced.mean(dim=seeds) if seeds else reduced
         if y is None:
             xs = np.asarray(ds[x].values, dtype=np.float64)
             ax.plot(
@@ -123,8 +125,8 @@ def plot_sweep(
                 label=f"mean over {', '.join(seeds)}" if seeds else None,
             )
             if seeds:
-                low = data.min(dim=over).values
-                high = data.max(dim=over).values
+                low = reduced.min(dim=seeds).values
+                high = reduced.max(dim=seeds).values
                 n = int(np.prod([ds.sizes[s] for s in seeds]))
                 ax.fill_between(xs, low, high, alpha=0.3, label=f"lowest to highest of {n} seeds")
                 ax.legend()
@@ -138,7 +140,7 @@ def plot_sweep(
             fig.colorbar(image, ax=ax, label=ylabel + (" (mean over seeds)" if seeds else ""))
             ax.set_xlabel(x)
             ax.set_ylabel(y)
-    ax.set_title(f"{title}: {metric}")
+    ax.set_title(textwrap.fill(f"{title}: {metric}", 70), fontsize=10)
     if out is not None:
         Path(out).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(out, dpi=100)
