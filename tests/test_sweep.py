@@ -557,3 +557,22 @@ def test_ctrl_c_stops_the_sweep_and_its_local_cluster_and_says_how_to_resume(sce
         time.sleep(0.1)
     done = (_status(out) > 0).sum()
     assert 1 <= done < 400
+
+
+def test_a_latin_hypercube_sweep_lies_along_run_and_plots_as_points(client, scene_file, tmp_path):
+    params = {"colliders.ground.restitution": "0.2:0.8", "forces.1.k": "0.001:0.01:log"}
+    ds = motes.sweep(scene_file, params, samples=6, client=client, out=tmp_path / "s")
+    assert ds["status"].dims == ("run",) and ds.sizes["run"] == 6
+    r = ds["colliders.ground.restitution"].values
+    assert sorted(np.floor((r - 0.2) / 0.6 * 6).astype(int)) == list(range(6))
+    for i in (0, 5):
+        ps = _alone(
+            scene_file,
+            {"colliders[0].restitution": float(r[i]), "forces[1].k": float(ds["forces.1.k"][i])},
+        )
+        assert ds["energy"].values[i] == ps.energy()
+    fig = motes.plot_sweep(tmp_path / "s", "energy", out=tmp_path / "p.png")
+    ax = fig.axes[0]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("colliders.ground.restitution", "energy (J)")
+    assert fig.axes[1].get_ylabel() == "forces.1.k"  # the points' colour
+    assert (tmp_path / "p.png").stat().st_size > 1000

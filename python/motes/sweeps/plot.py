@@ -81,11 +81,13 @@ def plot_sweep(
     ds = source
     data, ylabel = _metric(ds, metric)
     along_runs = "run" in ds["status"].dims
-    keys = [
-        str(k)
-        for k in (ds.coords if along_runs else ds["status"].dims)
-        if k not in ("run", "axis") and (along_runs or k in ds["status"].dims)
-    ]
+    if along_runs:  # the keys are coordinates along `run`, in the order they were given
+        order = [str(k) for k in ds.attrs.get("swept", [])]
+        keys = [k for k in order if k in ds.coords] or [
+            str(k) for k in ds.coords if k not in ("run", "axis")
+        ]
+    else:
+        keys = [str(k) for k in ds["status"].dims]
     for given in (x, y):
         if given is not None and given not in keys:
             raise InputError(f"no swept key {given!r}; the sweep's keys: {', '.join(keys)}")

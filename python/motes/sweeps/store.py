@@ -197,6 +197,7 @@ class Store:
             "title": self.record.get("title") or self.record["source"],
             "motes_sweep": self.record["id"],
             "design": self.design.kind,
+            "swept": [p.key for p in self.design.params],  # in the order given
             "scene": self.record["source"],
             "motes_version": self.record["motes_version"],
         }
