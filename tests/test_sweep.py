@@ -221,20 +221,25 @@ def test_a_worker_killed_during_a_sweep_leaves_every_run_done_exactly_once(
 ):
     client.wait_for_workers(2, timeout=60)
     seen: list[int] = []
-    killed: list[int] = []
+    killed: list[tuple[int, list]] = []  # (pid, the runs it held)
 
     def progress(done, total, result):
         seen.append(result.index)
         if not killed:
-            busy = [w for w, keys in client.processing().items() if keys]
+            held = {w: list(keys) for w, keys in client.processing().items() if keys}
             pids = _workers(client)
-            victim = pids[busy[0]] if busy else next(iter(pids.values()))
-            os.kill(victim, signal.SIGKILL)
-            killed.append(victim)
+            worker = next(iter(held), next(iter(pids)))
+            os.kill(pids[worker], signal.SIGKILL)
+            killed.append((pids[worker], held.get(worker, [])))
 
+    # runs of some tens of ms, so that the worker dies with runs in hand
+    heavier = tmp_path / "heavier.toml"
+    heavier.write_text(
+        SPRAY.replace("count = 40", "count = 3000").replace("duration = 0.3", "duration = 3.0")
+    )
     params = {"colliders.ground.restitution": "0.1:0.9:8", "simulation.seed": 2}
     ds = motes.sweep(
-        scene_file,
+        heavier,
         params,
         metrics={"final": final_state},
         client=client,
@@ -242,11 +247,18 @@ def test_a_worker_killed_during_a_sweep_leaves_every_run_done_exactly_once(
         progress=progress,
     )
     client.wait_for_workers(2, timeout=60)  # the killed one, restarted by its nanny
-    assert killed and killed[0] not in _workers(client).values()
-    assert sorted(seen) == list(range(16))  # each run once
-    assert (ds["status"].values == 1).all()
-    ps = _alone(scene_file, {"colliders[0].restitution": 0.9, "simulation.seed": 1})
-    assert np.array_equal(ds["final"].values[-1, -1], _state(ps))
+    pid, held = killed[0]
+    assert pid not in _workers(client).values()
+    lost = {int(str(k).rsplit("-", 1)[1]) for k in held if str(k).rsplit("-", 1)[1].isdigit()}
+    assert lost, "the worker killed held runs"
+    assert sorted(seen) == list(range(16))  # each run recorded once
+    assert (ds["status"].values == 1).all() and (ds["error"].values == "").all()
+    for i in lost:  # run again elsewhere, to the same bits
+        j, seed = divmod(i, 2)
+        r = float(ds["colliders.ground.restitution"][j])
+        ps = _alone(heavier, {"colliders[0].restitution": r, "simulation.seed": seed})
+        at = ds.isel({"colliders.ground.restitution": j, "simulation.seed": seed})
+        assert np.array_equal(at["final"].values, _state(ps))
 
 
 def _sweep_cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
