@@ -3,6 +3,7 @@
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -46,6 +47,22 @@ def test_a_bad_environment_variable_warns_and_uses_one_thread():
     assert r.returncode == 0
     assert "MOTES_NUM_THREADS='lots' is not a whole number >= 1" in r.stderr
     assert r.stdout.strip() == "1"
+
+
+def test_a_bad_environment_variable_is_a_warning_line_from_the_command():
+    """The command says ``motes: warning: ...``, not Python's warning with
+    a line of its own source."""
+    script = Path(sys.executable).with_name("motes")
+    commands = [[sys.executable, "-m", "motes", "--version"]]
+    if script.exists():
+        commands.append([str(script), "--version"])
+    for variable, value in [("MOTES_NUM_THREADS", "lots"), ("MOTES_SIMD", "sse9")]:
+        env = dict(os.environ, **{variable: value})
+        for command in commands:
+            r = subprocess.run(command, env=env, capture_output=True, text=True, timeout=60)
+            assert r.returncode == 0, r.stderr
+            assert r.stderr.startswith(f"motes: warning: {variable}"), r.stderr
+            assert "RuntimeWarning" not in r.stderr and "import" not in r.stderr, r.stderr
 
 
 def test_memory_bandwidth_is_measured():

@@ -52,10 +52,35 @@ from motes._motes import (
 from motes.ramps import Ramp, Ramps
 
 
+def _running_the_command() -> bool:
+    """Whether this process is the ``motes`` command (or ``python -m
+    motes``), whose warnings read ``motes: warning: ...``."""
+    import os
+    import sys
+
+    name = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else ""
+    if name in ("motes", "motes.exe"):
+        return True
+    # python -m motes: argv[0] is still "-m" while the package imports
+    argv = list(getattr(sys, "orig_argv", []))
+    return "-m" in argv[:-1] and argv[argv.index("-m") + 1] == "motes"
+
+
+def _environment_warning(text: str) -> None:
+    """A bad environment variable, said once at import: a RuntimeWarning
+    for a program that imports motes, a line on stderr from the command."""
+    import sys
+    import warnings
+
+    if _running_the_command():
+        print(f"motes: warning: {text}", file=sys.stderr)
+    else:
+        warnings.warn(text, RuntimeWarning, stacklevel=4)
+
+
 def _check_thread_variable() -> None:
     """Warns once, at import, when MOTES_NUM_THREADS is not a thread count."""
     import os
-    import warnings
 
     value = os.environ.get("MOTES_NUM_THREADS")
     if value is None:
@@ -65,10 +90,8 @@ def _check_thread_variable() -> None:
     except ValueError:
         ok = False
     if not ok:
-        warnings.warn(
-            f"MOTES_NUM_THREADS={value!r} is not a whole number >= 1; motes uses one thread",
-            RuntimeWarning,
-            stacklevel=3,
+        _environment_warning(
+            f"MOTES_NUM_THREADS={value!r} is not a whole number >= 1; motes uses one thread"
         )
 
 
@@ -77,18 +100,12 @@ _check_thread_variable()
 
 def _check_simd_variable() -> None:
     """Warns once, at import, when MOTES_SIMD names no level this CPU has."""
-    import warnings
-
     from motes import _motes
 
     try:
         _motes.simd_level_from_env()
     except MotesError as e:
-        warnings.warn(
-            f"{e}; motes uses the widest level this CPU has ({simd_level()})",
-            RuntimeWarning,
-            stacklevel=3,
-        )
+        _environment_warning(f"{e}; motes uses the widest level this CPU has ({simd_level()})")
 
 
 _check_simd_variable()
