@@ -1315,8 +1315,9 @@ impl<T: Real, S: Shape<T>> Collider<T> for ShapeCollider<S, T> {
             block.record = None;
         }
         if let Some(motion) = &self.motion {
-            // a moving shape tests every particle (no broad phase), and
-            // the boxes of all grow to where it leaves them
+            // a moving shape has no box in the world's frame (its own
+            // broad phase runs in its frame), and the boxes of all grow to
+            // where it leaves them
             let ContactBlock {
                 dim,
                 x,

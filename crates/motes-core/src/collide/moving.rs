@@ -28,6 +28,7 @@
 
 use motes_ode::Real;
 
+use super::broad::{near_bounds, reach_of};
 use super::{Contact, ContactBlock, MAX_HITS, Reaction, Response, Shape};
 use crate::MotesError;
 use crate::kinds::{Keyframe, Params};
@@ -583,98 +584,121 @@ impl<T: Real> Response<T> {
             }
         }
 
-        // the discrete test at the end of the step, in the frame of then
+        // the discrete test at the end of the step, in the frame of then:
+        // a group's positions there, the shape's broad phase and its
+        // end-of-step distances (a mesh's clearance grid) on them, then
+        // the few within ε one by one
+        const GROUP: usize = 64;
         let mut touched = 0;
-        for i in 0..k {
-            let wi = block.w[i];
-            if wi == T::zero() {
-                continue;
+        let bounds = shape.bounds().map(|b| (b, reach_of(&b, self.epsilon)));
+        let mut rest = [T::zero(); GROUP * 3];
+        let mut dist = [T::zero(); GROUP];
+        for g0 in (0..k).step_by(GROUP) {
+            let n_g = GROUP.min(k - g0);
+            for j in 0..n_g {
+                let x: [T; D] = block.x[(g0 + j) * D..(g0 + j + 1) * D]
+                    .try_into()
+                    .expect("a row");
+                rest[j * D..(j + 1) * D].copy_from_slice(&pose1.to_rest(&x));
             }
-            let g = contact.first + i;
-            let r = contact.radius.map_or(T::zero(), |r| r[g]);
-            let row = i * D..(i + 1) * D;
-            let xi = &mut block.x[row.clone()];
-            let x: [T; D] = (&*xi).try_into().expect("a row");
-            let y = pose1.to_rest(&x);
-            let d = shape.signed_distance(&y) - r;
-            if !(d < self.epsilon) {
-                continue;
-            }
-            let vi = &mut block.v[row.clone()];
-            let fi: &[T; D] = (&block.f[row]).try_into().expect("a row");
-            let hit = block.hits.as_deref_mut().map(|h| &mut h[i]);
-            let record = block.record.as_mut();
-            let n = pose1.turn(&shape.normal(&y));
-            // where it meets the surface: projected out if inside
-            let on_surface: [T; D] = std::array::from_fn(|c| x[c] - d.min(T::zero()) * n[c]);
-            let surface = pose1.point_velocity(&x);
-            // the approach speed relative to the surface where it crossed it
-            let approach_of = |vi: &[T]| {
-                let rel: [T; D] = std::array::from_fn(|c| vi[c] - surface[c]);
-                let vn = dot(&rel, &n);
-                let press = (-wi * dot(fi, &n)).max(T::zero());
-                let depth = (-d).max(T::zero());
-                let approach = (vn * vn - T::lit(2.0) * press * depth)
-                    .max(T::zero())
-                    .sqrt();
-                (vn, approach, approach <= rest_dt * press)
+            let yg = &rest[..n_g * D];
+            let rg = contact
+                .radius
+                .map(|r| &r[contact.first + g0..contact.first + g0 + n_g]);
+            let candidates = match &bounds {
+                Some((b, reach)) => near_bounds::<T, D>(b, *reach, yg, None, rg),
+                None => u64::MAX >> (GROUP - n_g),
             };
-            match self.reaction {
-                Reaction::Kill => {
-                    // the record of a kill already made, by the sweep at its
-                    // time of impact, stays
-                    let dead = hit.as_deref().is_some_and(|h| *h == T::infinity());
-                    if let Some(h) = hit {
-                        *h = T::infinity();
-                    }
-                    if let (false, Some(rec)) = (dead, record) {
-                        rec.write(i, contact.t, &on_surface, &n);
-                    }
-                    touched += 1;
+            let mut near = shape.distances_below::<D>(yg, rg, self.epsilon, candidates, &mut dist);
+            while near != 0 {
+                let j = near.trailing_zeros() as usize;
+                near &= near - 1;
+                let i = g0 + j;
+                let wi = block.w[i];
+                if wi == T::zero() {
                     continue;
                 }
-                Reaction::Stick => {
-                    if let Some(rec) = record {
-                        let (vn, _, resting) = approach_of(vi);
-                        if vn < T::zero() && !resting {
+                let row = i * D..(i + 1) * D;
+                let xi = &mut block.x[row.clone()];
+                let x: [T; D] = (&*xi).try_into().expect("a row");
+                let y: [T; D] = rest[j * D..(j + 1) * D].try_into().expect("a row");
+                let d = dist[j];
+                let vi = &mut block.v[row.clone()];
+                let fi: &[T; D] = (&block.f[row]).try_into().expect("a row");
+                let hit = block.hits.as_deref_mut().map(|h| &mut h[i]);
+                let record = block.record.as_mut();
+                let n = pose1.turn(&shape.normal(&y));
+                // where it meets the surface: projected out if inside
+                let on_surface: [T; D] = std::array::from_fn(|c| x[c] - d.min(T::zero()) * n[c]);
+                let surface = pose1.point_velocity(&x);
+                // the approach speed relative to the surface where it crossed it
+                let approach_of = |vi: &[T]| {
+                    let rel: [T; D] = std::array::from_fn(|c| vi[c] - surface[c]);
+                    let vn = dot(&rel, &n);
+                    let press = (-wi * dot(fi, &n)).max(T::zero());
+                    let depth = (-d).max(T::zero());
+                    let approach = (vn * vn - T::lit(2.0) * press * depth)
+                        .max(T::zero())
+                        .sqrt();
+                    (vn, approach, approach <= rest_dt * press)
+                };
+                match self.reaction {
+                    Reaction::Kill => {
+                        // the record of a kill already made, by the sweep at its
+                        // time of impact, stays
+                        let dead = hit.as_deref().is_some_and(|h| *h == T::infinity());
+                        if let Some(h) = hit {
+                            *h = T::infinity();
+                        }
+                        if let (false, Some(rec)) = (dead, record) {
                             rec.write(i, contact.t, &on_surface, &n);
-                            if let Some(h) = hit {
-                                *h += T::one();
+                        }
+                        touched += 1;
+                        continue;
+                    }
+                    Reaction::Stick => {
+                        if let Some(rec) = record {
+                            let (vn, _, resting) = approach_of(vi);
+                            if vn < T::zero() && !resting {
+                                rec.write(i, contact.t, &on_surface, &n);
+                                if let Some(h) = hit {
+                                    *h += T::one();
+                                }
                             }
                         }
-                    }
-                    if d < T::zero() {
-                        for c in 0..D {
-                            xi[c] -= d * n[c];
+                        if d < T::zero() {
+                            for c in 0..D {
+                                xi[c] -= d * n[c];
+                            }
                         }
+                        let on: [T; D] = (&*xi).try_into().expect("a row");
+                        vi.copy_from_slice(&pose1.point_velocity(&on));
+                        touched += 1;
+                        continue;
                     }
-                    let on: [T; D] = (&*xi).try_into().expect("a row");
-                    vi.copy_from_slice(&pose1.point_velocity(&on));
-                    touched += 1;
-                    continue;
+                    Reaction::Bounce | Reaction::Slide => {}
                 }
-                Reaction::Bounce | Reaction::Slide => {}
+                let mut changed = false;
+                let mut rel: [T; D] = std::array::from_fn(|c| vi[c] - surface[c]);
+                let (vn, approach, resting) = approach_of(vi);
+                if vn < T::zero() {
+                    if let (false, Some(rec)) = (resting, record) {
+                        rec.write(i, contact.t, &on_surface, &n);
+                    }
+                    self.respond::<D>(&mut rel, &n, vn, approach, resting, hit);
+                    for c in 0..D {
+                        vi[c] = rel[c] + surface[c];
+                    }
+                    changed = true;
+                }
+                if d < T::zero() {
+                    for c in 0..D {
+                        xi[c] -= d * n[c];
+                    }
+                    changed = true;
+                }
+                touched += changed as usize;
             }
-            let mut changed = false;
-            let mut rel: [T; D] = std::array::from_fn(|c| vi[c] - surface[c]);
-            let (vn, approach, resting) = approach_of(vi);
-            if vn < T::zero() {
-                if let (false, Some(rec)) = (resting, record) {
-                    rec.write(i, contact.t, &on_surface, &n);
-                }
-                self.respond::<D>(&mut rel, &n, vn, approach, resting, hit);
-                for c in 0..D {
-                    vi[c] = rel[c] + surface[c];
-                }
-                changed = true;
-            }
-            if d < T::zero() {
-                for c in 0..D {
-                    xi[c] -= d * n[c];
-                }
-                changed = true;
-            }
-            touched += changed as usize;
         }
         touched.max(swept)
     }
