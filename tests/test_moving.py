@@ -189,6 +189,63 @@ def test_a_keyed_plane_lifts_a_resting_particle_through_the_mean_of_its_keys():
     assert ps.positions[0, 1] == pytest.approx(2.0, abs=1e-9)  # back on the held floor
 
 
+def _cube_mesh(half):
+    """The box [-half, half]³ as 12 outward triangles."""
+    v = np.array([[(i & 1), (i >> 1) & 1, (i >> 2) & 1] for i in range(8)], dtype=float)
+    v = (2 * v - 1) * half
+    quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]]
+    t = [[q[0], q[1], q[2]] for q in quads] + [[q[0], q[2], q[3]] for q in quads]
+    return v, np.array(t)
+
+
+@pytest.mark.parametrize("detection", ["continuous", "discrete"])
+def test_a_turning_mesh_keeps_a_rain_out_as_the_turning_box_of_its_shape_does(detection):
+    # the end-of-step test of a moving collider runs in groups in its own
+    # frame, with its box and its mesh's clearance grid skipping the far
+    # particles: the rain must still end outside the turning cube (a test
+    # of its own: the point turned back into the cube's frame), and meet
+    # it as the analytic box does
+    rng = np.random.default_rng(11)
+    n, half, w, dt, steps = 3000, 0.5, 2.0, 2e-3, 150
+    x = np.c_[rng.uniform(-1.5, 1.5, n), rng.uniform(0.7, 2.0, n), rng.uniform(-1.5, 1.5, n)]
+    v = rng.normal(0.0, 0.3, (n, 3)) + [0.0, -2.0, 0.0]
+    v_mesh, t_mesh = _cube_mesh(half)
+    finals = []
+    for collider in (
+        motes.TriangleMesh(
+            vertices=v_mesh,
+            triangles=t_mesh,
+            restitution=0.5,
+            angular_velocity=(0.0, w, 0.0),
+            detection=detection,
+        ),
+        motes.Box(
+            center=(0.0, 0.0, 0.0),
+            half_extents=(half, half, half),
+            restitution=0.5,
+            angular_velocity=(0.0, w, 0.0),
+            detection=detection,
+        ),
+    ):
+        ps = system(x, v)
+        ps.add_force(motes.Gravity(g=(0.0, -G, 0.0)))
+        ps.add_collider(collider)
+        ps.step(dt, steps=steps)
+        y = ps.positions
+        # into the cube's frame: turned back by w t about y
+        a = -w * steps * dt
+        c, s_ = math.cos(a), math.sin(a)
+        local = np.c_[c * y[:, 0] + s_ * y[:, 2], y[:, 1], -s_ * y[:, 0] + c * y[:, 2]]
+        inside = np.all(np.abs(local) < half - 1e-9, axis=1)
+        assert not inside.any(), f"{inside.sum()} inside"
+        finals.append(y)
+    # many met the cube; the mesh and the box agree on all but a few
+    moved = np.linalg.norm(finals[0] - finals[1], axis=1)
+    assert np.quantile(moved, 0.99) < 1e-6, np.quantile(moved, 0.99)
+    hit = finals[0][:, 1] > 0.4
+    assert hit.sum() > 100, hit.sum()
+
+
 def test_stick_carries_the_particle_with_the_collider():
     ps = system([1.0, 0.0, 0.0], [0.0, 0.0, 0.0])
     ps.add_collider(
