@@ -110,16 +110,19 @@ def main() -> int:
     ap.add_argument("--runs", type=int, default=200, help="small runs of the overhead test")
     ap.add_argument("--memory-runs", type=int, default=1000)
     ap.add_argument("--long-runs", type=int, default=8, help="runs of the scaling test")
+    ap.add_argument(
+        "--long-duration", type=float, default=6.0, help="simulated seconds of a scaling run"
+    )
     args = ap.parse_args()
     motes.set_num_threads(1)
     tmp = Path(tempfile.mkdtemp(prefix="motes-sweep-bench-"))
     small = tmp / "small.toml"
     small.write_text(SMALL)
-    # about a second a run on one thread (10,000 particles, 8,000 steps)
+    # about a second a run on one thread (10,000 particles, 12,000 steps)
     long = tmp / "long.toml"
     long.write_text(
         SMALL.replace("count = 50", "count = 10000")
-        .replace("duration = 0.2", "duration = 4.0")
+        .replace("duration = 0.2", f"duration = {args.long_duration}")
         .replace("dt = 2e-3", "dt = 5e-4")
     )
     emit(
