@@ -485,17 +485,9 @@ def _progress_bar(
     disable: bool, total: int, initial: int = 0
 ) -> tuple[Any, Callable[[Progress], None]]:
     """A tqdm bar of frames on stderr, and the function that reports to it."""
-    from tqdm import tqdm
+    from motes._bar import stderr_bar
 
-    bar = tqdm(
-        total=total,
-        initial=initial,
-        unit="frame",
-        disable=disable,
-        leave=False,
-        dynamic_ncols=True,
-        file=sys.stderr,
-    )
+    bar = stderr_bar(total, "frame", disable, initial)
 
     def report(p: Progress) -> None:
         rate = p.particle_steps / p.wall if p.wall > 0 else 0.0

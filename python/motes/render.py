@@ -403,15 +403,12 @@ def command(args: argparse.Namespace) -> int:
         )
         width, height = _size(args.size)
         chosen = None if args.frames is None else _slice(args.frames)
-        from tqdm import tqdm
+        from motes._bar import stderr_bar
 
-        bar = tqdm(
-            total=len(range(len(bake))[chosen or slice(None)]),
-            unit="frame",
-            disable=args.no_progress or not sys.stderr.isatty(),
-            leave=False,
-            dynamic_ncols=True,
-            file=sys.stderr,
+        bar = stderr_bar(
+            len(range(len(bake))[chosen or slice(None)]),
+            "frame",
+            args.no_progress or not sys.stderr.isatty(),
         )
         try:
             written = render(

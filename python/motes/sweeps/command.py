@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import shlex
-import sys
 import time
 from collections.abc import Callable
 from typing import Any
@@ -238,8 +237,7 @@ def command(args: argparse.Namespace, console: Any, overrides: list[Any], no_bar
 
     def started(client: Any, done: int, total: int) -> None:
         nonlocal bar
-        from tqdm import tqdm
-
+        from motes._bar import stderr_bar
         from motes.sweeps import dashboard_of
 
         workers = len(client.scheduler_info().get("workers", {}))
@@ -260,15 +258,7 @@ def command(args: argparse.Namespace, console: Any, overrides: list[Any], no_bar
                 f"  {done} of {total} runs recorded already; running the other {total - done}"
             )
         summary["recorded_before"] = done
-        bar = tqdm(
-            total=total,
-            initial=done,
-            unit="run",
-            disable=no_bar,
-            leave=False,
-            dynamic_ncols=True,
-            file=sys.stderr,
-        )
+        bar = stderr_bar(total, "run", no_bar, done)
 
     def progress(done: int, total: int, result: Any) -> None:
         if bar is not None:

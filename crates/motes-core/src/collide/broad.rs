@@ -52,6 +52,19 @@ pub(super) fn near_bounds<T: Real, const D: usize>(
     }
 }
 
+/// The particles of a group a bit set holds (its bit `k`: particle `k`).
+pub(super) const GROUP: usize = 64;
+
+/// The bits of the first `rows` (≤ [`GROUP`]) particles of a group.
+#[inline(always)]
+pub(super) fn rows_of(rows: usize) -> u64 {
+    if rows >= GROUP {
+        u64::MAX
+    } else {
+        (1u64 << rows) - 1
+    }
+}
+
 /// Groups of 64 particles whose broad-phase masks the sweep hands on to
 /// the end-of-step test (the parallel routes' chunks of 4096 fit).
 pub(super) const MASKS: usize = 64;

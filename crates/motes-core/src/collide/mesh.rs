@@ -42,6 +42,7 @@
 use motes_ode::Real;
 use std::sync::OnceLock;
 
+use super::broad::rows_of;
 use super::shapes::ball_entry;
 use super::{CastShape, Shape, ShapeCollider, shared_params};
 use crate::MotesError;
@@ -88,16 +89,6 @@ fn unit<T: Real>(a: &V3<T>) -> V3<T> {
 #[inline(always)]
 fn point3<T: Real, const D: usize>(x: &[T; D]) -> V3<T> {
     std::array::from_fn(|c| if c < D { x[c] } else { T::zero() })
-}
-
-/// The bits of the first `rows` (≤ 64) particles of a group.
-#[inline(always)]
-fn rows_of(rows: usize) -> u64 {
-    if rows >= 64 {
-        u64::MAX
-    } else {
-        (1u64 << rows) - 1
-    }
 }
 
 #[inline(always)]
@@ -620,18 +611,12 @@ impl Clearance {
     /// the grid knows one (in the band).
     #[inline(always)]
     fn reach<T: Real>(&self, x: &V3<T>) -> Option<T> {
-        let mut a = 0usize;
-        for c in 0..3 {
-            let u = (x[c].to_f64().unwrap_or(f64::NAN) - self.origin[c]) * self.inv_h;
-            if !(u >= 0.0 && u < self.dims[c] as f64) {
-                return None;
-            }
-            a = a * self.dims[c] + u as i64 as usize;
-        }
-        if self.gap[a] != 0 {
+        let cell = self.locate(x);
+        let (g, first) = self.look(&cell);
+        if !cell.inside || g != 0 {
             return None;
         }
-        self.centre_of(x, a, self.band[a])
+        self.centre_of(x, cell.a, first)
             .map(|(dc, off)| T::lit(dc.abs() + off + self.margin))
     }
 
@@ -1828,7 +1813,7 @@ mod tests {
             let (mut clear, mut shown) = (0, 0);
             for (g, (a, b)) in starts.chunks(3 * 64).zip(ends.chunks(3 * 64)).enumerate() {
                 let rows = a.len() / 3;
-                let candidates = (0x5f3a_9c61_d2e4_b7a8u64 >> (g % 7)) & (u64::MAX >> (64 - rows));
+                let candidates = (0x5f3a_9c61_d2e4_b7a8u64 >> (g % 7)) & rows_of(rows);
                 let mut bound = [0.0; 64];
                 let need: [f64; 64] = std::array::from_fn(|k| [0.0, 0.01, 0.05, 0.2][k % 4]);
                 m.grid()

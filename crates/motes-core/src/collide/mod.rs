@@ -42,7 +42,7 @@ pub use shapes::{
 
 use motes_ode::Real;
 
-use broad::{MASKS, near_bounds, reach_of};
+use broad::{GROUP, MASKS, near_bounds, reach_of, rows_of};
 
 use crate::MotesError;
 use crate::kinds::{
@@ -755,7 +755,7 @@ impl<T: Real> Response<T> {
                     Some(&x_prev[i * D..j * D]),
                     contact.radius.map(|r| &r[g0..g0 + j - i]),
                 ),
-                None => u64::MAX >> (64 - (j - i)),
+                None => rows_of(j - i),
             }
         };
         // the near ones of the group at `i`, less those proven to stay
@@ -921,7 +921,6 @@ impl<T: Real> Response<T> {
         let mut touched = 0;
         // detect in groups: first every distance of the group, without a
         // branch (the compiler vectorises this), then the rare contacts
-        const GROUP: usize = 64;
         let mut dist = [T::zero(); GROUP];
         for (g, (((xg, vg), fg), wg)) in x
             .chunks_mut(GROUP * D)

@@ -28,7 +28,7 @@
 
 use motes_ode::Real;
 
-use super::broad::{near_bounds, reach_of};
+use super::broad::{GROUP, near_bounds, reach_of, rows_of};
 use super::{Contact, ContactBlock, MAX_HITS, Reaction, Response, Shape};
 use crate::MotesError;
 use crate::kinds::{Keyframe, Params};
@@ -588,7 +588,6 @@ impl<T: Real> Response<T> {
         // a group's positions there, the shape's broad phase and its
         // end-of-step distances (a mesh's clearance grid) on them, then
         // the few within ε one by one
-        const GROUP: usize = 64;
         let mut touched = 0;
         let bounds = shape.bounds().map(|b| (b, reach_of(&b, self.epsilon)));
         let mut rest = [T::zero(); GROUP * 3];
@@ -607,7 +606,7 @@ impl<T: Real> Response<T> {
                 .map(|r| &r[contact.first + g0..contact.first + g0 + n_g]);
             let candidates = match &bounds {
                 Some((b, reach)) => near_bounds::<T, D>(b, *reach, yg, None, rg),
-                None => u64::MAX >> (GROUP - n_g),
+                None => rows_of(n_g),
             };
             let mut near = shape.distances_below::<D>(yg, rg, self.epsilon, candidates, &mut dist);
             while near != 0 {
